@@ -1,0 +1,20 @@
+"""prismlab: synthetic photographs of Washer's 1957 prism-effect experiment.
+
+Layers (lower never import higher): ``spec`` -> ``optics`` -> ``blender`` |
+``analysis`` -> ``report`` -> ``cli``.  As a Blender extension this package's
+``register``/``unregister`` add the "Prism Effect" sidebar panel; they import
+``bpy`` only when Blender calls them.
+"""
+__version__ = "0.1.0"
+
+
+def register() -> None:
+    from .blender import ui
+
+    ui.register()
+
+
+def unregister() -> None:
+    from .blender import ui
+
+    ui.unregister()

@@ -1,0 +1,113 @@
+"""``prismlab`` command line: a thin front end over the package's layers.
+
+Bad input (scene file, arguments, images) prints one message naming the file
+or key and exits with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+from .spec import InputError
+
+MODEL_TABLES = ("table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from .report.model_tables import model_table
+
+    sys.stdout.write(model_table(args.table).format(args.format))
+    return 0
+
+
+def _cmd_truth(args: argparse.Namespace) -> int:
+    from .optics.trace import load_scene, truth_table
+
+    sys.stdout.write(truth_table(load_scene(args.scene)).format(args.format))
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from .blender.render import render_exposures
+
+    out = render_exposures(
+        Path(args.scene),
+        out_dir=Path(args.out) if args.out else None,
+        force=args.force,
+        samples=args.samples,
+        resolution=tuple(args.resolution) if args.resolution else None,
+        seed=args.seed,
+        verbose=args.verbose,
+    )
+    print(out)
+    return 0
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from .report.analysis_report import analyze_dir
+
+    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="prismlab",
+        description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
+        "Pixel coordinates everywhere follow OpenCV: pixel centres at integers, origin at the "
+        "top-left pixel centre, x right, y down.",
+    )
+    parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("model", help="Washer's analytic model beside the exact trace: the data of a table or figure")
+    p.add_argument("table", choices=MODEL_TABLES, help="which table or figure of the paper")
+    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    p.set_defaults(func=_cmd_model)
+
+    p = sub.add_parser("truth", help="exact ray-traced image positions of every target of a scene file")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    p.set_defaults(func=_cmd_truth)
+
+    p = sub.add_parser("render", help="render the before and after exposures of a scene file with Cycles")
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--out", help="output folder (default: renders/<scene file stem>/)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.add_argument("--samples", type=_positive_int, help="samples per pixel (overrides [render] samples)")
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
+                   help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
+    p.add_argument("--seed", type=_non_negative_int, help="Cycles seed (overrides [render] seed)")
+    p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
+    p.set_defaults(func=_cmd_render)
+
+    p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
+    p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
+    p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
+    p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
+    p.set_defaults(func=_cmd_analyze)
+    return parser
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"prismlab: error: {exc}", file=sys.stderr)
+        return 2

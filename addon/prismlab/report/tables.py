@@ -1,0 +1,59 @@
+"""A small table type written as Markdown or CSV."""
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+
+@dataclass(frozen=True)
+class Table:
+    """Named columns and rows; ``digits`` maps a column to its printed decimals."""
+
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Any, ...], ...]
+    title: str = ""
+    digits: dict[str, int] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    def _cell(self, column: str, value: Any, csv_mode: bool) -> str:
+        if value is None or (isinstance(value, float) and value != value):
+            return ""
+        if isinstance(value, float):
+            if csv_mode:
+                return repr(value)
+            return f"{value:.{self.digits.get(column, 6)}f}"
+        return str(value)
+
+    def column(self, name: str) -> list[Any]:
+        i = self.columns.index(name)
+        return [row[i] for row in self.rows]
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(self.columns)
+        for row in self.rows:
+            writer.writerow([self._cell(c, v, True) for c, v in zip(self.columns, row)])
+        return buf.getvalue()
+
+    def to_markdown(self) -> str:
+        lines = []
+        if self.title:
+            lines += [f"**{self.title}**", ""]
+        lines.append("| " + " | ".join(self.columns) + " |")
+        lines.append("|" + "|".join("---:" for _ in self.columns) + "|")
+        for row in self.rows:
+            lines.append("| " + " | ".join(self._cell(c, v, False) for c, v in zip(self.columns, row)) + " |")
+        if self.notes:
+            lines.append("")
+            lines += [f"- {n}" for n in self.notes]
+        return "\n".join(lines) + "\n"
+
+    def format(self, fmt: str) -> str:
+        return self.to_csv() if fmt == "csv" else self.to_markdown()
+
+
+def from_records(records: Sequence[dict[str, Any]], columns: Sequence[str], **kw: Any) -> Table:
+    return Table(tuple(columns), tuple(tuple(r.get(c) for c in columns) for r in records), **kw)

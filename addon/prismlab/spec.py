@@ -1,0 +1,567 @@
+"""The scene file (TOML) as validated, immutable dataclasses.
+
+Units in files are mm and degrees; the contract is documented in
+``docs/scene-format.md``.  Frame: the lens centre (front nodal point) is the
+origin, the optical axis toward the targets is -Z, +X is right and +Y is up in
+the rendered image.  This module checks everything that follows from the file
+alone; checks that need the exact ray trace (targets in the frame, prism
+covering the field, total reflection off axis) live in
+``prismlab.optics.trace.check_scene`` and raise the same ``SpecError``.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+SEMIDIAGONALS = ("I", "II", "III", "IV")
+
+# Unit vectors of the semi-diagonals in the X-Y plane (+X right, +Y up).
+_R = 1.0 / math.sqrt(2.0)
+SEMIDIAGONAL_UNIT = {
+    "I": (-_R, +_R),
+    "II": (+_R, -_R),
+    "III": (-_R, -_R),
+    "IV": (+_R, +_R),
+}
+
+
+class InputError(ValueError):
+    """Bad user input (scene file, arguments, images): the CLI prints it and exits 2."""
+
+
+class SpecError(InputError):
+    """Bad scene input: names the file and the key (``table.key``)."""
+
+    def __init__(self, source: str, key: str, message: str):
+        self.source = source
+        self.key = key
+        self.message = message
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{key}: {message}" if key else f"{where}{message}")
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The copying camera: a pinhole at the lens centre."""
+
+    focal_length_mm: float
+    sensor_mm: float
+    resolution_px: tuple[int, int]
+    reduction: float | None = None
+    tip_deg: float = 0.0
+    tip_azimuth_deg: float = 0.0
+
+    @property
+    def width_px(self) -> int:
+        return self.resolution_px[0]
+
+    @property
+    def height_px(self) -> int:
+        return self.resolution_px[1]
+
+    @property
+    def pixel_pitch_mm(self) -> float:
+        """Side of a square pixel on the sensor, p = sensor_mm / W."""
+        return self.sensor_mm / self.resolution_px[0]
+
+
+@dataclass(frozen=True)
+class Plate:
+    """Backlit plate with holes along its two diagonals."""
+
+    pitch_mm: float
+    holes_per_semidiagonal: int
+    hole_diameter_mm: float
+    thickness_mm: float = 0.0
+    keep_every: tuple[tuple[str, int], ...] = ()
+
+    def is_open(self, semidiagonal: str, index: int) -> bool:
+        """True if hole ``index`` of ``semidiagonal`` is not blanked."""
+        every = dict(self.keep_every).get(semidiagonal, 1)
+        return index % every == 0
+
+
+@dataclass(frozen=True)
+class Collimators:
+    """Targets at infinity, as in a multi-collimator camera calibrator."""
+
+    angles_deg: tuple[float, ...]
+    diameter_arcmin: float
+    semidiagonals: tuple[str, ...] = SEMIDIAGONALS
+
+
+@dataclass(frozen=True)
+class Prism:
+    """Thin refracting prism in front of the lens, in the camera frame."""
+
+    refractive_index: float
+    base_azimuth_deg: float
+    distance_mm: float
+    axial_thickness_mm: float
+    apex_deg: float
+    power_prism_dioptres: float | None = None
+    fresnel: bool = False
+
+    @property
+    def apex_rad(self) -> float:
+        return math.radians(self.apex_deg)
+
+    @property
+    def axial_deviation_rad(self) -> float:
+        """Deviation of a ray along the axis: asin(n sin a) - a (first face normal to the axis)."""
+        return math.asin(self.refractive_index * math.sin(self.apex_rad)) - self.apex_rad
+
+    @property
+    def base_direction(self) -> tuple[float, float, float]:
+        """b = (cos phi, sin phi, 0): from the axis toward the base."""
+        phi = math.radians(self.base_azimuth_deg)
+        return (math.cos(phi), math.sin(phi), 0.0)
+
+
+@dataclass(frozen=True)
+class Render:
+    """Cycles settings of the exposures; every key is optional in the file."""
+
+    samples: int = 64
+    seed: int = 0
+    threads: int = 0
+    backlight_strength: float = 1.0
+    hole_segments: int = 0
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target: a hole of the plate or a collimator.
+
+    ``position_mm`` is the hole centre (X, Y, Z) on the plate in world
+    coordinates; ``direction`` is the unit world direction of a collimator.
+    Exactly one of the two is set.  ``index`` is the hole number k, or the
+    position of the collimator angle in ``angles_deg``.
+    """
+
+    label: str
+    semidiagonal: str
+    index: int
+    beta_deg: float
+    position_mm: tuple[float, float, float] | None = None
+    direction: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene file."""
+
+    camera: Camera
+    plate: Plate | None = None
+    collimators: Collimators | None = None
+    prism: Prism | None = None
+    render: Render = field(default_factory=Render)
+    title: str = ""
+    source: str = ""
+
+    @property
+    def object_distance_mm(self) -> float | None:
+        """u = f (1 + reduction): lens centre to the plate; None with collimators."""
+        if self.plate is None:
+            return None
+        return self.camera.focal_length_mm * (1.0 + self.camera.reduction)
+
+    @property
+    def image_distance_mm(self) -> float:
+        """v = f (1 + 1/reduction), the pinhole's focal length; v = f with collimators."""
+        if self.plate is None:
+            return self.camera.focal_length_mm
+        return self.camera.focal_length_mm * (1.0 + 1.0 / self.camera.reduction)
+
+    @property
+    def focal_length_px(self) -> float:
+        return self.image_distance_mm / self.camera.pixel_pitch_mm
+
+    @property
+    def principal_point_px(self) -> tuple[float, float]:
+        """OpenCV convention: pixel centres at integers, origin at the top-left pixel centre."""
+        w, h = self.camera.resolution_px
+        return ((w - 1) / 2.0, (h - 1) / 2.0)
+
+    @property
+    def camera_matrix(self) -> tuple[tuple[float, float, float], ...]:
+        """OpenCV K for the pinhole: fx = fy = v/p, (cx, cy) = ((W-1)/2, (H-1)/2).
+
+        OpenCV's camera frame has y down and z forward, so a camera-frame
+        direction (dx, dy, dz) of ours maps to (dx, -dy, -dz) of OpenCV's.
+        """
+        fpx = self.focal_length_px
+        cx, cy = self.principal_point_px
+        return ((fpx, 0.0, cx), (0.0, fpx, cy), (0.0, 0.0, 1.0))
+
+    def without_prism_and_tip(self) -> "Scene":
+        """The 'before' exposure: no prism and no camera tipping."""
+        return replace(self, prism=None, camera=replace(self.camera, tip_deg=0.0))
+
+    def targets(self) -> tuple[Target, ...]:
+        """Every open target: the centre '0' first, then I..IV outward."""
+        if self.plate is not None:
+            return _plate_targets(self.plate, self.object_distance_mm)
+        return _collimator_targets(self.collimators)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scene file (every default filled in), TOML/JSON-ready."""
+        out: dict[str, Any] = {}
+        if self.title:
+            out["title"] = self.title
+        cam = asdict(self.camera)
+        cam["resolution_px"] = list(self.camera.resolution_px)
+        if self.camera.reduction is None:
+            del cam["reduction"]
+        out["camera"] = cam
+        if self.plate is not None:
+            plate = asdict(self.plate)
+            plate["keep_every"] = dict(self.plate.keep_every)
+            out["plate"] = plate
+        if self.collimators is not None:
+            col = asdict(self.collimators)
+            col["angles_deg"] = list(self.collimators.angles_deg)
+            col["semidiagonals"] = list(self.collimators.semidiagonals)
+            out["collimators"] = col
+        if self.prism is not None:
+            prism = asdict(self.prism)
+            if self.prism.power_prism_dioptres is None:
+                del prism["power_prism_dioptres"]
+            else:
+                del prism["apex_deg"]
+            out["prism"] = prism
+        out["render"] = asdict(self.render)
+        return out
+
+
+def _plate_targets(plate: Plate, u: float) -> tuple[Target, ...]:
+    targets = [Target("0", "0", 0, 0.0, position_mm=(0.0, 0.0, -u))]
+    for s in SEMIDIAGONALS:
+        sx, sy = SEMIDIAGONAL_UNIT[s]
+        for k in range(1, plate.holes_per_semidiagonal + 1):
+            if not plate.is_open(s, k):
+                continue
+            r = k * plate.pitch_mm
+            targets.append(
+                Target(f"{s}-{k}", s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
+            )
+    return tuple(targets)
+
+
+def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
+    targets = []
+    if 0.0 in col.angles_deg:
+        targets.append(Target("0", "0", col.angles_deg.index(0.0), 0.0, direction=(0.0, 0.0, -1.0)))
+    for s in col.semidiagonals:
+        sx, sy = SEMIDIAGONAL_UNIT[s]
+        for i, beta in enumerate(col.angles_deg):
+            if beta == 0.0:
+                continue
+            b = math.radians(beta)
+            targets.append(
+                Target(
+                    f"{s}-{beta:g}",
+                    s,
+                    i,
+                    beta,
+                    direction=(math.sin(b) * sx, math.sin(b) * sy, -math.cos(b)),
+                )
+            )
+    return tuple(targets)
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+class _Table:
+    """Typed access to one TOML table that reports ``table.key`` on error."""
+
+    def __init__(self, source: str, name: str, data: Any):
+        self.source = source
+        self.name = name
+        if not isinstance(data, dict):
+            raise SpecError(source, name, "must be a table")
+        self.data = data
+        self.used: set[str] = set()
+
+    def key(self, key: str) -> str:
+        return f"{self.name}.{key}" if self.name else key
+
+    def error(self, key: str, message: str) -> SpecError:
+        return SpecError(self.source, self.key(key), message)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def _get(self, key: str, required: bool) -> tuple[bool, Any]:
+        """(present, value) of ``key``; a missing required key is an error."""
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise self.error(key, "is missing")
+            return False, None
+        return True, self.data[key]
+
+    def number(self, key: str, default: float | None = None, *, required: bool = False) -> float | None:
+        present, value = self._get(key, required)
+        if not present:
+            return default
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise self.error(key, f"must be finite, got {value!r}")
+        return float(value)
+
+    def integer(self, key: str, default: int | None = None, *, required: bool = False) -> int | None:
+        present, value = self._get(key, required)
+        if not present:
+            return default
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"must be a whole number, got {value!r}")
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        present, value = self._get(key, False)
+        if not present:
+            return default
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
+        return value
+
+    def string(self, key: str, default: str) -> str:
+        present, value = self._get(key, False)
+        if not present:
+            return default
+        if not isinstance(value, str):
+            raise self.error(key, f"must be a string, got {value!r}")
+        return value
+
+    def raw(self, key: str, default: Any = None, *, required: bool = False) -> Any:
+        present, value = self._get(key, required)
+        return value if present else default
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise self.error(unknown[0], "unknown key")
+
+
+def _positive(t: _Table, key: str, value: float | None) -> None:
+    if value is not None and not value > 0:
+        raise t.error(key, f"must be > 0, got {value:g}")
+
+
+def _parse_camera(t: _Table, with_plate: bool) -> Camera:
+    f = t.number("focal_length_mm", required=True)
+    _positive(t, "focal_length_mm", f)
+    sensor = t.number("sensor_mm", required=True)
+    _positive(t, "sensor_mm", sensor)
+    res = t.raw("resolution_px", required=True)
+    if (
+        not isinstance(res, list)
+        or len(res) != 2
+        or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in res)
+    ):
+        raise t.error("resolution_px", f"must be [W, H], two whole numbers >= 8, got {res!r}")
+    if with_plate:
+        reduction = t.number("reduction", required=True)
+        _positive(t, "reduction", reduction)
+    else:
+        if t.has("reduction"):
+            t.used.add("reduction")
+            raise t.error("reduction", "must be absent with [collimators] (targets at infinity)")
+        reduction = None
+    tip = t.number("tip_deg", 0.0)
+    if not 0.0 <= tip < 45.0:
+        raise t.error("tip_deg", f"must be in [0, 45), got {tip:g}")
+    azimuth = t.number("tip_azimuth_deg", 0.0)
+    t.finish()
+    return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0)
+
+
+def _parse_plate(t: _Table) -> Plate:
+    pitch = t.number("pitch_mm", required=True)
+    _positive(t, "pitch_mm", pitch)
+    n = t.integer("holes_per_semidiagonal", required=True)
+    if n < 1:
+        raise t.error("holes_per_semidiagonal", f"must be >= 1, got {n}")
+    d = t.number("hole_diameter_mm", required=True)
+    _positive(t, "hole_diameter_mm", d)
+    if d >= pitch:
+        raise t.error("hole_diameter_mm", f"holes overlap: diameter {d:g} mm >= pitch {pitch:g} mm")
+    thickness = t.number("thickness_mm", 0.0)
+    if thickness < 0:
+        raise t.error("thickness_mm", f"must be >= 0, got {thickness:g}")
+    keep = t.raw("keep_every", {})
+    if not isinstance(keep, dict):
+        raise t.error("keep_every", "must be a table such as { III = 3, IV = 3 }")
+    pairs = []
+    for s, every in keep.items():
+        if s not in SEMIDIAGONALS:
+            raise t.error(f"keep_every.{s}", f"unknown semi-diagonal; use one of {', '.join(SEMIDIAGONALS)}")
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise t.error(f"keep_every.{s}", f"must be a whole number >= 1, got {every!r}")
+        pairs.append((s, every))
+    t.finish()
+    return Plate(pitch, n, d, thickness, tuple(sorted(pairs, key=lambda p: SEMIDIAGONALS.index(p[0]))))
+
+
+def _parse_collimators(t: _Table) -> Collimators:
+    angles = t.raw("angles_deg", required=True)
+    if (
+        not isinstance(angles, list)
+        or not angles
+        or any(isinstance(a, bool) or not isinstance(a, (int, float)) for a in angles)
+    ):
+        raise t.error("angles_deg", f"must be a non-empty list of numbers, got {angles!r}")
+    angles = [float(a) for a in angles]
+    if any(not 0.0 <= a < 80.0 for a in angles):
+        raise t.error("angles_deg", "every angle must be in [0, 80) degrees")
+    if len(set(angles)) != len(angles):
+        raise t.error("angles_deg", "angles must not repeat")
+    diameter = t.number("diameter_arcmin", required=True)
+    _positive(t, "diameter_arcmin", diameter)
+    semis = t.raw("semidiagonals", list(SEMIDIAGONALS))
+    if not isinstance(semis, list) or not semis or any(s not in SEMIDIAGONALS for s in semis):
+        raise t.error("semidiagonals", f"must be a non-empty list of {', '.join(SEMIDIAGONALS)}, got {semis!r}")
+    if len(set(semis)) != len(semis):
+        raise t.error("semidiagonals", "semi-diagonals must not repeat")
+    t.finish()
+    return Collimators(tuple(sorted(angles)), diameter, tuple(semis))
+
+
+def apex_from_power(power_prism_dioptres: float, n: float) -> float:
+    """Apex angle (rad) of the prism whose axial ray is deviated by atan(P/100).
+
+    Solves asin(n sin a) - a = atan(P/100) (first face normal to the axis) by
+    bisection; the deviation grows monotonically with a up to n sin a = 1.
+    Returns None when no apex gives that deviation.
+    """
+    target = math.atan(power_prism_dioptres / 100.0)
+    hi = math.asin(1.0 / n)
+    if math.asin(min(1.0, n * math.sin(hi))) - hi <= target:
+        return None
+    lo = 0.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if math.asin(n * math.sin(mid)) - mid < target:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _parse_prism(t: _Table) -> Prism:
+    n = t.number("refractive_index", required=True)
+    if not n > 1.0:
+        raise t.error("refractive_index", f"must be > 1, got {n:g}")
+    has_power, has_apex = t.has("power_prism_dioptres"), t.has("apex_deg")
+    if has_power == has_apex:
+        raise SpecError(t.source, t.name, "give exactly one of power_prism_dioptres and apex_deg")
+    power = None
+    if has_power:
+        power = t.number("power_prism_dioptres")
+        _positive(t, "power_prism_dioptres", power)
+        apex = apex_from_power(power, n)
+        if apex is None:
+            raise t.error(
+                "power_prism_dioptres",
+                f"no prism of index {n:g} deviates the axial ray by {power:g} prism dioptres "
+                "(it would reflect totally)",
+            )
+        apex_deg = math.degrees(apex)
+    else:
+        apex_deg = t.number("apex_deg")
+        _positive(t, "apex_deg", apex_deg)
+        if n * math.sin(math.radians(apex_deg)) >= 1.0:
+            raise t.error("apex_deg", "the axial ray reflects totally at the second face (n sin a >= 1)")
+    azimuth = t.number("base_azimuth_deg", required=True)
+    distance = t.number("distance_mm", required=True)
+    _positive(t, "distance_mm", distance)
+    thickness = t.number("axial_thickness_mm", required=True)
+    _positive(t, "axial_thickness_mm", thickness)
+    fresnel = t.boolean("fresnel", False)
+    t.finish()
+    return Prism(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
+
+
+def _parse_render(t: _Table) -> Render:
+    d = Render()
+    samples = t.integer("samples", d.samples)
+    if samples < 1:
+        raise t.error("samples", f"must be >= 1, got {samples}")
+    seed = t.integer("seed", d.seed)
+    if seed < 0:
+        raise t.error("seed", f"must be >= 0, got {seed}")
+    threads = t.integer("threads", d.threads)
+    if threads < 0:
+        raise t.error("threads", f"must be >= 0 (0 = all cores), got {threads}")
+    strength = t.number("backlight_strength", d.backlight_strength)
+    _positive(t, "backlight_strength", strength)
+    segments = t.integer("hole_segments", d.hole_segments)
+    if segments != 0 and segments < 16:
+        raise t.error("hole_segments", f"must be 0 (automatic) or >= 16, got {segments}")
+    t.finish()
+    return Render(samples, seed, threads, strength, segments)
+
+
+def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
+    """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``."""
+    top = _Table(source, "", dict(data))
+    title = top.string("title", "")
+    has_plate, has_col = top.has("plate"), top.has("collimators")
+    if has_plate == has_col:
+        raise SpecError(source, "plate", "give exactly one of [plate] and [collimators]")
+    camera = _parse_camera(_Table(source, "camera", top.raw("camera", required=True)), has_plate)
+    plate = _parse_plate(_Table(source, "plate", top.raw("plate"))) if has_plate else None
+    col = _parse_collimators(_Table(source, "collimators", top.raw("collimators"))) if has_col else None
+    prism = _parse_prism(_Table(source, "prism", top.raw("prism"))) if top.has("prism") else None
+    render = _parse_render(_Table(source, "render", top.raw("render", {})))
+    top.finish()
+    return Scene(camera, plate, col, prism, render, title, source)
+
+
+def load(path: str | Path) -> Scene:
+    """Read and validate a scene file; raises ``SpecError`` naming the file and key."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SpecError(str(path), "", f"cannot read the scene file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(str(path), "", f"not valid TOML ({exc})") from None
+    return from_dict(data, str(path))
+
+
+def dumps_toml(scene: Scene) -> str:
+    """Write a scene back as a TOML scene file (round-trips through ``load``)."""
+    lines: list[str] = []
+    data = scene.to_dict()
+    if "title" in data:
+        lines.append(f"title = {_toml_value(data.pop('title'))}")
+        lines.append("")
+    for table, values in data.items():
+        lines.append(f"[{table}]")
+        for key, value in values.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"cannot write {value!r} as TOML")
