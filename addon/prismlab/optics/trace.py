@@ -1,0 +1,431 @@
+"""Exact vector-Snell ray trace of a scene: the truth every measurement is judged by.
+
+Frame (mm): the lens centre (pinhole, front nodal point) is the origin, the
+optical axis toward the targets is -Z, +X right and +Y up in the image.  A ray
+leaves the lens centre with camera-frame direction (dx, dy, dz), crosses the
+prism's two faces (Snell's law in vector form at each), is turned into the
+world frame by the camera tipping, and meets the plate (or, for a collimator,
+is compared by direction).  Snell's law is reversible, so tracing outward from
+the pinhole gives exactly the chief ray that reaches the target.
+
+* Point truth: the image of a target's centre (the chief ray to it).
+* Centroid truth: the area centroid of the exact image of the target's outline
+  (a circle of the plate, or the cone of a collimator), traced at many outline
+  points; what an ideal centroid of a uniformly lit target measures.  With a
+  plate of thickness T the hole is a cylinder: the lit image is the overlap of
+  the images of its front rim (Z = -u) and back rim (Z = -u - T) as seen from
+  the pinhole, and the truth is the centroid of that overlap.
+
+Image positions invert the forward trace by Newton's method, converged to
+1e-9 px.  Pixels follow OpenCV: centres at integers, origin at the top-left
+pixel centre, x right, y down.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..spec import Scene, SpecError, Target, load
+from ..tables import Table
+
+EXPOSURES = ("before", "after")
+NEWTON_TOLERANCE_PX = 1e-9
+# Margin kept between a target's image and the edge of the frame, px.
+FRAME_MARGIN_PX = 2.0
+
+
+class TraceError(ValueError):
+    """A ray that cannot be traced: it reflects totally or misses a surface."""
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def camera_rotation(scene: Scene, exposure: str = "after") -> np.ndarray:
+    """Camera -> world rotation: eps_T = tip_deg about (sin psi, -cos psi, 0), right-handed.
+
+    Identity for the 'before' exposure and for an untipped camera.
+    """
+    _check_exposure(exposure)
+    eps = math.radians(scene.camera.tip_deg) if exposure == "after" else 0.0
+    psi = math.radians(scene.camera.tip_azimuth_deg)
+    k = np.array([math.sin(psi), -math.cos(psi), 0.0])
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(eps) * kx + (1.0 - math.cos(eps)) * (kx @ kx)
+
+
+def prism_second_face_z(prism, x, y):
+    """Z of the prism's second face: -(d + t) - (b . (X, Y)) tan(apex)."""
+    bx, by, _ = prism.base_direction
+    return -(prism.distance_mm + prism.axial_thickness_mm) - (bx * x + by * y) * math.tan(prism.apex_rad)
+
+
+def refract(d: np.ndarray, normal: np.ndarray, n1: float, n2: float) -> np.ndarray:
+    """Snell's law in vector form for unit rays ``d`` (N, 3) through a surface of unit ``normal``.
+
+    The normal may point either way.  Returns unit refracted rays, NaN where the
+    ray reflects totally.
+    """
+    normal = np.broadcast_to(normal, d.shape)
+    cos_i = -np.sum(normal * d, axis=-1, keepdims=True)
+    normal = np.where(cos_i < 0, -normal, normal)
+    cos_i = np.abs(cos_i)
+    eta = n1 / n2
+    k = 1.0 - eta * eta * (1.0 - cos_i * cos_i)
+    with np.errstate(invalid="ignore"):
+        out = eta * d + (eta * cos_i - np.sqrt(k)) * normal
+    return np.where(k < 0, np.nan, out)
+
+
+def _second_face_normal(prism) -> np.ndarray:
+    bx, by, _ = prism.base_direction
+    ta = math.tan(prism.apex_rad)
+    n = np.array([bx * ta, by * ta, 1.0])
+    return n / np.linalg.norm(n)
+
+
+def _through_prism(prism, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Trace rays from the lens centre through both faces (camera frame).
+
+    Returns (hit on the first face, hit on the second face, exit point, exit direction).
+    """
+    n = prism.refractive_index
+    s1 = -prism.distance_mm / d[:, 2:3]
+    p1 = s1 * d
+    d1 = refract(d, np.array([0.0, 0.0, 1.0]), 1.0, n)
+    normal2 = _second_face_normal(prism)
+    # Second face: normal2 . p = normal2 . (0, 0, -(dist + thickness)).
+    c = normal2[2] * -(prism.distance_mm + prism.axial_thickness_mm)
+    s2 = (c - p1 @ normal2)[:, None] / (d1 @ normal2)[:, None]
+    p2 = p1 + s2 * d1
+    d2 = refract(d1, normal2, n, 1.0)
+    return p1, p2, p2, d2
+
+
+def _forward(scene: Scene, exposure: str, sensor_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame ray (origin, unit direction) that leaves the scene for sensor points (N, 2) in mm."""
+    v = scene.image_distance_mm
+    d = np.column_stack([sensor_mm[:, 0], sensor_mm[:, 1], np.full(len(sensor_mm), -v)])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    origin = np.zeros_like(d)
+    if exposure == "after" and scene.prism is not None:
+        _, _, origin, d = _through_prism(scene.prism, d)
+    rot = camera_rotation(scene, exposure)
+    return origin @ rot.T, d @ rot.T
+
+
+def _goal_of_rays(origin: np.ndarray, d: np.ndarray, plane_z: float | None) -> np.ndarray:
+    """Where rays land: (X, Y) on the plane Z = plane_z, or the direction's (dx, dy)/(-dz) at infinity."""
+    if plane_z is None:
+        return d[:, :2] / -d[:, 2:3]
+    s = (plane_z - origin[:, 2:3]) / d[:, 2:3]
+    return origin[:, :2] + s * d[:, :2]
+
+
+def _solve(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None) -> np.ndarray:
+    """Sensor points (N, 2) in mm whose rays reach ``goal`` (N, 2): Newton's method on the forward trace."""
+    v = scene.image_distance_mm
+    rot = camera_rotation(scene, exposure)
+    # Start from the pinhole image of the goal in the (tipped) camera frame.
+    if plane_z is None:
+        world = np.column_stack([goal, -np.ones(len(goal))])
+    else:
+        world = np.column_stack([goal, np.full(len(goal), plane_z)])
+    cam = world @ rot
+    s = v * cam[:, :2] / -cam[:, 2:3]
+    h = 1e-4
+    tol_mm = NEWTON_TOLERANCE_PX * scene.camera.pixel_pitch_mm
+    dx, dy = np.array([h, 0.0]), np.array([0.0, h])
+
+    def g(points: np.ndarray) -> np.ndarray:
+        return _goal_of_rays(*_forward(scene, exposure, points), plane_z)
+
+    for _ in range(60):
+        f = g(s) - goal
+        jx = (g(s + dx) - g(s - dx)) / (2 * h)
+        jy = (g(s + dy) - g(s - dy)) / (2 * h)
+        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+        step = np.column_stack(
+            [(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det, (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det]
+        )
+        s = s - step
+        if not np.all(np.isfinite(s)):
+            raise TraceError("a ray to a target reflects totally or misses the prism")
+        if np.max(np.abs(step)) < tol_mm:
+            return s
+    raise TraceError("the inverse trace did not converge")
+
+
+# --------------------------------------------------------------------------- pixels
+
+
+def sensor_mm_to_px(scene: Scene, xs, ys):
+    """Sensor (mm, +X right, +Y up) -> OpenCV pixel (x right, y down, centres at integers)."""
+    p = scene.camera.pixel_pitch_mm
+    cx, cy = scene.principal_point_px
+    return cx + np.asarray(xs) / p, cy - np.asarray(ys) / p
+
+
+def px_to_sensor_mm(scene: Scene, x, y):
+    """OpenCV pixel -> sensor (mm, +X right, +Y up)."""
+    p = scene.camera.pixel_pitch_mm
+    cx, cy = scene.principal_point_px
+    return (np.asarray(x) - cx) * p, (cy - np.asarray(y)) * p
+
+
+# --------------------------------------------------------------------------- targets
+
+
+def _target_goal(scene: Scene, target: Target) -> tuple[np.ndarray, float | None]:
+    if target.position_mm is not None:
+        return np.array(target.position_mm[:2]), target.position_mm[2]
+    dx, dy, dz = target.direction
+    return np.array([dx / -dz, dy / -dz]), None
+
+
+def _check_exposure(exposure: str) -> None:
+    if exposure not in EXPOSURES:
+        raise ValueError(f"exposure must be one of {EXPOSURES}, got {exposure!r}")
+
+
+def image_point_mm(scene: Scene, target: Target, exposure: str) -> tuple[float, float]:
+    """Point truth on the sensor (mm, +X right, +Y up): the chief ray to the target's centre."""
+    _check_exposure(exposure)
+    goal, plane_z = _target_goal(scene, target)
+    s = _solve(scene, exposure, goal[None, :], plane_z)[0]
+    return float(s[0]), float(s[1])
+
+
+def image_point_px(scene: Scene, target: Target, exposure: str) -> tuple[float, float]:
+    """Point truth in OpenCV pixels."""
+    x, y = sensor_mm_to_px(scene, *image_point_mm(scene, target, exposure))
+    return float(x), float(y)
+
+
+def _outline_goals(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarray, float | None]]:
+    """The target's outline(s) in goal space: the hole's rims, or the collimator's cone."""
+    theta = 2.0 * math.pi * np.arange(n) / n
+    if target.position_mm is not None:
+        r = scene.plate.hole_diameter_mm / 2.0
+        x0, y0, z0 = target.position_mm
+        rim = np.column_stack([x0 + r * np.cos(theta), y0 + r * np.sin(theta)])
+        rims = [(rim, z0)]
+        if scene.plate.thickness_mm > 0:
+            rims.append((rim, z0 - scene.plate.thickness_mm))
+        return rims
+    t = np.array(target.direction)
+    e1 = np.cross(t, [0.0, 1.0, 0.0] if abs(t[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(t, e1)
+    rho = math.radians(scene.collimators.diameter_arcmin / 60.0) / 2.0
+    dirs = (
+        math.cos(rho) * t[None, :]
+        + math.sin(rho) * (np.cos(theta)[:, None] * e1[None, :] + np.sin(theta)[:, None] * e2[None, :])
+    )
+    return [(dirs[:, :2] / -dirs[:, 2:3], None)]
+
+
+def image_outline_px(scene: Scene, target: Target, exposure: str, outline_points: int = 256) -> np.ndarray:
+    """The exact image of the target's lit outline as a polygon (N, 2) in OpenCV pixels (counter-clockwise on screen)."""
+    _check_exposure(exposure)
+    polygons = []
+    for goal, plane_z in _outline_goals(scene, target, outline_points):
+        s = _solve(scene, exposure, goal, plane_z)
+        x, y = sensor_mm_to_px(scene, s[:, 0], s[:, 1])
+        polygons.append(_counter_clockwise(np.column_stack([x, y])))
+    poly = polygons[0]
+    for other in polygons[1:]:
+        poly = clip_convex(poly, other)
+    return poly
+
+
+def image_centroid_px(scene: Scene, target: Target, exposure: str, outline_points: int = 256) -> tuple[float, float]:
+    """Centroid truth in OpenCV pixels: area centroid of the exact image of the lit outline."""
+    cx, cy = polygon_centroid(image_outline_px(scene, target, exposure, outline_points))
+    return float(cx), float(cy)
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    """Signed area of a polygon (shoelace)."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def polygon_centroid(poly: np.ndarray) -> tuple[float, float]:
+    """Area centroid of a simple polygon (shoelace), about its first vertex for precision."""
+    origin = poly[0]
+    p = poly - origin
+    x, y = p[:, 0], p[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = 0.5 * np.sum(cross)
+    cx = np.sum((x + xn) * cross) / (6.0 * area)
+    cy = np.sum((y + yn) * cross) / (6.0 * area)
+    return float(cx + origin[0]), float(cy + origin[1])
+
+
+def _counter_clockwise(poly: np.ndarray) -> np.ndarray:
+    return poly if polygon_area(poly) > 0 else poly[::-1]
+
+
+def clip_convex(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman: the part of polygon ``subject`` inside convex polygon ``clip`` (both counter-clockwise)."""
+    out = list(subject)
+    for a, b in zip(clip, np.roll(clip, -1, axis=0)):
+        edge = b - a
+        inp, out = out, []
+        if not inp:
+            break
+
+        def inside(p):
+            return edge[0] * (p[1] - a[1]) - edge[1] * (p[0] - a[0]) >= 0
+
+        prev = inp[-1]
+        for cur in inp:
+            if inside(cur):
+                if not inside(prev):
+                    out.append(_intersect(prev, cur, a, b))
+                out.append(cur)
+            elif inside(prev):
+                out.append(_intersect(prev, cur, a, b))
+            prev = cur
+    return np.array(out)
+
+
+def _intersect(p, q, a, b):
+    r, s = q - p, b - a
+    t = ((a[0] - p[0]) * s[1] - (a[1] - p[1]) * s[0]) / (r[0] * s[1] - r[1] * s[0])
+    return p + t * r
+
+
+# --------------------------------------------------------------------------- truth of a scene
+
+
+@dataclass(frozen=True)
+class TargetTruth:
+    """Exact image positions of one target, OpenCV pixels."""
+
+    target: Target
+    point_before: tuple[float, float]
+    point_after: tuple[float, float]
+    centroid_before: tuple[float, float]
+    centroid_after: tuple[float, float]
+
+
+def truth(scene: Scene, outline_points: int = 256) -> tuple[TargetTruth, ...]:
+    """Point and centroid truth of every target in both exposures."""
+    out = []
+    for target in scene.targets():
+        out.append(
+            TargetTruth(
+                target,
+                image_point_px(scene, target, "before"),
+                image_point_px(scene, target, "after"),
+                image_centroid_px(scene, target, "before", outline_points),
+                image_centroid_px(scene, target, "after", outline_points),
+            )
+        )
+    return tuple(out)
+
+
+TRUTH_COLUMNS = (
+    "label", "semidiagonal", "index", "beta_deg",
+    "x_point_before", "y_point_before", "x_point_after", "y_point_after",
+    "x_centroid_before", "y_centroid_before", "x_centroid_after", "y_centroid_after",
+)
+
+
+def truth_table(scene: Scene) -> Table:
+    """One row per target: point and centroid truth of both exposures (OpenCV pixels)."""
+    rows = []
+    for t in truth(scene):
+        rows.append(
+            (t.target.label, t.target.semidiagonal, t.target.index, t.target.beta_deg,
+             *t.point_before, *t.point_after, *t.centroid_before, *t.centroid_after)
+        )
+    digits = {c: 6 for c in TRUTH_COLUMNS[4:]}
+    digits["beta_deg"] = 4
+    return Table(
+        TRUTH_COLUMNS,
+        tuple(rows),
+        title=f"Exact image positions: {scene.title or scene.source}",
+        digits=digits,
+        notes=("Pixels: OpenCV convention (pixel centres at integers, origin at the top-left pixel centre, "
+               "x right, y down).",
+               "point = chief ray to the target's centre; centroid = area centroid of the exact image of its outline."),
+    )
+
+
+# --------------------------------------------------------------------------- scene checks
+
+
+def prism_aperture_radius_mm(scene: Scene) -> float | None:
+    """Radius about the axis of the prism's circular faces: passes every ray of the whole frame, with margin.
+
+    Covering the frame (not only the targets) means no target is ever seen
+    around the prism.  None without a prism.
+    """
+    if scene.prism is None:
+        return None
+    w, h = scene.camera.resolution_px
+    xs = np.array([-0.5, (w - 1) / 2.0, w - 0.5])
+    ys = np.array([-0.5, (h - 1) / 2.0, h - 0.5])
+    gx, gy = np.meshgrid(xs, ys)
+    sx, sy = px_to_sensor_mm(scene, gx.ravel(), gy.ravel())
+    v = scene.image_distance_mm
+    d = np.column_stack([sx, sy, np.full(sx.size, -v)])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    p1, p2, _, _ = _through_prism(scene.prism, d)
+    reach = np.nanmax(np.hypot(np.r_[p1[:, 0], p2[:, 0]], np.r_[p1[:, 1], p2[:, 1]]))
+    return float(1.05 * reach + 1.0)
+
+
+def check_scene(scene: Scene) -> None:
+    """Geometry the scene file alone cannot tell: raise ``SpecError`` naming the key to change."""
+    src = scene.source
+    prism = scene.prism
+    aperture = prism_aperture_radius_mm(scene)
+    if prism is not None:
+        if not np.isfinite(aperture):
+            raise SpecError(src, "prism.apex_deg" if prism.power_prism_dioptres is None else "prism.power_prism_dioptres",
+                            "rays of the frame reflect totally inside the prism")
+        edge = prism.axial_thickness_mm - aperture * math.tan(prism.apex_rad)
+        if edge <= 0:
+            need = aperture * math.tan(prism.apex_rad)
+            raise SpecError(
+                src, "prism.axial_thickness_mm",
+                f"the prism does not cover the field: its apex edge falls inside the aperture of radius "
+                f"{aperture:.1f} mm; make it thicker than {need:.2f} mm",
+            )
+        far = prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
+        if scene.object_distance_mm is not None and far >= scene.object_distance_mm:
+            raise SpecError(src, "prism.distance_mm",
+                            f"the prism reaches {far:.1f} mm from the lens, beyond the plate at "
+                            f"{scene.object_distance_mm:.1f} mm")
+    w, h = scene.camera.resolution_px
+    for target in scene.targets():
+        for exposure in EXPOSURES:
+            try:
+                poly = image_outline_px(scene, target, exposure, 64)
+            except TraceError as exc:
+                key = "prism" if prism is not None else "camera"
+                raise SpecError(src, key, f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}")
+            lo, hi = poly.min(axis=0), poly.max(axis=0)
+            m = FRAME_MARGIN_PX
+            if lo[0] < -0.5 + m or lo[1] < -0.5 + m or hi[0] > w - 0.5 - m or hi[1] > h - 0.5 - m:
+                raise SpecError(
+                    src, "camera.sensor_mm",
+                    f"target {target.label} falls outside the frame in the {exposure} exposure "
+                    f"(its image spans x {lo[0]:.1f}..{hi[0]:.1f}, y {lo[1]:.1f}..{hi[1]:.1f} px of {w}x{h}); "
+                    "enlarge the sensor or remove the target",
+                )
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read, validate and check a scene file; raises ``SpecError`` naming the file and key."""
+    scene = load(path)
+    check_scene(scene)
+    return scene
