@@ -392,6 +392,11 @@ def check_scene(scene: Scene) -> None:
         if not np.isfinite(aperture):
             raise SpecError(src, "prism.apex_deg" if prism.power_prism_dioptres is None else "prism.power_prism_dioptres",
                             "rays of the frame reflect totally inside the prism")
+        far = prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
+        if scene.object_distance_mm is not None and far >= scene.object_distance_mm:
+            raise SpecError(src, "prism.distance_mm",
+                            f"the prism reaches {far:.1f} mm from the lens, beyond the plate at "
+                            f"{scene.object_distance_mm:.1f} mm")
         edge = prism.axial_thickness_mm - aperture * math.tan(prism.apex_rad)
         if edge <= 0:
             need = aperture * math.tan(prism.apex_rad)
@@ -400,11 +405,6 @@ def check_scene(scene: Scene) -> None:
                 f"the prism does not cover the field: its apex edge falls inside the aperture of radius "
                 f"{aperture:.1f} mm; make it thicker than {need:.2f} mm",
             )
-        far = prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
-        if scene.object_distance_mm is not None and far >= scene.object_distance_mm:
-            raise SpecError(src, "prism.distance_mm",
-                            f"the prism reaches {far:.1f} mm from the lens, beyond the plate at "
-                            f"{scene.object_distance_mm:.1f} mm")
     w, h = scene.camera.resolution_px
     for target in scene.targets():
         for exposure in EXPOSURES:
