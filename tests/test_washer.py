@@ -33,12 +33,12 @@ def test_point_of_symmetry_f_eps_T_neutralizing_the_prism(beta_deg, paper_f_eps_
     assert w.D_T_half_difference(F, f_eps_T / F, beta) + D_P == pytest.approx(0.0, abs=1e-15)
 
 
-def test_eq3_as_printed_would_halve_the_tipping():
-    """With the printed Eq. (3) (no factor 1/2), f eps_T at 45 deg would be 0.081 mm, not the paper's 0.162."""
+def test_eq3_as_printed_would_double_the_tipping():
+    """Halving the printed Eq. (3) as the text says gives f eps_T = 0.325 mm at 45 deg, not the paper's 0.162."""
     beta = _rad(45.0)
     D_P = w.D_P_half_difference(F, w.eps_P(ALPHA, N, beta), w.eps_0(ALPHA, N), beta)
-    printed = D_P / math.tan(beta) ** 2 / 2.0
-    assert printed == pytest.approx(0.081, abs=0.0005)
+    printed = 2.0 * D_P / math.tan(beta) ** 2  # (D_T1 - D_T2)/2 = -f eps_T tan^2 beta / 2 = -D_P
+    assert printed == pytest.approx(0.325, abs=0.0005)
     eps_T = 1e-3
     assert (w.D_T1(F, eps_T, beta) - w.D_T2(F, eps_T, beta)) / 2 == pytest.approx(
         w.D_T_half_difference(F, eps_T, beta), rel=1e-12)
@@ -197,3 +197,17 @@ def test_table7_inversion_recovers_f_tan_eps0(beta_deg):
     assert w.f_tan_eps0_from_D_t(D_t, N, beta) == pytest.approx(F * e0, rel=1e-12)
     D_r = w.D_P_half_difference(F, e, e0, beta)
     assert w.f_tan_eps0_from_D_r(D_r, N, beta) == pytest.approx(F * e0, rel=1e-12)
+
+
+def test_sec_4_3_tolerance_figures():
+    """D_t = 0.030 mm at 45 deg: f tan eps_0 = 0.040 mm, D_r = 0.100 mm, point of symmetry 0.100 mm from the
+    centre; D_t = 0.015 mm: 0.020 mm and 0.050 mm."""
+    beta = _rad(45.0)
+    for D_t, f_tan_eps0, f_eps_T in ((0.030, 0.040, 0.100), (0.015, 0.020, 0.050)):
+        ours = w.f_tan_eps0_from_D_t(D_t, N, beta)
+        assert ours == pytest.approx(f_tan_eps0, abs=0.0005)
+        eps_0 = math.atan(ours / F)
+        alpha = eps_0 / (N - 1.0)
+        D_r = w.D_P_half_difference(F, w.eps_P(alpha, N, beta), eps_0, beta)
+        assert D_r == pytest.approx(f_eps_T, abs=0.0006)
+        assert F * w.eps_T_neutralizing(alpha, N, beta) == pytest.approx(f_eps_T, abs=0.0006)
