@@ -71,8 +71,7 @@ def round_half_up(x: float, digits: int) -> float:
 
 def paper_ratio(numerator_mm: float, denominator_mm: float | Decimal) -> float:
     """A ratio column of Table 4: the quotient of two values as printed (to 0.001 mm), to 0.01."""
-    q = Decimal(repr(numerator_mm)) / Decimal(repr(denominator_mm) if isinstance(denominator_mm, float)
-                                              else denominator_mm)
+    q = Decimal(str(numerator_mm)) / Decimal(str(denominator_mm))
     return float(q.quantize(Decimal("0.01"), rounding=ROUND_HALF_UP))
 
 
