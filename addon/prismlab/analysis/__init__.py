@@ -1,0 +1,14 @@
+"""Measure a render folder like a calibration laboratory measures a negative.
+
+``inputs`` reads and checks ``before.exr``, ``after.exr`` and ``scene.json``;
+``blobs`` finds the hole images and their sub-pixel intensity centroids;
+``labels`` names the before images from their own geometry and matches each
+to its after image; ``distortion`` turns the matched positions into Washer's
+quantities (r_m, r_p, D_r, t, D_t, f tan eps0); ``measure`` runs the chain and
+sets the exact trace's truth beside every measurement; ``synthetic`` paints
+exact-area-coverage hole images for tests without Blender.
+
+This layer never imports ``bpy`` or ``prismlab.blender``: it meets the
+renderer only through the files on disk.  Pixel coordinates follow OpenCV:
+pixel centres at integers, origin at the top-left pixel centre, x right, y down.
+"""

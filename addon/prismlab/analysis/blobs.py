@@ -1,0 +1,133 @@
+"""Hole images in one exposure: detection and sub-pixel intensity centroids.
+
+Detection thresholds the radiance at a fraction of the backlight level and
+takes 8-connected components.  Each component's position is the
+background-subtracted intensity centroid over a window that holds the whole
+hole image (its bounding box grown by ``WINDOW_MARGIN_PX``), restricted to the
+pixels nearer to this component than to any other.  The weight is the pixel
+value itself, clipped to [0, backlight]: no threshold inside the window, so
+for pixels that record their exact lit area the estimate is the unbiased area
+centroid of the hole image, which is what the centroid truth is.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..spec import InputError
+
+DETECTION_FRACTION = 0.3       # of the backlight level
+WINDOW_MARGIN_PX = 3
+SATURATED_FRACTION = 0.25      # more lit pixels than this: not a dark plate with holes
+SPIKE_RATIO = 0.1              # a pixel brighter than 10x all its neighbours is a firefly
+
+
+@dataclass(frozen=True)
+class Blob:
+    """One hole image: intensity centroid (OpenCV px), lit area (px, in units of the backlight), size."""
+
+    x: float
+    y: float
+    area_px: float
+    peak: float
+    width_px: int
+    height_px: int
+
+
+@dataclass(frozen=True)
+class BlobSet:
+    """The hole images of one exposure, and the components left out because they touch the frame edge."""
+
+    blobs: tuple[Blob, ...]
+    backlight: float
+    at_edge: tuple[tuple[float, float], ...]
+
+    def positions(self) -> np.ndarray:
+        return np.array([(b.x, b.y) for b in self.blobs], dtype=float).reshape(-1, 2)
+
+
+def _spike_free_max(image: np.ndarray) -> float:
+    """The brightest pixel that is not an isolated spike (much brighter than all 8 neighbours)."""
+    kernel = np.ones((3, 3), np.uint8)
+    kernel[1, 1] = 0
+    neighbours = cv2.dilate(image.astype(np.float32), kernel)
+    ok = neighbours >= SPIKE_RATIO * image
+    return float(image[ok].max()) if np.any(ok) else 0.0
+
+
+def find_blobs(image: np.ndarray, source: str) -> BlobSet:
+    """Every hole image of ``image``; ``source`` names the file in error messages.
+
+    Refuses an image with nothing lit (empty) or with more than
+    ``SATURATED_FRACTION`` of its pixels lit (saturated or overexposed).
+    """
+    top = _spike_free_max(image)
+    if not top > 0:
+        raise InputError(f"{source}: empty image (no lit pixels)")
+    lit = image > DETECTION_FRACTION * top
+    fraction = float(np.count_nonzero(lit)) / lit.size
+    if fraction > SATURATED_FRACTION:
+        raise InputError(
+            f"{source}: saturated image ({100 * fraction:.0f} % of the pixels are lit; "
+            "expected a dark plate with small hole images)"
+        )
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(lit.astype(np.uint8), connectivity=8)
+    if count <= 1:
+        raise InputError(f"{source}: empty image (no hole images found)")
+    # Nearest component of every pixel: each window keeps only its own component's territory.
+    _, territory = cv2.distanceTransformWithLabels(
+        (labels == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP
+    )
+    # distanceTransformWithLabels numbers the zero-pixel regions (our components) itself.
+    component_of_region = np.zeros(int(territory.max()) + 1, dtype=np.int64)
+    seeds = labels > 0
+    component_of_region[territory[seeds]] = labels[seeds]
+    owner = component_of_region[territory]
+
+    peaks = np.array([_component_peak(image, labels, stats, i) for i in range(1, count)])
+    interior = stats[1:, cv2.CC_STAT_WIDTH] >= 5
+    backlight = float(np.median(peaks[interior])) if np.any(interior) else float(np.median(peaks))
+    backlight = min(backlight, top)
+
+    h, w = image.shape
+    blobs, at_edge = [], []
+    for i in range(1, count):
+        x0, y0, bw, bh, _ = stats[i]
+        if x0 == 0 or y0 == 0 or x0 + bw == w or y0 + bh == h:
+            at_edge.append((float(x0 + (bw - 1) / 2), float(y0 + (bh - 1) / 2)))
+            continue
+        blob = _centroid(image, owner, i, (x0, y0, bw, bh), backlight)
+        if blob is not None:
+            blobs.append(blob)
+    return BlobSet(tuple(blobs), backlight, tuple(at_edge))
+
+
+def _component_peak(image: np.ndarray, labels: np.ndarray, stats: np.ndarray, i: int) -> float:
+    x0, y0, bw, bh, _ = stats[i]
+    window = (slice(y0, y0 + bh), slice(x0, x0 + bw))
+    return float(image[window][labels[window] == i].max())
+
+
+def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int, int, int], backlight: float):
+    """Background-subtracted intensity centroid of component ``i`` over its window."""
+    x0, y0, bw, bh = (int(v) for v in box)
+    m = WINDOW_MARGIN_PX
+    h, w = image.shape
+    xa, xb = max(x0 - m, 0), min(x0 + bw + m, w)
+    ya, yb = max(y0 - m, 0), min(y0 + bh + m, h)
+    win = image[ya:yb, xa:xb]
+    mine = owner[ya:yb, xa:xb] == i
+    ring = np.ones(win.shape, bool)
+    ring[1:-1, 1:-1] = False
+    ring &= mine
+    background = float(np.median(win[ring])) if np.any(ring) else 0.0
+    weight = np.where(mine, np.clip(win - background, 0.0, backlight - background), 0.0)
+    total = float(weight.sum())
+    if not total > 0:
+        return None
+    ys, xs = np.mgrid[ya:yb, xa:xb]
+    cx = float((weight * xs).sum() / total)
+    cy = float((weight * ys).sum() / total)
+    return Blob(cx, cy, total / (backlight - background), float(win[mine].max()), bw, bh)

@@ -1,0 +1,159 @@
+"""The whole measurement of a render folder, with the exact trace's truth beside it.
+
+Positions come from the pixels alone (``blobs``, ``labels``); the truth
+(``prismlab.optics.trace``: centroid truth of every target in both exposures)
+is computed afterwards, only to compare.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..optics import trace
+from ..spec import InputError, Scene, Target
+from . import distortion
+from .blobs import BlobSet, find_blobs
+from .inputs import RenderFolder, load_render_folder
+from .labels import Labels, label_exposures
+
+
+@dataclass(frozen=True)
+class TargetMeasurement:
+    """One target: measured and true centroids (OpenCV px); a measured position is None if not found."""
+
+    target: Target
+    before: tuple[float, float] | None
+    after: tuple[float, float] | None
+    true_before: tuple[float, float]
+    true_after: tuple[float, float]
+
+    @property
+    def err_before_px(self) -> float | None:
+        return None if self.before is None else math.dist(self.before, self.true_before)
+
+    @property
+    def err_after_px(self) -> float | None:
+        return None if self.after is None else math.dist(self.after, self.true_after)
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    count: int
+    rms_px: float
+    worst_px: float
+    worst_label: str
+
+    def to_dict(self) -> dict:
+        return {"count": self.count, "rms_px": self.rms_px, "worst_px": self.worst_px, "worst_label": self.worst_label}
+
+
+def _stats(pairs: list[tuple[str, float]]) -> ErrorStats:
+    if not pairs:
+        return ErrorStats(0, math.nan, math.nan, "")
+    errs = np.array([e for _, e in pairs])
+    worst = int(np.argmax(errs))
+    return ErrorStats(len(pairs), float(np.sqrt(np.mean(errs**2))), float(errs[worst]), pairs[worst][0])
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Everything ``prismlab analyze`` reports."""
+
+    folder: RenderFolder
+    blobs_before: BlobSet
+    blobs_after: BlobSet
+    labels: Labels
+    targets: tuple[TargetMeasurement, ...]
+    measured: dict[str, dict[str, float]]
+    exact: dict[str, dict[str, float]]
+    washer: dict[str, dict[str, float]] | None
+    pairs: list[distortion.PairEstimate]
+    exact_pairs: list[distortion.PairEstimate]
+    central_displacement_mm: np.ndarray
+    exact_central_displacement_mm: np.ndarray
+    seconds: float
+
+    @property
+    def scene(self) -> Scene:
+        return self.folder.scene
+
+    @property
+    def apex_azimuth_deg(self) -> float:
+        """Direction in which the central image moved (toward the prism's apex), +X = 0, +Y = 90 deg."""
+        dx, dy = self.central_displacement_mm
+        return math.degrees(math.atan2(dy, dx)) % 360.0
+
+    def error(self, exposure: str) -> ErrorStats:
+        attr = f"err_{exposure}_px"
+        return _stats([(m.target.label, getattr(m, attr)) for m in self.targets if getattr(m, attr) is not None])
+
+    def before_positions(self) -> dict[str, tuple[float, float]]:
+        return {m.target.label: m.before for m in self.targets if m.before is not None}
+
+    def after_positions(self) -> dict[str, tuple[float, float]]:
+        return {m.target.label: m.after for m in self.targets if m.after is not None}
+
+
+def analyze(folder: RenderFolder) -> Analysis:
+    """Measure a checked render folder."""
+    start = time.perf_counter()
+    scene = folder.scene
+    blobs_before = find_blobs(folder.before.image, str(folder.before.path))
+    blobs_after = find_blobs(folder.after.image, str(folder.after.path))
+    labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
+    try:
+        trace.check_scene(scene)
+        truth = {t.target.label: t for t in trace.truth(scene)}
+    except trace.TraceError as exc:
+        raise InputError(f"{scene.source}: the scene cannot be traced: {exc}") from None
+
+    def position(blobs: BlobSet, index: int | None) -> tuple[float, float] | None:
+        if index is None:
+            return None
+        b = blobs.blobs[index]
+        return (b.x, b.y)
+
+    targets = tuple(
+        TargetMeasurement(
+            t,
+            position(blobs_before, labels.before.get(t.label)),
+            position(blobs_after, labels.after.get(t.label)),
+            truth[t.label].centroid_before,
+            truth[t.label].centroid_after,
+        )
+        for t in labels.targets
+    )
+    before = {m.target.label: m.before for m in targets if m.before is not None}
+    after = {m.target.label: m.after for m in targets if m.after is not None}
+    true_before = {m.target.label: m.true_before for m in targets}
+    true_after = {m.target.label: m.true_after for m in targets}
+    measured = distortion.quantities(scene, labels.targets, before, after)
+    exact = distortion.quantities(scene, labels.targets, true_before, true_after)
+    d0 = distortion.central_displacement_mm(scene, before, after)
+    d0_exact = distortion.central_displacement_mm(scene, true_before, true_after)
+    apex = math.degrees(math.atan2(d0[1], d0[0]))
+    apex_exact = math.degrees(math.atan2(d0_exact[1], d0_exact[0]))
+    return Analysis(
+        folder,
+        blobs_before,
+        blobs_after,
+        labels,
+        targets,
+        measured,
+        exact,
+        distortion.washer_quantities(scene, labels.targets),
+        distortion.pair_estimates(scene, labels.targets, measured, apex),
+        distortion.pair_estimates(scene, labels.targets, exact, apex_exact),
+        d0,
+        d0_exact,
+        time.perf_counter() - start,
+    )
+
+
+def analyze_folder(path: Path) -> Analysis:
+    """Read, check and measure a render folder."""
+    return analyze(load_render_folder(Path(path)))

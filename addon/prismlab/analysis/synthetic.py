@@ -1,0 +1,143 @@
+"""Synthetic exposures with exact area coverage, to test the analyzer without Blender.
+
+Each pixel of a hole image gets exactly the fraction of its area that the hole
+image covers (times the backlight), computed in closed form for discs and
+axis-aligned ellipses: the area centroid of what is painted is exactly the
+centre given.  ``write_render_folder`` writes a folder in the renderer's
+contract (``before.exr``, ``after.exr``, ``scene.json``) from given positions.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+import OpenEXR
+
+from ..files import atomic_path, write_text
+from ..spec import Scene
+from .inputs import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT
+
+
+def _half_disc_primitive(x: np.ndarray) -> np.ndarray:
+    """Integral of sqrt(1 - s^2) from 0 to x, for the unit disc (x clipped to [-1, 1])."""
+    x = np.clip(x, -1.0, 1.0)
+    return 0.5 * (x * np.sqrt(1.0 - x * x) + np.arcsin(x))
+
+
+def unit_disc_coverage(x0, x1, y0, y1) -> np.ndarray:
+    """Exact area of the unit disc inside each rectangle [x0, x1] x [y0, y1] (arrays broadcast).
+
+    The height of the disc inside the rectangle is piecewise one of y1 - y0,
+    y1 + h, h - y0, 2h or 0 with h = sqrt(1 - x^2); between the breakpoints
+    (x = +-1 and where h meets |y0| or |y1|) each piece integrates in closed form.
+    """
+    x0, x1, y0, y1 = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x0, x1, y0, y1)))
+
+    def crossing(y):
+        return np.sqrt(np.maximum(1.0 - y * y, 0.0))
+
+    c0, c1 = crossing(y0), crossing(y1)
+    ones = np.ones_like(x0)
+    pts = np.stack([x0, x1, c0, -c0, c1, -c1, ones, -ones], axis=-1)
+    pts = np.clip(pts, x0[..., None], x1[..., None])
+    pts.sort(axis=-1)
+    a, b = pts[..., :-1], pts[..., 1:]
+    mid = 0.5 * (a + b)
+    h = np.sqrt(np.maximum(1.0 - mid * mid, 0.0))
+    lo, hi = y0[..., None], y1[..., None]
+    under_h = _half_disc_primitive(b) - _half_disc_primitive(a)
+    length = b - a
+    top = np.where(h < hi, under_h, hi * length)
+    bottom = np.where(-h > lo, -under_h, lo * length)
+    inside = np.minimum(hi, h) > np.maximum(lo, -h)
+    return np.sum(np.where(inside, top - bottom, 0.0), axis=-1)
+
+
+def paint_ellipse(image: np.ndarray, cx: float, cy: float, a: float, b: float | None = None, level: float = 1.0) -> None:
+    """Add an axis-aligned ellipse (semi-axes ``a`` along x, ``b`` along y; a disc if ``b`` is None).
+
+    ``image`` is indexed [y, x] with pixel centres at integers (OpenCV).
+    """
+    b = a if b is None else b
+    h, w = image.shape
+    xa, xb = max(int(math.floor(cx - a - 1)), 0), min(int(math.ceil(cx + a + 1)) + 1, w)
+    ya, yb = max(int(math.floor(cy - b - 1)), 0), min(int(math.ceil(cy + b + 1)) + 1, h)
+    if xa >= xb or ya >= yb:
+        return
+    ys, xs = np.mgrid[ya:yb, xa:xb].astype(float)
+    cover = unit_disc_coverage((xs - 0.5 - cx) / a, (xs + 0.5 - cx) / a, (ys - 0.5 - cy) / b, (ys + 0.5 - cy) / b)
+    image[ya:yb, xa:xb] += level * a * b * cover
+
+
+def paint_discs(shape: tuple[int, int], centres: Iterable[tuple[float, float]], radius_px: float, level: float = 1.0) -> np.ndarray:
+    """An image (H, W) of discs of one radius at the given centres (OpenCV px)."""
+    image = np.zeros(shape, dtype=float)
+    for cx, cy in centres:
+        paint_ellipse(image, cx, cy, radius_px, None, level)
+    return image
+
+
+def write_exr(path: Path, image: np.ndarray, header: Mapping[str, str] | None = None) -> None:
+    """Write ``image`` as R = G = B 32-bit FLOAT channels of a single-part scanline EXR."""
+    plane = np.ascontiguousarray(image, dtype=np.float32)
+    head = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    head.update(header or {})
+    exr = OpenEXR.File(head, {"R": plane, "G": plane.copy(), "B": plane.copy()})
+    with atomic_path(path) as tmp:
+        exr.write(str(tmp))
+
+
+def hole_image_radius_px(scene: Scene) -> float:
+    """Radius of a hole's pinhole image: (d/2)(v/u)/p, or the collimator cone's v tan(rho)/p."""
+    p = scene.camera.pixel_pitch_mm
+    if scene.plate is not None:
+        return scene.plate.hole_diameter_mm / 2.0 * scene.image_distance_mm / scene.object_distance_mm / p
+    rho = math.radians(scene.collimators.diameter_arcmin / 60.0) / 2.0
+    return scene.image_distance_mm * math.tan(rho) / p
+
+
+def scene_record(scene: Scene, scene_file: str = "") -> dict:
+    """A ``scene.json`` in the renderer's contract for ``scene``."""
+    w, h = scene.camera.resolution_px
+    return {
+        "format": SCENE_FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "scene_file": scene_file,
+        "scene": scene.to_dict(),
+        "derived": {
+            "object_distance_mm": scene.object_distance_mm,
+            "image_distance_mm": scene.image_distance_mm,
+            "apex_deg": scene.prism.apex_deg if scene.prism else None,
+            "pixel_pitch_mm": scene.camera.pixel_pitch_mm,
+            "camera_matrix": [list(r) for r in scene.camera_matrix],
+            "image_size": [w, h],
+            "prism_aperture_radius_mm": None,
+        },
+        "render": {"engine": "prismlab.analysis.synthetic (exact area coverage)"},
+        "versions": {},
+        "exposures": {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES},
+    }
+
+
+def write_render_folder(
+    folder: Path,
+    scene: Scene,
+    before: Iterable[tuple[float, float]],
+    after: Iterable[tuple[float, float]],
+    *,
+    scene_file: str = "",
+    radius_px: float | None = None,
+    level: float = 1.0,
+) -> Path:
+    """Write ``before.exr``, ``after.exr`` (discs at the given centres) and ``scene.json`` into ``folder``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    w, h = scene.camera.resolution_px
+    r = hole_image_radius_px(scene) if radius_px is None else radius_px
+    for name, centres in (("before", before), ("after", after)):
+        write_exr(folder / EXPOSURE_FILES[name], paint_discs((h, w), centres, r, level), {"prismlab:exposure": name})
+    write_text(folder / SCENE_FILE, json.dumps(scene_record(scene, scene_file), indent=2) + "\n")
+    return folder

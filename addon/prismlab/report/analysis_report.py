@@ -1,0 +1,323 @@
+"""``prismlab analyze DIR``: measure a render folder and write the paper's Tables 1-2 and Figs. 6-7 from it.
+
+Outputs (in DIR): ``measurements.csv``, ``distortion.csv``, ``table1.md/.csv``,
+``table2.md/.csv``, ``summary.json``, ``double_exposure.png``,
+``distortion.png``.  Everything is computed before the first file is written,
+each file is written atomically, and bad input writes nothing.  Definitions
+and sign conventions: ``docs/analysis.md``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..analysis import distortion
+from ..analysis.measure import Analysis, analyze_folder
+from ..analysis.inputs import PIXEL_CONVENTION
+from ..files import write_bytes, write_text
+from ..tables import Table
+from . import figures
+
+SUMMARY_FORMAT = "prismlab-analysis/1"
+
+# The paper's Table 1: label -> (beta deg, r_p mm, D_r mm, f tan eps0 mm); None where not printed.
+PAPER_TABLE1 = {
+    "III-18": (40.2, 105.7, None, None),
+    "III-15": (35.1, 89.7, -7.1, 6.6),
+    "III-12": (29.4, 73.0, -4.3, 6.6),
+    "III-9": (22.9, 55.7, -2.3, 6.1),
+    "III-6": (15.7, 37.6, -1.0, 6.7),
+    "III-3": (8.0, 19.1, -0.2, 6.6),
+    "0": (0.0, 0.0, 0.0, None),
+    "IV-3": (8.0, 19.6, 0.2, None),
+    "IV-6": (15.7, 39.6, 1.0, None),
+    "IV-9": (22.9, 60.3, 2.3, None),
+    "IV-12": (29.4, 81.6, 4.3, None),
+    "IV-15": (35.1, 104.0, 7.1, None),
+    "IV-18": (40.2, None, None, None),
+}
+# The paper's Table 2: label -> (beta deg, t mm, D_t mm).
+PAPER_TABLE2 = {
+    "I-18": (40.1, 9.74, 3.34), "I-15": (35.1, 8.77, 2.37), "I-12": (29.3, 7.90, 1.50),
+    "I-9": (22.8, 7.22, 0.82), "I-6": (15.6, 6.75, 0.35), "I-3": (7.9, 6.48, 0.08),
+    "0": (0.0, 6.40, 0.00),
+    "II-3": (7.9, 6.48, 0.08), "II-6": (15.6, 6.75, 0.35), "II-9": (22.8, 7.24, 0.84),
+    "II-12": (29.3, 7.95, 1.55), "II-15": (35.1, 8.80, 2.40), "II-18": (40.1, 9.80, 3.40),
+}
+PAPER_SCENE = "fig6"
+
+
+def is_paper_scene(analysis: Analysis) -> bool:
+    """True for a render of ``scenes/fig6.toml``, the negative of the paper's Tables 1 and 2."""
+    return Path(analysis.folder.scene_file).stem == PAPER_SCENE and analysis.scene.plate is not None
+
+
+def _row_order(analysis: Analysis, row: tuple[str, str]):
+    """The targets of a row as the paper lists them: first semi-diagonal outward-in, the centre, then outward."""
+    targets = analysis.labels.targets
+    first = sorted((t for t in targets if t.semidiagonal == row[0]), key=lambda t: -t.beta_deg)
+    second = sorted((t for t in targets if t.semidiagonal == row[1]), key=lambda t: t.beta_deg)
+    centre = [t for t in targets if t.label == "0"]
+    return first + centre + second
+
+
+# --------------------------------------------------------------------------- CSV files
+
+
+MEASUREMENT_COLUMNS = (
+    "label", "semidiagonal", "index", "beta_deg",
+    "x_before", "y_before", "x_after", "y_after",
+    "x_true_before", "y_true_before", "x_true_after", "y_true_after",
+    "err_before_px", "err_after_px",
+)
+
+
+def measurements_table(analysis: Analysis) -> Table:
+    """One row per target of the layout: measured and true centroids (OpenCV px) and their distances."""
+    rows = []
+    for m in analysis.targets:
+        t = m.target
+        rows.append((
+            t.label, t.semidiagonal, t.index, t.beta_deg,
+            *(m.before or (None, None)), *(m.after or (None, None)),
+            *m.true_before, *m.true_after, m.err_before_px, m.err_after_px,
+        ))
+    return Table(MEASUREMENT_COLUMNS, tuple(rows))
+
+
+def distortion_columns() -> tuple[str, ...]:
+    cols = ["label", "semidiagonal", "index", "beta_deg"]
+    for q in distortion.QUANTITIES:
+        cols += [f"{q}_mm", f"{q}_washer_mm", f"{q}_exact_mm"]
+    return tuple(cols)
+
+
+def distortion_table(analysis: Analysis) -> Table:
+    """One row per target: Washer's quantities measured, by his formulas and by the exact trace (mm)."""
+    rows = []
+    for t in analysis.labels.targets:
+        row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg]
+        for q in distortion.QUANTITIES:
+            for source in (analysis.measured, analysis.washer, analysis.exact):
+                value = None if source is None or t.label not in source else source[t.label][q]
+                row.append(value)
+        rows.append(tuple(row))
+    return Table(distortion_columns(), tuple(rows))
+
+
+# --------------------------------------------------------------------------- Tables 1 and 2
+
+
+def table1(analysis: Analysis) -> Table:
+    """Table 1: along III-IV, r_p, D_r (the half-difference, signed by side), r_p - r_m and f tan eps0 (Eq. (6))."""
+    pairs = {e.number: e for e in analysis.pairs}
+    paper = is_paper_scene(analysis)
+    cols = ["target", "beta_deg", "r_p_mm", "D_r_mm", "r_p_minus_r_m_mm", "f_tan_eps0_mm"]
+    if paper:
+        cols += ["beta_paper_deg", "r_p_paper_mm", "D_r_paper_mm", "f_tan_eps0_paper_mm"]
+    rows = []
+    for t in _row_order(analysis, ("III", "IV")):
+        q = analysis.measured.get(t.label)
+        number = distortion.target_number(t)
+        e = pairs.get(number) if t.label != "0" else None
+        half = e.half_difference_mm.get(("III", "IV")) if e else None
+        if t.label == "0":
+            d_r = 0.0 if q else None
+        else:
+            d_r = None if half is None else (half if t.semidiagonal == "IV" else -half)
+        ftan = e.f_tan_eps0_mm if e and t.semidiagonal == "III" else None
+        row = [t.label, t.beta_deg, q["r_p"] if q else None, d_r, q["D_r"] if q else None, ftan]
+        if paper:
+            row += list(PAPER_TABLE1.get(t.label, (None, None, None, None)))
+        rows.append(tuple(row))
+    digits = {c: 2 for c in cols}
+    digits.update({"beta_deg": 1, "beta_paper_deg": 1, "r_p_paper_mm": 1, "D_r_paper_mm": 1, "f_tan_eps0_paper_mm": 1})
+    d0 = math.hypot(*analysis.central_displacement_mm)
+    notes = [
+        f"Measured from {analysis.folder.path}. r_p: distance from the deviated central image; "
+        f"the deviated central image lies {d0:.2f} mm from the undeviated one.",
+        "D_r: the half-difference (D_P1 - D_P2)/2 of the pair at this beta, negative on III, as the paper prints it; "
+        "r_p_minus_r_m: each image's own D_r.",
+        "f_tan_eps0: Eq. (6) with tan eps0 for eps0 and eps_P/eps0 from Eq. (7), the rows combined by Eq. (15); "
+        "listed once per pair, on III.",
+        "beta: from the plate's layout, atan(k pitch / u).",
+    ]
+    if paper:
+        notes.append("*_paper: Washer (1957), Table 1.")
+    return Table(tuple(cols), tuple(rows), title="Table 1. Distances r_p along radii III and IV from the deviated central image",
+                 digits=digits, notes=tuple(notes))
+
+
+def table2(analysis: Analysis) -> Table:
+    """Table 2: along I-II, the transverse displacement t and D_t = t(beta) - t(0)."""
+    paper = is_paper_scene(analysis)
+    cols = ["target", "beta_deg", "t_mm", "D_t_mm"]
+    if paper:
+        cols += ["beta_paper_deg", "t_paper_mm", "D_t_paper_mm"]
+    b, a = analysis.before_positions(), analysis.after_positions()
+    t0 = distortion.t_zero(analysis.scene, analysis.labels.targets, b, a, ("I", "II"))
+    rows = []
+    for t in _row_order(analysis, ("I", "II")):
+        q = analysis.measured.get(t.label)
+        if t.label == "0":
+            row = [t.label, 0.0, t0, 0.0]
+        else:
+            row = [t.label, t.beta_deg, q["t"] if q else None, q["D_t"] if q else None]
+        if paper:
+            row += list(PAPER_TABLE2.get(t.label, (None, None, None)))
+        rows.append(tuple(row))
+    digits = {c: 2 for c in cols}
+    digits.update({"beta_deg": 1, "beta_paper_deg": 1})
+    notes = [
+        f"Measured from {analysis.folder.path}. t: displacement of the deviated image from the undeviated one "
+        "perpendicular to the row I-II, positive toward IV; D_t = t(beta) - t(0).",
+    ]
+    if paper:
+        notes.append("*_paper: Washer (1957), Table 2.")
+    return Table(tuple(cols), tuple(rows), title="Table 2. Transverse displacement t along the diameter I-II",
+                 digits=digits, notes=tuple(notes))
+
+
+# --------------------------------------------------------------------------- summary.json
+
+
+def _deg(x: float | None) -> float | None:
+    return None if x is None else float(x)
+
+
+def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list[str]) -> dict[str, Any]:
+    """The analysis in one JSON object (mm, degrees, OpenCV px)."""
+    scene = analysis.scene
+    v = scene.image_distance_mm
+    labels = analysis.labels
+    pairs = analysis.pairs
+    ftan = [e.f_tan_eps0_mm for e in pairs]
+    mean = sum(ftan) / len(ftan) if ftan else None
+    exact_ftan = [e.f_tan_eps0_mm for e in analysis.exact_pairs]
+    d0 = analysis.central_displacement_mm
+    sep = math.hypot(*d0)
+    apex = analysis.apex_azimuth_deg
+    eq15 = distortion.asymmetry_azimuth_deg(pairs)
+    err_b, err_a = analysis.error("before"), analysis.error("after")
+    worst_rms = max(err_b.rms_px, err_a.rms_px)
+    points = {"before": analysis.blobs_before, "after": analysis.blobs_after}
+    extra = {
+        name: [list(map(float, points[name].positions()[i])) for i in idx]
+        for name, idx in (("before", labels.extra_before), ("after", labels.extra_after))
+    }
+    prism = scene.prism
+    return {
+        "format": SUMMARY_FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "units": "mm on the image plane (+X right, +Y up) unless the key says px or deg",
+        "folder": str(analysis.folder.path),
+        "scene_file": analysis.folder.scene_file,
+        "title": scene.title,
+        "prismlab_version": __version__,
+        "image_distance_mm": v,
+        "targets": {
+            "in_layout": len(labels.targets),
+            "found_before": len(labels.before),
+            "matched_after": len(labels.after),
+            "missing_before": list(labels.missing_before),
+            "missing_after": list(labels.missing_after),
+        },
+        "extra_blobs_px": extra,
+        "blobs_at_frame_edge_px": {name: [list(p) for p in points[name].at_edge] for name in points},
+        "backlight": {name: points[name].backlight for name in points},
+        "scale_px_per_unit_tan_beta": {"measured": labels.scale_px, "scene": scene.focal_length_px},
+        "central_image": {
+            "before_px": list(analysis.before_positions()["0"]),
+            "after_px": list(analysis.after_positions()["0"]),
+            "displacement_mm": [float(d0[0]), float(d0[1])],
+            "separation_mm": sep,
+            "separation_exact_mm": math.hypot(*analysis.exact_central_displacement_mm),
+        },
+        "f_tan_eps0_mm": {
+            "equation": "Eq. (6) with tan(eps0) for eps0, eps_P/eps0 from Eq. (7), rows combined by Eq. (15)",
+            "per_target": {e.number: e.f_tan_eps0_mm for e in pairs},
+            "mean": mean,
+            "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs},
+            "exact_trace_mean": sum(exact_ftan) / len(exact_ftan) if exact_ftan else None,
+            "washer_computed": v * math.tan(prism.axial_deviation_rad) if prism else None,
+        },
+        "principal_section": {
+            "apex_azimuth_deg": apex,
+            "base_azimuth_deg": (apex + 180.0) % 360.0,
+            "azimuth_deg": apex % 180.0,
+            "base_azimuth_from_eq15_deg": None if eq15 is None else (eq15 + 180.0) % 360.0,
+            "scene_base_azimuth_deg": prism.base_azimuth_deg if prism else None,
+            "note": "apex/base azimuths from the central image's displacement (toward the apex), "
+                    "counted from +X toward +Y; azimuth_deg is the principal section's line, modulo 180",
+        },
+        "eps0_deg": {
+            "from_eq6": None if mean is None else math.degrees(math.atan(mean / v)),
+            "from_central_image": math.degrees(math.atan(sep / v)),
+            "scene": math.degrees(prism.axial_deviation_rad) if prism else None,
+        },
+        "error_vs_centroid_truth_px": {"before": err_b.to_dict(), "after": err_a.to_dict()},
+        "strict": {"threshold_rms_px": threshold_px, "checked": strict, "passed": bool(worst_rms <= threshold_px)},
+        "seconds": {"measurement": analysis.seconds},
+        "outputs": outputs,
+    }
+
+
+def _json(data: Any) -> str:
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [clean(v) for v in x]
+        return x
+
+    return json.dumps(clean(data), indent=2) + "\n"
+
+
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
+    """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+    start = time.perf_counter()
+    analysis = analyze_folder(Path(path))
+    folder = analysis.folder.path
+    t1, t2 = table1(analysis), table2(analysis)
+    texts = {
+        "measurements.csv": measurements_table(analysis).to_csv(),
+        "distortion.csv": distortion_table(analysis).to_csv(),
+        "table1.md": t1.to_markdown(),
+        "table1.csv": t1.to_csv(),
+        "table2.md": t2.to_markdown(),
+        "table2.csv": t2.to_csv(),
+    }
+    images = {"double_exposure.png": figures.double_exposure_png(analysis), "distortion.png": figures.distortion_png(analysis)}
+    outputs = sorted([*texts, *images, "summary.json"])
+    data = summary(analysis, strict, threshold_px, outputs)
+    data["seconds"]["total"] = time.perf_counter() - start
+    for name, text in texts.items():
+        write_text(folder / name, text)
+    for name, png in images.items():
+        write_bytes(folder / name, png)
+    write_text(folder / "summary.json", _json(data))
+
+    err = data["error_vs_centroid_truth_px"]
+    ftan = data["f_tan_eps0_mm"]["mean"]
+    print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
+          f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
+          f"{data['targets']['matched_after']} matched")
+    print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
+          f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
+    if ftan is not None:
+        print(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
+    print(f"Table 1: {folder / 'table1.md'}")
+    print(f"Table 2: {folder / 'table2.md'}")
+    print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
+    print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
+    print(f"summary: {folder / 'summary.json'}")
+    if strict and not data["strict"]["passed"]:
+        print(f"strict: RMS error {max(err['before']['rms_px'], err['after']['rms_px']):.4f} px exceeds {threshold_px} px")
+        return 1
+    return 0
