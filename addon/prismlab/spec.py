@@ -502,8 +502,8 @@ def _parse_render(t: _Table) -> Render:
     strength = t.number("backlight_strength", d.backlight_strength)
     _positive(t, "backlight_strength", strength)
     segments = t.integer("hole_segments", d.hole_segments)
-    if segments != 0 and segments < 16:
-        raise t.error("hole_segments", f"must be 0 (automatic) or >= 16, got {segments}")
+    if segments != 0 and (segments < 16 or segments % 4):
+        raise t.error("hole_segments", f"must be 0 (automatic) or a multiple of 4 >= 16, got {segments}")
     t.finish()
     return Render(samples, seed, threads, strength, segments)
 

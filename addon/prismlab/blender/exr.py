@@ -1,0 +1,93 @@
+"""Re-stamp the header of a single-part scanline OpenEXR file that Blender wrote (pure Python).
+
+Blender's own header carries render times and host facts that change from run
+to run; ``stamp`` keeps only the attributes the format requires (plus the
+colour-space id), adds ``prismlab:*`` string attributes, and copies the pixel
+data byte for byte, shifting the offset table by the change in header length.
+It refuses anything but R, G, B channels of 32-bit float.
+"""
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+MAGIC = 20000630
+KEEP = {
+    "channels", "compression", "dataWindow", "displayWindow", "lineOrder",
+    "pixelAspectRatio", "screenWindowCenter", "screenWindowWidth", "colorInteropID",
+}
+# Scanlines per chunk of each compression (OpenEXR file layout, "Scan Line Offset Tables").
+LINES_PER_CHUNK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256}
+_TILED, _LONG_NAMES, _DEEP, _MULTIPART = 0x200, 0x400, 0x800, 0x1000
+FLOAT = 2
+
+
+class ExrLayoutError(RuntimeError):
+    """The file is not the single-part scanline R, G, B float EXR this module handles."""
+
+
+def _cstring(data: bytes, pos: int) -> tuple[str, int]:
+    end = data.index(b"\0", pos)
+    return data[pos:end].decode("latin-1"), end + 1
+
+
+def read_header(data: bytes) -> tuple[int, list[tuple[str, str, bytes]], int]:
+    """(version field, [(name, type, value bytes)], offset just past the header's terminating null)."""
+    magic, version = struct.unpack_from("<ii", data, 0)
+    if magic != MAGIC:
+        raise ExrLayoutError("not an OpenEXR file")
+    if version & (_TILED | _DEEP | _MULTIPART):
+        raise ExrLayoutError("not a single-part scanline OpenEXR file")
+    pos, attrs = 8, []
+    while data[pos] != 0:
+        name, pos = _cstring(data, pos)
+        kind, pos = _cstring(data, pos)
+        (size,) = struct.unpack_from("<i", data, pos)
+        pos += 4
+        attrs.append((name, kind, data[pos:pos + size]))
+        pos += size
+    return version, attrs, pos + 1
+
+
+def channels(value: bytes) -> list[tuple[str, int]]:
+    """(name, pixel type) of a ``chlist`` attribute value."""
+    out, pos = [], 0
+    while value[pos] != 0:
+        name, pos = _cstring(value, pos)
+        (pixel_type,) = struct.unpack_from("<i", value, pos)
+        out.append((name, pixel_type))
+        pos += 16
+    return out
+
+
+def _attribute(name: str, kind: str, value: bytes) -> bytes:
+    return name.encode("latin-1") + b"\0" + kind.encode("latin-1") + b"\0" + struct.pack("<i", len(value)) + value
+
+
+def stamp(src: str | Path, dst: str | Path, strings: dict[str, str]) -> None:
+    """Write ``src`` to ``dst`` with Blender's volatile attributes dropped and ``strings`` added."""
+    data = Path(src).read_bytes()
+    version, attrs, header_end = read_header(data)
+    found = {name: value for name, _, value in attrs}
+    chans = channels(found["channels"])
+    if sorted(chans) != [("B", FLOAT), ("G", FLOAT), ("R", FLOAT)]:
+        raise ExrLayoutError(f"expected channels R, G, B of 32-bit float, found {chans}")
+    compression = found["compression"][0]
+    if compression not in LINES_PER_CHUNK:
+        raise ExrLayoutError(f"unknown compression {compression}")
+    _, ymin, _, ymax = struct.unpack("<iiii", found["dataWindow"])
+    lines = LINES_PER_CHUNK[compression]
+    chunks = (ymax - ymin + lines) // lines
+    offsets = struct.unpack_from(f"<{chunks}Q", data, header_end)
+    if offsets[0] != header_end + 8 * chunks:
+        raise ExrLayoutError("the offset table does not follow the header")
+    for name in strings:
+        if len(name) > 31:
+            raise ValueError(f"attribute name longer than 31 characters: {name}")
+    header = b"".join(_attribute(n, k, v) for n, k, v in attrs if n in KEEP)
+    header += b"".join(_attribute(n, "string", s.encode("utf-8")) for n, s in strings.items())
+    new_end = 8 + len(header) + 1
+    shift = new_end - header_end
+    table = struct.pack(f"<{chunks}Q", *(o + shift for o in offsets))
+    out = struct.pack("<ii", MAGIC, version & ~_LONG_NAMES) + header + b"\0" + table
+    Path(dst).write_bytes(out + data[header_end + 8 * chunks:])

@@ -1,0 +1,265 @@
+"""Render the before/after exposures of a scene into ``before.exr``, ``after.exr`` and ``scene.json``.
+
+"before" has no prism and no camera tipping; "after" is the scene as written.
+Every file is written under a temporary name and renamed, ``scene.json`` last.
+The EXR files are single-part scanline, channels R, G, B of 32-bit float,
+linear scene radiance (hole interior = backlight strength, plate = 0), row 0
+at the top; their headers carry ``prismlab:*`` string attributes with the
+facts of ``scene.json``.  Pixel coordinates follow OpenCV.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Iterator
+
+import bpy
+
+from .. import __version__
+from .. import spec
+from ..files import atomic_path, write_text
+from ..optics import trace
+from ..spec import InputError, Scene
+from . import exr
+from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
+
+FORMAT = "prismlab-scene/1"
+PIXEL_CONVENTION = "OpenCV: pixel centres at integers, origin at the top-left pixel centre, x right, y down"
+EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
+
+
+def resolve_scene(
+    scene_path: str | Path,
+    samples: int | None = None,
+    resolution: tuple[int, int] | None = None,
+    seed: int | None = None,
+) -> Scene:
+    """Load a scene file, apply the command-line overrides and check its geometry.
+
+    ``resolution`` replaces ``camera.resolution_px``; the sensor keeps its
+    width, so the pixel pitch becomes sensor_mm / W and pixels stay square.
+    """
+    if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 1):
+        raise InputError(f"--samples: must be a whole number >= 1, got {samples!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise InputError(f"--seed: must be a whole number >= 0, got {seed!r}")
+    if resolution is not None and (
+        len(resolution) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in resolution)
+    ):
+        raise InputError(f"--resolution: must be two whole numbers W H, each >= 8, got {list(resolution)!r}")
+    scene = spec.load(scene_path)
+    data = scene.to_dict()
+    if resolution is not None:
+        data["camera"]["resolution_px"] = list(resolution)
+    if samples is not None:
+        data["render"]["samples"] = samples
+    if seed is not None:
+        data["render"]["seed"] = seed
+    scene = spec.from_dict(data, scene.source)
+    trace.check_scene(scene)
+    return scene
+
+
+def default_out_dir(scene_path: str | Path) -> Path:
+    """``renders/<scene file stem>/`` below the working directory."""
+    return Path("renders") / Path(scene_path).stem
+
+
+def check_out_dir(out_dir: Path, force: bool) -> None:
+    """Refuse an output path that is a file, or a non-empty folder without ``force``."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"{out_dir}: the output path exists and is not a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        raise InputError(f"{out_dir}: the output folder is not empty; use --force to write into it")
+
+
+def render_exposures(
+    scene_path: str | Path,
+    out_dir: Path | None = None,
+    force: bool = False,
+    samples: int | None = None,
+    resolution: tuple[int, int] | None = None,
+    seed: int | None = None,
+    verbose: bool = False,
+) -> Path:
+    """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder."""
+    scene = resolve_scene(scene_path, samples, resolution, seed)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    check_out_dir(out, force)
+    with _quiet_stdout(not verbose):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose)
+
+
+def render_scene(
+    scene: Scene,
+    out_dir: Path,
+    force: bool = False,
+    scene_file: str = "",
+    bpy_scene: bpy.types.Scene | None = None,
+    verbose: bool = False,
+) -> Path:
+    """Render a validated scene in the current Blender session (the add-on's operator)."""
+    trace.check_scene(scene)
+    out = Path(out_dir)
+    check_out_dir(out, force)
+    return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
+
+
+def derived(scene: Scene) -> dict[str, Any]:
+    """The quantities that follow from the scene: u, v, apex, pixel pitch, K, image size, prism aperture."""
+    return {
+        "object_distance_mm": scene.object_distance_mm,
+        "image_distance_mm": scene.image_distance_mm,
+        "apex_deg": scene.prism.apex_deg if scene.prism is not None else None,
+        "pixel_pitch_mm": scene.camera.pixel_pitch_mm,
+        "camera_matrix": [list(row) for row in scene.camera_matrix],
+        "image_size": list(scene.camera.resolution_px),
+        "prism_aperture_radius_mm": trace.prism_aperture_radius_mm(scene),
+    }
+
+
+def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
+    """The Cycles settings that matter for metrology, as recorded in scene.json."""
+    r = scene.render
+    prism_shader = None
+    if scene.prism is not None:
+        prism_shader = "Glass BSDF (Fresnel)" if scene.prism.fresnel else "Refraction BSDF"
+    return {
+        "engine": "CYCLES",
+        "device": "CPU",
+        "samples": r.samples,
+        "seed": r.seed,
+        "threads": r.threads,
+        "sampling_pattern": SAMPLING_PATTERN,
+        "pixel_filter": "BOX",
+        "filter_width_px": 1.0,
+        "adaptive_sampling": False,
+        "denoising": False,
+        "clamping": False,
+        "max_bounces": MAX_BOUNCES,
+        "diffuse_bounces": 0,
+        "view_transform": "Standard",
+        "exr": "single-part scanline, channels R G B float32, ZIP (lossless)",
+        "units": "1 Blender unit = 1 m",
+        "backlight_strength": r.backlight_strength,
+        "hole_segments": hole_segments or None,
+        "targets": "plate with polygonal holes, backlit" if scene.plate is not None
+        else "World shader emitting within each collimator's cone (targets at infinity)",
+        "prism_shader": prism_shader,
+    }
+
+
+def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    record: dict[str, Any] = {
+        "format": FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "scene_file": scene_file,
+        "scene": scene.to_dict(),
+        "derived": derived(scene),
+        "render": None,
+        "versions": {"prismlab": __version__, "blender": bpy.app.version_string},
+        "exposures": {},
+    }
+    with tempfile.TemporaryDirectory(prefix="prismlab-render-") as tmp:
+        for exposure, name in EXPOSURE_FILES.items():
+            built = build(scene, exposure, bpy_scene)
+            record["render"] = render_settings(scene, built.hole_segments)
+            raw = Path(tmp) / name
+            bpy_scene.render.filepath = str(raw)
+            seconds = _render_still(exposure, verbose)
+            record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3)}
+            with atomic_path(out / name) as part:
+                exr.stamp(raw, part, _header_strings(record, exposure, seconds))
+    write_text(out / "scene.json", json.dumps(record, indent=2) + "\n")
+    return out
+
+
+def _header_strings(record: dict[str, Any], exposure: str, seconds: float) -> dict[str, str]:
+    scene = record["scene"]
+    return {
+        "prismlab:format": record["format"],
+        "prismlab:pixel_convention": record["pixel_convention"],
+        "prismlab:exposure": exposure,
+        "prismlab:title": scene.get("title", ""),
+        "prismlab:scene_file": record["scene_file"],
+        "prismlab:seed": str(scene["render"]["seed"]),
+        "prismlab:samples": str(scene["render"]["samples"]),
+        "prismlab:seconds": f"{seconds:.3f}",
+        "prismlab:version": record["versions"]["prismlab"],
+        "prismlab:blender": record["versions"]["blender"],
+        "prismlab:scene": json.dumps(scene, separators=(",", ":")),
+        "prismlab:derived": json.dumps(record["derived"], separators=(",", ":")),
+        "prismlab:render": json.dumps(record["render"], separators=(",", ":")),
+    }
+
+
+class _Progress:
+    """One progress line on stderr (percent of samples, elapsed seconds), redrawn in place on a terminal."""
+
+    _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
+
+    def __init__(self, name: str, verbose: bool):
+        self.name = name
+        self.verbose = verbose
+        self.start = time.perf_counter()
+        self.fraction = 0.0
+        self.live = sys.stderr.isatty()
+
+    def __call__(self, stats: str, *_: Any) -> None:
+        if self.verbose:
+            print(stats, file=sys.stderr)
+        match = self._SAMPLE.search(stats)
+        if match and int(match.group(2)):
+            self.fraction = int(match.group(1)) / int(match.group(2))
+            if self.live and not self.verbose:
+                sys.stderr.write(f"\r{self.line()}")
+                sys.stderr.flush()
+
+    def line(self) -> str:
+        return f"{self.name}: {100 * self.fraction:3.0f}% {time.perf_counter() - self.start:7.1f} s"
+
+    def finish(self) -> float:
+        seconds = time.perf_counter() - self.start
+        self.fraction = 1.0
+        sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
+        sys.stderr.flush()
+        return seconds
+
+
+def _render_still(exposure: str, verbose: bool) -> float:
+    """Render the current scene to its ``render.filepath``; seconds taken."""
+    progress = _Progress(exposure, verbose)
+    bpy.app.handlers.render_stats.append(progress)
+    try:
+        with _quiet_stdout(not verbose):
+            bpy.ops.render.render(write_still=True)
+    finally:
+        bpy.app.handlers.render_stats.remove(progress)
+    return progress.finish()
+
+
+@contextlib.contextmanager
+def _quiet_stdout(quiet: bool) -> Iterator[None]:
+    """Send file descriptor 1 (Blender's and Cycles' own log) to /dev/null while ``quiet``."""
+    if not quiet:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
