@@ -155,10 +155,14 @@ def test_outside_the_holes_the_frame_is_black(plate_render):
     scene = trace.load_scene(path)
     for exposure in ("before", "after"):
         image, _ = _read(out / f"{exposure}.exr")
-        lit = np.count_nonzero(image)
-        area = sum(abs(trace.polygon_area(trace.image_outline_px(scene, t, exposure, 64))) for t in scene.targets())
-        # only the hole images are lit: no leaks round the plate, no stray light
-        assert lit < area + 4.5 * sum(2 * math.pi * 4.5 for _ in scene.targets())
+        # only pixels a hole image touches are lit (a convex shape of area A and perimeter P
+        # touches fewer than A + sqrt(2) P + 4 pixels): no leaks round the plate, no stray light
+        bound = 0.0
+        for t in scene.targets():
+            poly = trace.image_outline_px(scene, t, exposure, 64)
+            perimeter = np.sum(np.hypot(*(np.roll(poly, -1, axis=0) - poly).T))
+            bound += abs(trace.polygon_area(poly)) + math.sqrt(2) * perimeter + 4
+        assert np.count_nonzero(image) < bound
         assert image.max() == pytest.approx(0.75, rel=1e-6) and image.min() == 0.0
 
 
@@ -339,3 +343,19 @@ def test_default_output_folder_is_renders_scene_stem(plate_render, tmp_path, mon
     out = render.render_exposures(path, samples=1, resolution=(60, 50))
     assert out == Path("renders") / "plate"
     assert (tmp_path / "renders" / "plate" / "scene.json").is_file()
+
+
+def test_an_interrupted_render_leaves_no_half_written_file(plate_render, tmp_path, monkeypatch):
+    path, _ = plate_render
+    written = []
+
+    def interrupted(src, dst, strings):
+        Path(dst).write_bytes(Path(src).read_bytes()[:100])
+        written.append(Path(dst))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(render.exr, "stamp", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        render.render_exposures(path, out_dir=tmp_path / "out", samples=1, resolution=(60, 50))
+    assert written and written[0].parent == tmp_path / "out" and written[0].name != "before.exr"
+    assert list((tmp_path / "out").iterdir()) == []
