@@ -122,7 +122,7 @@ class PairEstimate:
     beta_deg: float
     half_difference_mm: dict[tuple[str, str], float]
     asymmetry_mm: float
-    f_tan_eps0_mm: float
+    f_tan_eps0_mm: float | None
 
 
 def target_number(t: Target) -> str:
@@ -132,7 +132,7 @@ def target_number(t: Target) -> str:
 
 def pair_estimates(scene: Scene, targets: tuple[Target, ...], q: dict[str, dict[str, float]],
                    apex_azimuth_deg: float) -> list[PairEstimate]:
-    """Eq. (6) at every target number with a complete pair on a row.
+    """Half-differences at every target number with a complete pair on a row, and Eq. (6).
 
     On each row, H = (D_r(second) - D_r(first))/2 is the component along the
     row's direction of the radial asymmetry, which points toward the apex.
@@ -140,11 +140,8 @@ def pair_estimates(scene: Scene, targets: tuple[Target, ...], q: dict[str, dict[
     one, |H| = H/cos(theta) for a row at theta from the principal section
     (``apex_azimuth_deg``, as measured from the central images) if
     cos(theta) >= MIN_ROW_COSINE.  Then f tan eps_0 = |H| / [eps_P/(eps_0
-    cos^2 beta) - 1] (``washer.f_tan_eps0_from_D_r``).
+    cos^2 beta) - 1] (``washer.f_tan_eps0_from_D_r``), None without a prism.
     """
-    if scene.prism is None:
-        return []
-    n_index = scene.prism.refractive_index
     apex = np.array([math.cos(math.radians(apex_azimuth_deg)), math.sin(math.radians(apex_azimuth_deg))])
     by_number: dict[str, dict[str, Target]] = {}
     for t in targets:
@@ -167,8 +164,8 @@ def pair_estimates(scene: Scene, targets: tuple[Target, ...], q: dict[str, dict[
             if abs(cos) < MIN_ROW_COSINE:
                 continue
             asym = h / cos
-        out.append(PairEstimate(number, math.degrees(beta), halves, asym,
-                                washer.f_tan_eps0_from_D_r(asym, n_index, beta)))
+        ftan = None if scene.prism is None else washer.f_tan_eps0_from_D_r(asym, scene.prism.refractive_index, beta)
+        out.append(PairEstimate(number, math.degrees(beta), halves, asym, ftan))
     out.sort(key=lambda e: e.beta_deg)
     return out
 

@@ -195,9 +195,9 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
     v = scene.image_distance_mm
     labels = analysis.labels
     pairs = analysis.pairs
-    ftan = [e.f_tan_eps0_mm for e in pairs]
+    ftan = [e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None]
     mean = sum(ftan) / len(ftan) if ftan else None
-    exact_ftan = [e.f_tan_eps0_mm for e in analysis.exact_pairs]
+    exact_ftan = [e.f_tan_eps0_mm for e in analysis.exact_pairs if e.f_tan_eps0_mm is not None]
     d0 = analysis.central_displacement_mm
     sep = math.hypot(*d0)
     apex = analysis.apex_azimuth_deg
@@ -239,9 +239,10 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
         },
         "f_tan_eps0_mm": {
             "equation": "Eq. (6) with tan(eps0) for eps0, eps_P/eps0 from Eq. (7), rows combined by Eq. (15)",
-            "per_target": {e.number: e.f_tan_eps0_mm for e in pairs},
+            "per_target": {e.number: e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None},
             "mean": mean,
-            "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs},
+            "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs
+                                       if e.f_tan_eps0_mm is not None},
             "exact_trace_mean": sum(exact_ftan) / len(exact_ftan) if exact_ftan else None,
             "washer_computed": v * math.tan(prism.axial_deviation_rad) if prism else None,
         },
