@@ -9,13 +9,15 @@ to the whole image, found as the scale that puts the most blobs on open
 targets of the layout.  The layout (pitch, number of holes, blanking,
 collimator angles) only names images, never places them.
 
-After: displacements can exceed the hole spacing, so no nearest-neighbour
-search over the image.  For every after blob taken as the deviated central
-image, the displacement of each labelled target is predicted outward along its
-semi-diagonal from the displacements already matched there (constant, then
-linear, then quadratic in tan(beta)) and the nearest free after blob within a
-third of the local spacing is taken; the hypothesis that matches most targets
-(then the smallest residuals) wins.
+After: displacements can exceed the hole spacing, so there is no
+nearest-neighbour search over the image.  Each after blob in turn is taken as
+the deviated central image; outward in tan(beta), each named target's after
+image is predicted from the central displacement plus a displacement relative
+to it, a q + b q^2 in q = tan(beta), fitted to what is already matched on its
+semi-diagonal (or, before anything is, on the opposite one), and the nearest
+free after blob within 0.4 of the distance to the nearest other before image
+is taken.  The hypothesis with the best score (matches less their squared
+misses in units of the tolerance) wins.
 """
 from __future__ import annotations
 
@@ -61,16 +63,16 @@ def pixel_direction(semidiagonal: str) -> np.ndarray:
     return np.array([ux, -uy])
 
 
-def _grid(scene: Scene, semidiagonal: str) -> np.ndarray:
-    """tan(beta) of every place a target of this semi-diagonal could be (blanked or not), with 0."""
+def _grid(scene: Scene) -> np.ndarray:
+    """tan(beta) of every place a target could be on a semi-diagonal (blanked or not), with 0."""
     if scene.plate is not None:
         k = np.arange(scene.plate.holes_per_semidiagonal + 1)
         return k * scene.plate.pitch_mm / scene.object_distance_mm
     return np.tan(np.radians(np.union1d([0.0], scene.collimators.angles_deg)))
 
 
-def _grid_step(scene: Scene, semidiagonal: str) -> float:
-    return float(np.min(np.diff(_grid(scene, semidiagonal))))
+def _grid_step(scene: Scene) -> float:
+    return float(np.min(np.diff(_grid(scene))))
 
 
 def _q(target: Target) -> float:
@@ -164,13 +166,15 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
     if not candidates:
         raise InputError(f"{source}: no rows of hole images through a central image were found")
 
+    step = _grid_step(scene)
+
     def assign(scale: float) -> tuple[dict[str, int], float]:
+        """Name every row blob after the open target nearest its rho / scale: ({label: blob}, residual)."""
         chosen: dict[str, tuple[int, float]] = {}
         for s, idx in rays.items():
             if not by_semi[s]:
                 continue
             qs = np.array([_q(t) for t in by_semi[s]])
-            step = _grid_step(scene, s)
             for j, r in zip(idx, rho[s]):
                 k = int(np.argmin(np.abs(qs - r / scale)))
                 miss = abs(qs[k] - r / scale) / step
@@ -250,20 +254,18 @@ def _nearest_other(points: np.ndarray) -> np.ndarray:
 
 
 def _grow(
-    scene: Scene,
+    targets: list[Target],
     before_pts: np.ndarray,
     after_pts: np.ndarray,
     before: dict[str, int],
     centre_after: int,
     reach: np.ndarray,
 ) -> tuple[dict[str, int], float]:
-    """Match outward from one hypothesis for the deviated central image: ({label: after index}, score).
+    """Match ``targets`` (outward) from one hypothesis for the deviated central image: ({label: after index}, score).
 
     The score is the number of matches less the sum of each match's squared
     miss in units of its tolerance.
     """
-    targets = [t for t in scene.targets() if t.label in before and t.label != "0"]
-    targets.sort(key=_q)
     d0 = after_pts[centre_after] - before_pts[before["0"]]
     known: dict[str, list[tuple[float, np.ndarray]]] = {s: [] for s in SEMIDIAGONAL_UNIT}
     free = np.ones(len(after_pts), bool)
@@ -292,9 +294,10 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
     if len(after_pts) == 0:
         raise InputError(f"{source}: no hole images found")
     reach = _nearest_other(before_pts)
+    outward = sorted((t for t in scene.targets() if t.label in before and t.label != "0"), key=_q)
     best, best_score = None, -np.inf
     for c in range(len(after_pts)):
-        matched, score = _grow(scene, before_pts, after_pts, before, c, reach)
+        matched, score = _grow(outward, before_pts, after_pts, before, c, reach)
         if score > best_score:
             best, best_score = matched, score
     need = max(3, math.ceil(MIN_FOUND_FRACTION * len(before)))

@@ -185,10 +185,6 @@ def table2(analysis: Analysis) -> Table:
 # --------------------------------------------------------------------------- summary.json
 
 
-def _deg(x: float | None) -> float | None:
-    return None if x is None else float(x)
-
-
 def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list[str]) -> dict[str, Any]:
     """The analysis in one JSON object (mm, degrees, OpenCV px)."""
     scene = analysis.scene
