@@ -132,3 +132,11 @@ def test_an_exposure_at_another_scale_is_refused(truths):
     before = [tuple(centre + 1.3 * (np.array(t.centroid_before) - centre)) for t in truth]
     with pytest.raises(InputError, match="not of this scene"):
         label_exposures(scene, _blobs(before), _blobs(before), "before.exr", "after.exr")
+
+
+def test_a_missing_central_image_is_refused_not_replaced(truths):
+    scene, truth = truths["fig6"]
+    with pytest.raises(InputError, match="before.exr: .*is the central image missing"):
+        _run(scene, truth, drop_before=("0",))
+    with pytest.raises(InputError, match="after.exr: .*is the deviated central image missing"):
+        _run(scene, truth, drop_after=("0",))

@@ -15,9 +15,11 @@ the deviated central image; outward in tan(beta), each named target's after
 image is predicted from the central displacement plus a displacement relative
 to it, a q + b q^2 in q = tan(beta), fitted to what is already matched on its
 semi-diagonal (or, before anything is, on the opposite one), and the nearest
-free after blob within 0.4 of the distance to the nearest other before image
-is taken.  The hypothesis with the best score (matches less their squared
-misses in units of the tolerance) wins.
+free after blob within 0.4 of the typical spacing (the median distance between
+nearest before images) is taken.  The hypothesis with the best score (matches
+less their squared misses in units of the tolerance) wins.  Each semi-diagonal
+must keep at least half of its images in both exposures: a missing central
+image is refused rather than replaced by a neighbour.
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ from .blobs import BlobSet
 
 LINE_TOLERANCE = 0.15      # of the typical spacing: how far off a row a blob may lie
 INDEX_TOLERANCE = 0.3      # of the grid step in tan(beta): how far from a target's place a blob may lie
-MATCH_TOLERANCE = 0.4      # of the distance to the nearest other before image: how far an after image may lie from its prediction
+MATCH_TOLERANCE = 0.4      # of the typical spacing: how far an after image may lie from its prediction
 ROW_ANGLE_DEG = 30.0       # how far a row may turn from the nominal semi-diagonal
 SCALE_TOLERANCE = 0.10     # measured px per unit tan(beta) vs the scene's v / p
 MIN_FOUND_FRACTION = 0.5   # of the layout's targets, in each exposure
@@ -206,6 +208,14 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
         raise InputError(
             f"{source}: too few hole images could be named: {len(found)} of the scene's {len(targets)}"
         )
+    for s in SEMIDIAGONAL_UNIT:
+        layout = [t for t in targets if t.semidiagonal == s]
+        named = [t for t in layout if t.label in found]
+        if len(layout) >= 2 and len(named) < MIN_FOUND_FRACTION * len(layout):
+            raise InputError(
+                f"{source}: only {len(named)} of the {len(layout)} hole images of semi-diagonal {s} were found "
+                "along it from the central image; is the central image missing?"
+            )
     extra = tuple(sorted(set(range(len(points))) - set(found.values())))
     return found, scale, extra
 
@@ -259,7 +269,7 @@ def _grow(
     after_pts: np.ndarray,
     before: dict[str, int],
     centre_after: int,
-    reach: np.ndarray,
+    tol: float,
 ) -> tuple[dict[str, int], float]:
     """Match ``targets`` (outward) from one hypothesis for the deviated central image: ({label: after index}, score).
 
@@ -274,7 +284,6 @@ def _grow(
     score = 1.0
     for t in targets:
         j_before = before[t.label]
-        tol = MATCH_TOLERANCE * reach[j_before]
         guess = before_pts[j_before] + d0 + _predict(known, t.semidiagonal, _q(t))
         dist = np.where(free, np.hypot(*(after_pts - guess).T), np.inf)
         j = int(np.argmin(dist))
@@ -293,11 +302,11 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
     after_pts = after_blobs.positions()
     if len(after_pts) == 0:
         raise InputError(f"{source}: no hole images found")
-    reach = _nearest_other(before_pts)
+    tol = MATCH_TOLERANCE * _spacing(before_pts)
     outward = sorted((t for t in scene.targets() if t.label in before and t.label != "0"), key=_q)
     best, best_score = None, -np.inf
     for c in range(len(after_pts)):
-        matched, score = _grow(outward, before_pts, after_pts, before, c, reach)
+        matched, score = _grow(outward, before_pts, after_pts, before, c, tol)
         if score > best_score:
             best, best_score = matched, score
     need = max(3, math.ceil(MIN_FOUND_FRACTION * len(before)))
@@ -306,6 +315,14 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
             f"{source}: only {len(best)} of the {len(before)} images named in the before exposure have an image "
             "here (mismatched exposures?)"
         )
+    for s in SEMIDIAGONAL_UNIT:
+        named = [t for t in outward if t.semidiagonal == s]
+        kept = [t for t in named if t.label in best]
+        if len(named) >= 2 and len(kept) < MIN_FOUND_FRACTION * len(named):
+            raise InputError(
+                f"{source}: only {len(kept)} of the {len(named)} images of semi-diagonal {s} have an image here; "
+                "is the deviated central image missing?"
+            )
     extra = tuple(sorted(set(range(len(after_pts))) - set(best.values())))
     return best, extra
 
