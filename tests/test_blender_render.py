@@ -69,7 +69,7 @@ samples = 64
 """
 
 # Tolerances of the small scenes at 64 samples (holes ~8 px across): the renders are
-# deterministic; measured 0.007 px RMS and 0.012 px worst, plus ~0.003 px of the plain
+# deterministic; measured 0.007-0.008 px RMS and 0.013 px worst, including ~0.003 px of the plain
 # centroid's own pixelisation bias.
 RMS_PX, WORST_PX = 0.015, 0.03
 NOISE_PX = 0.15  # largest edge-pixel error, in units of the backlight, at 64 samples
