@@ -8,13 +8,14 @@ STAMP  := $(VENV)/.installed
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/prismlab model table4
+	$(BIN)/prismlab render scenes/fig6.toml --out renders/fig6 --force
+	$(BIN)/prismlab analyze renders/fig6
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
