@@ -51,6 +51,19 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .report.bench import run_bench
+
+    return run_bench(
+        args.scene,
+        samples=args.samples,
+        resolution=tuple(args.resolution) if args.resolution else None,
+        repeats=args.repeats,
+        out_dir=Path(args.out),
+        force=args.force,
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",
@@ -87,6 +100,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
     p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
     p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
+    p.add_argument("scene", nargs="*", default=["scenes/fig6.toml"], help="scene files (TOML; default: scenes/fig6.toml)")
+    p.add_argument("--samples", type=_positive_int, nargs="+", default=[16, 32, 64], metavar="N",
+                   help="sample counts to render (default: 16 32 64)")
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
+                   help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
+    p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
+                   help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
+    p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

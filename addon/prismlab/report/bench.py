@@ -1,0 +1,357 @@
+"""``prismlab bench``: accuracy of the Cycles exposures per CPU-second.
+
+For each scene file and sample count the two exposures are rendered into a
+temporary folder by the blender layer (``render_exposures``), measured by the
+analysis layer (``analyze_folder``: centroid error against the exact trace's
+centroid truth) and timed: CPU seconds of this process (``getrusage``
+user + sys; Cycles renders on threads inside it) and wall seconds, split
+between the exposures at the blender layer's progress line for each finished
+exposure.  Repeats use seeds ``[render] seed + repeat``; every figure is a
+median over the repeats, and the ratios compare runs of one bench run.
+Definitions: ``DEFINITIONS`` below and ``docs/bench.md``.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import platform
+import re
+import resource
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from collections import Counter
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence, TextIO
+
+from .. import __version__
+from ..analysis.measure import analyze_folder
+from ..blender.render import PIXEL_CONVENTION, check_out_dir, render_exposures, resolve_scene
+from ..files import write_text
+from ..spec import InputError
+from ..tables import Table
+
+FORMAT = "prismlab-bench/1"
+EXPOSURES = ("before", "after")
+TARGET_RMS_PX = 0.01
+
+DEFINITIONS = {
+    "cpu_s": "CPU seconds (user + sys, all threads) of this process from the start of the render (before) "
+             "or the end of the before exposure's Cycles render (after) to the end of this exposure's Cycles render: "
+             "building its Blender scene and rendering it (after: also writing before.exr)",
+    "wall_s": "wall-clock seconds over the same interval",
+    "rms_px": "RMS over the measured targets of |measured centroid - centroid truth| (px)",
+    "worst_px": "largest |measured centroid - centroid truth| (px)",
+    "targets": "targets measured in the exposure",
+    "pixels": "W x H",
+    "cpu_s_per_target": "cpu_s / targets",
+    "cpu_s_per_megapixel": "cpu_s / (pixels / 1e6)",
+    "precision_per_cpu_s": "1 / (RMS² · CPU-s) = 1 / (rms_px² · cpu_s), px⁻² s⁻¹; "
+                           "constant under pure Monte Carlo noise (RMS² ∝ 1/samples ∝ 1/cost)",
+    "precision_vs_fewest_samples": "precision_per_cpu_s / the same at the fewest samples of this scene and exposure in this run",
+    "samples_for_0.01px": "samples · (rms_px / 0.01)², an extrapolation assuming RMS ∝ samples^-1/2",
+    "cpu_s_for_0.01px": "cpu_s · (rms_px / 0.01)², the same extrapolation with CPU-s ∝ samples",
+    "cpu_over_wall": "cpu_s / wall_s: cores kept busy (2 = both cores of a 2-core machine)",
+    "after_over_before_cpu": "cpu_s of the after exposure / cpu_s of the before exposure, same render",
+    "rms_exponent": "k of RMS ∝ samples^k, least squares in log-log over this run's sample counts",
+    "cpu_exponent": "k of CPU-s ∝ samples^k, the same fit",
+}
+
+
+@dataclass(frozen=True)
+class ExposureRun:
+    """One exposure of one render: seconds and the centroid error against truth."""
+
+    cpu_s: float
+    wall_s: float
+    rms_px: float
+    worst_px: float
+    worst_label: str
+    targets: int
+
+
+@dataclass(frozen=True)
+class Run:
+    """One render of a scene at one sample count and seed, measured."""
+
+    scene: str
+    samples: int
+    seed: int
+    repeat: int
+    resolution: tuple[int, int]
+    pixels: int
+    cpu_s: float
+    wall_s: float
+    exposures: dict[str, ExposureRun]
+    blender: str
+    threads: int
+
+
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process, all threads."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+class _ExposureClock:
+    """stderr, passed through, noting (CPU s, wall s) when the blender layer reports an exposure finished.
+
+    ``render_exposures`` writes one line per finished exposure (``before: 100%   9.3 s``,
+    docs/rendering.md), right after Cycles returns; on a terminal the line is redrawn in place
+    after a carriage return.
+    """
+
+    _FINISHED = re.compile(r"(before|after): 100%")
+
+    def __init__(self, stream: TextIO):
+        self.stream = stream
+        self.pending = ""
+        self.marks: dict[str, tuple[float, float]] = {}
+
+    def write(self, text: str) -> int:
+        self.stream.write(text)
+        self.pending += text
+        *lines, self.pending = self.pending.split("\n")
+        for line in lines:
+            match = self._FINISHED.match(line.rsplit("\r", 1)[-1])
+            if match:
+                self.marks[match.group(1)] = (cpu_seconds(), time.perf_counter())
+        return len(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
+                   resolution: tuple[int, int] | None, work: Path) -> Run:
+    """Render both exposures of one scene into ``work``, time and analyze them, then delete ``work``."""
+    clock = _ExposureClock(sys.stderr)
+    start = (cpu_seconds(), time.perf_counter())
+    with contextlib.redirect_stderr(clock):
+        out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed)
+    end = (cpu_seconds(), time.perf_counter())
+    missing = [e for e in EXPOSURES if e not in clock.marks]
+    if missing:
+        raise RuntimeError(f"render_exposures reported no finished {', '.join(missing)} exposure on stderr")
+    try:
+        analysis = analyze_folder(out)
+    except InputError as exc:
+        raise InputError(f"{scene_file} at {samples} samples, seed {seed}: the render cannot be measured: {exc}") from None
+    marks = [start, clock.marks["before"], clock.marks["after"]]
+    exposures = {}
+    for i, exposure in enumerate(EXPOSURES):
+        err = analysis.error(exposure)
+        exposures[exposure] = ExposureRun(
+            cpu_s=marks[i + 1][0] - marks[i][0], wall_s=marks[i + 1][1] - marks[i][1],
+            rms_px=err.rms_px, worst_px=err.worst_px, worst_label=err.worst_label, targets=err.count,
+        )
+    scene = analysis.scene
+    width, height = scene.camera.resolution_px
+    run = Run(scene_file, samples, seed, repeat, (width, height), width * height,
+              end[0] - start[0], end[1] - start[1], exposures,
+              analysis.folder.record["versions"]["blender"], scene.render.threads)
+    shutil.rmtree(work)
+    return run
+
+
+def _fit_exponent(xs: Sequence[float], ys: Sequence[float]) -> float | None:
+    """Slope of log y against log x (least squares); None with fewer than two distinct x."""
+    if len(set(xs)) < 2:
+        return None
+    lx, ly = [math.log(x) for x in xs], [math.log(y) for y in ys]
+    mx, my = statistics.fmean(lx), statistics.fmean(ly)
+    return sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sum((a - mx) ** 2 for a in lx)
+
+
+def summarize(runs: Sequence[Run]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Rows (one per scene and sample count: medians over repeats and figures of merit) and scaling fits."""
+    groups: dict[tuple[str, int], list[Run]] = {}
+    for run in runs:
+        groups.setdefault((run.scene, run.samples), []).append(run)
+    rows = []
+    for (scene, samples), group in groups.items():
+        row: dict[str, Any] = {
+            "scene": scene, "samples": samples, "repeats": len(group), "seeds": [r.seed for r in group],
+            "resolution": list(group[0].resolution), "pixels": group[0].pixels,
+            "cpu_s": statistics.median(r.cpu_s for r in group),
+            "wall_s": statistics.median(r.wall_s for r in group),
+            "exposures": {},
+        }
+        for exposure in EXPOSURES:
+            ex = [r.exposures[exposure] for r in group]
+            cpu = statistics.median(e.cpu_s for e in ex)
+            wall = statistics.median(e.wall_s for e in ex)
+            rms = statistics.median(e.rms_px for e in ex)
+            targets = min(e.targets for e in ex)
+            scale = (rms / TARGET_RMS_PX) ** 2
+            row["exposures"][exposure] = {
+                "cpu_s": cpu, "wall_s": wall, "rms_px": rms,
+                "worst_px": statistics.median(e.worst_px for e in ex), "targets": targets,
+                "cpu_s_per_target": cpu / targets,
+                "cpu_s_per_megapixel": cpu / (row["pixels"] / 1e6),
+                "precision_per_cpu_s": 1.0 / (rms**2 * cpu),
+                "samples_for_0.01px": samples * scale,
+                "cpu_s_for_0.01px": cpu * scale,
+                "cpu_over_wall": cpu / wall,
+            }
+        row["after_over_before_cpu"] = row["exposures"]["after"]["cpu_s"] / row["exposures"]["before"]["cpu_s"]
+        rows.append(row)
+    scaling = []
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        mine = sorted((r for r in rows if r["scene"] == scene), key=lambda r: r["samples"])
+        for exposure in EXPOSURES:
+            base = mine[0]["exposures"][exposure]["precision_per_cpu_s"]
+            for r in mine:
+                r["exposures"][exposure]["precision_vs_fewest_samples"] = r["exposures"][exposure]["precision_per_cpu_s"] / base
+            samples = [r["samples"] for r in mine]
+            scaling.append({
+                "scene": scene, "exposure": exposure,
+                "rms_exponent": _fit_exponent(samples, [r["exposures"][exposure]["rms_px"] for r in mine]),
+                "cpu_exponent": _fit_exponent(samples, [r["exposures"][exposure]["cpu_s"] for r in mine]),
+            })
+    return rows, scaling
+
+
+EXPOSURE_COLUMNS = (
+    ("CPU s", "cpu_s"), ("wall s", "wall_s"), ("CPU/wall", "cpu_over_wall"),
+    ("RMS px", "rms_px"), ("worst px", "worst_px"),
+    ("CPU s / target", "cpu_s_per_target"), ("CPU s / MP", "cpu_s_per_megapixel"),
+    ("1/(RMS²·CPU s)", "precision_per_cpu_s"), ("vs fewest samples", "precision_vs_fewest_samples"),
+    ("samples for 0.01 px", "samples_for_0.01px"), ("CPU s for 0.01 px", "cpu_s_for_0.01px"),
+)
+EXPOSURE_DIGITS = {
+    "CPU s": 2, "wall s": 2, "CPU/wall": 2, "RMS px": 4, "worst px": 4, "CPU s / target": 4,
+    "CPU s / MP": 3, "1/(RMS²·CPU s)": 1, "vs fewest samples": 2, "samples for 0.01 px": 0, "CPU s for 0.01 px": 1,
+}
+
+
+def exposure_table(rows: Sequence[dict[str, Any]], exposure: str) -> Table:
+    """One row per scene and sample count for one exposure: medians and figures of merit."""
+    out = []
+    for r in rows:
+        e = r["exposures"][exposure]
+        out.append((Path(r["scene"]).name, r["samples"], r["pixels"], e["targets"],
+                    *(e[key] for _, key in EXPOSURE_COLUMNS)))
+    columns = ("scene", "samples", "pixels", "targets", *(name for name, _ in EXPOSURE_COLUMNS))
+    return Table(columns, tuple(out), title=f"{exposure} exposure", digits=EXPOSURE_DIGITS)
+
+
+def ratio_table(rows: Sequence[dict[str, Any]]) -> Table:
+    """Per render: CPU s of both exposures and the cost of the prism (after / before)."""
+    return Table(
+        ("scene", "samples", "CPU s, whole render", "wall s, whole render", "after / before CPU s"),
+        tuple((Path(r["scene"]).name, r["samples"], r["cpu_s"], r["wall_s"], r["after_over_before_cpu"]) for r in rows),
+        title="whole render", digits={"CPU s, whole render": 2, "wall s, whole render": 2, "after / before CPU s": 2},
+    )
+
+
+def scaling_table(scaling: Sequence[dict[str, Any]]) -> Table:
+    """Fitted exponents of RMS and CPU-s against samples (pure Monte Carlo: -0.5 and 1)."""
+    return Table(
+        ("scene", "exposure", "RMS ∝ samples^k", "CPU s ∝ samples^k"),
+        tuple((Path(s["scene"]).name, s["exposure"], s["rms_exponent"], s["cpu_exponent"]) for s in scaling),
+        title="scaling over this run's sample counts (log-log least squares)",
+        digits={"RMS ∝ samples^k": 2, "CPU s ∝ samples^k": 2},
+    )
+
+
+def machine_facts() -> dict[str, Any]:
+    """Cores, CPU model, platform and load: the machine the seconds were measured on."""
+    model = ""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    return {
+        "cores": os.cpu_count(),
+        "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "cpu_model": model,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+    }
+
+
+def bench_markdown(data: dict[str, Any]) -> str:
+    """bench.md: facts, the definitions, and the tables."""
+    m = data["machine"]
+    lines = [
+        "# prismlab bench",
+        "",
+        f"{data['date']}; prismlab {data['versions']['prismlab']}, Blender {data['versions']['blender']}; "
+        f"{m['cores']} cores ({m['usable_cores']} usable) {m['cpu_model']}; {m['platform']}; "
+        f"load average (1 min) {data['load_average_1min']['start']:.2f} at the start, "
+        f"{data['load_average_1min']['end']:.2f} at the end; {data['seconds']:.0f} s in all.",
+        "",
+        f"Medians over {data['settings']['repeats']} repeat(s) (seeds [render] seed + repeat). Errors are "
+        "measured centroids against the exact trace's centroid truth. Figures of merit:",
+        "",
+    ]
+    lines += [f"- `{name}`: {text}" for name, text in DEFINITIONS.items()]
+    lines.append("")
+    tables = [exposure_table(data["rows"], e) for e in EXPOSURES]
+    tables += [ratio_table(data["rows"]), scaling_table(data["scaling"])]
+    return "\n".join(lines) + "\n" + "\n".join(t.to_markdown() for t in tables)
+
+
+def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[int, int] | None,
+              repeats: int, out_dir: Path, force: bool) -> int:
+    """``prismlab bench``: render, measure and time every scene at every sample count; write bench.json, bench.md."""
+    for name, values in (("scene", scenes), ("--samples", samples)):
+        doubled = sorted(str(v) for v, count in Counter(values).items() if count > 1)
+        if doubled:
+            raise InputError(f"{name}: given more than once: {', '.join(doubled)}")
+    if repeats < 1:
+        raise InputError(f"--repeats: must be >= 1, got {repeats}")
+    out = Path(out_dir)
+    check_out_dir(out, force)
+    base_seed = {}
+    for scene in scenes:
+        for n in samples:
+            base_seed[scene] = resolve_scene(scene, n, resolution).render.seed
+
+    started = time.perf_counter()
+    load_start = os.getloadavg()[0]
+    date = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    total = repeats * len(scenes) * len(samples)
+    runs: list[Run] = []
+    with tempfile.TemporaryDirectory(prefix="prismlab-bench-") as tmp:
+        for repeat in range(repeats):
+            for scene in scenes:
+                for n in sorted(samples):
+                    seed = base_seed[scene] + repeat
+                    run = measure_render(scene, n, seed, repeat, resolution, Path(tmp) / f"render-{len(runs)}")
+                    runs.append(run)
+                    b, a = run.exposures["before"], run.exposures["after"]
+                    print(f"bench {len(runs)}/{total}: {scene} {n} samples seed {seed}: "
+                          f"before {b.cpu_s:.2f} CPU s, RMS {b.rms_px:.4f} px; "
+                          f"after {a.cpu_s:.2f} CPU s, RMS {a.rms_px:.4f} px", file=sys.stderr, flush=True)
+    rows, scaling = summarize(runs)
+    data = {
+        "format": FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "date": date,
+        "versions": {"prismlab": __version__, "blender": runs[0].blender},
+        "machine": machine_facts(),
+        "cycles_threads": sorted({r.threads for r in runs}),
+        "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
+        "seconds": time.perf_counter() - started,
+        "settings": {"scenes": list(scenes), "samples": sorted(samples),
+                     "resolution": list(resolution) if resolution else None, "repeats": repeats,
+                     "target_rms_px": TARGET_RMS_PX},
+        "definitions": DEFINITIONS,
+        "rows": rows,
+        "scaling": scaling,
+        "runs": [asdict(r) for r in runs],
+    }
+    markdown = bench_markdown(data)
+    write_text(out / "bench.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    write_text(out / "bench.md", markdown)
+    sys.stdout.write(markdown)
+    return 0
