@@ -138,3 +138,12 @@ def test_good_scene_text_passes(tmp_path, capsys):
 def test_missing_scene_file_is_refused(tmp_path, capsys):
     assert cli.main(["truth", str(tmp_path / "nope.toml")]) == 2
     assert "nope.toml" in capsys.readouterr().err
+
+
+def test_a_scene_file_that_is_not_utf8_text_is_refused(tmp_path, capsys):
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe title = 1\n")
+    assert cli.main(["truth", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert str(path) in err and "not a UTF-8 text file" in err

@@ -531,6 +531,8 @@ def load(path: str | Path) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SpecError(str(path), "", f"cannot read the scene file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise SpecError(str(path), "", f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
