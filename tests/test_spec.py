@@ -104,6 +104,8 @@ BAD = [
      "plate", "exactly one"),
     ("reduction with collimators", lambda t: (SCENES / "aerial_150mm.toml").read_text().replace(
         "[camera]\n", "[camera]\nreduction = 2.0\n"), "camera.reduction", "absent"),
+    ("collimator targets overlap", lambda t: (SCENES / "aerial_150mm.toml").read_text().replace(
+        "diameter_arcmin = 20.0", "diameter_arcmin = 500.0"), "collimators.diameter_arcmin", "targets overlap"),
     ("not TOML", lambda t: t + "\n[camera\n", "", "not valid TOML"),
     ("target outside frame", lambda t: _edit(t, "sensor_mm = 240.0", "sensor_mm = 160.0"), "camera.sensor_mm",
      "outside the frame"),

@@ -430,7 +430,29 @@ def _parse_collimators(t: _Table) -> Collimators:
     if len(set(semis)) != len(semis):
         raise t.error("semidiagonals", "semi-diagonals must not repeat")
     t.finish()
-    return Collimators(tuple(sorted(angles)), diameter, tuple(semis))
+    col = Collimators(tuple(sorted(angles)), diameter, tuple(semis))
+    closest = _closest_collimators(col)
+    if closest is not None and closest[0] <= diameter / 60.0:
+        gap, a, b = closest
+        raise t.error(
+            "diameter_arcmin",
+            f"targets overlap: {a} and {b} are {60.0 * gap:g}' apart, not more than their diameter {diameter:g}'",
+        )
+    return col
+
+
+def _closest_collimators(col: Collimators) -> tuple[float, str, str] | None:
+    """(angle in degrees, label, label) of the two collimator targets nearest each other; None for one target."""
+    targets = _collimator_targets(col)
+    best = None
+    for i, a in enumerate(targets):
+        for b in targets[i + 1:]:
+            (ax, ay, az), (bx, by, bz) = a.direction, b.direction
+            cross = math.hypot(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
+            gap = math.degrees(math.atan2(cross, ax * bx + ay * by + az * bz))
+            if best is None or gap < best[0]:
+                best = (gap, a.label, b.label)
+    return best
 
 
 def apex_from_power(power_prism_dioptres: float, n: float) -> float:
