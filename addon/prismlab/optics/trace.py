@@ -384,14 +384,17 @@ def prism_aperture_radius_mm(scene: Scene) -> float | None:
 
 
 def check_scene(scene: Scene) -> None:
-    """Geometry the scene file alone cannot tell: raise ``SpecError`` naming the key to change."""
+    """Geometry the scene file alone cannot tell: raise ``SpecError`` naming the key to change.
+
+    The prism must stay in front of the plate and keep a positive thickness
+    across its aperture; every target must be traceable in both exposures (a
+    ray to it that reflects totally inside the prism names ``prism``) and lie
+    in the frame.
+    """
     src = scene.source
     prism = scene.prism
     aperture = prism_aperture_radius_mm(scene)
     if prism is not None:
-        if not np.isfinite(aperture):
-            raise SpecError(src, "prism.apex_deg" if prism.power_prism_dioptres is None else "prism.power_prism_dioptres",
-                            "rays of the frame reflect totally inside the prism")
         far = prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
         if scene.object_distance_mm is not None and far >= scene.object_distance_mm:
             raise SpecError(src, "prism.distance_mm",
