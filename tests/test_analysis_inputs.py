@@ -91,6 +91,14 @@ def test_scene_json_with_a_bad_scene_names_the_key(folder, capsys):
     _refused(folder, capsys, "scene.json: camera.focal_length_mm: must be > 0")
 
 
+@pytest.mark.parametrize("size", [[600, 500], 600])
+def test_scene_json_whose_image_size_disagrees(folder, capsys, size):
+    data = json.loads((folder / "scene.json").read_text())
+    data["derived"]["image_size"] = size
+    (folder / "scene.json").write_text(json.dumps(data))
+    _refused(folder, capsys, f"scene.json: derived.image_size {size} disagrees with camera.resolution_px [600, 600]")
+
+
 def test_not_an_exr(folder, capsys):
     (folder / "after.exr").write_bytes(b"GIF89a not an image")
     _refused(folder, capsys, "after.exr: not an OpenEXR file")

@@ -126,7 +126,7 @@ def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Expo
     w, h = scene.camera.resolution_px
     derived = record.get("derived")
     size = derived.get("image_size") if isinstance(derived, dict) else None
-    if size is not None and list(size) != [w, h]:
+    if size is not None and size != [w, h]:
         raise InputError(f"{folder / SCENE_FILE}: derived.image_size {size} disagrees with camera.resolution_px {[w, h]}")
     for exp in (before, after):
         if exp.image.shape != (h, w):
