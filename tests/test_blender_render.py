@@ -325,6 +325,7 @@ def test_missing_scene_file_and_file_as_folder_are_refused(plate_render, tmp_pat
     blocker = tmp_path / "file"
     blocker.write_text("x")
     _refused("not a folder", path, blocker)
+    _refused("cannot create the output folder: .*file is not a folder", path, blocker / "out")
     assert blocker.read_text() == "x"
 
 
@@ -359,3 +360,24 @@ def test_an_interrupted_render_leaves_no_half_written_file(plate_render, tmp_pat
         render.render_exposures(path, out_dir=tmp_path / "out", samples=1, resolution=(60, 50))
     assert written and written[0].parent == tmp_path / "out" and written[0].name != "before.exr"
     assert list((tmp_path / "out").iterdir()) == []
+
+
+def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(plate_render, tmp_path, monkeypatch):
+    path, _ = plate_render
+    out = tmp_path / "out"
+    render.render_exposures(path, out_dir=out, samples=1, resolution=(60, 50))
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    real = render._render_still
+
+    def interrupted(exposure, verbose):
+        if exposure == "after":
+            raise KeyboardInterrupt
+        return real(exposure, verbose)
+
+    monkeypatch.setattr(render, "_render_still", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        render.render_exposures(path, out_dir=out, force=True, samples=2, seed=5, resolution=(60, 50))
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+    with pytest.raises(KeyboardInterrupt):
+        render.render_exposures(path, out_dir=tmp_path / "fresh", samples=1, resolution=(60, 50))
+    assert not (tmp_path / "fresh").exists()

@@ -1,7 +1,9 @@
 """Render the before/after exposures of a scene into ``before.exr``, ``after.exr`` and ``scene.json``.
 
 "before" has no prism and no camera tipping; "after" is the scene as written.
-Every file is written under a temporary name and renamed, ``scene.json`` last.
+Both exposures are rendered to a scratch folder before the output folder is
+touched; then every file is written under a temporary name and renamed,
+``scene.json`` last, so an interrupted render leaves the folder as it was.
 The EXR files are single-part scanline, channels R, G, B of 32-bit float,
 linear scene radiance (hole interior = backlight strength, plate = 0), row 0
 at the top; their headers carry ``prismlab:*`` string attributes with the
@@ -72,11 +74,17 @@ def default_out_dir(scene_path: str | Path) -> Path:
 
 
 def check_out_dir(out_dir: Path, force: bool) -> None:
-    """Refuse an output path that is a file, or a non-empty folder without ``force``."""
+    """Refuse an output path that is a file or cannot be created or written, or a non-empty folder
+    without ``force``."""
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: the output path exists and is not a folder")
     if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
         raise InputError(f"{out_dir}: the output folder is not empty; use --force to write into it")
+    existing = next(p for p in (out_dir, *out_dir.parents) if p.exists())
+    if not existing.is_dir():
+        raise InputError(f"{out_dir}: cannot create the output folder: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"{out_dir}: cannot write the output folder: {existing} is not writable")
 
 
 def render_exposures(
@@ -157,7 +165,6 @@ def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
     record: dict[str, Any] = {
         "format": FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
@@ -169,20 +176,22 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
         "exposures": {},
     }
     with tempfile.TemporaryDirectory(prefix="prismlab-render-") as tmp:
+        raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
         for exposure, name in EXPOSURE_FILES.items():
             built = build(scene, exposure, bpy_scene)
             record["render"] = render_settings(scene, built.hole_segments)
-            raw = Path(tmp) / name
-            bpy_scene.render.filepath = str(raw)
+            bpy_scene.render.filepath = str(raw[exposure])
             seconds = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3)}
+        out.mkdir(parents=True, exist_ok=True)
+        for exposure, name in EXPOSURE_FILES.items():
             with atomic_path(out / name) as part:
-                exr.stamp(raw, part, _header_strings(record, exposure, seconds))
+                exr.stamp(raw[exposure], part, _header_strings(record, exposure))
     write_text(out / "scene.json", json.dumps(record, indent=2) + "\n")
     return out
 
 
-def _header_strings(record: dict[str, Any], exposure: str, seconds: float) -> dict[str, str]:
+def _header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
     scene = record["scene"]
     return {
         "prismlab:format": record["format"],
@@ -192,7 +201,7 @@ def _header_strings(record: dict[str, Any], exposure: str, seconds: float) -> di
         "prismlab:scene_file": record["scene_file"],
         "prismlab:seed": str(scene["render"]["seed"]),
         "prismlab:samples": str(scene["render"]["samples"]),
-        "prismlab:seconds": f"{seconds:.3f}",
+        "prismlab:seconds": f"{record['exposures'][exposure]['seconds']:.3f}",
         "prismlab:version": record["versions"]["prismlab"],
         "prismlab:blender": record["versions"]["blender"],
         "prismlab:scene": json.dumps(scene, separators=(",", ":")),
