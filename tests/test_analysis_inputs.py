@@ -175,3 +175,12 @@ def test_after_exposure_of_another_render(folder, small_fig6, capsys):
     spots = rng.uniform(30, 570, size=(len(truth), 2))
     synthetic.write_exr(folder / "after.exr", synthetic.paint_discs((600, 600), spots, 2.0), {"prismlab:exposure": "after"})
     _refused(folder, capsys, "after.exr: only", "(mismatched exposures?)")
+
+
+@pytest.mark.parametrize("threshold", ["-0.01", "0", "nan"])
+def test_a_threshold_that_is_not_a_positive_number_is_refused(folder, capsys, threshold):
+    names = sorted(p.name for p in folder.iterdir())
+    assert cli.main(["analyze", str(folder), "--strict", "--threshold", threshold]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--threshold: must be a positive number of pixels" in err
+    assert sorted(p.name for p in folder.iterdir()) == names

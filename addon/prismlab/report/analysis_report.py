@@ -19,6 +19,7 @@ from ..analysis import distortion
 from ..analysis.measure import Analysis, analyze_folder
 from ..analysis.inputs import PIXEL_CONVENTION
 from ..files import write_bytes, write_text
+from ..spec import InputError
 from ..tables import Table
 from . import figures
 
@@ -278,6 +279,8 @@ def _json(data: Any) -> str:
 
 def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
     """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+    if not (math.isfinite(threshold_px) and threshold_px > 0):
+        raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
     analysis = analyze_folder(Path(path))
     folder = analysis.folder.path
