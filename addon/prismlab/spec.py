@@ -27,6 +27,14 @@ SEMIDIAGONAL_UNIT = {
     "IV": (+_R, +_R),
 }
 
+PIXEL_CONVENTION = "OpenCV: pixel centres at integers, origin at the top-left pixel centre, x right, y down"
+"""How every file prismlab writes gives pixel coordinates (JSON files carry it as ``pixel_convention``)."""
+
+# The render folder, the only meeting point of ``prismlab.blender`` (writes it) and ``prismlab.analysis`` (reads it).
+SCENE_FORMAT = "prismlab-scene/1"
+SCENE_FILE = "scene.json"
+EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
+
 
 class InputError(ValueError):
     """Bad user input (scene file, arguments, images): the CLI prints it and exits 2."""

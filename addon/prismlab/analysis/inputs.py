@@ -17,12 +17,8 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
-from ..spec import InputError, Scene, from_dict
+from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict
 
-SCENE_FORMAT = "prismlab-scene/1"
-PIXEL_CONVENTION = "OpenCV: pixel centres at integers, origin at the top-left pixel centre, x right, y down"
-SCENE_FILE = "scene.json"
-EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
 CHANNELS = ("R", "G", "B")
 _EXR_MAGIC = b"\x76\x2f\x31\x01"
 

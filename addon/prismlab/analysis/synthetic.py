@@ -17,8 +17,8 @@ import numpy as np
 import OpenEXR
 
 from ..files import atomic_path, write_text
-from ..spec import Scene
-from .inputs import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT
+from ..optics import trace
+from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, Scene
 
 
 def _half_disc_primitive(x: np.ndarray) -> np.ndarray:
@@ -101,21 +101,12 @@ def hole_image_radius_px(scene: Scene) -> float:
 
 def scene_record(scene: Scene, scene_file: str = "") -> dict:
     """A ``scene.json`` in the renderer's contract for ``scene``."""
-    w, h = scene.camera.resolution_px
     return {
         "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
         "scene_file": scene_file,
         "scene": scene.to_dict(),
-        "derived": {
-            "object_distance_mm": scene.object_distance_mm,
-            "image_distance_mm": scene.image_distance_mm,
-            "apex_deg": scene.prism.apex_deg if scene.prism else None,
-            "pixel_pitch_mm": scene.camera.pixel_pitch_mm,
-            "camera_matrix": [list(r) for r in scene.camera_matrix],
-            "image_size": [w, h],
-            "prism_aperture_radius_mm": None,
-        },
+        "derived": trace.derived_quantities(scene),
         "render": {"engine": "prismlab.analysis.synthetic (exact area coverage)"},
         "versions": {},
         "exposures": {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES},

@@ -27,13 +27,9 @@ from .. import __version__
 from .. import spec
 from ..files import atomic_path, write_text
 from ..optics import trace
-from ..spec import InputError, Scene
+from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene
 from . import exr
 from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
-
-FORMAT = "prismlab-scene/1"
-PIXEL_CONVENTION = "OpenCV: pixel centres at integers, origin at the top-left pixel centre, x right, y down"
-EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
 
 
 def resolve_scene(
@@ -120,19 +116,6 @@ def render_scene(
     return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
 
 
-def derived(scene: Scene) -> dict[str, Any]:
-    """The quantities that follow from the scene: u, v, apex, pixel pitch, K, image size, prism aperture."""
-    return {
-        "object_distance_mm": scene.object_distance_mm,
-        "image_distance_mm": scene.image_distance_mm,
-        "apex_deg": scene.prism.apex_deg if scene.prism is not None else None,
-        "pixel_pitch_mm": scene.camera.pixel_pitch_mm,
-        "camera_matrix": [list(row) for row in scene.camera_matrix],
-        "image_size": list(scene.camera.resolution_px),
-        "prism_aperture_radius_mm": trace.prism_aperture_radius_mm(scene),
-    }
-
-
 def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
     """The Cycles settings that matter for metrology, as recorded in scene.json."""
     r = scene.render
@@ -166,11 +149,11 @@ def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
     record: dict[str, Any] = {
-        "format": FORMAT,
+        "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
         "scene_file": scene_file,
         "scene": scene.to_dict(),
-        "derived": derived(scene),
+        "derived": trace.derived_quantities(scene),
         "render": None,
         "versions": {"prismlab": __version__, "blender": bpy.app.version_string},
         "exposures": {},
@@ -187,7 +170,7 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
         for exposure, name in EXPOSURE_FILES.items():
             with atomic_path(out / name) as part:
                 exr.stamp(raw[exposure], part, _header_strings(record, exposure))
-    write_text(out / "scene.json", json.dumps(record, indent=2) + "\n")
+    write_text(out / SCENE_FILE, json.dumps(record, indent=2) + "\n")
     return out
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -381,6 +382,20 @@ def prism_aperture_radius_mm(scene: Scene) -> float | None:
     p1, p2, _, _ = _through_prism(scene.prism, d)
     reach = np.nanmax(np.hypot(np.r_[p1[:, 0], p2[:, 0]], np.r_[p1[:, 1], p2[:, 1]]))
     return float(1.05 * reach + 1.0)
+
+
+def derived_quantities(scene: Scene) -> dict[str, Any]:
+    """What follows from a scene: u, v, the apex angle, the pixel pitch, OpenCV's K and image size, the
+    prism's aperture (``scene.json``'s ``derived``)."""
+    return {
+        "object_distance_mm": scene.object_distance_mm,
+        "image_distance_mm": scene.image_distance_mm,
+        "apex_deg": scene.prism.apex_deg if scene.prism is not None else None,
+        "pixel_pitch_mm": scene.camera.pixel_pitch_mm,
+        "camera_matrix": [list(row) for row in scene.camera_matrix],
+        "image_size": list(scene.camera.resolution_px),
+        "prism_aperture_radius_mm": prism_aperture_radius_mm(scene),
+    }
 
 
 def check_scene(scene: Scene) -> None:

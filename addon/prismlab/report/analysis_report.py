@@ -17,9 +17,8 @@ from typing import Any
 from .. import __version__
 from ..analysis import distortion
 from ..analysis.measure import Analysis, analyze_folder
-from ..analysis.inputs import PIXEL_CONVENTION
 from ..files import write_bytes, write_text
-from ..spec import InputError
+from ..spec import PIXEL_CONVENTION, InputError
 from ..tables import Table
 from . import figures
 
