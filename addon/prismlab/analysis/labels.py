@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -208,16 +209,22 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
         raise InputError(
             f"{source}: too few hole images could be named: {len(found)} of the scene's {len(targets)}"
         )
-    for s in SEMIDIAGONAL_UNIT:
-        layout = [t for t in targets if t.semidiagonal == s]
-        named = [t for t in layout if t.label in found]
-        if len(layout) >= 2 and len(named) < MIN_FOUND_FRACTION * len(layout):
-            raise InputError(
-                f"{source}: only {len(named)} of the {len(layout)} hole images of semi-diagonal {s} were found "
-                "along it from the central image; is the central image missing?"
-            )
+    _require_each_semidiagonal(targets, found, source, "hole images of semi-diagonal {s} were found along it "
+                               "from the central image; is the central image missing?")
     extra = tuple(sorted(set(range(len(points))) - set(found.values())))
     return found, scale, extra
+
+
+def _require_each_semidiagonal(targets: Sequence[Target], named: dict[str, int], source: str, what: str) -> None:
+    """Refuse unless every semi-diagonal with two or more targets has at least MIN_FOUND_FRACTION of them named.
+
+    ``what`` completes "only N of the M ..." and may name the semi-diagonal as ``{s}``.
+    """
+    for s in SEMIDIAGONAL_UNIT:
+        layout = [t for t in targets if t.semidiagonal == s]
+        kept = [t for t in layout if t.label in named]
+        if len(layout) >= 2 and len(kept) < MIN_FOUND_FRACTION * len(layout):
+            raise InputError(f"{source}: only {len(kept)} of the {len(layout)} " + what.format(s=s))
 
 
 _OPPOSITE = {"I": "II", "II": "I", "III": "IV", "IV": "III"}
@@ -315,14 +322,8 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
             f"{source}: only {len(best)} of the {len(before)} images named in the before exposure have an image "
             "here (mismatched exposures?)"
         )
-    for s in SEMIDIAGONAL_UNIT:
-        named = [t for t in outward if t.semidiagonal == s]
-        kept = [t for t in named if t.label in best]
-        if len(named) >= 2 and len(kept) < MIN_FOUND_FRACTION * len(named):
-            raise InputError(
-                f"{source}: only {len(kept)} of the {len(named)} images of semi-diagonal {s} have an image here; "
-                "is the deviated central image missing?"
-            )
+    _require_each_semidiagonal(outward, best, source, "images of semi-diagonal {s} have an image here; "
+                               "is the deviated central image missing?")
     extra = tuple(sorted(set(range(len(after_pts))) - set(best.values())))
     return best, extra
 
