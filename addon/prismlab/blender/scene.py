@@ -63,8 +63,11 @@ def hole_segments(scene: Scene) -> int:
     """Polygon segments N of each hole: ``render.hole_segments``, or the fewest (a multiple of 4)
     keeping the outline within HOLE_OUTLINE_TOLERANCE_PX of the circle in the image.
 
-    Departure of the minimax N-gon: r tan^2(pi/2N); r in pixels is taken at the
-    largest radial stretch of the field, 1/cos^2(beta_max).
+    Departure of the minimax N-gon: r tan^2(pi/2N), r the hole image's radius in
+    pixels.  A pinhole images the plate (parallel to the sensor) without
+    stretch, r = (d/2)(v/u)/p; the prism and the tipping stretch an image, and
+    r is taken 1/cos^2(beta_max) larger to cover that (fig6's largest stretch
+    through the 5-dioptre prism is 1.25, the margin 1.72).
     """
     if scene.render.hole_segments:
         return scene.render.hole_segments
