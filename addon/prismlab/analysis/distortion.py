@@ -97,6 +97,11 @@ def quantities(scene: Scene, targets: tuple[Target, ...], before: dict[str, tupl
     return out
 
 
+def azimuth_deg(v: np.ndarray) -> float:
+    """Azimuth of an image-plane vector (mm, +X right, +Y up), counted from +X toward +Y, in [0, 360)."""
+    return math.degrees(math.atan2(v[1], v[0])) % 360.0
+
+
 def central_displacement_mm(scene: Scene, before: dict[str, tuple[float, float]],
                             after: dict[str, tuple[float, float]]) -> np.ndarray:
     """C_a - C_b in mm (+X right, +Y up)."""
@@ -179,7 +184,7 @@ def asymmetry_azimuth_deg(estimates: list[PairEstimate]) -> float | None:
                 total += h * np.array(SEMIDIAGONAL_UNIT[row[1]])
     if not np.any(total):
         return None
-    return math.degrees(math.atan2(total[1], total[0])) % 360.0
+    return azimuth_deg(total)
 
 
 # --------------------------------------------------------------------------- Washer's predictions

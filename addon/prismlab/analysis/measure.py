@@ -84,8 +84,7 @@ class Analysis:
     @property
     def apex_azimuth_deg(self) -> float:
         """Direction in which the central image moved (toward the prism's apex), +X = 0, +Y = 90 deg."""
-        dx, dy = self.central_displacement_mm
-        return math.degrees(math.atan2(dy, dx)) % 360.0
+        return distortion.azimuth_deg(self.central_displacement_mm)
 
     def error(self, exposure: str) -> ErrorStats:
         attr = f"err_{exposure}_px"
@@ -135,8 +134,6 @@ def analyze(folder: RenderFolder) -> Analysis:
     exact = distortion.quantities(scene, labels.targets, true_before, true_after)
     d0 = distortion.central_displacement_mm(scene, before, after)
     d0_exact = distortion.central_displacement_mm(scene, true_before, true_after)
-    apex = math.degrees(math.atan2(d0[1], d0[0]))
-    apex_exact = math.degrees(math.atan2(d0_exact[1], d0_exact[0]))
     return Analysis(
         folder,
         blobs_before,
@@ -146,8 +143,8 @@ def analyze(folder: RenderFolder) -> Analysis:
         measured,
         exact,
         distortion.washer_quantities(scene, labels.targets),
-        distortion.pair_estimates(scene, labels.targets, measured, apex),
-        distortion.pair_estimates(scene, labels.targets, exact, apex_exact),
+        distortion.pair_estimates(scene, labels.targets, measured, distortion.azimuth_deg(d0)),
+        distortion.pair_estimates(scene, labels.targets, exact, distortion.azimuth_deg(d0_exact)),
         d0,
         d0_exact,
         time.perf_counter() - start,
