@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -204,10 +204,6 @@ class Scene:
         fpx = self.focal_length_px
         cx, cy = self.principal_point_px
         return ((fpx, 0.0, cx), (0.0, fpx, cy), (0.0, 0.0, 1.0))
-
-    def without_prism_and_tip(self) -> "Scene":
-        """The 'before' exposure: no prism and no camera tipping."""
-        return replace(self, prism=None, camera=replace(self.camera, tip_deg=0.0))
 
     def targets(self) -> tuple[Target, ...]:
         """Every open target: the centre '0' first, then I..IV outward."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 import csv
 import io
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,3 @@ class Table:
 
     def format(self, fmt: str) -> str:
         return self.to_csv() if fmt == "csv" else self.to_markdown()
-
-
-def from_records(records: Sequence[dict[str, Any]], columns: Sequence[str], **kw: Any) -> Table:
-    return Table(tuple(columns), tuple(tuple(r.get(c) for c in columns) for r in records), **kw)
