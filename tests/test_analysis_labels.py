@@ -22,7 +22,7 @@ SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 def _blobs(points) -> BlobSet:
-    return BlobSet(tuple(Blob(float(x), float(y), 140.0, 1.0, 14, 14) for x, y in points), 1.0, ())
+    return BlobSet(tuple(Blob(float(x), float(y), 140.0) for x, y in points), 1.0, ())
 
 
 def _scene(name, **prism):

@@ -26,14 +26,11 @@ SPIKE_RATIO = 0.1              # a pixel brighter than 10x all its neighbours is
 
 @dataclass(frozen=True)
 class Blob:
-    """One hole image: intensity centroid (OpenCV px), lit area (px, in units of the backlight), size."""
+    """One hole image: intensity centroid (OpenCV px) and lit area (px, in units of the backlight)."""
 
     x: float
     y: float
     area_px: float
-    peak: float
-    width_px: int
-    height_px: int
 
 
 @dataclass(frozen=True)
@@ -110,7 +107,7 @@ def _component_peak(image: np.ndarray, labels: np.ndarray, stats: np.ndarray, i:
     return float(image[window][labels[window] == i].max())
 
 
-def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int, int, int], backlight: float):
+def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int, int, int], backlight: float) -> Blob | None:
     """Background-subtracted intensity centroid of component ``i`` over its window."""
     x0, y0, bw, bh = (int(v) for v in box)
     m = WINDOW_MARGIN_PX
@@ -130,4 +127,4 @@ def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int,
     ys, xs = np.mgrid[ya:yb, xa:xb]
     cx = float((weight * xs).sum() / total)
     cy = float((weight * ys).sum() / total)
-    return Blob(cx, cy, total / (backlight - background), float(win[mine].max()), bw, bh)
+    return Blob(cx, cy, total / (backlight - background))
