@@ -200,3 +200,12 @@ def test_missing_scene_and_non_empty_out_refused(bench):
 def test_help():
     status, stdout, _ = _main(["bench", "--help"])
     assert status == 0 and "--repeats" in stdout and "default: 16 32 64" in stdout
+
+
+def test_exponents_shown_only_when_fitted(bench):
+    from prismlab.report.bench import bench_markdown
+
+    data = bench["data"]
+    assert "**scaling over" in bench_markdown(data)
+    single = {**data, "scaling": [{**s, "rms_exponent": None, "cpu_exponent": None} for s in data["scaling"]]}
+    assert "**scaling over" not in bench_markdown(single) and "**after exposure**" in bench_markdown(single)

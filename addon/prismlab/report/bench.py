@@ -279,7 +279,7 @@ def machine_facts() -> dict[str, Any]:
 
 
 def bench_markdown(data: dict[str, Any]) -> str:
-    """bench.md: facts, the definitions, and the tables."""
+    """bench.md: facts, the definitions, and the tables (the fitted exponents with two sample counts or more)."""
     m = data["machine"]
     lines = [
         "# prismlab bench",
@@ -296,7 +296,9 @@ def bench_markdown(data: dict[str, Any]) -> str:
     lines += [f"- `{name}`: {text}" for name, text in DEFINITIONS.items()]
     lines.append("")
     tables = [exposure_table(data["rows"], e) for e in EXPOSURES]
-    tables += [ratio_table(data["rows"]), scaling_table(data["scaling"])]
+    tables.append(ratio_table(data["rows"]))
+    if any(s["rms_exponent"] is not None for s in data["scaling"]):
+        tables.append(scaling_table(data["scaling"]))
     return "\n".join(lines) + "\n" + "\n".join(t.to_markdown() for t in tables)
 
 
