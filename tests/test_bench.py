@@ -115,9 +115,9 @@ def test_seconds_finite_positive_and_split_by_exposure(bench):
         parts = [run["exposures"][e] for e in ("before", "after")]
         for value in [run["cpu_s"], run["wall_s"], *(p[k] for p in parts for k in ("cpu_s", "wall_s"))]:
             assert math.isfinite(value) and value > 0
-        # The exposures are consecutive intervals inside the whole render's.
-        assert sum(p["cpu_s"] for p in parts) <= run["cpu_s"] + 1e-9
-        assert sum(p["wall_s"] for p in parts) <= run["wall_s"] + 1e-9
+        # The exposures' Cycles renders lie inside the whole render (scene.json rounds them to 1 ms).
+        assert sum(p["cpu_s"] for p in parts) <= run["cpu_s"] + 2e-3
+        assert sum(p["wall_s"] for p in parts) <= run["wall_s"] + 2e-3
 
 
 def test_errors_are_the_analyzers_for_the_same_render(bench):

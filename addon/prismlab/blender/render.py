@@ -15,6 +15,7 @@ import contextlib
 import json
 import os
 import re
+import resource
 import sys
 import tempfile
 import time
@@ -164,8 +165,8 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             built = build(scene, exposure, bpy_scene)
             record["render"] = render_settings(scene, built.hole_segments)
             bpy_scene.render.filepath = str(raw[exposure])
-            seconds = _render_still(exposure, verbose)
-            record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3)}
+            seconds, cpu = _render_still(exposure, verbose)
+            record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
         out.mkdir(parents=True, exist_ok=True)
         for exposure, name in EXPOSURE_FILES.items():
             with atomic_path(out / name) as part:
@@ -185,6 +186,7 @@ def _header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
         "prismlab:seed": str(scene["render"]["seed"]),
         "prismlab:samples": str(scene["render"]["samples"]),
         "prismlab:seconds": f"{record['exposures'][exposure]['seconds']:.3f}",
+        "prismlab:cpu_seconds": f"{record['exposures'][exposure]['cpu_seconds']:.3f}",
         "prismlab:version": record["versions"]["prismlab"],
         "prismlab:blender": record["versions"]["blender"],
         "prismlab:scene": json.dumps(scene, separators=(",", ":")),
@@ -202,6 +204,7 @@ class _Progress:
         self.name = name
         self.verbose = verbose
         self.start = time.perf_counter()
+        self.cpu_start = process_cpu_seconds()
         self.fraction = 0.0
         self.live = sys.stderr.isatty()
 
@@ -218,16 +221,24 @@ class _Progress:
     def line(self) -> str:
         return f"{self.name}: {100 * self.fraction:3.0f}% {time.perf_counter() - self.start:7.1f} s"
 
-    def finish(self) -> float:
+    def finish(self) -> tuple[float, float]:
+        """(wall seconds, CPU seconds) since the start."""
         seconds = time.perf_counter() - self.start
+        cpu = process_cpu_seconds() - self.cpu_start
         self.fraction = 1.0
         sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
         sys.stderr.flush()
-        return seconds
+        return seconds, cpu
 
 
-def _render_still(exposure: str, verbose: bool) -> float:
-    """Render the current scene to its ``render.filepath``; seconds taken."""
+def process_cpu_seconds() -> float:
+    """User + system CPU seconds of this process, all threads (Cycles renders on threads inside it)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:
+    """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
     progress = _Progress(exposure, verbose)
     bpy.app.handlers.render_stats.append(progress)
     try:

@@ -4,10 +4,10 @@ For each scene file and sample count the two exposures are rendered into a
 temporary folder by the blender layer (``render_exposures``), measured by the
 analysis layer (``analyze_folder``: centroid error against the exact trace's
 centroid truth) and timed: CPU seconds of this process (``getrusage``
-user + sys; Cycles renders on threads inside it) and wall seconds, split
-between the exposures at the blender layer's progress line for each finished
-exposure.  Repeats use seeds ``[render] seed + repeat``; every figure is a
-median over the repeats, and the ratios compare runs of one bench run.
+user + sys; Cycles renders on threads inside it) and wall seconds of each
+exposure's Cycles render, as the blender layer records them in ``scene.json``.
+Repeats use seeds ``[render] seed + repeat``; every figure is a median over
+the repeats, and the ratios compare runs of one bench run.
 Definitions: ``DEFINITIONS`` below and ``docs/bench.md``.
 """
 from __future__ import annotations
@@ -17,8 +17,6 @@ import json
 import math
 import os
 import platform
-import re
-import resource
 import shutil
 import statistics
 import sys
@@ -28,11 +26,11 @@ from collections import Counter
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence, TextIO
+from typing import Any, Sequence
 
 from .. import __version__
 from ..analysis.measure import analyze_folder
-from ..blender.render import PIXEL_CONVENTION, check_out_dir, render_exposures, resolve_scene
+from ..blender.render import PIXEL_CONVENTION, check_out_dir, process_cpu_seconds, render_exposures, resolve_scene
 from ..files import write_text
 from ..spec import InputError
 from ..tables import Table
@@ -42,10 +40,9 @@ EXPOSURES = ("before", "after")
 TARGET_RMS_PX = 0.01
 
 DEFINITIONS = {
-    "cpu_s": "CPU seconds (user + sys, all threads) of this process from the start of the render (before) "
-             "or the end of the before exposure's Cycles render (after) to the end of this exposure's Cycles render: "
-             "building its Blender scene and rendering it (after: also writing before.exr)",
-    "wall_s": "wall-clock seconds over the same interval",
+    "cpu_s": "CPU seconds (user + sys, all threads) of the process during this exposure's Cycles render, "
+             "as the blender layer records it in scene.json (exposures.<name>.cpu_seconds)",
+    "wall_s": "wall-clock seconds of the same render (scene.json exposures.<name>.seconds)",
     "rms_px": "RMS over the measured targets of |measured centroid - centroid truth| (px)",
     "worst_px": "largest |measured centroid - centroid truth| (px)",
     "targets": "targets measured in the exposure",
@@ -93,62 +90,22 @@ class Run:
     threads: int
 
 
-def cpu_seconds() -> float:
-    """User + system CPU seconds of this process, all threads."""
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
-
-
-class _ExposureClock:
-    """stderr, passed through, noting (CPU s, wall s) when the blender layer reports an exposure finished.
-
-    ``render_exposures`` writes one line per finished exposure (``before: 100%   9.3 s``,
-    docs/rendering.md), right after Cycles returns; on a terminal the line is redrawn in place
-    after a carriage return.
-    """
-
-    _FINISHED = re.compile(r"(before|after): 100%")
-
-    def __init__(self, stream: TextIO):
-        self.stream = stream
-        self.pending = ""
-        self.marks: dict[str, tuple[float, float]] = {}
-
-    def write(self, text: str) -> int:
-        self.stream.write(text)
-        self.pending += text
-        *lines, self.pending = self.pending.split("\n")
-        for line in lines:
-            match = self._FINISHED.match(line.rsplit("\r", 1)[-1])
-            if match:
-                self.marks[match.group(1)] = (cpu_seconds(), time.perf_counter())
-        return len(text)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.stream, name)
-
-
 def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
                    resolution: tuple[int, int] | None, work: Path) -> Run:
     """Render both exposures of one scene into ``work``, time and analyze them, then delete ``work``."""
-    clock = _ExposureClock(sys.stderr)
-    start = (cpu_seconds(), time.perf_counter())
-    with contextlib.redirect_stderr(clock):
-        out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed)
-    end = (cpu_seconds(), time.perf_counter())
-    missing = [e for e in EXPOSURES if e not in clock.marks]
-    if missing:
-        raise RuntimeError(f"render_exposures reported no finished {', '.join(missing)} exposure on stderr")
+    start = (process_cpu_seconds(), time.perf_counter())
+    out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed)
+    end = (process_cpu_seconds(), time.perf_counter())
     try:
         analysis = analyze_folder(out)
     except InputError as exc:
         raise InputError(f"{scene_file} at {samples} samples, seed {seed}: the render cannot be measured: {exc}") from None
-    marks = [start, clock.marks["before"], clock.marks["after"]]
     exposures = {}
-    for i, exposure in enumerate(EXPOSURES):
+    for exposure in EXPOSURES:
         err = analysis.error(exposure)
+        timing = analysis.folder.record["exposures"][exposure]
         exposures[exposure] = ExposureRun(
-            cpu_s=marks[i + 1][0] - marks[i][0], wall_s=marks[i + 1][1] - marks[i][1],
+            cpu_s=timing["cpu_seconds"], wall_s=timing["seconds"],
             rms_px=err.rms_px, worst_px=err.worst_px, worst_label=err.worst_label, targets=err.count,
         )
     scene = analysis.scene
