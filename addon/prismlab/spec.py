@@ -138,6 +138,7 @@ class Render:
     threads: int = 0
     backlight_strength: float = 1.0
     hole_segments: int = 0
+    regions: bool = False  # render only a window about each target (prismlab.blender.render.target_windows)
 
 
 @dataclass(frozen=True)
@@ -530,8 +531,9 @@ def _parse_render(t: _Table) -> Render:
     segments = t.integer("hole_segments", d.hole_segments)
     if segments != 0 and (segments < 16 or segments % 4):
         raise t.error("hole_segments", f"must be 0 (automatic) or a multiple of 4 >= 16, got {segments}")
+    regions = t.boolean("regions", d.regions)
     t.finish()
-    return Render(samples, seed, threads, strength, segments)
+    return Render(samples, seed, threads, strength, segments, regions)
 
 
 def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:

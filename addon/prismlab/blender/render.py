@@ -8,6 +8,13 @@ The EXR files are single-part scanline, channels R, G, B of 32-bit float,
 linear scene radiance (hole interior = backlight strength, plate = 0), row 0
 at the top; their headers carry ``prismlab:*`` string attributes with the
 facts of ``scene.json``.  Pixel coordinates follow OpenCV.
+
+With ``[render] regions = true`` each exposure is rendered as one Cycles
+border render per target window (``target_windows``: where the exact trace
+puts the target's image, plus a margin); the windows are pasted into a frame
+of zeros of the full size, saved as the exposure's EXR.  Inside every window
+the pixels are bit-identical to a full-frame render with the same seed
+(Cycles seeds each pixel by its position in the frame); outside them they are 0.
 """
 from __future__ import annotations
 
@@ -23,6 +30,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import bpy
+import numpy as np
 
 from .. import __version__
 from .. import spec
@@ -32,17 +40,22 @@ from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, I
 from . import exr
 from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
 
+# Pixels added on every side of a target image's bounding box to make its window.
+REGION_MARGIN_PX = 3
+
 
 def resolve_scene(
     scene_path: str | Path,
     samples: int | None = None,
     resolution: tuple[int, int] | None = None,
     seed: int | None = None,
+    regions: bool | None = None,
 ) -> Scene:
     """Load a scene file, apply the command-line overrides and check its geometry.
 
     ``resolution`` replaces ``camera.resolution_px``; the sensor keeps its
     width, so the pixel pitch becomes sensor_mm / W and pixels stay square.
+    ``regions`` replaces ``render.regions``.
     """
     if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 1):
         raise InputError(f"--samples: must be a whole number >= 1, got {samples!r}")
@@ -60,6 +73,8 @@ def resolve_scene(
         data["render"]["samples"] = samples
     if seed is not None:
         data["render"]["seed"] = seed
+    if regions is not None:
+        data["render"]["regions"] = bool(regions)
     scene = spec.from_dict(data, scene.source)
     trace.check_scene(scene)
     return scene
@@ -92,9 +107,10 @@ def render_exposures(
     resolution: tuple[int, int] | None = None,
     seed: int | None = None,
     verbose: bool = False,
+    regions: bool | None = None,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder."""
-    scene = resolve_scene(scene_path, samples, resolution, seed)
+    scene = resolve_scene(scene_path, samples, resolution, seed, regions)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
@@ -117,8 +133,41 @@ def render_scene(
     return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
 
 
-def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
-    """The Cycles settings that matter for metrology, as recorded in scene.json."""
+def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int]]:
+    """The pixel windows (x0, y0, x1, y1), inclusive, OpenCV, of a region render of ``exposure``.
+
+    Each is the bounding box of the pixels that the target's exact image outline
+    (``trace.image_outline_px``) touches, widened by REGION_MARGIN_PX on every
+    side and clipped to the frame; windows sharing a pixel are merged into their
+    bounding box until none do.  Sorted top to bottom, left to right.
+    """
+    w, h = scene.camera.resolution_px
+    boxes = []
+    for target in scene.targets():
+        poly = trace.image_outline_px(scene, target, exposure)
+        (x0, y0), (x1, y1) = np.floor(poly.min(axis=0) + 0.5), np.floor(poly.max(axis=0) + 0.5)
+        boxes.append((max(0, int(x0) - REGION_MARGIN_PX), max(0, int(y0) - REGION_MARGIN_PX),
+                      min(w - 1, int(x1) + REGION_MARGIN_PX), min(h - 1, int(y1) + REGION_MARGIN_PX)))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
+                    boxes[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return sorted(boxes, key=lambda box: (box[1], box[0]))
+
+
+def render_settings(scene: Scene, hole_segments: int,
+                    windows: dict[str, int] | None = None) -> dict[str, Any]:
+    """The Cycles settings that matter for metrology, as recorded in scene.json
+    (``windows``: the number of windows of each exposure of a region render)."""
     r = scene.render
     prism_shader = None
     if scene.prism is not None:
@@ -145,6 +194,8 @@ def render_settings(scene: Scene, hole_segments: int) -> dict[str, Any]:
         "targets": "plate with polygonal holes, backlit" if scene.plate is not None
         else "World shader emitting within each collimator's cone (targets at infinity)",
         "prism_shader": prism_shader,
+        "regions": r.regions,
+        "windows": windows,
     }
 
 
@@ -161,11 +212,16 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
     }
     with tempfile.TemporaryDirectory(prefix="prismlab-render-") as tmp:
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
+        windows = {exposure: target_windows(scene, exposure) for exposure in EXPOSURE_FILES} if scene.render.regions else None
         for exposure, name in EXPOSURE_FILES.items():
             built = build(scene, exposure, bpy_scene)
-            record["render"] = render_settings(scene, built.hole_segments)
+            record["render"] = render_settings(
+                scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)
             bpy_scene.render.filepath = str(raw[exposure])
-            seconds, cpu = _render_still(exposure, verbose)
+            if windows:
+                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose)
+            else:
+                seconds, cpu = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
         out.mkdir(parents=True, exist_ok=True)
         for exposure, name in EXPOSURE_FILES.items():
@@ -200,9 +256,11 @@ class _Progress:
 
     _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
-    def __init__(self, name: str, verbose: bool):
+    def __init__(self, name: str, verbose: bool, parts: int = 1):
         self.name = name
         self.verbose = verbose
+        self.parts = parts  # Cycles renders making up the exposure (windows of a region render)
+        self.part = 0
         self.start = time.perf_counter()
         self.cpu_start = process_cpu_seconds()
         self.fraction = 0.0
@@ -213,7 +271,7 @@ class _Progress:
             print(stats, file=sys.stderr)
         match = self._SAMPLE.search(stats)
         if match and int(match.group(2)):
-            self.fraction = int(match.group(1)) / int(match.group(2))
+            self.fraction = (self.part + int(match.group(1)) / int(match.group(2))) / self.parts
             if self.live and not self.verbose:
                 sys.stderr.write(f"\r{self.line()}")
                 sys.stderr.flush()
@@ -240,13 +298,69 @@ def process_cpu_seconds() -> float:
 def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:
     """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
     progress = _Progress(exposure, verbose)
+    _cycles(progress, verbose)
+    return progress.finish()
+
+
+def _cycles(progress: _Progress, verbose: bool) -> None:
+    """One Cycles render of the current scene to its ``render.filepath``, reporting to ``progress``."""
     bpy.app.handlers.render_stats.append(progress)
     try:
         with _quiet_stdout(not verbose):
             bpy.ops.render.render(write_still=True)
     finally:
         bpy.app.handlers.render_stats.remove(progress)
+
+
+def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
+                    scratch: Path, verbose: bool) -> tuple[float, float]:
+    """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
+    zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all.
+
+    Blender's border is in fractions of the frame, y up, and selects pixel
+    columns [xmin * W, xmax * W); a quarter-pixel offset makes the fraction
+    land on the intended pixel whether Blender truncates or rounds it.
+    """
+    r = bpy_scene.render
+    w, h = r.resolution_x, r.resolution_y
+    path = r.filepath
+    frame = np.zeros((h, w, 4), np.float32)
+    frame[..., 3] = 1.0
+    progress = _Progress(exposure, verbose, len(windows))
+    r.use_border = r.use_crop_to_border = True
+    try:
+        for k, (x0, y0, x1, y1) in enumerate(windows):
+            progress.part = k
+            r.border_min_x, r.border_max_x = (x0 + 0.25) / w, (x1 + 1.25) / w
+            r.border_min_y, r.border_max_y = (h - 1 - y1 + 0.25) / h, (h - y0 + 0.25) / h
+            r.filepath = str(scratch / f"{exposure}-window.exr")
+            _cycles(progress, verbose)
+            frame[y0:y1 + 1, x0:x1 + 1] = _load_pixels(r.filepath, x1 - x0 + 1, y1 - y0 + 1)
+        image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
+        try:
+            image.pixels.foreach_set(frame[::-1].ravel())
+            with _quiet_stdout(not verbose):
+                image.save_render(path, scene=bpy_scene)
+        finally:
+            bpy.data.images.remove(image)
+    finally:
+        r.use_border = r.use_crop_to_border = False
+        r.filepath = path
     return progress.finish()
+
+
+def _load_pixels(path: str, width: int, height: int) -> np.ndarray:
+    """RGBA float32 pixels (height, width, 4) of an EXR Blender wrote, row 0 at the top."""
+    image = bpy.data.images.load(path, check_existing=False)
+    try:
+        if tuple(image.size) != (width, height) or not image.is_float:
+            raise RuntimeError(f"{path}: Blender rendered a window of {tuple(image.size)} px, "
+                               f"expected {(width, height)} in float")
+        pixels = np.empty(width * height * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+    finally:
+        bpy.data.images.remove(image)
+    return pixels.reshape(height, width, 4)[::-1]
 
 
 @contextlib.contextmanager

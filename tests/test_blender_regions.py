@@ -1,0 +1,208 @@
+"""Region renders (``[render] regions = true``): one Cycles border render per target window.
+
+A region render of a small scene must equal the full-frame render with the
+same seed bit for bit inside every window and be exactly 0 outside, carry the
+same EXR layout and header, and give ``prismlab analyze`` the same
+measurements.  16 samples: only the equality matters here, not the noise.
+"""
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import OpenEXR
+import pytest
+
+from prismlab import cli, spec
+from prismlab.blender import render
+from prismlab.optics import trace
+
+PLATE = """
+title = "small plate, regions"
+[camera]
+focal_length_mm = 50.0
+reduction = 2.0
+sensor_mm = 24.0
+resolution_px = [240, 200]
+tip_deg = 1.5
+tip_azimuth_deg = 30.0
+[plate]
+pitch_mm = 4.0
+holes_per_semidiagonal = 3
+hole_diameter_mm = 1.6
+keep_every = { III = 3 }
+[prism]
+power_prism_dioptres = 5.0
+refractive_index = 1.5
+base_azimuth_deg = 200.0
+distance_mm = 10.0
+axial_thickness_mm = 3.0
+[render]
+samples = 16
+seed = 3
+backlight_strength = 0.75
+"""
+
+COLLIMATORS = """
+title = "small collimators, regions"
+[camera]
+focal_length_mm = 50.0
+sensor_mm = 24.0
+resolution_px = [240, 200]
+tip_deg = 1.0
+tip_azimuth_deg = 120.0
+[collimators]
+angles_deg = [0, 10]
+diameter_arcmin = 60.0
+[prism]
+apex_deg = 2.0
+refractive_index = 1.5
+base_azimuth_deg = 100.0
+distance_mm = 10.0
+axial_thickness_mm = 3.0
+[render]
+samples = 8
+"""
+
+EXPOSURES = ("before", "after")
+
+
+def _write(tmp: Path, name: str, text: str, **render_keys) -> Path:
+    data = tomllib.loads(text)
+    data["render"].update(render_keys)
+    path = tmp / f"{name}.toml"
+    path.write_text(spec.dumps_toml(spec.from_dict(data)), encoding="utf-8")
+    return path
+
+
+def _read(path: Path) -> tuple[np.ndarray, dict]:
+    exr = OpenEXR.File(str(path), separate_channels=True)
+    planes = {c: np.asarray(exr.channels()[c].pixels) for c in "RGB"}
+    assert all(p.dtype == np.float32 for p in planes.values())
+    return np.stack([planes[c] for c in "RGB"], axis=-1), exr.header()
+
+
+def _window_mask(scene, exposure) -> np.ndarray:
+    w, h = scene.camera.resolution_px
+    mask = np.zeros((h, w), bool)
+    for x0, y0, x1, y1 in render.target_windows(scene, exposure):
+        mask[y0:y1 + 1, x0:x1 + 1] = True
+    return mask
+
+
+@pytest.fixture(scope="module")
+def plate_pair(tmp_path_factory):
+    """(scene, full-frame render folder, region render folder via the CLI's --regions)."""
+    tmp = tmp_path_factory.mktemp("regions")
+    path = _write(tmp, "plate", PLATE)
+    full = render.render_exposures(path, out_dir=tmp / "full")
+    assert cli.main(["render", str(path), "--out", str(tmp / "regions"), "--regions"]) == 0
+    return render.resolve_scene(path), full, tmp / "regions"
+
+
+def test_region_render_equals_the_full_render_inside_the_windows_and_is_zero_outside(plate_pair):
+    scene, full, regions = plate_pair
+    for exposure in EXPOSURES:
+        a, _ = _read(full / f"{exposure}.exr")
+        b, _ = _read(regions / f"{exposure}.exr")
+        assert a.shape == b.shape == (200, 240, 3)
+        mask = _window_mask(scene, exposure)
+        assert np.array_equal(a[mask], b[mask]), exposure
+        assert np.all(b[~mask] == 0.0), exposure
+        assert np.count_nonzero(b) > 0 and 0.05 < mask.mean() < 0.5, exposure
+        # every lit pixel of the full frame lies in a window: the images are identical
+        assert np.array_equal(a, b), exposure
+
+
+def test_windows_cover_each_target_image_and_do_not_overlap():
+    scene = spec.from_dict(tomllib.loads(PLATE))
+    w, h = scene.camera.resolution_px
+    for exposure in EXPOSURES:
+        windows = render.target_windows(scene, exposure)
+        count = np.zeros((h, w), int)
+        for x0, y0, x1, y1 in windows:
+            assert 0 <= x0 <= x1 < w and 0 <= y0 <= y1 < h
+            count[y0:y1 + 1, x0:x1 + 1] += 1
+        assert count.max() == 1, exposure  # overlapping windows were merged
+        for target in scene.targets():
+            poly = trace.image_outline_px(scene, target, exposure)
+            lo = np.floor(poly.min(axis=0) + 0.5).astype(int) - render.REGION_MARGIN_PX
+            hi = np.floor(poly.max(axis=0) + 0.5).astype(int) + render.REGION_MARGIN_PX
+            inside = [x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1 for x0, y0, x1, y1 in windows]
+            assert sum(inside) == 1, (exposure, target.label)
+    # holes 4 mm apart (about 16 px) with 3-px margins: some windows of the 11 targets merge
+    assert len(render.target_windows(scene, "before")) < len(scene.targets())
+
+
+def test_region_render_keeps_the_exr_contract_and_records_the_windows(plate_pair):
+    scene, full, regions = plate_pair
+    record = json.loads((regions / "scene.json").read_text())
+    full_record = json.loads((full / "scene.json").read_text())
+    windows = {e: len(render.target_windows(scene, e)) for e in EXPOSURES}
+    assert record["render"]["regions"] is True and record["render"]["windows"] == windows
+    assert full_record["render"]["regions"] is False and full_record["render"]["windows"] is None
+    assert record["scene"]["render"]["regions"] is True and full_record["scene"]["render"]["regions"] is False
+    assert {k: v for k, v in record["render"].items() if k not in ("regions", "windows")} == \
+        {k: v for k, v in full_record["render"].items() if k not in ("regions", "windows")}
+    varying = {"prismlab:seconds", "prismlab:cpu_seconds", "prismlab:scene", "prismlab:render", "prismlab:title"}
+    for exposure in EXPOSURES:
+        _, ha = _read(full / f"{exposure}.exr")
+        _, hb = _read(regions / f"{exposure}.exr")
+        assert sorted(ha) == sorted(hb)
+        for key in ha:
+            if key not in varying:
+                assert str(ha[key]) == str(hb[key]), key
+        assert json.loads(hb["prismlab:render"]) == record["render"]
+        assert hb["prismlab:exposure"] == exposure and float(hb["prismlab:cpu_seconds"]) > 0
+
+
+def test_analyze_measures_a_region_render_as_the_full_render(plate_pair, capsys):
+    _, full, regions = plate_pair
+    for folder in (full, regions):
+        assert cli.main(["analyze", str(folder)]) == 0
+    capsys.readouterr()
+    for name in ("measurements.csv", "distortion.csv", "table1.csv", "table2.csv"):
+        assert (full / name).read_text() == (regions / name).read_text(), name
+    a, b = (json.loads((f / "summary.json").read_text()) for f in (full, regions))
+    assert a["error_vs_centroid_truth_px"] == b["error_vs_centroid_truth_px"]
+    assert a["targets"] == b["targets"] and a["targets"]["found_before"] == 11
+
+
+def test_collimator_region_render_equals_the_full_render(tmp_path):
+    full = render.render_exposures(_write(tmp_path, "full", COLLIMATORS), out_dir=tmp_path / "full")
+    regions = render.render_exposures(_write(tmp_path, "regions", COLLIMATORS, regions=True),
+                                      out_dir=tmp_path / "regions")
+    scene = render.resolve_scene(tmp_path / "regions.toml")
+    for exposure in EXPOSURES:
+        a, _ = _read(full / f"{exposure}.exr")
+        b, _ = _read(regions / f"{exposure}.exr")
+        assert np.count_nonzero(a) > 0 and np.array_equal(a, b), exposure
+        assert len(render.target_windows(scene, exposure)) == len(scene.targets()) == 5
+
+
+@pytest.mark.parametrize("value", [1, "yes", 0.0])
+def test_bad_regions_key_is_refused_naming_it(tmp_path, value):
+    data = tomllib.loads(PLATE)
+    data["render"]["regions"] = value
+    with pytest.raises(spec.SpecError, match=r"render\.regions: must be true or false"):
+        spec.from_dict(data)
+    path = tmp_path / "bad.toml"
+    path.write_text(PLATE.replace("seed = 3", f"seed = 3\nregions = {json.dumps(value)}"), encoding="utf-8")
+    assert cli.main(["render", str(path), "--out", str(tmp_path / "out"), "--regions"]) == 2
+    assert not (tmp_path / "out").exists()
+
+
+def test_regions_key_round_trips_and_defaults_to_false():
+    assert spec.from_dict(tomllib.loads(PLATE)).render.regions is False
+    scene = spec.from_dict(tomllib.loads(PLATE.replace("seed = 3", "seed = 3\nregions = true")))
+    assert scene.render.regions is True
+    assert spec.from_dict(tomllib.loads(spec.dumps_toml(scene))) == scene
+
+
+def test_cli_regions_flag_takes_no_value(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["render", "scene.toml", "--regions=yes"])
+    assert exc.value.code == 2
+    assert "--regions" in capsys.readouterr().err
