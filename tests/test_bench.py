@@ -209,3 +209,28 @@ def test_exponents_shown_only_when_fitted(bench):
     assert "**scaling over" in bench_markdown(data)
     single = {**data, "scaling": [{**s, "rms_exponent": None, "cpu_exponent": None} for s in data["scaling"]]}
     assert "**scaling over" not in bench_markdown(single) and "**after exposure**" in bench_markdown(single)
+
+
+def test_regions_flag_compares_full_and_region_renders_of_each_configuration(tmp_path):
+    """Region renders are bit-identical inside their windows, so both modes measure the same errors."""
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY, encoding="utf-8")
+    out = tmp_path / "out"
+    status, stdout, stderr = _main(["bench", str(scene), "--samples", "4", "--regions", "--out", str(out)])
+    assert status == 0, stderr
+    data = json.loads((out / "bench.json").read_text(encoding="utf-8"))
+    assert data["settings"]["regions_compared"] is True
+    assert [(r["samples"], r["regions"]) for r in data["rows"]] == [(4, False), (4, True)]
+    full, regions = data["rows"]
+    # the 9 holes are about 13 px apart: their windows merge into one
+    assert full["windows"] is None and regions["windows"] == {"before": 1, "after": 1}
+    assert len(re.findall(r"^bench \d/2: .*4 samples seed 5, regions: ", stderr, re.M)) == 1
+    for exposure in ("before", "after"):
+        f, r = full["exposures"][exposure], regions["exposures"][exposure]
+        for key in ("rms_px", "worst_px", "targets"):
+            assert f[key] == r[key], (exposure, key)
+        assert f["cpu_vs_full"] is None
+        assert r["cpu_vs_full"] == pytest.approx(r["cpu_s"] / f["cpu_s"], rel=1e-12)
+    assert "| regions (1 / 1 windows) |" in stdout and "| full |" in stdout
+    assert {(s["regions"], s["exposure"]) for s in data["scaling"]} == {
+        (m, e) for m in (False, True) for e in ("before", "after")}

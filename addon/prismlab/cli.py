@@ -40,6 +40,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         resolution=tuple(args.resolution) if args.resolution else None,
         seed=args.seed,
         verbose=args.verbose,
+        regions=args.regions or None,
     )
     print(out)
     return 0
@@ -61,6 +62,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         repeats=args.repeats,
         out_dir=Path(args.out),
         force=args.force,
+        regions=args.regions,
     )
 
 
@@ -92,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
                    help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
     p.add_argument("--seed", type=_non_negative_int, help="Cycles seed (overrides [render] seed)")
+    p.add_argument("--regions", action="store_true",
+                   help="render only a window about each target's image (sets [render] regions = true)")
     p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 
@@ -109,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
     p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
                    help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
+    p.add_argument("--regions", action="store_true",
+                   help="render every configuration twice, full frame and as a region render, and compare them")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)

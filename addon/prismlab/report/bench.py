@@ -7,7 +7,9 @@ centroid truth) and timed: CPU seconds of this process (``getrusage``
 user + sys; Cycles renders on threads inside it) and wall seconds of each
 exposure's Cycles render, as the blender layer records them in ``scene.json``.
 Repeats use seeds ``[render] seed + repeat``; every figure is a median over
-the repeats, and the ratios compare runs of one bench run.
+the repeats, and the ratios compare runs of one bench run.  With ``regions``
+every configuration is rendered twice, full frame and as a region render
+(``[render] regions``), so that one run compares the two.
 Definitions: ``DEFINITIONS`` below and ``docs/bench.md``.
 """
 from __future__ import annotations
@@ -56,6 +58,8 @@ DEFINITIONS = {
     "cpu_s_for_0.01px": "cpu_s · (rms_px / 0.01)², the same extrapolation with CPU-s ∝ samples",
     "cpu_over_wall": "cpu_s / wall_s: cores kept busy (2 = both cores of a 2-core machine)",
     "after_over_before_cpu": "cpu_s of the after exposure / cpu_s of the before exposure, same render",
+    "cpu_vs_full": "cpu_s of a region render / cpu_s of the full-frame render of the same scene, samples and "
+                   "exposure in this run (null without that counterpart)",
     "rms_exponent": "k of RMS ∝ samples^k, least squares in log-log over this run's sample counts",
     "cpu_exponent": "k of CPU-s ∝ samples^k, the same fit",
 }
@@ -88,13 +92,18 @@ class Run:
     exposures: dict[str, ExposureRun]
     blender: str
     threads: int
+    regions: bool
+    windows: dict[str, int] | None
 
 
 def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
-                   resolution: tuple[int, int] | None, work: Path) -> Run:
-    """Render both exposures of one scene into ``work``, time and analyze them, then delete ``work``."""
+                   resolution: tuple[int, int] | None, work: Path, regions: bool | None = None) -> Run:
+    """Render both exposures of one scene into ``work``, time and analyze them, then delete ``work``.
+
+    ``regions`` overrides ``[render] regions`` (None: as the scene file says)."""
     start = (process_cpu_seconds(), time.perf_counter())
-    out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed)
+    out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed,
+                           regions=regions)
     end = (process_cpu_seconds(), time.perf_counter())
     try:
         analysis = analyze_folder(out)
@@ -110,9 +119,11 @@ def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
         )
     scene = analysis.scene
     width, height = scene.camera.resolution_px
+    record = analysis.folder.record
     run = Run(scene_file, samples, seed, repeat, (width, height), width * height,
               end[0] - start[0], end[1] - start[1], exposures,
-              analysis.folder.record["versions"]["blender"], scene.render.threads)
+              record["versions"]["blender"], scene.render.threads,
+              record["render"]["regions"], record["render"]["windows"])
     shutil.rmtree(work)
     return run
 
@@ -127,14 +138,15 @@ def _fit_exponent(xs: Sequence[float], ys: Sequence[float]) -> float | None:
 
 
 def summarize(runs: Sequence[Run]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Rows (one per scene and sample count: medians over repeats and figures of merit) and scaling fits."""
-    groups: dict[tuple[str, int], list[Run]] = {}
+    """Rows (one per scene, sample count and mode: medians over repeats and figures of merit) and scaling fits."""
+    groups: dict[tuple[str, int, bool], list[Run]] = {}
     for run in runs:
-        groups.setdefault((run.scene, run.samples), []).append(run)
+        groups.setdefault((run.scene, run.samples, run.regions), []).append(run)
     rows = []
-    for (scene, samples), group in groups.items():
+    for (scene, samples, regions), group in groups.items():
         row: dict[str, Any] = {
-            "scene": scene, "samples": samples, "repeats": len(group), "seeds": [r.seed for r in group],
+            "scene": scene, "samples": samples, "regions": regions, "windows": group[0].windows,
+            "repeats": len(group), "seeds": [r.seed for r in group],
             "resolution": list(group[0].resolution), "pixels": group[0].pixels,
             "cpu_s": statistics.median(r.cpu_s for r in group),
             "wall_s": statistics.median(r.wall_s for r in group),
@@ -159,16 +171,22 @@ def summarize(runs: Sequence[Run]) -> tuple[list[dict[str, Any]], list[dict[str,
             }
         row["after_over_before_cpu"] = row["exposures"]["after"]["cpu_s"] / row["exposures"]["before"]["cpu_s"]
         rows.append(row)
+    full = {(r["scene"], r["samples"]): r for r in rows if not r["regions"]}
+    for r in rows:
+        base = full.get((r["scene"], r["samples"])) if r["regions"] else None
+        for exposure in EXPOSURES:
+            r["exposures"][exposure]["cpu_vs_full"] = (
+                r["exposures"][exposure]["cpu_s"] / base["exposures"][exposure]["cpu_s"] if base else None)
     scaling = []
-    for scene in dict.fromkeys(r["scene"] for r in rows):
-        mine = sorted((r for r in rows if r["scene"] == scene), key=lambda r: r["samples"])
+    for scene, regions in dict.fromkeys((r["scene"], r["regions"]) for r in rows):
+        mine = sorted((r for r in rows if r["scene"] == scene and r["regions"] == regions), key=lambda r: r["samples"])
         for exposure in EXPOSURES:
             base = mine[0]["exposures"][exposure]["precision_per_cpu_s"]
             for r in mine:
                 r["exposures"][exposure]["precision_vs_fewest_samples"] = r["exposures"][exposure]["precision_per_cpu_s"] / base
             samples = [r["samples"] for r in mine]
             scaling.append({
-                "scene": scene, "exposure": exposure,
+                "scene": scene, "regions": regions, "exposure": exposure,
                 "rms_exponent": _fit_exponent(samples, [r["exposures"][exposure]["rms_px"] for r in mine]),
                 "cpu_exponent": _fit_exponent(samples, [r["exposures"][exposure]["cpu_s"] for r in mine]),
             })
@@ -181,10 +199,12 @@ EXPOSURE_COLUMNS = (
     ("CPU s / target", "cpu_s_per_target"), ("CPU s / MP", "cpu_s_per_megapixel"),
     ("1/(RMS²·CPU s)", "precision_per_cpu_s"), ("vs fewest samples", "precision_vs_fewest_samples"),
     ("samples for 0.01 px", "samples_for_0.01px"), ("CPU s for 0.01 px", "cpu_s_for_0.01px"),
+    ("CPU s vs full", "cpu_vs_full"),
 )
 EXPOSURE_DIGITS = {
     "CPU s": 2, "wall s": 2, "CPU/wall": 2, "RMS px": 4, "worst px": 4, "CPU s / target": 4,
     "CPU s / MP": 3, "1/(RMS²·CPU s)": 1, "vs fewest samples": 2, "samples for 0.01 px": 0, "CPU s for 0.01 px": 1,
+    "CPU s vs full": 3,
 }
 
 
@@ -193,17 +213,25 @@ def exposure_table(rows: Sequence[dict[str, Any]], exposure: str) -> Table:
     out = []
     for r in rows:
         e = r["exposures"][exposure]
-        out.append((Path(r["scene"]).name, r["samples"], r["pixels"], e["targets"],
+        out.append((Path(r["scene"]).name, _mode(r), r["samples"], r["pixels"], e["targets"],
                     *(e[key] for _, key in EXPOSURE_COLUMNS)))
-    columns = ("scene", "samples", "pixels", "targets", *(name for name, _ in EXPOSURE_COLUMNS))
+    columns = ("scene", "mode", "samples", "pixels", "targets", *(name for name, _ in EXPOSURE_COLUMNS))
     return Table(columns, tuple(out), title=f"{exposure} exposure", digits=EXPOSURE_DIGITS)
+
+
+def _mode(row: dict[str, Any]) -> str:
+    """'full', or 'regions (before windows / after windows)'."""
+    if not row["regions"]:
+        return "full"
+    return f"regions ({row['windows']['before']} / {row['windows']['after']} windows)"
 
 
 def ratio_table(rows: Sequence[dict[str, Any]]) -> Table:
     """Per render: CPU s of both exposures and the cost of the prism (after / before)."""
     return Table(
-        ("scene", "samples", "CPU s, whole render", "wall s, whole render", "after / before CPU s"),
-        tuple((Path(r["scene"]).name, r["samples"], r["cpu_s"], r["wall_s"], r["after_over_before_cpu"]) for r in rows),
+        ("scene", "mode", "samples", "CPU s, whole render", "wall s, whole render", "after / before CPU s"),
+        tuple((Path(r["scene"]).name, _mode(r), r["samples"], r["cpu_s"], r["wall_s"], r["after_over_before_cpu"])
+              for r in rows),
         title="whole render", digits={"CPU s, whole render": 2, "wall s, whole render": 2, "after / before CPU s": 2},
     )
 
@@ -211,8 +239,9 @@ def ratio_table(rows: Sequence[dict[str, Any]]) -> Table:
 def scaling_table(scaling: Sequence[dict[str, Any]]) -> Table:
     """Fitted exponents of RMS and CPU-s against samples (pure Monte Carlo: -0.5 and 1)."""
     return Table(
-        ("scene", "exposure", "RMS ∝ samples^k", "CPU s ∝ samples^k"),
-        tuple((Path(s["scene"]).name, s["exposure"], s["rms_exponent"], s["cpu_exponent"]) for s in scaling),
+        ("scene", "mode", "exposure", "RMS ∝ samples^k", "CPU s ∝ samples^k"),
+        tuple((Path(s["scene"]).name, "regions" if s["regions"] else "full", s["exposure"], s["rms_exponent"],
+               s["cpu_exponent"]) for s in scaling),
         title="scaling over this run's sample counts (log-log least squares)",
         digits={"RMS ∝ samples^k": 2, "CPU s ∝ samples^k": 2},
     )
@@ -260,8 +289,9 @@ def bench_markdown(data: dict[str, Any]) -> str:
 
 
 def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[int, int] | None,
-              repeats: int, out_dir: Path, force: bool) -> int:
-    """``prismlab bench``: render, measure and time every scene at every sample count; write bench.json, bench.md."""
+              repeats: int, out_dir: Path, force: bool, regions: bool = False) -> int:
+    """``prismlab bench``: render, measure and time every scene at every sample count (with ``regions``:
+    both full frame and as a region render); write bench.json, bench.md."""
     for name, values in (("scene", scenes), ("--samples", samples)):
         doubled = sorted(str(v) for v, count in Counter(values).items() if count > 1)
         if doubled:
@@ -278,17 +308,19 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
     started = time.perf_counter()
     load_start = os.getloadavg()[0]
     date = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    total = repeats * len(scenes) * len(samples)
+    modes: tuple[bool | None, ...] = (False, True) if regions else (None,)
+    total = repeats * len(scenes) * len(samples) * len(modes)
     runs: list[Run] = []
     with tempfile.TemporaryDirectory(prefix="prismlab-bench-") as tmp:
         for repeat in range(repeats):
             for scene in scenes:
-                for n in sorted(samples):
+                for n, mode in ((n, mode) for n in sorted(samples) for mode in modes):
                     seed = base_seed[scene] + repeat
-                    run = measure_render(scene, n, seed, repeat, resolution, Path(tmp) / f"render-{len(runs)}")
+                    run = measure_render(scene, n, seed, repeat, resolution, Path(tmp) / f"render-{len(runs)}", mode)
                     runs.append(run)
                     b, a = run.exposures["before"], run.exposures["after"]
-                    print(f"bench {len(runs)}/{total}: {scene} {n} samples seed {seed}: "
+                    print(f"bench {len(runs)}/{total}: {scene} {n} samples seed {seed}"
+                          f"{', regions' if run.regions else ''}: "
                           f"before {b.cpu_s:.2f} CPU s, RMS {b.rms_px:.4f} px; "
                           f"after {a.cpu_s:.2f} CPU s, RMS {a.rms_px:.4f} px", file=sys.stderr, flush=True)
     rows, scaling = summarize(runs)
@@ -303,6 +335,7 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
         "seconds": time.perf_counter() - started,
         "settings": {"scenes": list(scenes), "samples": sorted(samples),
                      "resolution": list(resolution) if resolution else None, "repeats": repeats,
+                     "regions_compared": regions,
                      "target_rms_px": TARGET_RMS_PX},
         "definitions": DEFINITIONS,
         "rows": rows,
