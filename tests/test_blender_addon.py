@@ -137,3 +137,14 @@ def test_errors_reach_the_user_as_reports_and_write_nothing(addon, tmp_path):
     with pytest.raises(RuntimeError, match="collimators.angles_deg: must be numbers"):
         bpy.ops.prismlab.save_scene(filepath=str(tmp_path / "saved.toml"))
     assert not (tmp_path / "saved.toml").exists()
+
+
+def test_region_setting_round_trips_through_the_panel(addon, tmp_path):
+    text = (SCENES / "fig6.toml").read_text() + "\n[render]\nregions = true\nsamples = 8\n"
+    source = tmp_path / "regions.toml"
+    source.write_text(text)
+    assert bpy.ops.prismlab.load_scene(filepath=str(source)) == {"FINISHED"}
+    assert addon.regions is True
+    saved = tmp_path / "saved.toml"
+    assert bpy.ops.prismlab.save_scene(filepath=str(saved)) == {"FINISHED"}
+    assert spec.load(saved).render.regions is True

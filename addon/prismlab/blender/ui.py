@@ -100,6 +100,8 @@ class PRISMLAB_PG_scene(bpy.types.PropertyGroup):
     backlight_strength: FloatProperty(name="Backlight", default=spec.Render.backlight_strength, min=1e-6)
     hole_segments: IntProperty(name="Hole segments", default=spec.Render.hole_segments, min=0,
                                description="0 = automatic")
+    regions: BoolProperty(name="Regions", default=spec.Render.regions,
+                          description="Render only a window about each target (pixels bit-identical to a full render)")
 
 
 def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
@@ -145,7 +147,7 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
         data["prism"][given] = number("prism", given)
     data["render"] = {"samples": props.samples, "seed": props.seed, "threads": props.threads,
                       "backlight_strength": number("render", "backlight_strength"),
-                      "hole_segments": props.hole_segments}
+                      "hole_segments": props.hole_segments, "regions": props.regions}
     return data
 
 
@@ -194,6 +196,7 @@ def set_props(props: PRISMLAB_PG_scene, scene: Scene, path: str) -> None:
     r = scene.render
     props.samples, props.seed, props.threads = r.samples, r.seed, r.threads
     props.backlight_strength, props.hole_segments = r.backlight_strength, r.hole_segments
+    props.regions = r.regions
 
 
 class _Reporting:
@@ -335,7 +338,7 @@ class PRISMLAB_PT_panel(bpy.types.Panel):
                 box.prop(props, name)
         box = layout.box()
         box.label(text="Render")
-        for name in ("samples", "seed", "threads", "backlight_strength", "hole_segments", "output_dir", "force"):
+        for name in ("samples", "seed", "threads", "backlight_strength", "hole_segments", "regions", "output_dir", "force"):
             box.prop(props, name)
         row = layout.row(align=True)
         row.operator(PRISMLAB_OT_build_scene.bl_idname, text="Build before").exposure = "before"
