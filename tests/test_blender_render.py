@@ -16,32 +16,12 @@ import numpy as np
 import OpenEXR
 import pytest
 
+import small_scenes
 from prismlab import __version__, cli, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
-PLATE = """
-title = "small plate"
-[camera]
-focal_length_mm = 50.0
-reduction = 2.0
-sensor_mm = 24.0
-resolution_px = [240, 200]
-tip_deg = 1.5
-tip_azimuth_deg = 30.0
-[plate]
-pitch_mm = 4.0
-holes_per_semidiagonal = 3
-hole_diameter_mm = 1.6
-thickness_mm = 0.0
-keep_every = { III = 3 }
-[prism]
-power_prism_dioptres = 5.0
-refractive_index = 1.5
-base_azimuth_deg = 200.0
-distance_mm = 10.0
-axial_thickness_mm = 3.0
-[render]
+PLATE = 'title = "small plate"\n' + small_scenes.PLATE + """[render]
 samples = 64
 seed = 3
 backlight_strength = 0.75

@@ -10,32 +10,13 @@ import pytest
 from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
+import small_scenes
 from prismlab import spec
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
-PLATE_SCENE = """
-title = "small plate"
-[camera]
-focal_length_mm = 50.0
-reduction = 2.0
-sensor_mm = 24.0
-resolution_px = [240, 200]
-tip_deg = 1.5
-tip_azimuth_deg = 30.0
-[plate]
-pitch_mm = 4.0
-holes_per_semidiagonal = 3
-hole_diameter_mm = 1.6
-thickness_mm = {thickness}
-keep_every = {{ III = 3 }}
-[prism]
-power_prism_dioptres = 5.0
-refractive_index = 1.5
-base_azimuth_deg = 200.0
-distance_mm = 10.0
-axial_thickness_mm = 3.0
-"""
+PLATE_SCENE = 'title = "small plate"\n' + small_scenes.PLATE.replace(
+    "keep_every", "thickness_mm = {thickness}\nkeep_every").replace("{ III = 3 }", "{{ III = 3 }}")
 
 COLLIMATOR_SCENE = """
 [camera]

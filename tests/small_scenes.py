@@ -1,0 +1,25 @@
+"""The small scene the Blender tests build and render: a tipped camera, a few holes, a 5-dioptre prism.
+
+240 x 200 px, holes ~8 px across; each test file adds its own title and [render] block.
+"""
+
+PLATE = """
+[camera]
+focal_length_mm = 50.0
+reduction = 2.0
+sensor_mm = 24.0
+resolution_px = [240, 200]
+tip_deg = 1.5
+tip_azimuth_deg = 30.0
+[plate]
+pitch_mm = 4.0
+holes_per_semidiagonal = 3
+hole_diameter_mm = 1.6
+keep_every = { III = 3 }
+[prism]
+power_prism_dioptres = 5.0
+refractive_index = 1.5
+base_azimuth_deg = 200.0
+distance_mm = 10.0
+axial_thickness_mm = 3.0
+"""
