@@ -12,7 +12,7 @@ from pathlib import Path
 from . import __version__
 from .spec import InputError
 
-MODEL_TABLES = ("table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
+MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
@@ -64,6 +64,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         force=args.force,
         regions=args.regions,
     )
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report.paper import build_report
+
+    print(build_report(
+        out_dir=Path(args.out) if args.out else None,
+        force=args.force,
+        samples=args.samples,
+        resolution=tuple(args.resolution) if args.resolution else None,
+    ))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -118,6 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
+    p.add_argument("--out", help="output folder (default: renders/report/)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.add_argument("--samples", type=_positive_int, help="samples per pixel of the photographs (overrides [render] samples)")
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
+                   help="image size of the photographs in pixels (overrides [camera] resolution_px)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

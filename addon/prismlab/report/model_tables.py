@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from decimal import ROUND_HALF_UP, Decimal
+from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
@@ -51,9 +52,9 @@ _U_APEX = np.array(spec.SEMIDIAGONAL_UNIT["IV"])
 
 
 def model_table(name: str) -> Table:
-    """The data of one of the paper's tables or figures: table4, table6, table7, fig1, fig2, fig3, fig4."""
+    """The data of one of the paper's tables or figures: table3, table4, table6, table7, fig1, fig2, fig3, fig4."""
     builders: dict[str, Callable[[], Table]] = {
-        "table4": table4, "table6": table6, "table7": table7,
+        "table3": table3, "table4": table4, "table6": table6, "table7": table7,
         "fig1": fig1, "fig2": fig2, "fig3": fig3, "fig4": fig4,
     }
     if name not in builders:
@@ -239,6 +240,76 @@ def table4() -> Table:
     )
 
 
+SCENES_DIR = Path(__file__).resolve().parents[3] / "scenes"
+"""The preset scene files of the repository."""
+TABLE3_SCENE = SCENES_DIR / "bench.toml"
+# The paper's Table 3 (5.00 prism-dioptre prism): beta -> (eps_t min, eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta,
+# |Delta|) as printed; its sec 25 deg (1.0134) is a misprint of 1.1034, and Delta is printed without its sign.
+PAPER_TABLE3 = {
+    0: (18.60, 1.0000, 1.0000, 1.0000, 1.0000, 0.0000), 5: (18.68, 1.0043, 1.0064, 1.0021, 1.0038, 0.0017),
+    10: (18.82, 1.0118, 1.0256, 1.0136, 1.0154, 0.0018), 15: (19.05, 1.0242, 1.0592, 1.0342, 1.0353, 0.0011),
+    20: (19.38, 1.0419, 1.1088, 1.0642, 1.0642, 0.0000), 25: (19.82, 1.0656, 1.1760, 1.1036, 1.0134, 0.0002),
+    30: (20.38, 1.0957, 1.2660, 1.1554, 1.1547, 0.0007), 35: (21.05, 1.1317, 1.3836, 1.2226, 1.2208, 0.0018),
+    40: (21.90, 1.1774, 1.5384, 1.3066, 1.3054, 0.0012), 45: (22.84, 1.2279, 1.7412, 1.4180, 1.4142, 0.0038),
+}
+
+
+def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
+    """beta deg -> (eps_r, eps_t) rad by the exact trace of a collimator scene with its base toward III.
+
+    eps_t: deviation parallel to the principal section (toward IV) of the rays along I and II, their mean;
+    eps_r: deviation in the principal section, mean of the apex (IV) and base (III) sides; at 0 both are eps_0.
+    """
+    v = scene.image_distance_mm
+    points = {t.label: trace.image_point_mm(scene, t, "after") for t in scene.targets()}
+
+    def direction(label: str) -> np.ndarray:
+        d = np.array([*points[label], -v])
+        return d / np.linalg.norm(d)
+
+    def toward_apex(label: str) -> float:
+        d = direction(label)
+        return math.atan2(float(d[:2] @ _U_APEX), -d[2])
+
+    eps_0 = math.asin(float(direction("0")[:2] @ _U_APEX))
+    out = {0.0: (eps_0, eps_0)}
+    for beta in sorted({t.beta_deg for t in scene.targets() if t.label != "0"}):
+        eps_t = float(np.mean([math.asin(float(direction(f"{s}-{beta:g}")[:2] @ _U_APEX)) for s in ("I", "II")]))
+        eps_r = 0.5 * (toward_apex(f"IV-{beta:g}") + toward_apex(f"III-{beta:g}"))
+        out[beta] = (eps_r, eps_t)
+    return out
+
+
+def table3() -> Table:
+    """Table 3: eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta and Delta of the 5.00 prism-dioptre prism, traced."""
+    deviations = table3_deviations(trace.load_scene(TABLE3_SCENE))
+    eps_0 = deviations[0.0][1]
+    columns = ("beta_deg", "eps_t_arcmin", "eps_t_over_eps0", "eps_r_over_eps0", "eps_r_over_eps_t", "sec_beta",
+               "Delta", "eps_t_paper_arcmin", "eps_t_over_eps0_paper", "eps_r_over_eps0_paper",
+               "eps_r_over_eps_t_paper", "Delta_paper")
+    rows = []
+    for beta, (eps_r, eps_t) in deviations.items():
+        sec = 1.0 / math.cos(math.radians(beta))
+        paper = PAPER_TABLE3.get(int(beta))
+        printed = (None,) * 5 if paper is None else (paper[0], paper[1], paper[2], paper[3], paper[5])
+        rows.append((beta, eps_t / w.ARCMIN, eps_t / eps_0, eps_r / eps_0, eps_r / eps_t, sec,
+                     eps_r / eps_t - sec, *printed))
+    digits = {c: 4 for c in columns}
+    digits.update({"beta_deg": 0, "eps_t_arcmin": 2, "eps_t_paper_arcmin": 2})
+    return Table(
+        columns, tuple(rows),
+        title="Table 3: deviation of the 5.00 prism-dioptre prism vs incidence beta, exact trace beside the paper",
+        digits=digits,
+        notes=("Exact vector-Snell trace of scenes/bench.toml (base toward III): eps_t of the rays along I and II "
+               "parallel to the principal section, eps_r in the principal section (mean of sides IV and III).",
+               "Delta = eps_r/eps_t - sec beta (Eq. (8)); *_paper: Washer (1957), Table 3 as printed (measured "
+               "eps_t; its eps_r/eps_0 from Eq. (7)); the paper prints Delta without its sign, and its sec 25 deg = 1.0134 "
+               "is a misprint of 1.1034.",
+               "The paper's eps_t column (18.60 at 0 deg) cannot be minutes of arc of a 5.00 prism-dioptre "
+               "deviation (172'); its ratio columns are the ones to compare."),
+    )
+
+
 def table6() -> Table:
     """Table 6: f tan eps_0 as a function of f and eps_0."""
     columns = ("eps_0_arcmin",) + tuple(f"f_tan_eps0_f{f:g}_mm" for f in TABLE6_FOCAL_MM) \
@@ -351,6 +422,12 @@ def _fig4_eps_T() -> tuple[float, ...]:
 
 def fig4() -> Table:
     """Fig. 4: the prism's distortion along its principal section, compensated by tipping the camera."""
+    return fig4_with_central_images()[0]
+
+
+def fig4_with_central_images() -> tuple[Table, tuple[tuple[str, float, float], ...]]:
+    """Fig. 4's table and its bar graph: (curve, model mm, exact mm) of each curve's central image from the
+    principal point of autocollimation (curve 1's central image) toward the base."""
     betas = _degrees(-45.0, 45.0)
     tips = _fig4_eps_T()
     images = [_Images(_scene([abs(b) for b in betas], ("III", "IV"), prism=True,
@@ -363,11 +440,11 @@ def fig4() -> Table:
     curves = range(1, len(tips) + 1)
     columns = ("beta_deg",) + tuple(f"D_curve{k}_mm" for k in curves) + tuple(f"D_curve{k}_exact_mm" for k in curves)
     centre = images[0].central_image()
-    bar = "; ".join(
-        f"curve {k} ({FIG4_CURVES[k - 1]}): model {F_MM * eps_T:.4f}, exact {centre - im.central_image():.4f}"
-        for k, eps_T, im in zip(curves, tips, images)
-    )
-    return Table(
+    bars = tuple((FIG4_CURVES[k - 1], F_MM * eps_T, centre - im.central_image())
+                 for k, eps_T, im in zip(curves, tips, images))
+    bar = "; ".join(f"curve {k} ({name}): model {model:.4f}, exact {exact:.4f}"
+                    for k, (name, model, exact) in zip(curves, bars))
+    table = Table(
         columns, tuple(rows),
         title="Fig. 4: compensation of the 3' prism's asymmetric distortion by camera tipping (f = 150 mm)",
         digits={c: (1 if c == "beta_deg" else 4) for c in columns},
@@ -378,3 +455,4 @@ def fig4() -> Table:
                "Bar graph, central image from the principal point of autocollimation (curve 1's central image) "
                f"toward the base, mm: {bar}."),
     )
+    return table, bars

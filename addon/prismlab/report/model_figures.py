@@ -1,0 +1,104 @@
+"""Figs. 1-4 of the paper drawn from the model tables (``model_tables.fig1`` .. ``fig4``), as PNG bytes.
+
+Washer's model is drawn solid, the exact trace's columns (``*_exact*``) dashed
+in the same colour where the table has them.  Fig. 1: eps_P and eps_T against
+beta; Fig. 2: f eps_0 and f eps_T against beta; Fig. 3: D_P, D_T and
+D_T - D_P over the principal-section diameter; Fig. 4: curves 1-5 over the
+diameter and, beside them, the central image of each curve.
+"""
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ..tables import Table  # noqa: E402
+from . import model_tables  # noqa: E402
+
+DPI = 150
+COLOURS = ("#c0392b", "#1f5fa8", "#2e8b57", "#8e44ad", "#d68910")
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _curves(ax, table: Table, x: str, series: tuple[tuple[str, str, str | None], ...]) -> None:
+    """Plot (model column, label, exact column or None) against ``x``: model solid, exact dashed."""
+    xs = table.column(x)
+    for colour, (column, label, exact) in zip(COLOURS, series):
+        ax.plot(xs, table.column(column), "-", color=colour, lw=1.2, label=label)
+        if exact is not None:
+            ax.plot(xs, table.column(exact), "--", color=colour, lw=1.0, label=f"{label}: exact trace")
+    ax.axhline(0.0, color="0.7", lw=0.5)
+    ax.legend(fontsize=7)
+
+
+def _finish(fig, ax, table: Table, xlabel: str, ylabel: str) -> bytes:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(table.title, fontsize=8)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def fig1_png(table: Table) -> bytes:
+    """Fig. 1: eps_P (Eq. 7) and the neutralizing tipping eps_T against beta, minutes of arc."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _curves(ax, table, "beta_deg", (("eps_P_arcmin", "eps_P", "eps_P_exact_arcmin"), ("eps_T_arcmin", "eps_T", None)))
+    return _finish(fig, ax, table, "beta (deg)", "minutes of arc")
+
+
+def fig2_png(table: Table) -> bytes:
+    """Fig. 2: the principal point (f eps_0) and the point of symmetry (f eps_T) against beta, mm."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _curves(ax, table, "beta_deg", (("f_eps0_mm", "f eps_0 (principal point)", None),
+                                    ("f_eps_T_mm", "f eps_T (point of symmetry)", None)))
+    ax.set_ylim(0.0, None)
+    return _finish(fig, ax, table, "beta (deg)", "mm from the principal point of autocollimation")
+
+
+def fig3_png(table: Table) -> bytes:
+    """Fig. 3: D_P, D_T and D_T - D_P over the diameter (beta > 0 toward the apex side IV), mm."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _curves(ax, table, "beta_deg", (("D_P_mm", "D_P", "D_P_exact_mm"), ("D_T_mm", "D_T", "D_T_exact_mm"),
+                                    ("D_T_minus_D_P_mm", "D_T - D_P", "D_T_minus_D_P_exact_mm")))
+    return _finish(fig, ax, table, "beta (deg): negative toward III (base), positive toward IV (apex)", "distortion (mm)")
+
+
+def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...]) -> bytes:
+    """Fig. 4: curves 1-5 over the diameter, and each curve's central image (model and exact) as bars."""
+    fig, (ax, bars) = plt.subplots(1, 2, figsize=(10.5, 4.6), gridspec_kw={"width_ratios": (2.2, 1)})
+    series = tuple((f"D_curve{k}_mm", f"{k}: {name}", f"D_curve{k}_exact_mm")
+                   for k, (name, _, _) in enumerate(central_images, start=1))
+    _curves(ax, table, "beta_deg", series)
+    ax.set_xlabel("beta (deg): negative toward III (base), positive toward IV (apex)")
+    ax.set_ylabel("distortion from the central image (mm)")
+    ax.set_title(table.title, fontsize=8)
+    ks = range(1, len(central_images) + 1)
+    bars.barh([k - 0.2 for k in ks], [m for _, m, _ in central_images], height=0.4, color=COLOURS, label="model")
+    bars.barh([k + 0.2 for k in ks], [e for _, _, e in central_images], height=0.4, color=COLOURS, alpha=0.45,
+              hatch="//", label="exact trace")
+    bars.set_yticks(list(ks), [f"curve {k}" for k in ks])
+    bars.invert_yaxis()
+    bars.set_xlabel("central image from the principal point of\nautocollimation, toward the base (mm)")
+    bars.legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def model_figures() -> dict[str, bytes]:
+    """file name -> PNG of Figs. 1-4."""
+    fig4, central = model_tables.fig4_with_central_images()
+    return {
+        "fig1.png": fig1_png(model_tables.fig1()),
+        "fig2.png": fig2_png(model_tables.fig2()),
+        "fig3.png": fig3_png(model_tables.fig3()),
+        "fig4.png": fig4_png(fig4, central),
+    }

@@ -1,0 +1,136 @@
+"""``prismlab report``: one run at small settings writes report.md whose tables carry the model's and the paper's
+numbers, whose PNGs exist, and whose photographs have every target matched."""
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from prismlab import cli
+from prismlab.report import model_tables as mt
+from prismlab.report import paper
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    assert cli.main(["report", "--out", str(out), "--force", "--samples", "8", "--resolution", "800", "800"]) == 0
+    return out / "report.md"
+
+
+def _tables(text: str) -> dict[str, list[dict[str, str]]]:
+    """Markdown tables of report.md keyed by the bold title line above them (or the first header cell)."""
+    tables: dict[str, list[dict[str, str]]] = {}
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        if lines[i].startswith("|") and i + 1 < len(lines) and re.fullmatch(r"\|(-*:?\|)+", lines[i + 1]):
+            header = [c.strip() for c in lines[i].strip("|").split("|")]
+            title = next((lines[k] for k in (i - 2, i - 1) if k >= 0 and lines[k].startswith("**")), header[0])
+            rows = []
+            i += 2
+            while i < len(lines) and lines[i].startswith("|"):
+                cells = [c.strip() for c in lines[i].strip("|").split("|")]
+                assert len(cells) == len(header), lines[i]
+                rows.append(dict(zip(header, cells)))
+                i += 1
+            tables[title] = rows
+        else:
+            i += 1
+    return tables
+
+
+def _table(tables, prefix: str) -> list[dict[str, str]]:
+    found = [rows for title, rows in tables.items() if title.lstrip("*").startswith(prefix)]
+    assert len(found) == 1, (prefix, list(tables))
+    return found[0]
+
+
+def _by(rows, key: str) -> dict[str, dict[str, str]]:
+    return {r[key]: r for r in rows}
+
+
+def test_model_tables_carry_the_model_numbers(report):
+    tables = _tables(report.read_text(encoding="utf-8"))
+    t4 = _by(_table(tables, "Table 4"), "beta_deg")
+    assert t4["30.0"]["D_r_mm"] == "0.045" and t4["30.0"]["D_t_over_f_tan_eps0"] == "0.26"
+    assert float(t4["45.0"]["D_t_exact_mm"]) == pytest.approx(0.048541, abs=1e-6)
+    expected6 = mt.table6().to_markdown().splitlines()
+    assert len(_table(tables, "Table 6")) == len(mt.TABLE6_EPS0_ARCMIN) and expected6[4] in report.read_text()
+    t7 = _by(_table(tables, "Table 7"), "D_t_mm")
+    assert [t7["0.015"][c] for c in ("f_tan_eps0_30deg_mm", "f_tan_eps0_37_5deg_mm", "f_tan_eps0_45deg_mm")] \
+        == ["0.058", "0.033", "0.020"]
+
+
+def test_table3_by_the_exact_trace_beside_the_paper(report):
+    rows = _by(_table(_tables(report.read_text(encoding="utf-8")), "Table 3"), "beta_deg")
+    assert list(rows) == [str(b) for b in range(0, 50, 5)]
+    assert float(rows["45"]["eps_t_over_eps0"]) == pytest.approx(1.2310, abs=1e-4)
+    assert rows["45"]["eps_t_over_eps0_paper"] == "1.2279" and rows["25"]["eps_r_over_eps_t_paper"] == "1.1036"
+    for beta, r in rows.items():
+        assert float(r["sec_beta"]) == pytest.approx(1 / math.cos(math.radians(float(beta))), abs=1e-4)
+        # Sec. 4.1: eps_r/eps_t departs from sec beta by no more than 0.2 %
+        assert abs(float(r["Delta"])) <= 0.002 * float(r["sec_beta"])
+        assert abs(float(r["eps_t_over_eps0"]) - float(r["eps_t_over_eps0_paper"])) <= 0.0035
+
+
+def test_table5_is_the_papers_census(report):
+    rows = _table(_tables(report.read_text(encoding="utf-8")), "Table 5 (the paper's data)")
+    total = rows[-1]
+    assert total["f_tan_eps0_range_mm"] == "total"
+    assert (total["cameras_f130mm"], total["cameras_f150mm"], total["cameras_f210mm"]) == ("8", "87", "18")
+    assert sum(int(total[c]) for c in ("cameras_f130mm", "cameras_f150mm", "cameras_f210mm")) == 113
+
+
+def test_every_linked_png_exists(report):
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text(encoding="utf-8"))
+    expected = {"fig1.png", "fig2.png", "fig3.png", "fig4.png", "fig6/double_exposure.png", "fig6/distortion.png",
+                "fig9/double_exposure.png"}
+    assert set(links) == expected
+    for link in links:
+        assert (report.parent / link).read_bytes()[:8] == PNG_MAGIC
+
+
+def test_photographs_every_target_matched(report):
+    text = report.read_text(encoding="utf-8")
+    rows = _by(_table(_tables(text), "Measured against the exact truth"), "scene")
+    assert set(rows) == {"fig6", "fig9"}
+    for r in rows.values():
+        assert int(r["targets"]) > 30 and r["found before"] == r["targets"] == r["matched after"]
+        # 8 samples at 800 px: a few hundredths of a pixel, far under a tenth
+        assert float(r["RMS before px"]) < 0.1 and float(r["RMS after px"]) < 0.1
+        assert float(r["f tan eps_0 measured"]) == pytest.approx(float(r["f tan eps_0 exact"]), abs=0.3)
+    t1 = _by(_table(_tables(text), "Table 1"), "target")
+    assert t1["III-15"]["D_r_paper_mm"] == "-7.1" and float(t1["IV-15"]["D_r_mm"]) == pytest.approx(7.1, abs=0.5)
+    assert (report.parent / "fig6" / "before.exr").is_file() and (report.parent / "fig9" / "summary.json").is_file()
+
+
+@pytest.mark.parametrize("argv", [["--samples", "0"], ["--resolution", "800"], ["--resolution", "0", "800"],
+                                  ["--samples", "x"], ["--bogus"]])
+def test_bad_arguments_exit_2(argv, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["report", "--out", str(tmp_path / "r"), *argv])
+    assert exc.value.code == 2
+    assert not (tmp_path / "r").exists()
+
+
+def test_non_empty_out_refused(tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("x")
+    assert cli.main(["report", "--out", str(tmp_path)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+def test_default_out_dir():
+    assert paper.DEFAULT_OUT == Path("renders/report")
+
+
+def test_cli_model_table3(capsys):
+    assert cli.main(["model", "table3", "--format", "csv"]) == 0
+    header = capsys.readouterr().out.splitlines()[0].split(",")
+    assert header[:7] == ["beta_deg", "eps_t_arcmin", "eps_t_over_eps0", "eps_r_over_eps0", "eps_r_over_eps_t",
+                          "sec_beta", "Delta"]
