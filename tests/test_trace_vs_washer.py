@@ -124,25 +124,8 @@ def bench():
     """Table 3's arrangement: collimators every 5 deg through the 5.00 prism-dioptre prism, base toward III."""
     scene = trace.load_scene(SCENES / "bench.toml")
     assert scene.prism.base_azimuth_deg == 225.0 and scene.prism.power_prism_dioptres == 5.0
-    P = _points(scene)
-    v = scene.image_distance_mm
-
-    def direction(label):
-        d = np.array([*P[(label, "after")], -v])
-        return d / np.linalg.norm(d)
-
-    def angle_toward_apex(label):
-        d = direction(label)
-        return math.atan2(d[:2] @ U["IV"], -d[2])
-
-    eps_0 = math.asin(direction("0")[:2] @ U["IV"])
-    out = {0: (eps_0, eps_0)}
-    for beta in list(PAPER_TABLE3)[1:]:
-        # eps_t: deviation parallel to the principal section of the rays along I and II
-        eps_t = float(np.mean([math.asin(direction(_label(s, beta))[:2] @ U["IV"]) for s in ("I", "II")]))
-        # eps_r: deviation in the principal section, mean of the apex (IV) and base (III) sides
-        eps_r = 0.5 * (angle_toward_apex(_label("IV", beta)) + angle_toward_apex(_label("III", beta)))
-        out[beta] = (eps_r, eps_t)
+    out = mt.table3_deviations(scene)
+    assert sorted(out) == sorted(PAPER_TABLE3)
     return out
 
 
