@@ -134,3 +134,21 @@ def test_cli_model_table3(capsys):
     header = capsys.readouterr().out.splitlines()[0].split(",")
     assert header[:7] == ["beta_deg", "eps_t_arcmin", "eps_t_over_eps0", "eps_r_over_eps0", "eps_r_over_eps_t",
                           "sec_beta", "Delta"]
+
+
+def test_fig4_central_images_model_vs_exact():
+    """Fig. 4's bars: curve 1 is the reference; f eps_T of curves 2-5 (0.065 ... 0.162 mm), the exact trace
+    within 1 um."""
+    _, bars = mt.fig4_with_central_images()
+    assert [name for name, _, _ in bars] == list(mt.FIG4_CURVES)
+    assert bars[0][1] == 0.0 and bars[0][2] == pytest.approx(0.0, abs=1e-12)
+    assert bars[1][1] == pytest.approx(0.0654, abs=1e-4) and bars[4][1] == pytest.approx(0.162, abs=1e-3)
+    for _, model, exact in bars:
+        assert exact == pytest.approx(model, abs=1e-3)
+
+
+def test_model_figure_pngs_are_drawn(report):
+    for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png"):
+        data = (report.parent / name).read_bytes()
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert data[12:16] == b"IHDR" and width >= 900 and height >= 600
