@@ -222,8 +222,8 @@ def test_regions_flag_compares_full_and_region_renders_of_each_configuration(tmp
     assert data["settings"]["regions_compared"] is True
     assert [(r["samples"], r["regions"]) for r in data["rows"]] == [(4, False), (4, True)]
     full, regions = data["rows"]
-    # the 9 holes are about 13 px apart: their windows merge into one
-    assert full["windows"] is None and regions["windows"] == {"before": 1, "after": 1}
+    # the 9 holes are about 13 px apart: their windows overlap, but merging them would render more pixels
+    assert full["windows"] is None and regions["windows"] == {"before": 9, "after": 9}
     assert len(re.findall(r"^bench \d/2: .*4 samples seed 5, regions: ", stderr, re.M)) == 1
     for exposure in ("before", "after"):
         f, r = full["exposures"][exposure], regions["exposures"][exposure]
@@ -231,6 +231,6 @@ def test_regions_flag_compares_full_and_region_renders_of_each_configuration(tmp
             assert f[key] == r[key], (exposure, key)
         assert f["cpu_vs_full"] is None
         assert r["cpu_vs_full"] == pytest.approx(r["cpu_s"] / f["cpu_s"], rel=1e-12)
-    assert "| regions (1 / 1 windows) |" in stdout and "| full |" in stdout
+    assert "| regions (9 / 9 windows) |" in stdout and "| full |" in stdout
     assert {(s["regions"], s["exposure"]) for s in data["scaling"]} == {
         (m, e) for m in (False, True) for e in ("before", "after")}

@@ -97,7 +97,7 @@ def test_region_render_equals_the_full_render_inside_the_windows_and_is_zero_out
         assert np.array_equal(a, b), exposure
 
 
-def test_windows_cover_each_target_image_and_do_not_overlap():
+def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
     scene = spec.from_dict(tomllib.loads(PLATE))
     w, h = scene.camera.resolution_px
     for exposure in EXPOSURES:
@@ -106,15 +106,30 @@ def test_windows_cover_each_target_image_and_do_not_overlap():
         for x0, y0, x1, y1 in windows:
             assert 0 <= x0 <= x1 < w and 0 <= y0 <= y1 < h
             count[y0:y1 + 1, x0:x1 + 1] += 1
-        assert count.max() == 1, exposure  # overlapping windows were merged
+        # holes 4 mm apart (about 16 px) with 3-px margins: diagonal neighbours' windows share corner pixels,
+        # and merging them would render more pixels than the two, so they stay apart (rendered twice there)
+        assert count.max() == 2, exposure
+        for i, a in enumerate(windows):
+            for b in windows[i + 1:]:
+                if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
+                    box = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                    assert render._area(box) > render._area(a) + render._area(b), (exposure, a, b)
         for target in scene.targets():
             poly = trace.image_outline_px(scene, target, exposure)
             lo = np.floor(poly.min(axis=0) + 0.5).astype(int) - render.REGION_MARGIN_PX
             hi = np.floor(poly.max(axis=0) + 0.5).astype(int) + render.REGION_MARGIN_PX
             inside = [x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1 for x0, y0, x1, y1 in windows]
             assert sum(inside) == 1, (exposure, target.label)
-    # holes 4 mm apart (about 16 px) with 3-px margins: some windows of the 11 targets merge
-    assert len(render.target_windows(scene, "before")) < len(scene.targets())
+
+
+def test_windows_of_a_dense_plate_stay_small():
+    """fig6 at 400 px: its holes' windows overlap along the rows and diagonals; merging every overlapping pair
+    into its bounding box made one window over 54 % of the frame."""
+    scene = render.resolve_scene(Path(__file__).parents[1] / "scenes" / "fig6.toml", resolution=(400, 400))
+    for exposure in EXPOSURES:
+        windows = render.target_windows(scene, exposure)
+        assert len(windows) == len(scene.targets()) == 49, exposure
+        assert sum(render._area(box) for box in windows) < 0.04 * 400 * 400, exposure
 
 
 def test_region_render_keeps_the_exr_contract_and_records_the_windows(plate_pair):

@@ -138,8 +138,11 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
 
     Each is the bounding box of the pixels that the target's exact image outline
     (``trace.image_outline_px``) touches, widened by REGION_MARGIN_PX on every
-    side and clipped to the frame; windows sharing a pixel are merged into their
-    bounding box until none do.  Sorted top to bottom, left to right.
+    side and clipped to the frame.  Two windows sharing a pixel are merged into
+    their bounding box when it has no more pixels than the two (a chain of
+    diagonal neighbours would otherwise grow into one window over most of the
+    frame); windows left overlapping render their shared pixels twice, identically.
+    Sorted top to bottom, left to right.
     """
     w, h = scene.camera.resolution_px
     boxes = []
@@ -154,14 +157,25 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
         for i in range(len(boxes)):
             for j in range(i + 1, len(boxes)):
                 a, b = boxes[i], boxes[j]
-                if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
-                    boxes[i] = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                box = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
+                if _overlap(a, b) and _area(box) <= _area(a) + _area(b):
+                    boxes[i] = box
                     del boxes[j]
                     merged = True
                     break
             if merged:
                 break
     return sorted(boxes, key=lambda box: (box[1], box[0]))
+
+
+def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
+    """Whether two inclusive pixel windows share a pixel."""
+    return a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]
+
+
+def _area(box: tuple[int, int, int, int]) -> int:
+    """Pixels of an inclusive pixel window."""
+    return (box[2] - box[0] + 1) * (box[3] - box[1] + 1)
 
 
 def render_settings(scene: Scene, hole_segments: int,
