@@ -26,23 +26,9 @@ seed = 3
 backlight_strength = 0.75
 """
 
-COLLIMATORS = """
-title = "small collimators, regions"
-[camera]
-focal_length_mm = 50.0
-sensor_mm = 24.0
-resolution_px = [240, 200]
-tip_deg = 1.0
-tip_azimuth_deg = 120.0
-[collimators]
+COLLIMATORS = 'title = "small collimators, regions"\n' + small_scenes.COLLIMATORS + """[collimators]
 angles_deg = [0, 10]
 diameter_arcmin = 60.0
-[prism]
-apex_deg = 2.0
-refractive_index = 1.5
-base_azimuth_deg = 100.0
-distance_mm = 10.0
-axial_thickness_mm = 3.0
 [render]
 samples = 8
 """
