@@ -71,6 +71,7 @@ def test_table3_by_the_exact_trace_beside_the_paper(report):
     assert list(rows) == [str(b) for b in range(0, 50, 5)]
     assert float(rows["45"]["eps_t_over_eps0"]) == pytest.approx(1.2310, abs=1e-4)
     assert rows["45"]["eps_t_over_eps0_paper"] == "1.2279" and rows["25"]["eps_r_over_eps_t_paper"] == "1.1036"
+    assert rows["25"]["sec_beta_paper"] == "1.0134"  # the misprint the notes name, shown beside sec_beta
     for beta, r in rows.items():
         assert float(r["sec_beta"]) == pytest.approx(1 / math.cos(math.radians(float(beta))), abs=1e-4)
         # Sec. 4.1: eps_r/eps_t departs from sec beta by no more than 0.2 %

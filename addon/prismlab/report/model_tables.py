@@ -286,12 +286,12 @@ def table3() -> Table:
     eps_0 = deviations[0.0][1]
     columns = ("beta_deg", "eps_t_arcmin", "eps_t_over_eps0", "eps_r_over_eps0", "eps_r_over_eps_t", "sec_beta",
                "Delta", "eps_t_paper_arcmin", "eps_t_over_eps0_paper", "eps_r_over_eps0_paper",
-               "eps_r_over_eps_t_paper", "Delta_paper")
+               "eps_r_over_eps_t_paper", "sec_beta_paper", "Delta_paper")
     rows = []
     for beta, (eps_r, eps_t) in deviations.items():
         sec = 1.0 / math.cos(math.radians(beta))
         paper = PAPER_TABLE3.get(int(beta))
-        printed = (None,) * 5 if paper is None else (paper[0], paper[1], paper[2], paper[3], paper[5])
+        printed = paper or (None,) * 6
         rows.append((beta, eps_t / w.ARCMIN, eps_t / eps_0, eps_r / eps_0, eps_r / eps_t, sec,
                      eps_r / eps_t - sec, *printed))
     digits = {c: 4 for c in columns}
