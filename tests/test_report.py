@@ -153,3 +153,11 @@ def test_model_figure_pngs_are_drawn(report):
         data = (report.parent / name).read_bytes()
         width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
         assert data[12:16] == b"IHDR" and width >= 900 and height >= 600
+
+
+def test_error_line_without_f_tan_eps0():
+    """summary.json has f tan eps_0 null when no pair of targets gave it: the row says n/a instead of failing."""
+    data = {"targets": {"in_layout": 49, "found_before": 49, "matched_after": 49},
+            "error_vs_centroid_truth_px": {e: {"rms_px": 0.01, "worst_px": 0.02} for e in ("before", "after")},
+            "f_tan_eps0_mm": {"mean": None, "exact_trace_mean": 0.0432}}
+    assert paper._error_line("fig6", data).endswith("| 0.0100 | 0.0200 | n/a | 0.043 |")

@@ -80,7 +80,12 @@ def _error_line(stem: str, data: dict[str, Any]) -> str:
     return (f"| {stem} | {t['in_layout']} | {t['found_before']} | {t['matched_after']} | "
             f"{err['before']['rms_px']:.4f} | {err['before']['worst_px']:.4f} | "
             f"{err['after']['rms_px']:.4f} | {err['after']['worst_px']:.4f} | "
-            f"{data['f_tan_eps0_mm']['mean']:.3f} | {data['f_tan_eps0_mm']['exact_trace_mean']:.3f} |")
+            f"{_mm(data['f_tan_eps0_mm']['mean'])} | {_mm(data['f_tan_eps0_mm']['exact_trace_mean'])} |")
+
+
+def _mm(value: float | None) -> str:
+    """A length in mm to 3 decimals; 'n/a' when the analysis had no pair to measure it from."""
+    return "n/a" if value is None else f"{value:.3f}"
 
 
 def _photographs_part(out: Path, force: bool, samples: int | None,
