@@ -192,6 +192,9 @@ def test_missing_scene_and_non_empty_out_refused(bench):
     out = bench["tmp"] / "missing"
     status, _, stderr = _main(["bench", str(bench["tmp"] / "nope.toml"), "--out", str(out)])
     assert status == 2 and "nope.toml" in stderr and not out.exists()
+    same = bench["scene"].parent / "." / bench["scene"].name
+    status, _, stderr = _main(["bench", str(bench["scene"]), str(same), "--out", str(out)])
+    assert status == 2 and "scene: given more than once" in stderr and not out.exists()
     status, stdout, stderr = _main(["bench", str(bench["scene"]), "--samples", "4", "--out", str(bench["out"])])
     assert status == 2 and "not empty; use --force" in stderr and stdout == ""
     assert "bench " not in stderr  # refused before any render

@@ -292,8 +292,10 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
               repeats: int, out_dir: Path, force: bool, regions: bool = False) -> int:
     """``prismlab bench``: render, measure and time every scene at every sample count (with ``regions``:
     both full frame and as a region render); write bench.json, bench.md."""
-    for name, values in (("scene", scenes), ("--samples", samples)):
-        doubled = sorted(str(v) for v, count in Counter(values).items() if count > 1)
+    # a scene file is the same under two names (a.toml, ./a.toml)
+    for name, values, key in (("scene", scenes, lambda v: Path(v).resolve()), ("--samples", samples, int)):
+        counts = Counter(map(key, values))
+        doubled = sorted({str(v) for v in values if counts[key(v)] > 1})
         if doubled:
             raise InputError(f"{name}: given more than once: {', '.join(doubled)}")
     if repeats < 1:
