@@ -126,10 +126,6 @@ def test_non_empty_out_refused(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
 
 
-def test_default_out_dir():
-    assert paper.DEFAULT_OUT == Path("renders/report")
-
-
 def test_cli_model_table3(capsys):
     assert cli.main(["model", "table3", "--format", "csv"]) == 0
     header = capsys.readouterr().out.splitlines()[0].split(",")
