@@ -52,6 +52,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
 
 
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from .analysis.opencv_fit import fit_dir, fit_table
+
+    sys.stdout.write(fit_table(fit_dir(Path(args.dir), args.model)).format(args.format))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
@@ -116,6 +123,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
     p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
     p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
+    p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json; "
+                   "opencv_fit.json and opencv_fit.md are written into it")
+    p.add_argument("--model", default="all",
+                   help="radial, radial_tangential, thin_prism, tilted or all (default: all)")
+    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["scenes/fig6.toml"], help="scene files (TOML; default: scenes/fig6.toml)")
