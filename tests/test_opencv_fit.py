@@ -11,6 +11,7 @@ import pytest
 from prismlab import cli
 from prismlab.analysis import opencv_fit, synthetic
 from prismlab.optics import trace
+from prismlab.spec import InputError
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 FX, FY, CX, CY = 1142.0, 1150.0, 999.5, 999.5
@@ -74,6 +75,9 @@ def test_fit_on_the_prism_scene(fig6):
     # the principal point moves toward the prism's apex (base toward III: the images move toward I-IV's +x, -y)
     cx0, cy0 = scene.principal_point_px
     assert fits["thin_prism"]["cx"] > cx0 + 30.0 and fits["thin_prism"]["cy"] < cy0 - 30.0
+    # the decentering direction (p2, p1) in px points along the principal section toward the apex, IV
+    p = fits["thin_prism"]["dist_coeffs"]
+    assert p["p2"] > 0.02 and p["p1"] < -0.02 and p["p2"] == pytest.approx(-p["p1"], rel=0.01)
 
     # the JSON's coefficients, projected again from the truth's before centroids, reproduce its truth residuals
     (fx, _, _), (_, fy, _), _ = scene.camera_matrix
@@ -95,6 +99,12 @@ def test_csv_output_for_one_model(fig6, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("model,cx,cy,k1,k2,p1,p2,k3,k4,k5,k6,s1,s2,s3,s4,tau_x,tau_y,rms_px")
     assert len(lines) == 2 and lines[1].startswith("radial,")
+
+
+def test_too_few_targets_are_refused():
+    normalized = _grid()[:5]
+    with pytest.raises(InputError, match="5 matched targets are too few for 13 parameters"):
+        opencv_fit.fit_model("tilted", normalized, normalized * FX + CX, FX, FY, (CX, CY), tuple("abcde"))
 
 
 def test_bad_input_exits_2(tmp_path, capsys):
