@@ -5,8 +5,9 @@
 ``labels`` names the before images from their own geometry and matches each
 to its after image; ``distortion`` turns the matched positions into Washer's
 quantities (r_m, r_p, D_r, t, D_t, f tan eps0); ``measure`` runs the chain and
-sets the exact trace's truth beside every measurement; ``synthetic`` paints
-exact-area-coverage hole images for tests without Blender.
+sets the exact trace's truth beside every measurement; ``opencv_fit`` fits
+OpenCV's distortion models to the measured before/after centroids;
+``synthetic`` paints exact-area-coverage hole images for tests without Blender.
 
 This layer never imports ``bpy`` or ``prismlab.blender``: it meets the
 renderer only through the files on disk.  Pixel coordinates follow OpenCV:
