@@ -18,6 +18,8 @@ import pytest
 
 from prismlab import cli
 
+pytestmark = pytest.mark.blender
+
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 

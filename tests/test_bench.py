@@ -21,6 +21,8 @@ import pytest
 
 from prismlab import cli
 
+pytestmark = pytest.mark.blender
+
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "bench.md"
 
 TINY = """

@@ -11,6 +11,8 @@ import prismlab
 from prismlab import spec
 from prismlab.blender import ui
 
+pytestmark = pytest.mark.blender
+
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 SMALL = """

@@ -20,6 +20,8 @@ from prismlab import cli, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
+pytestmark = pytest.mark.blender
+
 PLATE = 'title = "small plate, regions"\n' + small_scenes.PLATE + """[render]
 samples = 16
 seed = 3

@@ -21,6 +21,8 @@ from prismlab import __version__, cli, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
+pytestmark = pytest.mark.blender
+
 PLATE = 'title = "small plate"\n' + small_scenes.PLATE + """[render]
 samples = 64
 seed = 3

@@ -15,6 +15,8 @@ from prismlab import spec
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
+pytestmark = pytest.mark.blender
+
 PLATE_SCENE = 'title = "small plate"\n' + small_scenes.PLATE.replace(
     "keep_every", "thickness_mm = {thickness}\nkeep_every").replace("{ III = 3 }", "{{ III = 3 }}")
 

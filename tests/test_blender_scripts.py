@@ -9,7 +9,11 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+import pytest
+
 import prismlab
+
+pytestmark = pytest.mark.blender
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,6 +12,8 @@ from prismlab import cli
 from prismlab.report import model_tables as mt
 from prismlab.report import paper
 
+pytestmark = pytest.mark.blender
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

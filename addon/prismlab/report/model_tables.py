@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from decimal import ROUND_HALF_UP, Decimal
-from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
@@ -26,6 +25,7 @@ import numpy as np
 from .. import spec
 from ..optics import trace
 from ..optics import washer as w
+from ..presets import PRESETS_DIR
 from ..spec import InputError
 from ..tables import Table
 
@@ -240,8 +240,8 @@ def table4() -> Table:
     )
 
 
-SCENES_DIR = Path(__file__).resolve().parents[3] / "scenes"
-"""The preset scene files of the repository."""
+SCENES_DIR = PRESETS_DIR
+"""The preset scene files (package data)."""
 TABLE3_SCENE = SCENES_DIR / "bench.toml"
 # The paper's Table 3 (5.00 prism-dioptre prism): beta -> (eps_t min, eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta,
 # |Delta|) as printed; its sec 25 deg (1.0134) is a misprint of 1.1034, and Delta is printed without its sign.
