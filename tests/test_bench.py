@@ -76,10 +76,16 @@ def bench(tmp_path_factory):
             "data": json.loads((out / "bench.json").read_text(encoding="utf-8"))}
 
 
+def _blender_version() -> str:
+    import bpy
+
+    return "{}.{}.".format(*bpy.app.version[:2])  # 4.2, 4.5 (make compat) or 5.0
+
+
 def test_outputs_parse_one_row_per_scene_and_samples(bench):
     data, out = bench["data"], bench["out"]
     assert data["format"] == "prismlab-bench/1" and "OpenCV" in data["pixel_convention"]
-    assert data["machine"]["cores"] >= 1 and data["versions"]["blender"].startswith("5.")
+    assert data["machine"]["cores"] >= 1 and data["versions"]["blender"].startswith(_blender_version())
     assert [(r["scene"], r["samples"]) for r in data["rows"]] == [(str(bench["scene"]), n) for n in SAMPLES]
     assert len(data["runs"]) == REPEATS * len(SAMPLES)
     for row in data["rows"]:

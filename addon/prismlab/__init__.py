@@ -9,6 +9,9 @@ __version__ = "0.1.0"
 
 
 def register() -> None:
+    from .blender import compat
+
+    compat.require_blender()  # one line under Blender < 4.2, before numpy or the panel is imported
     from .blender import ui
 
     ui.register()

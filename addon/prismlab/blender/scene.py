@@ -34,6 +34,7 @@ from mathutils import Matrix, Vector
 
 from ..optics import trace
 from ..spec import Scene, SpecError
+from . import compat
 
 COLLECTION = "prismlab"
 MM = 1e-3  # Blender units (m) per scene mm
@@ -242,7 +243,7 @@ def _material(name: str, kind: str, **inputs) -> bpy.types.Material:
     """A material of one shader node: 'emission', 'refraction' or 'glass'."""
     mat = bpy.data.materials.new(f"{COLLECTION}.{name}")
     mat.cycles.emission_sampling = "NONE"
-    nodes = mat.node_tree.nodes
+    nodes = compat.node_tree(mat).nodes
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
     shader = nodes.new({"emission": "ShaderNodeEmission", "refraction": "ShaderNodeBsdfRefraction",
@@ -303,7 +304,7 @@ def _world(scene: Scene) -> bpy.types.World:
     """Black, or (collimators) emitting ``backlight_strength`` only within each target's cone."""
     world = bpy.data.worlds.get(f"{COLLECTION}.world") or bpy.data.worlds.new(f"{COLLECTION}.world")
     world.cycles.sampling_method = "NONE"
-    tree = world.node_tree
+    tree = compat.node_tree(world)
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputWorld")
     background = tree.nodes.new("ShaderNodeBackground")

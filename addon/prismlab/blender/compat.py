@@ -1,0 +1,45 @@
+"""Every difference between the supported Blender versions, in one place (Blender 4.2 LTS, 4.5 LTS, 5.0).
+
+* ``require_blender``: the oldest supported Blender is 4.2 (extensions, ``Mesh.shade_flat``,
+  Cycles' light tree and path guiding settings); older ones are refused with one line.
+  This module imports nothing but ``bpy`` (lazily) and the standard library, and keeps to
+  Python 3.7 syntax, so an old Blender's Python reaches the refusal instead of a traceback.
+* ``node_tree``: before Blender 5.0 (4.2, 4.5) a new material or world has
+  ``use_nodes = False`` and ``node_tree is None``; 5.0 always has a node tree (and deprecates
+  ``use_nodes``).  Renders are bit-identical on 4.2, 4.5 and 5.0 with it.
+* Blender 5.0's new World has a 0.05 grey background where 4.x's is black:
+  ``scene._world`` always sets the background's strength itself, so nothing here.
+"""
+from __future__ import annotations
+
+MIN_VERSION = (4, 2, 0)
+"""The oldest Blender (``bpy.app.version``) prismlab runs on."""
+
+
+class BlenderVersionError(RuntimeError):
+    """The running Blender is older than MIN_VERSION."""
+
+
+def version_problem(version) -> str | None:
+    """The refusal for a ``bpy.app.version`` tuple older than MIN_VERSION, else None."""
+    version = tuple(int(v) for v in version)
+    if version >= MIN_VERSION:
+        return None
+    return "prismlab needs Blender {}.{} or newer (this is {})".format(
+        MIN_VERSION[0], MIN_VERSION[1], ".".join(str(v) for v in version))
+
+
+def require_blender() -> None:
+    """Raise ``BlenderVersionError`` (one line) when the running Blender is older than MIN_VERSION."""
+    import bpy
+
+    problem = version_problem(bpy.app.version)
+    if problem:
+        raise BlenderVersionError(problem)
+
+
+def node_tree(idblock):
+    """The node tree of a material or world, switching its nodes on first where needed (4.2, 4.5)."""
+    if idblock.node_tree is None:
+        idblock.use_nodes = True
+    return idblock.node_tree
