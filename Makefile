@@ -1,10 +1,15 @@
-# Two commands for a fresh machine: `make demo` and `make test`.
+# Two commands for a fresh machine: `make demo` and `make test`; `make compat` runs the Blender tests
+# on the older supported Blenders too (bpy wheels pinned exactly, one venv each).
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup clean
+# The newest bpy of each older supported Blender LTS (`pip index versions bpy`); 5.0 is pyproject's.
+BPY_42 := 4.2.23
+BPY_45 := 4.5.17
+
+.PHONY: demo test compat setup clean
 
 setup: $(STAMP)
 
@@ -20,5 +25,22 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# The project's dependencies with bpy==$(BPY_<nn>), constraints.txt less its bpy pin, then the project.
+.venv-bpy%/.installed: pyproject.toml constraints.txt scripts/compat_requirements.py
+	test -x .venv-bpy$*/bin/python || $(PYTHON) -m venv .venv-bpy$*
+	grep -v '^bpy==' constraints.txt > .venv-bpy$*/constraints.txt
+	$(PYTHON) scripts/compat_requirements.py $(BPY_$*) > .venv-bpy$*/requirements.txt
+	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check -c .venv-bpy$*/constraints.txt -r .venv-bpy$*/requirements.txt
+	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	touch $@
+
+# The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
+# the binary's own checks (tests/test_blender_binary.py: the refusal below 4.2, exit statuses).
+compat: $(STAMP) .venv-bpy42/.installed .venv-bpy45/.installed
+	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender
+	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender
+	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_blender_binary.py; \
+	else echo "compat: no blender binary on the PATH; its checks skipped"; fi
+
 clean:
-	rm -rf $(VENV) build dist addon/*.egg-info
+	rm -rf $(VENV) .venv-bpy* build dist addon/*.egg-info
