@@ -8,7 +8,7 @@ import bpy
 import pytest
 
 import prismlab
-from prismlab import spec
+from prismlab import presets, spec
 from prismlab.blender import ui
 
 pytestmark = pytest.mark.blender
@@ -146,7 +146,24 @@ def test_region_setting_round_trips_through_the_panel(addon, tmp_path):
     source = tmp_path / "regions.toml"
     source.write_text(text)
     assert bpy.ops.prismlab.load_scene(filepath=str(source)) == {"FINISHED"}
-    assert addon.regions is True
+    assert addon.regions == "REGIONS"
     saved = tmp_path / "saved.toml"
     assert bpy.ops.prismlab.save_scene(filepath=str(saved)) == {"FINISHED"}
     assert spec.load(saved).render.regions is True
+    for mode, value in (("FULL", False), ("AUTO", None)):
+        addon.regions = mode
+        assert bpy.ops.prismlab.save_scene(filepath=str(saved)) == {"FINISHED"}
+        assert spec.load(saved).render.regions is value
+    assert "regions" not in saved.read_text()  # automatic: the key left out, regions wherever exact
+
+
+def test_every_preset_loads_from_the_presets_menu(addon):
+    assert "PRISMLAB_MT_presets" in dir(bpy.types)
+    for name in presets.preset_names():
+        assert bpy.ops.prismlab.load_preset(name=name) == {"FINISHED"}
+        assert addon.scene_file == str(presets.preset_path(name))
+        assert addon.title == presets.preset_title(name) and addon.title
+        assert ui.scene_from_props(addon).to_dict() == spec.load(presets.preset_path(name)).to_dict()
+    with pytest.raises(RuntimeError, match="fig7: no such preset"):
+        bpy.ops.prismlab.load_preset(name="fig7")
+

@@ -1,6 +1,7 @@
 """The "Prism Effect" sidebar panel of the 3D viewport: scene parameters and four operators.
 
-*Load scene file* fills the properties from a TOML scene file, *Save scene
+*Load scene file* fills the properties from a TOML scene file (*Presets*: from
+one of the presets shipped with prismlab), *Save scene
 file* writes them back (round trip), *Build scene* builds the 'before' or
 'after' exposure in the current Blender scene, *Render exposures* renders both
 into a folder.  Bad input reaches the user through the operator's report.
@@ -18,7 +19,7 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, IntVectorProperty,
                        PointerProperty, StringProperty)
 
-from .. import spec
+from .. import presets, spec
 from ..files import write_text
 from ..optics import trace
 from ..spec import SEMIDIAGONALS, InputError, Scene
@@ -100,8 +101,11 @@ class PRISMLAB_PG_scene(bpy.types.PropertyGroup):
     backlight_strength: FloatProperty(name="Backlight", default=spec.Render.backlight_strength, min=1e-6)
     hole_segments: IntProperty(name="Hole segments", default=spec.Render.hole_segments, min=0,
                                description="0 = automatic")
-    regions: BoolProperty(name="Regions", default=spec.Render.regions,
-                          description="Render only a window about each target (pixels bit-identical to a full render)")
+    regions: EnumProperty(name="Frame", items=[
+        ("AUTO", "Automatic", "Regions wherever exact: full frame with a Fresnel prism, else regions"),
+        ("REGIONS", "Regions", "Render only a window about each target (pixels bit-identical to a full render)"),
+        ("FULL", "Full frame", "Render the whole frame"),
+    ])
 
 
 def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
@@ -147,7 +151,9 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
         data["prism"][given] = number("prism", given)
     data["render"] = {"samples": props.samples, "seed": props.seed, "threads": props.threads,
                       "backlight_strength": number("render", "backlight_strength"),
-                      "hole_segments": props.hole_segments, "regions": props.regions}
+                      "hole_segments": props.hole_segments}
+    if props.regions != "AUTO":
+        data["render"]["regions"] = props.regions == "REGIONS"
     return data
 
 
@@ -196,7 +202,7 @@ def set_props(props: PRISMLAB_PG_scene, scene: Scene, path: str) -> None:
     r = scene.render
     props.samples, props.seed, props.threads = r.samples, r.seed, r.threads
     props.backlight_strength, props.hole_segments = r.backlight_strength, r.hole_segments
-    props.regions = r.regions
+    props.regions = "AUTO" if r.regions is None else "REGIONS" if r.regions else "FULL"
 
 
 class _Reporting:
@@ -230,6 +236,34 @@ class PRISMLAB_OT_load_scene(_Reporting, bpy.types.Operator):
         return f"Loaded {self.filepath}"
 
     execute = _Reporting.run
+
+
+class PRISMLAB_OT_load_preset(_Reporting, bpy.types.Operator):
+    """Load one of the preset scenes shipped with prismlab into the Prism Effect properties"""
+
+    bl_idname = "prismlab.load_preset"
+    bl_label = "Load preset"
+    name: StringProperty(name="Preset", description="The preset's name (prismlab scenes)")
+
+    def act(self, context) -> str:
+        path = presets.preset_path(self.name)
+        if not self.name or not path.is_file():
+            raise InputError(f"{self.name}: no such preset (presets: {', '.join(presets.preset_names())})")
+        set_props(context.scene.prismlab, spec.load(path), str(path))
+        return f"Loaded preset {self.name}"
+
+    execute = _Reporting.run
+
+
+class PRISMLAB_MT_presets(bpy.types.Menu):
+    """The preset scenes, one entry each"""
+
+    bl_idname = "PRISMLAB_MT_presets"
+    bl_label = "Presets"
+
+    def draw(self, context):
+        for name in presets.preset_names():
+            self.layout.operator(PRISMLAB_OT_load_preset.bl_idname, text=name).name = name
 
 
 class PRISMLAB_OT_save_scene(_Reporting, bpy.types.Operator):
@@ -310,6 +344,7 @@ class PRISMLAB_PT_panel(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator(PRISMLAB_OT_load_scene.bl_idname, icon="FILE_FOLDER")
         row.operator(PRISMLAB_OT_save_scene.bl_idname, icon="FILE_TICK")
+        layout.menu(PRISMLAB_MT_presets.bl_idname, icon="PRESET")
         layout.prop(props, "title")
         box = layout.box()
         box.label(text="Camera")
@@ -349,6 +384,8 @@ class PRISMLAB_PT_panel(bpy.types.Panel):
 CLASSES = (
     PRISMLAB_PG_scene,
     PRISMLAB_OT_load_scene,
+    PRISMLAB_OT_load_preset,
+    PRISMLAB_MT_presets,
     PRISMLAB_OT_save_scene,
     PRISMLAB_OT_build_scene,
     PRISMLAB_OT_render_exposures,
