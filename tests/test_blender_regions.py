@@ -66,7 +66,7 @@ def plate_pair(tmp_path_factory):
     """(scene, full-frame render folder, region render folder via the CLI's --regions)."""
     tmp = tmp_path_factory.mktemp("regions")
     path = _write(tmp, "plate", PLATE)
-    full = render.render_exposures(path, out_dir=tmp / "full")
+    full = render.render_exposures(path, out_dir=tmp / "full", regions=False)
     assert cli.main(["render", str(path), "--out", str(tmp / "regions"), "--regions"]) == 0
     return render.resolve_scene(path), full, tmp / "regions"
 
@@ -155,7 +155,7 @@ def test_analyze_measures_a_region_render_as_the_full_render(plate_pair, capsys)
 
 
 def test_collimator_region_render_equals_the_full_render(tmp_path):
-    full = render.render_exposures(_write(tmp_path, "full", COLLIMATORS), out_dir=tmp_path / "full")
+    full = render.render_exposures(_write(tmp_path, "full", COLLIMATORS, regions=False), out_dir=tmp_path / "full")
     regions = render.render_exposures(_write(tmp_path, "regions", COLLIMATORS, regions=True),
                                       out_dir=tmp_path / "regions")
     scene = render.resolve_scene(tmp_path / "regions.toml")
@@ -178,8 +178,15 @@ def test_bad_regions_key_is_refused_naming_it(tmp_path, value):
     assert not (tmp_path / "out").exists()
 
 
-def test_regions_key_round_trips_and_defaults_to_false():
-    assert spec.from_dict(tomllib.loads(PLATE)).render.regions is False
+def test_regions_key_round_trips_and_defaults_to_regions_wherever_exact():
+    assert spec.from_dict(tomllib.loads(PLATE)).render.regions is None
+    assert spec.from_dict(tomllib.loads(PLATE)).render_regions is True
+    fresnel = tomllib.loads(PLATE)
+    fresnel["prism"]["fresnel"] = True
+    assert spec.from_dict(fresnel).render_regions is False  # its ghosts fall outside the windows
+    fresnel["render"]["regions"] = True
+    assert spec.from_dict(fresnel).render_regions is True
+    assert "regions =" not in spec.dumps_toml(spec.from_dict(tomllib.loads(PLATE)))
     scene = spec.from_dict(tomllib.loads(PLATE.replace("seed = 3", "seed = 3\nregions = true")))
     assert scene.render.regions is True
     assert spec.from_dict(tomllib.loads(spec.dumps_toml(scene))) == scene
@@ -190,3 +197,30 @@ def test_cli_regions_flag_takes_no_value(capsys):
         cli.main(["render", "scene.toml", "--regions=yes"])
     assert exc.value.code == 2
     assert "--regions" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fresnel, options, regions", [
+    (False, [], True), (False, ["--full-frame"], False), (True, [], False), (True, ["--regions"], True),
+])
+def test_regions_are_the_default_wherever_exact_and_scene_json_records_the_mode(tmp_path, capsys, fresnel, options,
+                                                                               regions):
+    data = tomllib.loads(PLATE)
+    data["prism"]["fresnel"] = fresnel
+    path = tmp_path / "scene.toml"
+    path.write_text(spec.dumps_toml(spec.from_dict(data)), encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["render", str(path), "--out", str(out), "--samples", "1", "--resolution", "80", "64",
+                     *options]) == 0
+    record = json.loads((out / "scene.json").read_text())
+    assert record["render"]["regions"] is regions and record["scene"]["render"]["regions"] is regions
+    assert (record["render"]["windows"] is None) is not regions
+    for exposure in EXPOSURES:
+        _, header = _read(out / f"{exposure}.exr")
+        assert json.loads(header["prismlab:render"])["regions"] is regions
+        assert json.loads(header["prismlab:scene"])["render"]["regions"] is regions
+
+
+def test_full_frame_and_regions_flags_exclude_each_other(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["render", "fig6", "--regions", "--full-frame"])
+    assert exc.value.code == 2 and "not allowed with argument" in capsys.readouterr().err

@@ -142,7 +142,11 @@ def test_render_folder_files_and_record(plate_render):
     assert data["format"] == "prismlab-scene/1"
     assert data["pixel_convention"].startswith("OpenCV: pixel centres at integers")
     assert data["scene_file"] == str(path)
-    assert spec.from_dict(data["scene"]).to_dict() == scene.to_dict()
+    as_rendered = scene.to_dict()
+    as_rendered["render"]["regions"] = scene.render_regions  # the mode made explicit: regions wherever exact
+    assert spec.from_dict(data["scene"]).to_dict() == as_rendered
+    assert data["render"]["regions"] is True
+    assert data["render"]["windows"] == {e: len(render.target_windows(scene, e)) for e in ("before", "after")}
     d = data["derived"]
     assert d["object_distance_mm"] == scene.object_distance_mm
     assert d["image_distance_mm"] == scene.image_distance_mm
@@ -333,7 +337,7 @@ def test_an_interrupted_render_leaves_no_half_written_file(plate_render, tmp_pat
 def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(plate_render, tmp_path, monkeypatch):
     path, _ = plate_render
     out = tmp_path / "out"
-    render.render_exposures(path, out_dir=out, samples=1, resolution=(60, 50))
+    render.render_exposures(path, out_dir=out, samples=1, resolution=(60, 50), regions=False)
     old = {p.name: p.read_bytes() for p in out.iterdir()}
     real = render._render_still
 
@@ -344,8 +348,8 @@ def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(
 
     monkeypatch.setattr(render, "_render_still", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        render.render_exposures(path, out_dir=out, force=True, samples=2, seed=5, resolution=(60, 50))
+        render.render_exposures(path, out_dir=out, force=True, samples=2, seed=5, resolution=(60, 50), regions=False)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == old
     with pytest.raises(KeyboardInterrupt):
-        render.render_exposures(path, out_dir=tmp_path / "fresh", samples=1, resolution=(60, 50))
+        render.render_exposures(path, out_dir=tmp_path / "fresh", samples=1, resolution=(60, 50), regions=False)
     assert not (tmp_path / "fresh").exists()

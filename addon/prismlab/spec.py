@@ -138,7 +138,9 @@ class Render:
     threads: int = 0
     backlight_strength: float = 1.0
     hole_segments: int = 0
-    regions: bool = False  # render only a window about each target (prismlab.blender.render.target_windows)
+    # render only a window about each target (prismlab.blender.render.target_windows); None: wherever
+    # exact, i.e. unless the prism has Fresnel reflections (Scene.render_regions)
+    regions: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -239,7 +241,17 @@ class Scene:
                 del prism["apex_deg"]
             out["prism"] = prism
         out["render"] = asdict(self.render)
+        if self.render.regions is None:
+            del out["render"]["regions"]
         return out
+
+    @property
+    def render_regions(self) -> bool:
+        """Whether the exposures are region-rendered: ``[render] regions`` if given, else wherever
+        region rendering is exact (no prism with Fresnel reflections, whose ghosts fall outside the windows)."""
+        if self.render.regions is not None:
+            return self.render.regions
+        return self.prism is None or not self.prism.fresnel
 
 
 def _plate_targets(plate: Plate, u: float) -> tuple[Target, ...]:
@@ -531,7 +543,7 @@ def _parse_render(t: _Table) -> Render:
     segments = t.integer("hole_segments", d.hole_segments)
     if segments != 0 and (segments < 16 or segments % 4):
         raise t.error("hole_segments", f"must be 0 (automatic) or a multiple of 4 >= 16, got {segments}")
-    regions = t.boolean("regions", d.regions)
+    regions = t.boolean("regions", d.regions)  # type: ignore[arg-type]  (None: automatic)
     t.finish()
     return Render(samples, seed, threads, strength, segments, regions)
 

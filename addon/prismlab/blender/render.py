@@ -19,6 +19,7 @@ the pixels are bit-identical to a full-frame render with the same seed
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import re
@@ -55,7 +56,8 @@ def resolve_scene(
 
     ``resolution`` replaces ``camera.resolution_px``; the sensor keeps its
     width, so the pixel pitch becomes sensor_mm / W and pixels stay square.
-    ``regions`` replaces ``render.regions``.
+    ``regions`` replaces ``render.regions`` (None keeps the file's; unset there: regions
+    wherever exact, ``Scene.render_regions``).
     """
     if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 1):
         raise InputError(f"--samples: must be a whole number >= 1, got {samples!r}")
@@ -214,6 +216,8 @@ def render_settings(scene: Scene, hole_segments: int,
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+    # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
+    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record: dict[str, Any] = {
         "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
