@@ -151,7 +151,9 @@ def test_fig9_both_rows_show_radial_and_tangential_distortion(fig9):
 
 def test_strict_fails_above_the_threshold_and_still_writes(fig6, capsys):
     (fig6 / "summary.json").unlink()
-    assert cli.main(["analyze", str(fig6), "--strict", "--threshold", "0.0001"]) == 1
+    assert cli.main(["analyze", str(fig6), "--strict", "--threshold", "0.0001"]) == 2
     s = json.loads((fig6 / "summary.json").read_text())
     assert s["strict"] == {"threshold_rms_px": 0.0001, "checked": True, "passed": False}
-    assert "exceeds 0.0001 px" in capsys.readouterr().out
+    err = capsys.readouterr().err
+    assert "warning: before: RMS error against the centroid truth" in err and "exceeds 0.0001 px" in err
+    assert err.splitlines()[-1] == "prismlab: --strict: 2 warnings"

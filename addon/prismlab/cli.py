@@ -10,8 +10,10 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .presets import scene_path
 from .spec import InputError
 
+SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
@@ -25,7 +27,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
 def _cmd_truth(args: argparse.Namespace) -> int:
     from .optics.trace import load_scene, truth_table
 
-    sys.stdout.write(truth_table(load_scene(args.scene)).format(args.format))
+    sys.stdout.write(truth_table(load_scene(scene_path(args.scene))).format(args.format))
     return 0
 
 
@@ -33,14 +35,14 @@ def _cmd_render(args: argparse.Namespace) -> int:
     from .blender.render import render_exposures
 
     out = render_exposures(
-        Path(args.scene),
+        scene_path(args.scene),
         out_dir=Path(args.out) if args.out else None,
         force=args.force,
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         seed=args.seed,
         verbose=args.verbose,
-        regions=args.regions or None,
+        regions=True if args.regions else False if args.full_frame else None,
     )
     print(out)
     return 0
@@ -49,7 +51,13 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
-    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+    done = analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+    for warning in done.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if done.status:
+        print(f"prismlab: --strict: {len(done.warnings)} warning{'s' if len(done.warnings) != 1 else ''}",
+              file=sys.stderr)
+    return done.status
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
@@ -63,7 +71,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
     return run_bench(
-        args.scene,
+        [str(scene_path(s)) for s in args.scene],
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         repeats=args.repeats,
@@ -71,6 +79,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         force=args.force,
         regions=args.regions,
     )
+
+
+def _cmd_scenes(args: argparse.Namespace) -> int:
+    from .presets import copy_presets, preset_names, preset_title
+
+    if args.copy:
+        for path in copy_presets(Path(args.copy), force=args.force):
+            print(path)
+        return 0
+    names = preset_names()
+    width = max(map(len, names))
+    for name in names:
+        print(f"{name:<{width}}  {preset_title(name)}")
+    return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -101,27 +123,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_model)
 
     p = sub.add_parser("truth", help="exact ray-traced image positions of every target of a scene file")
-    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("scene", help=SCENE_HELP)
     p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
     p.set_defaults(func=_cmd_truth)
 
     p = sub.add_parser("render", help="render the before and after exposures of a scene file with Cycles")
-    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("scene", help=SCENE_HELP)
     p.add_argument("--out", help="output folder (default: renders/<scene file stem>/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.add_argument("--samples", type=_positive_int, help="samples per pixel (overrides [render] samples)")
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
                    help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
     p.add_argument("--seed", type=_non_negative_int, help="Cycles seed (overrides [render] seed)")
-    p.add_argument("--regions", action="store_true",
-                   help="render only a window about each target's image (sets [render] regions = true)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--regions", action="store_true",
+                      help="render only a window about each target's image (sets [render] regions = true); "
+                      "the default wherever it is exact, i.e. unless the prism has Fresnel reflections")
+    mode.add_argument("--full-frame", action="store_true",
+                      help="render the whole frame (sets [render] regions = false)")
     p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
-    p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
-    p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
+    p.add_argument("--strict", action="store_true",
+                   help="exit 2 on any warning (targets missing or unmatched, RMS error above --threshold, "
+                   "no displacement through a prism)")
+    p.add_argument("--threshold", type=float, default=0.02,
+                   help="RMS error against the truth above which analyze warns, px (default: 0.02)")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
@@ -133,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
-    p.add_argument("scene", nargs="*", default=["scenes/fig6.toml"], help="scene files (TOML; default: scenes/fig6.toml)")
+    p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
     p.add_argument("--samples", type=_positive_int, nargs="+", default=[16, 32, 64], metavar="N",
                    help="sample counts to render (default: 16 32 64)")
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
@@ -145,6 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("scenes", help="list the preset scenes (a preset's name works wherever a scene file does)")
+    p.add_argument("--copy", metavar="DIR", help="write every preset's scene file into DIR, for editing")
+    p.add_argument("--force", action="store_true", help="with --copy: overwrite files of the same names")
+    p.set_defaults(func=_cmd_scenes)
 
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
     p.add_argument("--out", help="output folder (default: renders/report/)")

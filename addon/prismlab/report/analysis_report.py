@@ -12,10 +12,10 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from .. import __version__
-from ..analysis import distortion
+from ..analysis import distortion, quality
 from ..analysis.measure import Analysis, analyze_folder
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION, InputError
@@ -276,8 +276,16 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
-    """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+class Analyzed(NamedTuple):
+    """What ``analyze_dir`` returns: the exit status and the measurement's warnings (``cli`` prints them)."""
+
+    status: int
+    warnings: tuple[str, ...]
+
+
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> Analyzed:
+    """Measure ``path`` and write its outputs; the warnings of ``quality.measurement_warnings``
+    (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
@@ -295,6 +303,8 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     images = {"double_exposure.png": figures.double_exposure_png(analysis), "distortion.png": figures.distortion_png(analysis)}
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
+    warnings = tuple(quality.measurement_warnings(analysis, threshold_px))
+    data["warnings"] = list(warnings)
     data["seconds"]["total"] = time.perf_counter() - start
     for name, text in texts.items():
         write_text(folder / name, text)
@@ -316,7 +326,4 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
     print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
     print(f"summary: {folder / 'summary.json'}")
-    if strict and not data["strict"]["passed"]:
-        print(f"strict: RMS error {max(err['before']['rms_px'], err['after']['rms_px']):.4f} px exceeds {threshold_px} px")
-        return 1
-    return 0
+    return Analyzed(2 if strict and warnings else 0, warnings)
