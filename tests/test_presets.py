@@ -1,6 +1,7 @@
 """Presets by name (``prismlab scenes``, ``scene_path``), the presets in the extension zip, and the one version."""
 from __future__ import annotations
 
+import importlib.metadata
 import re
 import subprocess
 import sys
@@ -96,6 +97,7 @@ def test_one_version_in_the_package_the_manifest_and_pyproject(capsys):
     manifest = tomllib.loads((PRESETS_DIR.parent / "blender_manifest.toml").read_text())
     assert manifest["version"] == prismlab.__version__
     assert re.fullmatch(r"\d+\.\d+\.\d+", prismlab.__version__)
+    assert importlib.metadata.version("prismlab") == prismlab.__version__  # the installed distribution's
     with pytest.raises(SystemExit) as info:
         cli.main(["--version"])
     assert info.value.code == 0 and capsys.readouterr().out == f"prismlab {prismlab.__version__}\n"
