@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
-from .spec import InputError
+from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
@@ -156,13 +157,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _whole_number(text: str, minimum: int) -> int:
+def _whole_number(text: str, minimum: int, maximum: int = MAX_SAMPLES) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {shorten(repr(text), 40)}") from None
     if value < minimum:
-        raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {shorten(str(value), 40)}")
+    if value > maximum:
+        raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {shorten(str(value), 40)}")
     return value
 
 
@@ -171,13 +174,14 @@ def _positive_int(text: str) -> int:
 
 
 def _non_negative_int(text: str) -> int:
-    return _whole_number(text, 0)
+    return _whole_number(text, 0, MAX_SEED)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow chatter: bad values are refused instead
     try:
         return args.func(args)
     except InputError as exc:
-        print(f"prismlab: error: {exc}", file=sys.stderr)
+        print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2

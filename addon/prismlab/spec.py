@@ -11,6 +11,9 @@ covering the field, total reflection off axis) live in
 from __future__ import annotations
 
 import math
+import os
+import re
+import stat
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -35,6 +38,24 @@ SCENE_FORMAT = "prismlab-scene/1"
 SCENE_FILE = "scene.json"
 EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
 
+# Upper limits checked before any work (docs/reliability.md): Blender's own ranges, and sizes
+# that keep a render, the truth and the analysis within minutes and a few GiB.
+MAX_RESOLUTION_PX = 65536  # Blender's largest image side
+MAX_PIXELS = 1 << 27  # W x H: 134 Mpx, 1.6 GiB of float32 RGB per exposure
+MAX_SAMPLES = 1 << 24  # Cycles' largest sample count (it clamps silently above)
+MAX_SEED = (1 << 31) - 1  # Cycles' seed is a C int
+MAX_THREADS = 1024  # Blender's largest thread count
+MAX_HOLES_PER_SEMIDIAGONAL = 200
+MAX_COLLIMATOR_ANGLES = 100
+MAX_HOLE_SEGMENTS = 4096
+MAX_LENGTH_MM = 1e6  # every length: focal length, sensor, pitch, distances, thicknesses
+MAX_REDUCTION = 1e4
+MAX_REFRACTIVE_INDEX = 5.0
+MAX_DIAMETER_ARCMIN = 600.0
+BACKLIGHT_RANGE = (1e-3, 1e6)
+MAX_SCENE_FILE_BYTES = 1 << 20
+MAX_SHOWN_CHARS = 200  # longer values and key names are shortened in messages
+
 
 class InputError(ValueError):
     """Bad user input (scene file, arguments, images): the CLI prints it and exits 2."""
@@ -44,11 +65,19 @@ class SpecError(InputError):
     """Bad scene input: names the file and the key (``table.key``)."""
 
     def __init__(self, source: str, key: str, message: str):
+        key, message = shorten(key, 64), shorten(message)
         self.source = source
         self.key = key
         self.message = message
         where = f"{source}: " if source else ""
         super().__init__(f"{where}{key}: {message}" if key else f"{where}{message}")
+
+
+def shorten(text: str, limit: int = MAX_SHOWN_CHARS) -> str:
+    """``text`` fit for a one-line message: runs of more than 24 digits and text beyond ``limit`` cut."""
+    text = re.sub(r"\d{25,}", lambda m: f"{m.group()[:12]}...({len(m.group())} digits)", str(text))
+    text = " ".join(text.splitlines())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -316,6 +345,10 @@ class _Table:
             return default
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(key, f"must be a number, got {value!r}")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise self.error(key, f"is out of range, got {value!r}") from None
         if not math.isfinite(value):
             raise self.error(key, f"must be finite, got {value!r}")
         return float(value)
@@ -359,6 +392,13 @@ def _positive(t: _Table, key: str, value: float | None) -> None:
         raise t.error(key, f"must be > 0, got {value:g}")
 
 
+def _at_most(t: _Table, key: str, value: float | None, limit: float, unit: str = "") -> None:
+    if value is not None and value > limit:
+        shown = str(value) if isinstance(value, int) else f"{value:g}"
+        bound = str(limit) if isinstance(limit, int) else f"{limit:g}"
+        raise t.error(key, f"must be <= {bound}{unit}, got {shown}")
+
+
 def _parse_camera(t: _Table, with_plate: bool) -> Camera:
     f = t.number("focal_length_mm", required=True)
     _positive(t, "focal_length_mm", f)
@@ -371,9 +411,15 @@ def _parse_camera(t: _Table, with_plate: bool) -> Camera:
         or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in res)
     ):
         raise t.error("resolution_px", f"must be [W, H], two whole numbers >= 8, got {res!r}")
+    if max(res) > MAX_RESOLUTION_PX or res[0] * res[1] > MAX_PIXELS:
+        raise t.error("resolution_px", f"must be at most {MAX_RESOLUTION_PX} px a side and {MAX_PIXELS} px "
+                      f"in all, got {res!r}")
+    _at_most(t, "focal_length_mm", f, MAX_LENGTH_MM, " mm")
+    _at_most(t, "sensor_mm", sensor, MAX_LENGTH_MM, " mm")
     if with_plate:
         reduction = t.number("reduction", required=True)
         _positive(t, "reduction", reduction)
+        _at_most(t, "reduction", reduction, MAX_REDUCTION)
     else:
         if t.has("reduction"):
             t.used.add("reduction")
@@ -393,6 +439,8 @@ def _parse_plate(t: _Table) -> Plate:
     n = t.integer("holes_per_semidiagonal", required=True)
     if n < 1:
         raise t.error("holes_per_semidiagonal", f"must be >= 1, got {n}")
+    _at_most(t, "holes_per_semidiagonal", n, MAX_HOLES_PER_SEMIDIAGONAL)
+    _at_most(t, "pitch_mm", pitch, MAX_LENGTH_MM, " mm")
     d = t.number("hole_diameter_mm", required=True)
     _positive(t, "hole_diameter_mm", d)
     if d >= pitch:
@@ -400,6 +448,7 @@ def _parse_plate(t: _Table) -> Plate:
     thickness = t.number("thickness_mm", 0.0)
     if thickness < 0:
         raise t.error("thickness_mm", f"must be >= 0, got {thickness:g}")
+    _at_most(t, "thickness_mm", thickness, MAX_LENGTH_MM, " mm")
     keep = t.raw("keep_every", {})
     if not isinstance(keep, dict):
         raise t.error("keep_every", "must be a table such as { III = 3, IV = 3 }")
@@ -422,6 +471,10 @@ def _parse_collimators(t: _Table) -> Collimators:
         or any(isinstance(a, bool) or not isinstance(a, (int, float)) for a in angles)
     ):
         raise t.error("angles_deg", f"must be a non-empty list of numbers, got {angles!r}")
+    if len(angles) > MAX_COLLIMATOR_ANGLES:
+        raise t.error("angles_deg", f"must have at most {MAX_COLLIMATOR_ANGLES} angles, got {len(angles)}")
+    if any(abs(a) > 1e300 for a in angles):
+        raise t.error("angles_deg", "every angle must be in [0, 80) degrees")
     angles = [float(a) for a in angles]
     if any(not 0.0 <= a < 80.0 for a in angles):
         raise t.error("angles_deg", "every angle must be in [0, 80) degrees")
@@ -429,6 +482,7 @@ def _parse_collimators(t: _Table) -> Collimators:
         raise t.error("angles_deg", "angles must not repeat")
     diameter = t.number("diameter_arcmin", required=True)
     _positive(t, "diameter_arcmin", diameter)
+    _at_most(t, "diameter_arcmin", diameter, MAX_DIAMETER_ARCMIN, "'")
     semis = t.raw("semidiagonals", list(SEMIDIAGONALS))
     if not isinstance(semis, list) or not semis or any(s not in SEMIDIAGONALS for s in semis):
         raise t.error("semidiagonals", f"must be a non-empty list of {', '.join(SEMIDIAGONALS)}, got {semis!r}")
@@ -485,6 +539,7 @@ def _parse_prism(t: _Table) -> Prism:
     n = t.number("refractive_index", required=True)
     if not n > 1.0:
         raise t.error("refractive_index", f"must be > 1, got {n:g}")
+    _at_most(t, "refractive_index", n, MAX_REFRACTIVE_INDEX)
     has_power, has_apex = t.has("power_prism_dioptres"), t.has("apex_deg")
     if has_power == has_apex:
         raise SpecError(t.source, t.name, "give exactly one of power_prism_dioptres and apex_deg")
@@ -503,13 +558,17 @@ def _parse_prism(t: _Table) -> Prism:
     else:
         apex_deg = t.number("apex_deg")
         _positive(t, "apex_deg", apex_deg)
+        if not apex_deg < 90.0:
+            raise t.error("apex_deg", f"must be in (0, 90) degrees, got {apex_deg:g}")
         if n * math.sin(math.radians(apex_deg)) >= 1.0:
             raise t.error("apex_deg", "the axial ray reflects totally at the second face (n sin a >= 1)")
     azimuth = t.number("base_azimuth_deg", required=True)
     distance = t.number("distance_mm", required=True)
     _positive(t, "distance_mm", distance)
+    _at_most(t, "distance_mm", distance, MAX_LENGTH_MM, " mm")
     thickness = t.number("axial_thickness_mm", required=True)
     _positive(t, "axial_thickness_mm", thickness)
+    _at_most(t, "axial_thickness_mm", thickness, MAX_LENGTH_MM, " mm")
     fresnel = t.boolean("fresnel", False)
     t.finish()
     return Prism(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
@@ -520,17 +579,24 @@ def _parse_render(t: _Table) -> Render:
     samples = t.integer("samples", d.samples)
     if samples < 1:
         raise t.error("samples", f"must be >= 1, got {samples}")
+    _at_most(t, "samples", samples, MAX_SAMPLES)
     seed = t.integer("seed", d.seed)
     if seed < 0:
         raise t.error("seed", f"must be >= 0, got {seed}")
+    _at_most(t, "seed", seed, MAX_SEED)
     threads = t.integer("threads", d.threads)
     if threads < 0:
         raise t.error("threads", f"must be >= 0 (0 = all cores), got {threads}")
+    _at_most(t, "threads", threads, MAX_THREADS)
     strength = t.number("backlight_strength", d.backlight_strength)
     _positive(t, "backlight_strength", strength)
+    if not BACKLIGHT_RANGE[0] <= strength <= BACKLIGHT_RANGE[1]:
+        raise t.error("backlight_strength", f"must be in [{BACKLIGHT_RANGE[0]:g}, {BACKLIGHT_RANGE[1]:g}], "
+                      f"got {strength:g}")
     segments = t.integer("hole_segments", d.hole_segments)
     if segments != 0 and (segments < 16 or segments % 4):
         raise t.error("hole_segments", f"must be 0 (automatic) or a multiple of 4 >= 16, got {segments}")
+    _at_most(t, "hole_segments", segments, MAX_HOLE_SEGMENTS)
     regions = t.boolean("regions", d.regions)
     t.finish()
     return Render(samples, seed, threads, strength, segments, regions)
@@ -555,17 +621,47 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
 def load(path: str | Path) -> Scene:
     """Read and validate a scene file; raises ``SpecError`` naming the file and key."""
     path = Path(path)
+    data = read_regular_file(path, MAX_SCENE_FILE_BYTES, "scene file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(str(path), "", f"cannot read the scene file ({exc.strerror})") from None
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SpecError(str(path), "", f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(str(path), "", f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise SpecError(str(path), "", "not a usable TOML file (nested too deeply)") from None
+    except (ValueError, MemoryError) as exc:  # e.g. an integer literal beyond Python's digit limit
+        raise SpecError(str(path), "", f"not a usable TOML file ({exc})") from None
     return from_dict(data, str(path))
+
+
+def read_regular_file(path: str | Path, max_bytes: int, what: str) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``; ``SpecError`` naming it otherwise.
+
+    Opened without blocking, so a FIFO or a device is refused, never waited on.
+    """
+    path = str(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise SpecError(path, "", f"cannot read the {what} ({exc.strerror})") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise SpecError(path, "", f"cannot read the {what}: not a regular file")
+        if info.st_size > max_bytes:
+            raise SpecError(path, "", f"the {what} has {info.st_size} bytes; at most {max_bytes} are read")
+        with os.fdopen(os.dup(fd), "rb") as fh:
+            data = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise SpecError(path, "", f"cannot read the {what} ({exc.strerror})") from None
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise SpecError(path, "", f"the {what} has more than {max_bytes} bytes")
+    return data
 
 
 def dumps_toml(scene: Scene) -> str:

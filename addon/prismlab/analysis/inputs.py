@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
-from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict
+from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict, shorten
 
 CHANNELS = ("R", "G", "B")
 _EXR_MAGIC = b"\x76\x2f\x31\x01"
@@ -103,6 +103,10 @@ def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a usable scene record (nested too deeply)") from None
+    except (ValueError, MemoryError) as exc:  # e.g. an integer beyond Python's digit limit
+        raise InputError(f"{path}: not a usable scene record ({shorten(str(exc))})") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     if data.get("format") != SCENE_FORMAT:

@@ -22,7 +22,9 @@ pixel centre, x right, y down.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,10 +38,18 @@ EXPOSURES = ("before", "after")
 NEWTON_TOLERANCE_PX = 1e-9
 # Margin kept between a target's image and the edge of the frame, px.
 FRAME_MARGIN_PX = 2.0
+# Smallest image of a target check_scene accepts: the diameter of a disc of its lit area, px.
+MIN_IMAGE_DIAMETER_PX = 0.01
+# Widest field check_scene accepts: the frame's full diagonal angle, degrees.
+MAX_FIELD_DEG = 160.0
 
 
 class TraceError(ValueError):
     """A ray that cannot be traced: it reflects totally or misses a surface."""
+
+
+class VignettedError(TraceError):
+    """The walls of a thick plate's hole hide it entirely: its front and back rims' images do not overlap."""
 
 
 # --------------------------------------------------------------------------- geometry
@@ -240,6 +250,8 @@ def image_outline_px(scene: Scene, target: Target, exposure: str, outline_points
     poly = polygons[0]
     for other in polygons[1:]:
         poly = clip_convex(poly, other)
+    if len(polygons) > 1 and (len(poly) < 3 or not polygon_area(poly) > 0):
+        raise VignettedError("the hole's walls hide it entirely (its front and back rims do not overlap in the image)")
     return poly
 
 
@@ -406,8 +418,22 @@ def check_scene(scene: Scene) -> None:
     ray to it that reflects totally inside the prism names ``prism``) and lie
     in the frame.
     """
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            _check_scene(scene)
+        except (ArithmeticError, OverflowError) as exc:
+            raise SpecError(scene.source, "camera", f"the scene cannot be traced ({exc})") from None
+
+
+def _check_scene(scene: Scene) -> None:
     src = scene.source
     prism = scene.prism
+    w, h = scene.camera.resolution_px
+    field = 2.0 * math.degrees(math.atan(0.5 * math.hypot(w, h) * scene.camera.pixel_pitch_mm / scene.image_distance_mm))
+    if not field <= MAX_FIELD_DEG:
+        raise SpecError(src, "camera.sensor_mm",
+                        f"the frame spans {field:.4g} degrees across its diagonal; at most {MAX_FIELD_DEG:g} are imaged")
     aperture = prism_aperture_radius_mm(scene)
     if prism is not None:
         far = prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
@@ -423,14 +449,20 @@ def check_scene(scene: Scene) -> None:
                 f"the prism does not cover the field: its apex edge falls inside the aperture of radius "
                 f"{aperture:.1f} mm; make it thicker than {need:.2f} mm",
             )
-    w, h = scene.camera.resolution_px
     for target in scene.targets():
         for exposure in EXPOSURES:
             try:
                 poly = image_outline_px(scene, target, exposure, 64)
+            except VignettedError as exc:
+                thin = dataclasses.replace(scene, plate=dataclasses.replace(scene.plate, thickness_mm=0.0))
+                _check_image_size(thin, target, exposure, image_outline_px(thin, target, exposure, 64))
+                raise SpecError(src, "plate.thickness_mm",
+                                f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}; "
+                                "use a thinner plate or wider holes") from None
             except TraceError as exc:
-                key = "prism" if prism is not None else "camera"
-                raise SpecError(src, key, f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}")
+                key = "prism" if prism is not None and exposure == "after" else "camera"
+                raise SpecError(src, key, f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}") from None
+            _check_image_size(scene, target, exposure, poly)
             lo, hi = poly.min(axis=0), poly.max(axis=0)
             m = FRAME_MARGIN_PX
             if lo[0] < -0.5 + m or lo[1] < -0.5 + m or hi[0] > w - 0.5 - m or hi[1] > h - 0.5 - m:
@@ -440,6 +472,16 @@ def check_scene(scene: Scene) -> None:
                     f"(its image spans x {lo[0]:.1f}..{hi[0]:.1f}, y {lo[1]:.1f}..{hi[1]:.1f} px of {w}x{h}); "
                     "enlarge the sensor or remove the target",
                 )
+
+
+def _check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarray) -> None:
+    size = math.sqrt(4.0 * abs(polygon_area(poly)) / math.pi)
+    if not size >= MIN_IMAGE_DIAMETER_PX:
+        key = "plate.hole_diameter_mm" if scene.plate is not None else "collimators.diameter_arcmin"
+        raise SpecError(scene.source, key,
+                        f"target {target.label}'s image in the {exposure} exposure is {size:.3g} px across; "
+                        f"at least {MIN_IMAGE_DIAMETER_PX:g} px are needed (a larger target, a finer pixel "
+                        "or a smaller reduction)")
 
 
 def load_scene(path: str | Path) -> Scene:
