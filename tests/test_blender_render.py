@@ -326,8 +326,10 @@ def test_an_interrupted_render_leaves_no_half_written_file(plate_render, tmp_pat
     monkeypatch.setattr(render.exr, "stamp", interrupted)
     with pytest.raises(KeyboardInterrupt):
         render.render_exposures(path, out_dir=tmp_path / "out", samples=1, resolution=(60, 50))
-    assert written and written[0].parent == tmp_path / "out" and written[0].name != "before.exr"
-    assert list((tmp_path / "out").iterdir()) == []
+    # Written into the staging folder beside the output folder, which is removed: nothing is left.
+    assert written and written[0].parent.parent == tmp_path and written[0].parent.name.startswith(".out.prismlab-new.")
+    assert not (tmp_path / "out").exists()
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(plate_render, tmp_path, monkeypatch):

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
+from ..files import quiet_stderr
 from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict, shorten
 
 CHANNELS = ("R", "G", "B")
@@ -60,7 +61,8 @@ def read_exposure(path: Path, name: str) -> Exposure:
     if magic != _EXR_MAGIC:
         raise InputError(f"{path}: not an OpenEXR file")
     try:
-        exr = OpenEXR.File(str(path), separate_channels=True)
+        with quiet_stderr():  # the decoder prints its own lines for damaged files
+            exr = OpenEXR.File(str(path), separate_channels=True)
     except Exception as exc:  # the bindings raise RuntimeError for damaged files
         raise InputError(f"{path}: unreadable OpenEXR file ({exc})") from None
     if len(exr.parts) != 1:

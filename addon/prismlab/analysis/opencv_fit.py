@@ -23,6 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .. import folders
 from ..files import write_text
 from ..spec import PIXEL_CONVENTION, InputError
 from ..tables import Table
@@ -247,6 +248,10 @@ def write_fit(fit: OpenCVFit, out_dir: Path) -> tuple[Path, Path]:
 def fit_dir(path: Path, model: str = ALL_MODELS) -> OpenCVFit:
     """Measure the render folder ``path``, fit the models and write the results into it."""
     models = resolve_models(model)
-    fit = fit_analysis(analyze_folder(Path(path)), models)
-    write_fit(fit, Path(path))
+    folders.check_writable(Path(path), "fit")
+    folders.check_names_free(Path(path), folders.FIT_FILES, "fit")
+    with folders.locked(Path(path)):
+        fit = fit_analysis(analyze_folder(Path(path)), models)
+        with folders.writing(Path(path), (), "fit", lock=False) as stage:  # both files or neither
+            write_fit(fit, stage)
     return fit

@@ -1,9 +1,10 @@
 """Render the before/after exposures of a scene into ``before.exr``, ``after.exr`` and ``scene.json``.
 
 "before" has no prism and no camera tipping; "after" is the scene as written.
-Both exposures are rendered to a scratch folder before the output folder is
-touched; then every file is written under a temporary name and renamed,
-``scene.json`` last, so an interrupted render leaves the folder as it was.
+The folder is committed whole (``prismlab.folders.writing``): both exposures
+are rendered and written into a locked staging folder beside it, which then
+replaces it in one step, without the outputs of an earlier analysis; a killed
+render leaves the folder as it was.
 The EXR files are single-part scanline, channels R, G, B of 32-bit float,
 linear scene radiance (hole interior = backlight strength, plate = 0), row 0
 at the top; their headers carry ``prismlab:*`` string attributes with the
@@ -24,7 +25,6 @@ import os
 import re
 import resource
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterator
@@ -33,8 +33,8 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from .. import spec
-from ..files import atomic_path, write_text
+from .. import folders, spec
+from ..files import write_text
 from ..optics import trace
 from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene
 from . import exr
@@ -224,7 +224,8 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
         "versions": {"prismlab": __version__, "blender": bpy.app.version_string},
         "exposures": {},
     }
-    with tempfile.TemporaryDirectory(prefix="prismlab-render-") as tmp:
+    with folders.writing(out, folders.render_drop(out), "render") as stage:
+        tmp = folders.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
         windows = {exposure: target_windows(scene, exposure) for exposure in EXPOSURE_FILES} if scene.render.regions else None
         for exposure, name in EXPOSURE_FILES.items():
@@ -237,11 +238,9 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             else:
                 seconds, cpu = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
-        out.mkdir(parents=True, exist_ok=True)
         for exposure, name in EXPOSURE_FILES.items():
-            with atomic_path(out / name) as part:
-                exr.stamp(raw[exposure], part, _header_strings(record, exposure))
-    write_text(out / SCENE_FILE, json.dumps(record, indent=2) + "\n")
+            exr.stamp(raw[exposure], stage / name, _header_strings(record, exposure))
+        write_text(stage / SCENE_FILE, json.dumps(record, indent=2) + "\n")
     return out
 
 

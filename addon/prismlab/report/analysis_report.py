@@ -3,7 +3,7 @@
 Outputs (in DIR): ``measurements.csv``, ``distortion.csv``, ``table1.md/.csv``,
 ``table2.md/.csv``, ``summary.json``, ``double_exposure.png``,
 ``distortion.png``.  Everything is computed before the first file is written,
-each file is written atomically, and bad input writes nothing.  Definitions
+the outputs are committed together (``prismlab.folders``), and bad input writes nothing.  Definitions
 and sign conventions: ``docs/analysis.md``.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .. import __version__, folders
 from ..analysis import distortion
 from ..analysis.measure import Analysis, analyze_folder
 from ..files import write_bytes, write_text
@@ -281,6 +281,13 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
+    folders.check_writable(Path(path), "analyze")
+    folders.check_names_free(Path(path), folders.ANALYSIS_FILES, "analyze")
+    with folders.locked(Path(path)):
+        return _analyze_locked(Path(path), strict, threshold_px, start)
+
+
+def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float) -> int:
     analysis = analyze_folder(Path(path))
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
@@ -296,11 +303,12 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
     data["seconds"]["total"] = time.perf_counter() - start
-    for name, text in texts.items():
-        write_text(folder / name, text)
-    for name, png in images.items():
-        write_bytes(folder / name, png)
-    write_text(folder / "summary.json", _json(data))
+    with folders.writing(folder, (), "analyze", lock=False) as stage:  # committed whole
+        for name, text in texts.items():
+            write_text(stage / name, text)
+        for name, png in images.items():
+            write_bytes(stage / name, png)
+        write_text(stage / "summary.json", _json(data))
 
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
