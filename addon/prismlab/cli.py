@@ -74,6 +74,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_soak(args: argparse.Namespace) -> int:
+    from .report.soak import run_soak
+
+    return run_soak(args.scene, args.renders, args.samples, tuple(args.resolution) if args.resolution else None,
+                    Path(args.out), args.force)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report.paper import build_report
 
@@ -146,6 +153,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("soak", help="render one scene N times in one process: resident memory per render, bit-identity")
+    p.add_argument("scene", nargs="?", default="scenes/fig6.toml", help="scene file (TOML; default: scenes/fig6.toml)")
+    p.add_argument("--renders", type=_positive_int, default=30, metavar="N", help="renders (default: 30)")
+    p.add_argument("--samples", type=_positive_int, default=1, help="samples per pixel (default: 1)")
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"), default=[200, 200],
+                   help="image size in pixels (default: 200 200)")
+    p.add_argument("--out", default="renders/soak", help="output folder for soak.json and soak.md (default: renders/soak/)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.set_defaults(func=_cmd_soak)
 
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
     p.add_argument("--out", help="output folder (default: renders/report/)")
