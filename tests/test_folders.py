@@ -220,3 +220,12 @@ def test_a_symlinked_folder_is_replaced_at_its_target(tmp_path):
     (tmp_path / "link").symlink_to(real)
     _write_new(tmp_path / "link")
     assert (tmp_path / "link").is_symlink() and _contents(real) == NEW
+
+
+def test_the_working_folder_itself_can_be_rewritten(tmp_path, monkeypatch):
+    folder = tmp_path / "out"
+    _make_old(folder)
+    monkeypatch.chdir(folder)
+    _write_new(Path("."))
+    assert _contents(folder) == NEW and _scratch_beside(folder) == []
+    assert Path(os.getcwd()) == folder and Path("scene.json").read_bytes() == b"new scene"

@@ -39,6 +39,12 @@ ANALYSIS_FILES = (
 FIT_FILES = ("opencv_fit.json", "opencv_fit.md")
 
 
+def canonical(folder: Path) -> Path:
+    """The absolute path a writer stages beside and locks ("." has no name; a symlink is followed)."""
+    folder = Path(os.path.abspath(folder))
+    return folder.resolve() if folder.is_symlink() else folder
+
+
 def lock_path(folder: Path) -> Path:
     folder = Path(folder)
     return folder.parent / f".{folder.name}{LOCK_SUFFIX}"
@@ -62,27 +68,27 @@ def _glob_escape(name: str) -> str:
 @contextlib.contextmanager
 def locked(folder: Path, create_parent: bool = False) -> Iterator[None]:
     """Hold the writer's lock of ``folder``; ``InputError`` naming the folder if another process holds it."""
-    folder = Path(folder)
+    shown, folder = folder, canonical(folder)
     path = lock_path(folder)
     if not create_parent and not folder.parent.is_dir():
-        raise InputError(f"{folder}: not a folder")
+        raise InputError(f"{shown}: not a folder")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{folder}: cannot create the output folder ({exc.strerror})") from None
+        raise InputError(f"{shown}: cannot create the output folder ({exc.strerror})") from None
     while True:
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
         except OSError as exc:
-            raise InputError(f"{folder}: cannot lock the folder ({exc.strerror} creating {path.name} beside it)") from None
+            raise InputError(f"{shown}: cannot lock the folder ({exc.strerror} creating {path.name} beside it)") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
             os.close(fd)
             if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise InputError(f"{folder}: another prismlab process is writing this folder; "
+                raise InputError(f"{shown}: another prismlab process is writing this folder; "
                                  "try again when it has finished") from None
-            raise InputError(f"{folder}: cannot lock the folder ({exc.strerror})") from None
+            raise InputError(f"{shown}: cannot lock the folder ({exc.strerror})") from None
         # The holder before us may have unlinked the file after we opened it: lock the file on disk.
         try:
             same = os.path.samestat(os.fstat(fd), os.stat(path))
@@ -219,14 +225,13 @@ def writing(folder: Path, drop: Callable[[str], bool] | Iterable[str] = (), what
     folder replaces ``folder`` atomically.  On an exception nothing changes.
     ``lock=False`` when the caller already holds ``locked(folder)``.
     """
-    folder = Path(folder)
-    if folder.is_symlink():
-        folder = folder.resolve()
+    shown = Path(folder)
+    check_writable(shown, what)
+    folder = canonical(folder)
     if not callable(drop):
         names = frozenset(drop)
         drop = names.__contains__
-    check_writable(folder, what)
-    with locked(folder, create_parent=True) if lock else contextlib.nullcontext():
+    with locked(shown, create_parent=True) if lock else contextlib.nullcontext():
         try:
             recover(folder)
             stage = folder.parent / f".{folder.name}{NEW_TAG}{secrets.token_hex(4)}"
@@ -234,18 +239,29 @@ def writing(folder: Path, drop: Callable[[str], bool] | Iterable[str] = (), what
             if folder.is_dir():
                 stage.chmod(stat.S_IMODE(folder.stat().st_mode))
         except OSError as exc:
-            raise InputError(f"{folder}: cannot stage the new folder beside it ({exc.strerror})") from None
+            raise InputError(f"{shown}: cannot stage the new folder beside it ({exc.strerror})") from None
         try:
             yield stage
             _remove(stage / SCRATCH)
             if folder.is_dir():
                 _carry_over(folder, stage, drop)
+            inside = _cwd_inside(folder)
             _commit(folder, stage)
+            if inside is not None:  # this process's working folder was swapped away: follow it
+                with contextlib.suppress(OSError):
+                    os.chdir(folder / inside)
         except OSError as exc:
-            raise InputError(f"{folder}: cannot write the folder ({exc.strerror})") from None
+            raise InputError(f"{shown}: cannot write the folder ({exc.strerror})") from None
         finally:
             if stage.exists():
                 _remove(stage)
+
+
+def _cwd_inside(folder: Path) -> Path | None:
+    try:
+        return Path(os.getcwd()).relative_to(folder)
+    except (OSError, ValueError):
+        return None
 
 
 def scratch(stage: Path) -> Path:
