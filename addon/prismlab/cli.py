@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
 from .presets import scene_path
-from .spec import InputError
+from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
@@ -93,6 +94,13 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
     for name in names:
         print(f"{name:<{width}}  {preset_title(name)}")
     return 0
+
+
+def _cmd_soak(args: argparse.Namespace) -> int:
+    from .report.soak import run_soak
+
+    return run_soak(str(scene_path(args.scene)), args.renders, args.samples,
+                    tuple(args.resolution) if args.resolution else None, Path(args.out), args.force)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -180,6 +188,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="with --copy: overwrite files of the same names")
     p.set_defaults(func=_cmd_scenes)
 
+    p = sub.add_parser("soak", help="render one scene N times in one process: resident memory per render, bit-identity")
+    p.add_argument("scene", nargs="?", default="fig6", help=SCENE_HELP + " (default: fig6)")
+    p.add_argument("--renders", type=_positive_int, default=30, metavar="N", help="renders (default: 30)")
+    p.add_argument("--samples", type=_positive_int, default=1, help="samples per pixel (default: 1)")
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"), default=[200, 200],
+                   help="image size in pixels (default: 200 200)")
+    p.add_argument("--out", default="renders/soak", help="output folder for soak.json and soak.md (default: renders/soak/)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.set_defaults(func=_cmd_soak)
+
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
     p.add_argument("--out", help="output folder (default: renders/report/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
@@ -190,13 +208,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _whole_number(text: str, minimum: int) -> int:
+def _whole_number(text: str, minimum: int, maximum: int = MAX_SAMPLES) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {shorten(repr(text), 40)}") from None
     if value < minimum:
-        raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {shorten(str(value), 40)}")
+    if value > maximum:
+        raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {shorten(str(value), 40)}")
     return value
 
 
@@ -205,13 +225,14 @@ def _positive_int(text: str) -> int:
 
 
 def _non_negative_int(text: str) -> int:
-    return _whole_number(text, 0)
+    return _whole_number(text, 0, MAX_SEED)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow chatter: bad values are refused instead
     try:
         return args.func(args)
     except InputError as exc:
-        print(f"prismlab: error: {exc}", file=sys.stderr)
+        print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2

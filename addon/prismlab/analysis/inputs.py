@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
-from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict
+from ..files import quiet_stderr
+from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict, shorten
 
 CHANNELS = ("R", "G", "B")
 _EXR_MAGIC = b"\x76\x2f\x31\x01"
@@ -60,7 +61,8 @@ def read_exposure(path: Path, name: str) -> Exposure:
     if magic != _EXR_MAGIC:
         raise InputError(f"{path}: not an OpenEXR file")
     try:
-        exr = OpenEXR.File(str(path), separate_channels=True)
+        with quiet_stderr():  # the decoder prints its own lines for damaged files
+            exr = OpenEXR.File(str(path), separate_channels=True)
     except Exception as exc:  # the bindings raise RuntimeError for damaged files
         raise InputError(f"{path}: unreadable OpenEXR file ({exc})") from None
     if len(exr.parts) != 1:
@@ -103,6 +105,10 @@ def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not a usable scene record (nested too deeply)") from None
+    except (ValueError, MemoryError) as exc:  # e.g. an integer beyond Python's digit limit
+        raise InputError(f"{path}: not a usable scene record ({shorten(str(exc))})") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     if data.get("format") != SCENE_FORMAT:
