@@ -31,7 +31,7 @@ test: $(STAMP)
 	test -x .venv-bpy$*/bin/python || $(PYTHON) -m venv .venv-bpy$*
 	grep -v '^bpy==' constraints.txt > .venv-bpy$*/constraints.txt
 	$(PYTHON) scripts/compat_requirements.py $(BPY_$*) > .venv-bpy$*/requirements.txt
-	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check -c .venv-bpy$*/constraints.txt -r .venv-bpy$*/requirements.txt
+	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -c .venv-bpy$*/constraints.txt -r .venv-bpy$*/requirements.txt
 	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
 	touch $@
 
