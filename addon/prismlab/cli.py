@@ -49,7 +49,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
-    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold, images=args.images)
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
@@ -71,6 +71,29 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         force=args.force,
         regions=args.regions,
     )
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
+                    progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
+          f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {len(run.failed)} failed); "
+          f"manifest: {run.out / 'manifest.csv'}")
+    for item_id, error in sorted(run.failed.items()):
+        print(f"item {item_id} failed: {error.splitlines()[0]}", file=sys.stderr)
+    return 1 if run.failed else 0
+
+
+def _cmd_score(args: argparse.Namespace) -> int:
+    from .report.score import score_dir
+
+    result = score_dir(Path(args.dir), detections=Path(args.detections) if args.detections else None,
+                       baseline=args.baseline, images=args.images)
+    for line in result.lines:
+        print(line)
+    return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -122,7 +145,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
     p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
     p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
+    p.add_argument("--images", choices=("exr", "png"), default="exr",
+                   help="measure the EXRs (default) or the sensor's PNGs, estimating their background and noise")
     p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")
+    p.add_argument("sweep", help="sweep file (TOML)")
+    p.add_argument("--out", required=True, help="output folder: items/<id>/, manifest.csv, sweep.json; "
+                   "rerunning renders only what is missing")
+    p.add_argument("--workers", type=_positive_int, help="local cluster of N worker processes (default: 1)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786) "
+                   "whose workers have prismlab installed and see --out")
+    p.add_argument("--force", action="store_true", help="replace the items of another sweep in --out")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("score", help="score a pipeline's detections against the truth of every item of a sweep")
+    p.add_argument("dir", help="sweep folder (prismlab sweep --out)")
+    p.add_argument("--detections", metavar="FILE.csv", help="columns item, exposure, x, y (OpenCV px); "
+                   "default: prismlab's own analyzer")
+    p.add_argument("--baseline", choices=("opencv",), help="also score OpenCV's blob centroids as a reference")
+    p.add_argument("--images", choices=("auto", "exr", "png"), default="auto",
+                   help="images the analyzer and the baseline measure (default: png where a sensor was applied)")
+    p.set_defaults(func=_cmd_score)
 
     p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json; "

@@ -31,6 +31,8 @@ class Exposure:
     path: Path
     image: np.ndarray
     header: dict[str, str]
+    background: float = 0.0   # subtracted from a sensor image (PNG); EXRs have exact zeros
+    noise: float = 0.0        # robust standard deviation of the background of a sensor image
 
 
 @dataclass(frozen=True)
@@ -149,12 +151,43 @@ def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Expo
             )
 
 
-def load_render_folder(folder: Path) -> RenderFolder:
-    """Read and check ``folder``; raises ``InputError`` naming the offending file."""
+def read_png_exposure(path: Path, name: str) -> Exposure:
+    """Read a sensor image (8- or 16-bit grey PNG of DN); its background (the median) is estimated and
+    subtracted, and its noise estimated (1.4826 x the median absolute deviation), instead of assuming zeros."""
+    import cv2
+
+    if not path.is_file():
+        raise InputError(f"{path}: missing (the {name} exposure)")
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise InputError(f"{path}: not a readable PNG image")
+    if raw.ndim == 3:
+        raw = raw[..., :3].mean(axis=2)
+    image = np.asarray(raw, dtype=np.float64)
+    if image.ndim != 2 or min(image.shape) < 8:
+        raise InputError(f"{path}: image of shape {image.shape} is too small")
+    background = float(np.median(image))
+    noise = 1.4826 * float(np.median(np.abs(image - background)))
+    return Exposure(name, path, image - background, {}, background, noise)
+
+
+IMAGE_KINDS = ("exr", "png")
+
+
+def load_render_folder(folder: Path, images: str = "exr") -> RenderFolder:
+    """Read and check ``folder`` (``images``: the EXRs, or the sensor's PNGs beside them); raises
+    ``InputError`` naming the offending file."""
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder")
+    if images not in IMAGE_KINDS:
+        raise InputError(f"--images: must be exr or png, got {images!r}")
     scene, record = read_scene_record(folder / SCENE_FILE)
+    if images == "png":
+        before = read_png_exposure(folder / "before.png", "before")
+        after = read_png_exposure(folder / "after.png", "after")
+        _check_pair(folder, scene, record, before, after)
+        return RenderFolder(folder, scene, record, before, after)
     before = read_exposure(folder / EXPOSURE_FILES["before"], "before")
     after = read_exposure(folder / EXPOSURE_FILES["after"], "after")
     _check_pair(folder, scene, record, before, after)

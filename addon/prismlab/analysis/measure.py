@@ -151,6 +151,6 @@ def analyze(folder: RenderFolder) -> Analysis:
     )
 
 
-def analyze_folder(path: Path) -> Analysis:
-    """Read, check and measure a render folder."""
-    return analyze(load_render_folder(Path(path)))
+def analyze_folder(path: Path, images: str = "exr") -> Analysis:
+    """Read, check and measure a render folder (``images``: exr, or png for the sensor images)."""
+    return analyze(load_render_folder(Path(path), images))

@@ -276,12 +276,12 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr") -> int:
     """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
-    analysis = analyze_folder(Path(path))
+    analysis = analyze_folder(Path(path), images)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
@@ -296,6 +296,8 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
     data["seconds"]["total"] = time.perf_counter() - start
+    data["images"] = {"kind": images, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
+                                         for e in (analysis.folder.before, analysis.folder.after)}}
     for name, text in texts.items():
         write_text(folder / name, text)
     for name, png in images.items():
@@ -307,6 +309,9 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
+    if images == "png":
+        print("sensor images: background " + ", ".join(
+            f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
     print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
           f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
     if ftan is not None:
