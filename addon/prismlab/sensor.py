@@ -157,7 +157,10 @@ def psf_kernel(sensor: Sensor, pixel_pitch_mm: float) -> np.ndarray:
         value = np.where(x > 0, (2.0 * bessel_j1(safe) / safe) ** 2, 1.0)
     kernel = value.reshape(side, SUPERSAMPLE, side, SUPERSAMPLE).sum(axis=(1, 3))
     kernel = 0.25 * (kernel + kernel[::-1, :] + kernel[:, ::-1] + kernel[::-1, ::-1])
-    kernel = 0.5 * (kernel + kernel.T)
+    q = kernel[:half + 1, :half + 1]
+    q = 0.5 * (q + q.T)                        # exactly symmetric: mirror one quadrant
+    top = np.hstack([q, q[:, -2::-1]])
+    kernel = np.vstack([top, top[-2::-1, :]])
     return kernel / kernel.sum()
 
 

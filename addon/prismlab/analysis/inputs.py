@@ -153,7 +153,8 @@ def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Expo
 
 def read_png_exposure(path: Path, name: str) -> Exposure:
     """Read a sensor image (8- or 16-bit grey PNG of DN); its background (the median) is estimated and
-    subtracted, and its noise estimated (1.4826 x the median absolute deviation), instead of assuming zeros."""
+    subtracted, and its noise estimated (the standard deviation of the pixels within 5 robust sigma of it),
+    instead of assuming zeros."""
     import cv2
 
     if not path.is_file():
@@ -167,7 +168,9 @@ def read_png_exposure(path: Path, name: str) -> Exposure:
     if image.ndim != 2 or min(image.shape) < 8:
         raise InputError(f"{path}: image of shape {image.shape} is too small")
     background = float(np.median(image))
-    noise = 1.4826 * float(np.median(np.abs(image - background)))
+    mad = 1.4826 * float(np.median(np.abs(image - background)))
+    near = np.abs(image - background) <= 5.0 * max(mad, 1.0)  # the background's pixels, not the holes'
+    noise = float(np.std(image[near]))
     return Exposure(name, path, image - background, {}, background, noise)
 
 

@@ -281,7 +281,8 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, im
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
-    analysis = analyze_folder(Path(path), images)
+    kind = images
+    analysis = analyze_folder(Path(path), kind)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
@@ -296,7 +297,7 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, im
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
     data["seconds"]["total"] = time.perf_counter() - start
-    data["images"] = {"kind": images, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
+    data["images"] = {"kind": kind, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
                                          for e in (analysis.folder.before, analysis.folder.after)}}
     for name, text in texts.items():
         write_text(folder / name, text)
@@ -309,7 +310,7 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, im
     print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
-    if images == "png":
+    if kind == "png":
         print("sensor images: background " + ", ".join(
             f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
     print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
