@@ -1,6 +1,8 @@
 """The sensor model (Blender-free): PSFs that do not move centroids, the noise it promises, seeding, bounds."""
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 import pytest
@@ -91,3 +93,32 @@ def test_seeded_and_png_round_trip():
 def test_bad_sensor_tables_are_refused_naming_the_key(table, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")):
         parse_sensor(table, "sweep.toml: item 0001: ")
+
+
+def test_analyzer_reads_sensor_pngs_estimating_background_and_noise(tmp_path):
+    """A synthetic fig6 render folder (exact coverage at the exact centroid truth), through the sensor to PNGs:
+    ``--images png`` finds, labels and matches every target, with the black level and read noise estimated."""
+    from prismlab import cli, spec
+    from prismlab.analysis import synthetic
+    from prismlab.analysis.measure import analyze_folder
+    from prismlab.optics import trace
+    from prismlab.presets import preset_path
+
+    data = spec.load(preset_path("fig6")).to_dict()
+    data["camera"]["resolution_px"] = [1000, 1000]
+    scene = spec.from_dict(data, "fig6@1000")
+    truth = trace.truth(scene)
+    folder = synthetic.write_render_folder(tmp_path / "item", scene, [t.centroid_before for t in truth],
+                                           [t.centroid_after for t in truth])
+    sensor = Sensor(psf="gaussian", psf_sigma_px=1.0, full_well_e=20000.0, read_noise_e=50.0, bit_depth=12)
+    from prismlab.sweep import write_sensor_images
+
+    write_sensor_images(folder, scene, sensor, seed=1, index=0)
+    analysis = analyze_folder(folder, "png")
+    assert len(analysis.labels.before) == len(analysis.labels.after) == len(scene.targets())
+    b = analysis.folder.before
+    assert b.background == pytest.approx(sensor.black_level_dn, abs=0.5)
+    expected_noise = math.sqrt((sensor.gain_dn_per_e * 50.0) ** 2 + 1.0 / 12.0)
+    assert b.noise == pytest.approx(expected_noise, rel=0.05)
+    assert analysis.error("after").rms_px < 0.03  # noise and blur: still a small fraction of a pixel
+    assert cli.main(["analyze", str(folder), "--images", "png"]) == 0

@@ -174,3 +174,22 @@ def test_bad_detections_are_refused(fake_sweep, tmp_path, capsys):
         assert cli.main(["score", str(out), "--detections", str(bad)]) == 2
         assert message in capsys.readouterr().err
     assert not (out / "score.json").exists()
+
+
+def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, tmp_path):
+    from prismlab.sweep import check_out, done_items
+
+    out, sweep = _fake_sweep_dir(fake_sweep, tmp_path)
+    (out / SWEEP_JSON).write_text(json.dumps({"sweep": {**sweep.to_dict(), "digest": sweep.digest}}))
+    check_out(out, sweep, force=False)  # the same sweep: resumed
+    assert done_items(out, sweep) == {i.id for i in sweep.items}
+    other = load_sweep(_write(tmp_path, SWEEP.replace("seed = 5", "seed = 6")))
+    with pytest.raises(InputError, match="holds another sweep.*--force"):
+        check_out(out, other, force=False)
+    check_out(out, other, force=True)
+    assert done_items(out, other) == set()  # none of its items is the other sweep's
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    (stray / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="not empty and holds no sweep"):
+        check_out(stray, sweep, force=False)
