@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import bpy  # noqa: F401  the in-process runs below start their workers from a client that imported bpy
 import cv2
 import pytest
 

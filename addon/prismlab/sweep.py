@@ -183,9 +183,9 @@ def load_sweep(path: str | Path) -> Sweep:
         _check_key(path, "grid", key)
         if not isinstance(values, list) or not values or len(values) > MAX_VALUES:
             raise InputError(f"{path}: grid.{key}: must be a list of 1 to {MAX_VALUES} values")
-    rand = dict(data.get("random", {}))
     if not isinstance(data.get("random", {}), dict):
         raise InputError(f"{path}: random: must be a table")
+    rand = dict(data.get("random", {}))
     count = rand.pop("count", 1 if not rand else None)
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_ITEMS:
         raise InputError(f"{path}: random.count: must be a whole number in [1, {MAX_ITEMS}], got {count!r}")
@@ -283,6 +283,8 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
     final = out / ITEMS_DIR / item_id
     if (final / ITEM_JSON).is_file():
         return {"id": item_id, "status": "done", "skipped": True}
+    if "bpy" not in sys.modules:  # a client that imported bpy passed Blender's script folders on in sys.path
+        sys.path[:] = [p for p in sys.path if not _blender_scripts_dir(p)]
     from .blender.render import render_exposures  # lazy: only workers import bpy
     import bpy
 
@@ -343,6 +345,13 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         shutil.rmtree(staging, ignore_errors=True)
 
 
+def _blender_scripts_dir(path: str) -> bool:
+    """A ``scripts`` folder of Blender's (inside the bpy wheel or ~/.config/blender), which ``import bpy``
+    appends to sys.path; before bpy is imported its ``scripts/modules/bpy`` would shadow the real one."""
+    parts = Path(path).parts
+    return "scripts" in parts and any(p in ("bpy", "blender") for p in parts[:parts.index("scripts")])
+
+
 def _worker_threads(workers_per_host: dict[str, int]) -> int:
     """Cycles threads: this host's cores shared among the sweep's workers on it."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -388,8 +397,8 @@ def _analysis_errors(folder: Path, images: str) -> dict[str, Any]:
 
     try:
         analysis = analyze(load_render_folder(folder, images=images))
-    except InputError as exc:
-        return {"error": str(exc)}
+    except Exception as exc:  # the analyzer's verdict is recorded; the item's images and truth stand
+        return {"error": f"{images} analysis: {exc}"}
     b, a = analysis.error("before"), analysis.error("after")
     return {"rms_before_px": b.rms_px, "rms_after_px": a.rms_px, "worst_px": max(b.worst_px, a.worst_px),
             "found_before": b.count, "found_after": a.count, "targets": len(analysis.targets)}
@@ -423,8 +432,14 @@ def _versions() -> dict[str, str]:
     import dask
     import distributed
 
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        bpy_version = version("bpy")  # the wheel's version, without importing it into the client
+    except PackageNotFoundError:
+        bpy_version = None
     return {"prismlab": __version__, "dask": dask.__version__, "distributed": distributed.__version__,
-            "numpy": np.__version__, "opencv": cv2.__version__}
+            "numpy": np.__version__, "opencv": cv2.__version__, "bpy": bpy_version}
 
 
 @contextlib.contextmanager
