@@ -153,7 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="output folder: items/<id>/, manifest.csv, sweep.json; "
                    "rerunning renders only what is missing")
-    p.add_argument("--workers", type=_positive_int, help="local cluster of N worker processes (default: 1)")
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="local cluster of N worker processes (default: 1)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786) "
                    "whose workers have prismlab installed and see --out")
     p.add_argument("--force", action="store_true", help="replace the items of another sweep in --out")
