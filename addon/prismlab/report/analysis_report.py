@@ -283,20 +283,22 @@ class Analyzed(NamedTuple):
     warnings: tuple[str, ...]
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> Analyzed:
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
+                images: str = "exr") -> Analyzed:
     """Measure ``path`` and write its outputs; the warnings of ``quality.measurement_warnings``
-    (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0."""
+    (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0.
+    ``images``: ``exr`` (the renders) or ``png`` (the sensor's images)."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
     folders.check_writable(Path(path), "analyze")
     folders.check_names_free(Path(path), folders.ANALYSIS_FILES, "analyze")
     with folders.locked(Path(path)):
-        return _analyze_locked(Path(path), strict, threshold_px, start)
+        return _analyze_locked(Path(path), strict, threshold_px, start, images)
 
 
-def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float) -> Analyzed:
-    analysis = analyze_folder(Path(path))
+def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str) -> Analyzed:
+    analysis = analyze_folder(Path(path), kind)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
@@ -313,6 +315,8 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float)
     warnings = tuple(quality.measurement_warnings(analysis, threshold_px))
     data["warnings"] = list(warnings)
     data["seconds"]["total"] = time.perf_counter() - start
+    data["images"] = {"kind": kind, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
+                                         for e in (analysis.folder.before, analysis.folder.after)}}
     with folders.writing(folder, (), "analyze", lock=False) as stage:  # committed whole
         for name, text in texts.items():
             write_text(stage / name, text)
@@ -325,6 +329,9 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float)
     print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
+    if kind == "png":
+        print("sensor images: background " + ", ".join(
+            f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
     print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
           f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
     if ftan is not None:
