@@ -80,7 +80,7 @@ def test_region_render_equals_the_full_render_inside_the_windows_and_is_zero_out
         mask = _window_mask(scene, exposure)
         assert np.array_equal(a[mask], b[mask]), exposure
         assert np.all(b[~mask] == 0.0), exposure
-        assert np.count_nonzero(b) > 0 and 0.05 < mask.mean() < 0.5, exposure
+        assert np.count_nonzero(b) > 0 and 0.01 < mask.mean() < 0.5, exposure
         # every lit pixel of the full frame lies in a window: the images are identical
         assert np.array_equal(a, b), exposure
 
@@ -94,9 +94,9 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
         for x0, y0, x1, y1 in windows:
             assert 0 <= x0 <= x1 < w and 0 <= y0 <= y1 < h
             count[y0:y1 + 1, x0:x1 + 1] += 1
-        # holes 4 mm apart (about 16 px) with 3-px margins: diagonal neighbours' windows share corner pixels,
-        # and merging them would render more pixels than the two, so they stay apart (rendered twice there)
-        assert count.max() == 2, exposure
+        # holes 4 mm apart (about 16 px): diagonal neighbours' windows may share corner pixels, and merging
+        # them would render more pixels than the two, so they stay apart (rendered at most twice there)
+        assert count.max() <= 2, exposure
         for i, a in enumerate(windows):
             for b in windows[i + 1:]:
                 if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
@@ -104,8 +104,8 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
                     assert render._area(box) > render._area(a) + render._area(b), (exposure, a, b)
         for target in scene.targets():
             poly = trace.image_outline_px(scene, target, exposure)
-            lo = np.floor(poly.min(axis=0) + 0.5).astype(int) - render.REGION_MARGIN_PX
-            hi = np.floor(poly.max(axis=0) + 0.5).astype(int) + render.REGION_MARGIN_PX
+            lo = np.floor(poly.min(axis=0) - render.REGION_TOLERANCE_PX + 0.5).astype(int)
+            hi = np.floor(poly.max(axis=0) + render.REGION_TOLERANCE_PX + 0.5).astype(int)
             inside = [x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1 for x0, y0, x1, y1 in windows]
             assert sum(inside) == 1, (exposure, target.label)
 

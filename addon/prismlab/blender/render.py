@@ -40,8 +40,10 @@ from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, I
 from . import exr
 from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
 
-# Pixels added on every side of a target image's bounding box to make its window.
-REGION_MARGIN_PX = 3
+# A window holds every pixel that a target's exact image outline, grown by this much, touches: the hole
+# polygon departs from the traced circle by <= 0.001 px, Blender's float32 geometry by less; the plate
+# outside is exactly 0.
+REGION_TOLERANCE_PX = 0.01
 
 
 def resolve_scene(
@@ -137,8 +139,8 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     """The pixel windows (x0, y0, x1, y1), inclusive, OpenCV, of a region render of ``exposure``.
 
     Each is the bounding box of the pixels that the target's exact image outline
-    (``trace.image_outline_px``) touches, widened by REGION_MARGIN_PX on every
-    side and clipped to the frame.  Two windows sharing a pixel are merged into
+    (``trace.image_outline_px``), grown by REGION_TOLERANCE_PX, touches, clipped
+    to the frame.  Two windows sharing a pixel are merged into
     their bounding box when it has no more pixels than the two (a chain of
     diagonal neighbours would otherwise grow into one window over most of the
     frame); windows left overlapping render their shared pixels twice, identically.
@@ -148,9 +150,9 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     boxes = []
     for target in scene.targets():
         poly = trace.image_outline_px(scene, target, exposure)
-        (x0, y0), (x1, y1) = np.floor(poly.min(axis=0) + 0.5), np.floor(poly.max(axis=0) + 0.5)
-        boxes.append((max(0, int(x0) - REGION_MARGIN_PX), max(0, int(y0) - REGION_MARGIN_PX),
-                      min(w - 1, int(x1) + REGION_MARGIN_PX), min(h - 1, int(y1) + REGION_MARGIN_PX)))
+        (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
+        (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
+        boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
     merged = True
     while merged:
         merged = False
@@ -342,6 +344,8 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     frame[..., 3] = 1.0
     progress = _Progress(exposure, verbose, len(windows))
     r.use_border = r.use_crop_to_border = True
+    # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
+    r.use_persistent_data = True
     try:
         for k, (x0, y0, x1, y1) in enumerate(windows):
             progress.part = k
@@ -358,7 +362,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
         finally:
             bpy.data.images.remove(image)
     finally:
-        r.use_border = r.use_crop_to_border = False
+        r.use_border = r.use_crop_to_border = r.use_persistent_data = False
         r.filepath = path
     return progress.finish()
 
