@@ -73,15 +73,7 @@ def find_blobs(image: np.ndarray, source: str) -> BlobSet:
     count, labels, stats, _ = cv2.connectedComponentsWithStats(lit.astype(np.uint8), connectivity=8)
     if count <= 1:
         raise InputError(f"{source}: empty image (no hole images found)")
-    # Nearest component of every pixel: each window keeps only its own component's territory.
-    _, territory = cv2.distanceTransformWithLabels(
-        (labels == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP
-    )
-    # distanceTransformWithLabels numbers the zero-pixel regions (our components) itself.
-    component_of_region = np.zeros(int(territory.max()) + 1, dtype=np.int64)
-    seeds = labels > 0
-    component_of_region[territory[seeds]] = labels[seeds]
-    owner = component_of_region[territory]
+    owner = _territories(labels, stats, count)
 
     peaks = np.array([_component_peak(image, labels, stats, i) for i in range(1, count)])
     interior = stats[1:, cv2.CC_STAT_WIDTH] >= 5
@@ -101,13 +93,54 @@ def find_blobs(image: np.ndarray, source: str) -> BlobSet:
     return BlobSet(tuple(blobs), backlight, tuple(at_edge))
 
 
+def _territories(labels: np.ndarray, stats: np.ndarray, count: int) -> np.ndarray | None:
+    """The nearest component of every pixel (each window keeps only its own component's territory), or
+    None when every component's window is all its own.
+
+    The transform's chamfer distance (3 x 3 mask, DIST_L2) is at least 0.955 of
+    the Euclidean.  When, for every window, the largest chamfer distance of a
+    window pixel to its own component (measured in the window) is less than 0.95
+    of the Euclidean gap to any other component's bounding box, less one pixel,
+    the transform would give the window's component everywhere in it: it is skipped.
+    """
+    m = WINDOW_MARGIN_PX
+    h, w = labels.shape
+    left, top = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
+    right = left + stats[1:, cv2.CC_STAT_WIDTH] - 1
+    bottom = top + stats[1:, cv2.CC_STAT_HEIGHT] - 1
+    x0, y0 = np.maximum(left - m, 0), np.maximum(top - m, 0)
+    x1, y1 = np.minimum(right + m, w - 1), np.minimum(bottom + m, h - 1)
+    # Euclidean gap between window i and the bounding box of component j (0 where they overlap)
+    gx = np.maximum(0, np.maximum(left[None, :] - x1[:, None], x0[:, None] - right[None, :]))
+    gy = np.maximum(0, np.maximum(top[None, :] - y1[:, None], y0[:, None] - bottom[None, :]))
+    gap = np.hypot(gx, gy)
+    np.fill_diagonal(gap, np.inf)
+    isolated = True
+    for i in range(count - 1):
+        crop = labels[y0[i]:y1[i] + 1, x0[i]:x1[i] + 1] != i + 1
+        own = float(cv2.distanceTransform(crop.astype(np.uint8), cv2.DIST_L2, 3).max())
+        if not own + 1.0 < 0.95 * gap[i].min():
+            isolated = False
+            break
+    if isolated:
+        return None
+    _, territory = cv2.distanceTransformWithLabels(
+        (labels == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP
+    )
+    # distanceTransformWithLabels numbers the zero-pixel regions (our components) itself.
+    component_of_region = np.zeros(int(territory.max()) + 1, dtype=np.int64)
+    seeds = labels > 0
+    component_of_region[territory[seeds]] = labels[seeds]
+    return component_of_region[territory]
+
+
 def _component_peak(image: np.ndarray, labels: np.ndarray, stats: np.ndarray, i: int) -> float:
     x0, y0, bw, bh, _ = stats[i]
     window = (slice(y0, y0 + bh), slice(x0, x0 + bw))
     return float(image[window][labels[window] == i].max())
 
 
-def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int, int, int], backlight: float) -> Blob | None:
+def _centroid(image: np.ndarray, owner: np.ndarray | None, i: int, box: tuple[int, int, int, int], backlight: float) -> Blob | None:
     """Background-subtracted intensity centroid of component ``i`` over its window."""
     x0, y0, bw, bh = (int(v) for v in box)
     m = WINDOW_MARGIN_PX
@@ -115,7 +148,7 @@ def _centroid(image: np.ndarray, owner: np.ndarray, i: int, box: tuple[int, int,
     xa, xb = max(x0 - m, 0), min(x0 + bw + m, w)
     ya, yb = max(y0 - m, 0), min(y0 + bh + m, h)
     win = image[ya:yb, xa:xb]
-    mine = owner[ya:yb, xa:xb] == i
+    mine = np.ones(win.shape, bool) if owner is None else owner[ya:yb, xa:xb] == i
     ring = np.ones(win.shape, bool)
     ring[1:-1, 1:-1] = False
     ring &= mine

@@ -160,6 +160,54 @@ def _solve(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None)
     raise TraceError("the inverse trace did not converge")
 
 
+def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None,
+                  groups: np.ndarray) -> np.ndarray:
+    """``_solve`` for many independent problems at once: row k belongs to problem ``groups[k]``.
+
+    Every problem stops iterating when its own largest step falls below the
+    tolerance, as a separate ``_solve`` of its rows would; the rows are only
+    computed together.
+    """
+    v = scene.image_distance_mm
+    rot = camera_rotation(scene, exposure)
+    if plane_z is None:
+        world = np.column_stack([goal, -np.ones(len(goal))])
+    else:
+        world = np.column_stack([goal, np.full(len(goal), plane_z)])
+    cam = world @ rot
+    s = v * cam[:, :2] / -cam[:, 2:3]
+    h = 1e-4
+    tol_mm = NEWTON_TOLERANCE_PX * scene.camera.pixel_pitch_mm
+    dx, dy = np.array([h, 0.0]), np.array([0.0, h])
+    n_groups = int(groups.max()) + 1 if len(groups) else 0
+    active = np.ones(n_groups, bool)
+
+    def g(points: np.ndarray) -> np.ndarray:
+        return _goal_of_rays(*_forward(scene, exposure, points), plane_z)
+
+    for _ in range(60):
+        rows = np.flatnonzero(active[groups])
+        if len(rows) == 0:
+            return s
+        sr, goal_r = s[rows], goal[rows]
+        f = g(sr) - goal_r
+        jx = (g(sr + dx) - g(sr - dx)) / (2 * h)
+        jy = (g(sr + dy) - g(sr - dy)) / (2 * h)
+        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+        step = np.column_stack(
+            [(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det, (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det]
+        )
+        s[rows] = sr - step
+        if not np.all(np.isfinite(s[rows])):
+            raise TraceError("a ray to a target reflects totally or misses the prism")
+        largest = np.zeros(n_groups)
+        np.maximum.at(largest, groups[rows], np.max(np.abs(step), axis=1))
+        active &= ~(largest < tol_mm)
+    if np.any(active):
+        raise TraceError("the inverse trace did not converge")
+    return s
+
+
 # --------------------------------------------------------------------------- pixels
 
 
@@ -317,19 +365,61 @@ class TargetTruth:
 
 
 def truth(scene: Scene, outline_points: int = 256) -> tuple[TargetTruth, ...]:
-    """Point and centroid truth of every target in both exposures."""
+    """Point and centroid truth of every target in both exposures.
+
+    The same Newton solves as ``image_point_px`` and ``image_centroid_px``
+    target by target, computed for all targets together (``_solve_groups``).
+    """
+    targets = scene.targets()
+    points, centroids = {}, {}
+    for exposure in EXPOSURES:
+        points[exposure] = _points_px(scene, targets, exposure)
+        centroids[exposure] = [polygon_centroid(poly) for poly in _outlines_px(scene, targets, exposure, outline_points)]
+    return tuple(
+        TargetTruth(target, points["before"][k], points["after"][k], centroids["before"][k], centroids["after"][k])
+        for k, target in enumerate(targets)
+    )
+
+
+def _points_px(scene: Scene, targets, exposure: str) -> list[tuple[float, float]]:
+    """``image_point_px`` of every target."""
+    by_plane: dict[float | None, list[int]] = {}
+    goals = [_target_goal(scene, t) for t in targets]
+    for k, (_, plane_z) in enumerate(goals):
+        by_plane.setdefault(plane_z, []).append(k)
+    out: list[tuple[float, float]] = [(0.0, 0.0)] * len(targets)
+    for plane_z, ks in by_plane.items():
+        goal = np.array([goals[k][0] for k in ks])
+        s = _solve_groups(scene, exposure, goal, plane_z, np.arange(len(ks)))
+        for k, (sx, sy) in zip(ks, s):
+            x, y = sensor_mm_to_px(scene, float(sx), float(sy))
+            out[k] = (float(x), float(y))
+    return out
+
+
+def _outlines_px(scene: Scene, targets, exposure: str, n: int) -> list[np.ndarray]:
+    """``image_outline_px`` of every target."""
+    rims = [_outline_goals(scene, t, n) for t in targets]
+    solved: list[list[np.ndarray]] = [[None] * len(r) for r in rims]  # type: ignore[list-item]
+    by_plane: dict[float | None, list[tuple[int, int]]] = {}
+    for k, r in enumerate(rims):
+        for i, (_, plane_z) in enumerate(r):
+            by_plane.setdefault(plane_z, []).append((k, i))
+    for plane_z, keys in by_plane.items():
+        goal = np.concatenate([rims[k][i][0] for k, i in keys])
+        groups = np.repeat(np.arange(len(keys)), [len(rims[k][i][0]) for k, i in keys])
+        s = _solve_groups(scene, exposure, goal, plane_z, groups)
+        for g, (k, i) in enumerate(keys):
+            part = s[groups == g]
+            x, y = sensor_mm_to_px(scene, part[:, 0], part[:, 1])
+            solved[k][i] = _counter_clockwise(np.column_stack([x, y]))
     out = []
-    for target in scene.targets():
-        out.append(
-            TargetTruth(
-                target,
-                image_point_px(scene, target, "before"),
-                image_point_px(scene, target, "after"),
-                image_centroid_px(scene, target, "before", outline_points),
-                image_centroid_px(scene, target, "after", outline_points),
-            )
-        )
-    return tuple(out)
+    for polys in solved:
+        poly = polys[0]
+        for other in polys[1:]:
+            poly = clip_convex(poly, other)
+        out.append(poly)
+    return out
 
 
 TRUTH_COLUMNS = (
@@ -424,10 +514,15 @@ def check_scene(scene: Scene) -> None:
                 f"{aperture:.1f} mm; make it thicker than {need:.2f} mm",
             )
     w, h = scene.camera.resolution_px
-    for target in scene.targets():
+    targets = scene.targets()
+    try:  # all targets traced together; one by one only to name the target that cannot be traced
+        outlines = {exposure: _outlines_px(scene, targets, exposure, 64) for exposure in EXPOSURES}
+    except TraceError:
+        outlines = None
+    for k, target in enumerate(targets):
         for exposure in EXPOSURES:
             try:
-                poly = image_outline_px(scene, target, exposure, 64)
+                poly = outlines[exposure][k] if outlines else image_outline_px(scene, target, exposure, 64)
             except TraceError as exc:
                 key = "prism" if prism is not None else "camera"
                 raise SpecError(src, key, f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}")

@@ -276,8 +276,9 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
-    """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, figures_png: bool = True) -> int:
+    """Measure ``path`` and write its outputs (``figures_png``: also the two PNG figures); 1 if ``strict``
+    and the RMS error exceeds ``threshold_px``."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
@@ -292,9 +293,15 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
         "table2.md": t2.to_markdown(),
         "table2.csv": t2.to_csv(),
     }
-    images = {"double_exposure.png": figures.double_exposure_png(analysis), "distortion.png": figures.distortion_png(analysis)}
+    figures_start = time.perf_counter()
+    images = {}
+    if figures_png:
+        images = {"double_exposure.png": figures.double_exposure_png(analysis),
+                  "distortion.png": figures.distortion_png(analysis)}
+    figures_seconds = time.perf_counter() - figures_start
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
+    data["seconds"]["figures"] = figures_seconds if figures_png else None
     data["seconds"]["total"] = time.perf_counter() - start
     for name, text in texts.items():
         write_text(folder / name, text)
@@ -313,8 +320,9 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
         print(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
     print(f"Table 1: {folder / 'table1.md'}")
     print(f"Table 2: {folder / 'table2.md'}")
-    print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
-    print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
+    if figures_png:
+        print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
+        print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
     print(f"summary: {folder / 'summary.json'}")
     if strict and not data["strict"]["passed"]:
         print(f"strict: RMS error {max(err['before']['rms_px'], err['after']['rms_px']):.4f} px exceeds {threshold_px} px")
