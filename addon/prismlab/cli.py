@@ -12,6 +12,8 @@ from pathlib import Path
 from . import __version__
 from .spec import InputError
 
+# Samples of prismlab's row in ``bench --peers``: fig6 at <= 0.002 px RMS in both exposures (docs/bench.md).
+PEER_SAMPLES = 384
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
@@ -49,7 +51,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
-    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold, figures_png=not args.no_figures)
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
@@ -62,14 +64,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
+    samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
     return run_bench(
         args.scene,
-        samples=args.samples,
+        samples=samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         repeats=args.repeats,
         out_dir=Path(args.out),
         force=args.force,
         regions=args.regions,
+        peers=args.peers,
     )
 
 
@@ -122,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
     p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
     p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write the tables and summary.json only, not double_exposure.png and distortion.png")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
@@ -134,14 +140,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["scenes/fig6.toml"], help="scene files (TOML; default: scenes/fig6.toml)")
-    p.add_argument("--samples", type=_positive_int, nargs="+", default=[16, 32, 64], metavar="N",
-                   help="sample counts to render (default: 16 32 64)")
+    p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
+                   help=f"sample counts to render (default: 16 32 64; with --peers one, default {PEER_SAMPLES})")
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
                    help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
     p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
                    help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
     p.add_argument("--regions", action="store_true",
                    help="render every configuration twice, full frame and as a region render, and compare them")
+    p.add_argument("--peers", action="store_true",
+                   help="one scene against the alternatives: prismlab (regions), the 1-sample full frame and "
+                   "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)

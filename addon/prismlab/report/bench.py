@@ -247,6 +247,33 @@ def scaling_table(scaling: Sequence[dict[str, Any]]) -> Table:
     )
 
 
+PEER_NOTES = (
+    "prismlab: region rendering at the samples given; floor: Cycles over the full frame at 1 sample per pixel; "
+    "postwarp_*: prismlab's own before exposure warped into the after view through the exact trace's mapping "
+    "with cv2.remap (linear, Lanczos4), or averaged over 4 x 4 INTER_LINEAR points per pixel (area).",
+    "CPU s and wall s: both exposures (a post-warp: the before render, tracing the map, the remap). "
+    "RMS px: the larger of the two exposures' RMS; worst px: the largest error of either, against centroid truth.",
+)
+
+
+def peers_table(peers: Sequence[dict[str, Any]]) -> Table:
+    """One row per peer: seconds of both exposures and errors per exposure."""
+    rows = []
+    base = next((p["cpu_s"] for p in peers if p["name"] == "floor"), None)
+    for p in peers:
+        b, a = p["exposures"]["before"], p["exposures"]["after"]
+        rows.append((p["name"], p["cpu_s"], p["cpu_s"] / base if base else None, p["wall_s"], p["rms_px"],
+                     p["worst_px"], b["rms_px"], a["rms_px"], b["cpu_s"], a["cpu_s"], p.get("map_cpu_s")))
+    return Table(
+        ("peer", "CPU s", "CPU s vs floor", "wall s", "RMS px", "worst px", "before RMS px", "after RMS px",
+         "before CPU s", "after CPU s", "of which map CPU s"),
+        tuple(rows), title="peers: the same scene rendered or warped by each method, this run",
+        digits={"CPU s": 2, "CPU s vs floor": 2, "wall s": 2, "RMS px": 4, "worst px": 4, "before RMS px": 4,
+                "after RMS px": 4, "before CPU s": 2, "after CPU s": 2, "of which map CPU s": 2},
+        notes=PEER_NOTES,
+    )
+
+
 def machine_facts() -> dict[str, Any]:
     """Cores, CPU model, platform and load: the machine the seconds were measured on."""
     model = ""
@@ -285,13 +312,16 @@ def bench_markdown(data: dict[str, Any]) -> str:
     tables.append(ratio_table(data["rows"]))
     if any(s["rms_exponent"] is not None for s in data["scaling"]):
         tables.append(scaling_table(data["scaling"]))
+    if data.get("peers"):
+        tables.append(peers_table(data["peers"]))
     return "\n".join(lines) + "\n" + "\n".join(t.to_markdown() for t in tables)
 
 
 def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[int, int] | None,
-              repeats: int, out_dir: Path, force: bool, regions: bool = False) -> int:
+              repeats: int, out_dir: Path, force: bool, regions: bool = False, peers: bool = False) -> int:
     """``prismlab bench``: render, measure and time every scene at every sample count (with ``regions``:
-    both full frame and as a region render); write bench.json, bench.md."""
+    both full frame and as a region render; with ``peers``: prismlab against the floor and the post-warp,
+    ``prismlab.report.peers``); write bench.json, bench.md."""
     # a scene file is the same under two names (a.toml, ./a.toml)
     for name, values, key in (("scene", scenes, lambda v: Path(v).resolve()), ("--samples", samples, int)):
         counts = Counter(map(key, values))
@@ -300,6 +330,8 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
             raise InputError(f"{name}: given more than once: {', '.join(doubled)}")
     if repeats < 1:
         raise InputError(f"--repeats: must be >= 1, got {repeats}")
+    if peers and (len(scenes) != 1 or len(samples) != 1 or repeats != 1 or regions):
+        raise InputError("--peers: takes one scene and one sample count, without --repeats or --regions")
     out = Path(out_dir)
     check_out_dir(out, force)
     base_seed = {}
@@ -313,8 +345,16 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
     modes: tuple[bool | None, ...] = (False, True) if regions else (None,)
     total = repeats * len(scenes) * len(samples) * len(modes)
     runs: list[Run] = []
+    peer_rows = None
     with tempfile.TemporaryDirectory(prefix="prismlab-bench-") as tmp:
-        for repeat in range(repeats):
+        if peers:
+            from .peers import measure_peers
+
+            runs, peer_rows = measure_peers(scenes[0], samples[0], base_seed[scenes[0]], resolution, Path(tmp))
+            for p in peer_rows:
+                print(f"bench peer {p['name']}: {p['cpu_s']:.2f} CPU s, RMS {p['rms_px']:.4f} px, "
+                      f"worst {p['worst_px']:.4f} px", file=sys.stderr, flush=True)
+        for repeat in range(0 if peers else repeats):
             for scene in scenes:
                 for n, mode in ((n, mode) for n in sorted(samples) for mode in modes):
                     seed = base_seed[scene] + repeat
@@ -344,6 +384,9 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
         "scaling": scaling,
         "runs": [asdict(r) for r in runs],
     }
+    if peer_rows is not None:
+        data["peers"] = peer_rows
+        data["settings"]["peers"] = True
     markdown = bench_markdown(data)
     write_text(out / "bench.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
     write_text(out / "bench.md", markdown)
