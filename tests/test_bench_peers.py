@@ -16,8 +16,9 @@ from test_bench import TINY, _main
 
 pytestmark = pytest.mark.blender
 
-NAMES = ["prismlab", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area"]
-SAMPLES = 8
+NAMES = ["prismlab", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area"]
+# enough samples for adaptive sampling to act (Cycles checks convergence every 16 samples)
+SAMPLES = 48
 
 
 @pytest.fixture(scope="module")
@@ -64,18 +65,31 @@ def test_prismlab_is_a_region_render_and_the_floor_a_one_sample_full_render(peer
             mine = rows[name]["exposures"][exposure]
             assert mine["rms_px"] == err[exposure]["rms_px"] and mine["worst_px"] == err[exposure]["worst_px"]
     assert rows["prismlab"]["regions"] is True and rows["floor"]["regions"] is False
-    # the floor at 1 sample is far noisier than prismlab at 8 over the same scene
-    assert rows["floor"]["rms_px"] > rows["prismlab"]["rms_px"]
+    # the floor at 1 sample is far noisier than prismlab at 48 over the same scene
+    assert rows["floor"]["rms_px"] > 2 * rows["prismlab"]["rms_px"]
+
+
+def test_adaptive_windows_change_few_pixels_and_hardly_any_centroid(peers):
+    rows = {p["name"]: p for p in peers["data"]["peers"]}
+    adaptive = rows["prismlab_adaptive"]
+    assert adaptive["regions"] is True
+    for exposure in ("before", "after"):
+        # 9 holes of ~7 px: about 200 partial pixels; only the few whose even and odd samples agree change
+        assert adaptive["pixels_differing"][exposure] < 40, exposure
+        # a pixel stopped at 16 or 32 of 48 samples moves its hole's centroid by less than the noise does
+        exact = rows["prismlab"]["exposures"][exposure]
+        assert adaptive["centroid_change_max_px"][exposure] < exact["worst_px"], exposure
+        assert adaptive["exposures"][exposure]["rms_px"] == pytest.approx(exact["rms_px"], rel=0.25)
 
 
 def test_post_warps_start_from_prismlabs_own_before_exposure(peers):
     rows = {p["name"]: p for p in peers["data"]["peers"]}
-    for name in NAMES[2:]:
+    for name in NAMES[3:]:
         assert rows[name]["exposures"]["before"] == rows["prismlab"]["exposures"]["before"]
         assert rows[name]["map_cpu_s"] > 0 and rows[name]["remap_cpu_s"] >= 0
         assert rows[name]["exposures"]["after"]["cpu_s"] == pytest.approx(rows[name]["map_cpu_s"] + rows[name]["remap_cpu_s"])
     assert rows["postwarp_area"]["supersampling"] == 4 and rows["postwarp_linear"]["supersampling"] == 1
-    afters = {rows[n]["exposures"]["after"]["rms_px"] for n in NAMES[2:]}
+    afters = {rows[n]["exposures"]["after"]["rms_px"] for n in NAMES[3:]}
     assert len(afters) == 3  # three different resamplings
 
 

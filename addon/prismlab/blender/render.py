@@ -44,6 +44,10 @@ from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
 # polygon departs from the traced circle by <= 0.001 px, Blender's float32 geometry by less; the plate
 # outside is exactly 0.
 REGION_TOLERANCE_PX = 0.01
+# Adaptive sampling inside the windows (``adaptive_windows``): a pixel stops only when its noise estimate
+# is ~0, i.e. when its samples agree.
+ADAPTIVE_THRESHOLD = 1e-7
+ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"
 
 
 def resolve_scene(
@@ -110,14 +114,18 @@ def render_exposures(
     seed: int | None = None,
     verbose: bool = False,
     regions: bool | None = None,
+    adaptive_windows: bool = False,
 ) -> Path:
-    """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder."""
+    """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+
+    ``adaptive_windows`` (region renders only; not bit-identical to the full
+    frame, see ``_render_windows``): Cycles' adaptive sampling inside the windows."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, adaptive_windows)
 
 
 def render_scene(
@@ -215,7 +223,8 @@ def render_settings(scene: Scene, hole_segments: int,
     }
 
 
-def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
+            adaptive_windows: bool = False) -> Path:
     record: dict[str, Any] = {
         "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
@@ -234,8 +243,11 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             record["render"] = render_settings(
                 scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)
             bpy_scene.render.filepath = str(raw[exposure])
+            if windows and adaptive_windows:
+                record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
-                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose)
+                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose,
+                                               adaptive_windows)
             else:
                 seconds, cpu = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
@@ -329,9 +341,16 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
-                    scratch: Path, verbose: bool) -> tuple[float, float]:
+                    scratch: Path, verbose: bool, adaptive: bool = False) -> tuple[float, float]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
     zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all.
+
+    ``adaptive``: Cycles' adaptive sampling with a threshold of ~0, so that a pixel
+    whose samples all agree (fully lit or dark) stops after 16 samples.  A partial
+    pixel stops early only when its even and odd samples' sums happen to agree and
+    its 3 x 3 neighbours have stopped too; such pixels differ from the full frame
+    (fig6 at 384 samples: about 60 of 2500 partial pixels per exposure, by <= 0.006
+    of the backlight; docs/bench.md measures the centroids' change).
 
     Blender's border is in fractions of the frame, y up, and selects pixel
     columns [xmin * W, xmax * W); a quarter-pixel offset makes the fraction
@@ -346,6 +365,10 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     r.use_border = r.use_crop_to_border = True
     # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
     r.use_persistent_data = True
+    c = bpy_scene.cycles
+    if adaptive:
+        c.use_adaptive_sampling = True
+        c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, 4
     try:
         for k, (x0, y0, x1, y1) in enumerate(windows):
             progress.part = k
@@ -362,7 +385,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
         finally:
             bpy.data.images.remove(image)
     finally:
-        r.use_border = r.use_crop_to_border = r.use_persistent_data = False
+        r.use_border = r.use_crop_to_border = r.use_persistent_data = c.use_adaptive_sampling = False
         r.filepath = path
     return progress.finish()
 

@@ -2,6 +2,9 @@
 
 * ``prismlab``: the scene rendered as prismlab renders it (region rendering,
   ``[render] regions``) at the chosen samples;
+* ``prismlab_adaptive``: the same with Cycles' adaptive sampling inside the
+  windows (``render_exposures(adaptive_windows=True)``), measured against
+  ``prismlab`` (pixels that differ, centroids' change);
 * ``floor``: Cycles over the full frame at 1 sample per pixel, the least a
   renderer that traces every pixel can spend;
 * ``postwarp_linear``, ``postwarp_lanczos4``, ``postwarp_area``: prismlab's own
@@ -29,7 +32,7 @@ from ..blender.render import render_exposures
 from ..spec import InputError
 from .bench import EXPOSURES, ExposureRun, Run, measure_render
 
-PEERS = ("prismlab", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area")
+PEERS = ("prismlab", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area")
 FLOOR_SAMPLES = 1
 
 
@@ -55,29 +58,53 @@ def _from_run(name: str, run: Run, **extra: Any) -> dict[str, Any]:
                         for e, x in run.exposures.items()}, samples=run.samples, regions=run.regions, **extra)
 
 
+def _region_run(scene_file: str, samples: int, seed: int, resolution: tuple[int, int] | None, out: Path,
+                adaptive: bool):
+    """A region render of the scene, measured: (bench run, its folder, its analysis)."""
+    folder = render_exposures(scene_file, out_dir=out, samples=samples, resolution=resolution, seed=seed,
+                              regions=True, adaptive_windows=adaptive)
+    try:
+        rendered = load_render_folder(folder)
+        analysis = analyze(rendered)
+    except InputError as exc:
+        raise InputError(f"{scene_file} at {samples} samples, seed {seed}: the render cannot be measured: {exc}") from None
+    record, scene = rendered.record, rendered.scene
+    width, height = scene.camera.resolution_px
+    exposures = {}
+    for e in EXPOSURES:
+        err = analysis.error(e)
+        exposures[e] = ExposureRun(record["exposures"][e]["cpu_seconds"], record["exposures"][e]["seconds"],
+                                   err.rms_px, err.worst_px, err.worst_label, err.count)
+    run = Run(scene_file, samples, seed, 0, (width, height), width * height,
+              sum(x.cpu_s for x in exposures.values()), sum(x.wall_s for x in exposures.values()), exposures,
+              record["versions"]["blender"], scene.render.threads, True, record["render"]["windows"])
+    return run, rendered, analysis
+
+
+def _change(exact, other) -> dict[str, Any]:
+    """How a render differs from the exact region render of the same seed: pixels, and measured centroids (px)."""
+    out: dict[str, Any] = {"pixels_differing": {}, "centroid_change_rms_px": {}, "centroid_change_max_px": {}}
+    for e in EXPOSURES:
+        out["pixels_differing"][e] = int(np.count_nonzero(getattr(exact.folder, e).image != getattr(other.folder, e).image))
+        a = {m.target.label: getattr(m, e) for m in exact.targets}
+        b = {m.target.label: getattr(m, e) for m in other.targets}
+        shifts = np.array([np.hypot(a[k][0] - b[k][0], a[k][1] - b[k][1]) for k in a if a[k] and b.get(k)])
+        out["centroid_change_rms_px"][e] = float(np.sqrt(np.mean(shifts**2))) if len(shifts) else None
+        out["centroid_change_max_px"][e] = float(shifts.max()) if len(shifts) else None
+    return out
+
+
 def measure_peers(scene_file: str, samples: int, seed: int, resolution: tuple[int, int] | None,
                   work: Path) -> tuple[list[Run], list[dict[str, Any]]]:
     """Render and measure every peer of ``scene_file``; (the two renders as bench runs, the peer rows)."""
     floor = measure_render(scene_file, FLOOR_SAMPLES, seed, 0, resolution, work / "floor", regions=False)
-    folder = render_exposures(scene_file, out_dir=work / "prismlab", samples=samples, resolution=resolution,
-                              seed=seed, regions=True)
-    try:
-        rendered = load_render_folder(folder)
-        own = analyze(rendered)
-    except InputError as exc:
-        raise InputError(f"{scene_file} at {samples} samples, seed {seed}: the render cannot be measured: {exc}") from None
-    record = rendered.record
-    scene = rendered.scene
-    width, height = scene.camera.resolution_px
-    exposures = {}
-    for e in EXPOSURES:
-        err = own.error(e)
-        exposures[e] = ExposureRun(record["exposures"][e]["cpu_seconds"], record["exposures"][e]["seconds"],
-                                   err.rms_px, err.worst_px, err.worst_label, err.count)
-    prismlab = Run(scene_file, samples, seed, 0, (width, height), width * height,
-                   sum(x.cpu_s for x in exposures.values()), sum(x.wall_s for x in exposures.values()), exposures,
-                   record["versions"]["blender"], scene.render.threads, True, record["render"]["windows"])
-    rows = [_from_run("prismlab", prismlab), _from_run("floor", floor)]
+    prismlab, rendered, own = _region_run(scene_file, samples, seed, resolution, work / "prismlab", False)
+    adaptive, adaptive_folder, adaptive_own = _region_run(scene_file, samples, seed, resolution,
+                                                          work / "prismlab_adaptive", True)
+    folder, scene, record = rendered.path, rendered.scene, rendered.record
+    rows = [_from_run("prismlab", prismlab), _from_run("prismlab_adaptive", adaptive, **_change(own, adaptive_own)),
+            _from_run("floor", floor)]
+    shutil.rmtree(adaptive_folder.path)
 
     before = rendered.before
     own_before = rows[0]["exposures"]["before"]
