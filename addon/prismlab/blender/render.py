@@ -156,8 +156,7 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     """
     w, h = scene.camera.resolution_px
     boxes = []
-    for target in scene.targets():
-        poly = trace.image_outline_px(scene, target, exposure)
+    for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
         (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
         (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
         boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
