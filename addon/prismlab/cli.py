@@ -15,6 +15,8 @@ from .presets import scene_path
 from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
+# Samples of prismlab's row in ``bench --peers``: fig6 at <= 0.002 px RMS in both exposures (docs/bench.md).
+PEER_SAMPLES = 384
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
@@ -53,7 +55,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
     done = analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold,
-                       images=args.images)
+                       images=args.images, figures_png=not args.no_figures)
     for warning in done.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if done.status:
@@ -72,14 +74,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
+    samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
     return run_bench(
         [str(scene_path(s)) for s in args.scene],
-        samples=args.samples,
+        samples=samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         repeats=args.repeats,
         out_dir=Path(args.out),
         force=args.force,
         regions=args.regions,
+        peers=args.peers,
     )
 
 
@@ -185,6 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="RMS error against the truth above which analyze warns, px (default: 0.02)")
     p.add_argument("--images", choices=("exr", "png"), default="exr",
                    help="measure the EXRs (default) or the sensor's PNGs, estimating their background and noise")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write the tables and summary.json only, not double_exposure.png and distortion.png")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")
@@ -216,14 +222,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
-    p.add_argument("--samples", type=_positive_int, nargs="+", default=[16, 32, 64], metavar="N",
-                   help="sample counts to render (default: 16 32 64)")
+    p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
+                   help=f"sample counts to render (default: 16 32 64; with --peers one, default {PEER_SAMPLES})")
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
                    help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
     p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
                    help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
     p.add_argument("--regions", action="store_true",
                    help="render every configuration twice, full frame and as a region render, and compare them")
+    p.add_argument("--peers", action="store_true",
+                   help="one scene against the alternatives: prismlab (regions), the 1-sample full frame and "
+                   "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.set_defaults(func=_cmd_bench)

@@ -41,8 +41,14 @@ from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, I
 from . import exr
 from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
 
-# Pixels added on every side of a target image's bounding box to make its window.
-REGION_MARGIN_PX = 3
+# A window holds every pixel that a target's exact image outline, grown by this much, touches: the hole
+# polygon departs from the traced circle by <= 0.001 px, Blender's float32 geometry by less; the plate
+# outside is exactly 0.
+REGION_TOLERANCE_PX = 0.01
+# Adaptive sampling inside the windows (``adaptive_windows``): a pixel stops only when its noise estimate
+# is ~0, i.e. when its samples agree.
+ADAPTIVE_THRESHOLD = 1e-7
+ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"
 
 
 def resolve_scene(
@@ -110,14 +116,18 @@ def render_exposures(
     seed: int | None = None,
     verbose: bool = False,
     regions: bool | None = None,
+    adaptive_windows: bool = False,
 ) -> Path:
-    """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder."""
+    """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+
+    ``adaptive_windows`` (region renders only; not bit-identical to the full
+    frame, see ``_render_windows``): Cycles' adaptive sampling inside the windows."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, adaptive_windows)
 
 
 def render_scene(
@@ -139,8 +149,8 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     """The pixel windows (x0, y0, x1, y1), inclusive, OpenCV, of a region render of ``exposure``.
 
     Each is the bounding box of the pixels that the target's exact image outline
-    (``trace.image_outline_px``) touches, widened by REGION_MARGIN_PX on every
-    side and clipped to the frame.  Two windows sharing a pixel are merged into
+    (``trace.image_outline_px``), grown by REGION_TOLERANCE_PX, touches, clipped
+    to the frame.  Two windows sharing a pixel are merged into
     their bounding box when it has no more pixels than the two (a chain of
     diagonal neighbours would otherwise grow into one window over most of the
     frame); windows left overlapping render their shared pixels twice, identically.
@@ -148,11 +158,10 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     """
     w, h = scene.camera.resolution_px
     boxes = []
-    for target in scene.targets():
-        poly = trace.image_outline_px(scene, target, exposure)
-        (x0, y0), (x1, y1) = np.floor(poly.min(axis=0) + 0.5), np.floor(poly.max(axis=0) + 0.5)
-        boxes.append((max(0, int(x0) - REGION_MARGIN_PX), max(0, int(y0) - REGION_MARGIN_PX),
-                      min(w - 1, int(x1) + REGION_MARGIN_PX), min(h - 1, int(y1) + REGION_MARGIN_PX)))
+    for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
+        (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
+        (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
+        boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
     merged = True
     while merged:
         merged = False
@@ -215,7 +224,8 @@ def render_settings(scene: Scene, hole_segments: int,
     }
 
 
-def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
+            adaptive_windows: bool = False) -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record: dict[str, Any] = {
@@ -237,8 +247,11 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             record["render"] = render_settings(
                 scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)
             bpy_scene.render.filepath = str(raw[exposure])
+            if windows and adaptive_windows:
+                record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
-                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose)
+                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose,
+                                               adaptive_windows)
             else:
                 seconds, cpu = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
@@ -330,9 +343,16 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
-                    scratch: Path, verbose: bool) -> tuple[float, float]:
+                    scratch: Path, verbose: bool, adaptive: bool = False) -> tuple[float, float]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
     zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all.
+
+    ``adaptive``: Cycles' adaptive sampling with a threshold of ~0, so that a pixel
+    whose samples all agree (fully lit or dark) stops after 16 samples.  A partial
+    pixel stops early only when its even and odd samples' sums happen to agree and
+    its 3 x 3 neighbours have stopped too; such pixels differ from the full frame
+    (fig6 at 384 samples: about 60 of 2500 partial pixels per exposure, by <= 0.006
+    of the backlight; docs/bench.md measures the centroids' change).
 
     Blender's border is in fractions of the frame, y up, and selects pixel
     columns [xmin * W, xmax * W); a quarter-pixel offset makes the fraction
@@ -345,6 +365,12 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     frame[..., 3] = 1.0
     progress = _Progress(exposure, verbose, len(windows))
     r.use_border = r.use_crop_to_border = True
+    # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
+    r.use_persistent_data = True
+    c = bpy_scene.cycles
+    if adaptive:
+        c.use_adaptive_sampling = True
+        c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, 4
     try:
         for k, (x0, y0, x1, y1) in enumerate(windows):
             progress.part = k
@@ -361,7 +387,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
         finally:
             bpy.data.images.remove(image)
     finally:
-        r.use_border = r.use_crop_to_border = False
+        r.use_border = r.use_crop_to_border = r.use_persistent_data = c.use_adaptive_sampling = False
         r.filepath = path
     return progress.finish()
 

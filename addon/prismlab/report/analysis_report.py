@@ -276,6 +276,9 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
+FIGURE_FILES = ("double_exposure.png", "distortion.png")
+
+
 class Analyzed(NamedTuple):
     """What ``analyze_dir`` returns: the exit status and the measurement's warnings (``cli`` prints them)."""
 
@@ -284,20 +287,22 @@ class Analyzed(NamedTuple):
 
 
 def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
-                images: str = "exr") -> Analyzed:
+                images: str = "exr", figures_png: bool = True) -> Analyzed:
     """Measure ``path`` and write its outputs; the warnings of ``quality.measurement_warnings``
     (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0.
-    ``images``: ``exr`` (the renders) or ``png`` (the sensor's images)."""
+    ``images``: ``exr`` (the renders) or ``png`` (the sensor's images); ``figures_png``: also the two PNG
+    figures (without them, old figures are removed: they would describe an earlier analysis)."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
     folders.check_writable(Path(path), "analyze")
     folders.check_names_free(Path(path), folders.ANALYSIS_FILES, "analyze")
     with folders.locked(Path(path)):
-        return _analyze_locked(Path(path), strict, threshold_px, start, images)
+        return _analyze_locked(Path(path), strict, threshold_px, start, images, figures_png)
 
 
-def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str) -> Analyzed:
+def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str,
+                    figures_png: bool) -> Analyzed:
     analysis = analyze_folder(Path(path), kind)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
@@ -309,15 +314,21 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
         "table2.md": t2.to_markdown(),
         "table2.csv": t2.to_csv(),
     }
-    images = {"double_exposure.png": figures.double_exposure_png(analysis), "distortion.png": figures.distortion_png(analysis)}
+    figures_start = time.perf_counter()
+    images = {}
+    if figures_png:
+        images = dict(zip(FIGURE_FILES, (figures.double_exposure_png(analysis), figures.distortion_png(analysis))))
+    figures_seconds = time.perf_counter() - figures_start
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
     warnings = tuple(quality.measurement_warnings(analysis, threshold_px))
     data["warnings"] = list(warnings)
+    data["seconds"]["figures"] = figures_seconds if figures_png else None
     data["seconds"]["total"] = time.perf_counter() - start
     data["images"] = {"kind": kind, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
                                          for e in (analysis.folder.before, analysis.folder.after)}}
-    with folders.writing(folder, (), "analyze", lock=False) as stage:  # committed whole
+    stale = () if figures_png else FIGURE_FILES
+    with folders.writing(folder, stale, "analyze", lock=False) as stage:  # committed whole
         for name, text in texts.items():
             write_text(stage / name, text)
         for name, png in images.items():
@@ -338,7 +349,8 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
         print(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
     print(f"Table 1: {folder / 'table1.md'}")
     print(f"Table 2: {folder / 'table2.md'}")
-    print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
-    print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
+    if figures_png:
+        print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
+        print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
     print(f"summary: {folder / 'summary.json'}")
     return Analyzed(2 if strict and warnings else 0, warnings)
