@@ -132,3 +132,82 @@ def write_render_folder(
         write_exr(folder / EXPOSURE_FILES[name], paint_discs((h, w), centres, r, level), {"prismlab:exposure": name})
     write_text(folder / SCENE_FILE, json.dumps(scene_record(scene, scene_file), indent=2) + "\n")
     return folder
+
+
+def ellipse_polygon(cx: float, cy: float, a: float, b: float, angle_deg: float = 0.0, n: int = 1024) -> np.ndarray:
+    """An ellipse (semi-axis ``a`` at ``angle_deg`` from +x toward +y, ``b`` across) as an n-gon (OpenCV px).
+
+    The vertices are the affine image of a regular n-gon, so the polygon's area centroid is (cx, cy)
+    exactly, whatever n.
+    """
+    t = 2.0 * math.pi * np.arange(n) / n
+    ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    u, v = a * np.cos(t), b * np.sin(t)
+    return np.column_stack([cx + ca * u - sa * v, cy + sa * u + ca * v])
+
+
+def _quadrant_area(poly: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Area of the polygon inside {x < X, y < Y} for every (X, Y): by Green's theorem the sum over the
+    edges of the integral of (x - X) dy over each edge's part in the quadrant (the form vanishes on
+    the quadrant's own sides x = X and y = Y)."""
+    p, q = poly, np.roll(poly, -1, axis=0)
+    px, py, dx, dy = p[:, 0], p[:, 1], q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
+    X, Y = X[..., None], Y[..., None]
+
+    def interval(start, delta, bound):
+        # t in [0, 1] with start + t * delta < bound
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cut = (bound - start) / delta
+        lo = np.where(delta < 0, cut, -np.inf)
+        hi = np.where(delta > 0, cut, np.inf)
+        flat = delta == 0
+        hi = np.where(flat & (start >= bound), -np.inf, hi)
+        return lo, hi
+
+    lo_x, hi_x = interval(px, dx, X)
+    lo_y, hi_y = interval(py, dy, Y)
+    lo = np.clip(np.maximum(lo_x, lo_y), 0.0, 1.0)
+    hi = np.clip(np.minimum(hi_x, hi_y), 0.0, 1.0)
+    hi = np.maximum(hi, lo)
+    return np.sum(dy * ((px - X) * (hi - lo) + dx * (hi * hi - lo * lo) / 2.0), axis=-1)
+
+
+def polygon_coverage(poly: np.ndarray, xs0: int, xs1: int, ys0: int, ys1: int) -> np.ndarray:
+    """Exact area of a simple polygon (OpenCV px) inside each pixel of columns xs0..xs1-1, rows ys0..ys1-1."""
+    poly = np.asarray(poly, dtype=float)
+    gx = np.arange(xs0, xs1 + 1) - 0.5
+    gy = np.arange(ys0, ys1 + 1) - 0.5
+    X, Y = np.meshgrid(gx, gy)
+    F = _quadrant_area(poly, X, Y)
+    sign = 1.0 if trace.polygon_area(poly) > 0 else -1.0
+    return sign * (F[1:, 1:] - F[1:, :-1] - F[:-1, 1:] + F[:-1, :-1])
+
+
+def paint_polygon(image: np.ndarray, poly: np.ndarray, level: float = 1.0) -> None:
+    """Add the exact area coverage of a simple polygon (OpenCV px; e.g. ``trace.image_outline_px``) to ``image``."""
+    h, w = image.shape
+    xa, xb = max(int(math.floor(poly[:, 0].min())) - 1, 0), min(int(math.ceil(poly[:, 0].max())) + 2, w)
+    ya, yb = max(int(math.floor(poly[:, 1].min())) - 1, 0), min(int(math.ceil(poly[:, 1].max())) + 2, h)
+    if xa >= xb or ya >= yb:
+        return
+    image[ya:yb, xa:xb] += level * polygon_coverage(poly, xa, xb, ya, yb)
+
+
+def paint_outlines(scene: Scene, exposure: str, level: float = 1.0, outline_points: int = 256) -> np.ndarray:
+    """An exposure (H, W) with the exact area coverage of every target's exact image outline
+    (``trace.image_outline_px``): its pixels' area centroids are the centroid truth exactly."""
+    w, h = scene.camera.resolution_px
+    image = np.zeros((h, w), dtype=float)
+    for target in scene.targets():
+        paint_polygon(image, trace.image_outline_px(scene, target, exposure, outline_points), level)
+    return image
+
+
+def write_outline_render_folder(folder: Path, scene: Scene, *, scene_file: str = "", level: float = 1.0) -> Path:
+    """Write a render folder whose exposures are ``paint_outlines`` of both exposures of ``scene``."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in EXPOSURE_FILES:
+        write_exr(folder / EXPOSURE_FILES[name], paint_outlines(scene, name, level), {"prismlab:exposure": name})
+    write_text(folder / SCENE_FILE, json.dumps(scene_record(scene, scene_file), indent=2) + "\n")
+    return folder

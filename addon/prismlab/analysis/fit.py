@@ -1,0 +1,299 @@
+"""Hole images measured by a least-squares fit of an exactly pixelised ellipse.
+
+Each image is modelled as ``background + level * C(pixel)``, C the exact area
+of an ellipse inside the pixel square (closed form: unit disc against the
+pixel's parallelogram in the disc's frame), with analytic derivatives
+(boundary integrals).  All windows of an exposure are fitted at once
+(Levenberg-Marquardt, vectorised over windows).  The fitted centre is the
+ellipse's centre, which is its area centroid.  One entry point,
+``measure_targets(image, blobs, method)``; equations and measured bias:
+``docs/analysis.md``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .blobs import Blob, BlobSet
+
+METHODS = ("centroid", "fit")
+DEFAULT_METHOD = "centroid"
+WINDOW_MARGIN_PX = 3            # beyond the initial ellipse's bounding box
+MAX_ITERATIONS = 40
+STEP_TOLERANCE_PX = 1e-7        # converged when no centre or axis moves more than this
+MAX_SHIFT_PX = 1.0              # a fit further than this from the centroid is not trusted
+OVERLIT_FACTOR = 1.5            # pixels above this x backlight are spikes, left out of the fit
+N_PARAMS = 7                    # background, level, cx, cy, a11, a21, a22
+
+
+@dataclass(frozen=True)
+class EllipseFit:
+    """One fitted image: centre (OpenCV px), A (ellipse = centre + A * unit disc), levels, residual."""
+
+    x: float
+    y: float
+    a11: float
+    a21: float
+    a22: float
+    level: float
+    background: float
+    rms_residual: float
+    pixels: int
+    iterations: int
+    converged: bool
+
+    @property
+    def semi_axes_px(self) -> tuple[float, float]:
+        s = np.linalg.svd(np.array([[self.a11, 0.0], [self.a21, self.a22]]), compute_uv=False)
+        return float(s[0]), float(s[1])
+
+    @property
+    def area_px(self) -> float:
+        return math.pi * self.a11 * self.a22
+
+
+# --------------------------------------------------------------------------- exact coverage
+
+
+def _edge_terms(p: np.ndarray, q: np.ndarray):
+    """For segments p -> q (..., 2) in the unit disc's frame: signed area of disc ∩ triangle(O, p, q)
+    and the five arc integrals (cos, sin, cos^2, cos sin, sin^2 over the arcs the segment's outside
+    parts subtend), which give the area's derivatives."""
+    d = q - p
+    a = np.sum(d * d, axis=-1)
+    b = np.sum(p * d, axis=-1)
+    c = np.sum(p * p, axis=-1) - 1.0
+    disc = b * b - a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    safe_a = np.where(a > 0, a, 1.0)
+    t1 = np.where(disc > 0, np.clip((-b - root) / safe_a, 0.0, 1.0), 0.0)
+    t2 = np.where(disc > 0, np.clip((-b + root) / safe_a, 0.0, 1.0), 0.0)
+    m1 = p + t1[..., None] * d
+    m2 = p + t2[..., None] * d
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    area = 0.5 * cross(m1, m2)
+    arcs = np.zeros(p.shape[:-1] + (5,))
+    for u, v in ((p, m1), (m2, q)):
+        delta = np.arctan2(cross(u, v), np.sum(u * v, axis=-1))
+        area = area + 0.5 * delta
+        phi0 = np.arctan2(u[..., 1], u[..., 0])
+        phi1 = phi0 + delta
+        s0, c0, s1, c1 = np.sin(phi0), np.cos(phi0), np.sin(phi1), np.cos(phi1)
+        sin2 = 2.0 * (s1 * c1 - s0 * c0)
+        arcs[..., 0] += s1 - s0                       # ∫ cos
+        arcs[..., 1] += c0 - c1                       # ∫ sin
+        arcs[..., 2] += 0.5 * delta + 0.25 * sin2     # ∫ cos²
+        arcs[..., 3] += 0.5 * (s1 * s1 - s0 * s0)     # ∫ cos sin
+        arcs[..., 4] += 0.5 * delta - 0.25 * sin2     # ∫ sin²
+    return area, arcs
+
+
+def ellipse_coverage(xs: np.ndarray, ys: np.ndarray, cx, cy, a11, a21, a22, derivatives: bool = False):
+    """Exact area of the ellipse {c + A u : |u| <= 1}, A = [[a11, 0], [a21, a22]], inside each unit
+    pixel square centred at (xs, ys) (OpenCV px; arrays broadcast).  With ``derivatives`` also
+    d(area)/d(cx, cy, a11, a21, a22), stacked on a last axis of 5."""
+    xs, ys, cx, cy, a11, a21, a22 = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (xs, ys, cx, cy, a11, a21, a22)))
+    # Pixel corners counter-clockwise (x right, y down: a rotation-sense convention only) in the disc frame.
+    ox, oy = xs - cx, ys - cy
+    corners = []
+    for dx, dy in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)):
+        ux = (ox + dx) / a11
+        uy = (oy + dy - a21 * ux) / a22
+        corners.append(np.stack([ux, uy], axis=-1))
+    area = np.zeros(xs.shape)
+    arcs = np.zeros(xs.shape + (5,))
+    for k in range(4):
+        ar, ac = _edge_terms(corners[k], corners[(k + 1) % 4])
+        area += ar
+        arcs += ac
+    det = a11 * a22
+    cover = det * area
+    if not derivatives:
+        return cover
+    i_c, i_s, i_cc, i_cs, i_ss = (arcs[..., j] for j in range(5))
+    grad = np.stack([
+        a22 * i_c - a21 * i_s,      # d/d cx
+        a11 * i_s,                  # d/d cy
+        a22 * i_cc - a21 * i_cs,    # d/d a11
+        a11 * i_cs,                 # d/d a21
+        a11 * i_ss,                 # d/d a22
+    ], axis=-1)
+    return cover, grad
+
+
+# --------------------------------------------------------------------------- windows
+
+
+def _power_owner(xs, ys, centres, radii, own):
+    """True where a pixel is nearer (power distance |p - c|^2 - r^2) to blob ``own`` than to any other."""
+    d = (xs[:, :, None] - centres[None, None, :, 0]) ** 2 + (ys[:, :, None] - centres[None, None, :, 1]) ** 2
+    d -= radii[None, None, :] ** 2
+    return np.argmin(d, axis=-1) == own[:, None]
+
+
+def _windows(image: np.ndarray, blobs: BlobSet, half: np.ndarray):
+    """Square windows (padded to one size) about every blob: pixel coordinates, values, usable mask."""
+    h, w = image.shape
+    size = 2 * int(half.max()) + 1
+    offs = np.arange(size) - size // 2
+    cx = np.array([round(b.x) for b in blobs.blobs], dtype=int)
+    cy = np.array([round(b.y) for b in blobs.blobs], dtype=int)
+    gx = cx[:, None, None] + offs[None, None, :]
+    gy = cy[:, None, None] + offs[None, :, None]
+    gx, gy = np.broadcast_arrays(gx, gy)
+    inside = (gx >= 0) & (gx < w) & (gy >= 0) & (gy < h)
+    inside &= (np.abs(gx - cx[:, None, None]) <= half[:, None, None]) & (np.abs(gy - cy[:, None, None]) <= half[:, None, None])
+    vals = image[np.clip(gy, 0, h - 1), np.clip(gx, 0, w - 1)].astype(float)
+    n = len(blobs.blobs)
+    return gx.reshape(n, -1).astype(float), gy.reshape(n, -1).astype(float), vals.reshape(n, -1), inside.reshape(n, -1)
+
+
+def _initial(xs, ys, vals, mask, backlight):
+    """Background, level, centre and A from the window's moments (a uniform ellipse has cov = A A^T / 4)."""
+    n = xs.shape[0]
+    p = np.zeros((n, N_PARAMS))
+    for i in range(n):
+        k = mask[i]
+        x, y, v = xs[i][k], ys[i][k], vals[i][k]
+        edge = (x == x.min()) | (x == x.max()) | (y == y.min()) | (y == y.max())
+        bg = float(np.median(v[edge])) if np.any(edge) else 0.0
+        wgt = np.clip(v - bg, 0.0, None)
+        tot = wgt.sum()
+        mx, my = (wgt * x).sum() / tot, (wgt * y).sum() / tot
+        sxx = (wgt * (x - mx) ** 2).sum() / tot - 1.0 / 12
+        syy = (wgt * (y - my) ** 2).sum() / tot - 1.0 / 12
+        sxy = (wgt * (x - mx) * (y - my)).sum() / tot
+        cov = 4.0 * np.array([[sxx, sxy], [sxy, syy]])
+        try:
+            a = np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            r = math.sqrt(max(tot / max(backlight - bg, 1e-30) / math.pi, 0.25))
+            a = np.array([[r, 0.0], [0.0, r]])
+        p[i] = (bg, backlight - bg, mx, my, a[0, 0], a[1, 0], a[1, 1])
+    return p
+
+
+def _model(xs, ys, p, derivatives=True):
+    bg, lev = p[:, 0:1], p[:, 1:2]
+    cov, grad = ellipse_coverage(xs, ys, *(p[:, j:j + 1] for j in range(2, 7)), derivatives=True)
+    model = bg + lev * cov
+    if not derivatives:
+        return model, None
+    jac = np.concatenate([np.ones(cov.shape + (1,)), cov[..., None], lev[..., None] * grad], axis=-1)
+    return model, jac
+
+
+def fit_ellipses(image: np.ndarray, blobs: BlobSet) -> list[EllipseFit]:
+    """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order."""
+    if not blobs.blobs:
+        return []
+    image = np.asarray(image)
+    centres = np.array([(b.x, b.y) for b in blobs.blobs], dtype=float)
+    r_eq = np.sqrt(np.maximum(np.array([b.area_px for b in blobs.blobs]), 1.0) / math.pi)
+    # Stage 1: a generous square for the moments (up to 2:1 stretch), owned by power distance.
+    half0 = np.ceil(1.5 * r_eq + 2 + WINDOW_MARGIN_PX).astype(int)
+    own = np.arange(len(centres))
+    xs, ys, vals, mask = _windows(image, blobs, half0)
+    mask &= _power_owner(xs, ys, centres, r_eq, own)
+    overlit = vals > OVERLIT_FACTOR * blobs.backlight
+    p = _initial(xs, ys, vals, mask & ~overlit, blobs.backlight)
+    # Stage 2: the initial ellipse's bounding box plus the margin.
+    ext_x = np.abs(p[:, 4]) + 0.5
+    ext_y = np.hypot(p[:, 5], p[:, 6]) + 0.5
+    half = np.ceil(np.maximum(ext_x, ext_y) + WINDOW_MARGIN_PX).astype(int)
+    half = np.minimum(half, half0 + 2 * WINDOW_MARGIN_PX)
+    shifted = replace(blobs, blobs=tuple(Blob(float(x), float(y), b.area_px) for (x, y), b in zip(p[:, 2:4], blobs.blobs)))
+    xs, ys, vals, mask = _windows(image, shifted, half)
+    mask &= _power_owner(xs, ys, centres, r_eq, own)
+    mask &= ~(vals > OVERLIT_FACTOR * blobs.backlight)
+    weight = mask.astype(float)
+    p, iters, conv = _levenberg_marquardt(xs, ys, vals, weight, p)
+    model, _ = _model(xs, ys, p, derivatives=False)
+    res = (vals - model) * weight
+    npix = weight.sum(axis=1)
+    rms = np.sqrt((res**2).sum(axis=1) / np.maximum(npix, 1))
+    return [
+        EllipseFit(float(q[2]), float(q[3]), float(q[4]), float(q[5]), float(q[6]), float(q[1]), float(q[0]),
+                   float(r), int(n), int(it), bool(c))
+        for q, r, n, it, c in zip(p, rms, npix, iters, conv)
+    ]
+
+
+def _levenberg_marquardt(xs, ys, vals, weight, p):
+    n = p.shape[0]
+    lam = np.full(n, 1e-3)
+    model, jac = _model(xs, ys, p)
+    res = (vals - model) * weight
+    cost = (res**2).sum(axis=1)
+    iters = np.zeros(n, dtype=int)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(MAX_ITERATIONS):
+        jw = jac * weight[..., None]
+        jtj = np.einsum("npi,npj->nij", jw, jac)
+        jtr = np.einsum("npi,np->ni", jw, res)
+        diag = np.einsum("nii->ni", jtj)
+        damped = jtj + (lam[:, None] * np.maximum(diag, 1e-12))[:, :, None] * np.eye(N_PARAMS)
+        try:
+            step = np.linalg.solve(damped, jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.zeros_like(p)
+            for i in range(n):
+                step[i] = np.linalg.lstsq(damped[i], jtr[i], rcond=None)[0]
+        step[done] = 0.0
+        trial = p + step
+        bad = (trial[:, 4] <= 0.05) | (trial[:, 6] <= 0.05) | ~np.all(np.isfinite(trial), axis=1)
+        trial[bad] = p[bad]
+        m_t, j_t = _model(xs, ys, trial)
+        r_t = (vals - m_t) * weight
+        c_t = (r_t**2).sum(axis=1)
+        better = (c_t <= cost) & ~bad & ~done
+        p = np.where(better[:, None], trial, p)
+        jac = np.where(better[:, None, None], j_t, jac)
+        res = np.where(better[:, None], r_t, res)
+        small = np.max(np.abs(step[:, 2:]), axis=1) < STEP_TOLERANCE_PX
+        cost = np.where(better, c_t, cost)
+        lam = np.where(better, np.maximum(lam / 3.0, 1e-9), lam * 4.0)
+        iters += ~done
+        done |= (better & small) | (lam > 1e8)
+        if np.all(done):
+            break
+    converged = done & (lam <= 1e8)
+    return p, iters, converged
+
+
+# --------------------------------------------------------------------------- the entry point
+
+
+def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD) -> tuple[BlobSet, dict]:
+    """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses).
+
+    Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
+    "fit", how many fits converged and which blobs fell back to their centroid (a fit that did not
+    converge or moved more than ``MAX_SHIFT_PX`` from it).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "centroid":
+        return blobs, {"method": "centroid"}
+    fits = fit_ellipses(image, blobs)
+    out, fallback = [], []
+    for i, (b, f) in enumerate(zip(blobs.blobs, fits)):
+        if f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX:
+            out.append(Blob(f.x, f.y, f.area_px))
+        else:
+            out.append(b)
+            fallback.append([b.x, b.y])
+    record = {
+        "method": "fit",
+        "fitted": len(fits) - len(fallback),
+        "fallback_to_centroid_px": fallback,
+        "rms_residual_median": float(np.median([f.rms_residual for f in fits])) if fits else None,
+        "iterations_max": max((f.iterations for f in fits), default=0),
+    }
+    return replace(blobs, blobs=tuple(out)), record
