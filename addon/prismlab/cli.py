@@ -49,7 +49,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
-    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold)
+    return analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold, method=args.method)
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
@@ -122,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
     p.add_argument("--strict", action="store_true", help="exit 1 when the error against truth exceeds --threshold")
     p.add_argument("--threshold", type=float, default=0.02, help="RMS error threshold for --strict, px (default: 0.02)")
+    p.add_argument("--method", choices=("centroid", "fit"), default="centroid",
+                   help="centroid: background-subtracted intensity centroid; fit: least-squares fit of an exactly "
+                   "pixelised ellipse (docs/analysis.md) (default: centroid)")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")

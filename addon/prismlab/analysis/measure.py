@@ -17,6 +17,7 @@ from ..optics import trace
 from ..spec import InputError, Scene, Target
 from . import distortion
 from .blobs import BlobSet, find_blobs
+from .fit import DEFAULT_METHOD, measure_targets
 from .inputs import RenderFolder, load_render_folder
 from .labels import Labels, label_exposures
 
@@ -76,6 +77,8 @@ class Analysis:
     central_displacement_mm: np.ndarray
     exact_central_displacement_mm: np.ndarray
     seconds: float
+    method: str = DEFAULT_METHOD
+    method_record: dict | None = None
 
     @property
     def scene(self) -> Scene:
@@ -97,12 +100,14 @@ class Analysis:
         return {m.target.label: m.after for m in self.targets if m.after is not None}
 
 
-def analyze(folder: RenderFolder) -> Analysis:
-    """Measure a checked render folder."""
+def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
+    """Measure a checked render folder; ``method`` is "centroid" or "fit" (``fit.measure_targets``)."""
     start = time.perf_counter()
     scene = folder.scene
-    blobs_before = find_blobs(folder.before.image, str(folder.before.path))
-    blobs_after = find_blobs(folder.after.image, str(folder.after.path))
+    blobs_before, record_before = measure_targets(
+        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method)
+    blobs_after, record_after = measure_targets(
+        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method)
     labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
     try:
         trace.check_scene(scene)
@@ -148,9 +153,11 @@ def analyze(folder: RenderFolder) -> Analysis:
         d0,
         d0_exact,
         time.perf_counter() - start,
+        method,
+        {"before": record_before, "after": record_after},
     )
 
 
-def analyze_folder(path: Path) -> Analysis:
+def analyze_folder(path: Path, method: str = DEFAULT_METHOD) -> Analysis:
     """Read, check and measure a render folder."""
-    return analyze(load_render_folder(Path(path)))
+    return analyze(load_render_folder(Path(path)), method)

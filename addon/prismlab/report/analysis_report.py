@@ -16,6 +16,7 @@ from typing import Any
 
 from .. import __version__
 from ..analysis import distortion
+from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION, InputError
@@ -90,7 +91,7 @@ def measurements_table(analysis: Analysis) -> Table:
 
 
 def distortion_columns() -> tuple[str, ...]:
-    cols = ["label", "semidiagonal", "index", "beta_deg"]
+    cols = ["label", "semidiagonal", "index", "beta_deg", "method"]
     for q in distortion.QUANTITIES:
         cols += [f"{q}_mm", f"{q}_washer_mm", f"{q}_exact_mm"]
     return tuple(cols)
@@ -100,7 +101,7 @@ def distortion_table(analysis: Analysis) -> Table:
     """One row per target: Washer's quantities measured, by his formulas and by the exact trace (mm)."""
     rows = []
     for t in analysis.labels.targets:
-        row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg]
+        row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg, analysis.method]
         for q in distortion.QUANTITIES:
             for source in (analysis.measured, analysis.washer, analysis.exact):
                 value = None if source is None or t.label not in source else source[t.label][q]
@@ -214,6 +215,8 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
         "scene_file": analysis.folder.scene_file,
         "title": scene.title,
         "prismlab_version": __version__,
+        "method": analysis.method,
+        "method_detail": analysis.method_record,
         "image_distance_mm": v,
         "targets": {
             "in_layout": len(labels.targets),
@@ -276,12 +279,14 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, method: str = DEFAULT_METHOD) -> int:
     """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
+    if method not in METHODS:
+        raise InputError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
     start = time.perf_counter()
-    analysis = analyze_folder(Path(path))
+    analysis = analyze_folder(Path(path), method)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
@@ -304,7 +309,7 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
 
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
-    print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
+    print(f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
     print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
