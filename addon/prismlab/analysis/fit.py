@@ -25,6 +25,7 @@ MAX_ITERATIONS = 40
 STEP_TOLERANCE_PX = 1e-7        # converged when no centre or axis moves more than this
 MAX_SHIFT_PX = 1.0              # a fit further than this from the centroid is not trusted
 OVERLIT_FACTOR = 1.5            # pixels above this x backlight are spikes, left out of the fit
+NEIGHBOURS = 8                  # nearest blobs that may share a window's pixels
 N_PARAMS = 7                    # background, level, cx, cy, a11, a21, a22
 
 
@@ -130,11 +131,17 @@ def ellipse_coverage(xs: np.ndarray, ys: np.ndarray, cx, cy, a11, a21, a22, deri
 # --------------------------------------------------------------------------- windows
 
 
-def _power_owner(xs, ys, centres, radii, own):
-    """True where a pixel is nearer (power distance |p - c|^2 - r^2) to blob ``own`` than to any other."""
-    d = (xs[:, :, None] - centres[None, None, :, 0]) ** 2 + (ys[:, :, None] - centres[None, None, :, 1]) ** 2
-    d -= radii[None, None, :] ** 2
-    return np.argmin(d, axis=-1) == own[:, None]
+def _power_owner(xs, ys, centres, radii):
+    """True where a window's pixel is nearer (power distance |p - c|^2 - r^2) to its own blob than
+    to any of the ``NEIGHBOURS`` nearest other blobs."""
+    n = len(centres)
+    gap = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
+    k = min(NEIGHBOURS + 1, n)
+    near = np.argsort(gap, axis=1, kind="stable")[:, :k]
+    near[:, 0] = np.arange(n)          # the blob itself first (ties at zero distance)
+    cx, cy, r = centres[near, 0], centres[near, 1], radii[near]
+    d = (xs[:, :, None] - cx[:, None, :]) ** 2 + (ys[:, :, None] - cy[:, None, :]) ** 2 - r[:, None, :] ** 2
+    return np.argmin(d, axis=-1) == 0
 
 
 def _windows(image: np.ndarray, blobs: BlobSet, half: np.ndarray):
@@ -161,10 +168,16 @@ def _initial(xs, ys, vals, mask, backlight):
     for i in range(n):
         k = mask[i]
         x, y, v = xs[i][k], ys[i][k], vals[i][k]
+        if x.size == 0:
+            p[i] = (0.0, backlight, xs[i].mean(), ys[i].mean(), 0.5, 0.0, 0.5)
+            continue
         edge = (x == x.min()) | (x == x.max()) | (y == y.min()) | (y == y.max())
         bg = float(np.median(v[edge])) if np.any(edge) else 0.0
         wgt = np.clip(v - bg, 0.0, None)
         tot = wgt.sum()
+        if not tot > 0:     # nothing lit left (e.g. a lone spike): a tiny disc, which will not converge
+            p[i] = (bg, backlight - bg, x.mean(), y.mean(), 0.5, 0.0, 0.5)
+            continue
         mx, my = (wgt * x).sum() / tot, (wgt * y).sum() / tot
         sxx = (wgt * (x - mx) ** 2).sum() / tot - 1.0 / 12
         syy = (wgt * (y - my) ** 2).sum() / tot - 1.0 / 12
@@ -180,8 +193,27 @@ def _initial(xs, ys, vals, mask, backlight):
 
 
 def _model(xs, ys, p, derivatives=True):
+    """background + level * coverage for every window's pixels, and its Jacobian (n, pixels, 7).
+
+    Only pixels that can meet the ellipse's edge are computed in closed form: in the unit disc's
+    frame a pixel lies within 0.71 / (smallest semi-axis) of its centre, so a pixel whose centre is
+    further than that from the unit circle is wholly inside (coverage 1) or outside (0)."""
     bg, lev = p[:, 0:1], p[:, 1:2]
-    cov, grad = ellipse_coverage(xs, ys, *(p[:, j:j + 1] for j in range(2, 7)), derivatives=True)
+    cx, cy, a11, a21, a22 = (p[:, j:j + 1] for j in range(2, 7))
+    ux = (xs - cx) / a11
+    uy = (ys - cy - a21 * ux) / a22
+    rho = np.hypot(ux, uy)
+    smallest = np.linalg.svd(np.stack([np.stack([p[:, 4], np.zeros(len(p))], -1),
+                                       np.stack([p[:, 5], p[:, 6]], -1)], 1), compute_uv=False)[:, -1:]
+    reach = 0.7072 / np.maximum(smallest, 1e-12)
+    band = np.abs(rho - 1.0) <= reach
+    cov = (rho < 1.0).astype(float)
+    grad = np.zeros(xs.shape + (5,))
+    rows = np.nonzero(band)[0]
+    c_b, g_b = ellipse_coverage(xs[band], ys[band], cx[rows, 0], cy[rows, 0], a11[rows, 0], a21[rows, 0],
+                                a22[rows, 0], derivatives=True)
+    cov[band] = c_b
+    grad[band] = g_b
     model = bg + lev * cov
     if not derivatives:
         return model, None
@@ -189,7 +221,7 @@ def _model(xs, ys, p, derivatives=True):
     return model, jac
 
 
-def fit_ellipses(image: np.ndarray, blobs: BlobSet) -> list[EllipseFit]:
+def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True) -> list[EllipseFit]:
     """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order."""
     if not blobs.blobs:
         return []
@@ -198,9 +230,8 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet) -> list[EllipseFit]:
     r_eq = np.sqrt(np.maximum(np.array([b.area_px for b in blobs.blobs]), 1.0) / math.pi)
     # Stage 1: a generous square for the moments (up to 2:1 stretch), owned by power distance.
     half0 = np.ceil(1.5 * r_eq + 2 + WINDOW_MARGIN_PX).astype(int)
-    own = np.arange(len(centres))
     xs, ys, vals, mask = _windows(image, blobs, half0)
-    mask &= _power_owner(xs, ys, centres, r_eq, own)
+    mask &= _power_owner(xs, ys, centres, r_eq)
     overlit = vals > OVERLIT_FACTOR * blobs.backlight
     p = _initial(xs, ys, vals, mask & ~overlit, blobs.backlight)
     # Stage 2: the initial ellipse's bounding box plus the margin.
@@ -210,13 +241,19 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet) -> list[EllipseFit]:
     half = np.minimum(half, half0 + 2 * WINDOW_MARGIN_PX)
     shifted = replace(blobs, blobs=tuple(Blob(float(x), float(y), b.area_px) for (x, y), b in zip(p[:, 2:4], blobs.blobs)))
     xs, ys, vals, mask = _windows(image, shifted, half)
-    mask &= _power_owner(xs, ys, centres, r_eq, own)
+    mask &= _power_owner(xs, ys, centres, r_eq)
     mask &= ~(vals > OVERLIT_FACTOR * blobs.backlight)
     weight = mask.astype(float)
     p, iters, conv = _levenberg_marquardt(xs, ys, vals, weight, p)
+    if weighted:
+        # Feasible generalised least squares: the pixels' noise variance modelled as
+        # alpha * (edge length in the pixel) + gamma * c (1 - c) + beta, fitted to the residuals.
+        weight = mask * _noise_weights(xs, ys, vals, mask & conv[:, None], p)
+        p, iters2, conv = _levenberg_marquardt(xs, ys, vals, weight, p)
+        iters = iters + iters2
     model, _ = _model(xs, ys, p, derivatives=False)
-    res = (vals - model) * weight
-    npix = weight.sum(axis=1)
+    res = (vals - model) * mask
+    npix = mask.sum(axis=1)
     rms = np.sqrt((res**2).sum(axis=1) / np.maximum(npix, 1))
     return [
         EllipseFit(float(q[2]), float(q[3]), float(q[4]), float(q[5]), float(q[6]), float(q[1]), float(q[0]),
@@ -225,14 +262,44 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet) -> list[EllipseFit]:
     ]
 
 
+def _noise_weights(xs, ys, vals, mask, p):
+    """1 / (alpha * l + gamma * c (1 - c) + beta): l = |d C / d centre| (the ellipse's edge length in the
+    pixel), c the coverage; alpha, gamma, beta >= 0 least squares on the squared residuals of the
+    whole exposure (the noise model of a renderer's edge pixels, of binomial sampling, of a sensor)."""
+    model, jac = _model(xs, ys, p)
+    lev = p[:, 1:2]
+    c = np.clip(jac[..., 1], 0.0, 1.0)
+    edge = np.hypot(jac[..., 2], jac[..., 3]) / np.maximum(np.abs(lev), 1e-30)
+    k = mask.astype(bool)
+    if not np.any(k):
+        return np.ones(mask.shape)
+    r2 = ((vals - model) ** 2 / np.maximum(lev**2, 1e-30))[k]
+    basis = np.stack([edge[k], (c * (1.0 - c))[k], np.ones(int(k.sum()))], axis=1)
+    best, best_cost = None, math.inf
+    for active in ((0, 1, 2), (0, 1), (0, 2), (1, 2), (0,), (1,), (2,)):
+        coef = np.zeros(3)
+        sol = np.linalg.lstsq(basis[:, active], r2, rcond=None)[0]
+        if np.any(sol < 0):
+            continue
+        coef[list(active)] = sol
+        cost = float(np.sum((basis @ coef - r2) ** 2))
+        if cost < best_cost:
+            best, best_cost = coef, cost
+    alpha, gamma, beta = best if best is not None else (0.0, 0.0, 1.0)
+    floor = 1e-3 * max(alpha, gamma, beta, 1e-300)
+    var = alpha * edge + gamma * c * (1.0 - c) + max(beta, floor)
+    return 1.0 / var
+
+
 def _levenberg_marquardt(xs, ys, vals, weight, p):
     n = p.shape[0]
     lam = np.full(n, 1e-3)
     model, jac = _model(xs, ys, p)
-    res = (vals - model) * weight
-    cost = (res**2).sum(axis=1)
+    res = vals - model
+    cost = (weight * res**2).sum(axis=1)
     iters = np.zeros(n, dtype=int)
     done = np.zeros(n, dtype=bool)
+    converged = np.zeros(n, dtype=bool)
     for _ in range(MAX_ITERATIONS):
         jw = jac * weight[..., None]
         jtj = np.einsum("npi,npj->nij", jw, jac)
@@ -246,24 +313,24 @@ def _levenberg_marquardt(xs, ys, vals, weight, p):
             for i in range(n):
                 step[i] = np.linalg.lstsq(damped[i], jtr[i], rcond=None)[0]
         step[done] = 0.0
+        small = (np.max(np.abs(step[:, 2:]), axis=1) < STEP_TOLERANCE_PX) & (lam < 1.0) & ~done
         trial = p + step
         bad = (trial[:, 4] <= 0.05) | (trial[:, 6] <= 0.05) | ~np.all(np.isfinite(trial), axis=1)
         trial[bad] = p[bad]
         m_t, j_t = _model(xs, ys, trial)
-        r_t = (vals - m_t) * weight
-        c_t = (r_t**2).sum(axis=1)
+        r_t = vals - m_t
+        c_t = (weight * r_t**2).sum(axis=1)
         better = (c_t <= cost) & ~bad & ~done
         p = np.where(better[:, None], trial, p)
         jac = np.where(better[:, None, None], j_t, jac)
         res = np.where(better[:, None], r_t, res)
-        small = np.max(np.abs(step[:, 2:]), axis=1) < STEP_TOLERANCE_PX
         cost = np.where(better, c_t, cost)
         lam = np.where(better, np.maximum(lam / 3.0, 1e-9), lam * 4.0)
         iters += ~done
-        done |= (better & small) | (lam > 1e8)
+        converged |= small
+        done |= small | (lam > 1e8)
         if np.all(done):
             break
-    converged = done & (lam <= 1e8)
     return p, iters, converged
 
 
