@@ -55,7 +55,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from .report.analysis_report import analyze_dir
 
     done = analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold,
-                       images=args.images, figures_png=not args.no_figures)
+                       images=args.images, figures_png=not args.no_figures, method=args.method)
     for warning in done.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if done.status:
@@ -191,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="measure the EXRs (default) or the sensor's PNGs, estimating their background and noise")
     p.add_argument("--no-figures", action="store_true",
                    help="write the tables and summary.json only, not double_exposure.png and distortion.png")
+    p.add_argument("--method", choices=("centroid", "fit"), default="centroid",
+                   help="centroid: background-subtracted intensity centroid; fit: least-squares fit of an exactly "
+                   "pixelised ellipse (docs/analysis.md) (default: centroid)")
     p.set_defaults(func=_cmd_analyze)
 
     p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")

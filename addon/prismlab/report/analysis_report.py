@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 
 from .. import __version__, folders
 from ..analysis import distortion, quality
+from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION, InputError
@@ -90,7 +91,7 @@ def measurements_table(analysis: Analysis) -> Table:
 
 
 def distortion_columns() -> tuple[str, ...]:
-    cols = ["label", "semidiagonal", "index", "beta_deg"]
+    cols = ["label", "semidiagonal", "index", "beta_deg", "method"]
     for q in distortion.QUANTITIES:
         cols += [f"{q}_mm", f"{q}_washer_mm", f"{q}_exact_mm"]
     return tuple(cols)
@@ -100,7 +101,7 @@ def distortion_table(analysis: Analysis) -> Table:
     """One row per target: Washer's quantities measured, by his formulas and by the exact trace (mm)."""
     rows = []
     for t in analysis.labels.targets:
-        row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg]
+        row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg, analysis.method]
         for q in distortion.QUANTITIES:
             for source in (analysis.measured, analysis.washer, analysis.exact):
                 value = None if source is None or t.label not in source else source[t.label][q]
@@ -214,6 +215,8 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
         "scene_file": analysis.folder.scene_file,
         "title": scene.title,
         "prismlab_version": __version__,
+        "method": analysis.method,
+        "method_detail": analysis.method_record,
         "image_distance_mm": v,
         "targets": {
             "in_layout": len(labels.targets),
@@ -287,23 +290,27 @@ class Analyzed(NamedTuple):
 
 
 def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
-                images: str = "exr", figures_png: bool = True) -> Analyzed:
+                images: str = "exr", figures_png: bool = True,
+                method: str = DEFAULT_METHOD) -> Analyzed:
     """Measure ``path`` and write its outputs; the warnings of ``quality.measurement_warnings``
     (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0.
     ``images``: ``exr`` (the renders) or ``png`` (the sensor's images); ``figures_png``: also the two PNG
-    figures (without them, old figures are removed: they would describe an earlier analysis)."""
+    figures (without them, old figures are removed: they would describe an earlier analysis); ``method``:
+    ``centroid`` or ``fit`` (``prismlab.analysis.fit``)."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
+    if method not in METHODS:
+        raise InputError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
     start = time.perf_counter()
     folders.check_writable(Path(path), "analyze")
     folders.check_names_free(Path(path), folders.ANALYSIS_FILES, "analyze")
     with folders.locked(Path(path)):
-        return _analyze_locked(Path(path), strict, threshold_px, start, images, figures_png)
+        return _analyze_locked(Path(path), strict, threshold_px, start, images, figures_png, method)
 
 
 def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str,
-                    figures_png: bool) -> Analyzed:
-    analysis = analyze_folder(Path(path), kind)
+                    figures_png: bool, method: str) -> Analyzed:
+    analysis = analyze_folder(Path(path), kind, method)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
@@ -337,7 +344,7 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
 
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
-    print(f"analyzed {folder} in {data['seconds']['total']:.1f} s: "
+    print(f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
     if kind == "png":
