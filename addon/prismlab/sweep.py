@@ -289,15 +289,17 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
     import bpy
 
     threads = _worker_threads(task.get("workers_per_host") or {})
-    staging = out / STAGING_DIR / f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    staging.mkdir(parents=True)
+    tag = f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    staging = out / STAGING_DIR / tag  # the renderer makes it; nothing else is in it before
+    scene_file = out / STAGING_DIR / f"{tag}.toml"
     try:
         scene_dict = copy.deepcopy(task["scene"])
         scene_dict["render"]["threads"] = threads
-        scene_file = staging / ITEM_SCENE
-        write_text(scene_file, spec.dumps_toml(spec.from_dict(scene_dict, str(scene_file))))
+        toml = spec.dumps_toml(spec.from_dict(scene_dict, str(scene_file)))
+        write_text(scene_file, toml)
         with contextlib.redirect_stderr(io.StringIO()):
-            render_exposures(scene_file, out_dir=staging, force=True)
+            render_exposures(scene_file, out_dir=staging)
+        write_text(staging / ITEM_SCENE, toml)
         scene = spec.from_dict(task["scene"], f"{ITEMS_DIR}/{item_id}/{spec.SCENE_FILE}")
         write_text(staging / TRUTH_CSV, truth_csv(scene))
         sensor = Sensor(**{k: v for k, v in task["sensor"].items() if k in Sensor.__dataclass_fields__}) \
@@ -343,6 +345,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         return result
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        scene_file.unlink(missing_ok=True)
 
 
 def _blender_scripts_dir(path: str) -> bool:
