@@ -34,7 +34,7 @@ def main(argv: list[str]) -> int:
     rows = {}
     for method in METHODS:
         start = time.process_time()
-        a = analyze_folder(folder, method)
+        a = analyze_folder(folder, method=method)
         cpu = time.process_time() - start
         eb, ea = a.error("before"), a.error("after")
         print(f"{method:8s}: before RMS {eb.rms_px:.5f} worst {eb.worst_px:.5f} | after RMS {ea.rms_px:.5f} "

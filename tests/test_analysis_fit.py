@@ -175,8 +175,8 @@ def test_fit_measures_the_centroid_truth_of_exact_outline_images(tmp_path, name,
     ellipses): the fitted centre is the centroid truth within 0.0005 px."""
     scene = _scene(text)
     folder = synthetic.write_outline_render_folder(tmp_path / "exact", scene)
-    fitted = analyze_folder(folder, "fit")
-    centroid = analyze_folder(folder, "centroid")
+    fitted = analyze_folder(folder, method="fit")
+    centroid = analyze_folder(folder, method="centroid")
     for exposure in trace.EXPOSURES:
         assert fitted.error(exposure).count == len(scene.targets())
         assert fitted.error(exposure).worst_px <= 0.0005

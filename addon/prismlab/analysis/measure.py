@@ -158,7 +158,7 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     )
 
 
-def analyze_folder(path: Path, images: str = "exr", method: str = DEFAULT_METHOD) -> Analysis:
+def analyze_folder(path: Path, images: str = "exr", *, method: str = DEFAULT_METHOD) -> Analysis:
     """Read, check and measure a render folder (``images``: exr, or png for the sensor images;
     ``method``: centroid or fit, ``prismlab.analysis.fit``)."""
     return analyze(load_render_folder(Path(path), images), method)

@@ -310,7 +310,7 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
 
 def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str,
                     figures_png: bool, method: str) -> Analyzed:
-    analysis = analyze_folder(Path(path), kind, method)
+    analysis = analyze_folder(Path(path), kind, method=method)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
     texts = {
