@@ -1,0 +1,79 @@
+"""The analyzer's speed-ups change no result: the truth traced for all targets at once equals the truth
+target by target, the blobs' skipped distance transform gives the centroids the transform gives, and
+``prismlab analyze --no-figures`` writes the same tables without the figures."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from prismlab import cli
+from prismlab.analysis import blobs, synthetic
+from prismlab.optics import trace
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+
+
+def test_truth_of_all_targets_at_once_equals_the_truth_target_by_target():
+    for name in ("fig6", "fig9", "bench"):
+        scene = trace.load_scene(SCENES / f"{name}.toml")
+        together = trace.truth(scene, outline_points=64)
+        for t in together[::7]:
+            for exposure in trace.EXPOSURES:
+                point = trace.image_point_px(scene, t.target, exposure)
+                centroid = trace.image_centroid_px(scene, t.target, exposure, 64)
+                mine = (getattr(t, f"point_{exposure}"), getattr(t, f"centroid_{exposure}"))
+                for a, b in zip(mine, (point, centroid)):
+                    assert math.dist(a, b) < 1e-9, (name, t.target.label, exposure)
+
+
+def _with_transform(image: np.ndarray) -> blobs.BlobSet:
+    """find_blobs with the full-frame distance transform forced (as before the speed-up)."""
+    original = blobs._territories
+
+    def forced(labels, stats, count):
+        _, territory = cv2.distanceTransformWithLabels(
+            (labels == 0).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP)
+        region = np.zeros(int(territory.max()) + 1, dtype=np.int64)
+        seeds = labels > 0
+        region[territory[seeds]] = labels[seeds]
+        return region[territory]
+
+    blobs._territories = forced
+    try:
+        return blobs.find_blobs(image, "forced")
+    finally:
+        blobs._territories = original
+
+
+def test_skipping_the_distance_transform_changes_no_centroid():
+    # far apart: the transform is skipped; 7 px apart: it must run
+    for spacing, skipped in ((40.0, True), (11.0, False)):
+        centres = [(30.0 + spacing * i + 0.3 * i, 40.0 + 0.17 * i) for i in range(4)]
+        image = synthetic.paint_discs((100, 200), centres, 4.0, 1.0)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats((image > 0.3).astype(np.uint8), connectivity=8)
+        assert (blobs._territories(labels, stats, count) is None) is skipped
+        assert blobs.find_blobs(image, "fast") == _with_transform(image)
+
+
+def test_no_figures_writes_the_same_tables_and_no_pngs(tmp_path):
+    scene = trace.load_scene(SCENES / "fig6.toml")
+    truth = trace.truth(scene)
+    folders = []
+    for name, flags in (("with", []), ("without", ["--no-figures"])):
+        folder = synthetic.write_render_folder(tmp_path / name, scene, [t.centroid_before for t in truth],
+                                               [t.centroid_after for t in truth], scene_file="scenes/fig6.toml")
+        assert cli.main(["analyze", str(folder), *flags]) == 0
+        folders.append(folder)
+    with_, without = folders
+    for name in ("measurements.csv", "distortion.csv", "table1.csv", "table2.csv"):  # the .md name the folder
+        assert (with_ / name).read_text() == (without / name).read_text(), name
+    assert (with_ / "distortion.png").is_file() and not (without / "distortion.png").exists()
+    assert not (without / "double_exposure.png").exists()
+    a, b = (json.loads((f / "summary.json").read_text()) for f in folders)
+    assert a["seconds"]["figures"] > 0 and b["seconds"]["figures"] is None
+    assert "distortion.png" in a["outputs"] and "distortion.png" not in b["outputs"]
+    assert a["error_vs_centroid_truth_px"] == b["error_vs_centroid_truth_px"]
