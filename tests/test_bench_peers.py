@@ -93,6 +93,17 @@ def test_post_warps_start_from_prismlabs_own_before_exposure(peers):
     assert len(afters) == 3  # three different resamplings
 
 
+def test_adaptive_windows_need_region_rendering(peers, tmp_path):
+    status, _, stderr = _main(["render", str(peers["scene"]), "--adaptive-windows", "--out", str(tmp_path / "out")])
+    assert status == 2 and "--adaptive-windows: needs region rendering" in stderr
+    assert not (tmp_path / "out").exists()
+    folder = tmp_path / "adaptive"
+    assert _main(["render", str(peers["scene"]), "--regions", "--adaptive-windows", "--samples", str(SAMPLES),
+                  "--out", str(folder)])[0] == 0
+    record = json.loads((folder / "scene.json").read_text())
+    assert record["render"]["adaptive_sampling"].startswith("windows") and record["render"]["regions"] is True
+
+
 @pytest.mark.parametrize("argv", [["--samples", "4", "8"], ["--repeats", "2"], ["--regions"]])
 def test_peers_takes_one_scene_and_one_sample_count(tmp_path, argv):
     scene = tmp_path / "tiny.toml"

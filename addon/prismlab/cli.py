@@ -43,6 +43,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         seed=args.seed,
         verbose=args.verbose,
         regions=args.regions or None,
+        adaptive_windows=args.adaptive_windows,
     )
     print(out)
     return 0
@@ -119,6 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_non_negative_int, help="Cycles seed (overrides [render] seed)")
     p.add_argument("--regions", action="store_true",
                    help="render only a window about each target's image (sets [render] regions = true)")
+    p.add_argument("--adaptive-windows", action="store_true",
+                   help="with region rendering: adaptive sampling inside the windows (pixels whose samples agree "
+                   "stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
     p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 

@@ -121,6 +121,8 @@ def render_exposures(
     ``adaptive_windows`` (region renders only; not bit-identical to the full
     frame, see ``_render_windows``): Cycles' adaptive sampling inside the windows."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
+    if adaptive_windows and not scene.render.regions:
+        raise InputError("--adaptive-windows: needs region rendering (--regions or [render] regions = true)")
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
