@@ -46,6 +46,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         seed=args.seed,
         verbose=args.verbose,
         regions=True if args.regions else False if args.full_frame else None,
+        adaptive_windows=args.adaptive_windows,
     )
     print(out)
     return 0
@@ -177,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                       "the default wherever it is exact, i.e. unless the prism has Fresnel reflections")
     mode.add_argument("--full-frame", action="store_true",
                       help="render the whole frame (sets [render] regions = false)")
+    p.add_argument("--adaptive-windows", action="store_true",
+                   help="with region rendering: adaptive sampling inside the windows (pixels whose samples agree "
+                   "stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
     p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 
