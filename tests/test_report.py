@@ -1,7 +1,9 @@
-"""``prismlab report``: one run at small settings writes report.md whose tables carry the model's and the paper's
-numbers, whose PNGs exist, and whose photographs have every target matched."""
+"""``prismlab report --quick``: one run at small settings writes report.md and a self-contained report.html whose
+tables carry the model's and the paper's numbers, fig1-fig9 PNGs, the aerial half's CSVs with the issue's columns,
+and photographs with every target matched."""
 from __future__ import annotations
 
+import csv
 import math
 import re
 from pathlib import Path
@@ -20,7 +22,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("report")
-    assert cli.main(["report", "--out", str(out), "--force", "--samples", "8", "--resolution", "800", "800"]) == 0
+    assert cli.main(["report", "--out", str(out), "--force", "--quick"]) == 0
     return out / "report.md"
 
 
@@ -58,7 +60,7 @@ def _by(rows, key: str) -> dict[str, dict[str, str]]:
 
 def test_model_tables_carry_the_model_numbers(report):
     tables = _tables(report.read_text(encoding="utf-8"))
-    t4 = _by(_table(tables, "Table 4"), "beta_deg")
+    t4 = _by(_table(tables, "Table 4:"), "beta_deg")
     assert t4["30.0"]["D_r_mm"] == "0.045" and t4["30.0"]["D_t_over_f_tan_eps0"] == "0.26"
     assert float(t4["45.0"]["D_t_exact_mm"]) == pytest.approx(0.048541, abs=1e-6)
     expected6 = mt.table6().to_markdown().splitlines()
@@ -69,7 +71,7 @@ def test_model_tables_carry_the_model_numbers(report):
 
 
 def test_table3_by_the_exact_trace_beside_the_paper(report):
-    rows = _by(_table(_tables(report.read_text(encoding="utf-8")), "Table 3"), "beta_deg")
+    rows = _by(_table(_tables(report.read_text(encoding="utf-8")), "Table 3:"), "beta_deg")
     assert list(rows) == [str(b) for b in range(0, 50, 5)]
     assert float(rows["45"]["eps_t_over_eps0"]) == pytest.approx(1.2310, abs=1e-4)
     assert rows["45"]["eps_t_over_eps0_paper"] == "1.2279" and rows["25"]["eps_r_over_eps_t_paper"] == "1.1036"
@@ -89,13 +91,74 @@ def test_table5_is_the_papers_census(report):
     assert sum(int(total[c]) for c in ("cameras_f130mm", "cameras_f150mm", "cameras_f210mm")) == 113
 
 
+FIGURES = {f"fig{k}.png" for k in (1, 2, 3, 4, 6, 7, 8, 9)}
+
+
 def test_every_linked_png_exists(report):
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text(encoding="utf-8"))
-    expected = {"fig1.png", "fig2.png", "fig3.png", "fig4.png", "fig6/double_exposure.png", "fig6/distortion.png",
-                "fig9/double_exposure.png"}
-    assert set(links) == expected
+    assert set(links) == FIGURES
     for link in links:
         assert (report.parent / link).read_bytes()[:8] == PNG_MAGIC
+
+
+def test_sections(report):
+    headings = [line for line in report.read_text(encoding="utf-8").splitlines() if line.startswith("## ")]
+    for prefix in ("## Sec. 2 photographed", "## The model", "## The photographs", "## Table 3 and Fig. 8 photographed",
+                   "## Table 3 by the exact trace", "## Table 5"):
+        assert sum(h.startswith(prefix) for h in headings) == 1, (prefix, headings)
+
+
+def test_html_is_self_contained(report):
+    page = (report.parent / "report.html").read_text(encoding="utf-8")
+    sources = re.findall(r'src="([^"]*)"', page)
+    assert len(sources) == len(FIGURES) and all(src.startswith("data:image/png;base64,") for src in sources)
+    assert "href=" not in page and page.count("<table>") == report.read_text(encoding="utf-8").count("\n|---")
+    assert "<h2>Sec. 2 photographed" in page and "Table 4 measured" in page
+
+
+CSV_COLUMNS = {
+    "table3.csv": ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured", "eps_r_over_eps_t_measured",
+                   "eps_t_over_eps0_exact", "eps_r_over_eps0_exact", "eps_r_over_eps_t_exact", "sec_beta"),
+    "table4.csv": ("beta_deg", "D_r_measured_mm", "D_t_measured_mm", "D_r_exact_mm", "D_t_exact_mm",
+                   "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm"),
+    "compensation.csv": ("curve", "beta_deg", "D_measured_mm", "D_exact_mm", "D_washer_mm"),
+    "tipping.csv": ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm", "D_T2_exact_mm",
+                    "D_T1_washer_mm", "D_T2_washer_mm"),
+}
+
+
+def _csv(report, name: str) -> list[dict[str, str]]:
+    with open(report.parent / name, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0])[:len(CSV_COLUMNS[name])] == CSV_COLUMNS[name]
+    return rows
+
+
+def test_aerial_csvs(report):
+    t4 = {float(r["beta_deg"]): r for r in _csv(report, "table4.csv")}
+    assert sorted(t4) == list(mt.TABLE4_BETAS_DEG)
+    assert float(t4[45.0]["D_r_paper_mm"]) == 0.162 and float(t4[45.0]["D_t_washer_mm"]) == pytest.approx(0.04854, abs=1e-5)
+    for r in t4.values():
+        # quick renders (0.2 mm pixels, 16 samples): tens of um at worst, the sign and size right
+        assert float(r["D_r_measured_mm"]) == pytest.approx(float(r["D_r_exact_mm"]), abs=0.03)
+        assert float(r["D_t_measured_mm"]) == pytest.approx(float(r["D_t_exact_mm"]), abs=0.03)
+        assert float(r["D_r_exact_mm"]) == pytest.approx(float(r["D_r_washer_mm"]), abs=5e-5)
+    comp = _csv(report, "compensation.csv")
+    assert sorted({int(r["curve"]) for r in comp}) == [1, 2, 3, 4, 5] and len(comp) == 5 * 12
+    for r in comp:
+        # Washer's first-order Eqs. (1)-(5) added together: within 0.9 um of the exact trace on curve 5
+        assert float(r["D_exact_mm"]) == pytest.approx(float(r["D_washer_mm"]), abs=1e-3)
+        assert float(r["D_measured_mm"]) == pytest.approx(float(r["D_exact_mm"]), abs=0.03)
+    tip = _csv(report, "tipping.csv")
+    assert len(tip) == 6
+    for r in tip:
+        assert float(r["D_T1_exact_mm"]) < 0 < float(r["D_T2_exact_mm"])
+        assert float(r["D_T1_measured_mm"]) == pytest.approx(float(r["D_T1_exact_mm"]), abs=0.03)
+    t3 = {float(r["beta_deg"]): r for r in _csv(report, "table3.csv")}
+    assert sorted(t3) == [float(b) for b in range(0, 50, 5)]
+    for r in t3.values():
+        assert float(r["eps_r_over_eps_t_measured"]) == pytest.approx(float(r["eps_r_over_eps_t_exact"]), rel=0.01)
+    assert (report.parent / "scenes" / "curve5.toml").is_file() and (report.parent / "curve5" / "summary.json").is_file()
 
 
 def test_photographs_every_target_matched(report):
@@ -110,6 +173,7 @@ def test_photographs_every_target_matched(report):
     t1 = _by(_table(_tables(text), "Table 1"), "target")
     assert t1["III-15"]["D_r_paper_mm"] == "-7.1" and float(t1["IV-15"]["D_r_mm"]) == pytest.approx(7.1, abs=0.5)
     assert (report.parent / "fig6" / "before.exr").is_file() and (report.parent / "fig9" / "summary.json").is_file()
+    assert (report.parent / "fig6.png").read_bytes() == (report.parent / "fig6" / "double_exposure.png").read_bytes()
 
 
 @pytest.mark.parametrize("argv", [["--samples", "0"], ["--resolution", "800"], ["--resolution", "0", "800"],
@@ -147,7 +211,7 @@ def test_fig4_central_images_model_vs_exact():
 
 
 def test_model_figure_pngs_are_drawn(report):
-    for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png"):
+    for name in ("fig1.png", "fig2.png", "fig3.png", "fig4.png", "fig8.png"):
         data = (report.parent / name).read_bytes()
         width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
         assert data[12:16] == b"IHDR" and width >= 900 and height >= 600

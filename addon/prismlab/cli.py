@@ -81,6 +81,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         force=args.force,
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
+        quick=args.quick,
     ))
     return 0
 
@@ -152,6 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=_positive_int, help="samples per pixel of the photographs (overrides [render] samples)")
     p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
                    help="image size of the photographs in pixels (overrides [camera] resolution_px)")
+    p.add_argument("--quick", action="store_true",
+                   help="small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
     p.set_defaults(func=_cmd_report)
     return parser
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -276,8 +277,19 @@ def _json(data: Any) -> str:
     return json.dumps(clean(data), indent=2) + "\n"
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
-    """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+@dataclass(frozen=True)
+class AnalysisResult:
+    """What ``analyze_results`` measured and wrote: the analysis, summary.json's object, the folder."""
+
+    analysis: Analysis
+    summary: dict[str, Any]
+    folder: Path
+
+
+def analyze_results(path: Path, strict: bool = False, threshold_px: float = 0.02,
+                    pngs: bool = True) -> AnalysisResult:
+    """Measure ``path``, write its outputs and return the results as values (``analyze_dir`` prints them);
+    ``pngs=False`` skips double_exposure.png and distortion.png (most of the time of a collimator scene)."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     start = time.perf_counter()
@@ -292,7 +304,8 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
         "table2.md": t2.to_markdown(),
         "table2.csv": t2.to_csv(),
     }
-    images = {"double_exposure.png": figures.double_exposure_png(analysis), "distortion.png": figures.distortion_png(analysis)}
+    images = {"double_exposure.png": figures.double_exposure_png(analysis),
+              "distortion.png": figures.distortion_png(analysis)} if pngs else {}
     outputs = sorted([*texts, *images, "summary.json"])
     data = summary(analysis, strict, threshold_px, outputs)
     data["seconds"]["total"] = time.perf_counter() - start
@@ -301,6 +314,13 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) ->
     for name, png in images.items():
         write_bytes(folder / name, png)
     write_text(folder / "summary.json", _json(data))
+    return AnalysisResult(analysis, data, Path(folder))
+
+
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02) -> int:
+    """Measure ``path`` and write its outputs; 1 if ``strict`` and the RMS error exceeds ``threshold_px``."""
+    result = analyze_results(path, strict, threshold_px)
+    folder, data = result.folder, result.summary
 
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]

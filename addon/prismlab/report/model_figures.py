@@ -9,6 +9,7 @@ diameter and, beside them, the central image of each curve.
 from __future__ import annotations
 
 import io
+from typing import Sequence
 
 import matplotlib
 
@@ -20,6 +21,15 @@ from . import model_tables  # noqa: E402
 
 DPI = 150
 COLOURS = ("#c0392b", "#1f5fa8", "#2e8b57", "#8e44ad", "#d68910")
+
+Points = tuple[str, Sequence[float], Sequence[float], str, int]
+"""Measured points drawn on a figure: (label, x values, y values, marker, colour index)."""
+
+
+def _points(ax, points: Sequence[Points]) -> None:
+    for label, xs, ys, marker, colour in points:
+        ax.plot(list(xs), list(ys), marker, color=COLOURS[colour % len(COLOURS)], ms=6, mfc="none", mew=1.2,
+                label=label)
 
 
 def _png(fig) -> bytes:
@@ -48,33 +58,39 @@ def _finish(fig, ax, table: Table, xlabel: str, ylabel: str) -> bytes:
     return _png(fig)
 
 
-def fig1_png(table: Table) -> bytes:
+def fig1_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 1: eps_P (Eq. 7) and the neutralizing tipping eps_T against beta, minutes of arc."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _points(ax, points)
     _curves(ax, table, "beta_deg", (("eps_P_arcmin", "eps_P", "eps_P_exact_arcmin"), ("eps_T_arcmin", "eps_T", None)))
     return _finish(fig, ax, table, "beta (deg)", "minutes of arc")
 
 
-def fig2_png(table: Table) -> bytes:
+def fig2_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 2: the principal point (f eps_0) and the point of symmetry (f eps_T) against beta, mm."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _points(ax, points)
     _curves(ax, table, "beta_deg", (("f_eps0_mm", "f eps_0 (principal point)", None),
                                     ("f_eps_T_mm", "f eps_T (point of symmetry)", None)))
     ax.set_ylim(0.0, None)
     return _finish(fig, ax, table, "beta (deg)", "mm from the principal point of autocollimation")
 
 
-def fig3_png(table: Table) -> bytes:
+def fig3_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 3: D_P, D_T and D_T - D_P over the diameter (beta > 0 toward the apex side IV), mm."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    _points(ax, points)
     _curves(ax, table, "beta_deg", (("D_P_mm", "D_P", "D_P_exact_mm"), ("D_T_mm", "D_T", "D_T_exact_mm"),
                                     ("D_T_minus_D_P_mm", "D_T - D_P", "D_T_minus_D_P_exact_mm")))
     return _finish(fig, ax, table, "beta (deg): negative toward III (base), positive toward IV (apex)", "distortion (mm)")
 
 
-def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...]) -> bytes:
-    """Fig. 4: curves 1-5 over the diameter, and each curve's central image (model and exact) as bars."""
+def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...], points: Sequence[Points] = (),
+             measured_bars: Sequence[float] | None = None) -> bytes:
+    """Fig. 4: curves 1-5 over the diameter, and each curve's central image (model and exact) as bars;
+    ``points`` and ``measured_bars`` (one per curve) drawn from the photographs."""
     fig, (ax, bars) = plt.subplots(1, 2, figsize=(10.5, 4.6), gridspec_kw={"width_ratios": (2.2, 1)})
+    _points(ax, points)
     series = tuple((f"D_curve{k}_mm", f"{k}: {name}", f"D_curve{k}_exact_mm")
                    for k, (name, _, _) in enumerate(central_images, start=1))
     _curves(ax, table, "beta_deg", series)
@@ -82,13 +98,35 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...])
     ax.set_ylabel("distortion from the central image (mm)")
     ax.set_title(table.title, fontsize=8)
     ks = range(1, len(central_images) + 1)
-    bars.barh([k - 0.2 for k in ks], [m for _, m, _ in central_images], height=0.4, color=COLOURS, label="model")
-    bars.barh([k + 0.2 for k in ks], [e for _, _, e in central_images], height=0.4, color=COLOURS, alpha=0.45,
-              hatch="//", label="exact trace")
+    h = 0.4 if measured_bars is None else 0.27
+    bars.barh([k - h / 2 - (h / 2 if measured_bars is not None else 0) for k in ks], [m for _, m, _ in central_images],
+              height=h, color=COLOURS, label="model")
+    bars.barh([k + h / 2 - (h / 2 if measured_bars is not None else 0) for k in ks], [e for _, _, e in central_images],
+              height=h, color=COLOURS, alpha=0.45, hatch="//", label="exact trace")
+    if measured_bars is not None:
+        bars.barh([k + h for k in ks], list(measured_bars), height=h, color="none", edgecolor=COLOURS, lw=1.2,
+                  label="measured (photographs)")
     bars.set_yticks(list(ks), [f"curve {k}" for k in ks])
     bars.invert_yaxis()
     bars.set_xlabel("central image from the principal point of\nautocollimation, toward the base (mm)")
     bars.legend(fontsize=7)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: dict[str, Sequence[float]],
+             measured: dict[str, Sequence[float]], title: str) -> bytes:
+    """Fig. 8: eps_r/eps_0 (x) and eps_t/eps_0 (o) against beta, Washer solid, exact dashed, measured points."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for colour, (key, label, marker) in zip(COLOURS, (("eps_r", "eps_r / eps_0", "x"), ("eps_t", "eps_t / eps_0", "o"))):
+        ax.plot(list(betas), list(model[key]), "-", color=colour, lw=1.2, label=f"{label}: Washer (Eqs. 7, 8)")
+        ax.plot(list(betas), list(exact[key]), "--", color=colour, lw=1.0, label=f"{label}: exact trace")
+        ax.plot(list(betas), list(measured[key]), marker, color=colour, ms=7, mfc="none", mew=1.2,
+                label=f"{label}: measured")
+    ax.set_xlabel("beta (deg)")
+    ax.set_ylabel("deviation / eps_0")
+    ax.set_title(title, fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return _png(fig)
 

@@ -260,8 +260,16 @@ def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
     eps_t: deviation parallel to the principal section (toward IV) of the rays along I and II, their mean;
     eps_r: deviation in the principal section, mean of the apex (IV) and base (III) sides; at 0 both are eps_0.
     """
-    v = scene.image_distance_mm
     points = {t.label: trace.image_point_mm(scene, t, "after") for t in scene.targets()}
+    return deviations_from_images(points, scene.image_distance_mm, scene.targets())
+
+
+def deviations_from_images(points: dict[str, tuple[float, float]], v: float,
+                           targets: Iterable[spec.Target]) -> dict[float, tuple[float, float]]:
+    """beta deg -> (eps_r, eps_t) rad from the deviated images ``points`` (mm from the principal point, +X right,
+    +Y up) of a collimator bank seen by a pinhole at ``v`` mm; the definitions of ``table3_deviations``
+    (docs/model.md), for traced and measured images alike."""
+    targets = tuple(targets)
 
     def direction(label: str) -> np.ndarray:
         d = np.array([*points[label], -v])
@@ -273,7 +281,7 @@ def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
 
     eps_0 = math.asin(float(direction("0")[:2] @ _U_APEX))
     out = {0.0: (eps_0, eps_0)}
-    for beta in sorted({t.beta_deg for t in scene.targets() if t.label != "0"}):
+    for beta in sorted({t.beta_deg for t in targets if t.label != "0"}):
         eps_t = float(np.mean([math.asin(float(direction(f"{s}-{beta:g}")[:2] @ _U_APEX)) for s in ("I", "II")]))
         eps_r = 0.5 * (toward_apex(f"IV-{beta:g}") + toward_apex(f"III-{beta:g}"))
         out[beta] = (eps_r, eps_t)
@@ -412,6 +420,16 @@ def fig3() -> Table:
                f"{F_MM * eps_T:.4f} mm (the paper's 0.162 mm), which imitates the prism.",
                "*_exact: exact trace of the prism alone and of the tipped camera alone."),
     )
+
+
+def curve_D_model_mm(curve: int, beta_deg: float) -> float:
+    """Washer's model of Fig. 4's curve 1-5 at signed beta (> 0 on IV): Eqs. (4)/(5) plus Eqs. (1)/(2)."""
+    return _diameter_D_P(beta_deg) + _diameter_D_T(_fig4_eps_T()[curve - 1], beta_deg)
+
+
+def fig4_eps_T() -> tuple[float, ...]:
+    """Camera tipping (rad, toward IV) of Fig. 4's curves 1-5."""
+    return _fig4_eps_T()
 
 
 def _fig4_eps_T() -> tuple[float, ...]:

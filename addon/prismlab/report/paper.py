@@ -1,34 +1,36 @@
 """``prismlab report``: the paper's tables and figures regenerated into one folder, ``report.md`` beside its PNGs.
 
-Four parts: the model (Tables 4, 6, 7 and Figs. 1-4 from ``model_tables``,
-drawn by ``model_figures``); the photographs (``scenes/fig6.toml`` and
-``scenes/fig9.toml`` rendered with region rendering into ``DIR/fig6/`` and
-``DIR/fig9/``, measured by ``analyze_dir`` exactly as ``prismlab analyze``:
-Tables 1-2, Figs. 6, 7 and 9, the error against the exact truth); Table 3 by
-the exact trace of ``scenes/bench.toml``; and Table 5, the paper's census of
-113 cameras, as printed.  The output folder is refused when it is not empty
-unless ``force``; every file is written atomically, ``report.md`` last.
-Pixel coordinates follow OpenCV (``docs/report.md``).
+Parts: the aerial camera photographed (``aerial``: Table 4, Figs. 1-4, camera
+tipping, Table 3 and Fig. 8 measured from collimator-bank renders); the model
+(Tables 4, 6, 7 from ``model_tables``); the copying-camera photographs
+(``scenes/fig6.toml`` and ``scenes/fig9.toml`` into ``DIR/fig6/`` and
+``DIR/fig9/``: Tables 1-2, Figs. 6, 7 and 9); and Table 5, the paper's census
+of 113 cameras, as printed.  Every render is measured by ``photos.measure``
+and its results come back as values.  The output folder is refused when it is
+not empty unless ``force``; every file is written atomically, ``report.html``
+and then ``report.md`` last.  Pixel coordinates follow OpenCV (``docs/report.md``).
 """
 from __future__ import annotations
 
-import contextlib
-import io
-import json
+import os
 import time
 from pathlib import Path
 from typing import Any
 
-from ..blender.render import check_out_dir, render_exposures
+from ..blender.render import check_out_dir
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION
 from ..tables import Table
-from .analysis_report import analyze_dir
-from .model_figures import model_figures
+from . import aerial
+from .analysis_report import AnalysisResult, table1, table2
+from .html import markdown_to_html
 from .model_tables import SCENES_DIR, model_table
+from .photos import photograph
 
 DEFAULT_OUT = Path("renders/report")
 PHOTOGRAPHS = ("fig6", "fig9")
+QUICK_PHOTOGRAPH = (8, (800, 800))
+"""--quick: samples and pixels of the fig6 and fig9 photographs."""
 
 # Table 5 as printed: range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm.
 PAPER_TABLE5 = (
@@ -49,30 +51,19 @@ def table5() -> Table:
     )
 
 
-def _model_part(out: Path) -> list[str]:
-    lines = ["## The model: Tables 4, 6, 7 and Figs. 1-4", "",
+def _model_part() -> list[str]:
+    lines = ["## The model: Tables 4, 6, 7", "",
              "Washer's equations for the paper's example (f = 150 mm, a 3' prism of index 1.5); the `*_exact*` "
-             "columns and the dashed curves are the exact vector-Snell trace.", ""]
+             "columns are the exact vector-Snell trace (chief rays). Figs. 1-4 above draw these curves.", ""]
     for name in ("table4", "table6", "table7"):
         lines += [model_table(name).to_markdown(), ""]
-    captions = {"fig1.png": "Fig. 1: eps_P and eps_T against beta",
-                "fig2.png": "Fig. 2: f eps_0 and f eps_T against beta",
-                "fig3.png": "Fig. 3: D_P, D_T and D_T - D_P over the diameter III-IV",
-                "fig4.png": "Fig. 4: curves 1-5 and the central images"}
-    for name, png in model_figures().items():
-        write_bytes(out / name, png)
-        lines += [f"![{captions[name]}]({name})", "", f"*{captions[name]}.*", ""]
     return lines
 
 
 def _photograph(out: Path, stem: str, force: bool, samples: int | None,
-                resolution: tuple[int, int] | None) -> dict[str, Any]:
-    """Render ``scenes/<stem>.toml`` with region rendering into ``out/<stem>`` and analyze it; its summary."""
-    folder = render_exposures(SCENES_DIR / f"{stem}.toml", out_dir=out / stem, force=force, samples=samples,
-                              resolution=resolution, regions=True)
-    with contextlib.redirect_stdout(io.StringIO()):
-        analyze_dir(folder)
-    return json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+                resolution: tuple[int, int] | None) -> AnalysisResult:
+    """Render ``scenes/<stem>.toml`` with region rendering into ``out/<stem>`` and measure it."""
+    return photograph(SCENES_DIR / f"{stem}.toml", out / stem, force, samples, resolution)
 
 
 def _error_line(stem: str, data: dict[str, Any]) -> str:
@@ -88,9 +79,16 @@ def _mm(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3f}"
 
 
+COPIES = {"fig6.png": "fig6/double_exposure.png", "fig7.png": "fig6/distortion.png",
+          "fig9.png": "fig9/double_exposure.png"}
+"""Top-level figure files copied from the photographs' analysis folders."""
+
+
 def _photographs_part(out: Path, force: bool, samples: int | None,
-                      resolution: tuple[int, int] | None) -> tuple[list[str], dict[str, Any]]:
-    summaries = {stem: _photograph(out, stem, force, samples, resolution) for stem in PHOTOGRAPHS}
+                      resolution: tuple[int, int] | None) -> tuple[list[str], dict[str, AnalysisResult]]:
+    results = {stem: _photograph(out, stem, force, samples, resolution) for stem in PHOTOGRAPHS}
+    for name, source in COPIES.items():
+        write_bytes(out / name, (out / source).read_bytes())
     lines = ["## The photographs: Tables 1-2, Figs. 6, 7 and 9", "",
              "Both exposures of `scenes/fig6.toml` and `scenes/fig9.toml` rendered by Cycles with region rendering "
              "(bit-identical to the full frame inside each target's window), then measured from the pixels alone "
@@ -99,34 +97,50 @@ def _photographs_part(out: Path, force: bool, samples: int | None,
              "| scene | targets | found before | matched after | RMS before px | worst before px | RMS after px "
              "| worst after px | f tan eps_0 measured | f tan eps_0 exact |",
              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    lines += [_error_line(stem, summaries[stem]) for stem in PHOTOGRAPHS] + [""]
-    for name in ("table1.md", "table2.md"):
-        lines += [(out / "fig6" / name).read_text(encoding="utf-8"), ""]
-    lines += ["![Fig. 6: the double exposure](fig6/double_exposure.png)", "",
+    lines += [_error_line(stem, results[stem].summary) for stem in PHOTOGRAPHS] + [""]
+    lines += [table1(results["fig6"].analysis).to_markdown(), "", table2(results["fig6"].analysis).to_markdown(), ""]
+    lines += ["![Fig. 6: the double exposure](fig6.png)", "",
               "*Fig. 6: both exposures on one negative, base toward III.*", "",
-              "![Fig. 7: D_r and D_t measured](fig6/distortion.png)", "",
+              "![Fig. 7: D_r and D_t measured](fig7.png)", "",
               "*Fig. 7: measured D_r (x) and D_t (o), Washer's curves solid, the exact trace dashed.*", "",
-              "![Fig. 9: the double exposure](fig9/double_exposure.png)", "",
+              "![Fig. 9: the double exposure](fig9.png)", "",
               "*Fig. 9: the same prism with its principal section at 45 deg to both rows.*", ""]
-    return lines, summaries
+    return lines, results
 
 
 def build_report(out_dir: Path | None = None, force: bool = False, samples: int | None = None,
-                 resolution: tuple[int, int] | None = None) -> Path:
-    """Write ``report.md`` and its PNGs into ``out_dir`` (default ``renders/report/``); returns report.md's path."""
+                 resolution: tuple[int, int] | None = None, quick: bool = False) -> Path:
+    """Write ``report.md``, ``report.html``, the figures and CSVs into ``out_dir`` (default ``renders/report/``);
+    returns report.md's path.  ``quick``: small renders everywhere (the same code paths)."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     check_out_dir(out, force)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
+    if quick:
+        samples = samples or QUICK_PHOTOGRAPH[0]
+        resolution = resolution or QUICK_PHOTOGRAPH[1]
+    part = aerial.measure_all(aerial.photograph_all(out, force, quick))
     photographs, _ = _photographs_part(out, force, samples, resolution)
+    for name, text in part.csvs.items():
+        write_text(out / name, text)
+    for name, png in part.pngs.items():
+        write_bytes(out / name, png)
     lines = ["# Washer (1957) regenerated by prismlab", "",
-             f"Pixel convention: {PIXEL_CONVENTION}. Distances in mm on the image plane.", ""]
-    lines += _model_part(out)
+             f"Pixel convention: {PIXEL_CONVENTION}. Distances in mm on the image plane." + (
+                 " Quick run (--quick): small renders, the accuracy goals are not expected to be met." if quick else ""),
+             ""]
+    lines += aerial.markdown(part)
+    lines += _model_part()
     lines += photographs
-    lines += ["## Table 3: the 5.00 prism-dioptre prism by the exact trace", "", model_table("table3").to_markdown(), "",
+    lines += aerial.table3_markdown(part)
+    lines += ["## Table 3 by the exact trace beside the paper", "", model_table("table3").to_markdown(), "",
               "## Table 5: the paper's census of cameras", "", table5().to_markdown(), ""]
-    lines += [f"Written in {time.perf_counter() - start:.1f} s"
-              + (f" (samples {samples})" if samples else "")
-              + (f" at {resolution[0]} x {resolution[1]} px" if resolution else "") + ".", ""]
+    load = os.getloadavg()
+    lines += [f"Written in {time.perf_counter() - start:.1f} s wall, {time.process_time() - cpu:.1f} CPU s "
+              f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})"
+              + (f"; fig6/fig9 at samples {samples}" if samples else "")
+              + (f", {resolution[0]} x {resolution[1]} px" if resolution else "") + ".", ""]
+    text = "\n".join(lines)
+    write_text(out / "report.html", markdown_to_html(text, out, "Washer (1957) regenerated by prismlab"))
     report = out / "report.md"
-    write_text(report, "\n".join(lines))
+    write_text(report, text)
     return report
