@@ -91,12 +91,13 @@ def test_table5_is_the_papers_census(report):
     assert sum(int(total[c]) for c in ("cameras_f130mm", "cameras_f150mm", "cameras_f210mm")) == 113
 
 
-FIGURES = {f"fig{k}.png" for k in (1, 2, 3, 4, 6, 7, 8, 9)}
+FIGURES = {f"fig{k}.png" for k in range(1, 10)}
+LINKS = FIGURES | {"fig6/double_exposure.png", "fig9/double_exposure.png"}
 
 
 def test_every_linked_png_exists(report):
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text(encoding="utf-8"))
-    assert set(links) == FIGURES
+    assert set(links) == LINKS
     for link in links:
         assert (report.parent / link).read_bytes()[:8] == PNG_MAGIC
 
@@ -104,14 +105,14 @@ def test_every_linked_png_exists(report):
 def test_sections(report):
     headings = [line for line in report.read_text(encoding="utf-8").splitlines() if line.startswith("## ")]
     for prefix in ("## Sec. 2 photographed", "## The model", "## The photographs", "## Table 3 and Fig. 8 photographed",
-                   "## Table 3 by the exact trace", "## Table 5"):
+                   "## Table 3 by the exact trace", "## Table 5", "## Sec. 4.3", "## Sec. 3"):
         assert sum(h.startswith(prefix) for h in headings) == 1, (prefix, headings)
 
 
 def test_html_is_self_contained(report):
     page = (report.parent / "report.html").read_text(encoding="utf-8")
     sources = re.findall(r'src="([^"]*)"', page)
-    assert len(sources) == len(FIGURES) and all(src.startswith("data:image/png;base64,") for src in sources)
+    assert len(sources) == len(LINKS) and all(src.startswith("data:image/png;base64,") for src in sources)
     assert "href=" not in page and page.count("<table>") == report.read_text(encoding="utf-8").count("\n|---")
     assert "<h2>Sec. 2 photographed" in page and "Table 4 measured" in page
 
@@ -173,7 +174,14 @@ def test_photographs_every_target_matched(report):
     t1 = _by(_table(_tables(text), "Table 1"), "target")
     assert t1["III-15"]["D_r_paper_mm"] == "-7.1" and float(t1["IV-15"]["D_r_mm"]) == pytest.approx(7.1, abs=0.5)
     assert (report.parent / "fig6" / "before.exr").is_file() and (report.parent / "fig9" / "summary.json").is_file()
-    assert (report.parent / "fig6.png").read_bytes() == (report.parent / "fig6" / "double_exposure.png").read_bytes()
+    assert (report.parent / "fig7.png").read_bytes() == (report.parent / "fig6" / "distortion.png").read_bytes()
+    counts = _by(_table(_tables(text), "Sec. 4.3 computed: Table 5's cameras"), "paper")
+    assert counts["68 of 87"]["cameras_within"] == "68" and counts["10 of 18"]["cameras_within"] == "10"
+    assert counts["80 of 87 (7 outside)"]["cameras_outside"] == "7"
+    eqs = _by(_table(_tables(text), "Eqs. (14) and (15)"), "target")
+    # Eq. (14) holds for the exact images to 0.01 mm at hole 18 (first order); measured within 0.1 mm at quick settings
+    assert abs(float(eqs["18"]["eq14_residual_exact_mm"])) < 0.01
+    assert float(eqs["18"]["D_t0_measured_mm"]) == pytest.approx(float(eqs["18"]["D_t0_exact_mm"]), abs=0.1)
 
 
 @pytest.mark.parametrize("argv", [["--samples", "0"], ["--resolution", "800"], ["--resolution", "0", "800"],

@@ -43,8 +43,10 @@ class Settings:
     samples: int
 
 
-# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples.
-SETTINGS = {"aerial": Settings((4800, 4800), 512), "tipping": Settings((2400, 2400), 256),
+# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples (at 2400 px and 256
+# samples the centroider is off by up to 0.01 px, 1 um: tipping.toml gave f eps_T 0.67 um off).  The bench's ratios
+# need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
+SETTINGS = {"aerial": Settings((4800, 4800), 512), "tipping": Settings((4800, 4800), 512),
             "bench": Settings((3200, 3200), 64)}
 QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((1200, 1200), 16),
                   "bench": Settings((1600, 1600), 16)}
@@ -467,7 +469,8 @@ def figures(tables: dict[str, Table], bench: AnalysisResult) -> dict[str, bytes]
     points = []
     for k in range(1, 6):
         rows = [r for r in comp.rows if r[0] == k]
-        points.append((f"curve {k}: measured", [r[1] for r in rows], [r[2] for r in rows], "o", k - 1))
+        points.append(("measured (o), one colour per curve" if k == 1 else "_nolegend_", [r[1] for r in rows],
+                       [r[2] for r in rows], "o", k - 1))
     fig4 = mf.fig4_png(fig4_table, bars, points, _col(central, "bar_measured_mm"))
     t3 = tables["table3"]
     fig8 = mf.fig8_png(

@@ -94,6 +94,7 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
     series = tuple((f"D_curve{k}_mm", f"{k}: {name}", f"D_curve{k}_exact_mm")
                    for k, (name, _, _) in enumerate(central_images, start=1))
     _curves(ax, table, "beta_deg", series)
+    ax.legend(fontsize=6, loc="lower right", ncol=2)
     ax.set_xlabel("beta (deg): negative toward III (base), positive toward IV (apex)")
     ax.set_ylabel("distortion from the central image (mm)")
     ax.set_title(table.title, fontsize=8)

@@ -21,7 +21,7 @@ from ..blender.render import check_out_dir
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION
 from ..tables import Table
-from . import aerial
+from . import aerial, conclusions, photographs
 from .analysis_report import AnalysisResult, table1, table2
 from .html import markdown_to_html
 from .model_tables import SCENES_DIR, model_table
@@ -79,8 +79,7 @@ def _mm(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.3f}"
 
 
-COPIES = {"fig6.png": "fig6/double_exposure.png", "fig7.png": "fig6/distortion.png",
-          "fig9.png": "fig9/double_exposure.png"}
+COPIES = {"fig7.png": "fig6/distortion.png"}
 """Top-level figure files copied from the photographs' analysis folders."""
 
 
@@ -89,6 +88,11 @@ def _photographs_part(out: Path, force: bool, samples: int | None,
     results = {stem: _photograph(out, stem, force, samples, resolution) for stem in PHOTOGRAPHS}
     for name, source in COPIES.items():
         write_bytes(out / name, (out / source).read_bytes())
+    write_bytes(out / "fig5.png", photographs.fig5_png(results["fig6"]))
+    write_bytes(out / "fig6.png", photographs.negative_png(
+        results["fig6"], "Fig. 6: both exposures' pixels on one negative (5.00 prism-dioptre prism, base toward III)"))
+    write_bytes(out / "fig9.png", photographs.negative_png(
+        results["fig9"], "Fig. 9: the same prism, its principal section at 45 deg to both rows"))
     lines = ["## The photographs: Tables 1-2, Figs. 6, 7 and 9", "",
              "Both exposures of `scenes/fig6.toml` and `scenes/fig9.toml` rendered by Cycles with region rendering "
              "(bit-identical to the full frame inside each target's window), then measured from the pixels alone "
@@ -99,12 +103,20 @@ def _photographs_part(out: Path, force: bool, samples: int | None,
              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [_error_line(stem, results[stem].summary) for stem in PHOTOGRAPHS] + [""]
     lines += [table1(results["fig6"].analysis).to_markdown(), "", table2(results["fig6"].analysis).to_markdown(), ""]
-    lines += ["![Fig. 6: the double exposure](fig6.png)", "",
-              "*Fig. 6: both exposures on one negative, base toward III.*", "",
+    lines += ["![Fig. 5: the target pattern before the prism](fig5.png)", "",
+              "*Fig. 5: the plate's holes before the prism: the before exposure's pixels, as a negative.*", "",
+              "![Fig. 6: the double exposure, photographed](fig6.png)", "",
+              "*Fig. 6: both exposures' pixels on one negative, base toward III; arrows from each undeviated to its "
+              "deviated image, the outermost pair of IV enlarged.*", "",
+              "![Fig. 6: the measured centroids](fig6/double_exposure.png)", "",
+              "*Fig. 6 as measured: the centroids, arrows and the circles through the undeviated images.*", "",
               "![Fig. 7: D_r and D_t measured](fig7.png)", "",
               "*Fig. 7: measured D_r (x) and D_t (o), Washer's curves solid, the exact trace dashed.*", "",
-              "![Fig. 9: the double exposure](fig9.png)", "",
-              "*Fig. 9: the same prism with its principal section at 45 deg to both rows.*", ""]
+              "![Fig. 9: the double exposure, photographed](fig9.png)", "",
+              "*Fig. 9: the same prism with its principal section at 45 deg to both rows, photographed.*", "",
+              "![Fig. 9: the measured centroids](fig9/double_exposure.png)", "",
+              "*Fig. 9 as measured.*", "",
+              conclusions.eqs_14_15(results["fig6"], results["fig9"]).to_markdown(), ""]
     return lines, results
 
 
@@ -119,7 +131,7 @@ def build_report(out_dir: Path | None = None, force: bool = False, samples: int 
         samples = samples or QUICK_PHOTOGRAPH[0]
         resolution = resolution or QUICK_PHOTOGRAPH[1]
     part = aerial.measure_all(aerial.photograph_all(out, force, quick))
-    photographs, _ = _photographs_part(out, force, samples, resolution)
+    photo_lines, _ = _photographs_part(out, force, samples, resolution)
     for name, text in part.csvs.items():
         write_text(out / name, text)
     for name, png in part.pngs.items():
@@ -130,10 +142,13 @@ def build_report(out_dir: Path | None = None, force: bool = False, samples: int 
              ""]
     lines += aerial.markdown(part)
     lines += _model_part()
-    lines += photographs
+    lines += photo_lines
     lines += aerial.table3_markdown(part)
     lines += ["## Table 3 by the exact trace beside the paper", "", model_table("table3").to_markdown(), "",
-              "## Table 5: the paper's census of cameras", "", table5().to_markdown(), ""]
+              "## Table 5: the paper's census of cameras", "", table5().to_markdown(), "",
+              "## Sec. 4.3: Tables 5-7 turned into the paper's conclusions", "",
+              conclusions.tolerance_counts().to_markdown(), "", conclusions.tolerance_separations().to_markdown(), "",
+              "## Sec. 3: lens tipping", "", conclusions.LENS_TIPPING, ""]
     load = os.getloadavg()
     lines += [f"Written in {time.perf_counter() - start:.1f} s wall, {time.process_time() - cpu:.1f} CPU s "
               f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f})"

@@ -1,0 +1,148 @@
+"""The paper's conclusions computed: Tables 5-7 and Sec. 4.3 (tolerances on D_t), Eqs. (14)-(15) from the fig6 and
+fig9 photographs, and what the pinhole model says about Sec. 3 (lens tipping).
+
+Sec. 4.3 reads Table 5 through Table 7: a tolerance on D_t at the camera's
+half-field beta is a limit on f tan eps_0 (Eq. (13) inverted); the cameras
+whose f tan eps_0 lies under it pass.  A census bin straddling the limit is
+counted as passing when its lower bound is under the limit, as the paper does.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..analysis import distortion
+from ..optics import washer as w
+from ..tables import Table
+from .analysis_report import AnalysisResult
+
+N = 1.5
+# Table 5's bins (lower, upper) in mm, and the cameras of f = 130, 150, 210 mm in each.
+CENSUS = (((0.000, 0.010), 0, 35, 0), ((0.011, 0.020), 4, 33, 0), ((0.021, 0.030), 3, 7, 3),
+          ((0.031, 0.040), 1, 5, 4), ((0.041, 0.050), 0, 4, 2), ((0.051, 0.060), 0, 0, 1),
+          ((0.061, 0.080), 0, 2, 3), ((0.081, 0.100), 0, 1, 2), ((0.101, 0.120), 0, 0, 1),
+          ((0.121, 0.160), 0, 0, 2), ((0.161, math.inf), 0, 0, 0))
+FOCAL_MM = (130.0, 150.0, 210.0)
+# (focal length, half-field beta deg, D_t tolerance mm) -> the paper's count of cameras within, as Sec. 4.3 states it
+PAPER_COUNTS = {(150.0, 45.0, 0.015): "68 of 87", (210.0, 30.0, 0.015): "10 of 18",
+                (150.0, 45.0, 0.030): "80 of 87 (7 outside)", (210.0, 30.0, 0.030): "16 of 18 (2 outside)"}
+HALF_FIELD_DEG = {130.0: 45.0, 150.0: 45.0, 210.0: 30.0}
+"""The half-fields Sec. 4.3 uses: 90 deg total for the 6-inch cameras, 60 deg for the 8 1/4-inch ones (130 mm: as 150)."""
+
+
+def f_tan_eps0_limit(D_t_mm: float, beta_deg: float) -> float:
+    """The largest f tan eps_0 whose tangential distortion at beta stays within D_t (Eq. (13) inverted)."""
+    return w.f_tan_eps0_from_D_t(D_t_mm, N, math.radians(beta_deg))
+
+
+def tolerance_counts() -> Table:
+    """Sec. 4.3's counts: cameras of Table 5 within D_t = 0.015 and 0.030 mm at their half-field."""
+    rows = []
+    for tol in (0.015, 0.030):
+        for k, f in enumerate(FOCAL_MM):
+            beta = HALF_FIELD_DEG[f]
+            limit = f_tan_eps0_limit(tol, beta)
+            total = sum(b[1 + k] for b in CENSUS)
+            within = sum(b[1 + k] for b in CENSUS if b[0][0] < limit)
+            straddle = sum(b[1 + k] for b in CENSUS if b[0][0] < limit < b[0][1])
+            rows.append((f, beta, tol, limit, within, total, total - within, straddle,
+                         PAPER_COUNTS.get((f, beta, tol), "")))
+    columns = ("focal_length_mm", "half_field_deg", "D_t_tolerance_mm", "f_tan_eps0_limit_mm", "cameras_within",
+               "cameras_total", "cameras_outside", "in_straddling_bin", "paper")
+    return Table(columns, tuple(rows), title="Sec. 4.3 computed: Table 5's cameras within a tolerance on D_t",
+                 digits={"half_field_deg": 0, "D_t_tolerance_mm": 3, "f_tan_eps0_limit_mm": 4, "focal_length_mm": 0},
+                 notes=("f_tan_eps0_limit: Eq. (13) inverted with Eq. (7)'s eps_P/eps_0 for n = 1.5 (Table 7's "
+                        "model); a camera is within when its Table 5 bin starts below the limit; "
+                        "in_straddling_bin: cameras of a bin the limit cuts (counted within, as the paper does).",
+                        "The paper's 68 of 87 (78 %) are the bins up to 0.020 mm; its 10 of 18 the 210 mm cameras "
+                        "up to 0.060 mm (total field 60 deg). The 130 mm cameras are not discussed in the paper."))
+
+
+def tolerance_separations() -> Table:
+    """Sec. 4.3's D_r and separations at beta = 45 deg for the tolerances D_t = 0.015 and 0.030 mm (f = 150 mm)."""
+    beta = math.radians(45.0)
+    rows = []
+    for tol, paper in ((0.015, (0.050, 0.020, 0.030)), (0.030, (0.100, 0.040, None))):
+        fe0 = f_tan_eps0_limit(tol, 45.0)
+        d_r = fe0 * (w.eps_ratio(N, beta) / math.cos(beta) ** 2 - 1.0)  # Eq. (6) with f tan eps_0
+        f_eps_T = d_r / math.tan(beta) ** 2                                 # Eq. (3) halved: the point of symmetry
+        rows.append((tol, fe0, d_r, f_eps_T, f_eps_T - fe0, *paper))
+    columns = ("D_t_tolerance_mm", "principal_point_from_centre_mm", "D_r_45deg_mm", "point_of_symmetry_from_centre_mm",
+               "point_of_symmetry_from_principal_point_mm", "D_r_and_symmetry_paper_mm", "principal_point_paper_mm",
+               "symmetry_from_principal_point_paper_mm")
+    return Table(columns, tuple(rows), title="Sec. 4.3 computed: D_r and the separations a tolerance on D_t allows "
+                 "(f = 150 mm, beta = 45 deg)", digits={c: 4 for c in columns},
+                 notes=("principal point from the centre image: f tan eps_0 at the limit; D_r by Eq. (6); the point "
+                        "of symmetry from the centre image: f eps_T = D_r / tan^2 45 (Eq. (3) halved); the paper "
+                        "quotes D_r = point of symmetry = 0.100 mm and 0.040 mm for 0.030, 0.050 / 0.020 / 0.030 mm "
+                        "for 0.015.",))
+
+
+# --------------------------------------------------------------------------- Eqs. (14) and (15)
+
+
+def _mean(q: dict[str, dict[str, float]], labels: list[str], key: str) -> float | None:
+    values = [q[lab][key] for lab in labels if lab in q]
+    return float(np.mean(values)) if len(values) == len(labels) else None
+
+
+def _halves(pairs: list[distortion.PairEstimate]) -> dict[str, dict[tuple[str, str], float]]:
+    return {e.number: e.half_difference_mm for e in pairs}
+
+
+def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
+    """Eq. (14) D_t0^2 = D_t1^2 + D_t2^2 and Eq. (15) D_r0^2 = D_r1^2 + D_r2^2 from the two photographs.
+
+    0: fig6 (principal section along III-IV): D_t0 across I-II (mean of I and II), D_r0 the half-difference along
+    III-IV; 1, 2: fig9 (principal section at 45 deg): D_t across I-II and across III-IV, D_r half-differences along
+    I-II and III-IV.  Both sides measured and exact (centroid truth), and the residual lhs - rhs.
+    """
+    rows = []
+    numbers = sorted({distortion.target_number(t) for t in fig9.analysis.labels.targets if t.label != "0"}, key=int)
+    for number in numbers:
+        beta = next(t.beta_deg for t in fig9.analysis.labels.targets if distortion.target_number(t) == number)
+        row: list = [int(number), beta]
+        for source in ("measured", "exact"):
+            q6 = fig6.analysis.measured if source == "measured" else fig6.analysis.exact
+            q9 = fig9.analysis.measured if source == "measured" else fig9.analysis.exact
+            dt0 = _mean(q6, [f"I-{number}", f"II-{number}"], "D_t")
+            dt1 = _mean(q9, [f"I-{number}", f"II-{number}"], "D_t")
+            dt2 = _mean(q9, [f"III-{number}", f"IV-{number}"], "D_t")
+            h6 = _halves(fig6.analysis.pairs if source == "measured" else fig6.analysis.exact_pairs).get(number, {})
+            h9 = _halves(fig9.analysis.pairs if source == "measured" else fig9.analysis.exact_pairs).get(number, {})
+            dr0, dr1, dr2 = h6.get(("III", "IV")), h9.get(("I", "II")), h9.get(("III", "IV"))
+            t_rhs = None if dt1 is None or dt2 is None else math.hypot(dt1, dt2)
+            r_rhs = None if dr1 is None or dr2 is None else math.hypot(dr1, dr2)
+            row += [dt0, t_rhs, None if dt0 is None or t_rhs is None else abs(dt0) - t_rhs,
+                    None if dr0 is None else abs(dr0), r_rhs,
+                    None if dr0 is None or r_rhs is None else abs(dr0) - r_rhs]
+        rows.append(tuple(row))
+    columns = ["target", "beta_deg"]
+    for source in ("measured", "exact"):
+        columns += [f"D_t0_{source}_mm", f"hypot_D_t1_D_t2_{source}_mm", f"eq14_residual_{source}_mm",
+                    f"D_r0_{source}_mm", f"hypot_D_r1_D_r2_{source}_mm", f"eq15_residual_{source}_mm"]
+    digits = {c: 4 for c in columns}
+    digits.update({"target": 0, "beta_deg": 1})
+    return Table(tuple(columns), tuple(rows),
+                 title="Eqs. (14) and (15) from the fig6 and fig9 photographs: D_0^2 = D_1^2 + D_2^2",
+                 digits=digits,
+                 notes=("0: fig6 (principal section along III-IV): D_t0 across I-II, D_r0 the half-difference along "
+                        "III-IV; 1, 2: fig9 (principal section at 45 deg to both rows): D_t across I-II and "
+                        "across III-IV (means of the two sides), D_r half-differences along each row.",
+                        "D_r0 exists only where fig6's row III-IV keeps the hole (every third); the residuals are "
+                        "lhs - rhs in mm: first order, the vector resolution is exact only for a thin prism.",
+                        "*_exact: the same definitions on the exact trace's image centroids."))
+
+
+LENS_TIPPING = (
+    "**Sec. 3, lens tipping, in the pinhole model.** prismlab's camera is a pinhole at the lens's rear nodal "
+    "point and a flat sensor at the image distance; it has no optical axis of its own, no distortion and no "
+    "depth of focus. Tipping the lens against the focal plane therefore changes nothing in the model: a pinhole "
+    "turned about itself sends every ray where it went before, so the images stay exactly where they were (zero "
+    "asymmetric distortion, which is Washer's finding that the effect is negligible, less than 1/20 of a camera "
+    "tip of the same angle, reached trivially). What the model cannot show is why a real lens departs from that: "
+    "the loss of definition Washer saw (the pinhole has perfect definition everywhere) and any distortion that "
+    "turns with a real lens's axis (its radial distortion pattern, centred on that axis, would move its centre by "
+    "about f times the tip angle and add an asymmetry proportional to the lens's own distortion). Tipping the "
+    "whole camera (pinhole and sensor together, `[camera] tip_deg`) is modelled exactly and is Eqs. (1)-(3).")

@@ -1,0 +1,116 @@
+"""Figs. 5, 6 and 9 as photographs: the rendered pixels themselves, drawn as the paper printed its negatives.
+
+Fig. 5: the before exposure alone (the plate's holes, semi-diagonals I-IV
+labelled).  Figs. 6 and 9: both exposures summed on one negative, an arrow
+from each undeviated image to its deviated one (true length), and an enlarged
+inset of the outermost pair of semi-diagonal IV with the two centroids marked.
+Pixel coordinates follow OpenCV.
+"""
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..analysis import synthetic  # noqa: E402
+from .analysis_report import AnalysisResult  # noqa: E402
+
+DPI = 150
+ARROW = "#c0392b"
+LABEL = "#1f5fa8"
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _negative(image: np.ndarray, level: float) -> np.ndarray:
+    return 1.0 - np.clip(image / level, 0.0, 1.0)
+
+
+def _frame(ax, result: AnalysisResult, points: np.ndarray) -> None:
+    pad = 0.06 * float(np.ptp(points, axis=0).max()) + 10.0
+    (x0, y0), (x1, y1) = points.min(axis=0) - pad, points.max(axis=0) + pad
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y1, y0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (px, OpenCV)")
+    ax.set_ylabel("y (px, OpenCV)")
+
+
+def _labels(ax, result: AnalysisResult, positions: dict[str, tuple[float, float]]) -> None:
+    a = result.analysis
+    centre = np.array(positions["0"])
+    for s in ("I", "II", "III", "IV"):
+        found = [t for t in a.labels.targets if t.semidiagonal == s and t.label in positions]
+        if found:
+            outer = max(found, key=lambda t: t.beta_deg)
+            p = np.array(positions[outer.label])
+            ax.text(*(p + 0.07 * (p - centre)), s, ha="center", va="center", fontsize=13, color=LABEL)
+            ax.text(*(p + 0.025 * (p - centre) + np.array([0.0, 0.02 * np.linalg.norm(p - centre)])),
+                    outer.label.split("-")[1], ha="center", va="center", fontsize=7, color=LABEL)
+
+
+def _show(ax, image: np.ndarray, level: float) -> None:
+    ax.imshow(_negative(image, level), cmap="gray", vmin=0.0, vmax=1.0, interpolation="antialiased",
+              extent=(-0.5, image.shape[1] - 0.5, image.shape[0] - 0.5, -0.5))
+
+
+def fig5_png(result: AnalysisResult) -> bytes:
+    """Fig. 5: the target pattern before the prism, the before exposure's pixels as a negative."""
+    a = result.analysis
+    before = a.folder.before.image
+    b = a.before_positions()
+    fig, ax = plt.subplots(figsize=(7, 7))
+    _show(ax, before, a.blobs_before.backlight)
+    _labels(ax, result, b)
+    _frame(ax, result, np.array(list(b.values())))
+    ax.set_title("Fig. 5: the plate's holes before the prism (before exposure, rendered pixels; semi-diagonals "
+                 "I-IV, outermost hole numbers)", fontsize=8)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def negative_png(result: AnalysisResult, title: str) -> bytes:
+    """Figs. 6/9: both exposures' pixels on one negative, arrows, and an enlarged inset of an outer pair."""
+    a = result.analysis
+    before, after = a.folder.before.image, a.folder.after.image
+    level = max(a.blobs_before.backlight, a.blobs_after.backlight)
+    b, af = a.before_positions(), a.after_positions()
+    fig, ax = plt.subplots(figsize=(8, 8))
+    _show(ax, before + after, level)
+    for label, start in b.items():
+        if label in af:
+            ax.annotate("", xy=af[label], xytext=start,
+                        arrowprops={"arrowstyle": "->", "color": ARROW, "lw": 0.7, "shrinkA": 0, "shrinkB": 0})
+    _labels(ax, result, b)
+    _frame(ax, result, np.array(list(b.values()) + list(af.values())))
+    outer = [t for t in a.labels.targets if t.semidiagonal == "IV" and t.label in b and t.label in af]
+    if outer:
+        t = max(outer, key=lambda t: t.beta_deg)
+        p, q = np.array(b[t.label]), np.array(af[t.label])
+        radius = synthetic.hole_image_radius_px(a.scene)
+        half = 0.5 * float(np.linalg.norm(q - p)) + 2.0 * radius + 2.0
+        mid = 0.5 * (p + q)
+        inset = ax.inset_axes((0.02, 0.02, 0.3, 0.3))
+        _show(inset, before + after, level)
+        inset.annotate("", xy=tuple(q), xytext=tuple(p),
+                       arrowprops={"arrowstyle": "->", "color": ARROW, "lw": 1.0, "shrinkA": 0, "shrinkB": 0})
+        inset.plot(*p, "+", color=LABEL, ms=8)
+        inset.plot(*q, "x", color=ARROW, ms=7)
+        inset.set_xlim(mid[0] - half, mid[0] + half)
+        inset.set_ylim(mid[1] + half, mid[1] - half)
+        inset.set_xticks([])
+        inset.set_yticks([])
+        inset.set_title(f"{t.label} enlarged: + before, x after", fontsize=7)
+        ax.indicate_inset_zoom(inset, edgecolor="0.4")
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return _png(fig)
