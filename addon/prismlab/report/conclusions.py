@@ -139,10 +139,10 @@ LENS_TIPPING = (
     "**Sec. 3, lens tipping, in the pinhole model.** prismlab's camera is a pinhole at the lens's rear nodal "
     "point and a flat sensor at the image distance; it has no optical axis of its own, no distortion and no "
     "depth of focus. Tipping the lens against the focal plane therefore changes nothing in the model: a pinhole "
-    "turned about itself sends every ray where it went before, so the images stay exactly where they were (zero "
-    "asymmetric distortion, which is Washer's finding that the effect is negligible, less than 1/20 of a camera "
-    "tip of the same angle, reached trivially). What the model cannot show is why a real lens departs from that: "
-    "the loss of definition Washer saw (the pinhole has perfect definition everywhere) and any distortion that "
-    "turns with a real lens's axis (its radial distortion pattern, centred on that axis, would move its centre by "
-    "about f times the tip angle and add an asymmetry proportional to the lens's own distortion). Tipping the "
-    "whole camera (pinhole and sensor together, `[camera] tip_deg`) is modelled exactly and is Eqs. (1)-(3).")
+    "turned about itself sends every ray where it went before, so every image stays where it was. Zero "
+    "asymmetric distortion is Washer's finding (negligible, less than 1/20 of a camera tip of the same angle) "
+    "reached by construction, not demonstrated. What the model cannot show is what a real lens does when "
+    "tipped: the loss of definition Washer saw (the pinhole's images are sharp everywhere), and any change of "
+    "distortion that comes from the lens's own radial distortion turning with its axis. Tipping the whole "
+    "camera (pinhole and sensor together, `[camera] tip_deg`) is modelled exactly: Eqs. (1)-(3), measured "
+    "above from `scenes/tipping.toml`.")
