@@ -99,7 +99,7 @@ def negative_png(result: AnalysisResult, title: str) -> bytes:
         radius = synthetic.hole_image_radius_px(a.scene)
         half = 0.5 * float(np.linalg.norm(q - p)) + 2.0 * radius + 2.0
         mid = 0.5 * (p + q)
-        inset = ax.inset_axes((0.02, 0.02, 0.3, 0.3))
+        inset = ax.inset_axes((0.36, 0.02, 0.28, 0.28))  # between the lower semi-diagonals III and II
         _show(inset, before + after, level)
         inset.annotate("", xy=tuple(q), xytext=tuple(p),
                        arrowprops={"arrowstyle": "->", "color": ARROW, "lw": 1.0, "shrinkA": 0, "shrinkB": 0})
