@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -282,6 +283,17 @@ def _json(data: Any) -> str:
 FIGURE_FILES = ("double_exposure.png", "distortion.png")
 
 
+@dataclass(frozen=True)
+class AnalysisResult:
+    """What ``analyze_results`` measured and wrote: the analysis, summary.json's object, the folder, and
+    the measurement's warnings (``quality.measurement_warnings``)."""
+
+    analysis: Analysis
+    summary: dict[str, Any]
+    folder: Path
+    warnings: tuple[str, ...]
+
+
 class Analyzed(NamedTuple):
     """What ``analyze_dir`` returns: the exit status and the measurement's warnings (``cli`` prints them)."""
 
@@ -289,14 +301,13 @@ class Analyzed(NamedTuple):
     warnings: tuple[str, ...]
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
-                images: str = "exr", figures_png: bool = True,
-                method: str = DEFAULT_METHOD) -> Analyzed:
-    """Measure ``path`` and write its outputs; the warnings of ``quality.measurement_warnings``
-    (RMS limit ``threshold_px``), and status 2 if ``strict`` and there are any, else 0.
-    ``images``: ``exr`` (the renders) or ``png`` (the sensor's images); ``figures_png``: also the two PNG
-    figures (without them, old figures are removed: they would describe an earlier analysis); ``method``:
-    ``centroid`` or ``fit`` (``prismlab.analysis.fit``)."""
+def analyze_results(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
+                    figures_png: bool = True, method: str = DEFAULT_METHOD) -> AnalysisResult:
+    """Measure ``path``, write its outputs (committed whole) and return the results as values.
+
+    ``threshold_px``: the RMS limit of the warnings; ``images``: ``exr`` (the renders) or ``png`` (the
+    sensor's images); ``figures_png``: also the two PNG figures (without them, old figures are removed:
+    they would describe an earlier analysis); ``method``: ``centroid`` or ``fit`` (``analysis.fit``)."""
     if not (math.isfinite(threshold_px) and threshold_px > 0):
         raise InputError(f"--threshold: must be a positive number of pixels, got {threshold_px!r}")
     if method not in METHODS:
@@ -309,7 +320,7 @@ def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02,
 
 
 def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float, kind: str,
-                    figures_png: bool, method: str) -> Analyzed:
+                    figures_png: bool, method: str) -> AnalysisResult:
     analysis = analyze_folder(Path(path), kind, method=method)
     folder = analysis.folder.path
     t1, t2 = table1(analysis), table2(analysis)
@@ -341,13 +352,22 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
         for name, png in images.items():
             write_bytes(stage / name, png)
         write_text(stage / "summary.json", _json(data))
+    return AnalysisResult(analysis, data, Path(folder), warnings)
+
+
+def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
+                figures_png: bool = True, method: str = DEFAULT_METHOD) -> Analyzed:
+    """``prismlab analyze``: ``analyze_results`` and a few lines saying where everything went; status 2 if
+    ``strict`` and there are warnings, else 0."""
+    result = analyze_results(path, strict, threshold_px, images, figures_png, method)
+    folder, data, analysis = result.folder, result.summary, result.analysis
 
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
     print(f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
           f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
           f"{data['targets']['matched_after']} matched")
-    if kind == "png":
+    if images == "png":
         print("sensor images: background " + ", ".join(
             f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
     print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
@@ -360,4 +380,4 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
         print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
         print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
     print(f"summary: {folder / 'summary.json'}")
-    return Analyzed(2 if strict and warnings else 0, warnings)
+    return Analyzed(2 if strict and result.warnings else 0, result.warnings)
