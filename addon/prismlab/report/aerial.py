@@ -176,7 +176,8 @@ def table4(result: AnalysisResult) -> Table:
         title="Table 4 measured: D_r and D_t of the 3' prism (n = 1.5) before the 150 mm lens, from the photograph",
         digits=digits,
         notes=(f"Measured from {result.folder} ({s.camera.resolution_px[0]} x {s.camera.resolution_px[1]} px, "
-               f"{s.camera.pixel_pitch_mm * UM:.1f} um pixels, {s.render.samples} samples, region rendering).",
+               f"{s.camera.pixel_pitch_mm * UM:.1f} um pixels, {s.render.samples} samples, region rendering), "
+               f"every image measured by the {result.analysis.method} method (docs/analysis.md).",
                "D_r: half-difference of r_p - r_m over the principal section's semi-diagonals IV and III; "
                "D_t = t(beta) - t(0) across it, along I and II (their mean).",
                "*_exact: the same definitions applied to the exact trace's image centroids; *_washer: Eq. (9) and "
