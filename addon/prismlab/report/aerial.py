@@ -545,7 +545,7 @@ def markdown(part: AerialPart) -> list[str]:
              f"samples; bench at {s['bench'].resolution[0]} px, {s['bench'].samples} samples). The *measured* "
              "columns come from the images, *exact* from the same definitions applied to the exact trace's image "
              "centroids, *washer* from his equations, *paper* as printed. Measured and exact differ by the "
-             "centroider's error (hundredths to tenths of a micrometre); Washer and exact by his first-order "
+             "measurement's error (hundredths of a micrometre, the fit of each image's exact pixel coverage); Washer and exact by his first-order "
              "formulas (under 0.02 um in Table 4, up to 0.9 um on the tipped curves 2-5, where Eqs. (1)-(2) drop "
              "terms in eps_T^2 and the prism and the tipping are added as if independent); the paper by its "
              "rounding to 0.001 mm.", "",
