@@ -16,7 +16,7 @@ import OpenEXR
 import pytest
 
 import small_scenes
-from prismlab import cli, spec
+from prismlab import cli, geometry, run, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
@@ -56,7 +56,7 @@ def _read(path: Path) -> tuple[np.ndarray, dict]:
 def _window_mask(scene, exposure) -> np.ndarray:
     w, h = scene.camera.resolution_px
     mask = np.zeros((h, w), bool)
-    for x0, y0, x1, y1 in render.target_windows(scene, exposure):
+    for x0, y0, x1, y1 in geometry.target_windows(scene, exposure):
         mask[y0:y1 + 1, x0:x1 + 1] = True
     return mask
 
@@ -68,7 +68,7 @@ def plate_pair(tmp_path_factory):
     path = _write(tmp, "plate", PLATE)
     full = render.render_exposures(path, out_dir=tmp / "full", regions=False)
     assert cli.main(["render", str(path), "--out", str(tmp / "regions"), "--regions"]) == 0
-    return render.resolve_scene(path), full, tmp / "regions"
+    return run.resolve_scene(path), full, tmp / "regions"
 
 
 def test_region_render_equals_the_full_render_inside_the_windows_and_is_zero_outside(plate_pair):
@@ -89,7 +89,7 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
     scene = spec.from_dict(tomllib.loads(PLATE))
     w, h = scene.camera.resolution_px
     for exposure in EXPOSURES:
-        windows = render.target_windows(scene, exposure)
+        windows = geometry.target_windows(scene, exposure)
         count = np.zeros((h, w), int)
         for x0, y0, x1, y1 in windows:
             assert 0 <= x0 <= x1 < w and 0 <= y0 <= y1 < h
@@ -101,11 +101,11 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
             for b in windows[i + 1:]:
                 if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
                     box = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                    assert render._area(box) > render._area(a) + render._area(b), (exposure, a, b)
+                    assert geometry._area(box) > geometry._area(a) + geometry._area(b), (exposure, a, b)
         for target in scene.targets():
             poly = trace.image_outline_px(scene, target, exposure)
-            lo = np.floor(poly.min(axis=0) - render.REGION_TOLERANCE_PX + 0.5).astype(int)
-            hi = np.floor(poly.max(axis=0) + render.REGION_TOLERANCE_PX + 0.5).astype(int)
+            lo = np.floor(poly.min(axis=0) - geometry.REGION_TOLERANCE_PX + 0.5).astype(int)
+            hi = np.floor(poly.max(axis=0) + geometry.REGION_TOLERANCE_PX + 0.5).astype(int)
             inside = [x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1 for x0, y0, x1, y1 in windows]
             assert sum(inside) == 1, (exposure, target.label)
 
@@ -113,18 +113,18 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
 def test_windows_of_a_dense_plate_stay_small():
     """fig6 at 400 px: its holes' windows overlap along the rows and diagonals; merging every overlapping pair
     into its bounding box made one window over 54 % of the frame."""
-    scene = render.resolve_scene(Path(__file__).parents[1] / "scenes" / "fig6.toml", resolution=(400, 400))
+    scene = run.resolve_scene(Path(__file__).parents[1] / "scenes" / "fig6.toml", resolution=(400, 400))
     for exposure in EXPOSURES:
-        windows = render.target_windows(scene, exposure)
+        windows = geometry.target_windows(scene, exposure)
         assert len(windows) == len(scene.targets()) == 49, exposure
-        assert sum(render._area(box) for box in windows) < 0.04 * 400 * 400, exposure
+        assert sum(geometry._area(box) for box in windows) < 0.04 * 400 * 400, exposure
 
 
 def test_region_render_keeps_the_exr_contract_and_records_the_windows(plate_pair):
     scene, full, regions = plate_pair
     record = json.loads((regions / "scene.json").read_text())
     full_record = json.loads((full / "scene.json").read_text())
-    windows = {e: len(render.target_windows(scene, e)) for e in EXPOSURES}
+    windows = {e: len(geometry.target_windows(scene, e)) for e in EXPOSURES}
     assert record["render"]["regions"] is True and record["render"]["windows"] == windows
     assert full_record["render"]["regions"] is False and full_record["render"]["windows"] is None
     assert record["scene"]["render"]["regions"] is True and full_record["scene"]["render"]["regions"] is False
@@ -158,12 +158,12 @@ def test_collimator_region_render_equals_the_full_render(tmp_path):
     full = render.render_exposures(_write(tmp_path, "full", COLLIMATORS, regions=False), out_dir=tmp_path / "full")
     regions = render.render_exposures(_write(tmp_path, "regions", COLLIMATORS, regions=True),
                                       out_dir=tmp_path / "regions")
-    scene = render.resolve_scene(tmp_path / "regions.toml")
+    scene = run.resolve_scene(tmp_path / "regions.toml")
     for exposure in EXPOSURES:
         a, _ = _read(full / f"{exposure}.exr")
         b, _ = _read(regions / f"{exposure}.exr")
         assert np.count_nonzero(a) > 0 and np.array_equal(a, b), exposure
-        assert len(render.target_windows(scene, exposure)) == len(scene.targets()) == 5
+        assert len(geometry.target_windows(scene, exposure)) == len(scene.targets()) == 5
 
 
 @pytest.mark.parametrize("value", [1, "yes", 0.0])

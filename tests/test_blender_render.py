@@ -17,7 +17,7 @@ import OpenEXR
 import pytest
 
 import small_scenes
-from prismlab import __version__, cli, spec
+from prismlab import __version__, cli, geometry, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
@@ -146,7 +146,7 @@ def test_render_folder_files_and_record(plate_render):
     as_rendered["render"]["regions"] = scene.render_regions  # the mode made explicit: regions wherever exact
     assert spec.from_dict(data["scene"]).to_dict() == as_rendered
     assert data["render"]["regions"] is True
-    assert data["render"]["windows"] == {e: len(render.target_windows(scene, e)) for e in ("before", "after")}
+    assert data["render"]["windows"] == {e: len(geometry.target_windows(scene, e)) for e in ("before", "after")}
     d = data["derived"]
     assert d["object_distance_mm"] == scene.object_distance_mm
     assert d["image_distance_mm"] == scene.image_distance_mm

@@ -11,7 +11,7 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 import small_scenes
-from prismlab import spec
+from prismlab import geometry, spec
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
@@ -105,7 +105,7 @@ def test_plate_holes_are_circles_at_the_spec_positions(fresh, plate_scene):
     # the polygon departs from the circle by less than 0.001 px in the image (largest stretch at the edge)
     beta = max(math.radians(t.beta_deg) for t in targets)
     r_px = r * plate_scene.image_distance_mm / (plate_scene.object_distance_mm * plate_scene.camera.pixel_pitch_mm)
-    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= builder.HOLE_OUTLINE_TOLERANCE_PX
+    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= geometry.HOLE_OUTLINE_TOLERANCE_PX
 
 
 def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
@@ -113,7 +113,7 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
     mesh = built.plate.data
     normals = np.array([tuple(p.normal) for p in mesh.polygons])
     assert np.all(normals[:, 2] > 0.999999)
-    half = builder.plate_half_size_mm(plate_scene)
+    half = geometry.plate_half_size_mm(plate_scene)
     w, h = plate_scene.camera.resolution_px
     # the frame's corner rays in the tipped, prism-deviated exposure land well inside the plate
     for x, y in ((-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)):

@@ -167,7 +167,7 @@ class Render:
     threads: int = 0
     backlight_strength: float = 1.0
     hole_segments: int = 0
-    # render only a window about each target (prismlab.blender.render.target_windows); None: wherever
+    # render only a window about each target (prismlab.geometry.target_windows); None: wherever
     # exact, i.e. unless the prism has Fresnel reflections (Scene.render_regions)
     regions: bool | None = None
 

@@ -24,7 +24,6 @@ import dataclasses
 import json
 import os
 import re
-import resource
 import sys
 import time
 from pathlib import Path
@@ -34,77 +33,23 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from .. import folders, spec
+from .. import folders
 from ..files import write_text
+from ..geometry import target_windows
 from ..optics import trace
+from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
 from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene
 from . import exr
 from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
 
-# A window holds every pixel that a target's exact image outline, grown by this much, touches: the hole
-# polygon departs from the traced circle by <= 0.001 px, Blender's float32 geometry by less; the plate
-# outside is exactly 0.
-REGION_TOLERANCE_PX = 0.01
+# Re-exported for prismlab.report and prismlab.cli, which import them from here.
+__all__ = ["PIXEL_CONVENTION", "check_out_dir", "process_cpu_seconds", "render_exposures",
+           "render_scene", "resolve_scene"]
+
 # Adaptive sampling inside the windows (``adaptive_windows``): a pixel stops only when its noise estimate
 # is ~0, i.e. when its samples agree.
 ADAPTIVE_THRESHOLD = 1e-7
 ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"
-
-
-def resolve_scene(
-    scene_path: str | Path,
-    samples: int | None = None,
-    resolution: tuple[int, int] | None = None,
-    seed: int | None = None,
-    regions: bool | None = None,
-) -> Scene:
-    """Load a scene file, apply the command-line overrides and check its geometry.
-
-    ``resolution`` replaces ``camera.resolution_px``; the sensor keeps its
-    width, so the pixel pitch becomes sensor_mm / W and pixels stay square.
-    ``regions`` replaces ``render.regions`` (None keeps the file's; unset there: regions
-    wherever exact, ``Scene.render_regions``).
-    """
-    if samples is not None and (isinstance(samples, bool) or not isinstance(samples, int) or samples < 1):
-        raise InputError(f"--samples: must be a whole number >= 1, got {samples!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise InputError(f"--seed: must be a whole number >= 0, got {seed!r}")
-    if resolution is not None and (
-        len(resolution) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in resolution)
-    ):
-        raise InputError(f"--resolution: must be two whole numbers W H, each >= 8, got {list(resolution)!r}")
-    scene = spec.load(scene_path)
-    data = scene.to_dict()
-    if resolution is not None:
-        data["camera"]["resolution_px"] = list(resolution)
-    if samples is not None:
-        data["render"]["samples"] = samples
-    if seed is not None:
-        data["render"]["seed"] = seed
-    if regions is not None:
-        data["render"]["regions"] = bool(regions)
-    scene = spec.from_dict(data, scene.source)
-    trace.check_scene(scene)
-    return scene
-
-
-def default_out_dir(scene_path: str | Path) -> Path:
-    """``renders/<scene file stem>/`` below the working directory."""
-    return Path("renders") / Path(scene_path).stem
-
-
-def check_out_dir(out_dir: Path, force: bool) -> None:
-    """Refuse an output path that is a file or cannot be created or written, or a non-empty folder
-    without ``force``."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"{out_dir}: the output path exists and is not a folder")
-    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
-        raise InputError(f"{out_dir}: the output folder is not empty; use --force to write into it")
-    existing = next(p for p in (out_dir, *out_dir.parents) if p.exists())
-    if not existing.is_dir():
-        raise InputError(f"{out_dir}: cannot create the output folder: {existing} is not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError(f"{out_dir}: cannot write the output folder: {existing} is not writable")
 
 
 def render_exposures(
@@ -146,50 +91,6 @@ def render_scene(
     out = Path(out_dir)
     check_out_dir(out, force)
     return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
-
-
-def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int]]:
-    """The pixel windows (x0, y0, x1, y1), inclusive, OpenCV, of a region render of ``exposure``.
-
-    Each is the bounding box of the pixels that the target's exact image outline
-    (``trace.image_outline_px``), grown by REGION_TOLERANCE_PX, touches, clipped
-    to the frame.  Two windows sharing a pixel are merged into
-    their bounding box when it has no more pixels than the two (a chain of
-    diagonal neighbours would otherwise grow into one window over most of the
-    frame); windows left overlapping render their shared pixels twice, identically.
-    Sorted top to bottom, left to right.
-    """
-    w, h = scene.camera.resolution_px
-    boxes = []
-    for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
-        (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
-        (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
-        boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(boxes)):
-            for j in range(i + 1, len(boxes)):
-                a, b = boxes[i], boxes[j]
-                box = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                if _overlap(a, b) and _area(box) <= _area(a) + _area(b):
-                    boxes[i] = box
-                    del boxes[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return sorted(boxes, key=lambda box: (box[1], box[0]))
-
-
-def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
-    """Whether two inclusive pixel windows share a pixel."""
-    return a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]
-
-
-def _area(box: tuple[int, int, int, int]) -> int:
-    """Pixels of an inclusive pixel window."""
-    return (box[2] - box[0] + 1) * (box[3] - box[1] + 1)
 
 
 def render_settings(scene: Scene, hole_segments: int,
@@ -320,12 +221,6 @@ class _Progress:
         sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
         sys.stderr.flush()
         return seconds, cpu
-
-
-def process_cpu_seconds() -> float:
-    """User + system CPU seconds of this process, all threads (Cycles renders on threads inside it)."""
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
 
 
 def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:

@@ -22,6 +22,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, I
 from .. import presets, spec
 from ..files import write_text
 from ..optics import trace
+from ..run import default_out_dir
 from ..spec import SEMIDIAGONALS, InputError, Scene
 from . import render, scene as builder
 
@@ -324,7 +325,7 @@ class PRISMLAB_OT_render_exposures(_Reporting, bpy.types.Operator):
         if props.output_dir:
             out = Path(bpy.path.abspath(props.output_dir))
         else:
-            out = render.default_out_dir(props.scene_file or "untitled.toml")
+            out = default_out_dir(props.scene_file or "untitled.toml")
         done = render.render_scene(scene, out, props.force, props.scene_file, context.scene)
         return f"Rendered {done}"
 
