@@ -11,7 +11,7 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 import small_scenes
-from prismlab import geometry, spec
+from prismlab import cycles_settings, geometry, spec
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
@@ -224,6 +224,27 @@ def test_cycles_settings_for_metrology(fresh, plate_scene):
         "OPEN_EXR", "32", "ZIP")
     background = next(n for n in fresh.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
     assert background.inputs["Strength"].default_value == 0.0 and not background.inputs["Strength"].is_linked
+
+
+def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fresh, plate_scene):
+    built = builder.build(plate_scene, "after", fresh)
+    blocks = {"render": fresh.render, "image_settings": fresh.render.image_settings, "cycles": fresh.cycles,
+              "view_layer_cycles": fresh.view_layers[0].cycles, "view_settings": fresh.view_settings,
+              "unit_settings": fresh.unit_settings}
+    held = {(block, name): getattr(blocks[block], name) for block, values in cycles_settings.SETTINGS.items()
+            for name in values}
+    assert held == {(block, name): value for block, values in cycles_settings.SETTINGS.items()
+                    for name, value in values.items()}
+    record = cycles_settings.render_settings(plate_scene, built.hole_segments)
+    c = fresh.cycles
+    assert (record["engine"], record["device"], record["pixel_filter"], record["filter_width_px"]) == (
+        fresh.render.engine, c.device, c.pixel_filter_type, c.filter_width)
+    assert (record["sampling_pattern"], record["max_bounces"], record["diffuse_bounces"]) == (
+        c.sampling_pattern, c.max_bounces, c.diffuse_bounces)
+    assert (record["adaptive_sampling"], record["denoising"], record["view_transform"]) == (
+        c.use_adaptive_sampling, c.use_denoising, fresh.view_settings.view_transform)
+    assert record["clamping"] is bool(c.sample_clamp_direct or c.sample_clamp_indirect) is False
+    assert record["exr"] == "single-part scanline, channels R G B float32, ZIP (lossless)"
 
 
 def test_collimator_world_has_one_cone_per_target(fresh):

@@ -34,13 +34,14 @@ import numpy as np
 
 from .. import __version__
 from .. import folders
+from ..cycles_settings import render_settings
 from ..files import write_text
 from ..geometry import target_windows
 from ..optics import trace
 from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
 from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene
 from . import exr
-from .scene import MAX_BOUNCES, SAMPLING_PATTERN, build
+from .scene import build
 
 # Re-exported for prismlab.report and prismlab.cli, which import them from here.
 __all__ = ["PIXEL_CONVENTION", "check_out_dir", "process_cpu_seconds", "render_exposures",
@@ -91,41 +92,6 @@ def render_scene(
     out = Path(out_dir)
     check_out_dir(out, force)
     return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
-
-
-def render_settings(scene: Scene, hole_segments: int,
-                    windows: dict[str, int] | None = None) -> dict[str, Any]:
-    """The Cycles settings that matter for metrology, as recorded in scene.json
-    (``windows``: the number of windows of each exposure of a region render)."""
-    r = scene.render
-    prism_shader = None
-    if scene.prism is not None:
-        prism_shader = "Glass BSDF (Fresnel)" if scene.prism.fresnel else "Refraction BSDF"
-    return {
-        "engine": "CYCLES",
-        "device": "CPU",
-        "samples": r.samples,
-        "seed": r.seed,
-        "threads": r.threads,
-        "sampling_pattern": SAMPLING_PATTERN,
-        "pixel_filter": "BOX",
-        "filter_width_px": 1.0,
-        "adaptive_sampling": False,
-        "denoising": False,
-        "clamping": False,
-        "max_bounces": MAX_BOUNCES,
-        "diffuse_bounces": 0,
-        "view_transform": "Standard",
-        "exr": "single-part scanline, channels R G B float32, ZIP (lossless)",
-        "units": "1 Blender unit = 1 m",
-        "backlight_strength": r.backlight_strength,
-        "hole_segments": hole_segments or None,
-        "targets": "plate with polygonal holes, backlit" if scene.plate is not None
-        else "World shader emitting within each collimator's cone (targets at infinity)",
-        "prism_shader": prism_shader,
-        "regions": r.regions,
-        "windows": windows,
-    }
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,

@@ -32,6 +32,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from ..cycles_settings import SETTINGS
 from ..geometry import hole_segments, plate_half_size_mm, plate_mesh, prism_mesh
 from ..optics import trace
 from ..spec import Scene
@@ -39,8 +40,6 @@ from . import compat
 
 COLLECTION = "prismlab"
 MM = 1e-3  # Blender units (m) per scene mm
-MAX_BOUNCES = 8
-SAMPLING_PATTERN = "TABULATED_SOBOL"
 
 
 @dataclass(frozen=True)
@@ -183,71 +182,29 @@ def _world(scene: Scene) -> bpy.types.World:
 
 
 def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
-    """Metrology settings: CPU, box filter of 1 px, fixed sample count and seed, no adaptive
-    sampling, no denoiser, no clamping, no light-path filtering, linear 32-bit float EXR."""
+    """Apply ``prismlab.cycles_settings.SETTINGS`` and the scene's resolution, samples, seed and threads."""
+    blocks = {
+        "render": bpy_scene.render,
+        "image_settings": bpy_scene.render.image_settings,
+        "cycles": bpy_scene.cycles,
+        "view_layer_cycles": bpy_scene.view_layers[0].cycles,
+        "view_settings": bpy_scene.view_settings,
+        "unit_settings": bpy_scene.unit_settings,
+    }
+    for block, values in SETTINGS.items():
+        for name, value in values.items():
+            setattr(blocks[block], name, value)
     r = bpy_scene.render
-    r.engine = "CYCLES"
     r.resolution_x, r.resolution_y = scene.camera.resolution_px
-    r.resolution_percentage = 100
-    r.pixel_aspect_x = r.pixel_aspect_y = 1.0
-    r.use_border = False
-    r.film_transparent = False
-    r.use_motion_blur = False
-    r.use_persistent_data = False
-    r.use_compositing = False
-    r.use_sequencer = False
-    r.dither_intensity = 0.0
     r.threads_mode = "FIXED" if scene.render.threads else "AUTO"
     if scene.render.threads:
         r.threads = scene.render.threads
     for name in dir(r):
         if name.startswith("use_stamp"):
             setattr(r, name, False)
-    r.use_file_extension = False
-    img = r.image_settings
-    img.file_format = "OPEN_EXR"
-    img.color_mode = "RGB"
-    img.color_depth = "32"
-    img.exr_codec = "ZIP"
-    img.use_preview = False
     c = bpy_scene.cycles
-    c.device = "CPU"
     c.samples = scene.render.samples
     c.seed = scene.render.seed
-    c.use_animated_seed = False
-    c.sample_offset = 0
-    c.use_sample_subset = False
-    c.sampling_pattern = SAMPLING_PATTERN
-    c.use_adaptive_sampling = False
-    c.use_denoising = False
-    c.use_preview_denoising = False
-    c.pixel_filter_type = "BOX"
-    c.filter_width = 1.0
-    c.use_light_tree = False
-    c.use_guiding = False
-    c.sample_clamp_direct = 0.0
-    c.sample_clamp_indirect = 0.0
-    c.blur_glossy = 0.0
-    c.caustics_reflective = True
-    c.caustics_refractive = True
-    c.max_bounces = MAX_BOUNCES
-    c.transmission_bounces = MAX_BOUNCES
-    c.glossy_bounces = MAX_BOUNCES
-    c.transparent_max_bounces = MAX_BOUNCES
-    c.min_light_bounces = MAX_BOUNCES
-    c.min_transparent_bounces = MAX_BOUNCES
-    c.diffuse_bounces = 0
-    c.volume_bounces = 0
-    c.film_exposure = 1.0
-    bpy_scene.view_layers[0].cycles.denoising_store_passes = False
-    v = bpy_scene.view_settings
-    v.view_transform = "Standard"
-    v.look = "None"
-    v.exposure = 0.0
-    v.gamma = 1.0
-    v.use_curve_mapping = False
-    bpy_scene.unit_settings.system = "METRIC"
-    bpy_scene.unit_settings.scale_length = 1.0
 
 
 def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None) -> Built:
