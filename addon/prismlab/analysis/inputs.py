@@ -18,7 +18,8 @@ import numpy as np
 import OpenEXR
 
 from ..files import quiet_stderr
-from ..spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict, shorten
+from ..render_folder import SAME_IN_BOTH, read_scene_record
+from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
 
 CHANNELS = ("R", "G", "B")
 _EXR_MAGIC = b"\x76\x2f\x31\x01"
@@ -97,34 +98,6 @@ def read_exposure(path: Path, name: str) -> Exposure:
     return Exposure(name, path, image, strings)
 
 
-def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
-    """Read ``scene.json`` and rebuild its scene with ``spec.from_dict``."""
-    if not path.is_file():
-        raise InputError(f"{path}: missing")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a usable scene record (nested too deeply)") from None
-    except (ValueError, MemoryError) as exc:  # e.g. an integer beyond Python's digit limit
-        raise InputError(f"{path}: not a usable scene record ({shorten(str(exc))})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{path}: expected a JSON object")
-    if data.get("format") != SCENE_FORMAT:
-        raise InputError(f"{path}: format is {data.get('format')!r}; expected {SCENE_FORMAT!r}")
-    if not isinstance(data.get("scene"), dict):
-        raise InputError(f"{path}: has no 'scene' object")
-    scene = from_dict(data["scene"], source=str(path))
-    return scene, data
-
-
-# Header strings the renderer writes identically into both exposures of one render.
-_SAME_IN_BOTH = ("prismlab:scene_file", "prismlab:seed", "prismlab:samples", "prismlab:version")
-
-
 def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Exposure, after: Exposure) -> None:
     """Both exposures must be of this scene, of its size, the right way round and from one render."""
     w, h = scene.camera.resolution_px
@@ -149,7 +122,7 @@ def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Expo
                 same = False
             if not same:
                 raise InputError(f"{exp.path}: rendered from another scene than {SCENE_FILE} describes (mismatched exposures)")
-    for key in _SAME_IN_BOTH:
+    for key in SAME_IN_BOTH:
         if key in before.header and key in after.header and before.header[key] != after.header[key]:
             raise InputError(
                 f"{after.path}: header {key} is {after.header[key]!r} but {before.path.name} has "

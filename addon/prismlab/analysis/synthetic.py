@@ -16,9 +16,10 @@ from typing import Iterable, Mapping
 import numpy as np
 import OpenEXR
 
+from .. import render_folder
 from ..files import atomic_path, write_text
 from ..optics import trace
-from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, Scene
+from ..spec import EXPOSURE_FILES, SCENE_FILE, Scene
 
 
 def _half_disc_primitive(x: np.ndarray) -> np.ndarray:
@@ -101,16 +102,9 @@ def hole_image_radius_px(scene: Scene) -> float:
 
 def scene_record(scene: Scene, scene_file: str = "") -> dict:
     """A ``scene.json`` in the renderer's contract for ``scene``."""
-    return {
-        "format": SCENE_FORMAT,
-        "pixel_convention": PIXEL_CONVENTION,
-        "scene_file": scene_file,
-        "scene": scene.to_dict(),
-        "derived": trace.derived_quantities(scene),
-        "render": {"engine": "prismlab.analysis.synthetic (exact area coverage)"},
-        "versions": {},
-        "exposures": {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES},
-    }
+    return render_folder.scene_record(
+        scene, scene_file, {"engine": "prismlab.analysis.synthetic (exact area coverage)"}, {},
+        {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES})
 
 
 def write_render_folder(

@@ -38,8 +38,9 @@ from ..cycles_settings import render_settings
 from ..files import write_text
 from ..geometry import target_windows
 from ..optics import trace
+from ..render_folder import header_strings, scene_record
 from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
-from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene
+from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, InputError, Scene
 from . import exr
 from .scene import build
 
@@ -98,16 +99,7 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             adaptive_windows: bool = False) -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
-    record: dict[str, Any] = {
-        "format": SCENE_FORMAT,
-        "pixel_convention": PIXEL_CONVENTION,
-        "scene_file": scene_file,
-        "scene": scene.to_dict(),
-        "derived": trace.derived_quantities(scene),
-        "render": None,
-        "versions": {"prismlab": __version__, "blender": bpy.app.version_string},
-        "exposures": {},
-    }
+    record = scene_record(scene, scene_file, None, {"prismlab": __version__, "blender": bpy.app.version_string}, {})
     with folders.writing(out, folders.render_drop(out), "render") as stage:
         tmp = folders.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
@@ -126,29 +118,9 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
                 seconds, cpu = _render_still(exposure, verbose)
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
         for exposure, name in EXPOSURE_FILES.items():
-            exr.stamp(raw[exposure], stage / name, _header_strings(record, exposure))
+            exr.stamp(raw[exposure], stage / name, header_strings(record, exposure))
         write_text(stage / SCENE_FILE, json.dumps(record, indent=2) + "\n")
     return out
-
-
-def _header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
-    scene = record["scene"]
-    return {
-        "prismlab:format": record["format"],
-        "prismlab:pixel_convention": record["pixel_convention"],
-        "prismlab:exposure": exposure,
-        "prismlab:title": scene.get("title", ""),
-        "prismlab:scene_file": record["scene_file"],
-        "prismlab:seed": str(scene["render"]["seed"]),
-        "prismlab:samples": str(scene["render"]["samples"]),
-        "prismlab:seconds": f"{record['exposures'][exposure]['seconds']:.3f}",
-        "prismlab:cpu_seconds": f"{record['exposures'][exposure]['cpu_seconds']:.3f}",
-        "prismlab:version": record["versions"]["prismlab"],
-        "prismlab:blender": record["versions"]["blender"],
-        "prismlab:scene": json.dumps(scene, separators=(",", ":")),
-        "prismlab:derived": json.dumps(record["derived"], separators=(",", ":")),
-        "prismlab:render": json.dumps(record["render"], separators=(",", ":")),
-    }
 
 
 class _Progress:

@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from ..spec import Scene, SpecError, Target, load
+from ..spec import EXPOSURE_FILES, Scene, SpecError, Target, load
 from ..tables import Table
 
-EXPOSURES = ("before", "after")
+EXPOSURES = tuple(EXPOSURE_FILES)  # ("before", "after")
 NEWTON_TOLERANCE_PX = 1e-9
 # Margin kept between a target's image and the edge of the frame, px.
 FRAME_MARGIN_PX = 2.0
