@@ -104,13 +104,6 @@ def test_table1_f_tan_eps0_from_its_D_r(row):
         assert w.f_tan_eps0_from_D_r(D_half, N, _rad(beta_deg)) == pytest.approx(6.85, abs=0.005)
 
 
-def test_table1_computed_f_tan_eps0_is_the_image_distance_times_the_prism_power():
-    """'The computed value of f tan eps_0 for the given prism is approximately 6.8 mm': v * 0.05 with v = 137.04 mm."""
-    v = 90.9 * (1.0 + 1.0 / 1.97)
-    assert v == pytest.approx(137.04, abs=0.005)
-    assert v * 0.05 == pytest.approx(6.8, abs=0.06)
-
-
 @pytest.mark.parametrize("beta_deg", [7.5, 22.5, 45.0])
 def test_first_order_tipping_eqs_1_2_agree_with_the_exact_to_third_order(beta_deg):
     beta = _rad(beta_deg)

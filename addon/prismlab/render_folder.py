@@ -3,8 +3,8 @@
 
 ``scene.json`` (format ``prismlab-scene/1``) holds the resolved scene under ``scene``, the exact trace's
 derived quantities, the render settings, the versions and each exposure's file and times; each EXR header
-carries the same facts as ``prismlab:*`` strings.  Pixel coordinates follow OpenCV (``PIXEL_CONVENTION``).  ``prismlab.blender.render`` and
-``prismlab.analysis.synthetic`` write it; ``prismlab.analysis.inputs`` reads it.
+carries the same facts as ``prismlab:*`` strings.  Pixel coordinates follow OpenCV (``PIXEL_CONVENTION``).
+``prismlab.blender.render`` and ``prismlab.analysis.synthetic`` write it; ``prismlab.analysis.inputs`` reads it.
 """
 from __future__ import annotations
 
