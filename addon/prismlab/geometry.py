@@ -157,6 +157,21 @@ def plate_mesh(scene: Scene) -> tuple[np.ndarray, list[list[int]]]:
     return np.vstack([front, back]), out
 
 
+def backlight_quad_mm(scene: Scene) -> np.ndarray:
+    """The backlight behind the plate (mm): a square 1.2 times the plate's side, 10 % beyond its back face."""
+    big = 1.2 * plate_half_size_mm(scene)
+    z = -(scene.object_distance_mm + scene.plate.thickness_mm) * 1.1
+    return np.array([[-big, -big, z], [big, -big, z], [big, big, z], [-big, big, z]])
+
+
+def camera_clip_m(scene: Scene) -> tuple[float, float]:
+    """The camera's clip range (m): from a tenth of the nearest surface (prism or image distance, at most
+    1 mm) to four times the plate's distance (at least 1 m); bpy 5.0's default 0.1 m cuts a near prism."""
+    nearest = scene.prism.distance_mm if scene.prism is not None else scene.image_distance_mm
+    far = scene.object_distance_mm or 0.0
+    return min(1.0, nearest / 10.0) * 1e-3, max(1.0, 4.0 * far * 1e-3)
+
+
 def prism_mesh(scene: Scene) -> tuple[np.ndarray, list[list[int]], list[int]]:
     """The prism in the camera frame (mm): (vertices, faces, material index per face).
 

@@ -33,7 +33,7 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..cycles_settings import SETTINGS
-from ..geometry import hole_segments, plate_half_size_mm, plate_mesh, prism_mesh
+from ..geometry import backlight_quad_mm, camera_clip_m, hole_segments, plate_mesh, prism_mesh
 from ..optics import trace
 from ..spec import Scene
 from . import compat
@@ -127,10 +127,7 @@ def _camera(coll, scene: Scene, exposure: str) -> bpy.types.Object:
     cam.sensor_height = scene.camera.sensor_mm * scene.camera.height_px / scene.camera.width_px
     cam.shift_x = cam.shift_y = 0.0
     cam.dof.use_dof = False
-    nearest = scene.prism.distance_mm if scene.prism is not None else scene.image_distance_mm
-    cam.clip_start = min(1.0, nearest / 10.0) * MM
-    far = scene.object_distance_mm or 0.0
-    cam.clip_end = max(1.0, 4.0 * far * MM)
+    cam.clip_start, cam.clip_end = camera_clip_m(scene)
     obj = bpy.data.objects.new(f"{COLLECTION}.camera", cam)
     coll.objects.link(obj)
     tip = math.radians(scene.camera.tip_deg) if exposure == "after" else 0.0
@@ -221,9 +218,7 @@ def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None)
     if scene.plate is not None:
         segments = hole_segments(scene)
         plate = _mesh_object(coll, "plate", *plate_mesh(scene), [black])
-        big = 1.2 * plate_half_size_mm(scene)
-        z = -(scene.object_distance_mm + scene.plate.thickness_mm) * 1.1
-        quad = np.array([[-big, -big, z], [big, -big, z], [big, big, z], [-big, big, z]])
+        quad = backlight_quad_mm(scene)
         light = _material("backlight", "emission", Color=(1.0, 1.0, 1.0, 1.0),
                           Strength=scene.render.backlight_strength)
         backlight = _mesh_object(coll, "backlight", quad, [[0, 1, 2, 3]], [light])
