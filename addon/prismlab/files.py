@@ -45,15 +45,22 @@ def write_bytes(path: str | Path, data: bytes) -> None:
 
 
 @contextlib.contextmanager
-def quiet_stderr() -> Iterator[None]:
-    """Send file descriptor 2 to /dev/null: C libraries' own chatter (OpenEXR's decoder) never reaches the user."""
-    sys.stderr.flush()
-    saved = os.dup(2)
+def quiet_fd(fd: int) -> Iterator[None]:
+    """Send file descriptor ``fd`` (1 or 2) to /dev/null: C libraries' own chatter never reaches the user."""
+    stream = sys.stdout if fd == 1 else sys.stderr
+    stream.flush()
+    saved = os.dup(fd)
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, 2)
+        os.dup2(devnull, fd)
         yield
     finally:
-        os.dup2(saved, 2)
+        stream.flush()
+        os.dup2(saved, fd)
         os.close(saved)
         os.close(devnull)
+
+
+def quiet_stderr() -> contextlib.AbstractContextManager[None]:
+    """Send file descriptor 2 to /dev/null: C libraries' own chatter (OpenEXR's decoder) never reaches the user."""
+    return quiet_fd(2)

@@ -22,12 +22,11 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-import os
 import re
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import bpy
 import numpy as np
@@ -35,7 +34,7 @@ import numpy as np
 from .. import __version__
 from .. import folders
 from ..cycles_settings import render_settings
-from ..files import write_text
+from ..files import quiet_fd, write_text
 from ..geometry import target_windows
 from ..optics import trace
 from ..render_folder import header_strings, scene_record
@@ -242,20 +241,6 @@ def _load_pixels(path: str, width: int, height: int) -> np.ndarray:
     return pixels.reshape(height, width, 4)[::-1]
 
 
-@contextlib.contextmanager
-def _quiet_stdout(quiet: bool) -> Iterator[None]:
+def _quiet_stdout(quiet: bool) -> contextlib.AbstractContextManager[None]:
     """Send file descriptor 1 (Blender's and Cycles' own log) to /dev/null while ``quiet``."""
-    if not quiet:
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+    return quiet_fd(1) if quiet else contextlib.nullcontext()

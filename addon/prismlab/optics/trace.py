@@ -138,36 +138,7 @@ def _goal_of_rays(origin: np.ndarray, d: np.ndarray, plane_z: float | None) -> n
 
 def _solve(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None) -> np.ndarray:
     """Sensor points (N, 2) in mm whose rays reach ``goal`` (N, 2): Newton's method on the forward trace."""
-    v = scene.image_distance_mm
-    rot = camera_rotation(scene, exposure)
-    # Start from the pinhole image of the goal in the (tipped) camera frame.
-    if plane_z is None:
-        world = np.column_stack([goal, -np.ones(len(goal))])
-    else:
-        world = np.column_stack([goal, np.full(len(goal), plane_z)])
-    cam = world @ rot
-    s = v * cam[:, :2] / -cam[:, 2:3]
-    h = 1e-4
-    tol_mm = NEWTON_TOLERANCE_PX * scene.camera.pixel_pitch_mm
-    dx, dy = np.array([h, 0.0]), np.array([0.0, h])
-
-    def g(points: np.ndarray) -> np.ndarray:
-        return _goal_of_rays(*_forward(scene, exposure, points), plane_z)
-
-    for _ in range(60):
-        f = g(s) - goal
-        jx = (g(s + dx) - g(s - dx)) / (2 * h)
-        jy = (g(s + dy) - g(s - dy)) / (2 * h)
-        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
-        step = np.column_stack(
-            [(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det, (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det]
-        )
-        s = s - step
-        if not np.all(np.isfinite(s)):
-            raise TraceError("a ray to a target reflects totally or misses the prism")
-        if np.max(np.abs(step)) < tol_mm:
-            return s
-    raise TraceError("the inverse trace did not converge")
+    return _solve_groups(scene, exposure, goal, plane_z, np.zeros(len(goal), dtype=np.intp))
 
 
 def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None,
