@@ -11,7 +11,7 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 import small_scenes
-from prismlab import spec
+from prismlab import cycles_settings, geometry, spec
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
@@ -105,7 +105,7 @@ def test_plate_holes_are_circles_at_the_spec_positions(fresh, plate_scene):
     # the polygon departs from the circle by less than 0.001 px in the image (largest stretch at the edge)
     beta = max(math.radians(t.beta_deg) for t in targets)
     r_px = r * plate_scene.image_distance_mm / (plate_scene.object_distance_mm * plate_scene.camera.pixel_pitch_mm)
-    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= builder.HOLE_OUTLINE_TOLERANCE_PX
+    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= geometry.HOLE_OUTLINE_TOLERANCE_PX
 
 
 def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
@@ -113,7 +113,7 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
     mesh = built.plate.data
     normals = np.array([tuple(p.normal) for p in mesh.polygons])
     assert np.all(normals[:, 2] > 0.999999)
-    half = builder.plate_half_size_mm(plate_scene)
+    half = geometry.plate_half_size_mm(plate_scene)
     w, h = plate_scene.camera.resolution_px
     # the frame's corner rays in the tipped, prism-deviated exposure land well inside the plate
     for x, y in ((-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)):
@@ -224,6 +224,27 @@ def test_cycles_settings_for_metrology(fresh, plate_scene):
         "OPEN_EXR", "32", "ZIP")
     background = next(n for n in fresh.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
     assert background.inputs["Strength"].default_value == 0.0 and not background.inputs["Strength"].is_linked
+
+
+def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fresh, plate_scene):
+    built = builder.build(plate_scene, "after", fresh)
+    blocks = {"render": fresh.render, "image_settings": fresh.render.image_settings, "cycles": fresh.cycles,
+              "view_layer_cycles": fresh.view_layers[0].cycles, "view_settings": fresh.view_settings,
+              "unit_settings": fresh.unit_settings}
+    held = {(block, name): getattr(blocks[block], name) for block, values in cycles_settings.SETTINGS.items()
+            for name in values}
+    assert held == {(block, name): value for block, values in cycles_settings.SETTINGS.items()
+                    for name, value in values.items()}
+    record = cycles_settings.render_settings(plate_scene, built.hole_segments)
+    c = fresh.cycles
+    assert (record["engine"], record["device"], record["pixel_filter"], record["filter_width_px"]) == (
+        fresh.render.engine, c.device, c.pixel_filter_type, c.filter_width)
+    assert (record["sampling_pattern"], record["max_bounces"], record["diffuse_bounces"]) == (
+        c.sampling_pattern, c.max_bounces, c.diffuse_bounces)
+    assert (record["adaptive_sampling"], record["denoising"], record["view_transform"]) == (
+        c.use_adaptive_sampling, c.use_denoising, fresh.view_settings.view_transform)
+    assert record["clamping"] is bool(c.sample_clamp_direct or c.sample_clamp_indirect) is False
+    assert record["exr"] == "single-part scanline, channels R G B float32, ZIP (lossless)"
 
 
 def test_collimator_world_has_one_cone_per_target(fresh):
