@@ -5,11 +5,6 @@ import json
 import subprocess
 import sys
 
-# Report entries that render and still import prismlab.blender.render at module level (issue 8: they
-# should import it lazily, or take check_out_dir / resolve_scene / process_cpu_seconds from prismlab.run).
-RENDERING_REPORTS = {"prismlab.report.bench", "prismlab.report.paper", "prismlab.report.peers",
-                     "prismlab.report.soak"}
-
 PROBE = """
 import importlib, json, pkgutil, sys
 sys.modules["bpy"] = None
@@ -32,7 +27,7 @@ def test_every_module_outside_blender_imports_without_bpy():
     done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300, check=True)
     result = json.loads(done.stdout)
     assert {"prismlab.geometry", "prismlab.run", "prismlab.render_folder", "prismlab.cycles_settings",
-            "prismlab.cli", "prismlab.analysis.inputs", "prismlab.sweep"} <= set(result["modules"])
-    assert set(result["failed"]) == RENDERING_REPORTS, result["failed"]
-    assert all("bpy" in message for message in result["failed"].values()), result["failed"]
+            "prismlab.cli", "prismlab.analysis.inputs", "prismlab.sweep", "prismlab.report.paper",
+            "prismlab.report.bench", "prismlab.report.peers", "prismlab.report.soak"} <= set(result["modules"])
+    assert result["failed"] == {}  # the entries that render import prismlab.blender only inside their functions
     assert result["blender_modules"] == []

@@ -39,13 +39,9 @@ from ..geometry import target_windows
 from ..optics import trace
 from ..render_folder import header_strings, scene_record
 from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
-from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, InputError, Scene
+from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
 from . import exr
 from .scene import build
-
-# Re-exported for prismlab.report and prismlab.cli, which import them from here.
-__all__ = ["PIXEL_CONVENTION", "check_out_dir", "process_cpu_seconds", "render_exposures",
-           "render_scene", "resolve_scene"]
 
 # Adaptive sampling inside the windows (``adaptive_windows``): a pixel stops only when its noise estimate
 # is ~0, i.e. when its samples agree.

@@ -32,9 +32,9 @@ from typing import Any, Sequence
 
 from .. import __version__
 from ..analysis.measure import analyze_folder
-from ..blender.render import PIXEL_CONVENTION, check_out_dir, process_cpu_seconds, render_exposures, resolve_scene
 from ..files import write_text
-from ..spec import InputError
+from ..run import check_out_dir, process_cpu_seconds, resolve_scene
+from ..spec import PIXEL_CONVENTION, InputError
 from ..tables import Table
 
 FORMAT = "prismlab-bench/1"
@@ -102,6 +102,8 @@ def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
 
     ``regions`` overrides ``[render] regions`` (None: as the scene file says)."""
     start = (process_cpu_seconds(), time.perf_counter())
+    from ..blender.render import render_exposures  # bpy only when rendering
+
     out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed,
                            regions=regions)
     end = (process_cpu_seconds(), time.perf_counter())

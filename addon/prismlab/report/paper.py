@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..blender.render import check_out_dir
+from ..run import check_out_dir
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION
 from ..tables import Table

@@ -28,7 +28,6 @@ import numpy as np
 from .. import postwarp
 from ..analysis.inputs import Exposure, load_render_folder
 from ..analysis.measure import analyze
-from ..blender.render import render_exposures
 from ..spec import InputError
 from .bench import EXPOSURES, ExposureRun, Run, measure_render
 
@@ -61,6 +60,8 @@ def _from_run(name: str, run: Run, **extra: Any) -> dict[str, Any]:
 def _region_run(scene_file: str, samples: int, seed: int, resolution: tuple[int, int] | None, out: Path,
                 adaptive: bool):
     """A region render of the scene, measured: (bench run, its folder, its analysis)."""
+    from ..blender.render import render_exposures  # bpy only when rendering
+
     folder = render_exposures(scene_file, out_dir=out, samples=samples, resolution=resolution, seed=seed,
                               regions=True, adaptive_windows=adaptive)
     try:

@@ -22,8 +22,8 @@ from pathlib import Path
 
 from .. import __version__, folders
 from ..analysis.inputs import read_exposure
-from ..blender.render import check_out_dir, process_cpu_seconds, render_exposures, resolve_scene
 from ..files import write_text
+from ..run import check_out_dir, process_cpu_seconds, resolve_scene
 from ..spec import EXPOSURE_FILES, InputError
 from ..tables import Table
 
@@ -60,6 +60,8 @@ def _slope(xs: list[float], ys: list[float]) -> float | None:
 def run_soak(scene: str, renders: int, samples: int | None, resolution: tuple[int, int] | None,
              out_dir: Path, force: bool) -> int:
     """Render ``scene`` ``renders`` times in this process; write soak.json and soak.md into ``out_dir``."""
+    from ..blender.render import render_exposures  # bpy only when rendering
+
     if not 2 <= renders <= MAX_RENDERS:
         raise InputError(f"--renders: must be in [2, {MAX_RENDERS}], got {renders}")
     resolved = resolve_scene(scene, samples, resolution)
