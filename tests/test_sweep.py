@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-import bpy  # noqa: F401  the in-process runs below start their workers from a client that imported bpy
+import bpy  # the in-process runs below start their workers from a client that imported bpy
 import cv2
 import pytest
 
@@ -110,6 +110,8 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
         assert scene.camera.tip_deg == item["varied"]["camera.tip_deg"]
         assert scene.render.seed == item["render_seed"] and scene.render.samples == 8
         assert scene_record["sensor"]["psf_sigma_px"] == 0.6
+        assert json.loads((folder / ITEM_JSON).read_text())["blender"] == scene_record["versions"]["blender"] \
+            == bpy.app.version_string
         rows = read_truth_csv(folder / TRUTH_CSV)
         truth = trace.truth(scene)
         assert len(rows) == len(truth) == len(scene.targets())

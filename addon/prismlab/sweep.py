@@ -286,7 +286,6 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
     if "bpy" not in sys.modules:  # a client that imported bpy passed Blender's script folders on in sys.path
         sys.path[:] = [p for p in sys.path if not _blender_scripts_dir(p)]
     from .blender.render import render_exposures  # lazy: only workers import bpy
-    import bpy
 
     threads = _worker_threads(task.get("workers_per_host") or {})
     tag = f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -331,7 +330,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
             "cycles_threads": threads,
             "worker_pid": os.getpid(),
             "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            "blender": bpy.app.version_string,
+            "blender": record["versions"]["blender"],  # as the renderer recorded it in scene.json
             "analysis": analysis,
         }
         write_text(staging / ITEM_JSON, json.dumps(result, indent=2) + "\n")
