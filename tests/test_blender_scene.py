@@ -12,6 +12,7 @@ from mathutils import Vector
 
 import small_scenes
 from prismlab import cycles_settings, geometry, spec
+from prismlab.blender import compat
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
 
@@ -231,10 +232,15 @@ def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fr
     blocks = {"render": fresh.render, "image_settings": fresh.render.image_settings, "cycles": fresh.cycles,
               "view_layer_cycles": fresh.view_layers[0].cycles, "view_settings": fresh.view_settings,
               "unit_settings": fresh.unit_settings}
-    held = {(block, name): getattr(blocks[block], name) for block, values in cycles_settings.SETTINGS.items()
-            for name in values}
+    present = {(block, name) for block, values in cycles_settings.SETTINGS.items() for name in values
+               if compat.has_setting(block, blocks[block], name)}
+    held = {(block, name): getattr(blocks[block], name) for block, name in present}
     assert held == {(block, name): value for block, values in cycles_settings.SETTINGS.items()
-                    for name, value in values.items()}
+                    for name, value in values.items() if (block, name) in present}
+    # only the entries compat names as newer may be missing, and only on an older Blender
+    missing = {(b, n) for b, v in cycles_settings.SETTINGS.items() for n in v} - present
+    assert missing <= set(compat.NEWER_SETTINGS)
+    assert all(bpy.app.version < compat.NEWER_SETTINGS[key] for key in missing)
     record = cycles_settings.render_settings(plate_scene, built.hole_segments)
     c = fresh.cycles
     assert (record["engine"], record["device"], record["pixel_filter"], record["filter_width_px"]) == (

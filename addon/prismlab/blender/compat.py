@@ -7,6 +7,9 @@
 * ``node_tree``: before Blender 5.0 (4.2, 4.5) a new material or world has
   ``use_nodes = False`` and ``node_tree is None``; 5.0 always has a node tree (and deprecates
   ``use_nodes``).  Renders are bit-identical on 4.2, 4.5 and 5.0 with it.
+* ``has_setting``: Cycles' ``use_sample_subset`` is not in 4.2 (4.5 and 5.0 have it; without it
+  every sample is rendered, which is what ``False`` asks for); every other entry of
+  ``prismlab.cycles_settings.SETTINGS`` exists in all three.
 * Blender 5.0's new World has a 0.05 grey background where 4.x's is black:
   ``scene._world`` always sets the background's strength itself, so nothing here.
 """
@@ -43,3 +46,16 @@ def node_tree(idblock):
     if idblock.node_tree is None:
         idblock.use_nodes = True
     return idblock.node_tree
+
+
+# Entries of prismlab.cycles_settings.SETTINGS that an older supported Blender lacks, and since which version
+# they exist; absent, Blender behaves as the table's value asks.
+NEWER_SETTINGS = {("cycles", "use_sample_subset"): (4, 5, 0)}
+
+
+def has_setting(block_name, struct, name) -> bool:
+    """Whether this Blender has setting ``name`` of ``struct`` (block ``block_name`` of the settings table);
+    False only for the entries of NEWER_SETTINGS on an older Blender."""
+    if (block_name, name) in NEWER_SETTINGS:
+        return name in struct.bl_rna.properties
+    return True

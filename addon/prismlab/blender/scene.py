@@ -190,7 +190,8 @@ def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
     }
     for block, values in SETTINGS.items():
         for name, value in values.items():
-            setattr(blocks[block], name, value)
+            if compat.has_setting(block, blocks[block], name):
+                setattr(blocks[block], name, value)
     r = bpy_scene.render
     r.resolution_x, r.resolution_y = scene.camera.resolution_px
     r.threads_mode = "FIXED" if scene.render.threads else "AUTO"
