@@ -22,21 +22,7 @@ PHASES = np.arange(5) / 5.0
 
 def ellipse_image(d_px: float, stretch: float, angle_deg: float, phases=PHASES):
     """One image with an ellipse at every (x, y) phase; returns the image and the exact centres."""
-    a, b = stretch * d_px / 2.0, d_px / 2.0
-    step = int(np.ceil(3.5 * a + 10))
-    n = len(phases)
-    size = step * (n + 2)
-    image = np.zeros((size, size))
-    centres = []
-    for i, fy in enumerate(phases):
-        for j, fx in enumerate(phases):
-            cx, cy = (j + 1.5) * step + fx + 0.0371, (i + 1.5) * step + fy + 0.0613
-            if angle_deg == 0.0:
-                synthetic.paint_ellipse(image, cx, cy, a, b)
-            else:
-                synthetic.paint_polygon(image, synthetic.ellipse_polygon(cx, cy, a, b, angle_deg, 2048))
-            centres.append((cx, cy))
-    return image, np.array(centres)
+    return synthetic.ellipse_grid(d_px, stretch, angle_deg, phases, polygon_points=2048)
 
 
 def errors(image, centres, method):

@@ -78,30 +78,13 @@ def test_polygon_coverage_is_exact():
 # --------------------------------------------------------------------------- bias over the grid
 
 
-def _ellipse_image(d_px, stretch, angle_deg, phases):
-    a, b = stretch * d_px / 2.0, d_px / 2.0
-    step = int(math.ceil(3.5 * a + 10))
-    n = len(phases)
-    image = np.zeros((step * (n + 2), step * (n + 2)))
-    centres = []
-    for i, fy in enumerate(phases):
-        for j, fx in enumerate(phases):
-            cx, cy = (j + 1.5) * step + fx + 0.0371, (i + 1.5) * step + fy + 0.0613
-            if angle_deg == 0.0:
-                synthetic.paint_ellipse(image, cx, cy, a, b)
-            else:
-                synthetic.paint_polygon(image, synthetic.ellipse_polygon(cx, cy, a, b, angle_deg, 512))
-            centres.append((cx, cy))
-    return image, np.array(centres)
-
-
 def test_fit_has_no_bias_over_hole_size_stretch_and_phase():
     """Diameters 4-40 px, stretch 1-1.3, the long axis along x and at 30 deg, 3 x 3 sub-pixel phases."""
     worst = {"centroid": 0.0, "fit": 0.0}
     for d in (4, 8, 13.4, 24, 40):
         for s in (1.0, 1.15, 1.3):
             for angle in ((0.0,) if s == 1.0 or d in (8, 24) else (0.0, 30.0)):
-                image, centres = _ellipse_image(d, s, angle, (0.0, 1 / 3, 2 / 3))
+                image, centres = synthetic.ellipse_grid(d, s, angle, (0.0, 1 / 3, 2 / 3))
                 for method in worst:
                     blobs, record = _measure(image, method)
                     worst[method] = max(worst[method], float(_errors(blobs, centres).max()))

@@ -205,3 +205,23 @@ def write_outline_render_folder(folder: Path, scene: Scene, *, scene_file: str =
         write_exr(folder / EXPOSURE_FILES[name], paint_outlines(scene, name, level), {"prismlab:exposure": name})
     write_text(folder / SCENE_FILE, json.dumps(scene_record(scene, scene_file), indent=2) + "\n")
     return folder
+
+
+def ellipse_grid(d_px: float, stretch: float, angle_deg: float, phases, polygon_points: int = 512):
+    """An image of exact-coverage ellipses (axes stretch * d/2 and d/2, the first at ``angle_deg``), one at every
+    (x, y) sub-pixel phase of ``phases``; returns the image and the exact centres (N, 2), OpenCV px.  At 0 deg
+    the coverage is the closed form (``paint_ellipse``), else that of a ``polygon_points``-gon."""
+    a, b = stretch * d_px / 2.0, d_px / 2.0
+    step = int(math.ceil(3.5 * a + 10))
+    n = len(phases)
+    image = np.zeros((step * (n + 2), step * (n + 2)))
+    centres = []
+    for i, fy in enumerate(phases):
+        for j, fx in enumerate(phases):
+            cx, cy = (j + 1.5) * step + fx + 0.0371, (i + 1.5) * step + fy + 0.0613
+            if angle_deg == 0.0:
+                paint_ellipse(image, cx, cy, a, b)
+            else:
+                paint_polygon(image, ellipse_polygon(cx, cy, a, b, angle_deg, polygon_points))
+            centres.append((cx, cy))
+    return image, np.array(centres)
