@@ -12,6 +12,7 @@ import pytest
 
 from prismlab import cli, spec
 from prismlab.optics import trace
+from prismlab.report.truth import TRUTH_COLUMNS
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
@@ -158,7 +159,7 @@ def test_truth_cli_writes_one_row_per_target(capsys):
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     scene = spec.load(SCENES / "fig6.toml")
     assert [r["label"] for r in rows] == [t.label for t in scene.targets()]
-    assert list(rows[0]) == list(trace.TRUTH_COLUMNS)
+    assert list(rows[0]) == list(TRUTH_COLUMNS)
     iv15 = next(r for r in rows if r["label"] == "IV-15")
     assert float(iv15["beta_deg"]) == pytest.approx(35.2, abs=0.1)  # Table 1: 35.1
     assert float(iv15["x_point_after"]) > float(iv15["x_point_before"])

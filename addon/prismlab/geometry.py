@@ -1,7 +1,7 @@
 """Pure geometry of a scene, without Blender: the plate and prism meshes (mm) and the region windows (px).
 
 ``prismlab.blender.scene`` turns the meshes into Blender objects (its docstring describes them);
-``prismlab.blender.render`` renders the windows.  Pixel coordinates follow OpenCV.
+``prismlab.blender.render`` renders the windows.  Pixel coordinates follow OpenCV (``prismlab.frames``).
 """
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ import math
 
 import numpy as np
 
+from .frames import pixel_index
 from .optics import trace
+from .polygons import polygon_area
 from .spec import Scene, SpecError
 
 # Largest departure of a hole's polygon from its circle in the image, px.
@@ -62,8 +64,7 @@ def plate_half_size_mm(scene: Scene) -> float:
 
 def _oriented(face: list[int], xy: np.ndarray) -> list[int]:
     """``face`` wound counter-clockwise seen from +Z (its normal toward the camera)."""
-    pts = xy[face]
-    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+    area = polygon_area(xy[face])
     if abs(area) < 1e-12:
         raise ValueError("degenerate plate face")
     return face if area > 0 else face[::-1]
@@ -205,8 +206,8 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     w, h = scene.camera.resolution_px
     boxes = []
     for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
-        (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
-        (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
+        (x0, y0) = pixel_index(poly.min(axis=0) - REGION_TOLERANCE_PX)
+        (x1, y1) = pixel_index(poly.max(axis=0) + REGION_TOLERANCE_PX)
         boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
     merged = True
     while merged:

@@ -14,8 +14,7 @@ before frame is where the pixel takes its value.  Three warps:
   each point taken by INTER_LINEAR, averaged (an area-integrating warp: each
   output pixel is the mean over its square, as a box-filtered render is).
 
-Blender-free (numpy, OpenCV).  Pixel coordinates follow OpenCV: pixel centres
-at integers, origin at the top-left pixel centre, x right, y down.
+Blender-free (numpy, OpenCV).  Pixel coordinates follow OpenCV (``prismlab.frames``).
 """
 from __future__ import annotations
 
@@ -24,6 +23,7 @@ import time
 import cv2
 import numpy as np
 
+from . import frames
 from .optics import trace
 from .spec import Scene
 
@@ -47,13 +47,13 @@ def after_to_before_px(scene: Scene, x: np.ndarray, y: np.ndarray) -> tuple[np.n
     is in closed form.  NaN where a ray reflects totally.
     """
     shape = np.shape(x)
-    sx, sy = trace.px_to_sensor_mm(scene, np.ravel(x), np.ravel(y))
+    sx, sy = frames.px_to_sensor_mm(scene, np.ravel(x), np.ravel(y))
     origin, d = trace._forward(scene, "after", np.column_stack([sx, sy]))
     plane_z = _plane_z(scene)
     goal = trace._goal_of_rays(origin, d, plane_z)
     v = scene.image_distance_mm
     scale = v if plane_z is None else v / -plane_z
-    bx, by = trace.sensor_mm_to_px(scene, scale * goal[:, 0], scale * goal[:, 1])
+    bx, by = frames.sensor_mm_to_px(scene, scale * goal[:, 0], scale * goal[:, 1])
     return np.reshape(bx, shape), np.reshape(by, shape)
 
 

@@ -19,6 +19,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from . import frames
+from .frames import PIXEL_CONVENTION  # how every file prismlab writes gives pixel coordinates (``pixel_convention``)
+
 SEMIDIAGONALS = ("I", "II", "III", "IV")
 
 # Unit vectors of the semi-diagonals in the X-Y plane (+X right, +Y up).
@@ -30,8 +33,6 @@ SEMIDIAGONAL_UNIT = {
     "IV": (+_R, +_R),
 }
 
-PIXEL_CONVENTION = "OpenCV: pixel centres at integers, origin at the top-left pixel centre, x right, y down"
-"""How every file prismlab writes gives pixel coordinates (JSON files carry it as ``pixel_convention``)."""
 
 # The render folder, the only meeting point of ``prismlab.blender`` (writes it) and ``prismlab.analysis`` (reads it).
 SCENE_FORMAT = "prismlab-scene/1"
@@ -222,9 +223,8 @@ class Scene:
 
     @property
     def principal_point_px(self) -> tuple[float, float]:
-        """OpenCV convention: pixel centres at integers, origin at the top-left pixel centre."""
-        w, h = self.camera.resolution_px
-        return ((w - 1) / 2.0, (h - 1) / 2.0)
+        """The frame's centre in OpenCV pixels (``frames.principal_point_px``)."""
+        return frames.principal_point_px(*self.camera.resolution_px)
 
     @property
     def camera_matrix(self) -> tuple[tuple[float, float, float], ...]:

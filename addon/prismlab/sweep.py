@@ -33,6 +33,7 @@ from . import __version__, spec
 from .files import write_bytes, write_text
 from .optics import trace
 from .presets import preset_path
+from .report.truth import truth_table
 from .sensor import Sensor, parse_sensor
 from .spec import PIXEL_CONVENTION, InputError
 
@@ -368,7 +369,7 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
 
 def truth_csv(scene: spec.Scene) -> str:
     """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + trace.truth_table(scene).to_csv()
+    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
 
 
 def read_truth_csv(path: Path) -> list[dict[str, Any]]:

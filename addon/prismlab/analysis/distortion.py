@@ -1,6 +1,6 @@
 """Washer's distortion quantities from matched image positions, and what his formulas predict.
 
-Everything is in mm on the image plane, +X right, +Y up (``px_to_sensor_mm``).
+Everything is in mm on the image plane, +X right, +Y up (``frames.px_to_sensor_mm``).
 C_b, C_a are the undeviated (before) and deviated (after) central images, P_b,
 P_a a target's images; rows are the diameters I-II and III-IV, each with a
 direction u from its first semi-diagonal to its second (measured from the
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..optics import trace
-from ..optics import washer
+from .. import frames
+from ..optics import trace, washer
 from ..spec import SEMIDIAGONAL_UNIT, Scene, Target
 
 ROWS = (("I", "II"), ("III", "IV"))
@@ -44,7 +44,7 @@ def _rot90(v: np.ndarray) -> np.ndarray:
 
 
 def to_mm(scene: Scene, xy: tuple[float, float]) -> np.ndarray:
-    return np.array(trace.px_to_sensor_mm(scene, xy[0], xy[1]), dtype=float)
+    return np.array(frames.px_to_sensor_mm(scene, xy[0], xy[1]), dtype=float)
 
 
 def row_directions(scene: Scene, targets: tuple[Target, ...], before_mm: dict[str, np.ndarray]) -> dict[tuple[str, str], np.ndarray]:

@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import frames
 from ..spec import SEMIDIAGONAL_UNIT, InputError, Scene, Target
 from .blobs import BlobSet
 
@@ -62,8 +63,7 @@ class Labels:
 
 def pixel_direction(semidiagonal: str) -> np.ndarray:
     """Unit vector of a semi-diagonal in OpenCV pixels (y down)."""
-    ux, uy = SEMIDIAGONAL_UNIT[semidiagonal]
-    return np.array([ux, -uy])
+    return frames.up_to_down(*SEMIDIAGONAL_UNIT[semidiagonal])
 
 
 def _grid(scene: Scene) -> np.ndarray:

@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import folders
+from .. import folders, frames
 from ..files import write_text
 from ..spec import PIXEL_CONVENTION, InputError
 from ..tables import Table
@@ -202,7 +202,7 @@ def fit_analysis(analysis: Analysis, models: tuple[str, ...]) -> OpenCVFit:
     (fx, _, cx0), (_, fy, cy0), _ = analysis.scene.camera_matrix
     labels = tuple(m.target.label for m in matched)
     before = np.array([m.before for m in matched], dtype=float).reshape(-1, 2)
-    normalized = np.column_stack([(before[:, 0] - cx0) / fx, (before[:, 1] - cy0) / fy])
+    normalized = np.column_stack(frames.px_to_normalized(before[:, 0], before[:, 1], fx, fy, cx0, cy0))
     observed = np.array([m.after for m in matched], dtype=float).reshape(-1, 2)
     truth = np.array([m.true_after for m in matched], dtype=float).reshape(-1, 2)
     fits = tuple(fit_model(name, normalized, observed, fx, fy, (cx0, cy0), labels, truth) for name in models)

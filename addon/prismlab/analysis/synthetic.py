@@ -19,6 +19,7 @@ import OpenEXR
 from .. import render_folder
 from ..files import atomic_path, write_text
 from ..optics import trace
+from ..polygons import polygon_area
 from ..spec import EXPOSURE_FILES, SCENE_FILE, Scene
 
 
@@ -173,7 +174,7 @@ def polygon_coverage(poly: np.ndarray, xs0: int, xs1: int, ys0: int, ys1: int) -
     gy = np.arange(ys0, ys1 + 1) - 0.5
     X, Y = np.meshgrid(gx, gy)
     F = _quadrant_area(poly, X, Y)
-    sign = 1.0 if trace.polygon_area(poly) > 0 else -1.0
+    sign = 1.0 if polygon_area(poly) > 0 else -1.0
     return sign * (F[1:, 1:] - F[1:, :-1] - F[:-1, 1:] + F[:-1, :-1])
 
 

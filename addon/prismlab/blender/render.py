@@ -35,6 +35,7 @@ from .. import __version__
 from .. import folders
 from ..cycles_settings import render_settings
 from ..files import quiet_fd, write_text
+from ..frames import blender_border, blender_rows
 from ..geometry import target_windows
 from ..optics import trace
 from ..render_folder import header_strings, scene_record
@@ -185,9 +186,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     (fig6 at 384 samples: about 60 of 2500 partial pixels per exposure, by <= 0.006
     of the backlight; docs/bench.md measures the centroids' change).
 
-    Blender's border is in fractions of the frame, y up, and selects pixel
-    columns [xmin * W, xmax * W); a quarter-pixel offset makes the fraction
-    land on the intended pixel whether Blender truncates or rounds it.
+    Each window's border: ``frames.blender_border`` (fractions of the frame, y up).
     """
     r = bpy_scene.render
     w, h = r.resolution_x, r.resolution_y
@@ -205,14 +204,13 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     try:
         for k, (x0, y0, x1, y1) in enumerate(windows):
             progress.part = k
-            r.border_min_x, r.border_max_x = (x0 + 0.25) / w, (x1 + 1.25) / w
-            r.border_min_y, r.border_max_y = (h - 1 - y1 + 0.25) / h, (h - y0 + 0.25) / h
+            r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = blender_border((x0, y0, x1, y1), w, h)
             r.filepath = str(scratch / f"{exposure}-window.exr")
             _cycles(progress, verbose)
             frame[y0:y1 + 1, x0:x1 + 1] = _load_pixels(r.filepath, x1 - x0 + 1, y1 - y0 + 1)
         image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
         try:
-            image.pixels.foreach_set(frame[::-1].ravel())
+            image.pixels.foreach_set(blender_rows(frame).ravel())
             with _quiet_stdout(not verbose):
                 image.save_render(path, scene=bpy_scene)
         finally:
@@ -234,7 +232,7 @@ def _load_pixels(path: str, width: int, height: int) -> np.ndarray:
         image.pixels.foreach_get(pixels)
     finally:
         bpy.data.images.remove(image)
-    return pixels.reshape(height, width, 4)[::-1]
+    return blender_rows(pixels.reshape(height, width, 4))
 
 
 def _quiet_stdout(quiet: bool) -> contextlib.AbstractContextManager[None]:

@@ -33,6 +33,7 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..cycles_settings import SETTINGS
+from ..frames import blender_sensor_mm
 from ..geometry import backlight_quad_mm, camera_clip_m, hole_segments, plate_mesh, prism_mesh
 from ..optics import trace
 from ..spec import Scene
@@ -123,8 +124,7 @@ def _camera(coll, scene: Scene, exposure: str) -> bpy.types.Object:
     cam.lens_unit = "MILLIMETERS"
     cam.lens = scene.image_distance_mm
     cam.sensor_fit = "HORIZONTAL"
-    cam.sensor_width = scene.camera.sensor_mm
-    cam.sensor_height = scene.camera.sensor_mm * scene.camera.height_px / scene.camera.width_px
+    cam.sensor_width, cam.sensor_height = blender_sensor_mm(scene)
     cam.shift_x = cam.shift_y = 0.0
     cam.dof.use_dof = False
     cam.clip_start, cam.clip_end = camera_clip_m(scene)

@@ -17,8 +17,7 @@ the pinhole gives exactly the chief ray that reaches the target.
   the pinhole, and the truth is the centroid of that overlap.
 
 Image positions invert the forward trace by Newton's method, converged to
-1e-9 px.  Pixels follow OpenCV: centres at integers, origin at the top-left
-pixel centre, x right, y down.
+1e-9 px.  Frames and pixel conventions: ``prismlab.frames``.
 """
 from __future__ import annotations
 
@@ -31,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from ..frames import frame_extent_px, principal_point_px, px_to_sensor_mm, sensor_mm_to_px
+from ..polygons import clip_convex, counter_clockwise, polygon_area, polygon_centroid
 from ..spec import EXPOSURE_FILES, Scene, SpecError, Target, load
-from ..tables import Table
 
 EXPOSURES = tuple(EXPOSURE_FILES)  # ("before", "after")
 NEWTON_TOLERANCE_PX = 1e-9
@@ -192,23 +192,6 @@ def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float 
     return s
 
 
-# --------------------------------------------------------------------------- pixels
-
-
-def sensor_mm_to_px(scene: Scene, xs, ys):
-    """Sensor (mm, +X right, +Y up) -> OpenCV pixel (x right, y down, centres at integers)."""
-    p = scene.camera.pixel_pitch_mm
-    cx, cy = scene.principal_point_px
-    return cx + np.asarray(xs) / p, cy - np.asarray(ys) / p
-
-
-def px_to_sensor_mm(scene: Scene, x, y):
-    """OpenCV pixel -> sensor (mm, +X right, +Y up)."""
-    p = scene.camera.pixel_pitch_mm
-    cx, cy = scene.principal_point_px
-    return (np.asarray(x) - cx) * p, (cy - np.asarray(y)) * p
-
-
 # --------------------------------------------------------------------------- targets
 
 
@@ -268,7 +251,7 @@ def image_outline_px(scene: Scene, target: Target, exposure: str, outline_points
     for goal, plane_z in _outline_goals(scene, target, outline_points):
         s = _solve(scene, exposure, goal, plane_z)
         x, y = sensor_mm_to_px(scene, s[:, 0], s[:, 1])
-        polygons.append(_counter_clockwise(np.column_stack([x, y])))
+        polygons.append(counter_clockwise(np.column_stack([x, y])))
     poly = polygons[0]
     for other in polygons[1:]:
         poly = clip_convex(poly, other)
@@ -281,59 +264,6 @@ def image_centroid_px(scene: Scene, target: Target, exposure: str, outline_point
     """Centroid truth in OpenCV pixels: area centroid of the exact image of the lit outline."""
     cx, cy = polygon_centroid(image_outline_px(scene, target, exposure, outline_points))
     return float(cx), float(cy)
-
-
-def polygon_area(poly: np.ndarray) -> float:
-    """Signed area of a polygon (shoelace)."""
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def polygon_centroid(poly: np.ndarray) -> tuple[float, float]:
-    """Area centroid of a simple polygon (shoelace), about its first vertex for precision."""
-    origin = poly[0]
-    p = poly - origin
-    x, y = p[:, 0], p[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = 0.5 * np.sum(cross)
-    cx = np.sum((x + xn) * cross) / (6.0 * area)
-    cy = np.sum((y + yn) * cross) / (6.0 * area)
-    return float(cx + origin[0]), float(cy + origin[1])
-
-
-def _counter_clockwise(poly: np.ndarray) -> np.ndarray:
-    return poly if polygon_area(poly) > 0 else poly[::-1]
-
-
-def clip_convex(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
-    """Sutherland-Hodgman: the part of polygon ``subject`` inside convex polygon ``clip`` (both counter-clockwise)."""
-    out = list(subject)
-    for a, b in zip(clip, np.roll(clip, -1, axis=0)):
-        edge = b - a
-        inp, out = out, []
-        if not inp:
-            break
-
-        def inside(p):
-            return edge[0] * (p[1] - a[1]) - edge[1] * (p[0] - a[0]) >= 0
-
-        prev = inp[-1]
-        for cur in inp:
-            if inside(cur):
-                if not inside(prev):
-                    out.append(_intersect(prev, cur, a, b))
-                out.append(cur)
-            elif inside(prev):
-                out.append(_intersect(prev, cur, a, b))
-            prev = cur
-    return np.array(out)
-
-
-def _intersect(p, q, a, b):
-    r, s = q - p, b - a
-    t = ((a[0] - p[0]) * s[1] - (a[1] - p[1]) * s[0]) / (r[0] * s[1] - r[1] * s[0])
-    return p + t * r
 
 
 # --------------------------------------------------------------------------- truth of a scene
@@ -398,7 +328,7 @@ def _outlines_px(scene: Scene, targets, exposure: str, n: int) -> list[np.ndarra
         for g, (k, i) in enumerate(keys):
             part = s[groups == g]
             x, y = sensor_mm_to_px(scene, part[:, 0], part[:, 1])
-            solved[k][i] = _counter_clockwise(np.column_stack([x, y]))
+            solved[k][i] = counter_clockwise(np.column_stack([x, y]))
     out = []
     for polys in solved:
         poly = polys[0]
@@ -408,34 +338,6 @@ def _outlines_px(scene: Scene, targets, exposure: str, n: int) -> list[np.ndarra
             raise VignettedError("the hole's walls hide it entirely (its front and back rims do not overlap in the image)")
         out.append(poly)
     return out
-
-
-TRUTH_COLUMNS = (
-    "label", "semidiagonal", "index", "beta_deg",
-    "x_point_before", "y_point_before", "x_point_after", "y_point_after",
-    "x_centroid_before", "y_centroid_before", "x_centroid_after", "y_centroid_after",
-)
-
-
-def truth_table(scene: Scene) -> Table:
-    """One row per target: point and centroid truth of both exposures (OpenCV pixels)."""
-    rows = []
-    for t in truth(scene):
-        rows.append(
-            (t.target.label, t.target.semidiagonal, t.target.index, t.target.beta_deg,
-             *t.point_before, *t.point_after, *t.centroid_before, *t.centroid_after)
-        )
-    digits = {c: 6 for c in TRUTH_COLUMNS[4:]}
-    digits["beta_deg"] = 4
-    return Table(
-        TRUTH_COLUMNS,
-        tuple(rows),
-        title=f"Exact image positions: {scene.title or scene.source}",
-        digits=digits,
-        notes=("Pixels: OpenCV convention (pixel centres at integers, origin at the top-left pixel centre, "
-               "x right, y down).",
-               "point = chief ray to the target's centre; centroid = area centroid of the exact image of its outline."),
-    )
 
 
 # --------------------------------------------------------------------------- scene checks
@@ -449,9 +351,10 @@ def prism_aperture_radius_mm(scene: Scene) -> float | None:
     """
     if scene.prism is None:
         return None
-    w, h = scene.camera.resolution_px
-    xs = np.array([-0.5, (w - 1) / 2.0, w - 0.5])
-    ys = np.array([-0.5, (h - 1) / 2.0, h - 0.5])
+    (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(*scene.camera.resolution_px)
+    cx, cy = principal_point_px(*scene.camera.resolution_px)
+    xs = np.array([x_lo, cx, x_hi])
+    ys = np.array([y_lo, cy, y_hi])
     gx, gy = np.meshgrid(xs, ys)
     sx, sy = px_to_sensor_mm(scene, gx.ravel(), gy.ravel())
     v = scene.image_distance_mm
@@ -496,6 +399,7 @@ def _check_scene(scene: Scene) -> None:
     src = scene.source
     prism = scene.prism
     w, h = scene.camera.resolution_px
+    (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(w, h)
     field = 2.0 * math.degrees(math.atan(0.5 * math.hypot(w, h) * scene.camera.pixel_pitch_mm / scene.image_distance_mm))
     if not field <= MAX_FIELD_DEG:
         raise SpecError(src, "camera.sensor_mm",
@@ -536,7 +440,7 @@ def _check_scene(scene: Scene) -> None:
             _check_image_size(scene, target, exposure, poly)
             lo, hi = poly.min(axis=0), poly.max(axis=0)
             m = FRAME_MARGIN_PX
-            if lo[0] < -0.5 + m or lo[1] < -0.5 + m or hi[0] > w - 0.5 - m or hi[1] > h - 0.5 - m:
+            if lo[0] < x_lo + m or lo[1] < y_lo + m or hi[0] > x_hi - m or hi[1] > y_hi - m:
                 raise SpecError(
                     src, "camera.sensor_mm",
                     f"target {target.label} falls outside the frame in the {exposure} exposure "
