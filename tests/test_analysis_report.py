@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from prismlab import cli
+from prismlab import cli, paper_values
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.report import analysis_report
@@ -111,8 +111,8 @@ def test_table1_and_table2_beside_the_paper(fig6):
         assert _f(t1[f"III-{k}"]["f_tan_eps0_mm"]) == pytest.approx(_f(t1[f"III-{k}"]["f_tan_eps0_paper_mm"]), abs=0.6)
     t2 = {r["target"]: r for r in _csv(fig6 / "table2.csv")}
     assert len(t2) == 37
-    assert _f(t2["0"]["t_mm"]) == pytest.approx(6.40, abs=0.01)
-    for label, paper in analysis_report.PAPER_TABLE2.items():
+    assert _f(t2["0"]["t_mm"]) == pytest.approx(paper_values.TABLE2["0"][1], abs=0.01)
+    for label, paper in paper_values.TABLE2.items():
         assert _f(t2[label]["t_paper_mm"]) == paper[1]
         assert _f(t2[label]["D_t_mm"]) == pytest.approx(paper[2], abs=0.3)
     assert "Washer (1957), Table 1" in (fig6 / "table1.md").read_text()
@@ -128,7 +128,7 @@ def test_summary_estimates_the_prism(fig6):
     assert f["mean"] == pytest.approx(f["exact_trace_mean"], abs=0.01)
     assert f["washer_computed"] == pytest.approx(137.04 * 0.05, abs=0.01)
     assert s["eps0_deg"]["from_eq6"] == pytest.approx(math.degrees(math.atan(f["mean"] / s["image_distance_mm"])))
-    assert s["central_image"]["separation_mm"] == pytest.approx(6.40, abs=0.01)
+    assert s["central_image"]["separation_mm"] == pytest.approx(paper_values.TABLE2["0"][1], abs=0.01)
 
 
 def test_fig9_both_rows_show_radial_and_tangential_distortion(fig9):

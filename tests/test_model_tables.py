@@ -7,20 +7,12 @@ import re
 
 import pytest
 
-from prismlab import cli
+from prismlab import cli, paper_values
 from prismlab.report import model_tables as mt
 from prismlab.spec import InputError
 
-# Table 4 as printed: beta, D_r, D_t, D_r/D_t, D_r/f tan eps_0, D_t/f tan eps_0.
-PAPER_TABLE4 = {
-    0.0: (0.000, 0.000, None, 0.00, 0.00),
-    7.5: (0.002, 0.001, 2.00, 0.03, 0.02),
-    15.0: (0.009, 0.004, 2.25, 0.14, 0.06),
-    22.5: (0.021, 0.009, 2.33, 0.32, 0.14),
-    30.0: (0.045, 0.017, 2.65, 0.69, 0.26),
-    37.5: (0.086, 0.030, 2.87, 1.32, 0.46),
-    45.0: (0.162, 0.048, 3.38, 2.49, 0.74),
-}
+# Table 4 as printed (paper_values.TABLE4): beta -> D_r, D_t, D_r/D_t, D_r/f tan eps_0, D_t/f tan eps_0.
+PAPER_TABLE4 = paper_values.TABLE4
 TABLE4_PRINTED = ("D_r_mm", "D_t_mm", "D_r_over_D_t", "D_r_over_f_tan_eps0", "D_t_over_f_tan_eps0")
 TABLE4_UNIT = {"D_r_mm": 0.001, "D_t_mm": 0.001, "D_r_over_D_t": 0.01, "D_r_over_f_tan_eps0": 0.01,
                "D_t_over_f_tan_eps0": 0.01}
@@ -83,11 +75,7 @@ def test_table4_unrounded_ratios(table4):
     assert row["D_r_over_D_t_model"] == pytest.approx(2.2202, abs=1e-4)
 
 
-PAPER_TABLE6 = {  # eps_0 (minutes): f tan eps_0 for f = 130, 150, 210 mm
-    0.25: (0.010, 0.011, 0.015), 0.50: (0.019, 0.022, 0.030), 0.75: (0.028, 0.033, 0.045),
-    1.00: (0.038, 0.044, 0.061), 1.50: (0.057, 0.066, 0.091), 2.00: (0.075, 0.087, 0.122),
-    2.50: (0.094, 0.109, 0.152), 3.00: (0.113, 0.130, 0.183),
-}
+PAPER_TABLE6 = paper_values.TABLE6  # eps_0 (minutes): f tan eps_0 for f = 130, 150, 210 mm
 TABLE6_DIFFERS = {(0.25, 130): 0.009, (0.50, 210): 0.031, (0.75, 210): 0.046, (1.50, 150): 0.065,
                   (1.50, 210): 0.092, (2.00, 130): 0.076, (2.50, 130): 0.095, (2.50, 210): 0.153,
                   (3.00, 150): 0.131}
@@ -98,16 +86,16 @@ def test_table6_within_one_unit():
     assert tuple(table.column("eps_0_arcmin")) == tuple(PAPER_TABLE6)
     differs = {}
     for row in _rows(table):
-        for f, paper in zip((130, 150, 210), PAPER_TABLE6[row["eps_0_arcmin"]]):
-            ours = row[f"f_tan_eps0_f{f}_mm"]
+        for f, paper in zip(paper_values.TABLE6_FOCAL_MM, PAPER_TABLE6[row["eps_0_arcmin"]]):
+            ours = row[f"f_tan_eps0_f{f:g}_mm"]
             assert abs(ours - paper) < 0.001 + 1e-9
-            assert abs(row[f"f_tan_eps0_f{f}_model_mm"] - paper) < 0.0011
+            assert abs(row[f"f_tan_eps0_f{f:g}_model_mm"] - paper) < 0.0011
             if abs(ours - paper) > 1e-9:
-                differs[(row["eps_0_arcmin"], f)] = ours
+                differs[(row["eps_0_arcmin"], int(f))] = ours
     assert differs == pytest.approx(TABLE6_DIFFERS, abs=1e-9)
 
 
-PAPER_TABLE7 = {0.015: (0.058, 0.033, 0.020), 0.030: (0.115, 0.066, 0.040), 0.045: (0.173, 0.099, 0.060)}
+PAPER_TABLE7 = paper_values.TABLE7
 TABLE7_COLUMNS = ("f_tan_eps0_30deg_mm", "f_tan_eps0_37_5deg_mm", "f_tan_eps0_45deg_mm")
 
 
@@ -145,10 +133,10 @@ def test_fig2_point_of_symmetry():
     rows = _rows(mt.model_table("fig2"))
     assert rows[0]["beta_deg"] == 7.5 and rows[-1]["beta_deg"] == 45.0
     by_beta = {r["beta_deg"]: r for r in rows}
-    for beta, paper in ((30.0, 0.135), (37.5, 0.146), (45.0, 0.162)):
-        assert by_beta[beta]["f_eps_T_mm"] == pytest.approx(paper, abs=0.0006)
+    for k, beta in paper_values.FIG4_NEUTRALIZED_DEG.items():   # Sec. 2.3: 0.135, 0.146, 0.162 mm
+        assert by_beta[beta]["f_eps_T_mm"] == pytest.approx(paper_values.FIG4_F_EPS_T_MM[k], abs=0.0006)
     for r in rows:
-        assert mt.round_half_up(r["f_eps0_mm"], 3) == 0.065
+        assert mt.round_half_up(r["f_eps0_mm"], 3) == paper_values.F_EPS0_MM
         assert r["f_eps_T_mm"] > r["f_eps0_mm"]  # "the values of f eps_T are in all cases greater"
 
 
@@ -186,7 +174,7 @@ def test_fig4_curves_and_bar_graph():
             assert r[f"D_curve{k}_exact_mm"] == pytest.approx(r[f"D_curve{k}_mm"], abs=0.001)
     bar = re.findall(r"curve (\d) \([^)]*\): model (\d+\.\d+), exact (\d+\.\d+)", table.notes[-1])
     assert [int(k) for k, _, _ in bar] == [1, 2, 3, 4, 5]
-    for (_, model, exact), paper in zip(bar, (0.0, 0.065, 0.135, 0.146, 0.162)):
+    for (_, model, exact), paper in zip(bar, (0.0, *paper_values.FIG4_F_EPS_T_MM.values())):
         assert float(model) == pytest.approx(paper, abs=0.0006)
         assert float(exact) == pytest.approx(float(model), abs=1e-4)
 

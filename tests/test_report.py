@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from prismlab import cli
+from prismlab import cli, paper_values
 from prismlab.report import model_tables as mt
 from prismlab.report import paper
 
@@ -74,12 +74,14 @@ def test_table3_by_the_exact_trace_beside_the_paper(report):
     rows = _by(_table(_tables(report.read_text(encoding="utf-8")), "Table 3:"), "beta_deg")
     assert list(rows) == [str(b) for b in range(0, 50, 5)]
     assert float(rows["45"]["eps_t_over_eps0"]) == pytest.approx(1.2310, abs=1e-4)
-    assert rows["45"]["eps_t_over_eps0_paper"] == "1.2279" and rows["25"]["eps_r_over_eps_t_paper"] == "1.1036"
+    for beta, printed in paper_values.TABLE3.items():
+        assert tuple(float(rows[str(beta)][c]) for c in ("eps_t_over_eps0_paper", "eps_r_over_eps0_paper",
+                                                         "eps_r_over_eps_t_paper", "sec_beta_paper")) == printed[1:5]
     assert rows["25"]["sec_beta_paper"] == "1.0134"  # the misprint the notes name, shown beside sec_beta
     for beta, r in rows.items():
         assert float(r["sec_beta"]) == pytest.approx(1 / math.cos(math.radians(float(beta))), abs=1e-4)
         # Sec. 4.1: eps_r/eps_t departs from sec beta by no more than 0.2 %
-        assert abs(float(r["Delta"])) <= 0.002 * float(r["sec_beta"])
+        assert abs(float(r["Delta"])) <= paper_values.EQ8_MAX_DEPARTURE * float(r["sec_beta"])
         assert abs(float(r["eps_t_over_eps0"]) - float(r["eps_t_over_eps0_paper"])) <= 0.0035
 
 
@@ -138,7 +140,7 @@ def _csv(report, name: str) -> list[dict[str, str]]:
 def test_aerial_csvs(report):
     t4 = {float(r["beta_deg"]): r for r in _csv(report, "table4.csv")}
     assert sorted(t4) == list(mt.TABLE4_BETAS_DEG)
-    assert float(t4[45.0]["D_r_paper_mm"]) == 0.162 and float(t4[45.0]["D_t_washer_mm"]) == pytest.approx(0.04854, abs=1e-5)
+    assert float(t4[45.0]["D_r_paper_mm"]) == paper_values.TABLE4[45.0][0] and float(t4[45.0]["D_t_washer_mm"]) == pytest.approx(0.04854, abs=1e-5)
     for r in t4.values():
         # quick renders (0.2 mm pixels, 16 samples): tens of um at worst, the sign and size right
         assert float(r["D_r_measured_mm"]) == pytest.approx(float(r["D_r_exact_mm"]), abs=0.03)

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from prismlab import spec
+from prismlab import paper_values, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.optics import washer as w
@@ -46,7 +46,7 @@ def test_table4_measured_equals_exact_and_washer(aerial_result):
         assert abs(r["D_r_error_um"]) < 1.0 and abs(r["D_t_error_um"]) < 1.0
         assert r["D_r_exact_mm"] == pytest.approx(r["D_r_washer_mm"], abs=3e-5)
         assert r["D_t_exact_mm"] == pytest.approx(r["D_t_washer_mm"], abs=1e-5)
-    assert rows[45.0]["D_r_paper_mm"] == 0.162 and rows[45.0]["D_r_exact_mm"] == pytest.approx(0.16255, abs=2e-5)
+    assert rows[45.0]["D_r_paper_mm"] == paper_values.TABLE4[45.0][0] and rows[45.0]["D_r_exact_mm"] == pytest.approx(0.16255, abs=2e-5)
     assert rows[45.0]["D_t_exact_mm"] == pytest.approx(0.048545, abs=2e-6)
 
 
@@ -58,7 +58,8 @@ def test_figs_1_2_recover_eps_0_and_the_neutralizing_tip(aerial_result):
         assert rows[beta]["f_tan_eps0_exact_mm"] == pytest.approx(0.0654, abs=1e-4)
         assert rows[beta]["eps_P_measured_arcmin"] == pytest.approx(rows[beta]["eps_P_washer_arcmin"], rel=0.02)
     # Sec. 2.3's f eps_T = 0.135, 0.146, 0.162 mm at 30, 37.5, 45 deg
-    for beta, printed in ((30.0, 0.135), (37.5, 0.146), (45.0, 0.162)):
+    for k, beta in paper_values.FIG4_NEUTRALIZED_DEG.items():
+        printed = paper_values.FIG4_F_EPS_T_MM[k]
         assert rows[beta]["f_eps_T_exact_mm"] == pytest.approx(printed, abs=6e-4)
         assert rows[beta]["f_eps_T_measured_mm"] == pytest.approx(rows[beta]["f_eps_T_washer_mm"], abs=2e-3)
 
@@ -68,8 +69,8 @@ def test_tipping_recovers_f_eps_T(tmp_path):
     table, recovered = aerial.tipping(result)
     assert table.columns[:7] == ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm",
                                  "D_T2_exact_mm", "D_T1_washer_mm", "D_T2_washer_mm")
-    assert recovered["scene_mm"] == pytest.approx(0.162, abs=1e-5)
-    assert recovered["exact_mm"] == pytest.approx(0.162, abs=1e-5)   # Eq. (3) with its 1/2 is exact to eps^3
+    assert recovered["scene_mm"] == pytest.approx(paper_values.FIG3_F_EPS_T_MM, abs=1e-5)
+    assert recovered["exact_mm"] == pytest.approx(paper_values.FIG3_F_EPS_T_MM, abs=1e-5)   # Eq. (3) with its 1/2 is exact to eps^3
     assert abs(recovered["error_um"]) < 2.0   # the centroider on 4-px discs; +-0.5 um is met at 4800 px
     r45 = dict(zip(table.columns, table.rows[-1]))
     # Eq. (1): the side toward which the camera tips is compressed, Eq. (2): the other stretched

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from prismlab import cli, spec
+from prismlab import cli, paper_values, spec
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PRESETS = ("fig6", "fig9", "aerial_150mm", "tipping", "bench")
@@ -46,15 +46,16 @@ def test_presets_load_check_and_round_trip(name):
 
 def test_fig6_geometry_follows_the_paper():
     scene = spec.load(SCENES / "fig6.toml")
-    assert scene.object_distance_mm == pytest.approx(90.9 * 2.97)
-    assert scene.image_distance_mm == pytest.approx(90.9 * (1 + 1 / 1.97))
+    f, m = paper_values.FIG6_FOCAL_MM, paper_values.FIG6_REDUCTION
+    assert scene.object_distance_mm == pytest.approx(f * (1 + m))
+    assert scene.image_distance_mm == pytest.approx(f * (1 + 1 / m))
     labels = [t.label for t in scene.targets()]
     assert len(labels) == 1 + 18 + 18 + 6 + 6
     assert "III-3" in labels and "III-4" not in labels and "I-17" in labels
     beta = {t.label: t.beta_deg for t in scene.targets()}
     # Table 1: beta = 8.0, 15.7, 22.9, 29.4, 35.1, 40.2 degrees for holes 3..18
-    for k, paper in zip((3, 6, 9, 12, 15, 18), (8.0, 15.7, 22.9, 29.4, 35.1, 40.2)):
-        assert beta[f"IV-{k}"] == pytest.approx(paper, abs=0.15)
+    for k in (3, 6, 9, 12, 15, 18):
+        assert beta[f"IV-{k}"] == pytest.approx(paper_values.TABLE1[f"IV-{k}"][0], abs=0.15)
     # 5 prism dioptres: the axial ray is deviated by atan(0.05)
     assert scene.prism.axial_deviation_rad == pytest.approx(math.atan(0.05), abs=1e-12)
     fx = scene.camera_matrix[0][0]

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prismlab import cli, spec
+from prismlab import cli, paper_values, spec
 from prismlab.optics import trace
 from prismlab.report.truth import TRUTH_COLUMNS
 
@@ -114,7 +114,7 @@ def test_prism_deviates_the_central_image_toward_the_apex(fig6):
     x, y = trace.image_point_mm(fig6, c, "after")
     assert x > 0 and y > 0 and x == pytest.approx(y, abs=1e-12)
     # Table 2: the deviated central image lies 6.40 mm from the undeviated one
-    assert math.hypot(x, y) == pytest.approx(6.40, abs=0.005)
+    assert math.hypot(x, y) == pytest.approx(paper_values.TABLE2["0"][1], abs=0.005)
 
 
 def test_thick_plate_vignettes_off_axis_holes_toward_the_centre(fig6):

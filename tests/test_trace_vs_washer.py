@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prismlab import spec
+from prismlab import paper_values, spec
 from prismlab.optics import trace
 from prismlab.optics import washer as w
 from prismlab.report import model_tables as mt
@@ -112,11 +112,8 @@ def test_eqs_14_15_principal_section_at_45_degrees_to_both_diameters():
         assert w.D_t0(D_t1, D_t2) == pytest.approx(abs(D_t0), abs=1e-6)
 
 
-# Table 3 (5.00 prism-dioptre prism): beta, eps_t/eps_0 measured, eps_r/eps_t, sec beta.
-PAPER_TABLE3 = {
-    0: (1.0000, 1.0000), 5: (1.0043, 1.0021), 10: (1.0118, 1.0136), 15: (1.0242, 1.0342), 20: (1.0419, 1.0642),
-    25: (1.0656, 1.1036), 30: (1.0957, 1.1554), 35: (1.1317, 1.2226), 40: (1.1774, 1.3066), 45: (1.2279, 1.4180),
-}
+# Table 3 (5.00 prism-dioptre prism) as printed: beta -> (eps_t/eps_0 measured, eps_r/eps_t).
+PAPER_TABLE3 = {beta: (row[1], row[3]) for beta, row in paper_values.TABLE3.items()}
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +134,7 @@ def test_eq8_eps_r_over_eps_t_is_sec_beta_for_the_5_dioptre_prism(bench):
     departures = {}
     for beta, (eps_r, eps_t) in bench.items():
         departures[beta] = eps_r / eps_t * math.cos(math.radians(beta)) - 1.0
-        assert abs(departures[beta]) <= 0.002
+        assert abs(departures[beta]) <= paper_values.EQ8_MAX_DEPARTURE
     assert departures[45] == pytest.approx(0.00195, abs=0.00005)
 
 

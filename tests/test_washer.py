@@ -5,11 +5,12 @@ import math
 
 import pytest
 
+from prismlab import paper_values as pv
 from prismlab.optics import washer as w
 
-F = 150.0
-ALPHA = 3.0 * w.ARCMIN  # the paper's 3-minute prism
-N = 1.5
+F = pv.EXAMPLE_FOCAL_MM
+ALPHA = pv.EXAMPLE_ALPHA_ARCMIN * w.ARCMIN  # the paper's 3-minute prism
+N = pv.EXAMPLE_N
 
 
 def _rad(deg: float) -> float:
@@ -18,11 +19,12 @@ def _rad(deg: float) -> float:
 
 def test_f_eps0_of_the_3_minute_prism_is_0_065_mm():
     assert w.eps_0(ALPHA, N) == pytest.approx(1.5 * w.ARCMIN, rel=1e-15)
-    assert F * w.eps_0(ALPHA, N) == pytest.approx(0.065, abs=0.0005)
+    assert F * w.eps_0(ALPHA, N) == pytest.approx(pv.F_EPS0_MM, abs=0.0005)
     assert F * math.tan(w.eps_0(ALPHA, N)) == pytest.approx(0.065450, abs=5e-7)
 
 
-@pytest.mark.parametrize("beta_deg, paper_f_eps_T", [(30.0, 0.135), (37.5, 0.146), (45.0, 0.162)])
+@pytest.mark.parametrize("beta_deg, paper_f_eps_T",
+                         [(beta, pv.FIG4_F_EPS_T_MM[k]) for k, beta in pv.FIG4_NEUTRALIZED_DEG.items()])
 def test_point_of_symmetry_f_eps_T_neutralizing_the_prism(beta_deg, paper_f_eps_T):
     """Sec. 2.2: f eps_T = 0.135, 0.146, 0.162 mm; 45 deg gives 0.16253, which the paper printed as 0.162."""
     f_eps_T = F * w.eps_T_neutralizing(ALPHA, N, _rad(beta_deg))

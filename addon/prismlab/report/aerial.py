@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import spec
+from .. import paper_values, spec
 from ..analysis import distortion
 from ..files import write_text
 from ..optics import washer as w
@@ -55,12 +55,10 @@ QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((120
 # centroid bias (docs/analysis.md: 0.0008 against 0.0012 px RMS on aerial_150mm at 4800 px, 512 samples).
 METHOD = "fit"
 
-# The paper's Table 4 as printed: beta -> (D_r mm, D_t mm).
-PAPER_TABLE4 = {0.0: (0.000, 0.000), 7.5: (0.002, 0.001), 15.0: (0.009, 0.004), 22.5: (0.021, 0.009),
-                30.0: (0.045, 0.017), 37.5: (0.086, 0.030), 45.0: (0.162, 0.048)}
-# Fig. 4's printed f eps_T of curves 3-5 (Sec. 2.3) and f eps_0 (curve 2).
-PAPER_FIG4_F_EPS_T = {2: 0.065, 3: 0.135, 4: 0.146, 5: 0.162}
-PAPER_F_EPS_T_TIPPING = 0.162
+# As printed (prismlab.paper_values): Table 4's beta -> (D_r mm, D_t mm); Fig. 4's f eps_T of curves 2-5; Fig. 3's.
+PAPER_TABLE4 = {beta: row[:2] for beta, row in paper_values.TABLE4.items()}
+PAPER_FIG4_F_EPS_T = paper_values.FIG4_F_EPS_T_MM
+PAPER_F_EPS_T_TIPPING = paper_values.FIG3_F_EPS_T_MM
 
 
 @dataclass(frozen=True)
@@ -400,7 +398,7 @@ def table3(result: AnalysisResult) -> Table:
         er_e, et_e = exact[beta]
         b = math.radians(beta)
         ratio = w.eps_ratio(result.analysis.scene.prism.refractive_index, b)
-        paper = mt.PAPER_TABLE3.get(int(beta))
+        paper = paper_values.TABLE3.get(int(beta))
         pm = (et_m / m0, er_m / m0, er_m / et_m)
         pe = (et_e / e0, er_e / e0, er_e / et_e)
         worst = max(abs(x / y - 1.0) for x, y in zip(pm, pe)) * 100.0

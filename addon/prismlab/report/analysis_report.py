@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from .. import __version__, folders
+from .. import __version__, folders, paper_values
 from ..analysis import distortion, quality
 from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
@@ -26,30 +26,6 @@ from . import figures
 
 SUMMARY_FORMAT = "prismlab-analysis/1"
 
-# The paper's Table 1: label -> (beta deg, r_p mm, D_r mm, f tan eps0 mm); None where not printed.
-PAPER_TABLE1 = {
-    "III-18": (40.2, 105.7, None, None),
-    "III-15": (35.1, 89.7, -7.1, 6.6),
-    "III-12": (29.4, 73.0, -4.3, 6.6),
-    "III-9": (22.9, 55.7, -2.3, 6.1),
-    "III-6": (15.7, 37.6, -1.0, 6.7),
-    "III-3": (8.0, 19.1, -0.2, 6.6),
-    "0": (0.0, 0.0, 0.0, None),
-    "IV-3": (8.0, 19.6, 0.2, None),
-    "IV-6": (15.7, 39.6, 1.0, None),
-    "IV-9": (22.9, 60.3, 2.3, None),
-    "IV-12": (29.4, 81.6, 4.3, None),
-    "IV-15": (35.1, 104.0, 7.1, None),
-    "IV-18": (40.2, None, None, None),
-}
-# The paper's Table 2: label -> (beta deg, t mm, D_t mm).
-PAPER_TABLE2 = {
-    "I-18": (40.1, 9.74, 3.34), "I-15": (35.1, 8.77, 2.37), "I-12": (29.3, 7.90, 1.50),
-    "I-9": (22.8, 7.22, 0.82), "I-6": (15.6, 6.75, 0.35), "I-3": (7.9, 6.48, 0.08),
-    "0": (0.0, 6.40, 0.00),
-    "II-3": (7.9, 6.48, 0.08), "II-6": (15.6, 6.75, 0.35), "II-9": (22.8, 7.24, 0.84),
-    "II-12": (29.3, 7.95, 1.55), "II-15": (35.1, 8.80, 2.40), "II-18": (40.1, 9.80, 3.40),
-}
 PAPER_SCENE = "fig6"
 
 
@@ -134,7 +110,7 @@ def table1(analysis: Analysis) -> Table:
         ftan = e.f_tan_eps0_mm if e and t.semidiagonal == "III" else None
         row = [t.label, t.beta_deg, q["r_p"] if q else None, d_r, q["D_r"] if q else None, ftan]
         if paper:
-            row += list(PAPER_TABLE1.get(t.label, (None, None, None, None)))
+            row += list(paper_values.TABLE1.get(t.label, (None, None, None, None)))
         rows.append(tuple(row))
     digits = {c: 2 for c in cols}
     digits.update({"beta_deg": 1, "beta_paper_deg": 1, "r_p_paper_mm": 1, "D_r_paper_mm": 1, "f_tan_eps0_paper_mm": 1})
@@ -170,7 +146,7 @@ def table2(analysis: Analysis) -> Table:
         else:
             row = [t.label, t.beta_deg, q["t"] if q else None, q["D_t"] if q else None]
         if paper:
-            row += list(PAPER_TABLE2.get(t.label, (None, None, None)))
+            row += list(paper_values.TABLE2.get(t.label, (None, None, None)))
         rows.append(tuple(row))
     digits = {c: 2 for c in cols}
     digits.update({"beta_deg": 1, "beta_paper_deg": 1})

@@ -12,21 +12,18 @@ import math
 
 import numpy as np
 
+from .. import paper_values
 from ..analysis import distortion
 from ..optics import washer as w
 from ..tables import Table
 from .analysis_report import AnalysisResult
 
-N = 1.5
-# Table 5's bins (lower, upper) in mm, and the cameras of f = 130, 150, 210 mm in each.
-CENSUS = (((0.000, 0.010), 0, 35, 0), ((0.011, 0.020), 4, 33, 0), ((0.021, 0.030), 3, 7, 3),
-          ((0.031, 0.040), 1, 5, 4), ((0.041, 0.050), 0, 4, 2), ((0.051, 0.060), 0, 0, 1),
-          ((0.061, 0.080), 0, 2, 3), ((0.081, 0.100), 0, 1, 2), ((0.101, 0.120), 0, 0, 1),
-          ((0.121, 0.160), 0, 0, 2), ((0.161, math.inf), 0, 0, 0))
-FOCAL_MM = (130.0, 150.0, 210.0)
+N = paper_values.EXAMPLE_N
+# Table 5's bins (lower, upper) in mm, and the cameras of f = 130, 150, 210 mm in each (prismlab.paper_values).
+CENSUS = tuple(((lower, upper), *counts) for _, lower, upper, *counts in paper_values.TABLE5)
+FOCAL_MM = paper_values.TABLE5_FOCAL_MM
 # (focal length, half-field beta deg, D_t tolerance mm) -> the paper's count of cameras within, as Sec. 4.3 states it
-PAPER_COUNTS = {(150.0, 45.0, 0.015): "68 of 87", (210.0, 30.0, 0.015): "10 of 18",
-                (150.0, 45.0, 0.030): "80 of 87 (7 outside)", (210.0, 30.0, 0.030): "16 of 18 (2 outside)"}
+PAPER_COUNTS = paper_values.SEC43_COUNTS
 HALF_FIELD_DEG = {130.0: 45.0, 150.0: 45.0, 210.0: 30.0}
 """The half-fields Sec. 4.3 uses: 90 deg total for the 6-inch cameras, 60 deg for the 8 1/4-inch ones (130 mm: as 150)."""
 
@@ -39,7 +36,7 @@ def f_tan_eps0_limit(D_t_mm: float, beta_deg: float) -> float:
 def tolerance_counts() -> Table:
     """Sec. 4.3's counts: cameras of Table 5 within D_t = 0.015 and 0.030 mm at their half-field."""
     rows = []
-    for tol in (0.015, 0.030):
+    for tol in paper_values.D_T_TOLERANCES_MM:
         for k, f in enumerate(FOCAL_MM):
             beta = HALF_FIELD_DEG[f]
             limit = f_tan_eps0_limit(tol, beta)
@@ -63,7 +60,7 @@ def tolerance_separations() -> Table:
     """Sec. 4.3's D_r and separations at beta = 45 deg for the tolerances D_t = 0.015 and 0.030 mm (f = 150 mm)."""
     beta = math.radians(45.0)
     rows = []
-    for tol, paper in ((0.015, (0.050, 0.020, 0.030)), (0.030, (0.100, 0.040, None))):
+    for tol, paper in paper_values.SEC43_SEPARATIONS_MM.items():
         fe0 = f_tan_eps0_limit(tol, 45.0)
         d_r = fe0 * (w.eps_ratio(N, beta) / math.cos(beta) ** 2 - 1.0)  # Eq. (6) with f tan eps_0
         f_eps_T = d_r / math.tan(beta) ** 2                                 # Eq. (3) halved: the point of symmetry

@@ -22,17 +22,17 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .. import spec
+from .. import paper_values, spec
 from ..optics import trace
 from ..optics import washer as w
 from ..presets import PRESETS_DIR
 from ..spec import InputError
 from ..tables import Table
 
-F_MM = 150.0
-ALPHA = 3.0 * w.ARCMIN
-N = 1.5
-PRINTED_F_TAN_EPS0 = Decimal("0.065")
+F_MM = paper_values.EXAMPLE_FOCAL_MM
+ALPHA = paper_values.EXAMPLE_ALPHA_ARCMIN * w.ARCMIN
+N = paper_values.EXAMPLE_N
+PRINTED_F_TAN_EPS0 = Decimal(str(paper_values.F_EPS0_MM))
 """f tan eps_0 as the paper printed it (Table 4's caption) and divided by."""
 
 BASE_AZIMUTH_DEG = 225.0
@@ -40,11 +40,11 @@ BASE_AZIMUTH_DEG = 225.0
 TOWARD_APEX_AZIMUTH_DEG = 45.0
 """Tipping the camera toward IV (the apex side) compensates the prism; toward III imitates it."""
 
-TABLE4_BETAS_DEG = (0.0, 7.5, 15.0, 22.5, 30.0, 37.5, 45.0)
-TABLE6_EPS0_ARCMIN = (0.25, 0.50, 0.75, 1.00, 1.50, 2.00, 2.50, 3.00)
-TABLE6_FOCAL_MM = (130.0, 150.0, 210.0)
-TABLE7_D_T_MM = (0.015, 0.030, 0.045)
-TABLE7_BETAS_DEG = (30.0, 37.5, 45.0)
+TABLE4_BETAS_DEG = tuple(paper_values.TABLE4)
+TABLE6_EPS0_ARCMIN = tuple(paper_values.TABLE6)
+TABLE6_FOCAL_MM = paper_values.TABLE6_FOCAL_MM
+TABLE7_D_T_MM = tuple(paper_values.TABLE7)
+TABLE7_BETAS_DEG = paper_values.TABLE7_BETAS_DEG
 FIG4_CURVES = ("no tipping", "f eps_T = f eps_0", "neutralized at 30 deg", "neutralized at 37.5 deg",
                "neutralized at 45 deg")
 
@@ -243,17 +243,6 @@ def table4() -> Table:
 SCENES_DIR = PRESETS_DIR
 """The preset scene files (package data)."""
 TABLE3_SCENE = SCENES_DIR / "bench.toml"
-# The paper's Table 3 (5.00 prism-dioptre prism): beta -> (eps_t min, eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta,
-# |Delta|) as printed; its sec 25 deg (1.0134) is a misprint of 1.1034, and Delta is printed without its sign.
-PAPER_TABLE3 = {
-    0: (18.60, 1.0000, 1.0000, 1.0000, 1.0000, 0.0000), 5: (18.68, 1.0043, 1.0064, 1.0021, 1.0038, 0.0017),
-    10: (18.82, 1.0118, 1.0256, 1.0136, 1.0154, 0.0018), 15: (19.05, 1.0242, 1.0592, 1.0342, 1.0353, 0.0011),
-    20: (19.38, 1.0419, 1.1088, 1.0642, 1.0642, 0.0000), 25: (19.82, 1.0656, 1.1760, 1.1036, 1.0134, 0.0002),
-    30: (20.38, 1.0957, 1.2660, 1.1554, 1.1547, 0.0007), 35: (21.05, 1.1317, 1.3836, 1.2226, 1.2208, 0.0018),
-    40: (21.90, 1.1774, 1.5384, 1.3066, 1.3054, 0.0012), 45: (22.84, 1.2279, 1.7412, 1.4180, 1.4142, 0.0038),
-}
-
-
 def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
     """beta deg -> (eps_r, eps_t) rad by the exact trace of a collimator scene with its base toward III.
 
@@ -298,7 +287,7 @@ def table3() -> Table:
     rows = []
     for beta, (eps_r, eps_t) in deviations.items():
         sec = 1.0 / math.cos(math.radians(beta))
-        paper = PAPER_TABLE3.get(int(beta))
+        paper = paper_values.TABLE3.get(int(beta))
         printed = paper or (None,) * 6
         rows.append((beta, eps_t / w.ARCMIN, eps_t / eps_0, eps_r / eps_0, eps_r / eps_t, sec,
                      eps_r / eps_t - sec, *printed))

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from .. import paper_values
 from ..run import check_out_dir
 from ..files import write_bytes, write_text
 from ..spec import PIXEL_CONVENTION
@@ -32,12 +33,8 @@ PHOTOGRAPHS = ("fig6", "fig9")
 QUICK_PHOTOGRAPH = (8, (800, 800))
 """--quick: samples and pixels of the fig6 and fig9 photographs."""
 
-# Table 5 as printed: range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm.
-PAPER_TABLE5 = (
-    ("0.000-0.010", 0, 35, 0), ("0.011-0.020", 4, 33, 0), ("0.021-0.030", 3, 7, 3), ("0.031-0.040", 1, 5, 4),
-    ("0.041-0.050", 0, 4, 2), ("0.051-0.060", 0, 0, 1), ("0.061-0.080", 0, 2, 3), ("0.081-0.100", 0, 1, 2),
-    ("0.101-0.120", 0, 0, 1), ("0.121-0.160", 0, 0, 2), ("over 0.161", 0, 0, 0),
-)
+# Table 5 as printed (prismlab.paper_values): range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm.
+PAPER_TABLE5 = tuple((label, *counts) for label, _, _, *counts in paper_values.TABLE5)
 
 
 def table5() -> Table:
