@@ -34,6 +34,10 @@ SEMIDIAGONAL_UNIT = {
 }
 
 
+# ``[paper] figure``: the figures of Washer (1957) a scene can declare it re-creates; a render of "fig6" is
+# measured beside the paper's Tables 1 and 2 (``prismlab.paper_values``).
+PAPER_FIGURES = ("fig6", "fig9")
+
 # The render folder, the only meeting point of ``prismlab.blender`` (writes it) and ``prismlab.analysis`` (reads it).
 SCENE_FORMAT = "prismlab-scene/1"
 SCENE_FILE = "scene.json"
@@ -202,6 +206,8 @@ class Scene:
     render: Render = field(default_factory=Render)
     title: str = ""
     source: str = ""
+    # ``[paper] figure``: the paper's figure this scene re-creates ("fig6", "fig9"), or "" for any other scene
+    paper_figure: str = ""
 
     @property
     def object_distance_mm(self) -> float | None:
@@ -272,6 +278,8 @@ class Scene:
         out["render"] = asdict(self.render)
         if self.render.regions is None:
             del out["render"]["regions"]
+        if self.paper_figure:
+            out["paper"] = {"figure": self.paper_figure}
         return out
 
     @property
@@ -614,6 +622,18 @@ def _parse_render(t: _Table) -> Render:
     return Render(samples, seed, threads, strength, segments, regions)
 
 
+def _parse_paper(t: _Table, has_plate: bool) -> str:
+    figure = t.string("figure", "")
+    t.finish()
+    if not t.has("figure"):
+        raise t.error("figure", "is missing")
+    if figure not in PAPER_FIGURES:
+        raise t.error("figure", f"must be one of {', '.join(map(repr, PAPER_FIGURES))}, got {shorten(repr(figure))}")
+    if not has_plate:
+        raise t.error("figure", f"the paper's {figure} photographs the plate; this scene has [collimators]")
+    return figure
+
+
 def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``."""
     top = _Table(source, "", dict(data))
@@ -626,8 +646,9 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     col = _parse_collimators(_Table(source, "collimators", top.raw("collimators"))) if has_col else None
     prism = _parse_prism(_Table(source, "prism", top.raw("prism"))) if top.has("prism") else None
     render = _parse_render(_Table(source, "render", top.raw("render", {})))
+    paper = _parse_paper(_Table(source, "paper", top.raw("paper")), has_plate) if top.has("paper") else ""
     top.finish()
-    return Scene(camera, plate, col, prism, render, title, source)
+    return Scene(camera, plate, col, prism, render, title, source, paper)
 
 
 def load(path: str | Path) -> Scene:

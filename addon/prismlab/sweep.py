@@ -209,6 +209,7 @@ def load_sweep(path: str | Path) -> Sweep:
         raise InputError(f"{path}: grid: {total} items; at most {MAX_ITEMS}")
 
     base_dict = base_scene.to_dict()
+    base_dict.pop("paper", None)  # an item varies the scene: it is not the paper's figure
     if "resolution_px" in overrides:
         base_dict["camera"]["resolution_px"] = list(overrides["resolution_px"])
     if "samples" in overrides:

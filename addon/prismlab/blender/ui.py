@@ -155,6 +155,8 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
                       "hole_segments": props.hole_segments}
     if props.regions != "AUTO":
         data["render"]["regions"] = props.regions == "REGIONS"
+    if "paper" in loaded and props.targets == "PLATE":  # a loaded figure of the paper stays one ([paper] figure)
+        data["paper"] = dict(loaded["paper"])
     return data
 
 

@@ -26,12 +26,12 @@ from . import figures
 
 SUMMARY_FORMAT = "prismlab-analysis/1"
 
-PAPER_SCENE = "fig6"
+PAPER_FIGURE = "fig6"
 
 
 def is_paper_scene(analysis: Analysis) -> bool:
-    """True for a render of ``scenes/fig6.toml``, the negative of the paper's Tables 1 and 2."""
-    return Path(analysis.folder.scene_file).stem == PAPER_SCENE and analysis.scene.plate is not None
+    """True for a render of a scene with ``[paper] figure = "fig6"``, the negative of the paper's Tables 1 and 2."""
+    return analysis.scene.paper_figure == PAPER_FIGURE
 
 
 def _row_order(analysis: Analysis, row: tuple[str, str]):
