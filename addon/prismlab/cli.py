@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
+from .frames import PIXEL_CENTRES
 from .presets import scene_path
 from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
@@ -150,8 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",
         description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
-        "Pixel coordinates everywhere follow OpenCV: pixel centres at integers, origin at the "
-        "top-left pixel centre, x right, y down.",
+        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}.",
     )
     parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

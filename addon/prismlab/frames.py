@@ -4,7 +4,7 @@
 |---|---|---|---|
 | scene (camera) | lens centre (pinhole, front nodal point) | +X right, +Y up, -Z toward the targets | mm |
 | sensor | principal point (the axis meets the image plane) | +X right, +Y up, the image upright | mm |
-| OpenCV pixel | centre of the top-left pixel | x right, y down; pixel centres at integers, pixel i spans [i - 0.5, i + 0.5) | px |
+| OpenCV pixel | centre of the top-left pixel | x right, y down; centres at integers, pixel i spans [i-0.5, i+0.5) | px |
 | OpenCV camera | lens centre | x right, y down, z toward the targets: (dx, dy, dz) -> (dx, -dy, -dz) | - |
 | Blender border | bottom-left corner of the frame | x right, y up, fractions of the frame | 1 |
 | Blender pixel buffer | bottom row first | rows y up, columns x right | px |
@@ -81,7 +81,8 @@ def blender_sensor_mm(scene: Scene) -> tuple[float, float]:
     return cam.sensor_mm, cam.sensor_mm * cam.height_px / cam.width_px
 
 
-def blender_border(window: tuple[int, int, int, int], width_px: int, height_px: int) -> tuple[float, float, float, float]:
+def blender_border(window: tuple[int, int, int, int], width_px: int,
+                   height_px: int) -> tuple[float, float, float, float]:
     """Blender's render border (min_x, max_x, min_y, max_y), fractions y up, of an inclusive OpenCV window.
 
     Blender selects pixel columns [min_x W, max_x W); a quarter-pixel offset makes each fraction land on the

@@ -245,7 +245,10 @@ def _outline_goals(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarra
 
 
 def image_outline_px(scene: Scene, target: Target, exposure: str, outline_points: int = 256) -> np.ndarray:
-    """The exact image of the target's lit outline as a polygon (N, 2) in OpenCV pixels (counter-clockwise on screen)."""
+    """The exact image of the target's lit outline as a polygon (N, 2) in OpenCV pixels.
+
+    Wound to a positive signed area (``polygons.counter_clockwise``): with y down, clockwise on screen.
+    """
     _check_exposure(exposure)
     polygons = []
     for goal, plane_z in _outline_goals(scene, target, outline_points):

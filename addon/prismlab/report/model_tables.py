@@ -233,7 +233,7 @@ def table4() -> Table:
             "D_r by Eq. (9), D_t by Eq. (11) with eps_t of Eq. (8) (= Eq. (12)); eps_r = eps_P by Eq. (7); "
             f"f tan eps_0 = {F_MM * math.tan(w.eps_0(ALPHA, N)):.6f} mm.",
             "As the paper did: D_r, D_t rounded to 0.001 mm and the ratio columns computed from those rounded "
-            "values and from f tan eps_0 = 0.065 mm; the unrounded model is in the *_model columns.",
+            f"values and from f tan eps_0 = {paper_values.F_EPS0_MM:.3f} mm; the unrounded model is in the *_model columns.",
             "*_exact_mm: exact vector-Snell trace, prism base toward III; D_r = half-difference of r_p - r_m "
             "along IV and III, D_t = t(beta) - t(0) along I and II (their mean).",
         ),
@@ -300,9 +300,10 @@ def table3() -> Table:
         notes=("Exact vector-Snell trace of scenes/bench.toml (base toward III): eps_t of the rays along I and II "
                "parallel to the principal section, eps_r in the principal section (mean of sides IV and III).",
                "Delta = eps_r/eps_t - sec beta (Eq. (8)); *_paper: Washer (1957), Table 3 as printed (measured "
-               "eps_t; its eps_r/eps_0 from Eq. (7)); the paper prints Delta without its sign, and its sec 25 deg = 1.0134 "
-               "is a misprint of 1.1034.",
-               "The paper's eps_t column (18.60 at 0 deg) cannot be minutes of arc of a 5.00 prism-dioptre "
+               "eps_t; its eps_r/eps_0 from Eq. (7)); the paper prints Delta without its sign, and its sec 25 deg = "
+               f"{paper_values.TABLE3[25][4]:.4f} is a misprint of {1.0 / math.cos(math.radians(25.0)):.4f}.",
+               f"The paper's eps_t column ({paper_values.TABLE3[0][0]:.2f} at 0 deg) cannot be minutes of arc of a "
+               "5.00 prism-dioptre "
                "deviation (172'); its ratio columns are the ones to compare."),
     )
 
@@ -406,7 +407,7 @@ def fig3() -> Table:
         digits={c: (1 if c == "beta_deg" else 4) for c in columns},
         notes=("beta > 0 on the apex side (IV), beta < 0 toward the base (III).",
                f"D_P by Eqs. (4)/(5); D_T by Eqs. (1)/(2) for a tipping toward III of f eps_T = "
-               f"{F_MM * eps_T:.4f} mm (the paper's 0.162 mm), which imitates the prism.",
+               f"{F_MM * eps_T:.4f} mm (the paper's {paper_values.FIG3_F_EPS_T_MM:.3f} mm), which imitates the prism.",
                "*_exact: exact trace of the prism alone and of the tipped camera alone."),
     )
 
