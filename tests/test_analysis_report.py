@@ -99,7 +99,8 @@ def test_distortion_measured_equals_exact(fig6):
 def test_table1_and_table2_beside_the_paper(fig6):
     t1 = {r["target"]: r for r in _csv(fig6 / "table1.csv")}
     assert [k for k in t1] == [f"III-{k}" for k in (18, 15, 12, 9, 6, 3)] + ["0"] + [f"IV-{k}" for k in (3, 6, 9, 12, 15, 18)]
-    assert _f(t1["III-15"]["r_p_paper_mm"]) == 89.7 and _f(t1["IV-15"]["D_r_paper_mm"]) == 7.1
+    assert _f(t1["III-15"]["r_p_paper_mm"]) == paper_values.TABLE1["III-15"][1]
+    assert _f(t1["IV-15"]["D_r_paper_mm"]) == paper_values.TABLE1["IV-15"][2]
     # D_r is the half-difference, signed by side, as the paper prints it.
     assert _f(t1["IV-12"]["D_r_mm"]) == pytest.approx(-_f(t1["III-12"]["D_r_mm"]))
     assert _f(t1["IV-12"]["D_r_mm"]) == pytest.approx((_f(t1["IV-12"]["r_p_mm"]) - _f(t1["III-12"]["r_p_mm"])) / 2)

@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from prismlab import cli, spec
+from prismlab import cli, paper_values, spec
 from prismlab.analysis import synthetic
 from prismlab.analysis.measure import analyze_folder
 from prismlab.optics import trace
@@ -81,7 +81,7 @@ def test_the_flag_not_the_file_name_brings_the_papers_columns(tmp_path):
     t1 = analysis_report.table1(renamed)
     assert "r_p_paper_mm" in t1.columns and "Washer (1957), Table 1." in " ".join(t1.notes)
     rows = list(csv.DictReader(io.StringIO(t1.to_csv())))
-    assert rows[1]["target"] == "III-15" and float(rows[1]["r_p_paper_mm"]) == 89.7
+    assert rows[1]["target"] == "III-15" and float(rows[1]["r_p_paper_mm"]) == paper_values.TABLE1["III-15"][1]
     assert "t_paper_mm" in analysis_report.table2(renamed).columns
     assert not any(c.endswith("_paper_mm") for c in analysis_report.table1(unflagged).columns)
     assert not any(c.endswith("_paper_mm") for c in analysis_report.table2(unflagged).columns)

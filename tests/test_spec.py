@@ -57,7 +57,7 @@ def test_fig6_geometry_follows_the_paper():
     for k in (3, 6, 9, 12, 15, 18):
         assert beta[f"IV-{k}"] == pytest.approx(paper_values.TABLE1[f"IV-{k}"][0], abs=0.15)
     # 5 prism dioptres: the axial ray is deviated by atan(0.05)
-    assert scene.prism.axial_deviation_rad == pytest.approx(math.atan(0.05), abs=1e-12)
+    assert scene.prism.axial_deviation_rad == pytest.approx(math.atan(paper_values.FIG6_PRISM_DIOPTRES / 100), abs=1e-12)
     fx = scene.camera_matrix[0][0]
     assert fx == pytest.approx(scene.image_distance_mm / 0.12)
     assert scene.principal_point_px == (999.5, 999.5)
