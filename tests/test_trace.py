@@ -12,7 +12,7 @@ import pytest
 
 from prismlab import cli, paper_values, spec
 from prismlab.optics import trace
-from prismlab.report.truth import TRUTH_COLUMNS
+from prismlab.analysis.truth import TRUTH_COLUMNS
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 

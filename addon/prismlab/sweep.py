@@ -30,10 +30,10 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from . import __version__, spec
+from .analysis.truth import truth_table
 from .files import write_bytes, write_text
 from .optics import trace
 from .presets import preset_path
-from .report.truth import truth_table
 from .sensor import Sensor, parse_sensor
 from .spec import PIXEL_CONVENTION, InputError
 

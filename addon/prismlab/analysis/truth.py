@@ -1,4 +1,4 @@
-"""``prismlab truth SCENE`` and a sweep item's ``truth.csv``: the exact trace's truth of every target as a table."""
+"""The exact trace's truth of every target as a table: ``prismlab truth SCENE`` and a sweep item's ``truth.csv``."""
 from __future__ import annotations
 
 from ..frames import PIXEL_CENTRES
