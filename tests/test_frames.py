@@ -123,3 +123,16 @@ def test_clip_convex_gives_the_overlap():
     disc, square = _regular(256, 1.0), np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     quarter = polygons.clip_convex(disc, square)
     assert polygons.polygon_area(quarter) == pytest.approx(polygons.polygon_area(disc) / 4, rel=1e-9)
+
+
+@pytest.mark.parametrize("segments", [16, 64, 256])
+def test_the_minimax_hole_polygon_departs_equally_outside_and_inside(segments):
+    r = 1.5875
+    rv = polygons.minimax_vertex_radius(r, segments)
+    outside, inside = rv - r, r - rv * math.cos(math.pi / segments)   # at a vertex, at an edge's midpoint
+    assert outside == pytest.approx(inside, rel=1e-9)
+    assert outside == pytest.approx(r * math.tan(math.pi / (2 * segments)) ** 2, rel=1e-9)
+    # minimax_segments inverts it: N segments depart by exactly the tolerance they were chosen for
+    assert polygons.minimax_segments(r, outside) == pytest.approx(segments, rel=1e-9)
+    poly = _regular(segments, rv)
+    assert polygons.polygon_area(poly) == pytest.approx(math.pi * r * r, rel=2 * outside / r)

@@ -11,7 +11,7 @@ import numpy as np
 
 from .frames import pixel_index
 from .optics import trace
-from .polygons import polygon_area
+from .polygons import minimax_segments, minimax_vertex_radius, polygon_area
 from .spec import Scene, SpecError
 
 # Largest departure of a hole's polygon from its circle in the image, px.
@@ -40,7 +40,7 @@ def hole_segments(scene: Scene) -> int:
     r_px = (plate.hole_diameter_mm / 2.0) * scene.image_distance_mm / (
         scene.object_distance_mm * scene.camera.pixel_pitch_mm * math.cos(beta_max) ** 2
     )
-    n = math.pi / (2.0 * math.atan(math.sqrt(HOLE_OUTLINE_TOLERANCE_PX / r_px)))
+    n = minimax_segments(r_px, HOLE_OUTLINE_TOLERANCE_PX)
     return max(16, 4 * math.ceil(n / 4.0))
 
 
@@ -82,7 +82,7 @@ def plate_geometry(scene: Scene) -> tuple[np.ndarray, list[list[int]], list[np.n
     n = plate.holes_per_semidiagonal
     segments = hole_segments(scene)
     r = plate.hole_diameter_mm / 2.0
-    r_vertex = 2.0 * r / (1.0 + math.cos(math.pi / segments))
+    r_vertex = minimax_vertex_radius(r, segments)
     if r_vertex >= 0.5 * p * (1.0 - 1e-6):
         raise SpecError(scene.source, "plate.hole_diameter_mm",
                         f"a hole of {plate.hole_diameter_mm:g} mm leaves no plate between holes {p:g} mm apart")

@@ -5,7 +5,20 @@ clockwise on screen).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def minimax_vertex_radius(radius: float, segments: int) -> float:
+    """Vertex radius of the regular N-gon that departs least from a circle: its vertices lie as far outside as
+    its edges' midpoints inside, radius * tan^2(pi / 2N) each (a hole's polygon)."""
+    return 2.0 * radius / (1.0 + math.cos(math.pi / segments))
+
+
+def minimax_segments(radius: float, tolerance: float) -> float:
+    """The (real) N at which the minimax N-gon of a circle departs from it by ``tolerance`` (same unit)."""
+    return math.pi / (2.0 * math.atan(math.sqrt(tolerance / radius)))
 
 
 def polygon_area(poly: np.ndarray) -> float:
