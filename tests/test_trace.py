@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from prismlab import cli, spec
+from prismlab import cli, paper_values, spec
 from prismlab.optics import trace
+from prismlab.analysis.truth import TRUTH_COLUMNS
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
@@ -113,7 +114,7 @@ def test_prism_deviates_the_central_image_toward_the_apex(fig6):
     x, y = trace.image_point_mm(fig6, c, "after")
     assert x > 0 and y > 0 and x == pytest.approx(y, abs=1e-12)
     # Table 2: the deviated central image lies 6.40 mm from the undeviated one
-    assert math.hypot(x, y) == pytest.approx(6.40, abs=0.005)
+    assert math.hypot(x, y) == pytest.approx(paper_values.TABLE2["0"][1], abs=0.005)
 
 
 def test_thick_plate_vignettes_off_axis_holes_toward_the_centre(fig6):
@@ -158,7 +159,7 @@ def test_truth_cli_writes_one_row_per_target(capsys):
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     scene = spec.load(SCENES / "fig6.toml")
     assert [r["label"] for r in rows] == [t.label for t in scene.targets()]
-    assert list(rows[0]) == list(trace.TRUTH_COLUMNS)
+    assert list(rows[0]) == list(TRUTH_COLUMNS)
     iv15 = next(r for r in rows if r["label"] == "IV-15")
     assert float(iv15["beta_deg"]) == pytest.approx(35.2, abs=0.1)  # Table 1: 35.1
     assert float(iv15["x_point_after"]) > float(iv15["x_point_before"])

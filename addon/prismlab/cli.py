@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
+from .frames import PIXEL_CENTRES
 from .presets import scene_path
 from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
@@ -28,7 +29,8 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_truth(args: argparse.Namespace) -> int:
-    from .optics.trace import load_scene, truth_table
+    from .optics.trace import load_scene
+    from .analysis.truth import truth_table
 
     sys.stdout.write(truth_table(load_scene(scene_path(args.scene))).format(args.format))
     return 0
@@ -149,8 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",
         description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
-        "Pixel coordinates everywhere follow OpenCV: pixel centres at integers, origin at the "
-        "top-left pixel centre, x right, y down.",
+        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}.",
     )
     parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

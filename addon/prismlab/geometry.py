@@ -1,7 +1,7 @@
 """Pure geometry of a scene, without Blender: the plate and prism meshes (mm) and the region windows (px).
 
 ``prismlab.blender.scene`` turns the meshes into Blender objects (its docstring describes them);
-``prismlab.blender.render`` renders the windows.  Pixel coordinates follow OpenCV.
+``prismlab.blender.render`` renders the windows.  Pixel coordinates follow OpenCV (``prismlab.frames``).
 """
 from __future__ import annotations
 
@@ -9,7 +9,9 @@ import math
 
 import numpy as np
 
+from .frames import pixel_index
 from .optics import trace
+from .polygons import minimax_segments, minimax_vertex_radius, polygon_area
 from .spec import Scene, SpecError
 
 # Largest departure of a hole's polygon from its circle in the image, px.
@@ -38,7 +40,7 @@ def hole_segments(scene: Scene) -> int:
     r_px = (plate.hole_diameter_mm / 2.0) * scene.image_distance_mm / (
         scene.object_distance_mm * scene.camera.pixel_pitch_mm * math.cos(beta_max) ** 2
     )
-    n = math.pi / (2.0 * math.atan(math.sqrt(HOLE_OUTLINE_TOLERANCE_PX / r_px)))
+    n = minimax_segments(r_px, HOLE_OUTLINE_TOLERANCE_PX)
     return max(16, 4 * math.ceil(n / 4.0))
 
 
@@ -62,8 +64,7 @@ def plate_half_size_mm(scene: Scene) -> float:
 
 def _oriented(face: list[int], xy: np.ndarray) -> list[int]:
     """``face`` wound counter-clockwise seen from +Z (its normal toward the camera)."""
-    pts = xy[face]
-    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+    area = polygon_area(xy[face])
     if abs(area) < 1e-12:
         raise ValueError("degenerate plate face")
     return face if area > 0 else face[::-1]
@@ -81,7 +82,7 @@ def plate_geometry(scene: Scene) -> tuple[np.ndarray, list[list[int]], list[np.n
     n = plate.holes_per_semidiagonal
     segments = hole_segments(scene)
     r = plate.hole_diameter_mm / 2.0
-    r_vertex = 2.0 * r / (1.0 + math.cos(math.pi / segments))
+    r_vertex = minimax_vertex_radius(r, segments)
     if r_vertex >= 0.5 * p * (1.0 - 1e-6):
         raise SpecError(scene.source, "plate.hole_diameter_mm",
                         f"a hole of {plate.hole_diameter_mm:g} mm leaves no plate between holes {p:g} mm apart")
@@ -205,8 +206,8 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     w, h = scene.camera.resolution_px
     boxes = []
     for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
-        (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
-        (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
+        (x0, y0) = pixel_index(poly.min(axis=0) - REGION_TOLERANCE_PX)
+        (x1, y1) = pixel_index(poly.max(axis=0) + REGION_TOLERANCE_PX)
         boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
     merged = True
     while merged:

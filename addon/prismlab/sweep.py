@@ -30,6 +30,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from . import __version__, spec
+from .analysis.truth import truth_table
 from .files import write_bytes, write_text
 from .optics import trace
 from .presets import preset_path
@@ -208,6 +209,7 @@ def load_sweep(path: str | Path) -> Sweep:
         raise InputError(f"{path}: grid: {total} items; at most {MAX_ITEMS}")
 
     base_dict = base_scene.to_dict()
+    base_dict.pop("paper", None)  # an item varies the scene: it is not the paper's figure
     if "resolution_px" in overrides:
         base_dict["camera"]["resolution_px"] = list(overrides["resolution_px"])
     if "samples" in overrides:
@@ -368,7 +370,7 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
 
 def truth_csv(scene: spec.Scene) -> str:
     """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + trace.truth_table(scene).to_csv()
+    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
 
 
 def read_truth_csv(path: Path) -> list[dict[str, Any]]:
