@@ -1,9 +1,12 @@
-"""Shared test set-up: the ``blender`` marker and the preset folder.
+"""Shared test set-up: the ``blender`` marker, the repository's folders, a fresh Blender session.
 
 ``pytest -m "not blender"`` runs the pure tests; there ``bpy`` is blocked
 (``sys.modules["bpy"] = None``) so a test that needs Blender but lacks the
 marker fails instead of silently importing it, and modules marked whole
 (``pytestmark = pytest.mark.blender``) are not even imported.
+
+The folders are constants (``from conftest import SCENES``) because module-level
+code and ``parametrize`` need them before any fixture runs.
 """
 from __future__ import annotations
 
@@ -15,10 +18,15 @@ import pytest
 from prismlab.presets import PRESETS_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
+"""The repository's root (scripts/, docs/, pyproject.toml)."""
+SCENES = PRESETS_DIR
+"""The preset scene files (package data; ``scenes/`` in the repository links here)."""
+DOCS = ROOT / "docs"
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "blender: needs the bpy module (Blender); deselect with -m 'not blender'")
+    config.addinivalue_line("markers", "blender: needs Blender (the bpy module or a blender binary); "
+                            "deselect with -m 'not blender'")
     if _pure_only(config):
         sys.modules["bpy"] = None  # type: ignore[assignment]
 
@@ -34,7 +42,12 @@ def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool 
     return None
 
 
-@pytest.fixture(scope="session")
-def scenes_dir() -> Path:
-    """The preset scene files (package data; ``scenes/`` in the repository links here)."""
-    return PRESETS_DIR
+@pytest.fixture()
+def fresh_blender():
+    """Blender reset to its factory settings with an empty scene before the test (MolecularNodes does the
+    same): no object, mesh, material or registered add-on state leaks in from an earlier test.
+    Returns the scene (``bpy.context.scene``)."""
+    import bpy  # only the tests that ask for this fixture need Blender
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy.context.scene

@@ -9,11 +9,10 @@ import numpy as np
 import OpenEXR
 import pytest
 
+from conftest import SCENES
 from prismlab import cli, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 @pytest.fixture(scope="module")

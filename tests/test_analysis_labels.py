@@ -7,18 +7,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import SCENES
 from prismlab import spec
 from prismlab.analysis.blobs import Blob, BlobSet
 from prismlab.analysis.labels import label_exposures
 from prismlab.optics import trace
 from prismlab.spec import InputError
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 def _blobs(points) -> BlobSet:

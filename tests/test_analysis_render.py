@@ -12,15 +12,13 @@ import csv
 import io
 import json
 import math
-from pathlib import Path
 
 import pytest
 
+from conftest import SCENES
 from prismlab import cli
 
 pytestmark = pytest.mark.blender
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 @pytest.fixture(scope="module", params=["fig6", "fig9"])

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
+from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.report import analysis_report
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 OUTPUTS = ("measurements.csv", "distortion.csv", "table1.md", "table1.csv", "table2.md", "table2.csv",
            "summary.json", "double_exposure.png", "distortion.png")
 PX_MM = 0.12  # pixel pitch of the presets

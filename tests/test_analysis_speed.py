@@ -5,16 +5,14 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import cv2
 import numpy as np
 
+from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import blobs, synthetic
 from prismlab.optics import trace
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 def test_truth_of_all_targets_at_once_equals_the_truth_target_by_target():

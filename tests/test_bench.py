@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import DOCS
 from prismlab import cli
 
 pytestmark = pytest.mark.blender
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "bench.md"
 
 TINY = """
 title = "tiny bench plate"
@@ -146,7 +146,7 @@ def test_errors_are_the_analyzers_for_the_same_render(bench):
 
 def test_medians_and_figures_of_merit_as_documented(bench):
     data = bench["data"]
-    docs = DOCS.read_text(encoding="utf-8")
+    docs = (DOCS / "bench.md").read_text(encoding="utf-8")
     for name, text in data["definitions"].items():
         assert f"`{name}`" in docs, name
     assert "1 / (RMS² · CPU-s)" in data["definitions"]["precision_per_cpu_s"] and "1 / (RMS² · CPU-s)" in docs

@@ -2,18 +2,17 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import bpy
 import pytest
 
+from conftest import SCENES
 import prismlab
 from prismlab import presets, spec
 from prismlab.blender import ui
 
 pytestmark = pytest.mark.blender
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 SMALL = """
 title = "small plate"
@@ -38,14 +37,13 @@ samples = 2
 
 
 @pytest.fixture()
-def addon():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+def addon(fresh_blender):
     prismlab.register()
     yield bpy.context.scene.prismlab
     prismlab.unregister()
 
 
-def test_register_and_unregister_twice():
+def test_register_and_unregister_twice(fresh_blender):
     prismlab.register()
     prismlab.register()
     assert hasattr(bpy.types.Scene, "prismlab")

@@ -1,7 +1,7 @@
 """A real Blender binary on the PATH (Debian 12's ``blender`` is 3.4.1): ``scripts/render.py`` refuses a
 Blender older than 4.2 in one line with exit status 2, and fails with a non-zero status otherwise.
 
-Skipped without a ``blender`` binary; ``make compat`` runs it when there is one.
+Skipped without a ``blender`` binary; ``make compat`` runs it when there is one (not ``-m "not blender"``).
 """
 from __future__ import annotations
 
@@ -12,10 +12,12 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+
 BLENDER = shutil.which("blender")
 
-pytestmark = pytest.mark.skipif(BLENDER is None, reason="no blender binary on the PATH")
+# a Blender test (deselected by -m "not blender"), though it imports no bpy: make compat runs it once
+pytestmark = [pytest.mark.blender, pytest.mark.skipif(BLENDER is None, reason="no blender binary on the PATH")]
 
 
 def _blender(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:

@@ -15,6 +15,7 @@ import numpy as np
 import OpenEXR
 import pytest
 
+from conftest import SCENES
 import small_scenes
 from prismlab import cli, geometry, run, spec
 from prismlab.blender import render
@@ -113,7 +114,7 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
 def test_windows_of_a_dense_plate_stay_small():
     """fig6 at 400 px: its holes' windows overlap along the rows and diagonals; merging every overlapping pair
     into its bounding box made one window over 54 % of the frame."""
-    scene = run.resolve_scene(Path(__file__).parents[1] / "scenes" / "fig6.toml", resolution=(400, 400))
+    scene = run.resolve_scene(SCENES / "fig6.toml", resolution=(400, 400))
     for exposure in EXPOSURES:
         windows = geometry.target_windows(scene, exposure)
         assert len(windows) == len(scene.targets()) == 49, exposure

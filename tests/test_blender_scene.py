@@ -43,12 +43,6 @@ def _scene(text: str) -> spec.Scene:
     return scene
 
 
-@pytest.fixture()
-def fresh():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy.context.scene
-
-
 @pytest.fixture(scope="module")
 def plate_scene():
     return _scene(PLATE_SCENE.format(thickness=0.0))
@@ -84,8 +78,8 @@ def _hole_loops(obj) -> list[np.ndarray]:
     return [pts for pts in loops if pts is not outer]
 
 
-def test_plate_holes_are_circles_at_the_spec_positions(fresh, plate_scene):
-    built = builder.build(plate_scene, "before", fresh)
+def test_plate_holes_are_circles_at_the_spec_positions(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "before", fresh_blender)
     loops = _hole_loops(built.plate)
     targets = plate_scene.targets()
     assert len(loops) == len(targets) == 1 + 3 + 3 + 1 + 3  # III keeps only hole 3
@@ -109,8 +103,8 @@ def test_plate_holes_are_circles_at_the_spec_positions(fresh, plate_scene):
     assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= geometry.HOLE_OUTLINE_TOLERANCE_PX
 
 
-def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
-    built = builder.build(plate_scene, "after", fresh)
+def test_plate_faces_the_camera_and_covers_the_frame(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "after", fresh_blender)
     mesh = built.plate.data
     normals = np.array([tuple(p.normal) for p in mesh.polygons])
     assert np.all(normals[:, 2] > 0.999999)
@@ -127,9 +121,9 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh, plate_scene):
     assert abs(light.x) > half * MM
 
 
-def test_thick_plate_has_back_sheet_and_hole_walls(fresh):
+def test_thick_plate_has_back_sheet_and_hole_walls(fresh_blender):
     thick = _scene(PLATE_SCENE.format(thickness=0.5))
-    built = builder.build(thick, "before", fresh)
+    built = builder.build(thick, "before", fresh_blender)
     z = np.array([v.co.z for v in built.plate.data.vertices]) / MM
     u = thick.object_distance_mm
     assert set(np.round(z, 4)) == {round(-u, 4), round(-u - 0.5, 4)}
@@ -139,8 +133,8 @@ def test_thick_plate_has_back_sheet_and_hole_walls(fresh):
     bm.free()
 
 
-def test_prism_apex_azimuth_and_faces_from_the_mesh(fresh, plate_scene):
-    built = builder.build(plate_scene, "after", fresh)
+def test_prism_apex_azimuth_and_faces_from_the_mesh(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "after", fresh_blender)
     prism = plate_scene.prism
     mesh = built.prism.data
     faces = [p for p in mesh.polygons if p.material_index == 0]
@@ -167,71 +161,71 @@ def test_prism_apex_azimuth_and_faces_from_the_mesh(fresh, plate_scene):
     assert node.inputs["Roughness"].default_value == 0.0
 
 
-def test_prism_tips_with_the_camera(fresh, plate_scene):
-    built = builder.build(plate_scene, "after", fresh)
+def test_prism_tips_with_the_camera(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "after", fresh_blender)
     rot = np.array(built.camera.matrix_world.to_3x3())
     assert rot == pytest.approx(trace.camera_rotation(plate_scene, "after"), abs=1e-7)
     assert built.prism.parent is built.camera
-    fresh.view_layers[0].update()
+    fresh_blender.view_layers[0].update()
     assert np.array(built.prism.matrix_world) == pytest.approx(np.array(built.camera.matrix_world), abs=1e-7)
 
 
-def test_before_exposure_has_no_prism_and_no_tipping(fresh, plate_scene):
-    built = builder.build(plate_scene, "before", fresh)
+def test_before_exposure_has_no_prism_and_no_tipping(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "before", fresh_blender)
     assert built.prism is None
     assert np.array(built.camera.matrix_world) == pytest.approx(np.eye(4), abs=1e-12)
 
 
-def test_camera_intrinsics_project_holes_onto_the_trace_truth(fresh, plate_scene):
-    built = builder.build(plate_scene, "before", fresh)
+def test_camera_intrinsics_project_holes_onto_the_trace_truth(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "before", fresh_blender)
     cam = built.camera.data
     w, h = plate_scene.camera.resolution_px
     assert cam.lens == pytest.approx(plate_scene.image_distance_mm, rel=1e-7)
     assert cam.sensor_width == pytest.approx(plate_scene.camera.sensor_mm, rel=1e-7)
     assert cam.sensor_fit == "HORIZONTAL" and cam.type == "PERSP"
-    assert (fresh.render.resolution_x, fresh.render.resolution_y, fresh.render.resolution_percentage) == (w, h, 100)
+    assert (fresh_blender.render.resolution_x, fresh_blender.render.resolution_y, fresh_blender.render.resolution_percentage) == (w, h, 100)
     fx = cam.lens / cam.sensor_width * w
     assert fx == pytest.approx(plate_scene.camera_matrix[0][0], rel=1e-6)
     assert cam.clip_start < plate_scene.prism.distance_mm * MM
     assert cam.clip_end > plate_scene.object_distance_mm * MM * 1.2
     # Blender's normalised view coordinates (origin bottom-left of the frame) -> OpenCV pixels
     for t in plate_scene.targets():
-        ndc = world_to_camera_view(fresh, built.camera, Vector(t.position_mm) * MM)
+        ndc = world_to_camera_view(fresh_blender, built.camera, Vector(t.position_mm) * MM)
         x, y = ndc.x * w - 0.5, (1.0 - ndc.y) * h - 0.5
         assert (x, y) == pytest.approx(trace.image_point_px(plate_scene, t, "before"), abs=2e-4)
 
 
-def test_rebuilding_replaces_the_collection(fresh, plate_scene):
-    builder.build(plate_scene, "after", fresh)
+def test_rebuilding_replaces_the_collection(fresh_blender, plate_scene):
+    builder.build(plate_scene, "after", fresh_blender)
     counts = (len(bpy.data.objects), len(bpy.data.meshes), len(bpy.data.materials), len(bpy.data.cameras))
-    builder.build(plate_scene, "after", fresh)
+    builder.build(plate_scene, "after", fresh_blender)
     assert (len(bpy.data.objects), len(bpy.data.meshes), len(bpy.data.materials), len(bpy.data.cameras)) == counts
-    assert [c.name for c in fresh.collection.children] == [builder.COLLECTION]
+    assert [c.name for c in fresh_blender.collection.children] == [builder.COLLECTION]
     names = sorted(o.name for o in bpy.data.collections[builder.COLLECTION].objects)
     assert names == ["prismlab.backlight", "prismlab.camera", "prismlab.plate", "prismlab.prism"]
 
 
-def test_cycles_settings_for_metrology(fresh, plate_scene):
-    builder.build(plate_scene, "after", fresh)
-    c, r = fresh.cycles, fresh.render
+def test_cycles_settings_for_metrology(fresh_blender, plate_scene):
+    builder.build(plate_scene, "after", fresh_blender)
+    c, r = fresh_blender.cycles, fresh_blender.render
     assert r.engine == "CYCLES" and c.device == "CPU"
     assert (c.samples, c.seed, c.use_animated_seed) == (plate_scene.render.samples, plate_scene.render.seed, False)
     assert not c.use_adaptive_sampling and not c.use_denoising and not c.use_preview_denoising
     assert (c.pixel_filter_type, c.filter_width) == ("BOX", 1.0)
     assert c.sample_clamp_direct == 0 and c.sample_clamp_indirect == 0 and c.blur_glossy == 0
     assert c.transmission_bounces >= 2 and c.max_bounces >= 2
-    assert fresh.view_settings.view_transform == "Standard" and fresh.view_settings.look == "None"
+    assert fresh_blender.view_settings.view_transform == "Standard" and fresh_blender.view_settings.look == "None"
     assert (r.image_settings.file_format, r.image_settings.color_depth, r.image_settings.exr_codec) == (
         "OPEN_EXR", "32", "ZIP")
-    background = next(n for n in fresh.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
+    background = next(n for n in fresh_blender.world.node_tree.nodes if n.bl_idname == "ShaderNodeBackground")
     assert background.inputs["Strength"].default_value == 0.0 and not background.inputs["Strength"].is_linked
 
 
-def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fresh, plate_scene):
-    built = builder.build(plate_scene, "after", fresh)
-    blocks = {"render": fresh.render, "image_settings": fresh.render.image_settings, "cycles": fresh.cycles,
-              "view_layer_cycles": fresh.view_layers[0].cycles, "view_settings": fresh.view_settings,
-              "unit_settings": fresh.unit_settings}
+def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fresh_blender, plate_scene):
+    built = builder.build(plate_scene, "after", fresh_blender)
+    blocks = {"render": fresh_blender.render, "image_settings": fresh_blender.render.image_settings, "cycles": fresh_blender.cycles,
+              "view_layer_cycles": fresh_blender.view_layers[0].cycles, "view_settings": fresh_blender.view_settings,
+              "unit_settings": fresh_blender.unit_settings}
     present = {(block, name) for block, values in cycles_settings.SETTINGS.items() for name in values
                if compat.has_setting(block, blocks[block], name)}
     held = {(block, name): getattr(blocks[block], name) for block, name in present}
@@ -242,22 +236,22 @@ def test_the_settings_table_is_what_blender_holds_and_what_scene_json_records(fr
     assert missing <= set(compat.NEWER_SETTINGS)
     assert all(bpy.app.version < compat.NEWER_SETTINGS[key] for key in missing)
     record = cycles_settings.render_settings(plate_scene, built.hole_segments)
-    c = fresh.cycles
+    c = fresh_blender.cycles
     assert (record["engine"], record["device"], record["pixel_filter"], record["filter_width_px"]) == (
-        fresh.render.engine, c.device, c.pixel_filter_type, c.filter_width)
+        fresh_blender.render.engine, c.device, c.pixel_filter_type, c.filter_width)
     assert (record["sampling_pattern"], record["max_bounces"], record["diffuse_bounces"]) == (
         c.sampling_pattern, c.max_bounces, c.diffuse_bounces)
     assert (record["adaptive_sampling"], record["denoising"], record["view_transform"]) == (
-        c.use_adaptive_sampling, c.use_denoising, fresh.view_settings.view_transform)
+        c.use_adaptive_sampling, c.use_denoising, fresh_blender.view_settings.view_transform)
     assert record["clamping"] is bool(c.sample_clamp_direct or c.sample_clamp_indirect) is False
     assert record["exr"] == "single-part scanline, channels R G B float32, ZIP (lossless)"
 
 
-def test_collimator_world_has_one_cone_per_target(fresh):
+def test_collimator_world_has_one_cone_per_target(fresh_blender):
     scene = _scene(COLLIMATOR_SCENE)
-    built = builder.build(scene, "after", fresh)
+    built = builder.build(scene, "after", fresh_blender)
     assert built.plate is None and built.backlight is None and built.prism is None
-    nodes = fresh.world.node_tree.nodes
+    nodes = fresh_blender.world.node_tree.nodes
     cones = [n for n in nodes if n.bl_idname == "ShaderNodeVectorMath" and n.operation == "DISTANCE"]
     assert len(cones) == len(scene.targets()) == 5
     directions = sorted(tuple(n.inputs[1].default_value) for n in cones)
@@ -268,12 +262,12 @@ def test_collimator_world_has_one_cone_per_target(fresh):
     assert chord == pytest.approx([2 * math.sin(rho / 2)] * 5, rel=1e-6)
 
 
-def test_build_refuses_an_unknown_exposure(fresh, plate_scene):
+def test_build_refuses_an_unknown_exposure(fresh_blender, plate_scene):
     with pytest.raises(ValueError, match="exposure"):
-        builder.build(plate_scene, "during", fresh)
+        builder.build(plate_scene, "during", fresh_blender)
 
 
-def test_hole_too_close_to_the_pitch_is_refused(fresh):
+def test_hole_too_close_to_the_pitch_is_refused(fresh_blender):
     import tomllib
 
     data = tomllib.loads(PLATE_SCENE.format(thickness=0.0))
@@ -281,4 +275,4 @@ def test_hole_too_close_to_the_pitch_is_refused(fresh):
     data["render"] = {"hole_segments": 16}
     scene = spec.from_dict(data, "test")
     with pytest.raises(spec.SpecError, match="plate.hole_diameter_mm"):
-        builder.build(scene, "before", fresh)
+        builder.build(scene, "before", fresh_blender)

@@ -14,10 +14,9 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ROOT
 import prismlab
 from prismlab.blender import compat
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _fake_modules(folder: Path, version: tuple[int, int, int]) -> Path:

@@ -2,18 +2,17 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
+from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import opencv_fit, synthetic
 from prismlab.optics import trace
 from prismlab.spec import InputError
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 FX, FY, CX, CY = 1142.0, 1150.0, 999.5, 999.5
 KNOWN = {
     "k1": 0.05, "k2": -0.12, "p1": -0.02, "p2": 0.015, "k3": 0.09,

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ROOT
 import prismlab
 from prismlab import cli, presets, spec
 from prismlab.presets import PRESETS_DIR, scene_path
 from prismlab.spec import InputError
 
-ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["aerial_150mm", "bench", "fig6", "fig9", "tipping"]
 
 

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 
+from conftest import SCENES
 import small_scenes
 from prismlab import cli, folders, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 FIG6 = (SCENES / "fig6.toml").read_text()
 
 

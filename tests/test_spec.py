@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import math
 import tomllib
-from pathlib import Path
 
 import pytest
 
+from conftest import SCENES
 from prismlab import cli, spec
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PRESETS = ("fig6", "fig9", "aerial_150mm", "tipping", "bench")
 
 FIG6 = """

@@ -5,15 +5,13 @@ import csv
 import dataclasses
 import io
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import SCENES
 from prismlab import cli, spec
 from prismlab.optics import trace
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 @pytest.fixture(scope="module")

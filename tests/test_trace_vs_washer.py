@@ -2,17 +2,16 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import SCENES
 from prismlab import spec
 from prismlab.optics import trace
 from prismlab.optics import washer as w
 from prismlab.report import model_tables as mt
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 U = {k: np.array(v) for k, v in spec.SEMIDIAGONAL_UNIT.items()}
 F = 150.0
 ALPHA = 3.0 * w.ARCMIN
