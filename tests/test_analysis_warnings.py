@@ -81,10 +81,14 @@ def test_no_displacement_although_the_scene_has_a_prism(tmp_path, fig6_600, caps
 
 
 def test_the_analysis_returns_warnings_and_prints_nothing_itself(tmp_path, fig6_600, capsys):
-    from prismlab.report.analysis_report import analyze_dir
+    from prismlab.report.analysis_report import analyze_results, summary_lines
 
     scene, truth = fig6_600
     after = [t.centroid_after for t in truth if t.target.label != "IV-3"]
-    done = analyze_dir(_folder(tmp_path, fig6_600, after=after), strict=True)
-    assert done.status == 2 and done.warnings == ("after: 1 of 49 targets not matched: IV-3",)
-    assert "warning" not in capsys.readouterr().err
+    result = analyze_results(_folder(tmp_path, fig6_600, after=after), strict=True)
+    assert result.warnings == ("after: 1 of 49 targets not matched: IV-3",)
+    lines = summary_lines(result)
+    assert lines[0].startswith(f"analyzed {result.folder} (centroid) in ") and lines[0].endswith(
+        "49/49 targets found, 48 matched")
+    assert lines[-1] == f"summary: {result.folder / 'summary.json'}"
+    assert capsys.readouterr() == ("", "")

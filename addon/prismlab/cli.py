@@ -20,6 +20,11 @@ PEER_SAMPLES = 384
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
+def _progress(line: str) -> None:
+    """A long command's progress: one line to stderr as it happens."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def _cmd_model(args: argparse.Namespace) -> int:
     from .report.model_tables import model_table
 
@@ -53,16 +58,19 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .report.analysis_report import analyze_dir
+    from .report.analysis_report import analyze_results, summary_lines
 
-    done = analyze_dir(Path(args.dir), strict=args.strict, threshold_px=args.threshold,
-                       images=args.images, figures_png=not args.no_figures, method=args.method)
-    for warning in done.warnings:
+    result = analyze_results(Path(args.dir), strict=args.strict, threshold_px=args.threshold,
+                             images=args.images, figures_png=not args.no_figures, method=args.method)
+    for line in summary_lines(result):
+        print(line)
+    for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    if done.status:
-        print(f"prismlab: --strict: {len(done.warnings)} warning{'s' if len(done.warnings) != 1 else ''}",
+    if args.strict and result.warnings:
+        print(f"prismlab: --strict: {len(result.warnings)} warning{'s' if len(result.warnings) != 1 else ''}",
               file=sys.stderr)
-    return done.status
+        return 2
+    return 0
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
@@ -76,7 +84,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
     samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
-    return run_bench(
+    sys.stdout.write(run_bench(
         [str(scene_path(s)) for s in args.scene],
         samples=samples,
         resolution=tuple(args.resolution) if args.resolution else None,
@@ -85,7 +93,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         force=args.force,
         regions=args.regions,
         peers=args.peers,
-    )
+        progress=_progress,
+    ))
+    return 0
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
@@ -105,15 +115,17 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
 def _cmd_soak(args: argparse.Namespace) -> int:
     from .report.soak import run_soak
 
-    return run_soak(str(scene_path(args.scene)), args.renders, args.samples,
-                    tuple(args.resolution) if args.resolution else None, Path(args.out), args.force)
+    sys.stdout.write(run_soak(str(scene_path(args.scene)), args.renders, args.samples,
+                              tuple(args.resolution) if args.resolution else None, Path(args.out), args.force,
+                              progress=_progress))
+    return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                    progress=lambda line: print(line, file=sys.stderr, flush=True))
+                    progress=_progress)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
           f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {len(run.failed)} failed); "
           f"manifest: {run.out / 'manifest.csv'}")

@@ -13,7 +13,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from .. import __version__, folders
 from ..analysis import distortion, quality
@@ -294,13 +294,6 @@ class AnalysisResult:
     warnings: tuple[str, ...]
 
 
-class Analyzed(NamedTuple):
-    """What ``analyze_dir`` returns: the exit status and the measurement's warnings (``cli`` prints them)."""
-
-    status: int
-    warnings: tuple[str, ...]
-
-
 def analyze_results(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
                     figures_png: bool = True, method: str = DEFAULT_METHOD) -> AnalysisResult:
     """Measure ``path``, write its outputs (committed whole) and return the results as values.
@@ -355,29 +348,26 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
     return AnalysisResult(analysis, data, Path(folder), warnings)
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
-                figures_png: bool = True, method: str = DEFAULT_METHOD) -> Analyzed:
-    """``prismlab analyze``: ``analyze_results`` and a few lines saying where everything went; status 2 if
-    ``strict`` and there are warnings, else 0."""
-    result = analyze_results(path, strict, threshold_px, images, figures_png, method)
+def summary_lines(result: AnalysisResult) -> list[str]:
+    """``prismlab analyze``'s report of ``result``: what was found, the error against the truth, f tan eps0
+    and where every output went (``cli`` prints them)."""
     folder, data, analysis = result.folder, result.summary, result.analysis
-
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
-    print(f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
-          f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
-          f"{data['targets']['matched_after']} matched")
-    if images == "png":
-        print("sensor images: background " + ", ".join(
+    lines = [f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
+             f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
+             f"{data['targets']['matched_after']} matched"]
+    if data["images"]["kind"] == "png":
+        lines.append("sensor images: background " + ", ".join(
             f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
-    print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
-          f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
+    lines.append(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
+                 f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
     if ftan is not None:
-        print(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
-    print(f"Table 1: {folder / 'table1.md'}")
-    print(f"Table 2: {folder / 'table2.md'}")
-    if figures_png:
-        print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
-        print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
-    print(f"summary: {folder / 'summary.json'}")
-    return Analyzed(2 if strict and result.warnings else 0, result.warnings)
+        lines.append(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
+    lines.append(f"Table 1: {folder / 'table1.md'}")
+    lines.append(f"Table 2: {folder / 'table2.md'}")
+    if FIGURE_FILES[0] in data["outputs"]:
+        lines.append(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
+        lines.append(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
+    lines.append(f"summary: {folder / 'summary.json'}")
+    return lines

@@ -21,14 +21,13 @@ import os
 import platform
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from collections import Counter
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from .. import __version__
 from ..analysis.measure import analyze_folder
@@ -325,10 +324,12 @@ def bench_markdown(data: dict[str, Any]) -> str:
 
 
 def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[int, int] | None,
-              repeats: int, out_dir: Path, force: bool, regions: bool = False, peers: bool = False) -> int:
+              repeats: int, out_dir: Path, force: bool, regions: bool = False, peers: bool = False,
+              progress: Callable[[str], None] = lambda line: None) -> str:
     """``prismlab bench``: render, measure and time every scene at every sample count (with ``regions``:
     both full frame and as a region render; with ``peers``: prismlab against the floor and the post-warp,
-    ``prismlab.report.peers``); write bench.json, bench.md."""
+    ``prismlab.report.peers``); write bench.json, bench.md and return bench.md's text; a line to ``progress``
+    after every render."""
     # a scene file is the same under two names (a.toml, ./a.toml)
     for name, values, key in (("scene", scenes, lambda v: Path(v).resolve()), ("--samples", samples, int)):
         counts = Counter(map(key, values))
@@ -359,8 +360,8 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
 
             runs, peer_rows = measure_peers(scenes[0], samples[0], base_seed[scenes[0]], resolution, Path(tmp))
             for p in peer_rows:
-                print(f"bench peer {p['name']}: {p['cpu_s']:.2f} CPU s, RMS {p['rms_px']:.4f} px, "
-                      f"worst {p['worst_px']:.4f} px", file=sys.stderr, flush=True)
+                progress(f"bench peer {p['name']}: {p['cpu_s']:.2f} CPU s, RMS {p['rms_px']:.4f} px, "
+                         f"worst {p['worst_px']:.4f} px")
         for repeat in range(0 if peers else repeats):
             for scene in scenes:
                 for n, mode in ((n, mode) for n in sorted(samples) for mode in modes):
@@ -368,10 +369,10 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
                     run = measure_render(scene, n, seed, repeat, resolution, Path(tmp) / f"render-{len(runs)}", mode)
                     runs.append(run)
                     b, a = run.exposures["before"], run.exposures["after"]
-                    print(f"bench {len(runs)}/{total}: {scene} {n} samples seed {seed}"
-                          f"{', regions' if run.regions else ''}: "
-                          f"before {b.cpu_s:.2f} CPU s, RMS {b.rms_px:.4f} px; "
-                          f"after {a.cpu_s:.2f} CPU s, RMS {a.rms_px:.4f} px", file=sys.stderr, flush=True)
+                    progress(f"bench {len(runs)}/{total}: {scene} {n} samples seed {seed}"
+                             f"{', regions' if run.regions else ''}: "
+                             f"before {b.cpu_s:.2f} CPU s, RMS {b.rms_px:.4f} px; "
+                             f"after {a.cpu_s:.2f} CPU s, RMS {a.rms_px:.4f} px")
     rows, scaling = summarize(runs)
     data = {
         "format": FORMAT,
@@ -397,5 +398,4 @@ def run_bench(scenes: Sequence[str], samples: Sequence[int], resolution: tuple[i
     markdown = bench_markdown(data)
     write_text(out / "bench.json", json.dumps(data, indent=2, ensure_ascii=False) + "\n")
     write_text(out / "bench.md", markdown)
-    sys.stdout.write(markdown)
-    return 0
+    return markdown

@@ -14,11 +14,11 @@ import hashlib
 import json
 import os
 import resource
-import sys
 import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 from .. import __version__, folders
 from ..analysis.inputs import read_exposure
@@ -58,8 +58,9 @@ def _slope(xs: list[float], ys: list[float]) -> float | None:
 
 
 def run_soak(scene: str, renders: int, samples: int | None, resolution: tuple[int, int] | None,
-             out_dir: Path, force: bool) -> int:
-    """Render ``scene`` ``renders`` times in this process; write soak.json and soak.md into ``out_dir``."""
+             out_dir: Path, force: bool, progress: Callable[[str], None] = lambda line: None) -> str:
+    """Render ``scene`` ``renders`` times in this process; write soak.json and soak.md into ``out_dir`` and
+    return soak.md's text; a line to ``progress`` after every render."""
     from ..blender.render import render_exposures  # bpy only when rendering
 
     if not 2 <= renders <= MAX_RENDERS:
@@ -80,7 +81,7 @@ def run_soak(scene: str, renders: int, samples: int | None, resolution: tuple[in
             cpu, wall = process_cpu_seconds() - cpu0, time.perf_counter() - t0
             rows.append({"render": i + 1, "rss_mb": rss_mb(), "cpu_s": cpu, "wall_s": wall,
                          "pixels_sha256": _pixels_digest(folder)})
-            print(f"soak {i + 1}/{renders}: RSS {rows[-1]['rss_mb']:.1f} MB, {cpu:.2f} CPU s", file=sys.stderr, flush=True)
+            progress(f"soak {i + 1}/{renders}: RSS {rows[-1]['rss_mb']:.1f} MB, {cpu:.2f} CPU s")
     later = rows[1:]
     growth = _slope([r["render"] for r in later], [r["rss_mb"] for r in later])
     data = {
@@ -103,8 +104,7 @@ def run_soak(scene: str, renders: int, samples: int | None, resolution: tuple[in
     with folders.writing(out, (), "soak") as stage:
         write_text(stage / "soak.json", json.dumps(data, indent=2) + "\n")
         write_text(stage / "soak.md", markdown)
-    sys.stdout.write(markdown)
-    return 0
+    return markdown
 
 
 def soak_markdown(data: dict) -> str:
