@@ -114,7 +114,7 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh_blender, plate_scene)
     for x, y in ((-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)):
         xs, ys = trace.px_to_sensor_mm(plate_scene, x, y)
         origin, d = trace._forward(plate_scene, "after", np.array([[xs, ys]]))
-        hit = trace._goal_of_rays(origin, d, -plate_scene.object_distance_mm)[0]
+        hit = trace._object_points_of_rays(origin, d, -plate_scene.object_distance_mm)[0]
         assert max(abs(hit)) < 0.8 * half
     light = built.backlight.matrix_world @ built.backlight.data.vertices[0].co
     assert light.z < -plate_scene.object_distance_mm * MM

@@ -86,11 +86,11 @@ def test_trace_is_reversible(fig6):
 
 def test_newton_inversion_converges_to_1e_9_px(fig6):
     labels = [t.label for t in fig6.targets()]
-    goals = np.array([t.position_mm[:2] for t in fig6.targets()])
-    s = trace._solve(fig6, "after", goals, -fig6.object_distance_mm)
-    landed = trace._goal_of_rays(*trace._forward(fig6, "after", s), -fig6.object_distance_mm)
+    object_xy = np.array([t.position_mm[:2] for t in fig6.targets()])
+    s = trace._solve(fig6, "after", object_xy, -fig6.object_distance_mm)
+    landed = trace._object_points_of_rays(*trace._forward(fig6, "after", s), -fig6.object_distance_mm)
     # a residual on the plate, mapped back to the image by the magnification v/u, in px
-    residual_px = np.abs(landed - goals).max() * fig6.image_distance_mm / fig6.object_distance_mm
+    residual_px = np.abs(landed - object_xy).max() * fig6.image_distance_mm / fig6.object_distance_mm
     residual_px /= fig6.camera.pixel_pitch_mm
     assert residual_px < 1e-9, labels
 

@@ -50,10 +50,10 @@ def after_to_before_px(scene: Scene, x: np.ndarray, y: np.ndarray) -> tuple[np.n
     sx, sy = trace.px_to_sensor_mm(scene, np.ravel(x), np.ravel(y))
     origin, d = trace._forward(scene, "after", np.column_stack([sx, sy]))
     plane_z = _plane_z(scene)
-    goal = trace._goal_of_rays(origin, d, plane_z)
+    object_xy = trace._object_points_of_rays(origin, d, plane_z)
     v = scene.image_distance_mm
     scale = v if plane_z is None else v / -plane_z
-    bx, by = trace.sensor_mm_to_px(scene, scale * goal[:, 0], scale * goal[:, 1])
+    bx, by = trace.sensor_mm_to_px(scene, scale * object_xy[:, 0], scale * object_xy[:, 1])
     return np.reshape(bx, shape), np.reshape(by, shape)
 
 

@@ -322,8 +322,9 @@ def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
 # --------------------------------------------------------------------------- parsing
 
 
-class _Table:
-    """Typed access to one TOML table that reports ``table.key`` on error."""
+class _SectionReader:
+    """Reads one section (TOML table) of a scene file: typed values, ``section.key`` named on error, unknown keys
+    refused by ``finish`` (not ``tables.Table``, which holds an output table)."""
 
     def __init__(self, source: str, name: str, data: Any):
         self.source = source
@@ -399,19 +400,19 @@ class _Table:
             raise self.error(unknown[0], "unknown key")
 
 
-def _positive(t: _Table, key: str, value: float | None) -> None:
+def _positive(t: _SectionReader, key: str, value: float | None) -> None:
     if value is not None and not value > 0:
         raise t.error(key, f"must be > 0, got {value:g}")
 
 
-def _at_most(t: _Table, key: str, value: float | None, limit: float, unit: str = "") -> None:
+def _at_most(t: _SectionReader, key: str, value: float | None, limit: float, unit: str = "") -> None:
     if value is not None and value > limit:
         shown = str(value) if isinstance(value, int) else f"{value:g}"
         bound = str(limit) if isinstance(limit, int) else f"{limit:g}"
         raise t.error(key, f"must be <= {bound}{unit}, got {shown}")
 
 
-def _parse_camera(t: _Table, with_plate: bool) -> Camera:
+def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
     f = t.number("focal_length_mm", required=True)
     _positive(t, "focal_length_mm", f)
     sensor = t.number("sensor_mm", required=True)
@@ -445,7 +446,7 @@ def _parse_camera(t: _Table, with_plate: bool) -> Camera:
     return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0)
 
 
-def _parse_plate(t: _Table) -> Plate:
+def _parse_plate(t: _SectionReader) -> Plate:
     pitch = t.number("pitch_mm", required=True)
     _positive(t, "pitch_mm", pitch)
     n = t.integer("holes_per_semidiagonal", required=True)
@@ -475,7 +476,7 @@ def _parse_plate(t: _Table) -> Plate:
     return Plate(pitch, n, d, thickness, tuple(sorted(pairs, key=lambda p: SEMIDIAGONALS.index(p[0]))))
 
 
-def _parse_collimators(t: _Table) -> Collimators:
+def _parse_collimators(t: _SectionReader) -> Collimators:
     angles = t.raw("angles_deg", required=True)
     if (
         not isinstance(angles, list)
@@ -547,7 +548,7 @@ def apex_from_power(power_prism_dioptres: float, n: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def _parse_prism(t: _Table) -> Prism:
+def _parse_prism(t: _SectionReader) -> Prism:
     n = t.number("refractive_index", required=True)
     if not n > 1.0:
         raise t.error("refractive_index", f"must be > 1, got {n:g}")
@@ -586,7 +587,7 @@ def _parse_prism(t: _Table) -> Prism:
     return Prism(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
 
 
-def _parse_render(t: _Table) -> Render:
+def _parse_render(t: _SectionReader) -> Render:
     d = Render()
     samples = t.integer("samples", d.samples)
     if samples < 1:
@@ -616,16 +617,16 @@ def _parse_render(t: _Table) -> Render:
 
 def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``."""
-    top = _Table(source, "", dict(data))
+    top = _SectionReader(source, "", dict(data))
     title = top.string("title", "")
     has_plate, has_col = top.has("plate"), top.has("collimators")
     if has_plate == has_col:
         raise SpecError(source, "plate", "give exactly one of [plate] and [collimators]")
-    camera = _parse_camera(_Table(source, "camera", top.raw("camera", required=True)), has_plate)
-    plate = _parse_plate(_Table(source, "plate", top.raw("plate"))) if has_plate else None
-    col = _parse_collimators(_Table(source, "collimators", top.raw("collimators"))) if has_col else None
-    prism = _parse_prism(_Table(source, "prism", top.raw("prism"))) if top.has("prism") else None
-    render = _parse_render(_Table(source, "render", top.raw("render", {})))
+    camera = _parse_camera(_SectionReader(source, "camera", top.raw("camera", required=True)), has_plate)
+    plate = _parse_plate(_SectionReader(source, "plate", top.raw("plate"))) if has_plate else None
+    col = _parse_collimators(_SectionReader(source, "collimators", top.raw("collimators"))) if has_col else None
+    prism = _parse_prism(_SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
+    render = _parse_render(_SectionReader(source, "render", top.raw("render", {})))
     top.finish()
     return Scene(camera, plate, col, prism, render, title, source)
 

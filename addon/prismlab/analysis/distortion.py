@@ -72,20 +72,20 @@ def quantities(scene: Scene, targets: tuple[Target, ...], before: dict[str, tupl
     d0 = ca - cb
     dirs = row_directions(scene, targets, b)
     out: dict[str, dict[str, float]] = {}
-    for t in targets:
-        if t.label not in b or t.label not in a:
+    for target in targets:
+        if target.label not in b or target.label not in a:
             continue
-        if t.label == "0":
+        if target.label == "0":
             sep = float(np.hypot(*d0))
             out["0"] = {"r_m": 0.0, "r_p": 0.0, "D_r": 0.0, "t": sep, "D_t": 0.0, "d_radial": 0.0, "d_tangential": 0.0}
             continue
-        n = _rot90(dirs[row_of(t.semidiagonal)])
-        pb, pa = b[t.label], a[t.label]
+        n = _rot90(dirs[row_of(target.semidiagonal)])
+        pb, pa = b[target.label], a[target.label]
         r_m = float(np.hypot(*(pb - cb)))
         r_p = float(np.hypot(*(pa - ca)))
         rel = (pa - pb) - d0
         t_mm = float((pa - pb) @ n)
-        out[t.label] = {
+        out[target.label] = {
             "r_m": r_m,
             "r_p": r_p,
             "D_r": r_p - r_m,
@@ -130,12 +130,12 @@ class PairEstimate:
     f_tan_eps0_mm: float | None
 
 
-def target_number(t: Target) -> str:
+def target_number(target: Target) -> str:
     """Table 1's "target number": the hole number k, or the collimator angle."""
-    return t.label.split("-", 1)[1] if "-" in t.label else t.label
+    return target.label.split("-", 1)[1] if "-" in target.label else target.label
 
 
-def pair_estimates(scene: Scene, targets: tuple[Target, ...], q: dict[str, dict[str, float]],
+def pair_estimates(scene: Scene, targets: tuple[Target, ...], label_quantities: dict[str, dict[str, float]],
                    apex_azimuth_deg: float) -> list[PairEstimate]:
     """Half-differences at every target number with a complete pair on a row, and Eq. (6).
 
@@ -150,14 +150,14 @@ def pair_estimates(scene: Scene, targets: tuple[Target, ...], q: dict[str, dict[
     apex = np.array([math.cos(math.radians(apex_azimuth_deg)), math.sin(math.radians(apex_azimuth_deg))])
     by_number: dict[str, dict[str, Target]] = {}
     for t in targets:
-        if t.label != "0" and t.label in q:
+        if t.label != "0" and t.label in label_quantities:
             by_number.setdefault(target_number(t), {})[t.semidiagonal] = t
     out = []
     for number, sides in by_number.items():
         halves = {}
         for row in ROWS:
             if row[0] in sides and row[1] in sides:
-                halves[row] = (q[sides[row[1]].label]["D_r"] - q[sides[row[0]].label]["D_r"]) / 2.0
+                halves[row] = (label_quantities[sides[row[1]].label]["D_r"] - label_quantities[sides[row[0]].label]["D_r"]) / 2.0
         if not halves:
             continue
         beta = math.radians(next(iter(sides.values())).beta_deg)
@@ -216,13 +216,13 @@ def washer_quantities(scene: Scene, targets: tuple[Target, ...]) -> dict[str, di
     apex = -np.array([bx, by])
     out = {"0": {"r_m": 0.0, "r_p": 0.0, "D_r": 0.0, "t": f * math.tan(e0), "D_t": 0.0,
                  "d_radial": 0.0, "d_tangential": 0.0}}
-    for t in targets:
-        if t.label == "0":
+    for target in targets:
+        if target.label == "0":
             continue
-        beta = math.radians(t.beta_deg)
+        beta = math.radians(target.beta_deg)
         e_p = e0 * washer.eps_ratio(n_index, beta)
-        e_r = np.array(SEMIDIAGONAL_UNIT[t.semidiagonal])
-        row = row_of(t.semidiagonal)
+        e_r = np.array(SEMIDIAGONAL_UNIT[target.semidiagonal])
+        row = row_of(target.semidiagonal)
         normal = _rot90(np.array(SEMIDIAGONAL_UNIT[row[1]]))
         cos = _snap(float(e_r @ apex))
         if cos >= 0:
@@ -232,7 +232,7 @@ def washer_quantities(scene: Scene, targets: tuple[Target, ...]) -> dict[str, di
         across = _snap(float(normal @ apex))
         d_t = washer.D_t(f, washer.eps_t(e_p, beta), e0, beta) * across
         r_m = f * math.tan(beta)
-        out[t.label] = {"r_m": r_m, "r_p": r_m + d_r, "D_r": d_r, "t": f * math.tan(e0) * across + d_t,
+        out[target.label] = {"r_m": r_m, "r_p": r_m + d_r, "D_r": d_r, "t": f * math.tan(e0) * across + d_t,
                         "D_t": d_t, "d_radial": d_r, "d_tangential": d_t}
     return out
 

@@ -78,7 +78,7 @@ def _grid_step(scene: Scene) -> float:
     return float(np.min(np.diff(_grid(scene))))
 
 
-def _q(target: Target) -> float:
+def _tan_beta(target: Target) -> float:
     return math.tan(math.radians(target.beta_deg))
 
 
@@ -164,7 +164,7 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
     rho = {s: np.hypot(*(points[idx] - centre).T) for s, idx in rays.items()}
     # The two innermost blobs of each semi-diagonal, each taken as every target of it in turn.
     candidates = [
-        r / _q(t) for s in rays for r in np.sort(rho[s])[:2] for t in by_semi[s] if _q(t) > 0
+        r / _tan_beta(t) for s in rays for r in np.sort(rho[s])[:2] for t in by_semi[s] if _tan_beta(t) > 0
     ]
     if not candidates:
         raise InputError(f"{source}: no rows of hole images through a central image were found")
@@ -177,10 +177,10 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
         for s, idx in rays.items():
             if not by_semi[s]:
                 continue
-            qs = np.array([_q(t) for t in by_semi[s]])
+            tan_betas = np.array([_tan_beta(t) for t in by_semi[s]])
             for j, r in zip(idx, rho[s]):
-                k = int(np.argmin(np.abs(qs - r / scale)))
-                miss = abs(qs[k] - r / scale) / step
+                k = int(np.argmin(np.abs(tan_betas - r / scale)))
+                miss = abs(tan_betas[k] - r / scale) / step
                 label = by_semi[s][k].label
                 if miss < INDEX_TOLERANCE and (label not in chosen or miss < chosen[label][1]):
                     chosen[label] = (int(j), miss)
@@ -194,7 +194,7 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
             best_scale, best_key = scale, key
     found, _ = assign(best_scale)
     # Least-squares scale over the named blobs, then name again with it.
-    pairs = [(float(np.hypot(*(points[j] - centre))), _q(t)) for t in targets if (j := found.get(t.label)) is not None]
+    pairs = [(float(np.hypot(*(points[j] - centre))), _tan_beta(t)) for t in targets if (j := found.get(t.label)) is not None]
     scale = sum(r * q for r, q in pairs) / sum(q * q for _, q in pairs)
     found, _ = assign(scale)
     found[centre_target.label] = int(c)
@@ -291,14 +291,14 @@ def _grow(
     score = 1.0
     for t in targets:
         j_before = before[t.label]
-        guess = before_pts[j_before] + d0 + _predict(known, t.semidiagonal, _q(t))
+        guess = before_pts[j_before] + d0 + _predict(known, t.semidiagonal, _tan_beta(t))
         dist = np.where(free, np.hypot(*(after_pts - guess).T), np.inf)
         j = int(np.argmin(dist))
         if dist[j] < tol:
             matched[t.label] = j
             free[j] = False
             score += 1.0 - (dist[j] / tol) ** 2
-            known[t.semidiagonal].append((_q(t), after_pts[j] - before_pts[j_before] - d0))
+            known[t.semidiagonal].append((_tan_beta(t), after_pts[j] - before_pts[j_before] - d0))
     return matched, score
 
 
@@ -310,7 +310,7 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
     if len(after_pts) == 0:
         raise InputError(f"{source}: no hole images found")
     tol = MATCH_TOLERANCE * _spacing(before_pts)
-    outward = sorted((t for t in scene.targets() if t.label in before and t.label != "0"), key=_q)
+    outward = sorted((t for t in scene.targets() if t.label in before and t.label != "0"), key=_tan_beta)
     best, best_score = None, -np.inf
     for c in range(len(after_pts)):
         matched, score = _grow(outward, before_pts, after_pts, before, c, tol)

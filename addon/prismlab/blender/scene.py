@@ -43,7 +43,7 @@ MM = 1e-3  # Blender units (m) per scene mm
 
 
 @dataclass(frozen=True)
-class Built:
+class BuiltExposure:
     """The objects of one built exposure."""
 
     camera: bpy.types.Object
@@ -205,7 +205,7 @@ def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
     c.seed = scene.render.seed
 
 
-def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None) -> Built:
+def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None) -> BuiltExposure:
     """Build ``exposure`` ('before': no prism, no tipping; 'after': as written) of a checked scene."""
     if exposure not in trace.EXPOSURES:
         raise ValueError(f"exposure must be one of {trace.EXPOSURES}, got {exposure!r}")
@@ -236,4 +236,4 @@ def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None)
     world = _world(scene)
     bpy_scene.world = world
     configure_cycles(bpy_scene, scene)
-    return Built(camera, plate, backlight, prism, world, segments)
+    return BuiltExposure(camera, plate, backlight, prism, world, segments)

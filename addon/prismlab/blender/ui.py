@@ -33,10 +33,10 @@ def _float32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
-def _exact(value: float, original: Any) -> float:
+def _float64_of_property(value: float, loaded: Any) -> float:
     """The 64-bit value a 32-bit property stands for: the loaded one if unchanged, else the shortest decimal."""
-    if isinstance(original, (int, float)) and not isinstance(original, bool) and _float32(original) == _float32(value):
-        return float(original)
+    if isinstance(loaded, (int, float)) and not isinstance(loaded, bool) and _float32(loaded) == _float32(value):
+        return float(loaded)
     for digits in range(6, 10):
         short = float(f"{value:.{digits}g}")
         if _float32(short) == _float32(value):
@@ -114,7 +114,7 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
     loaded = json.loads(props.loaded) if props.loaded else {}
 
     def number(table: str, key: str) -> float:
-        return _exact(getattr(props, key), loaded.get(table, {}).get(key))
+        return _float64_of_property(getattr(props, key), loaded.get(table, {}).get(key))
 
     data: dict[str, Any] = {}
     if props.title:

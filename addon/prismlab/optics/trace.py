@@ -128,25 +128,27 @@ def _forward(scene: Scene, exposure: str, sensor_mm: np.ndarray) -> tuple[np.nda
     return origin @ rot.T, d @ rot.T
 
 
-def _goal_of_rays(origin: np.ndarray, d: np.ndarray, plane_z: float | None) -> np.ndarray:
-    """Where rays land: (X, Y) on the plane Z = plane_z, or the direction's (dx, dy)/(-dz) at infinity."""
+def _object_points_of_rays(origin: np.ndarray, d: np.ndarray, plane_z: float | None) -> np.ndarray:
+    """Where rays land, as object points (N, 2): (X, Y) mm on the plane Z = plane_z (a plate's holes), or the
+    direction's (dx, dy)/(-dz) at infinity (plane_z None: a collimator's target). The inverse trace solves
+    for the sensor points whose rays reach given object points."""
     if plane_z is None:
         return d[:, :2] / -d[:, 2:3]
     s = (plane_z - origin[:, 2:3]) / d[:, 2:3]
     return origin[:, :2] + s * d[:, :2]
 
 
-def _solve(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None) -> np.ndarray:
-    """Sensor points (N, 2) in mm whose rays reach ``goal`` (N, 2): Newton's method on the forward trace,
+def _solve(scene: Scene, exposure: str, object_xy: np.ndarray, plane_z: float | None) -> np.ndarray:
+    """Sensor points (N, 2) in mm whose rays reach ``object_xy`` (N, 2): Newton's method on the forward trace,
     all rows one problem (``_solve_groups`` with one group)."""
-    return _solve_groups(scene, exposure, goal, plane_z, np.zeros(len(goal), dtype=int))
+    return _solve_groups(scene, exposure, object_xy, plane_z, np.zeros(len(object_xy), dtype=int))
 
 
-def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float | None,
+def _solve_groups(scene: Scene, exposure: str, object_xy: np.ndarray, plane_z: float | None,
                   groups: np.ndarray) -> np.ndarray:
     """Newton's method on the forward trace for many independent problems at once: the sensor points (N, 2)
-    in mm whose rays reach ``goal`` (N, 2), row k belonging to problem ``groups[k]``; the start is the
-    pinhole image of the goal in the (tipped) camera frame.
+    in mm whose rays reach ``object_xy`` (N, 2), row k belonging to problem ``groups[k]``; the start is the
+    pinhole image of the object points in the (tipped) camera frame.
 
     Every problem stops iterating when its own largest step falls below the
     tolerance, as a separate ``_solve`` of its rows would; the rows are only
@@ -155,9 +157,9 @@ def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float 
     v = scene.image_distance_mm
     rot = camera_rotation(scene, exposure)
     if plane_z is None:
-        world = np.column_stack([goal, -np.ones(len(goal))])
+        world = np.column_stack([object_xy, -np.ones(len(object_xy))])
     else:
-        world = np.column_stack([goal, np.full(len(goal), plane_z)])
+        world = np.column_stack([object_xy, np.full(len(object_xy), plane_z)])
     cam = world @ rot
     s = v * cam[:, :2] / -cam[:, 2:3]
     h = 1e-4
@@ -167,14 +169,14 @@ def _solve_groups(scene: Scene, exposure: str, goal: np.ndarray, plane_z: float 
     active = np.ones(n_groups, bool)
 
     def g(points: np.ndarray) -> np.ndarray:
-        return _goal_of_rays(*_forward(scene, exposure, points), plane_z)
+        return _object_points_of_rays(*_forward(scene, exposure, points), plane_z)
 
     for _ in range(60):
         rows = np.flatnonzero(active[groups])
         if len(rows) == 0:
             return s
-        sr, goal_r = s[rows], goal[rows]
-        f = g(sr) - goal_r
+        sr, object_rows = s[rows], object_xy[rows]
+        f = g(sr) - object_rows
         jx = (g(sr + dx) - g(sr - dx)) / (2 * h)
         jy = (g(sr + dy) - g(sr - dy)) / (2 * h)
         det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
@@ -212,7 +214,7 @@ def px_to_sensor_mm(scene: Scene, x, y):
 # --------------------------------------------------------------------------- targets
 
 
-def _target_goal(scene: Scene, target: Target) -> tuple[np.ndarray, float | None]:
+def _target_object_point(scene: Scene, target: Target) -> tuple[np.ndarray, float | None]:
     if target.position_mm is not None:
         return np.array(target.position_mm[:2]), target.position_mm[2]
     dx, dy, dz = target.direction
@@ -227,8 +229,8 @@ def _check_exposure(exposure: str) -> None:
 def image_point_mm(scene: Scene, target: Target, exposure: str) -> tuple[float, float]:
     """Point truth on the sensor (mm, +X right, +Y up): the chief ray to the target's centre."""
     _check_exposure(exposure)
-    goal, plane_z = _target_goal(scene, target)
-    s = _solve(scene, exposure, goal[None, :], plane_z)[0]
+    object_xy, plane_z = _target_object_point(scene, target)
+    s = _solve(scene, exposure, object_xy[None, :], plane_z)[0]
     return float(s[0]), float(s[1])
 
 
@@ -238,8 +240,8 @@ def image_point_px(scene: Scene, target: Target, exposure: str) -> tuple[float, 
     return float(x), float(y)
 
 
-def _outline_goals(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarray, float | None]]:
-    """The target's outline(s) in goal space: the hole's rims, or the collimator's cone."""
+def _outline_object_points(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarray, float | None]]:
+    """The target's outline(s) as object points: the hole's rims, or the collimator's cone."""
     theta = 2.0 * math.pi * np.arange(n) / n
     if target.position_mm is not None:
         r = scene.plate.hole_diameter_mm / 2.0
@@ -249,13 +251,13 @@ def _outline_goals(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarra
         if scene.plate.thickness_mm > 0:
             rims.append((rim, z0 - scene.plate.thickness_mm))
         return rims
-    t = np.array(target.direction)
-    e1 = np.cross(t, [0.0, 1.0, 0.0] if abs(t[1]) < 0.9 else [1.0, 0.0, 0.0])
+    axis = np.array(target.direction)  # the collimator's axis
+    e1 = np.cross(axis, [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0])
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(t, e1)
+    e2 = np.cross(axis, e1)
     rho = math.radians(scene.collimators.diameter_arcmin / 60.0) / 2.0
     dirs = (
-        math.cos(rho) * t[None, :]
+        math.cos(rho) * axis[None, :]
         + math.sin(rho) * (np.cos(theta)[:, None] * e1[None, :] + np.sin(theta)[:, None] * e2[None, :])
     )
     return [(dirs[:, :2] / -dirs[:, 2:3], None)]
@@ -265,8 +267,8 @@ def image_outline_px(scene: Scene, target: Target, exposure: str, outline_points
     """The exact image of the target's lit outline as a polygon (N, 2) in OpenCV pixels (counter-clockwise on screen)."""
     _check_exposure(exposure)
     polygons = []
-    for goal, plane_z in _outline_goals(scene, target, outline_points):
-        s = _solve(scene, exposure, goal, plane_z)
+    for object_xy, plane_z in _outline_object_points(scene, target, outline_points):
+        s = _solve(scene, exposure, object_xy, plane_z)
         x, y = sensor_mm_to_px(scene, s[:, 0], s[:, 1])
         polygons.append(_counter_clockwise(np.column_stack([x, y])))
     poly = polygons[0]
@@ -370,13 +372,13 @@ def truth(scene: Scene, outline_points: int = 256) -> tuple[TargetTruth, ...]:
 def _points_px(scene: Scene, targets, exposure: str) -> list[tuple[float, float]]:
     """``image_point_px`` of every target."""
     by_plane: dict[float | None, list[int]] = {}
-    goals = [_target_goal(scene, t) for t in targets]
-    for k, (_, plane_z) in enumerate(goals):
+    object_points = [_target_object_point(scene, t) for t in targets]
+    for k, (_, plane_z) in enumerate(object_points):
         by_plane.setdefault(plane_z, []).append(k)
     out: list[tuple[float, float]] = [(0.0, 0.0)] * len(targets)
     for plane_z, ks in by_plane.items():
-        goal = np.array([goals[k][0] for k in ks])
-        s = _solve_groups(scene, exposure, goal, plane_z, np.arange(len(ks)))
+        object_xy = np.array([object_points[k][0] for k in ks])
+        s = _solve_groups(scene, exposure, object_xy, plane_z, np.arange(len(ks)))
         for k, (sx, sy) in zip(ks, s):
             x, y = sensor_mm_to_px(scene, float(sx), float(sy))
             out[k] = (float(x), float(y))
@@ -385,16 +387,16 @@ def _points_px(scene: Scene, targets, exposure: str) -> list[tuple[float, float]
 
 def _outlines_px(scene: Scene, targets, exposure: str, n: int) -> list[np.ndarray]:
     """``image_outline_px`` of every target."""
-    rims = [_outline_goals(scene, t, n) for t in targets]
+    rims = [_outline_object_points(scene, t, n) for t in targets]
     solved: list[list[np.ndarray]] = [[None] * len(r) for r in rims]  # type: ignore[list-item]
     by_plane: dict[float | None, list[tuple[int, int]]] = {}
     for k, r in enumerate(rims):
         for i, (_, plane_z) in enumerate(r):
             by_plane.setdefault(plane_z, []).append((k, i))
     for plane_z, keys in by_plane.items():
-        goal = np.concatenate([rims[k][i][0] for k, i in keys])
+        object_xy = np.concatenate([rims[k][i][0] for k, i in keys])
         groups = np.repeat(np.arange(len(keys)), [len(rims[k][i][0]) for k, i in keys])
-        s = _solve_groups(scene, exposure, goal, plane_z, groups)
+        s = _solve_groups(scene, exposure, object_xy, plane_z, groups)
         for g, (k, i) in enumerate(keys):
             part = s[groups == g]
             x, y = sensor_mm_to_px(scene, part[:, 0], part[:, 1])

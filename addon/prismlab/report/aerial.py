@@ -105,7 +105,7 @@ def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
 # --------------------------------------------------------------------------- one definition, two sources
 
 
-def _q(result: AnalysisResult, source: str) -> dict[str, dict[str, float]]:
+def _quantities(result: AnalysisResult, source: str) -> dict[str, dict[str, float]]:
     """Washer's quantities per label (mm) from the measured images or the exact trace's image centroids."""
     return result.analysis.measured if source == "measured" else result.analysis.exact
 
@@ -118,25 +118,25 @@ def _betas(result: AnalysisResult) -> list[float]:
     return sorted({t.beta_deg for t in result.analysis.scene.targets()})
 
 
-def D_r_half(q: dict[str, dict[str, float]], beta_deg: float) -> float:
+def D_r_half(quantities: dict[str, dict[str, float]], beta_deg: float) -> float:
     """Table 4's D_r: half-difference of r_p - r_m along IV and III (the principal section)."""
     if beta_deg == 0:
         return 0.0
-    return 0.5 * (q[_label("IV", beta_deg)]["D_r"] - q[_label("III", beta_deg)]["D_r"])
+    return 0.5 * (quantities[_label("IV", beta_deg)]["D_r"] - quantities[_label("III", beta_deg)]["D_r"])
 
 
-def D_t_across(q: dict[str, dict[str, float]], beta_deg: float) -> float:
+def D_t_across(quantities: dict[str, dict[str, float]], beta_deg: float) -> float:
     """Table 4's D_t: t(beta) - t(0) along I and II (across the principal section), their mean."""
     if beta_deg == 0:
         return 0.0
-    return float(np.mean([q[_label(s, beta_deg)]["D_t"] for s in ("I", "II")]))
+    return float(np.mean([quantities[_label(s, beta_deg)]["D_t"] for s in ("I", "II")]))
 
 
-def diameter_D(q: dict[str, dict[str, float]], signed_beta_deg: float) -> float:
+def diameter_D(quantities: dict[str, dict[str, float]], signed_beta_deg: float) -> float:
     """r_p - r_m on the diameter III-IV at signed beta (> 0 on IV, the apex side)."""
     if signed_beta_deg == 0:
         return 0.0
-    return q[_label("IV" if signed_beta_deg > 0 else "III", abs(signed_beta_deg))]["D_r"]
+    return quantities[_label("IV" if signed_beta_deg > 0 else "III", abs(signed_beta_deg))]["D_r"]
 
 
 def central_toward_apex_mm(result: AnalysisResult, source: str) -> float:
@@ -162,7 +162,7 @@ def table4(result: AnalysisResult) -> Table:
     """Table 4 measured from the aerial_150mm photograph beside the exact trace, Washer and the paper."""
     model = {row[0]: row for row in mt.table4().rows}
     i_r, i_t = mt.TABLE4_COLUMNS.index("D_r_model_mm"), mt.TABLE4_COLUMNS.index("D_t_model_mm")
-    m, e = _q(result, "measured"), _q(result, "exact")
+    m, e = _quantities(result, "measured"), _quantities(result, "exact")
     rows = []
     for beta in _betas(result):
         dr, dt, er, et = D_r_half(m, beta), D_t_across(m, beta), D_r_half(e, beta), D_t_across(e, beta)
@@ -196,7 +196,7 @@ def fig12(result: AnalysisResult) -> Table:
     """Figs. 1-2 from the measured D_r: eps_P (Eq. (6) inverted, Eq. (7)), the neutralizing eps_T (Eq. (3) with
     its 1/2), f eps_0 and f eps_T at every beta of the bank."""
     f = result.analysis.scene.image_distance_mm
-    m, e = _q(result, "measured"), _q(result, "exact")
+    m, e = _quantities(result, "measured"), _quantities(result, "exact")
     fig1 = {row[0]: row for row in mt.fig1().rows}
     rows = []
     for beta_deg in _betas(result):
@@ -245,7 +245,7 @@ def compensation(curves: tuple[AnalysisResult, ...]) -> Table:
     """Fig. 4 measured: curves 1-5 over the diameter III-IV, D from each photograph's central image."""
     rows = []
     for k, result in enumerate(curves, start=1):
-        m, e = _q(result, "measured"), _q(result, "exact")
+        m, e = _quantities(result, "measured"), _quantities(result, "exact")
         for beta in _signed_betas(result):
             dm, de = diameter_D(m, beta), diameter_D(e, beta)
             rows.append((k, beta, dm, de, mt.curve_D_model_mm(k, beta), _um(dm, de)))
@@ -293,8 +293,8 @@ def fig3(curve1: AnalysisResult, tipping: AnalysisResult) -> Table:
     """Fig. 3 measured: D_P (aerial_150mm), D_T (tipping, mirrored to a tip toward III) and D_T - D_P."""
     eps_T = math.radians(tipping.analysis.scene.camera.tip_deg)
     f = tipping.analysis.scene.image_distance_mm
-    p_m, p_e = _q(curve1, "measured"), _q(curve1, "exact")
-    t_m, t_e = _q(tipping, "measured"), _q(tipping, "exact")
+    p_m, p_e = _quantities(curve1, "measured"), _quantities(curve1, "exact")
+    t_m, t_e = _quantities(tipping, "measured"), _quantities(tipping, "exact")
     rows = []
     for beta in _signed_betas(curve1):
         dp_m, dp_e, dp_w = diameter_D(p_m, beta), diameter_D(p_e, beta), mt.curve_D_model_mm(1, beta)
@@ -337,7 +337,7 @@ def tipping(result: AnalysisResult) -> tuple[Table, dict[str, float]]:
     f eps_T recovered by Eq. (3) with its 1/2 per beta and fitted over all."""
     scene = result.analysis.scene
     f, eps_T = scene.image_distance_mm, math.radians(scene.camera.tip_deg)
-    m, e = _q(result, "measured"), _q(result, "exact")
+    m, e = _quantities(result, "measured"), _quantities(result, "exact")
     rows, fit_m, fit_e = [], [], []
     for beta in _betas(result):
         if beta == 0:

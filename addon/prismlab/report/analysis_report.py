@@ -93,8 +93,8 @@ def measurements_table(analysis: Analysis) -> Table:
 
 def distortion_columns() -> tuple[str, ...]:
     cols = ["label", "semidiagonal", "index", "beta_deg", "method"]
-    for q in distortion.QUANTITIES:
-        cols += [f"{q}_mm", f"{q}_washer_mm", f"{q}_exact_mm"]
+    for name in distortion.QUANTITIES:
+        cols += [f"{name}_mm", f"{name}_washer_mm", f"{name}_exact_mm"]
     return tuple(cols)
 
 
@@ -103,9 +103,9 @@ def distortion_table(analysis: Analysis) -> Table:
     rows = []
     for t in analysis.labels.targets:
         row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg, analysis.method]
-        for q in distortion.QUANTITIES:
+        for name in distortion.QUANTITIES:
             for source in (analysis.measured, analysis.washer, analysis.exact):
-                value = None if source is None or t.label not in source else source[t.label][q]
+                value = None if source is None or t.label not in source else source[t.label][name]
                 row.append(value)
         rows.append(tuple(row))
     return Table(distortion_columns(), tuple(rows))
@@ -123,16 +123,16 @@ def table1(analysis: Analysis) -> Table:
         cols += ["beta_paper_deg", "r_p_paper_mm", "D_r_paper_mm", "f_tan_eps0_paper_mm"]
     rows = []
     for t in _row_order(analysis, ("III", "IV")):
-        q = analysis.measured.get(t.label)
+        measured = analysis.measured.get(t.label)
         number = distortion.target_number(t)
         e = pairs.get(number) if t.label != "0" else None
         half = e.half_difference_mm.get(("III", "IV")) if e else None
         if t.label == "0":
-            d_r = 0.0 if q else None
+            d_r = 0.0 if measured else None
         else:
             d_r = None if half is None else (half if t.semidiagonal == "IV" else -half)
         ftan = e.f_tan_eps0_mm if e and t.semidiagonal == "III" else None
-        row = [t.label, t.beta_deg, q["r_p"] if q else None, d_r, q["D_r"] if q else None, ftan]
+        row = [t.label, t.beta_deg, measured["r_p"] if measured else None, d_r, measured["D_r"] if measured else None, ftan]
         if paper:
             row += list(PAPER_TABLE1.get(t.label, (None, None, None, None)))
         rows.append(tuple(row))
@@ -164,11 +164,11 @@ def table2(analysis: Analysis) -> Table:
     t0 = distortion.t_zero(analysis.scene, analysis.labels.targets, b, a, ("I", "II"))
     rows = []
     for t in _row_order(analysis, ("I", "II")):
-        q = analysis.measured.get(t.label)
+        measured = analysis.measured.get(t.label)
         if t.label == "0":
             row = [t.label, 0.0, t0, 0.0]
         else:
-            row = [t.label, t.beta_deg, q["t"] if q else None, q["D_t"] if q else None]
+            row = [t.label, t.beta_deg, measured["t"] if measured else None, measured["D_t"] if measured else None]
         if paper:
             row += list(PAPER_TABLE2.get(t.label, (None, None, None)))
         rows.append(tuple(row))

@@ -82,8 +82,8 @@ def tolerance_separations() -> Table:
 # --------------------------------------------------------------------------- Eqs. (14) and (15)
 
 
-def _mean(q: dict[str, dict[str, float]], labels: list[str], key: str) -> float | None:
-    values = [q[lab][key] for lab in labels if lab in q]
+def _mean(quantities: dict[str, dict[str, float]], labels: list[str], key: str) -> float | None:
+    values = [quantities[lab][key] for lab in labels if lab in quantities]
     return float(np.mean(values)) if len(values) == len(labels) else None
 
 
@@ -104,11 +104,11 @@ def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
         beta = next(t.beta_deg for t in fig9.analysis.labels.targets if distortion.target_number(t) == number)
         row: list = [int(number), beta]
         for source in ("measured", "exact"):
-            q6 = fig6.analysis.measured if source == "measured" else fig6.analysis.exact
-            q9 = fig9.analysis.measured if source == "measured" else fig9.analysis.exact
-            dt0 = _mean(q6, [f"I-{number}", f"II-{number}"], "D_t")
-            dt1 = _mean(q9, [f"I-{number}", f"II-{number}"], "D_t")
-            dt2 = _mean(q9, [f"III-{number}", f"IV-{number}"], "D_t")
+            fig6_quantities = fig6.analysis.measured if source == "measured" else fig6.analysis.exact
+            fig9_quantities = fig9.analysis.measured if source == "measured" else fig9.analysis.exact
+            dt0 = _mean(fig6_quantities, [f"I-{number}", f"II-{number}"], "D_t")
+            dt1 = _mean(fig9_quantities, [f"I-{number}", f"II-{number}"], "D_t")
+            dt2 = _mean(fig9_quantities, [f"III-{number}", f"IV-{number}"], "D_t")
             h6 = _halves(fig6.analysis.pairs if source == "measured" else fig6.analysis.exact_pairs).get(number, {})
             h9 = _halves(fig9.analysis.pairs if source == "measured" else fig9.analysis.exact_pairs).get(number, {})
             dr0, dr1, dr2 = h6.get(("III", "IV")), h9.get(("I", "II")), h9.get(("III", "IV"))
