@@ -9,12 +9,14 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .presets import scene_path
 from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
+RESOLUTION_HELP = "image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)"
 # Samples of prismlab's row in ``bench --peers``: fig6 at <= 0.002 px RMS in both exposures (docs/bench.md).
 PEER_SAMPLES = 384
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
@@ -157,6 +159,23 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _resolution_option(p: argparse.ArgumentParser, help: str = RESOLUTION_HELP, **default: Any) -> None:
+    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"), help=help, **default)
+
+
+def _format_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+
+
+def _flag(p: argparse.ArgumentParser | argparse._MutuallyExclusiveGroup, name: str, help: str) -> None:
+    """An option without a value: true if given."""
+    p.add_argument(name, action="store_true", help=help)
+
+
+def _force_option(p: argparse.ArgumentParser) -> None:
+    _flag(p, "--force", "write into a non-empty output folder")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",
@@ -169,45 +188,39 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("model", help="Washer's analytic model beside the exact trace: the data of a table or figure")
     p.add_argument("table", choices=MODEL_TABLES, help="which table or figure of the paper")
-    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    _format_option(p)
     p.set_defaults(func=_cmd_model)
 
     p = sub.add_parser("truth", help="exact ray-traced image positions of every target of a scene file")
     p.add_argument("scene", help=SCENE_HELP)
-    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    _format_option(p)
     p.set_defaults(func=_cmd_truth)
 
     p = sub.add_parser("render", help="render the before and after exposures of a scene file with Cycles")
     p.add_argument("scene", help=SCENE_HELP)
     p.add_argument("--out", help="output folder (default: renders/<scene file stem>/)")
-    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    _force_option(p)
     p.add_argument("--samples", type=_positive_int, help="samples per pixel (overrides [render] samples)")
-    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
-                   help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
+    _resolution_option(p)
     p.add_argument("--seed", type=_non_negative_int, help="Cycles seed (overrides [render] seed)")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--regions", action="store_true",
-                      help="render only a window about each target's image (sets [render] regions = true); "
-                      "the default wherever it is exact, i.e. unless the prism has Fresnel reflections")
-    mode.add_argument("--full-frame", action="store_true",
-                      help="render the whole frame (sets [render] regions = false)")
-    p.add_argument("--adaptive-windows", action="store_true",
-                   help="with region rendering: adaptive sampling inside the windows (pixels whose samples agree "
-                   "stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
-    p.add_argument("--verbose", action="store_true", help="show Cycles' own log")
+    _flag(mode, "--regions", "render only a window about each target's image (sets [render] regions = true); "
+          "the default wherever it is exact, i.e. unless the prism has Fresnel reflections")
+    _flag(mode, "--full-frame", "render the whole frame (sets [render] regions = false)")
+    _flag(p, "--adaptive-windows", "with region rendering: adaptive sampling inside the windows (pixels whose "
+          "samples agree stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
+    _flag(p, "--verbose", "show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
-    p.add_argument("--strict", action="store_true",
-                   help="exit 2 on any warning (targets missing or unmatched, RMS error above --threshold, "
-                   "no displacement through a prism)")
+    _flag(p, "--strict", "exit 2 on any warning (targets missing or unmatched, RMS error above --threshold, "
+          "no displacement through a prism)")
     p.add_argument("--threshold", type=float, default=0.02,
                    help="RMS error against the truth above which analyze warns, px (default: 0.02)")
     p.add_argument("--images", choices=("exr", "png"), default="exr",
                    help="measure the EXRs (default) or the sensor's PNGs, estimating their background and noise")
-    p.add_argument("--no-figures", action="store_true",
-                   help="write the tables and summary.json only, not double_exposure.png and distortion.png")
+    _flag(p, "--no-figures", "write the tables and summary.json only, not double_exposure.png and distortion.png")
     p.add_argument("--method", choices=("centroid", "fit"), default="centroid",
                    help="centroid: background-subtracted intensity centroid; fit: least-squares fit of an exactly "
                    "pixelised ellipse (docs/analysis.md) (default: centroid)")
@@ -220,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, metavar="N", help="local cluster of N worker processes (default: 1)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786) "
                    "whose workers have prismlab installed and see --out")
-    p.add_argument("--force", action="store_true", help="replace the items of another sweep in --out")
+    _flag(p, "--force", "replace the items of another sweep in --out")
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("score", help="score a pipeline's detections against the truth of every item of a sweep")
@@ -237,49 +250,43 @@ def build_parser() -> argparse.ArgumentParser:
                    "opencv_fit.json and opencv_fit.md are written into it")
     p.add_argument("--model", default="all",
                    help="radial, radial_tangential, thin_prism, tilted or all (default: all)")
-    p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
+    _format_option(p)
     p.set_defaults(func=_cmd_fit)
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
     p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
                    help=f"sample counts to render (default: 16 32 64; with --peers one, default {PEER_SAMPLES})")
-    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
-                   help="image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)")
+    _resolution_option(p)
     p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
                    help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
-    p.add_argument("--regions", action="store_true",
-                   help="render every configuration twice, full frame and as a region render, and compare them")
-    p.add_argument("--peers", action="store_true",
-                   help="one scene against the alternatives: prismlab (regions), the 1-sample full frame and "
-                   "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
+    _flag(p, "--regions", "render every configuration twice, full frame and as a region render, and compare them")
+    _flag(p, "--peers", "one scene against the alternatives: prismlab (regions), the 1-sample full frame and "
+          "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
-    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    _force_option(p)
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("scenes", help="list the preset scenes (a preset's name works wherever a scene file does)")
     p.add_argument("--copy", metavar="DIR", help="write every preset's scene file into DIR, for editing")
-    p.add_argument("--force", action="store_true", help="with --copy: overwrite files of the same names")
+    _flag(p, "--force", "with --copy: overwrite files of the same names")
     p.set_defaults(func=_cmd_scenes)
 
     p = sub.add_parser("soak", help="render one scene N times in one process: resident memory per render, bit-identity")
     p.add_argument("scene", nargs="?", default="fig6", help=SCENE_HELP + " (default: fig6)")
     p.add_argument("--renders", type=_positive_int, default=30, metavar="N", help="renders (default: 30)")
     p.add_argument("--samples", type=_positive_int, default=1, help="samples per pixel (default: 1)")
-    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"), default=[200, 200],
-                   help="image size in pixels (default: 200 200)")
+    _resolution_option(p, "image size in pixels (default: 200 200)", default=[200, 200])
     p.add_argument("--out", default="renders/soak", help="output folder for soak.json and soak.md (default: renders/soak/)")
-    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    _force_option(p)
     p.set_defaults(func=_cmd_soak)
 
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
     p.add_argument("--out", help="output folder (default: renders/report/)")
-    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    _force_option(p)
     p.add_argument("--samples", type=_positive_int, help="samples per pixel of the photographs (overrides [render] samples)")
-    p.add_argument("--resolution", type=_positive_int, nargs=2, metavar=("W", "H"),
-                   help="image size of the photographs in pixels (overrides [camera] resolution_px)")
-    p.add_argument("--quick", action="store_true",
-                   help="small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
+    _resolution_option(p, "image size of the photographs in pixels (overrides [camera] resolution_px)")
+    _flag(p, "--quick", "small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
     p.set_defaults(func=_cmd_report)
     return parser
 

@@ -17,7 +17,7 @@ import stat
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 SEMIDIAGONALS = ("I", "II", "III", "IV")
 
@@ -322,6 +322,14 @@ def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
 # --------------------------------------------------------------------------- parsing
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_whole_number(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 class _SectionReader:
     """Reads one section (TOML table) of a scene file: typed values, ``section.key`` named on error, unknown keys
     refused by ``finish`` (not ``tables.Table``, which holds an output table)."""
@@ -352,12 +360,19 @@ class _SectionReader:
             return False, None
         return True, self.data[key]
 
-    def number(self, key: str, default: float | None = None, *, required: bool = False) -> float | None:
+    def _typed(self, key: str, default: Any, required: bool, accepts: Callable[[Any], bool], kind: str) -> Any:
+        """The value of ``key`` if ``accepts`` it (else "must be ``kind``"), ``default`` if absent."""
         present, value = self._get(key, required)
         if not present:
             return default
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
+        if not accepts(value):
+            raise self.error(key, f"must be {kind}, got {value!r}")
+        return value
+
+    def number(self, key: str, default: float | None = None, *, required: bool = False) -> float | None:
+        value = self._typed(key, None, required, _is_number, "a number")
+        if value is None:  # absent (TOML has no null; a None present is refused as not a number)
+            return default
         try:
             value = float(value)
         except OverflowError:
@@ -367,28 +382,13 @@ class _SectionReader:
         return float(value)
 
     def integer(self, key: str, default: int | None = None, *, required: bool = False) -> int | None:
-        present, value = self._get(key, required)
-        if not present:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"must be a whole number, got {value!r}")
-        return value
+        return self._typed(key, default, required, _is_whole_number, "a whole number")
 
     def boolean(self, key: str, default: bool) -> bool:
-        present, value = self._get(key, False)
-        if not present:
-            return default
-        if not isinstance(value, bool):
-            raise self.error(key, f"must be true or false, got {value!r}")
-        return value
+        return self._typed(key, default, False, lambda value: isinstance(value, bool), "true or false")
 
     def string(self, key: str, default: str) -> str:
-        present, value = self._get(key, False)
-        if not present:
-            return default
-        if not isinstance(value, str):
-            raise self.error(key, f"must be a string, got {value!r}")
-        return value
+        return self._typed(key, default, False, lambda value: isinstance(value, str), "a string")
 
     def raw(self, key: str, default: Any = None, *, required: bool = False) -> Any:
         present, value = self._get(key, required)

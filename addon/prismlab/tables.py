@@ -9,13 +9,15 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Table:
-    """Named columns and rows; ``digits`` maps a column to its printed decimals."""
+    """Named columns and rows; ``digits`` maps a column to its printed decimals, ``places`` is every other
+    float column's."""
 
     columns: tuple[str, ...]
     rows: tuple[tuple[Any, ...], ...]
     title: str = ""
     digits: dict[str, int] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    places: int = 6
 
     def _cell(self, column: str, value: Any, csv_mode: bool) -> str:
         if value is None or (isinstance(value, float) and value != value):
@@ -23,7 +25,7 @@ class Table:
         if isinstance(value, float):
             if csv_mode:
                 return repr(value)
-            return f"{value:.{self.digits.get(column, 6)}f}"
+            return f"{value:.{self.digits.get(column, self.places)}f}"
         return str(value)
 
     def column(self, name: str) -> list[Any]:

@@ -219,17 +219,26 @@ class _Reporting:
         return {"FINISHED"}
 
 
-class PRISMLAB_OT_load_scene(_Reporting, bpy.types.Operator):
+class _SceneFileBrowser:
+    """An operator on a scene file (TOML) chosen in Blender's file browser: the path, the filter, the browser."""
+
+    filepath: StringProperty(subtype="FILE_PATH")
+    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
+
+    def suggest_path(self, context) -> None:
+        """Fill in ``filepath`` before the browser opens (nothing by default)."""
+
+    def invoke(self, context, event):
+        self.suggest_path(context)
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+
+class PRISMLAB_OT_load_scene(_Reporting, _SceneFileBrowser, bpy.types.Operator):
     """Load a scene file (TOML) into the Prism Effect properties"""
 
     bl_idname = "prismlab.load_scene"
     bl_label = "Load scene file"
-    filepath: StringProperty(subtype="FILE_PATH")
-    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def act(self, context) -> str:
         scene = spec.load(self.filepath)
@@ -267,19 +276,15 @@ class PRISMLAB_MT_presets(bpy.types.Menu):
             self.layout.operator(PRISMLAB_OT_load_preset.bl_idname, text=name).name = name
 
 
-class PRISMLAB_OT_save_scene(_Reporting, bpy.types.Operator):
+class PRISMLAB_OT_save_scene(_Reporting, _SceneFileBrowser, bpy.types.Operator):
     """Save the Prism Effect properties as a scene file (TOML)"""
 
     bl_idname = "prismlab.save_scene"
     bl_label = "Save scene file"
-    filepath: StringProperty(subtype="FILE_PATH")
-    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
 
-    def invoke(self, context, event):
+    def suggest_path(self, context) -> None:
         if not self.filepath:
             self.filepath = context.scene.prismlab.scene_file or "scene.toml"
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def act(self, context) -> str:
         if not self.filepath:

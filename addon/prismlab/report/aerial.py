@@ -212,12 +212,10 @@ def fig12(result: AnalysisResult) -> Table:
         rows.append((beta_deg, fe0_m, fe0_e, mt.F_MM * w.eps_0(mt.ALPHA, mt.N),
                      math.atan(fe0_m / f) * ratio / w.ARCMIN, exact_eps_P, w.eps_P(mt.ALPHA, mt.N, beta) / w.ARCMIN,
                      fT_m, fT_e, mt.F_MM * eps_T_w, math.atan(fT_m / f) / w.ARCMIN, eps_T_w / w.ARCMIN))
-    digits = {c: 5 for c in FIG12_COLUMNS}
-    digits.update({"beta_deg": 1})
     return Table(
         FIG12_COLUMNS, tuple(rows),
         title="Figs. 1-2 measured: eps_P, the neutralizing eps_T, f eps_0 and f eps_T from the measured D_r",
-        digits=digits,
+        places=5, digits={"beta_deg": 1},
         notes=("f_tan_eps0: Eq. (6) inverted with tan eps_0 for eps_0 and eps_P/eps_0 from Eq. (7); "
                "eps_P = atan(f tan eps_0 / f) times Eq. (7)'s ratio.",
                "f_eps_T: Eq. (3) with its 1/2, (D_T1 - D_T2)/2 = -f eps_T tan^2 beta, set equal and opposite to "

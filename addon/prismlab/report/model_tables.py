@@ -302,12 +302,10 @@ def table3() -> Table:
         printed = paper or (None,) * 6
         rows.append((beta, eps_t / w.ARCMIN, eps_t / eps_0, eps_r / eps_0, eps_r / eps_t, sec,
                      eps_r / eps_t - sec, *printed))
-    digits = {c: 4 for c in columns}
-    digits.update({"beta_deg": 0, "eps_t_arcmin": 2, "eps_t_paper_arcmin": 2})
     return Table(
         columns, tuple(rows),
         title="Table 3: deviation of the 5.00 prism-dioptre prism vs incidence beta, exact trace beside the paper",
-        digits=digits,
+        places=4, digits={"beta_deg": 0, "eps_t_arcmin": 2, "eps_t_paper_arcmin": 2},
         notes=("Exact vector-Snell trace of scenes/bench.toml (base toward III): eps_t of the rays along I and II "
                "parallel to the principal section, eps_r in the principal section (mean of sides IV and III).",
                "Delta = eps_r/eps_t - sec beta (Eq. (8)); *_paper: Washer (1957), Table 3 as printed (measured "
