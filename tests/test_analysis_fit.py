@@ -169,7 +169,8 @@ def test_fit_measures_the_centroid_truth_of_exact_outline_images(tmp_path, name,
 def test_analyze_method_fit_end_to_end_on_fig6(tmp_path, capsys):
     scene = trace.load_scene("scenes/fig6.toml")
     folder = synthetic.write_outline_render_folder(tmp_path / "fig6", scene, scene_file="scenes/fig6.toml")
-    assert cli.main(["analyze", str(folder), "--method", "fit", "--strict", "--threshold", "0.0005"]) == 0
+    # --no-figures: the figures are drawn from the analysis whatever its method (seconds each, not needed here)
+    assert cli.main(["analyze", str(folder), "--method", "fit", "--strict", "--threshold", "0.0005", "--no-figures"]) == 0
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["method"] == "fit"
     assert summary["method_detail"]["after"]["fitted"] == 49
@@ -181,7 +182,7 @@ def test_analyze_method_fit_end_to_end_on_fig6(tmp_path, capsys):
         if r["label"] != "0":
             assert float(r["D_r_mm"]) == pytest.approx(float(r["D_r_exact_mm"]), abs=0.0005 * 0.12 * 2)
     # The default stays the centroid, and says so.
-    assert cli.main(["analyze", str(folder)]) == 0
+    assert cli.main(["analyze", str(folder), "--no-figures"]) == 0
     assert json.loads((folder / "summary.json").read_text())["method"] == "centroid"
     capsys.readouterr()
     with pytest.raises(SystemExit) as info:

@@ -57,7 +57,7 @@ def _image(folder: Path, name: str) -> np.ndarray:
 
 
 def test_the_good_folder_is_accepted(folder, capsys):
-    assert cli.main(["analyze", str(folder)]) == 0
+    assert cli.main(["analyze", str(folder), "--no-figures"]) == 0  # the figures: test_analysis_report
     assert (folder / "summary.json").is_file()
 
 

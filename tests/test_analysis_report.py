@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
@@ -44,7 +45,7 @@ def fig6(tmp_path_factory):
 @pytest.fixture(scope="module")
 def fig9(tmp_path_factory):
     folder = _render(tmp_path_factory, "fig9", drop_after=("II-10",), extra_after=((1500.0, 400.0),))
-    assert cli.main(["analyze", str(folder)]) == 0
+    assert cli.main(["analyze", str(folder), "--no-figures"]) == 0  # its tests read the tables, not the PNGs
     return folder
 
 
@@ -149,10 +150,12 @@ def test_fig9_both_rows_show_radial_and_tangential_distortion(fig9):
     assert "_paper" not in (fig9 / "table1.md").read_text()
 
 
-def test_strict_fails_above_the_threshold_and_still_writes(fig6, capsys):
-    (fig6 / "summary.json").unlink()
-    assert cli.main(["analyze", str(fig6), "--strict", "--threshold", "0.0001"]) == 2
-    s = json.loads((fig6 / "summary.json").read_text())
+def test_strict_fails_above_the_threshold_and_still_writes(fig6, tmp_path, capsys):
+    folder = tmp_path / "fig6"  # a copy: the other tests keep the module's analysis (and its figures)
+    shutil.copytree(fig6, folder)
+    (folder / "summary.json").unlink()
+    assert cli.main(["analyze", str(folder), "--strict", "--threshold", "0.0001", "--no-figures"]) == 2
+    s = json.loads((folder / "summary.json").read_text())
     assert s["strict"] == {"threshold_rms_px": 0.0001, "checked": True, "passed": False}
     err = capsys.readouterr().err
     assert "warning: before: RMS error against the centroid truth" in err and "exceeds 0.0001 px" in err

@@ -8,9 +8,10 @@ import math
 
 import cv2
 import numpy as np
+import pytest
 
 from conftest import SCENES
-from prismlab import cli
+from prismlab import cli, spec
 from prismlab.analysis import blobs, synthetic
 from prismlab.optics import trace
 
@@ -26,6 +27,22 @@ def test_truth_of_all_targets_at_once_equals_the_truth_target_by_target():
                 mine = (getattr(t, f"point_{exposure}"), getattr(t, f"centroid_{exposure}"))
                 for a, b in zip(mine, (point, centroid)):
                     assert math.dist(a, b) < 1e-9, (name, t.target.label, exposure)
+
+
+def test_image_points_of_many_targets_at_once_equal_them_one_by_one():
+    """``trace.image_points_px`` (the Fig. 7 model curves' 161 probes per exposure, solved together)."""
+    from prismlab.analysis import distortion
+
+    for name in ("fig6", "tipping", "aerial_150mm"):
+        scene = trace.load_scene(SCENES / f"{name}.toml")
+        probes = distortion._probe_targets(scene, 40)[::3]
+        for exposure in trace.EXPOSURES:
+            together = trace.image_points_px(scene, probes, exposure)
+            assert len(together) == len(probes)
+            for target, point in zip(probes, together):
+                assert math.dist(point, trace.image_point_px(scene, target, exposure)) < 1e-9, (name, target.label)
+    with pytest.raises(ValueError, match="exposure must be one of"):
+        trace.image_points_px(scene, probes, "during")
 
 
 def _with_transform(image: np.ndarray) -> blobs.BlobSet:
@@ -58,7 +75,10 @@ def test_skipping_the_distance_transform_changes_no_centroid():
 
 
 def test_no_figures_writes_the_same_tables_and_no_pngs(tmp_path):
-    scene = trace.load_scene(SCENES / "fig6.toml")
+    data = spec.load(SCENES / "fig6.toml").to_dict()
+    data["camera"]["resolution_px"] = [600, 600]  # the preset's 2000 px would only make the test slower
+    scene = spec.from_dict(data, source="fig6-600")
+    trace.check_scene(scene)
     truth = trace.truth(scene)
     folders = []
     for name, flags in (("with", []), ("without", ["--no-figures"])):

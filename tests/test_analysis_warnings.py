@@ -34,7 +34,8 @@ def _folder(path: Path, fig6_600, before=None, after=None) -> Path:
 
 
 def _analyze(folder: Path, capsys, *options: str) -> tuple[int, list[str]]:
-    status = cli.main(["analyze", str(folder), *options])
+    # the figures (seconds each) are drawn from the analysis, after the warnings: not drawn here
+    status = cli.main(["analyze", str(folder), "--no-figures", *options])
     err = capsys.readouterr().err
     return status, [line for line in err.splitlines() if line.startswith("warning: ")]
 
@@ -85,7 +86,7 @@ def test_the_analysis_returns_warnings_and_prints_nothing_itself(tmp_path, fig6_
 
     scene, truth = fig6_600
     after = [t.centroid_after for t in truth if t.target.label != "IV-3"]
-    result = analyze_results(_folder(tmp_path, fig6_600, after=after), strict=True)
+    result = analyze_results(_folder(tmp_path, fig6_600, after=after), strict=True, figures_png=False)
     assert result.warnings == ("after: 1 of 49 targets not matched: IV-3",)
     lines = summary_lines(result)
     assert lines[0].startswith(f"analyzed {result.folder} (centroid) in ") and lines[0].endswith(

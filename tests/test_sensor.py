@@ -121,4 +121,4 @@ def test_analyzer_reads_sensor_pngs_estimating_background_and_noise(tmp_path):
     expected_noise = math.sqrt((sensor.gain_dn_per_e * 50.0) ** 2 + 1.0 / 12.0)
     assert b.noise == pytest.approx(expected_noise, rel=0.05)
     assert analysis.error("after").rms_px < 0.03  # noise and blur: still a small fraction of a pixel
-    assert cli.main(["analyze", str(folder), "--images", "png"]) == 0
+    assert cli.main(["analyze", str(folder), "--images", "png", "--no-figures"]) == 0

@@ -261,8 +261,8 @@ def _probe_targets(scene: Scene, samples: int) -> tuple[Target, ...]:
 def model_curves(scene: Scene, samples: int = 40) -> dict[str, tuple[tuple[Target, ...], dict[str, dict[str, float]]]]:
     """Continuous exact-trace (point truth) and Washer curves: {"exact" | "washer": (probe targets, quantities)}."""
     probes = _probe_targets(scene, samples)
-    before = {t.label: trace.image_point_px(scene, t, "before") for t in probes}
-    after = {t.label: trace.image_point_px(scene, t, "after") for t in probes}
+    before, after = ({t.label: xy for t, xy in zip(probes, trace.image_points_px(scene, probes, exposure))}
+                     for exposure in ("before", "after"))
     out = {"exact": (probes, quantities(scene, probes, before, after))}
     predicted = washer_quantities(scene, probes)
     if predicted is not None:

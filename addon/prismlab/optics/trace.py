@@ -240,6 +240,12 @@ def image_point_px(scene: Scene, target: Target, exposure: str) -> tuple[float, 
     return float(x), float(y)
 
 
+def image_points_px(scene: Scene, targets, exposure: str) -> list[tuple[float, float]]:
+    """``image_point_px`` of many targets, solved together (the same numbers, one Newton run per plane)."""
+    _check_exposure(exposure)
+    return _points_px(scene, targets, exposure)
+
+
 def _outline_object_points(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarray, float | None]]:
     """The target's outline(s) as object points: the hole's rims, or the collimator's cone."""
     theta = 2.0 * math.pi * np.arange(n) / n
