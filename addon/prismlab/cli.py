@@ -167,8 +167,8 @@ def _format_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("md", "csv"), default="md", help="output format (default: md)")
 
 
-def _flag(p: argparse.ArgumentParser | argparse._MutuallyExclusiveGroup, name: str, help: str) -> None:
-    """An option without a value: true if given."""
+def _flag(p: argparse._ActionsContainer, name: str, help: str) -> None:
+    """An option without a value, true if given, on a parser or a group of options."""
     p.add_argument(name, action="store_true", help=help)
 
 
