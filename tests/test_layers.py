@@ -1,9 +1,13 @@
-"""The layers hold: every module outside ``prismlab.blender`` imports with ``bpy`` blocked."""
+"""The layers hold: every module outside ``prismlab.blender`` imports with ``bpy`` blocked; only ``cli`` prints."""
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
+from pathlib import Path
+
+import prismlab
 
 PROBE = """
 import importlib, json, pkgutil, sys
@@ -31,3 +35,30 @@ def test_every_module_outside_blender_imports_without_bpy():
             "prismlab.report.bench", "prismlab.report.peers", "prismlab.report.soak"} <= set(result["modules"])
     assert result["failed"] == {}  # the entries that render import prismlab.blender only inside their functions
     assert result["blender_modules"] == []
+
+
+def _writes_to_the_terminal(node: ast.AST) -> bool:
+    """``print(...)``, ``sys.stdout.write(...)`` or ``sys.stderr.write(...)``."""
+    if not isinstance(node, ast.Call):
+        return False
+    f = node.func
+    if isinstance(f, ast.Name):
+        return f.id == "print"
+    return (isinstance(f, ast.Attribute) and f.attr in ("write", "flush") and isinstance(f.value, ast.Attribute)
+            and f.value.attr in ("stdout", "stderr") and isinstance(f.value.value, ast.Name)
+            and f.value.value.id == "sys")
+
+
+def test_only_cli_prints():
+    """Results are values: the package's functions return them and ``cli`` prints them. The one exception is the
+    render's progress line on stderr (``blender/render.py``'s ``_Progress``), redrawn while Cycles renders."""
+    package = Path(prismlab.__file__).parent
+    printing = {}
+    for path in sorted(package.rglob("*.py")):
+        lines = sorted({n.lineno for n in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                        if _writes_to_the_terminal(n)})
+        if lines:
+            printing[path.relative_to(package).as_posix()] = lines
+    assert printing.pop("cli.py")
+    assert printing.pop("blender/render.py")
+    assert printing == {}
