@@ -10,6 +10,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from conftest import SCENES
 import small_scenes
 from prismlab import cli, spec
 from prismlab.analysis import fit, synthetic
@@ -167,7 +168,7 @@ def test_fit_measures_the_centroid_truth_of_exact_outline_images(tmp_path, name,
 
 
 def test_analyze_method_fit_end_to_end_on_fig6(tmp_path, capsys):
-    scene = trace.load_scene("scenes/fig6.toml")
+    scene = trace.load_scene(SCENES / "fig6.toml")
     folder = synthetic.write_outline_render_folder(tmp_path / "fig6", scene, scene_file="scenes/fig6.toml")
     # --no-figures: the figures are drawn from the analysis whatever its method (seconds each, not needed here)
     assert cli.main(["analyze", str(folder), "--method", "fit", "--strict", "--threshold", "0.0005", "--no-figures"]) == 0
