@@ -9,11 +9,10 @@ import numpy as np
 import OpenEXR
 import pytest
 
+from conftest import SCENES
 from prismlab import cli, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
-
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +57,7 @@ def _image(folder: Path, name: str) -> np.ndarray:
 
 
 def test_the_good_folder_is_accepted(folder, capsys):
-    assert cli.main(["analyze", str(folder)]) == 0
+    assert cli.main(["analyze", str(folder), "--no-figures"]) == 0  # the figures: test_analysis_report
     assert (folder / "summary.json").is_file()
 
 

@@ -34,7 +34,8 @@ def _folder(path: Path, fig6_600, before=None, after=None) -> Path:
 
 
 def _analyze(folder: Path, capsys, *options: str) -> tuple[int, list[str]]:
-    status = cli.main(["analyze", str(folder), *options])
+    # the figures (seconds each) are drawn from the analysis, after the warnings: not drawn here
+    status = cli.main(["analyze", str(folder), "--no-figures", *options])
     err = capsys.readouterr().err
     return status, [line for line in err.splitlines() if line.startswith("warning: ")]
 
@@ -81,10 +82,14 @@ def test_no_displacement_although_the_scene_has_a_prism(tmp_path, fig6_600, caps
 
 
 def test_the_analysis_returns_warnings_and_prints_nothing_itself(tmp_path, fig6_600, capsys):
-    from prismlab.report.analysis_report import analyze_dir
+    from prismlab.report.analysis_report import analyze_results, summary_lines
 
     scene, truth = fig6_600
     after = [t.centroid_after for t in truth if t.target.label != "IV-3"]
-    done = analyze_dir(_folder(tmp_path, fig6_600, after=after), strict=True)
-    assert done.status == 2 and done.warnings == ("after: 1 of 49 targets not matched: IV-3",)
-    assert "warning" not in capsys.readouterr().err
+    result = analyze_results(_folder(tmp_path, fig6_600, after=after), strict=True, figures_png=False)
+    assert result.warnings == ("after: 1 of 49 targets not matched: IV-3",)
+    lines = summary_lines(result)
+    assert lines[0].startswith(f"analyzed {result.folder} (centroid) in ") and lines[0].endswith(
+        "49/49 targets found, 48 matched")
+    assert lines[-1] == f"summary: {result.folder / 'summary.json'}"
+    assert capsys.readouterr() == ("", "")

@@ -17,7 +17,7 @@ import stat
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from . import frames
 from .frames import PIXEL_CONVENTION  # how every file prismlab writes gives pixel coordinates (``pixel_convention``)
@@ -330,8 +330,17 @@ def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
 # --------------------------------------------------------------------------- parsing
 
 
-class _Table:
-    """Typed access to one TOML table that reports ``table.key`` on error."""
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_whole_number(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+class _SectionReader:
+    """Reads one section (TOML table) of a scene file: typed values, ``section.key`` named on error, unknown keys
+    refused by ``finish`` (not ``tables.Table``, which holds an output table)."""
 
     def __init__(self, source: str, name: str, data: Any):
         self.source = source
@@ -359,12 +368,19 @@ class _Table:
             return False, None
         return True, self.data[key]
 
-    def number(self, key: str, default: float | None = None, *, required: bool = False) -> float | None:
+    def _typed(self, key: str, default: Any, required: bool, accepts: Callable[[Any], bool], kind: str) -> Any:
+        """The value of ``key`` if ``accepts`` it (else "must be ``kind``"), ``default`` if absent."""
         present, value = self._get(key, required)
         if not present:
             return default
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
+        if not accepts(value):
+            raise self.error(key, f"must be {kind}, got {value!r}")
+        return value
+
+    def number(self, key: str, default: float | None = None, *, required: bool = False) -> float | None:
+        value = self._typed(key, None, required, _is_number, "a number")
+        if value is None:  # absent (TOML has no null; a None present is refused as not a number)
+            return default
         try:
             value = float(value)
         except OverflowError:
@@ -374,28 +390,13 @@ class _Table:
         return float(value)
 
     def integer(self, key: str, default: int | None = None, *, required: bool = False) -> int | None:
-        present, value = self._get(key, required)
-        if not present:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"must be a whole number, got {value!r}")
-        return value
+        return self._typed(key, default, required, _is_whole_number, "a whole number")
 
     def boolean(self, key: str, default: bool) -> bool:
-        present, value = self._get(key, False)
-        if not present:
-            return default
-        if not isinstance(value, bool):
-            raise self.error(key, f"must be true or false, got {value!r}")
-        return value
+        return self._typed(key, default, False, lambda value: isinstance(value, bool), "true or false")
 
     def string(self, key: str, default: str) -> str:
-        present, value = self._get(key, False)
-        if not present:
-            return default
-        if not isinstance(value, str):
-            raise self.error(key, f"must be a string, got {value!r}")
-        return value
+        return self._typed(key, default, False, lambda value: isinstance(value, str), "a string")
 
     def raw(self, key: str, default: Any = None, *, required: bool = False) -> Any:
         present, value = self._get(key, required)
@@ -407,19 +408,19 @@ class _Table:
             raise self.error(unknown[0], "unknown key")
 
 
-def _positive(t: _Table, key: str, value: float | None) -> None:
+def _positive(t: _SectionReader, key: str, value: float | None) -> None:
     if value is not None and not value > 0:
         raise t.error(key, f"must be > 0, got {value:g}")
 
 
-def _at_most(t: _Table, key: str, value: float | None, limit: float, unit: str = "") -> None:
+def _at_most(t: _SectionReader, key: str, value: float | None, limit: float, unit: str = "") -> None:
     if value is not None and value > limit:
         shown = str(value) if isinstance(value, int) else f"{value:g}"
         bound = str(limit) if isinstance(limit, int) else f"{limit:g}"
         raise t.error(key, f"must be <= {bound}{unit}, got {shown}")
 
 
-def _parse_camera(t: _Table, with_plate: bool) -> Camera:
+def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
     f = t.number("focal_length_mm", required=True)
     _positive(t, "focal_length_mm", f)
     sensor = t.number("sensor_mm", required=True)
@@ -453,7 +454,7 @@ def _parse_camera(t: _Table, with_plate: bool) -> Camera:
     return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0)
 
 
-def _parse_plate(t: _Table) -> Plate:
+def _parse_plate(t: _SectionReader) -> Plate:
     pitch = t.number("pitch_mm", required=True)
     _positive(t, "pitch_mm", pitch)
     n = t.integer("holes_per_semidiagonal", required=True)
@@ -483,7 +484,7 @@ def _parse_plate(t: _Table) -> Plate:
     return Plate(pitch, n, d, thickness, tuple(sorted(pairs, key=lambda p: SEMIDIAGONALS.index(p[0]))))
 
 
-def _parse_collimators(t: _Table) -> Collimators:
+def _parse_collimators(t: _SectionReader) -> Collimators:
     angles = t.raw("angles_deg", required=True)
     if (
         not isinstance(angles, list)
@@ -555,7 +556,7 @@ def apex_from_power(power_prism_dioptres: float, n: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def _parse_prism(t: _Table) -> Prism:
+def _parse_prism(t: _SectionReader) -> Prism:
     n = t.number("refractive_index", required=True)
     if not n > 1.0:
         raise t.error("refractive_index", f"must be > 1, got {n:g}")
@@ -594,7 +595,7 @@ def _parse_prism(t: _Table) -> Prism:
     return Prism(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
 
 
-def _parse_render(t: _Table) -> Render:
+def _parse_render(t: _SectionReader) -> Render:
     d = Render()
     samples = t.integer("samples", d.samples)
     if samples < 1:
@@ -622,7 +623,7 @@ def _parse_render(t: _Table) -> Render:
     return Render(samples, seed, threads, strength, segments, regions)
 
 
-def _parse_paper(t: _Table, has_plate: bool) -> str:
+def _parse_paper(t: _SectionReader, has_plate: bool) -> str:
     figure = t.string("figure", "")
     t.finish()
     if not t.has("figure"):
@@ -636,17 +637,17 @@ def _parse_paper(t: _Table, has_plate: bool) -> str:
 
 def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``."""
-    top = _Table(source, "", dict(data))
+    top = _SectionReader(source, "", dict(data))
     title = top.string("title", "")
     has_plate, has_col = top.has("plate"), top.has("collimators")
     if has_plate == has_col:
         raise SpecError(source, "plate", "give exactly one of [plate] and [collimators]")
-    camera = _parse_camera(_Table(source, "camera", top.raw("camera", required=True)), has_plate)
-    plate = _parse_plate(_Table(source, "plate", top.raw("plate"))) if has_plate else None
-    col = _parse_collimators(_Table(source, "collimators", top.raw("collimators"))) if has_col else None
-    prism = _parse_prism(_Table(source, "prism", top.raw("prism"))) if top.has("prism") else None
-    render = _parse_render(_Table(source, "render", top.raw("render", {})))
-    paper = _parse_paper(_Table(source, "paper", top.raw("paper")), has_plate) if top.has("paper") else ""
+    camera = _parse_camera(_SectionReader(source, "camera", top.raw("camera", required=True)), has_plate)
+    plate = _parse_plate(_SectionReader(source, "plate", top.raw("plate"))) if has_plate else None
+    col = _parse_collimators(_SectionReader(source, "collimators", top.raw("collimators"))) if has_col else None
+    prism = _parse_prism(_SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
+    render = _parse_render(_SectionReader(source, "render", top.raw("render", {})))
+    paper = _parse_paper(_SectionReader(source, "paper", top.raw("paper")), has_plate) if top.has("paper") else ""
     top.finish()
     return Scene(camera, plate, col, prism, render, title, source, paper)
 

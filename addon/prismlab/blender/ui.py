@@ -33,10 +33,10 @@ def _float32(x: float) -> float:
     return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
-def _exact(value: float, original: Any) -> float:
+def _float64_of_property(value: float, loaded: Any) -> float:
     """The 64-bit value a 32-bit property stands for: the loaded one if unchanged, else the shortest decimal."""
-    if isinstance(original, (int, float)) and not isinstance(original, bool) and _float32(original) == _float32(value):
-        return float(original)
+    if isinstance(loaded, (int, float)) and not isinstance(loaded, bool) and _float32(loaded) == _float32(value):
+        return float(loaded)
     for digits in range(6, 10):
         short = float(f"{value:.{digits}g}")
         if _float32(short) == _float32(value):
@@ -114,7 +114,7 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
     loaded = json.loads(props.loaded) if props.loaded else {}
 
     def number(table: str, key: str) -> float:
-        return _exact(getattr(props, key), loaded.get(table, {}).get(key))
+        return _float64_of_property(getattr(props, key), loaded.get(table, {}).get(key))
 
     data: dict[str, Any] = {}
     if props.title:
@@ -221,17 +221,26 @@ class _Reporting:
         return {"FINISHED"}
 
 
-class PRISMLAB_OT_load_scene(_Reporting, bpy.types.Operator):
+class _SceneFileBrowser:
+    """An operator on a scene file (TOML) chosen in Blender's file browser: the path, the filter, the browser."""
+
+    filepath: StringProperty(subtype="FILE_PATH")
+    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
+
+    def suggest_path(self, context) -> None:
+        """Fill in ``filepath`` before the browser opens (nothing by default)."""
+
+    def invoke(self, context, event):
+        self.suggest_path(context)
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+
+class PRISMLAB_OT_load_scene(_Reporting, _SceneFileBrowser, bpy.types.Operator):
     """Load a scene file (TOML) into the Prism Effect properties"""
 
     bl_idname = "prismlab.load_scene"
     bl_label = "Load scene file"
-    filepath: StringProperty(subtype="FILE_PATH")
-    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def act(self, context) -> str:
         scene = spec.load(self.filepath)
@@ -269,19 +278,15 @@ class PRISMLAB_MT_presets(bpy.types.Menu):
             self.layout.operator(PRISMLAB_OT_load_preset.bl_idname, text=name).name = name
 
 
-class PRISMLAB_OT_save_scene(_Reporting, bpy.types.Operator):
+class PRISMLAB_OT_save_scene(_Reporting, _SceneFileBrowser, bpy.types.Operator):
     """Save the Prism Effect properties as a scene file (TOML)"""
 
     bl_idname = "prismlab.save_scene"
     bl_label = "Save scene file"
-    filepath: StringProperty(subtype="FILE_PATH")
-    filter_glob: StringProperty(default="*.toml", options={"HIDDEN"})
 
-    def invoke(self, context, event):
+    def suggest_path(self, context) -> None:
         if not self.filepath:
             self.filepath = context.scene.prismlab.scene_file or "scene.toml"
-        context.window_manager.fileselect_add(self)
-        return {"RUNNING_MODAL"}
 
     def act(self, context) -> str:
         if not self.filepath:

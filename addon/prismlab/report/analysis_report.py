@@ -13,7 +13,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from .. import __version__, folders, paper_values
 from ..analysis import distortion, quality
@@ -69,8 +69,8 @@ def measurements_table(analysis: Analysis) -> Table:
 
 def distortion_columns() -> tuple[str, ...]:
     cols = ["label", "semidiagonal", "index", "beta_deg", "method"]
-    for q in distortion.QUANTITIES:
-        cols += [f"{q}_mm", f"{q}_washer_mm", f"{q}_exact_mm"]
+    for name in distortion.QUANTITIES:
+        cols += [f"{name}_mm", f"{name}_washer_mm", f"{name}_exact_mm"]
     return tuple(cols)
 
 
@@ -79,9 +79,9 @@ def distortion_table(analysis: Analysis) -> Table:
     rows = []
     for t in analysis.labels.targets:
         row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg, analysis.method]
-        for q in distortion.QUANTITIES:
+        for name in distortion.QUANTITIES:
             for source in (analysis.measured, analysis.washer, analysis.exact):
-                value = None if source is None or t.label not in source else source[t.label][q]
+                value = None if source is None or t.label not in source else source[t.label][name]
                 row.append(value)
         rows.append(tuple(row))
     return Table(distortion_columns(), tuple(rows))
@@ -99,16 +99,16 @@ def table1(analysis: Analysis) -> Table:
         cols += ["beta_paper_deg", "r_p_paper_mm", "D_r_paper_mm", "f_tan_eps0_paper_mm"]
     rows = []
     for t in _row_order(analysis, ("III", "IV")):
-        q = analysis.measured.get(t.label)
+        measured = analysis.measured.get(t.label)
         number = distortion.target_number(t)
         e = pairs.get(number) if t.label != "0" else None
         half = e.half_difference_mm.get(("III", "IV")) if e else None
         if t.label == "0":
-            d_r = 0.0 if q else None
+            d_r = 0.0 if measured else None
         else:
             d_r = None if half is None else (half if t.semidiagonal == "IV" else -half)
         ftan = e.f_tan_eps0_mm if e and t.semidiagonal == "III" else None
-        row = [t.label, t.beta_deg, q["r_p"] if q else None, d_r, q["D_r"] if q else None, ftan]
+        row = [t.label, t.beta_deg, measured["r_p"] if measured else None, d_r, measured["D_r"] if measured else None, ftan]
         if paper:
             row += list(paper_values.TABLE1.get(t.label, (None, None, None, None)))
         rows.append(tuple(row))
@@ -140,11 +140,11 @@ def table2(analysis: Analysis) -> Table:
     t0 = distortion.t_zero(analysis.scene, analysis.labels.targets, b, a, ("I", "II"))
     rows = []
     for t in _row_order(analysis, ("I", "II")):
-        q = analysis.measured.get(t.label)
+        measured = analysis.measured.get(t.label)
         if t.label == "0":
             row = [t.label, 0.0, t0, 0.0]
         else:
-            row = [t.label, t.beta_deg, q["t"] if q else None, q["D_t"] if q else None]
+            row = [t.label, t.beta_deg, measured["t"] if measured else None, measured["D_t"] if measured else None]
         if paper:
             row += list(paper_values.TABLE2.get(t.label, (None, None, None)))
         rows.append(tuple(row))
@@ -270,13 +270,6 @@ class AnalysisResult:
     warnings: tuple[str, ...]
 
 
-class Analyzed(NamedTuple):
-    """What ``analyze_dir`` returns: the exit status and the measurement's warnings (``cli`` prints them)."""
-
-    status: int
-    warnings: tuple[str, ...]
-
-
 def analyze_results(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
                     figures_png: bool = True, method: str = DEFAULT_METHOD) -> AnalysisResult:
     """Measure ``path``, write its outputs (committed whole) and return the results as values.
@@ -331,29 +324,26 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
     return AnalysisResult(analysis, data, Path(folder), warnings)
 
 
-def analyze_dir(path: Path, strict: bool = False, threshold_px: float = 0.02, images: str = "exr",
-                figures_png: bool = True, method: str = DEFAULT_METHOD) -> Analyzed:
-    """``prismlab analyze``: ``analyze_results`` and a few lines saying where everything went; status 2 if
-    ``strict`` and there are warnings, else 0."""
-    result = analyze_results(path, strict, threshold_px, images, figures_png, method)
+def summary_lines(result: AnalysisResult) -> list[str]:
+    """``prismlab analyze``'s report of ``result``: what was found, the error against the truth, f tan eps0
+    and where every output went (``cli`` prints them)."""
     folder, data, analysis = result.folder, result.summary, result.analysis
-
     err = data["error_vs_centroid_truth_px"]
     ftan = data["f_tan_eps0_mm"]["mean"]
-    print(f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
-          f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
-          f"{data['targets']['matched_after']} matched")
-    if images == "png":
-        print("sensor images: background " + ", ".join(
+    lines = [f"analyzed {folder} ({analysis.method}) in {data['seconds']['total']:.1f} s: "
+             f"{data['targets']['found_before']}/{data['targets']['in_layout']} targets found, "
+             f"{data['targets']['matched_after']} matched"]
+    if data["images"]["kind"] == "png":
+        lines.append("sensor images: background " + ", ".join(
             f"{e.name} {e.background:.1f} DN (noise {e.noise:.2f} DN)" for e in (analysis.folder.before, analysis.folder.after)))
-    print(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
-          f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
+    lines.append(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
+                 f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
     if ftan is not None:
-        print(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
-    print(f"Table 1: {folder / 'table1.md'}")
-    print(f"Table 2: {folder / 'table2.md'}")
-    if figures_png:
-        print(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
-        print(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
-    print(f"summary: {folder / 'summary.json'}")
-    return Analyzed(2 if strict and result.warnings else 0, result.warnings)
+        lines.append(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
+    lines.append(f"Table 1: {folder / 'table1.md'}")
+    lines.append(f"Table 2: {folder / 'table2.md'}")
+    if FIGURE_FILES[0] in data["outputs"]:
+        lines.append(f"Fig. 6 (double exposure): {folder / 'double_exposure.png'}")
+        lines.append(f"Fig. 7 (distortion): {folder / 'distortion.png'}")
+    lines.append(f"summary: {folder / 'summary.json'}")
+    return lines
