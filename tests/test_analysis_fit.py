@@ -134,6 +134,34 @@ def test_fit_under_sampling_and_sensor_noise_is_no_worse_than_the_centroid():
         assert np.sqrt(np.mean(err**2)) <= 1.05 * np.sqrt(np.mean(centroid**2))
 
 
+def test_fit_models_cycles_first_sample_through_the_pixel_centre():
+    """A Cycles pixel of N samples is, in expectation, (1 - 1/N) x coverage + 1/N x [centre inside] (its
+    first sample goes through the pixel centre): modelled, the fit is exact; ignored, it is biased."""
+    assert fit.first_sample_weight({"engine": "CYCLES", "samples": 16}) == 1 / 16
+    assert fit.first_sample_weight({"engine": "CYCLES"}) == 0.0
+    assert fit.first_sample_weight({"engine": "EEVEE", "samples": 16}) == 0.0
+    assert fit.first_sample_weight(None) == 0.0
+    rng = np.random.default_rng(5)
+    ys, xs = np.mgrid[0:200, 0:200].astype(float)
+    w = 1 / 16
+    image, centres = np.zeros((200, 200)), []
+    for gy in range(25, 200, 50):
+        for gx in range(25, 200, 50):
+            c = (gx + rng.random(), gy + rng.random())
+            a11, a21, a22 = 7.7, 1.9, 6.1                     # a 13-px hole stretched and skewed
+            ux = (xs - c[0]) / a11
+            centre_inside = np.hypot(ux, (ys - c[1] - a21 * ux) / a22) < 1.0
+            image += (1 - w) * fit.ellipse_coverage(xs, ys, *c, a11, a21, a22) + w * centre_inside
+            centres.append(c)
+    centres = np.array(centres)
+    found = find_blobs(image, "synthetic")
+    modelled, record = fit.measure_targets(image, found, "fit", first_sample=w)
+    ignored, _ = fit.measure_targets(image, found, "fit")
+    assert record["fitted"] == len(centres) and record["first_sample_weight"] == w
+    assert _errors(modelled, centres).max() <= 1e-6
+    assert _errors(ignored, centres).max() > 0.001
+
+
 def test_unknown_method_is_refused():
     image = np.zeros((40, 40))
     synthetic.paint_ellipse(image, 20.0, 20.0, 5.0)

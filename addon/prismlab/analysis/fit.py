@@ -5,12 +5,15 @@ of an ellipse inside the pixel square (closed form: unit disc against the
 pixel's parallelogram in the disc's frame), with analytic derivatives
 (boundary integrals).  All windows of an exposure are fitted at once
 (Levenberg-Marquardt, vectorised over windows).  The fitted centre is the
-ellipse's centre, which is its area centroid.  One entry point,
-``measure_targets(image, blobs, method)``; equations and measured bias:
-``docs/analysis.md``.
+ellipse's centre, which is its area centroid.  For a Cycles render of N samples the
+model is Cycles' expected pixel, (1 - 1/N) C + (1/N) [pixel centre inside]: its
+first sample goes through the pixel centre (``first_sample_weight``).  One entry
+point, ``measure_targets(image, blobs, method, first_sample)``; equations and
+measured bias: ``docs/analysis.md``.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -192,8 +195,30 @@ def _initial(xs, ys, vals, mask, backlight):
     return p
 
 
-def _model(xs, ys, p, derivatives=True):
-    """background + level * coverage for every window's pixels, and its Jacobian (n, pixels, 7).
+def first_sample_weight(render: dict | None) -> float:
+    """1/N for a Cycles render of N samples per pixel (``render``: scene.json's ``render`` record), else 0.
+
+    Cycles traces a pixel's first sample through the pixel centre (``integrate_camera_sample``:
+    ``rand_filter = (sample == 0) ? (0.5, 0.5) : path_rng_2D(..., PRNG_FILTER)``), so with a box filter
+    the expected pixel is (1 - 1/N) x area coverage + 1/N x [centre inside]; docs/analysis.md."""
+    render = render or {}
+    samples = render.get("samples")
+    if render.get("engine") != "CYCLES" or not isinstance(samples, int) or samples < 1:
+        return 0.0
+    return 1.0 / samples
+
+
+def _centre_inside(xs, ys, p):
+    """1 where a window's pixel centre lies inside its ellipse, else 0."""
+    ux = (xs - p[:, 2:3]) / p[:, 4:5]
+    return (np.hypot(ux, (ys - p[:, 3:4] - p[:, 5:6] * ux) / p[:, 6:7]) < 1.0).astype(float)
+
+
+def _model(xs, ys, p, derivatives=True, first_sample=0.0, centre_inside=None):
+    """background + level * coverage for every window's pixels, and its Jacobian (n, pixels, 7);
+    ``first_sample`` (w): the coverage is (1 - w) C + w [pixel centre inside] (``first_sample_weight``),
+    the step term taken from ``centre_inside`` when given (held fixed while Levenberg-Marquardt iterates,
+    so that the cost it minimises stays smooth), else from ``p``.
 
     Only pixels that can meet the ellipse's edge are computed in closed form: in the unit disc's
     frame a pixel lies within 0.71 / (smallest semi-axis) of its centre, so a pixel whose centre is
@@ -212,8 +237,13 @@ def _model(xs, ys, p, derivatives=True):
     rows = np.nonzero(band)[0]
     c_b, g_b = ellipse_coverage(xs[band], ys[band], cx[rows, 0], cy[rows, 0], a11[rows, 0], a21[rows, 0],
                                 a22[rows, 0], derivatives=True)
-    cov[band] = c_b
-    grad[band] = g_b
+    if first_sample:
+        step = cov.copy() if centre_inside is None else centre_inside
+        cov[band] = c_b
+        cov = (1.0 - first_sample) * cov + first_sample * step
+    else:
+        cov[band] = c_b
+    grad[band] = (1.0 - first_sample) * g_b
     model = bg + lev * cov
     if not derivatives:
         return model, None
@@ -221,8 +251,10 @@ def _model(xs, ys, p, derivatives=True):
     return model, jac
 
 
-def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True) -> list[EllipseFit]:
-    """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order."""
+def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
+                 first_sample: float = 0.0) -> list[EllipseFit]:
+    """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order (``first_sample``: the
+    weight of the pixel-centre sample, ``first_sample_weight``)."""
     if not blobs.blobs:
         return []
     image = np.asarray(image)
@@ -244,14 +276,14 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True) -> li
     mask &= _power_owner(xs, ys, centres, r_eq)
     mask &= ~(vals > OVERLIT_FACTOR * blobs.backlight)
     weight = mask.astype(float)
-    p, iters, conv = _levenberg_marquardt(xs, ys, vals, weight, p)
+    p, iters, conv = _levenberg_marquardt(xs, ys, vals, weight, p, first_sample)
     if weighted:
-        # Feasible generalised least squares: the pixels' noise variance modelled as
-        # alpha * (edge length in the pixel) + gamma * c (1 - c) + beta, fitted to the residuals.
-        weight = mask * _noise_weights(xs, ys, vals, mask & conv[:, None], p)
-        p, iters2, conv = _levenberg_marquardt(xs, ys, vals, weight, p)
+        # Feasible generalised least squares: the pixels' noise variance modelled as alpha * (edge length
+        # in the pixel) + delta * (its orientation term) + gamma * c (1 - c) + beta, fitted to the residuals.
+        weight = mask * _noise_weights(xs, ys, vals, mask & conv[:, None], p, first_sample)
+        p, iters2, conv = _levenberg_marquardt(xs, ys, vals, weight, p, first_sample)
         iters = iters + iters2
-    model, _ = _model(xs, ys, p, derivatives=False)
+    model, _ = _model(xs, ys, p, derivatives=False, first_sample=first_sample)
     res = (vals - model) * mask
     npix = mask.sum(axis=1)
     rms = np.sqrt((res**2).sum(axis=1) / np.maximum(npix, 1))
@@ -262,39 +294,48 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True) -> li
     ]
 
 
-def _noise_weights(xs, ys, vals, mask, p):
-    """1 / (alpha * l + gamma * c (1 - c) + beta): l = |d C / d centre| (the ellipse's edge length in the
-    pixel), c the coverage; alpha, gamma, beta >= 0 least squares on the squared residuals of the
-    whole exposure (the noise model of a renderer's edge pixels, of binomial sampling, of a sensor)."""
-    model, jac = _model(xs, ys, p)
+def _noise_weights(xs, ys, vals, mask, p, first_sample=0.0):
+    """1 / (alpha * l + delta * l sin 2 psi + gamma * c (1 - c) + beta): l = |d C / d centre| (the ellipse's
+    edge length in the pixel), psi the angle of the edge's normal from the nearest pixel axis, c the
+    coverage; alpha, delta, gamma, beta >= 0 least squares on the squared residuals of the whole exposure
+    (a renderer's edge pixels: an Owen-scrambled Sobol net integrates an edge along a pixel axis better
+    than a diagonal one; binomial sampling; a sensor's noise on every pixel)."""
+    model, jac = _model(xs, ys, p, first_sample=first_sample)
     lev = p[:, 1:2]
     c = np.clip(jac[..., 1], 0.0, 1.0)
-    edge = np.hypot(jac[..., 2], jac[..., 3]) / np.maximum(np.abs(lev), 1e-30)
+    gx, gy = jac[..., 2], jac[..., 3]
+    g2 = gx * gx + gy * gy
+    edge = np.sqrt(g2) / np.maximum(np.abs(lev), 1e-30)
+    sin2psi = 2.0 * np.abs(gx * gy) / np.maximum(g2, 1e-300)
     k = mask.astype(bool)
     if not np.any(k):
         return np.ones(mask.shape)
     r2 = ((vals - model) ** 2 / np.maximum(lev**2, 1e-30))[k]
-    basis = np.stack([edge[k], (c * (1.0 - c))[k], np.ones(int(k.sum()))], axis=1)
+    terms = (edge, edge * sin2psi, c * (1.0 - c), np.ones(mask.shape))
+    basis = np.stack([t[k] for t in terms], axis=1)
     best, best_cost = None, math.inf
-    for active in ((0, 1, 2), (0, 1), (0, 2), (1, 2), (0,), (1,), (2,)):
-        coef = np.zeros(3)
-        sol = np.linalg.lstsq(basis[:, active], r2, rcond=None)[0]
-        if np.any(sol < 0):
-            continue
-        coef[list(active)] = sol
-        cost = float(np.sum((basis @ coef - r2) ** 2))
-        if cost < best_cost:
-            best, best_cost = coef, cost
-    alpha, gamma, beta = best if best is not None else (0.0, 0.0, 1.0)
-    floor = 1e-3 * max(alpha, gamma, beta, 1e-300)
-    var = alpha * edge + gamma * c * (1.0 - c) + max(beta, floor)
+    for size in range(len(terms), 0, -1):
+        for active in itertools.combinations(range(len(terms)), size):
+            sol = np.linalg.lstsq(basis[:, active], r2, rcond=None)[0]
+            if np.any(sol < 0):
+                continue
+            coef = np.zeros(len(terms))
+            coef[list(active)] = sol
+            cost = float(np.sum((basis @ coef - r2) ** 2))
+            if cost < best_cost:
+                best, best_cost = coef, cost
+    if best is None:
+        best = np.array([0.0, 0.0, 0.0, 1.0])
+    floor = 1e-3 * max(float(best.max()), 1e-300)
+    var = sum(b * t for b, t in zip(best[:3], terms)) + max(best[3], floor)
     return 1.0 / var
 
 
-def _levenberg_marquardt(xs, ys, vals, weight, p):
+def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
     n = p.shape[0]
     lam = np.full(n, 1e-3)
-    model, jac = _model(xs, ys, p)
+    centre = _centre_inside(xs, ys, p) if first_sample else None
+    model, jac = _model(xs, ys, p, first_sample=first_sample, centre_inside=centre)
     res = vals - model
     cost = (weight * res**2).sum(axis=1)
     iters = np.zeros(n, dtype=int)
@@ -317,7 +358,7 @@ def _levenberg_marquardt(xs, ys, vals, weight, p):
         trial = p + step
         bad = (trial[:, 4] <= 0.05) | (trial[:, 6] <= 0.05) | ~np.all(np.isfinite(trial), axis=1)
         trial[bad] = p[bad]
-        m_t, j_t = _model(xs, ys, trial)
+        m_t, j_t = _model(xs, ys, trial, first_sample=first_sample, centre_inside=centre)
         r_t = vals - m_t
         c_t = (weight * r_t**2).sum(axis=1)
         better = (c_t <= cost) & ~bad & ~done
@@ -337,8 +378,10 @@ def _levenberg_marquardt(xs, ys, vals, weight, p):
 # --------------------------------------------------------------------------- the entry point
 
 
-def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD) -> tuple[BlobSet, dict]:
-    """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses).
+def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD,
+                    first_sample: float = 0.0) -> tuple[BlobSet, dict]:
+    """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses;
+    ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``).
 
     Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
     "fit", how many fits converged and which blobs fell back to their centroid (a fit that did not
@@ -348,7 +391,7 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "centroid":
         return blobs, {"method": "centroid"}
-    fits = fit_ellipses(image, blobs)
+    fits = fit_ellipses(image, blobs, first_sample=first_sample)
     out, fallback = [], []
     for i, (b, f) in enumerate(zip(blobs.blobs, fits)):
         if f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX:
@@ -358,6 +401,7 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
             fallback.append([b.x, b.y])
     record = {
         "method": "fit",
+        "first_sample_weight": first_sample,
         "fitted": len(fits) - len(fallback),
         "fallback_to_centroid_px": fallback,
         "rms_residual_median": float(np.median([f.rms_residual for f in fits])) if fits else None,

@@ -17,7 +17,7 @@ from ..optics import trace
 from ..spec import InputError, Scene, Target
 from . import distortion
 from .blobs import BlobSet, find_blobs
-from .fit import DEFAULT_METHOD, measure_targets
+from .fit import DEFAULT_METHOD, first_sample_weight, measure_targets
 from .inputs import RenderFolder, load_render_folder
 from .labels import Labels, label_exposures
 
@@ -104,10 +104,12 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     """Measure a checked render folder; ``method`` is "centroid" or "fit" (``fit.measure_targets``)."""
     start = time.perf_counter()
     scene = folder.scene
+    # Cycles' pixel-centre first sample, in the fit's model of an EXR pixel (fit.first_sample_weight).
+    first = first_sample_weight(folder.record.get("render")) if folder.before.path.suffix == ".exr" else 0.0
     blobs_before, record_before = measure_targets(
-        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method)
+        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method, first)
     blobs_after, record_after = measure_targets(
-        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method)
+        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method, first)
     labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
     try:
         trace.check_scene(scene)
