@@ -44,6 +44,8 @@ SETTINGS: dict[str, dict[str, Any]] = {
         "sample_offset": 0,
         "use_sample_subset": False,
         "sampling_pattern": SAMPLING_PATTERN,
+        "scrambling_distance": 1.0,          # 1 = off: every pixel keeps its own full Owen scrambling
+        "auto_scrambling_distance": False,
         "use_adaptive_sampling": False,
         "use_denoising": False,
         "use_preview_denoising": False,
