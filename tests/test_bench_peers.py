@@ -16,7 +16,7 @@ from test_bench import TINY, _main
 
 pytestmark = pytest.mark.blender
 
-NAMES = ["prismlab", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area"]
+NAMES = ["prismlab", "prismlab_plain", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area"]
 # enough samples for adaptive sampling to act (Cycles checks convergence every 16 samples)
 SAMPLES = 48
 
@@ -69,6 +69,19 @@ def test_prismlab_is_a_region_render_and_the_floor_a_one_sample_full_render(peer
     assert rows["floor"]["rms_px"] > 2 * rows["prismlab"]["rms_px"]
 
 
+def test_exact_windows_equal_plain_ones_pixel_for_pixel(peers):
+    """prismlab's default (adaptive windows, the edge pixels that stopped early rendered again) is the plain
+    render of every window pixel at all samples, bit for bit, and did re-render some pixels."""
+    rows = {p["name"]: p for p in peers["data"]["peers"]}
+    plain = rows["prismlab_plain"]
+    assert plain["pixels_differing"] == {"before": 0, "after": 0}
+    assert plain["centroid_change_max_px"] == {"before": 0.0, "after": 0.0}
+    for exposure in ("before", "after"):
+        assert plain["exposures"][exposure]["rms_px"] == rows["prismlab"]["exposures"][exposure]["rms_px"]
+        again = rows["prismlab"]["rerendered"][exposure]
+        assert 0 < again["pixels"] <= again["window_pixels"] and again["windows"] >= 1, exposure
+
+
 def test_adaptive_windows_change_few_pixels_and_hardly_any_centroid(peers):
     rows = {p["name"]: p for p in peers["data"]["peers"]}
     adaptive = rows["prismlab_adaptive"]
@@ -84,12 +97,12 @@ def test_adaptive_windows_change_few_pixels_and_hardly_any_centroid(peers):
 
 def test_post_warps_start_from_prismlabs_own_before_exposure(peers):
     rows = {p["name"]: p for p in peers["data"]["peers"]}
-    for name in NAMES[3:]:
+    for name in NAMES[4:]:
         assert rows[name]["exposures"]["before"] == rows["prismlab"]["exposures"]["before"]
         assert rows[name]["map_cpu_s"] > 0 and rows[name]["remap_cpu_s"] >= 0
         assert rows[name]["exposures"]["after"]["cpu_s"] == pytest.approx(rows[name]["map_cpu_s"] + rows[name]["remap_cpu_s"])
     assert rows["postwarp_area"]["supersampling"] == 4 and rows["postwarp_linear"]["supersampling"] == 1
-    afters = {rows[n]["exposures"]["after"]["rms_px"] for n in NAMES[3:]}
+    afters = {rows[n]["exposures"]["after"]["rms_px"] for n in NAMES[4:]}
     assert len(afters) == 3  # three different resamplings
 
 

@@ -85,6 +85,28 @@ def test_region_render_equals_the_full_render_inside_the_windows_and_is_zero_out
         assert np.array_equal(a, b), exposure
 
 
+def test_exact_adaptive_windows_equal_the_full_render_bit_for_bit(tmp_path):
+    """At 64 samples adaptive sampling stops many window pixels early (Cycles first checks after 16); the
+    default region render re-renders the edge pixels among them and equals the full frame everywhere.
+    Collimators keep plain windows (adaptive sampling changes some of their full-sample pixels)."""
+    path = _write(tmp_path, "plate64", PLATE, samples=64)
+    full = render.render_exposures(path, out_dir=tmp_path / "full", regions=False)
+    regions = render.render_exposures(path, out_dir=tmp_path / "regions", regions=True)
+    record = json.loads((regions / "scene.json").read_text())
+    assert record["render"]["window_sampling"] == "exact" and record["render"]["adaptive_sampling"] is False
+    for exposure in EXPOSURES:
+        a, _ = _read(full / f"{exposure}.exr")
+        b, _ = _read(regions / f"{exposure}.exr")
+        assert np.array_equal(a, b), exposure
+        again = record["exposures"][exposure]["rerendered"]
+        assert again["stopped_early"] > again["pixels"] > 0 and again["window_pixels"] >= again["pixels"], exposure
+    collimators = _write(tmp_path, "collimators", COLLIMATORS)
+    folder = render.render_exposures(collimators, out_dir=tmp_path / "collimators", regions=True)
+    record = json.loads((folder / "scene.json").read_text())
+    assert record["render"]["window_sampling"] == "plain"
+    assert all("rerendered" not in record["exposures"][e] for e in EXPOSURES)
+
+
 def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
     scene = spec.from_dict(tomllib.loads(PLATE))
     w, h = scene.camera.resolution_px
@@ -128,8 +150,9 @@ def test_region_render_keeps_the_exr_contract_and_records_the_windows(plate_pair
     assert record["render"]["regions"] is True and record["render"]["windows"] == windows
     assert full_record["render"]["regions"] is False and full_record["render"]["windows"] is None
     assert record["scene"]["render"]["regions"] is True and full_record["scene"]["render"]["regions"] is False
-    assert {k: v for k, v in record["render"].items() if k not in ("regions", "windows")} == \
-        {k: v for k, v in full_record["render"].items() if k not in ("regions", "windows")}
+    assert record["render"]["window_sampling"] == "exact" and full_record["render"]["window_sampling"] is None
+    assert {k: v for k, v in record["render"].items() if k not in ("regions", "windows", "window_sampling")} == \
+        {k: v for k, v in full_record["render"].items() if k not in ("regions", "windows", "window_sampling")}
     varying = {"prismlab:seconds", "prismlab:cpu_seconds", "prismlab:scene", "prismlab:render", "prismlab:title"}
     for exposure in EXPOSURES:
         _, ha = _read(full / f"{exposure}.exr")

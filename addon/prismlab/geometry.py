@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -19,6 +20,8 @@ PRISM_SEGMENTS = 256
 # polygon departs from the traced circle by <= 0.001 px, Blender's float32 geometry by less; the plate
 # outside is exactly 0.
 REGION_TOLERANCE_PX = 0.01
+# pixel_windows starts from at most this many windows (bounding boxes of square tiles when there are more pixels)
+MAX_START_WINDOWS = 400
 
 
 def hole_segments(scene: Scene) -> int:
@@ -204,7 +207,7 @@ def target_windows(scene: Scene, exposure: str) -> list[tuple[int, int, int, int
     """
     w, h = scene.camera.resolution_px
     boxes = []
-    for poly in trace._outlines_px(scene, scene.targets(), exposure, 256):  # image_outline_px of each target
+    for poly in _outlines_px(scene, exposure):
         (x0, y0) = np.floor(poly.min(axis=0) - REGION_TOLERANCE_PX + 0.5)
         (x1, y1) = np.floor(poly.max(axis=0) + REGION_TOLERANCE_PX + 0.5)
         boxes.append((max(0, int(x0)), max(0, int(y0)), min(w - 1, int(x1)), min(h - 1, int(y1))))
@@ -233,3 +236,140 @@ def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool
 def _area(box: tuple[int, int, int, int]) -> int:
     """Pixels of an inclusive pixel window."""
     return (box[2] - box[0] + 1) * (box[3] - box[1] + 1)
+
+
+@functools.lru_cache(maxsize=4)
+def _outlines_px(scene: Scene, exposure: str) -> tuple[np.ndarray, ...]:
+    """``trace.image_outline_px`` of every target (256 points), as the windows and edge pixels take them
+    (kept for the last few scenes: a region render asks twice per exposure)."""
+    return tuple(trace._outlines_px(scene, scene.targets(), exposure, 256))
+
+
+def edge_pixels(scene: Scene, exposure: str) -> np.ndarray:
+    """(H, W) bool, OpenCV rows: the pixels whose square comes within REGION_TOLERANCE_PX of some
+    target's exact image outline (the polygons ``target_windows`` takes).
+
+    Every other pixel lies wholly inside an outline or wholly outside all of
+    them, both by more than the tolerance: every sample of it sees the
+    backlight, or every sample the black plate, so its value does not depend
+    on the samples.  Conservative: the outline's edges are taken at points at
+    most ``step`` apart, and a pixel is marked when a point lies within the
+    tolerance plus half a step of its square (in each axis).
+    """
+    w, h = scene.camera.resolution_px
+    mask = np.zeros((h, w), bool)
+    step = 0.02
+    margin = REGION_TOLERANCE_PX + step / 2.0
+    for poly in _outlines_px(scene, exposure):
+        a = poly
+        b = np.roll(poly, -1, axis=0)
+        pieces = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / step).astype(int))
+        t = np.concatenate([np.arange(k) / k for k in pieces])
+        start = np.repeat(a, pieces, axis=0)
+        points = start + (np.repeat(b, pieces, axis=0) - start) * t[:, None]
+        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            # the pixels holding x - margin and x + margin (pixel i covers [i - 0.5, i + 0.5]): margin < 0.5
+            x = np.floor(points[:, 0] + sx * margin + 0.5).astype(int)
+            y = np.floor(points[:, 1] + sy * margin + 0.5).astype(int)
+            keep = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            mask[y[keep], x[keep]] = True
+    return mask
+
+
+def pixel_windows(mask: np.ndarray, window_cost_px: float) -> list[tuple[int, int, int, int]]:
+    """Inclusive windows (x0, y0, x1, y1), OpenCV, covering every True pixel of ``mask`` (H, W).
+
+    Starting from one window per pixel, the two windows whose bounding box
+    costs least beyond their own pixels are merged while that box has no more
+    pixels than the two plus ``window_cost_px`` (what one more window costs,
+    in pixels: a Cycles render's fixed cost over a pixel's); windows the new
+    box contains are dropped.  Sorted top to bottom, left to right.
+    """
+    ys, xs = np.nonzero(mask)
+    tile = 1  # many pixels: start from the bounding boxes of the pixels in square tiles (a few hundred)
+    while len(np.unique((ys // tile) * (mask.shape[1] // tile + 1) + xs // tile)) > MAX_START_WINDOWS:
+        tile *= 2
+    key = np.unique((ys // tile) * (mask.shape[1] // tile + 1) + xs // tile, return_inverse=True)[1]
+    boxes = np.zeros((key.max() + 1 if len(key) else 0, 4), np.int64)
+    boxes[:, :2] = np.iinfo(np.int64).max
+    np.minimum.at(boxes[:, 0], key, xs)
+    np.minimum.at(boxes[:, 1], key, ys)
+    np.maximum.at(boxes[:, 2], key, xs)
+    np.maximum.at(boxes[:, 3], key, ys)
+    while len(boxes) > 1:
+        x0 = np.minimum.outer(boxes[:, 0], boxes[:, 0])
+        y0 = np.minimum.outer(boxes[:, 1], boxes[:, 1])
+        x1 = np.maximum.outer(boxes[:, 2], boxes[:, 2])
+        y1 = np.maximum.outer(boxes[:, 3], boxes[:, 3])
+        area = (boxes[:, 2] - boxes[:, 0] + 1) * (boxes[:, 3] - boxes[:, 1] + 1)
+        excess = (x1 - x0 + 1) * (y1 - y0 + 1) - area[:, None] - area[None, :]
+        np.fill_diagonal(excess, np.iinfo(np.int64).max)
+        i, j = np.unravel_index(np.argmin(excess), excess.shape)
+        if excess[i, j] > window_cost_px:
+            break
+        box = np.array([x0[i, j], y0[i, j], x1[i, j], y1[i, j]])
+        inside = ((boxes[:, 0] >= box[0]) & (boxes[:, 1] >= box[1])
+                  & (boxes[:, 2] <= box[2]) & (boxes[:, 3] <= box[3]))
+        boxes = np.vstack([boxes[~inside], box])
+    return sorted((tuple(int(v) for v in b) for b in boxes), key=lambda b: (b[1], b[0]))
+
+
+def seam_pixels(scene: Scene, seams_mm: np.ndarray, windows: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """(H, W) bool: the pixels of ``windows`` whose camera rays cross one of ``seams_mm`` (S, 2, 3): segments
+    on the prism's two faces, in the camera frame (mm), such as the edges between a face's triangles.
+
+    Near the camera a pixel's rays meet a face on a tiny patch, and float32
+    ray-triangle tests let about 1e-3 of them through a seam unrefracted
+    (``blender.render._stopped_early``).  Each pixel's four corners are traced
+    to both faces (pinhole at the origin, refracted at the first face); a
+    pixel is marked when its corners come within REGION_TOLERANCE_PX of its
+    footprint (or lie on both sides) of a seam on that face (``trace._through_prism``
+    traces them).  All False without a prism or seams.
+    """
+    w, h = scene.camera.resolution_px
+    mask = np.zeros((h, w), bool)
+    prism = scene.prism
+    seams_mm = np.asarray(seams_mm, float).reshape(-1, 2, 3)
+    if prism is None or not len(seams_mm):
+        return mask
+    v, d = scene.image_distance_mm, prism.distance_mm
+    on_first = np.isclose(seams_mm[:, :, 2], -d, atol=1e-6 * max(1.0, d)).all(axis=1)
+    normal2 = trace._second_face_normal(prism)
+    for x0, y0, x1, y1 in windows:
+        gx, gy = np.meshgrid(np.arange(x0, x1 + 2) - 0.5, np.arange(y0, y1 + 2) - 0.5)
+        sx, sy = trace.px_to_sensor_mm(scene, gx, gy)
+        ray = np.stack([sx, sy, np.full_like(sx, -v)], axis=-1).reshape(-1, 3)
+        hit1, hit2, _, _ = trace._through_prism(prism, ray / np.linalg.norm(ray, axis=1, keepdims=True))
+        hit1, hit2 = hit1.reshape(*gx.shape, 3), hit2.reshape(*gx.shape, 3)
+        near = np.zeros((y1 - y0 + 1, x1 - x0 + 1), bool)
+        for hits, seams in ((hit1, seams_mm[on_first]), (hit2, seams_mm[~on_first])):
+            corners = np.stack([hits[:-1, :-1], hits[:-1, 1:], hits[1:, :-1], hits[1:, 1:]])  # (4, h, w, 3)
+            size = np.linalg.norm(hits[1:, 1:] - hits[:-1, :-1], axis=-1) / math.sqrt(2.0)  # a pixel's side, mm
+            margin = REGION_TOLERANCE_PX * size
+            for a, b in _seams_near(seams, hits, 2.0 * float(size.max())):
+                along = (b - a) / np.linalg.norm(b - a)
+                face_normal = np.array([0.0, 0.0, 1.0]) if hits is hit1 else normal2
+                across = np.cross(along, face_normal)
+                across /= np.linalg.norm(across)
+                off = (corners - a) @ across
+                pos = (corners - a) @ along
+                crosses = (off.min(axis=0) <= margin) & (off.max(axis=0) >= -margin)
+                within = (pos.max(axis=0) >= -margin) & (pos.min(axis=0) <= np.linalg.norm(b - a) + margin)
+                near |= crosses & within
+        mask[y0:y1 + 1, x0:x1 + 1] |= near
+    return mask
+
+
+def _seams_near(seams: np.ndarray, hits: np.ndarray, pad: float) -> np.ndarray:
+    """The seams (S, 2, 3) whose X-Y projection passes within about ``pad`` of the X-Y box of ``hits``."""
+    if not len(seams):
+        return seams
+    lo = hits[..., :2].reshape(-1, 2).min(axis=0) - pad
+    hi = hits[..., :2].reshape(-1, 2).max(axis=0) + pad
+    a, b = seams[:, 0, :2], seams[:, 1, :2]
+    overlap = (np.minimum(a, b) <= hi).all(axis=1) & (np.maximum(a, b) >= lo).all(axis=1)
+    box = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [lo[0], hi[1]], [hi[0], hi[1]]])
+    direction = b - a
+    side = direction[:, None, 0] * (box[None, :, 1] - a[:, None, 1]) - direction[:, None, 1] * (box[None, :, 0] - a[:, None, 0])
+    straddles = (side.min(axis=1) <= 0) & (side.max(axis=1) >= 0)
+    return seams[overlap & straddles]

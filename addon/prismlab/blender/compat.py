@@ -59,3 +59,32 @@ def has_setting(block_name, struct, name) -> bool:
     if (block_name, name) in NEWER_SETTINGS:
         return name in struct.bl_rna.properties
     return True
+
+
+# Blender 5.0 chooses a multilayer file by ``ImageFormatSettings.media_type`` ('MULTI_LAYER_IMAGE', whose
+# only file format is OPEN_EXR_MULTILAYER; 'IMAGE' for the others); 4.2 and 4.5 have no media_type and take
+# file_format = 'OPEN_EXR_MULTILAYER'.  5.0 writes one part per pass, 4.x one part for all (read by
+# ``exr.read_uncompressed`` alike).
+IMAGE_FORMAT_KEYS = ("media_type", "file_format", "color_mode", "color_depth", "exr_codec")
+
+
+def image_format(image_settings) -> dict:
+    """The output format of ``image_settings``, for ``set_image_format`` to restore."""
+    return {k: getattr(image_settings, k) for k in IMAGE_FORMAT_KEYS if k in image_settings.bl_rna.properties}
+
+
+def set_image_format(image_settings, values) -> None:
+    """Set ``image_settings`` to ``values`` (keys of IMAGE_FORMAT_KEYS; media_type ignored where absent)."""
+    for key in IMAGE_FORMAT_KEYS:
+        if key in values and key in image_settings.bl_rna.properties:
+            setattr(image_settings, key, values[key])
+
+
+def multilayer_exr(image_settings, codec: str = "NONE") -> None:
+    """Make ``image_settings`` write a multilayer float32 OpenEXR (every render pass) with ``codec``."""
+    if "media_type" in image_settings.bl_rna.properties:
+        image_settings.media_type = "MULTI_LAYER_IMAGE"
+    else:
+        image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    image_settings.color_depth = "32"
+    image_settings.exr_codec = codec

@@ -11,6 +11,8 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+import numpy as np
+
 MAGIC = 20000630
 KEEP = {
     "channels", "compression", "dataWindow", "displayWindow", "lineOrder",
@@ -91,3 +93,60 @@ def stamp(src: str | Path, dst: str | Path, strings: dict[str, str]) -> None:
     table = struct.pack(f"<{chunks}Q", *(o + shift for o in offsets))
     out = struct.pack("<ii", MAGIC, version & ~_LONG_NAMES) + header + b"\0" + table
     Path(dst).write_bytes(out + data[header_end + 8 * chunks:])
+
+
+CHANNEL_BYTES = {0: 4, 1: 2, 2: 4}  # UINT, HALF, FLOAT
+_DTYPES = {0: "<u4", 1: "<f2", 2: "<f4"}
+
+
+def read_uncompressed(path: str | Path) -> dict[str, np.ndarray]:
+    """Every channel (name -> (height, width) array, row 0 at the top) of an uncompressed scanline
+    OpenEXR file, single- or multi-part (Blender's multilayer EXR with codec NONE: one part per pass in
+    5.0, one part for all in 4.x).  Refuses tiled, deep or compressed files."""
+    data = Path(path).read_bytes()
+    magic, version = struct.unpack_from("<ii", data, 0)
+    if magic != MAGIC:
+        raise ExrLayoutError(f"{path}: not an OpenEXR file")
+    if version & (_TILED | _DEEP):
+        raise ExrLayoutError(f"{path}: not a scanline OpenEXR file")
+    multipart = bool(version & _MULTIPART)
+    pos, parts = 8, []
+    while True:
+        attrs = {}
+        while data[pos] != 0:
+            name, pos = _cstring(data, pos)
+            _, pos = _cstring(data, pos)
+            (size,) = struct.unpack_from("<i", data, pos)
+            attrs[name] = data[pos + 4:pos + 4 + size]
+            pos += 4 + size
+        pos += 1
+        parts.append(attrs)
+        if not multipart or data[pos] == 0:
+            pos += multipart
+            break
+    out: dict[str, np.ndarray] = {}
+    tables = []
+    for attrs in parts:
+        if attrs["compression"][0] != 0:
+            raise ExrLayoutError(f"{path}: compressed (only uncompressed files are read here)")
+        xmin, ymin, xmax, ymax = struct.unpack("<iiii", attrs["dataWindow"])
+        tables.append(struct.unpack_from(f"<{ymax - ymin + 1}Q", data, pos))
+        pos += 8 * (ymax - ymin + 1)
+    for attrs, table in zip(parts, tables):
+        xmin, ymin, xmax, ymax = struct.unpack("<iiii", attrs["dataWindow"])
+        width, height = xmax - xmin + 1, ymax - ymin + 1
+        chans = channels(attrs["channels"])  # sorted by name, as stored in every scanline
+        line = sum(CHANNEL_BYTES[t] for _, t in chans) * width
+        rows = np.empty((height, line), np.uint8)
+        for offset in table:
+            at = offset + 4 * multipart
+            y, size = struct.unpack_from("<ii", data, at)
+            if size != line:
+                raise ExrLayoutError(f"{path}: scanline of {size} bytes, expected {line}")
+            rows[y - ymin] = np.frombuffer(data, np.uint8, line, at + 8)
+        start = 0
+        for name, kind in chans:
+            stop = start + CHANNEL_BYTES[kind] * width
+            out[name] = rows[:, start:stop].copy().view(_DTYPES[kind]).reshape(height, width)
+            start = stop
+    return out

@@ -35,18 +35,30 @@ from .. import __version__
 from .. import folders
 from ..cycles_settings import render_settings
 from ..files import quiet_fd, write_text
-from ..geometry import target_windows
+from ..geometry import edge_pixels, pixel_windows, seam_pixels, target_windows
 from ..optics import trace
 from ..render_folder import header_strings, scene_record
 from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
 from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
-from . import exr
-from .scene import build
+from . import compat, exr
+from .scene import MM, build
 
-# Adaptive sampling inside the windows (``adaptive_windows``): a pixel stops only when its noise estimate
-# is ~0, i.e. when its samples agree.
+# Adaptive sampling inside the windows: a pixel stops only when its noise estimate is ~0, i.e. when its
+# samples agree.
 ADAPTIVE_THRESHOLD = 1e-7
+ADAPTIVE_MIN_SAMPLES = 4
 ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"
+# How the windows of a region render are sampled (``window_sampling``):
+#   exact: adaptive sampling, then every edge pixel that stopped early re-rendered with all samples
+#          (bit-identical to "plain" and to the full frame; the default for a plate -- collimators get
+#          "plain": behind a prism, Cycles' adaptive sampling changes some of their pixels that took all
+#          samples, measured on aerial_150mm);
+#   plain: every pixel of every window with all samples;
+#   adaptive: adaptive sampling only (not bit-identical: docs/rendering.md).
+WINDOW_SAMPLING = ("exact", "plain", "adaptive")
+# What one more re-render window costs (a Cycles border render's fixed part), in pixel-samples: fig6 at
+# 384 samples, 0.007 CPU s per window against 0.6-1.7 us per pixel-sample (docs/bench.md).
+WINDOW_COST_PIXEL_SAMPLES = 6000
 
 
 def render_exposures(
@@ -59,20 +71,29 @@ def render_exposures(
     verbose: bool = False,
     regions: bool | None = None,
     adaptive_windows: bool = False,
+    window_sampling: str = "exact",
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
 
-    ``adaptive_windows`` (region renders only; not bit-identical to the full
-    frame, see ``_render_windows``): Cycles' adaptive sampling inside the windows."""
+    ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
+    default; "plain" for collimator targets), "plain" or "adaptive" (not
+    bit-identical to the full frame, see ``_render_windows``);
+    ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
-    if adaptive_windows and not scene.render_regions:
+    if adaptive_windows:
+        window_sampling = "adaptive"
+    if window_sampling not in WINDOW_SAMPLING:
+        raise ValueError(f"window_sampling {window_sampling!r}: expected one of {WINDOW_SAMPLING}")
+    if window_sampling == "exact" and scene.plate is None:
+        window_sampling = "plain"
+    if window_sampling == "adaptive" and not scene.render_regions:
         raise InputError("--adaptive-windows: needs region rendering (not --full-frame, [render] regions = false "
                          "or a Fresnel prism)")
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, adaptive_windows)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling)
 
 
 def render_scene(
@@ -87,11 +108,12 @@ def render_scene(
     trace.check_scene(scene)
     out = Path(out_dir)
     check_out_dir(out, force)
-    return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose)
+    return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose,
+                   "exact" if scene.plate is not None else "plain")
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            adaptive_windows: bool = False) -> Path:
+            window_sampling: str = "exact") -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record = scene_record(scene, scene_file, None, {"prismlab": __version__, "blender": bpy.app.version_string}, {})
@@ -104,14 +126,19 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             record["render"] = render_settings(
                 scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)
             bpy_scene.render.filepath = str(raw[exposure])
-            if windows and adaptive_windows:
+            # how the windows were sampled (WINDOW_SAMPLING; null for a full-frame render); adaptive_sampling
+            # stays false for "exact", whose pixels are those of a render without it
+            record["render"]["window_sampling"] = window_sampling if windows else None
+            if windows and window_sampling == "adaptive":
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
-                seconds, cpu = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp), verbose,
-                                               adaptive_windows)
+                seconds, cpu, rerendered = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp),
+                                                           verbose, window_sampling, scene, _seams_mm(built.prism))
             else:
-                seconds, cpu = _render_still(exposure, verbose)
+                (seconds, cpu), rerendered = _render_still(exposure, verbose), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
+            if rerendered is not None:
+                record["exposures"][exposure]["rerendered"] = rerendered
         for exposure, name in EXPOSURE_FILES.items():
             exr.stamp(raw[exposure], stage / name, header_strings(record, exposure))
         write_text(stage / SCENE_FILE, json.dumps(record, indent=2) + "\n")
@@ -174,16 +201,29 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
-                    scratch: Path, verbose: bool, adaptive: bool = False) -> tuple[float, float]:
+                    scratch: Path, verbose: bool, sampling: str = "plain", scene: Scene | None = None,
+                    seams_mm: np.ndarray | None = None) -> tuple[float, float, dict[str, int] | None]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
-    zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all.
+    zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
+    what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
+    rendered again, in ``windows`` of ``window_pixels`` in all; None otherwise).
 
-    ``adaptive``: Cycles' adaptive sampling with a threshold of ~0, so that a pixel
-    whose samples all agree (fully lit or dark) stops after 16 samples.  A partial
-    pixel stops early only when its even and odd samples' sums happen to agree and
-    its 3 x 3 neighbours have stopped too; such pixels differ from the full frame
-    (fig6 at 384 samples: about 60 of 2500 partial pixels per exposure, by <= 0.006
-    of the backlight; docs/bench.md measures the centroids' change).
+    ``sampling`` (WINDOW_SAMPLING): "plain", every pixel with all samples.
+    "adaptive": Cycles' adaptive sampling with a threshold of ~0, so that a
+    pixel whose samples all agree (fully lit or dark) stops after 16 samples.
+    A partial pixel stops early only when its even and odd samples' sums
+    happen to agree and its 3 x 3 neighbours have stopped too; such pixels
+    differ from the full frame (fig6 at 384 samples: about 60 of 2500 partial
+    pixels per exposure, by <= 0.006 of the backlight; docs/bench.md).
+    "exact": adaptive, with each window's per-pixel sample count (Cycles'
+    debug pass, from a multilayer EXR), then every edge pixel of ``scene``
+    that stopped early rendered again without adaptive sampling, grouped into
+    few small windows (``geometry.pixel_windows``): the pixels an exact outline
+    comes near (``geometry.edge_pixels``) and those whose rays cross a seam
+    between the triangles of a prism face (``seams_mm``,
+    ``geometry.seam_pixels``).  The other pixels see one radiance in every
+    sample (the backlight or the black plate); ``_stopped_early`` says which of
+    those that stopped early are kept.  Bit-identical to "plain".
 
     Blender's border is in fractions of the frame, y up, and selects pixel
     columns [xmin * W, xmax * W); a quarter-pixel offset makes the fraction
@@ -199,17 +239,52 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
     r.use_persistent_data = True
     c = bpy_scene.cycles
-    if adaptive:
+    samples = c.samples
+    exact = sampling == "exact"
+    if sampling != "plain":
         c.use_adaptive_sampling = True
-        c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, 4
+        c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, ADAPTIVE_MIN_SAMPLES
+    image_format = compat.image_format(r.image_settings)
+    layer = next(v for v in bpy_scene.view_layers if v.use)
+    if exact:
+        compat.multilayer_exr(r.image_settings)
+        layer.cycles.pass_debug_sample_count = True
+        counts = np.zeros((h, w), np.int64)
+    rerendered = None
     try:
-        for k, (x0, y0, x1, y1) in enumerate(windows):
+        for k, window in enumerate(windows):
             progress.part = k
-            r.border_min_x, r.border_max_x = (x0 + 0.25) / w, (x1 + 1.25) / w
-            r.border_min_y, r.border_max_y = (h - 1 - y1 + 0.25) / h, (h - y0 + 0.25) / h
-            r.filepath = str(scratch / f"{exposure}-window.exr")
-            _cycles(progress, verbose)
-            frame[y0:y1 + 1, x0:x1 + 1] = _load_pixels(r.filepath, x1 - x0 + 1, y1 - y0 + 1)
+            pixels = _render_window(window, r, w, h, scratch / f"{exposure}-window.exr", progress, verbose,
+                                    layer.name if exact else None, samples)
+            x0, y0, x1, y1 = window
+            if exact:
+                pixels, counts[y0:y1 + 1, x0:x1 + 1] = pixels
+            frame[y0:y1 + 1, x0:x1 + 1] = pixels
+        if exact:
+            edges = edge_pixels(scene, exposure)
+            if seams_mm is not None and len(seams_mm):
+                edges |= seam_pixels(scene, seams_mm, windows)
+            redo = _stopped_early(frame, counts, edges, windows, samples)
+            again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
+            c.use_adaptive_sampling = False
+            progress.parts = len(windows) + len(again)
+            for k, window in enumerate(again):
+                progress.part = len(windows) + k
+                pixels, n = _render_window(window, r, w, h, scratch / f"{exposure}-again.exr", progress, verbose,
+                                           layer.name, samples)
+                if not (n == samples).all():
+                    raise RuntimeError(f"{exposure}: a re-rendered window {window} has pixels of fewer than "
+                                       f"{samples} samples")
+                x0, y0, x1, y1 = window
+                frame[y0:y1 + 1, x0:x1 + 1] = pixels
+            inside = np.zeros(counts.shape, bool)
+            for x0, y0, x1, y1 in windows:
+                inside[y0:y1 + 1, x0:x1 + 1] = True
+            rerendered = {"stopped_early": int((inside & (counts < samples)).sum()),
+                          "pixels": int(redo.sum()), "windows": len(again),
+                          "window_pixels": sum((x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in again)}
+            layer.cycles.pass_debug_sample_count = False
+            compat.set_image_format(r.image_settings, image_format)
         image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
         try:
             image.pixels.foreach_set(frame[::-1].ravel())
@@ -219,8 +294,98 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
             bpy.data.images.remove(image)
     finally:
         r.use_border = r.use_crop_to_border = r.use_persistent_data = c.use_adaptive_sampling = False
+        if exact:
+            layer.cycles.pass_debug_sample_count = False
+            compat.set_image_format(r.image_settings, image_format)
         r.filepath = path
-    return progress.finish()
+    return (*progress.finish(), rerendered)
+
+
+def _render_window(window: tuple[int, int, int, int], r: bpy.types.RenderSettings, w: int, h: int, scratch: Path,
+                   progress: _Progress, verbose: bool, layer: str | None, samples: int):
+    """One border render of ``window`` (inclusive, OpenCV) to ``scratch``: its RGBA pixels (height, width, 4),
+    row 0 at the top; with ``layer`` (a multilayer EXR with the sample count pass of that view layer) also
+    each pixel's samples (height, width)."""
+    x0, y0, x1, y1 = window
+    r.border_min_x, r.border_max_x = (x0 + 0.25) / w, (x1 + 1.25) / w
+    r.border_min_y, r.border_max_y = (h - 1 - y1 + 0.25) / h, (h - y0 + 0.25) / h
+    r.filepath = str(scratch)
+    _cycles(progress, verbose)
+    if layer is None:
+        return _load_pixels(r.filepath, x1 - x0 + 1, y1 - y0 + 1)
+    return _load_window(r.filepath, layer, x1 - x0 + 1, y1 - y0 + 1, samples)
+
+
+def _load_window(path: str, layer: str, width: int, height: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """RGBA float32 pixels (height, width, 4) and samples per pixel (height, width) of an uncompressed
+    multilayer EXR Blender wrote with the sample count pass (the count over the scene's samples)."""
+    chans = exr.read_uncompressed(path)
+    rgba = np.stack([chans[f"{layer}.Combined.{c}"] for c in "RGBA"], axis=-1)
+    if rgba.shape != (height, width, 4):
+        raise RuntimeError(f"{path}: Blender rendered a window of {rgba.shape[1::-1]} px, expected {(width, height)}")
+    fraction = chans[f"{layer}.Debug Sample Count.X"].astype(np.float64)
+    counts = np.rint(fraction * samples).astype(np.int64)
+    if np.abs(counts - fraction * samples).max() > 1e-3 or counts.min() < 1 or counts.max() > samples:
+        raise RuntimeError(f"{path}: the sample count pass is not a sample count over {samples}")
+    return rgba, counts
+
+
+def _seams_mm(prism: bpy.types.Object | None) -> np.ndarray | None:
+    """The edges between the triangles Cycles renders of the prism's glass faces (S, 2, 3), in its
+    (the camera's) frame, mm; None without a prism."""
+    if prism is None:
+        return None
+    mesh = prism.data
+    mesh.calc_loop_triangles()
+    glass = {p.index for p in mesh.polygons if p.material_index == 0}
+    outline = {tuple(sorted(e.vertices)) for e in mesh.edges}
+    seams = set()
+    for tri in mesh.loop_triangles:
+        if tri.polygon_index in glass:
+            v = list(tri.vertices)
+            seams |= {tuple(sorted((v[i], v[(i + 1) % 3]))) for i in range(3)} - outline
+    co = np.array([vertex.co for vertex in mesh.vertices], float) / MM
+    return np.array([[co[a], co[b]] for a, b in sorted(seams)]).reshape(-1, 2, 3)
+
+
+def _stopped_early(frame: np.ndarray, counts: np.ndarray, edges: np.ndarray,
+                   windows: list[tuple[int, int, int, int]], samples: int) -> np.ndarray:
+    """(H, W) bool: the pixels of an adaptive window render that must be rendered again with all samples
+    to equal a plain one (``_render_windows``, "exact").
+
+    Every edge pixel that stopped early (``edges``: outlines and prism seams,
+    where Cycles' float32 ray-triangle tests let about 1e-3 of a pixel's rays
+    through unrefracted: fig6 after, 5 lit pixels of the central hole at 382-383
+    of 384 along the first face's diameter).  A pixel off the edges sees one
+    radiance in every sample: those that stopped early at 0 are kept (0 whatever
+    the samples); lit ones are kept only if the most common lit value L is also
+    that of a lit pixel with all samples (else every lit one that stopped early
+    is rendered again); and every pixel that stopped early is rendered again in
+    any window holding a pixel off the edges that is neither 0 nor L (evidence
+    of a leak the edges missed).
+    """
+    boxes = [(slice(y0, y1 + 1), slice(x0, x1 + 1)) for x0, y0, x1, y1 in windows]
+    redo = np.zeros(counts.shape, bool)
+    stopped, lit, grey = [], [], []
+    for box in boxes:
+        rgb = frame[box][..., :3]
+        stopped.append(counts[box] < samples)
+        lit.append(~edges[box] & (rgb != 0).any(axis=-1))
+        grey.append((rgb == rgb[..., :1]).all(axis=-1))
+        redo[box] |= stopped[-1] & edges[box]
+    values = np.concatenate([frame[box][..., 0][m & g] for box, m, g in zip(boxes, lit, grey)])
+    if not len(values):
+        return redo
+    found, seen = np.unique(values, return_counts=True)
+    level = found[np.argmax(seen)]
+    at_level = [m & g & (frame[box][..., 0] == level) for box, m, g in zip(boxes, lit, grey)]
+    confirmed = any((a & ~s).any() for a, s in zip(at_level, stopped))
+    for box, s, m, a in zip(boxes, stopped, lit, at_level):
+        if not confirmed:
+            redo[box] |= s & m
+        elif (m & ~a).any():
+            redo[box] |= s
+    return redo
 
 
 def _load_pixels(path: str, width: int, height: int) -> np.ndarray:

@@ -250,8 +250,10 @@ def scaling_table(scaling: Sequence[dict[str, Any]]) -> Table:
 
 
 PEER_NOTES = (
-    "prismlab: region rendering at the samples given (bit-identical to the full frame inside the windows); "
-    "prismlab_adaptive: the same with Cycles' adaptive sampling inside the windows, which stops the pixels whose "
+    "prismlab: region rendering at the samples given, the windows sampled adaptively and every edge pixel that "
+    "stopped early rendered again with all samples (bit-identical to the full frame inside the windows); "
+    "prismlab_plain: the same with every window pixel at all samples (0 pixels differing from prismlab); "
+    "prismlab_adaptive: adaptive sampling only, which stops the pixels whose "
     "samples agree (not bit-identical: see the centroid change against prismlab, same seed); floor: Cycles over the full frame at 1 sample per pixel; "
     "postwarp_*: prismlab's own before exposure warped into the after view through the exact trace's mapping "
     "with cv2.remap (linear, Lanczos4), or averaged over 4 x 4 INTER_LINEAR points per pixel (area).",
@@ -267,12 +269,15 @@ def peers_table(peers: Sequence[dict[str, Any]]) -> Table:
     for p in peers:
         b, a = p["exposures"]["before"], p["exposures"]["after"]
         change = p.get("centroid_change_max_px")
+        differing = p.get("pixels_differing")
         rows.append((p["name"], p["cpu_s"], p["cpu_s"] / base if base else None, p["wall_s"], p["rms_px"],
                      p["worst_px"], b["rms_px"], a["rms_px"], b["cpu_s"], a["cpu_s"], p.get("map_cpu_s"),
-                     max(v for v in change.values() if v is not None) if change else None))
+                     max((v for v in change.values() if v is not None), default=None) if change else None,
+                     sum(differing.values()) if differing else None))
     return Table(
         ("peer", "CPU s", "CPU s vs floor", "wall s", "RMS px", "worst px", "before RMS px", "after RMS px",
-         "before CPU s", "after CPU s", "of which map CPU s", "centroid change vs prismlab, max px"),
+         "before CPU s", "after CPU s", "of which map CPU s", "centroid change vs prismlab, max px",
+         "pixels differing from prismlab"),
         tuple(rows), title="peers: the same scene rendered or warped by each method, this run",
         digits={"CPU s": 2, "CPU s vs floor": 2, "wall s": 2, "RMS px": 4, "worst px": 4, "before RMS px": 4,
                 "after RMS px": 4, "before CPU s": 2, "after CPU s": 2, "of which map CPU s": 2,

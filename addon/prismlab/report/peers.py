@@ -1,10 +1,12 @@
 """``prismlab bench --peers``: prismlab against the alternatives, on one scene, in one run.
 
 * ``prismlab``: the scene rendered as prismlab renders it (region rendering,
-  ``[render] regions``) at the chosen samples;
-* ``prismlab_adaptive``: the same with Cycles' adaptive sampling inside the
-  windows (``render_exposures(adaptive_windows=True)``), measured against
-  ``prismlab`` (pixels that differ, centroids' change);
+  ``[render] regions``, windows sampled "exact": adaptive, the edge pixels that
+  stopped early rendered again) at the chosen samples;
+* ``prismlab_plain``: the same with every window pixel at all samples
+  (``window_sampling="plain"``), and ``prismlab_adaptive``: adaptive sampling
+  only (``"adaptive"``, not bit-identical), each measured against ``prismlab``
+  (pixels that differ, centroids' change);
 * ``floor``: Cycles over the full frame at 1 sample per pixel, the least a
   renderer that traces every pixel can spend;
 * ``postwarp_linear``, ``postwarp_lanczos4``, ``postwarp_area``: prismlab's own
@@ -31,7 +33,7 @@ from ..analysis.measure import analyze
 from ..spec import InputError
 from .bench import EXPOSURES, ExposureRun, Run, measure_render
 
-PEERS = ("prismlab", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area")
+PEERS = ("prismlab", "prismlab_plain", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area")
 FLOOR_SAMPLES = 1
 
 
@@ -58,12 +60,12 @@ def _from_run(name: str, run: Run, **extra: Any) -> dict[str, Any]:
 
 
 def _region_run(scene_file: str, samples: int, seed: int, resolution: tuple[int, int] | None, out: Path,
-                adaptive: bool):
+                window_sampling: str):
     """A region render of the scene, measured: (bench run, its folder, its analysis)."""
     from ..blender.render import render_exposures  # bpy only when rendering
 
     folder = render_exposures(scene_file, out_dir=out, samples=samples, resolution=resolution, seed=seed,
-                              regions=True, adaptive_windows=adaptive)
+                              regions=True, window_sampling=window_sampling)
     try:
         rendered = load_render_folder(folder)
         analysis = analyze(rendered)
@@ -99,13 +101,15 @@ def measure_peers(scene_file: str, samples: int, seed: int, resolution: tuple[in
                   work: Path) -> tuple[list[Run], list[dict[str, Any]]]:
     """Render and measure every peer of ``scene_file``; (the two renders as bench runs, the peer rows)."""
     floor = measure_render(scene_file, FLOOR_SAMPLES, seed, 0, resolution, work / "floor", regions=False)
-    prismlab, rendered, own = _region_run(scene_file, samples, seed, resolution, work / "prismlab", False)
-    adaptive, adaptive_folder, adaptive_own = _region_run(scene_file, samples, seed, resolution,
-                                                          work / "prismlab_adaptive", True)
+    prismlab, rendered, own = _region_run(scene_file, samples, seed, resolution, work / "prismlab", "exact")
+    rows = [_from_run("prismlab", prismlab, rerendered={e: rendered.record["exposures"][e].get("rerendered")
+                                                        for e in EXPOSURES})]
+    for name, sampling in (("prismlab_plain", "plain"), ("prismlab_adaptive", "adaptive")):
+        other, other_folder, other_own = _region_run(scene_file, samples, seed, resolution, work / name, sampling)
+        rows.append(_from_run(name, other, **_change(own, other_own)))
+        shutil.rmtree(other_folder.path)
+    rows.append(_from_run("floor", floor))
     folder, scene, record = rendered.path, rendered.scene, rendered.record
-    rows = [_from_run("prismlab", prismlab), _from_run("prismlab_adaptive", adaptive, **_change(own, adaptive_own)),
-            _from_run("floor", floor)]
-    shutil.rmtree(adaptive_folder.path)
 
     before = rendered.before
     own_before = rows[0]["exposures"]["before"]
