@@ -45,8 +45,30 @@ class BlobSet:
         return np.array([(b.x, b.y) for b in self.blobs], dtype=float).reshape(-1, 2)
 
 
-def _spike_free_max(image: np.ndarray) -> float:
-    """The brightest pixel that is not an isolated spike (much brighter than all 8 neighbours)."""
+def _spike_free_max(image: np.ndarray, positive: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """The brightest pixel that is not an isolated spike (much brighter than all 8 neighbours).
+
+    Looked for among the positive pixels (``positive``: their rows and columns,
+    ``np.nonzero(image > 0)``) and their neighbours only (a render is mostly
+    exact zeros), as the whole-image dilation below would find it; the whole
+    image only when no positive pixel qualifies.
+    """
+    ys, xs = np.nonzero(image > 0) if positive is None else positive
+    if len(ys):
+        h, w = image.shape
+        neighbours = np.full(len(ys), -np.inf, np.float32)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy or dx:
+                    y, x = ys + dy, xs + dx
+                    inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+                    value = np.full(len(ys), -np.inf, np.float32)
+                    value[inside] = image[y[inside], x[inside]].astype(np.float32)
+                    np.maximum(neighbours, value, out=neighbours)
+        values = image[ys, xs]
+        ok = neighbours >= SPIKE_RATIO * values
+        if np.any(ok):
+            return float(values[ok].max())
     kernel = np.ones((3, 3), np.uint8)
     kernel[1, 1] = 0
     neighbours = cv2.dilate(image.astype(np.float32), kernel)
@@ -60,17 +82,21 @@ def find_blobs(image: np.ndarray, source: str) -> BlobSet:
     Refuses an image with nothing lit (empty) or with more than
     ``SATURATED_FRACTION`` of its pixels lit (saturated or overexposed).
     """
-    top = _spike_free_max(image)
+    positive = np.nonzero(image > 0)
+    top = _spike_free_max(image, positive)
     if not top > 0:
         raise InputError(f"{source}: empty image (no lit pixels)")
-    lit = image > DETECTION_FRACTION * top
-    fraction = float(np.count_nonzero(lit)) / lit.size
+    # the lit pixels are among the positive ones (the threshold is positive): set from those alone
+    over = image[positive] > DETECTION_FRACTION * top
+    lit = np.zeros(image.shape, np.uint8)
+    lit[positive[0][over], positive[1][over]] = 1
+    fraction = float(np.count_nonzero(over)) / lit.size
     if fraction > SATURATED_FRACTION:
         raise InputError(
             f"{source}: saturated image ({100 * fraction:.0f} % of the pixels are lit; "
             "expected a dark plate with small hole images)"
         )
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(lit.astype(np.uint8), connectivity=8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(lit, connectivity=8)
     if count <= 1:
         raise InputError(f"{source}: empty image (no hole images found)")
     owner = _territories(labels, stats, count)

@@ -87,8 +87,13 @@ def read_exposure(path: Path, name: str) -> Exposure:
             raise InputError(f"{path}: channel {c} is {ch.type().name}; expected 32-bit FLOAT")
         if ch.xSampling != 1 or ch.ySampling != 1:
             raise InputError(f"{path}: channel {c} is subsampled; expected full resolution")
-        planes.append(np.asarray(ch.pixels, dtype=np.float64))
-    image = (planes[0] + planes[1] + planes[2]) / 3.0
+        planes.append(ch.pixels)
+    if all(np.array_equal(planes[0], p) for p in planes[1:]):
+        # grey (a render): (x + x + x) / 3 is x exactly in float64 (3x needs 26 of its 53 bits)
+        image = np.asarray(planes[0], dtype=np.float64)
+    else:
+        image = (np.asarray(planes[0], dtype=np.float64) + np.asarray(planes[1], dtype=np.float64)
+                 + np.asarray(planes[2], dtype=np.float64)) / 3.0
     if image.ndim != 2 or min(image.shape) < 8:
         raise InputError(f"{path}: image of shape {image.shape} is too small")
     if not np.all(np.isfinite(image)):

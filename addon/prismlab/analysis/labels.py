@@ -171,16 +171,19 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
 
     step = _grid_step(scene)
 
+    qs_of = {s: np.array([_q(t) for t in by_semi[s]]) for s in rays if by_semi[s]}
+
     def assign(scale: float) -> tuple[dict[str, int], float]:
         """Name every row blob after the open target nearest its rho / scale: ({label: blob}, residual)."""
         chosen: dict[str, tuple[int, float]] = {}
         for s, idx in rays.items():
             if not by_semi[s]:
                 continue
-            qs = np.array([_q(t) for t in by_semi[s]])
-            for j, r in zip(idx, rho[s]):
-                k = int(np.argmin(np.abs(qs - r / scale)))
-                miss = abs(qs[k] - r / scale) / step
+            qs = qs_of[s]
+            ratio = rho[s] / scale
+            nearest = np.argmin(np.abs(qs[None, :] - ratio[:, None]), axis=1)
+            misses = np.abs(qs[nearest] - ratio) / step
+            for j, k, miss in zip(idx, nearest.tolist(), misses.tolist()):
                 label = by_semi[s][k].label
                 if miss < INDEX_TOLERANCE and (label not in chosen or miss < chosen[label][1]):
                     chosen[label] = (int(j), miss)
@@ -277,28 +280,38 @@ def _grow(
     before: dict[str, int],
     centre_after: int,
     tol: float,
-) -> tuple[dict[str, int], float]:
+    beat: float = -np.inf,
+) -> tuple[dict[str, int] | None, float]:
     """Match ``targets`` (outward) from one hypothesis for the deviated central image: ({label: after index}, score).
 
     The score is the number of matches less the sum of each match's squared
-    miss in units of its tolerance.
+    miss in units of its tolerance.  Each target adds at most 1: as soon as the
+    score plus the targets left falls below ``beat`` (less a margin for
+    rounding), the hypothesis cannot reach it, and (None, that bound) is returned.
     """
     d0 = after_pts[centre_after] - before_pts[before["0"]]
     known: dict[str, list[tuple[float, np.ndarray]]] = {s: [] for s in SEMIDIAGONAL_UNIT}
+    fits: dict[str, np.ndarray | None] = {s: None for s in SEMIDIAGONAL_UNIT}  # _fit_relative(known[s]), kept
     free = np.ones(len(after_pts), bool)
     free[centre_after] = False
     matched = {"0": centre_after}
     score = 1.0
-    for t in targets:
+    for k, t in enumerate(targets):
+        if score + (len(targets) - k) < beat - 1e-9:
+            return None, score + (len(targets) - k)
         j_before = before[t.label]
-        guess = before_pts[j_before] + d0 + _predict(known, t.semidiagonal, _q(t))
+        q = _q(t)
+        coeffs = fits[t.semidiagonal] if fits[t.semidiagonal] is not None else fits[_OPPOSITE[t.semidiagonal]]
+        relative = np.zeros(2) if coeffs is None else coeffs[0] * q + coeffs[1] * q * q  # as _predict
+        guess = before_pts[j_before] + d0 + relative
         dist = np.where(free, np.hypot(*(after_pts - guess).T), np.inf)
         j = int(np.argmin(dist))
         if dist[j] < tol:
             matched[t.label] = j
             free[j] = False
             score += 1.0 - (dist[j] / tol) ** 2
-            known[t.semidiagonal].append((_q(t), after_pts[j] - before_pts[j_before] - d0))
+            known[t.semidiagonal].append((q, after_pts[j] - before_pts[j_before] - d0))
+            fits[t.semidiagonal] = _fit_relative(known[t.semidiagonal])
     return matched, score
 
 
@@ -311,11 +324,17 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
         raise InputError(f"{source}: no hole images found")
     tol = MATCH_TOLERANCE * _spacing(before_pts)
     outward = sorted((t for t in scene.targets() if t.label in before and t.label != "0"), key=_q)
-    best, best_score = None, -np.inf
-    for c in range(len(after_pts)):
-        matched, score = _grow(outward, before_pts, after_pts, before, c, tol)
-        if score > best_score:
-            best, best_score = matched, score
+    # The best hypothesis (the first of the highest score); tried in the order of how many targets land near
+    # an after blob when displaced with it alone, so that the others stop early (_grow's beat).
+    inner = np.array([before_pts[before[t.label]] for t in outward]).reshape(-1, 2)
+    shifted = inner[None, :, :] + (after_pts - before_pts[before["0"]])[:, None, :]
+    near = np.hypot(*(shifted[:, :, None, :] - after_pts[None, None, :, :]).transpose(3, 0, 1, 2)).min(axis=2) < tol
+    order = sorted(range(len(after_pts)), key=lambda c: -int(near[c].sum()))
+    best, best_score, best_c = None, -np.inf, len(after_pts)
+    for c in order:
+        matched, score = _grow(outward, before_pts, after_pts, before, c, tol, best_score)
+        if matched is not None and (score > best_score or (score == best_score and c < best_c)):
+            best, best_score, best_c = matched, score, c
     need = max(3, math.ceil(MIN_FOUND_FRACTION * len(before)))
     if len(best) < need:
         raise InputError(
