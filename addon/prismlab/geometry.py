@@ -88,57 +88,105 @@ def plate_geometry(scene: Scene) -> tuple[np.ndarray, list[list[int]], list[np.n
     if r_vertex >= 0.5 * p * (1.0 - 1e-6):
         raise SpecError(scene.source, "plate.hole_diameter_mm",
                         f"a hole of {plate.hole_diameter_mm:g} mm leaves no plate between holes {p:g} mm apart")
-    st: list[tuple[float, float]] = []
-    node: dict[tuple[int, int], int] = {}
-
-    def grid(i: int, j: int) -> int:
-        if (i, j) not in node:
-            node[(i, j)] = len(st)
-            st.append(((i - 0.5) * p, (j - 0.5) * p))
-        return node[(i, j)]
-
     holes = set()
     for target in scene.targets():
         x, y, _ = target.position_mm
         holes.add((round((x + y) / math.sqrt(2.0) / p), round((y - x) / math.sqrt(2.0) / p)))
-    faces: list[list[int]] = []
-    rings: list[np.ndarray] = []
+    # Cells (i, j), i outer and j inner from -n to n, each in turn adds the grid nodes it is the first to
+    # use -- (i + 1, j + 1) always, (i, j + 1) on the first row i = -n, (i, j) at the first cell, (i + 1, j)
+    # on the first column j = -n, in that order -- and then, if it holds a hole, the hole's ring.
+    side = 2 * n + 1
+    ci, cj = (g.ravel() for g in np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij"))
+    is_hole = np.array([(i, j) in holes for i, j in zip(ci.tolist(), cj.tolist())], bool) if holes else \
+        np.zeros(side * side, bool)
+    first_row, first_col = ci == -n, cj == -n
+    new_c0 = np.ones(side * side, np.int64)
+    new_c1, new_c2, new_c3 = first_row.astype(np.int64), (first_row & first_col).astype(np.int64), first_col.astype(np.int64)
+    added = new_c0 + new_c1 + new_c2 + new_c3 + segments * is_hole
+    start = np.concatenate([[0], np.cumsum(added)[:-1]])
+    node = np.full((side + 1, side + 1), -1, np.int64)  # node (a, b) at [a + n, b + n]
+    st = np.zeros((int(added.sum()), 2))
+
+    def place(a: np.ndarray, b: np.ndarray, index: np.ndarray) -> None:
+        node[a + n, b + n] = index
+        st[index, 0] = (a - 0.5) * p
+        st[index, 1] = (b - 0.5) * p
+
+    place(ci + 1, cj + 1, start)
+    k = start + 1
+    place(ci[first_row], cj[first_row] + 1, k[first_row])
+    k = k + new_c1
+    both = first_row & first_col
+    place(ci[both], cj[both], k[both])
+    k = k + new_c2
+    place(ci[first_col] + 1, cj[first_col], k[first_col])
+    ring_start = (k + new_c3)[is_hole]
     quarter = segments // 4
     theta = 2.0 * math.pi * np.arange(segments) / segments
-    for i in range(-n, n + 1):
-        for j in range(-n, n + 1):
-            corners = [grid(i + 1, j + 1), grid(i, j + 1), grid(i, j), grid(i + 1, j)]  # 45, 135, 225, 315 deg
-            if (i, j) not in holes:
-                faces.append([corners[2], corners[3], corners[0], corners[1]])
-                continue
-            first = len(st)
-            st.extend(zip(i * p + r_vertex * np.cos(theta), j * p + r_vertex * np.sin(theta)))
-            ring = np.arange(first, first + segments)
-            rings.append(ring)
-            for m in range(4):
-                for k in range(m * quarter, (m + 1) * quarter):
-                    faces.append([int(ring[k]), corners[m], int(ring[(k + 1) % segments])])
-                faces.append([corners[m - 1], corners[m], int(ring[m * quarter])])
+    rings = [np.arange(r, r + segments) for r in ring_start.tolist()]
+    hi_, hj_ = ci[is_hole], cj[is_hole]
+    for r, i, j in zip(ring_start.tolist(), hi_.tolist(), hj_.tolist()):
+        st[r:r + segments, 0] = i * p + r_vertex * np.cos(theta)
+        st[r:r + segments, 1] = j * p + r_vertex * np.sin(theta)
+    corners = np.stack([node[ci + 1 + n, cj + 1 + n], node[ci + n, cj + 1 + n], node[ci + n, cj + n],
+                        node[ci + 1 + n, cj + n]], axis=1)  # 45, 135, 225, 315 deg
+    lo, hi = -n, n + 1
     big = plate_half_size_mm(scene)
-    axis = [len(st) + q for q in range(4)]  # (L, 0), (0, L), (-L, 0), (0, -L) in X-Y
-    outer = [len(st) + 4 + q for q in range(4)]  # (L, L), (-L, L), (-L, -L), (L, -L)
-    xy = np.array(st).reshape(-1, 2) @ (np.array([[1.0, 1.0], [-1.0, 1.0]]) / math.sqrt(2.0))
+    count = len(st)
+    axis = [count + q for q in range(4)]  # (L, 0), (0, L), (-L, 0), (0, -L) in X-Y
+    outer = [count + 4 + q for q in range(4)]  # (L, L), (-L, L), (-L, -L), (L, -L)
+    xy = st @ (np.array([[1.0, 1.0], [-1.0, 1.0]]) / math.sqrt(2.0))
     xy = np.vstack([xy, [[big, 0.0], [0.0, big], [-big, 0.0], [0.0, -big]],
                     [[big, big], [-big, big], [-big, -big], [big, -big]]])
-    lo, hi = -n, n + 1
+    # A plain cell is one quad (corners 2, 3, 0, 1); a hole's cell is a fan from each corner m to its
+    # quarter of the ring, and a triangle joining corner m - 1, corner m and the quarter's first ring vertex.
+    quads = _oriented_all(corners[~is_hole][:, [2, 3, 0, 1]], xy).tolist()
+    fan = np.arange(segments)
+    hole_faces = []
+    for r, c in zip(ring_start.tolist(), corners[is_hole]):
+        ring = r + fan
+        tris = []
+        for m in range(4):
+            ks = np.arange(m * quarter, (m + 1) * quarter)
+            tris.append(np.column_stack([ring[ks], np.full(quarter, c[m]), ring[(ks + 1) % segments]]))
+            tris.append(np.array([[c[m - 1], c[m], ring[m * quarter]]]))
+        hole_faces.append(_oriented_all(np.vstack(tris), xy).tolist())
+    faces: list[list[int]] = []
+    plain_before = np.cumsum(~is_hole)[is_hole] - 1  # plain cells before each hole's cell, less one
+    done = 0
+    for upto, tris in zip(plain_before.tolist(), hole_faces):
+        faces.extend(quads[done:upto + 1])
+        done = upto + 1
+        faces.extend(tris)
+    faces.extend(quads[done:])
+
+    def grid(i: int, j: int) -> int:
+        return int(node[i + n, j + n])
+
     sides = [  # the diamond's sides, each from one axis point of X-Y to the next, counter-clockwise
         [grid(hi, j) for j in range(lo, hi + 1)],
         [grid(i, hi) for i in range(hi, lo - 1, -1)],
         [grid(lo, j) for j in range(hi, lo - 1, -1)],
         [grid(i, lo) for i in range(lo, hi + 1)],
     ]
-    for q, side in enumerate(sides):
+    frame: list[list[int]] = []
+    for q, edge in enumerate(sides):
         corner = outer[q]
-        faces.append([corner, axis[q], side[0]])
-        faces.extend([corner, a, b] for a, b in zip(side[:-1], side[1:]))
-        faces.append([corner, side[-1], axis[(q + 1) % 4]])
-    faces = [_oriented(f, xy) for f in faces]
+        frame.append([corner, axis[q], edge[0]])
+        frame.extend([corner, a, b] for a, b in zip(edge[:-1], edge[1:]))
+        frame.append([corner, edge[-1], axis[(q + 1) % 4]])
+    faces.extend(_oriented(f, xy) for f in frame)
     return xy, faces, rings
+
+
+def _oriented_all(faces: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """``_oriented`` of every row of ``faces`` (F, k), at once."""
+    pts = xy[faces]
+    area = 0.5 * np.sum(pts[:, :, 0] * np.roll(pts[:, :, 1], -1, axis=1) - np.roll(pts[:, :, 0], -1, axis=1) * pts[:, :, 1],
+                        axis=1)
+    if np.any(np.abs(area) < 1e-12):
+        raise ValueError("degenerate plate face")
+    return np.where((area > 0)[:, None], faces, faces[:, ::-1])
 
 
 def plate_mesh(scene: Scene) -> tuple[np.ndarray, list[list[int]]]:
