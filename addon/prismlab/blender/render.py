@@ -244,26 +244,32 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     if sampling != "plain":
         c.use_adaptive_sampling = True
         c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, ADAPTIVE_MIN_SAMPLES
+    # Each window goes to an uncompressed multilayer EXR read in pure Python: loading it as a Blender image
+    # would change bpy.data between windows and make Cycles sync the whole scene again for the next one
+    # (0.05-0.2 CPU s per window with a plate of 10^5 faces, persistent data or not).
     image_format = compat.image_format(r.image_settings)
     layer = next(v for v in bpy_scene.view_layers if v.use)
+    compat.multilayer_exr(r.image_settings)
     if exact:
-        compat.multilayer_exr(r.image_settings)
         layer.cycles.pass_debug_sample_count = True
         counts = np.zeros((h, w), np.int64)
     rerendered = None
     try:
         for k, window in enumerate(windows):
             progress.part = k
-            pixels = _render_window(window, r, w, h, scratch / f"{exposure}-window.exr", progress, verbose,
-                                    layer.name if exact else None, samples)
+            pixels, n = _render_window(window, r, w, h, scratch / f"{exposure}-window.exr", progress, verbose,
+                                       layer.name, samples if exact else None)
             x0, y0, x1, y1 = window
             if exact:
-                pixels, counts[y0:y1 + 1, x0:x1 + 1] = pixels
+                counts[y0:y1 + 1, x0:x1 + 1] = n
             frame[y0:y1 + 1, x0:x1 + 1] = pixels
         if exact:
-            edges = edge_pixels(scene, exposure)
-            if seams_mm is not None and len(seams_mm):
-                edges |= seam_pixels(scene, seams_mm, windows)
+            # only windows where some pixel stopped early can need their seams (none at <= 16 samples)
+            stopped = [(x0, y0, x1, y1) for x0, y0, x1, y1 in windows
+                       if (counts[y0:y1 + 1, x0:x1 + 1] < samples).any()]
+            edges = edge_pixels(scene, exposure) if stopped else np.zeros(counts.shape, bool)
+            if stopped and seams_mm is not None and len(seams_mm):
+                edges |= seam_pixels(scene, seams_mm, stopped)
             redo = _stopped_early(frame, counts, edges, windows, samples)
             again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
             c.use_adaptive_sampling = False
@@ -284,7 +290,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
                           "pixels": int(redo.sum()), "windows": len(again),
                           "window_pixels": sum((x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in again)}
             layer.cycles.pass_debug_sample_count = False
-            compat.set_image_format(r.image_settings, image_format)
+        compat.set_image_format(r.image_settings, image_format)
         image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
         try:
             image.pixels.foreach_set(frame[::-1].ravel())
@@ -296,33 +302,34 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
         r.use_border = r.use_crop_to_border = r.use_persistent_data = c.use_adaptive_sampling = False
         if exact:
             layer.cycles.pass_debug_sample_count = False
-            compat.set_image_format(r.image_settings, image_format)
+        compat.set_image_format(r.image_settings, image_format)
         r.filepath = path
     return (*progress.finish(), rerendered)
 
 
 def _render_window(window: tuple[int, int, int, int], r: bpy.types.RenderSettings, w: int, h: int, scratch: Path,
-                   progress: _Progress, verbose: bool, layer: str | None, samples: int):
-    """One border render of ``window`` (inclusive, OpenCV) to ``scratch``: its RGBA pixels (height, width, 4),
-    row 0 at the top; with ``layer`` (a multilayer EXR with the sample count pass of that view layer) also
-    each pixel's samples (height, width)."""
+                   progress: _Progress, verbose: bool, layer: str, samples: int | None):
+    """One border render of ``window`` (inclusive, OpenCV) to ``scratch``, an uncompressed multilayer EXR of
+    view layer ``layer``: its RGBA pixels (height, width, 4), row 0 at the top, and with ``samples`` (the
+    sample count pass on) each pixel's samples (height, width), else None."""
     x0, y0, x1, y1 = window
     r.border_min_x, r.border_max_x = (x0 + 0.25) / w, (x1 + 1.25) / w
     r.border_min_y, r.border_max_y = (h - 1 - y1 + 0.25) / h, (h - y0 + 0.25) / h
     r.filepath = str(scratch)
     _cycles(progress, verbose)
-    if layer is None:
-        return _load_pixels(r.filepath, x1 - x0 + 1, y1 - y0 + 1)
     return _load_window(r.filepath, layer, x1 - x0 + 1, y1 - y0 + 1, samples)
 
 
-def _load_window(path: str, layer: str, width: int, height: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """RGBA float32 pixels (height, width, 4) and samples per pixel (height, width) of an uncompressed
-    multilayer EXR Blender wrote with the sample count pass (the count over the scene's samples)."""
+def _load_window(path: str, layer: str, width: int, height: int,
+                 samples: int | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """RGBA float32 pixels (height, width, 4) of an uncompressed multilayer EXR Blender wrote and, with
+    ``samples``, each pixel's samples (height, width) from its sample count pass (the count over them)."""
     chans = exr.read_uncompressed(path)
     rgba = np.stack([chans[f"{layer}.Combined.{c}"] for c in "RGBA"], axis=-1)
     if rgba.shape != (height, width, 4):
         raise RuntimeError(f"{path}: Blender rendered a window of {rgba.shape[1::-1]} px, expected {(width, height)}")
+    if samples is None:
+        return rgba, None
     fraction = chans[f"{layer}.Debug Sample Count.X"].astype(np.float64)
     counts = np.rint(fraction * samples).astype(np.int64)
     if np.abs(counts - fraction * samples).max() > 1e-3 or counts.min() < 1 or counts.max() > samples:
@@ -386,20 +393,6 @@ def _stopped_early(frame: np.ndarray, counts: np.ndarray, edges: np.ndarray,
         elif (m & ~a).any():
             redo[box] |= s
     return redo
-
-
-def _load_pixels(path: str, width: int, height: int) -> np.ndarray:
-    """RGBA float32 pixels (height, width, 4) of an EXR Blender wrote, row 0 at the top."""
-    image = bpy.data.images.load(path, check_existing=False)
-    try:
-        if tuple(image.size) != (width, height) or not image.is_float:
-            raise RuntimeError(f"{path}: Blender rendered a window of {tuple(image.size)} px, "
-                               f"expected {(width, height)} in float")
-        pixels = np.empty(width * height * 4, np.float32)
-        image.pixels.foreach_get(pixels)
-    finally:
-        bpy.data.images.remove(image)
-    return pixels.reshape(height, width, 4)[::-1]
 
 
 def _quiet_stdout(quiet: bool) -> contextlib.AbstractContextManager[None]:
