@@ -252,20 +252,6 @@ def _fit_relative(known: list[tuple[float, np.ndarray]]) -> np.ndarray | None:
     return coeffs
 
 
-def _predict(known: dict[str, list[tuple[float, np.ndarray]]], semidiagonal: str, q: float) -> np.ndarray:
-    """Displacement relative to the central image's at ``q`` on ``semidiagonal``.
-
-    From the semi-diagonal's own matched points; with none yet, from the
-    opposite semi-diagonal's (the field is even to first order); else zero.
-    """
-    coeffs = _fit_relative(known[semidiagonal])
-    if coeffs is None:
-        coeffs = _fit_relative(known[_OPPOSITE[semidiagonal]])
-    if coeffs is None:
-        return np.zeros(2)
-    return coeffs[0] * q + coeffs[1] * q * q
-
-
 def _nearest_other(points: np.ndarray) -> np.ndarray:
     """Distance from every point to its nearest other point."""
     d = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
@@ -301,8 +287,10 @@ def _grow(
             return None, score + (len(targets) - k)
         j_before = before[t.label]
         q = _q(t)
+        # the displacement relative to the central image's at q: from the semi-diagonal's own matches; with
+        # none yet, from the opposite semi-diagonal's (the field is even to first order); else zero
         coeffs = fits[t.semidiagonal] if fits[t.semidiagonal] is not None else fits[_OPPOSITE[t.semidiagonal]]
-        relative = np.zeros(2) if coeffs is None else coeffs[0] * q + coeffs[1] * q * q  # as _predict
+        relative = np.zeros(2) if coeffs is None else coeffs[0] * q + coeffs[1] * q * q
         guess = before_pts[j_before] + d0 + relative
         dist = np.where(free, np.hypot(*(after_pts - guess).T), np.inf)
         j = int(np.argmin(dist))

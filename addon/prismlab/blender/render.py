@@ -12,10 +12,12 @@ facts of ``scene.json``.  Pixel coordinates follow OpenCV.
 
 With ``[render] regions = true`` each exposure is rendered as one Cycles
 border render per target window (``target_windows``: where the exact trace
-puts the target's image, plus a margin); the windows are pasted into a frame
-of zeros of the full size, saved as the exposure's EXR.  Inside every window
-the pixels are bit-identical to a full-frame render with the same seed
-(Cycles seeds each pixel by its position in the frame); outside them they are 0.
+puts the target's image); the windows are pasted into a frame of zeros of the
+full size, saved as the exposure's EXR.  Inside every window the pixels are
+bit-identical to a full-frame render with the same seed (Cycles seeds each
+pixel by its position in the frame); outside them they are 0.  For a plate the
+windows are sampled adaptively and every edge pixel that stopped early is
+rendered again with all samples ("exact", ``_render_windows``; docs/rendering.md).
 """
 from __future__ import annotations
 
