@@ -5,12 +5,11 @@ centre within about 5e-4 px of an outline may fall either way: Cycles maps the c
 filter table; at most 2 such pixels are allowed per exposure.)"""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from matplotlib.path import Path as PolygonPath
 
+from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import fit
 from prismlab.analysis.inputs import load_render_folder
@@ -18,7 +17,7 @@ from prismlab.optics import trace
 
 pytestmark = pytest.mark.blender
 
-SCENE = Path(__file__).resolve().parents[1] / "scenes" / "aerial_150mm.toml"
+SCENE = SCENES / "aerial_150mm.toml"
 
 
 def _centres_inside(scene, exposure: str) -> np.ndarray:

@@ -4,17 +4,16 @@ grouped into windows (``geometry.pixel_windows``)."""
 from __future__ import annotations
 
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import small_scenes
+from conftest import SCENES
 from prismlab import geometry, run, spec
 from prismlab.analysis.synthetic import polygon_coverage
 from prismlab.optics import trace
 
-SCENES = Path(__file__).parents[1] / "scenes"
 
 
 def _scenes():

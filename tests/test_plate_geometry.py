@@ -3,17 +3,26 @@ holes cut out, built in seconds even for hundreds of targets."""
 from __future__ import annotations
 
 import tomllib
-from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import small_scenes
+from conftest import SCENES
 from prismlab import geometry, spec
 from prismlab.optics import trace
 
-SCENES = Path(__file__).parents[1] / "scenes"
+
+def _shoelace(polygons: np.ndarray) -> np.ndarray:
+    """Signed areas of polygons (F, N, 2) of one vertex count: > 0 counter-clockwise."""
+    x, y = polygons[..., 0], polygons[..., 1]
+    return 0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1)
+
+
+def _edges(faces: np.ndarray) -> np.ndarray:
+    """The undirected edges (E, 2) of faces (F, N) of one vertex count, each as (lower, higher) vertex index."""
+    pairs = np.stack([faces, np.roll(faces, -1, axis=1)], axis=-1).reshape(-1, 2)
+    return np.sort(pairs, axis=1)
 
 
 def _dense(n: int, pitch_mm: float, hole_mm: float):
@@ -31,18 +40,18 @@ def _dense(n: int, pitch_mm: float, hole_mm: float):
 def test_plate_sheet_is_the_square_less_its_holes_without_cracks(scene):
     xy, faces, rings = geometry.plate_geometry(scene)
     assert len(rings) == len(scene.targets())
-    pts = [xy[f] for f in faces]
-    areas = np.array([trace.polygon_area(p) for p in pts])
+    by_length = {n: np.array([f for f in faces if len(f) == n]) for n in {len(f) for f in faces}}
+    areas = np.concatenate([_shoelace(xy[f]) for f in by_length.values()])
     assert np.all(areas > 0)  # every face wound counter-clockwise seen from the camera
     big = geometry.plate_half_size_mm(scene)
     holes = sum(trace.polygon_area(xy[r]) for r in rings)
     assert areas.sum() == pytest.approx((2 * big) ** 2 - holes, rel=1e-12)
     # every edge is shared by two faces but the plate's outline (8 edges) and the holes' rims (each once):
     # no T-junction, no crack for light to leak through
-    edges = Counter(tuple(sorted((f[k], f[(k + 1) % len(f)]))) for f in faces for k in range(len(f)))
-    once = {e for e, c in edges.items() if c == 1}
-    rims = {tuple(sorted((int(r[k]), int(r[(k + 1) % len(r)])))) for r in rings for k in range(len(r))}
-    assert set(edges.values()) <= {1, 2} and rims <= once and len(once - rims) == 8
+    edges, counts = np.unique(np.concatenate([_edges(f) for f in by_length.values()]), axis=0, return_counts=True)
+    once = set(map(tuple, edges[counts == 1].tolist()))
+    rims = set(map(tuple, np.concatenate([_edges(np.asarray(r)[None]) for r in rings]).tolist()))
+    assert set(counts.tolist()) <= {1, 2} and rims <= once and len(once - rims) == 8
     # each hole's ring is centred on its target
     for ring, target in zip(sorted(rings, key=lambda r: tuple(np.round(xy[r].mean(axis=0), 6))),
                             sorted(scene.targets(), key=lambda t: tuple(np.round(t.position_mm[:2], 6)))):
