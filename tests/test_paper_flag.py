@@ -16,6 +16,7 @@ from prismlab.report import analysis_report
 from prismlab.sweep import load_sweep
 
 FIG6 = (PRESETS_DIR / "fig6.toml").read_text(encoding="utf-8")
+FIG6_SMALL = FIG6.replace("resolution_px = [2000, 2000]", "resolution_px = [800, 800]")  # the flag's test only
 
 
 def _without_flag(text: str) -> str:
@@ -74,9 +75,10 @@ def _analysis(tmp_path, name: str, text: str):
 
 
 def test_the_flag_not_the_file_name_brings_the_papers_columns(tmp_path):
-    renamed = _analysis(tmp_path, "my_copy", FIG6)                  # fig6 under another name: still the paper's
+    assert FIG6_SMALL != FIG6
+    renamed = _analysis(tmp_path, "my_copy", FIG6_SMALL)                  # fig6 under another name: still the paper's
     (tmp_path / "x").mkdir()
-    unflagged = _analysis(tmp_path / "x", "fig6", _without_flag(FIG6))   # named fig6.toml, but no flag
+    unflagged = _analysis(tmp_path / "x", "fig6", _without_flag(FIG6_SMALL))   # named fig6.toml, but no flag
     assert analysis_report.is_paper_scene(renamed) and not analysis_report.is_paper_scene(unflagged)
     t1 = analysis_report.table1(renamed)
     assert "r_p_paper_mm" in t1.columns and "Washer (1957), Table 1." in " ".join(t1.notes)
