@@ -10,10 +10,15 @@ code and ``parametrize`` need them before any fixture runs.
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
+
+# The tests' linear algebra is small: a second OpenBLAS thread only spins between calls (about 15 CPU s
+# of the pure run on 2 cores). One thread, unless the caller chose otherwise; set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from prismlab.presets import PRESETS_DIR
 
