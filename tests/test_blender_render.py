@@ -17,7 +17,7 @@ import OpenEXR
 import pytest
 
 import small_scenes
-from prismlab import __version__, cli, geometry, spec
+from prismlab import __version__, cli, geometry, polygons, spec
 from prismlab.blender import render
 from prismlab.optics import trace
 
@@ -70,9 +70,9 @@ def _coverage(scene, target, exposure) -> tuple[np.ndarray, int, int]:
     for y in range(y0, y1 + 1):
         for x in range(x0, x1 + 1):
             square = np.array([[x - 0.5, y - 0.5], [x + 0.5, y - 0.5], [x + 0.5, y + 0.5], [x - 0.5, y + 0.5]])
-            part = trace.clip_convex(square, poly)
+            part = polygons.clip_convex(square, poly)
             if len(part) >= 3:
-                window[y - y0, x - x0] = abs(trace.polygon_area(part))
+                window[y - y0, x - x0] = abs(polygons.polygon_area(part))
     return window, x0, y0
 
 
@@ -129,7 +129,7 @@ def test_outside_the_holes_the_frame_is_black(plate_render):
         for t in scene.targets():
             poly = trace.image_outline_px(scene, t, exposure, 64)
             perimeter = np.sum(np.hypot(*(np.roll(poly, -1, axis=0) - poly).T))
-            bound += abs(trace.polygon_area(poly)) + math.sqrt(2) * perimeter + 4
+            bound += abs(polygons.polygon_area(poly)) + math.sqrt(2) * perimeter + 4
         assert np.count_nonzero(image) < bound
         assert image.max() == pytest.approx(0.75, rel=1e-6) and image.min() == 0.0
 

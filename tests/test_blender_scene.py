@@ -11,7 +11,7 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 import small_scenes
-from prismlab import cycles_settings, geometry, spec
+from prismlab import cycles_settings, frames, geometry, spec
 from prismlab.blender import compat
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
@@ -112,7 +112,7 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh_blender, plate_scene)
     w, h = plate_scene.camera.resolution_px
     # the frame's corner rays in the tipped, prism-deviated exposure land well inside the plate
     for x, y in ((-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)):
-        xs, ys = trace.px_to_sensor_mm(plate_scene, x, y)
+        xs, ys = frames.px_to_sensor_mm(plate_scene, x, y)
         origin, d = trace._forward(plate_scene, "after", np.array([[xs, ys]]))
         hit = trace._object_points_of_rays(origin, d, -plate_scene.object_distance_mm)[0]
         assert max(abs(hit)) < 0.8 * half

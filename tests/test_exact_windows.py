@@ -10,7 +10,7 @@ import pytest
 
 import small_scenes
 from conftest import SCENES
-from prismlab import geometry, run, spec
+from prismlab import frames, geometry, run, spec
 from prismlab.analysis.synthetic import polygon_coverage
 from prismlab.optics import trace
 
@@ -96,7 +96,7 @@ def test_seam_pixels_are_where_the_rays_cross_a_seam_on_either_prism_face():
     # marked, with a thin line of others, in that window
     x0, y0, x1, y1 = windows[len(windows) // 2]
     x, y = (x0 + x1) // 2, (y0 + y1) // 2
-    sx, sy = trace.px_to_sensor_mm(scene, x, y)
+    sx, sy = frames.px_to_sensor_mm(scene, x, y)
     ray = np.array([[sx, sy, -scene.image_distance_mm]])
     _, hit2, _, _ = trace._through_prism(prism, ray / np.linalg.norm(ray))
     bx, by, _ = prism.base_direction

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -87,8 +88,12 @@ def test_blender_sensor_keeps_the_pixels_square():
 
 
 def test_pixel_convention_is_stated_once():
-    assert frames.PIXEL_CONVENTION == spec.PIXEL_CONVENTION
-    assert frames.PIXEL_CONVENTION == "OpenCV: " + frames.PIXEL_CENTRES
+    # the convention's words stand in frames.py alone; every other module takes them from there
+    package = Path(frames.__file__).parent
+    stating = sorted(str(p.relative_to(package)) for p in package.rglob("*.py")
+                     if "top-left pixel centre" in p.read_text(encoding="utf-8"))
+    assert stating == ["frames.py"]
+    assert frames.PIXEL_CENTRES in frames.PIXEL_CONVENTION
 
 
 # --------------------------------------------------------------------------- polygons

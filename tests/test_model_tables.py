@@ -38,7 +38,7 @@ def _rows(table):
 def test_table4_columns(table4):
     assert table4.columns[:8] == ("beta_deg", "D_r_mm", "D_t_mm", "D_r_over_D_t", "D_r_over_f_tan_eps0",
                                   "D_t_over_f_tan_eps0", "D_r_exact_mm", "D_t_exact_mm")
-    assert tuple(table4.column("beta_deg")) == tuple(PAPER_TABLE4)
+    assert tuple(table4.column("beta_deg")) == (0.0, 7.5, 15.0, 22.5, 30.0, 37.5, 45.0)  # Table 4's rows
 
 
 def test_table4_reproduces_the_paper(table4):
@@ -83,7 +83,7 @@ TABLE6_DIFFERS = {(0.25, 130): 0.009, (0.50, 210): 0.031, (0.75, 210): 0.046, (1
 
 def test_table6_within_one_unit():
     table = mt.model_table("table6")
-    assert tuple(table.column("eps_0_arcmin")) == tuple(PAPER_TABLE6)
+    assert tuple(table.column("eps_0_arcmin")) == (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0)  # Table 6's rows
     differs = {}
     for row in _rows(table):
         for f, paper in zip(paper_values.TABLE6_FOCAL_MM, PAPER_TABLE6[row["eps_0_arcmin"]]):
@@ -187,7 +187,7 @@ def test_unknown_table_is_an_input_error():
 def test_cli_model_table4_csv(capsys):
     assert cli.main(["model", "table4", "--format", "csv"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
-    assert [float(r["beta_deg"]) for r in rows] == list(PAPER_TABLE4)
+    assert [float(r["beta_deg"]) for r in rows] == [0.0, 7.5, 15.0, 22.5, 30.0, 37.5, 45.0]
     by_beta = {float(r["beta_deg"]): r for r in rows}
     assert float(by_beta[30.0]["D_r_mm"]) == 0.045
     assert float(by_beta[30.0]["D_t_over_f_tan_eps0"]) == 0.26

@@ -9,8 +9,7 @@ import pytest
 
 import small_scenes
 from conftest import SCENES
-from prismlab import geometry, spec
-from prismlab.optics import trace
+from prismlab import geometry, polygons, spec
 
 
 def _shoelace(polygons: np.ndarray) -> np.ndarray:
@@ -44,7 +43,7 @@ def test_plate_sheet_is_the_square_less_its_holes_without_cracks(scene):
     areas = np.concatenate([_shoelace(xy[f]) for f in by_length.values()])
     assert np.all(areas > 0)  # every face wound counter-clockwise seen from the camera
     big = geometry.plate_half_size_mm(scene)
-    holes = sum(trace.polygon_area(xy[r]) for r in rings)
+    holes = sum(polygons.polygon_area(xy[r]) for r in rings)
     assert areas.sum() == pytest.approx((2 * big) ** 2 - holes, rel=1e-12)
     # every edge is shared by two faces but the plate's outline (8 edges) and the holes' rims (each once):
     # no T-junction, no crack for light to leak through

@@ -14,7 +14,7 @@ import pytest
 
 from conftest import SCENES
 import small_scenes
-from prismlab import cli, folders, spec
+from prismlab import cli, folders, polygons, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 
@@ -95,8 +95,8 @@ def test_1_a_thick_plate_that_still_shows_every_hole_traces(tmp_path, capfd):
     # The lit image is the overlap of both rims: smaller than the thin plate's, never empty.
     thin = spec.from_dict(tomllib.loads(FIG6), "fig6")
     outer = next(t for t in scene.targets() if t.label == "I-18")
-    assert 0 < abs(trace.polygon_area(trace.image_outline_px(scene, outer, "before"))) < abs(
-        trace.polygon_area(trace.image_outline_px(thin, outer, "before")))
+    assert 0 < abs(polygons.polygon_area(trace.image_outline_px(scene, outer, "before"))) < abs(
+        polygons.polygon_area(trace.image_outline_px(thin, outer, "before")))
 
 
 # --------------------------------------------------------------------------- 2. parser limits, FIFOs

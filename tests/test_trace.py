@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
-from prismlab import cli, paper_values, spec
+from prismlab import cli, paper_values, polygons, spec
 from prismlab.optics import trace
 from prismlab.analysis.truth import TRUTH_COLUMNS
 
@@ -120,7 +120,7 @@ def test_thick_plate_vignettes_off_axis_holes_toward_the_centre(fig6):
     t = _target(thick, "IV-18")
     thin_poly = trace.image_outline_px(fig6, t, "before")
     thick_poly = trace.image_outline_px(thick, t, "before")
-    assert abs(trace.polygon_area(thick_poly)) < abs(trace.polygon_area(thin_poly))
+    assert abs(polygons.polygon_area(thick_poly)) < abs(polygons.polygon_area(thin_poly))
     cx, cy = trace.image_centroid_px(thick, t, "before")
     px, py = trace.image_point_px(fig6, t, "before")
     # IV points to +x, -y in pixels; the back rim is seen nearer the centre

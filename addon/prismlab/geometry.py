@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .frames import pixel_index
+from .frames import pixel_index, px_to_sensor_mm
 from .optics import trace
 from .polygons import minimax_segments, minimax_vertex_radius, polygon_area
 from .spec import Scene, SpecError
@@ -386,7 +386,7 @@ def seam_pixels(scene: Scene, seams_mm: np.ndarray, windows: list[tuple[int, int
     normal2 = trace._second_face_normal(prism)
     for x0, y0, x1, y1 in windows:
         gx, gy = np.meshgrid(np.arange(x0, x1 + 2) - 0.5, np.arange(y0, y1 + 2) - 0.5)
-        sx, sy = trace.px_to_sensor_mm(scene, gx, gy)
+        sx, sy = px_to_sensor_mm(scene, gx, gy)
         ray = np.stack([sx, sy, np.full_like(sx, -v)], axis=-1).reshape(-1, 3)
         hit1, hit2, _, _ = trace._through_prism(prism, ray / np.linalg.norm(ray, axis=1, keepdims=True))
         hit1, hit2 = hit1.reshape(*gx.shape, 3), hit2.reshape(*gx.shape, 3)

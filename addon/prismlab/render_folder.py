@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from .optics import trace
-from .spec import (EXPOSURE_FILES, PIXEL_CONVENTION, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict,
+from .frames import PIXEL_CONVENTION
+from .spec import (EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict,
                    shorten)
 
 __all__ = ["EXPOSURES", "EXPOSURE_FILES", "PIXEL_CONVENTION", "SAME_IN_BOTH", "SCENE_FILE", "SCENE_FORMAT",

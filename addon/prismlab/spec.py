@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from . import frames
-from .frames import PIXEL_CONVENTION  # how every file prismlab writes gives pixel coordinates (``pixel_convention``)
 
 SEMIDIAGONALS = ("I", "II", "III", "IV")
 

@@ -35,7 +35,8 @@ from .files import write_bytes, write_text
 from .optics import trace
 from .presets import preset_path
 from .sensor import Sensor, parse_sensor
-from .spec import PIXEL_CONVENTION, InputError
+from .frames import PIXEL_CONVENTION
+from .spec import InputError
 
 SWEEP_FORMAT = "prismlab-sweep/1"
 ITEM_FORMAT = "prismlab-sweep-item/1"

@@ -45,16 +45,21 @@ class BlobSet:
         return np.array([(b.x, b.y) for b in self.blobs], dtype=float).reshape(-1, 2)
 
 
+# Above this fraction of positive pixels the whole-image dilation is the cheaper way to the same maximum.
+SPARSE_FRACTION = 0.05
+
+
 def _spike_free_max(image: np.ndarray, positive: tuple[np.ndarray, np.ndarray] | None = None) -> float:
     """The brightest pixel that is not an isolated spike (much brighter than all 8 neighbours).
 
     Looked for among the positive pixels (``positive``: their rows and columns,
-    ``np.nonzero(image > 0)``) and their neighbours only (a render is mostly
-    exact zeros), as the whole-image dilation below would find it; the whole
-    image only when no positive pixel qualifies.
+    ``np.nonzero(image > 0)``) and their neighbours only where they are few (a
+    render is mostly exact zeros), as the whole-image dilation below would find
+    it; the whole image when they are many (a sensor image's noise) or when no
+    positive pixel qualifies.
     """
     ys, xs = np.nonzero(image > 0) if positive is None else positive
-    if len(ys):
+    if 0 < len(ys) <= SPARSE_FRACTION * image.size:
         h, w = image.shape
         neighbours = np.full(len(ys), -np.inf, np.float32)
         for dy in (-1, 0, 1):

@@ -315,9 +315,10 @@ def match_after(scene: Scene, before_blobs: BlobSet, after_blobs: BlobSet, befor
     # The best hypothesis (the first of the highest score); tried in the order of how many targets land near
     # an after blob when displaced with it alone, so that the others stop early (_grow's beat).
     inner = np.array([before_pts[before[t.label]] for t in outward]).reshape(-1, 2)
-    shifted = inner[None, :, :] + (after_pts - before_pts[before["0"]])[:, None, :]
-    near = np.hypot(*(shifted[:, :, None, :] - after_pts[None, None, :, :]).transpose(3, 0, 1, 2)).min(axis=2) < tol
-    order = sorted(range(len(after_pts)), key=lambda c: -int(near[c].sum()))
+    shifts = after_pts - before_pts[before["0"]]
+    near = [int((np.hypot(*((inner + shift)[:, None, :] - after_pts[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+                 < tol).sum()) for shift in shifts]  # one (targets, blobs) array at a time: memory ~ T x C
+    order = sorted(range(len(after_pts)), key=lambda c: -near[c])
     best, best_score, best_c = None, -np.inf, len(after_pts)
     for c in order:
         matched, score = _grow(outward, before_pts, after_pts, before, c, tol, best_score)

@@ -25,7 +25,8 @@ import numpy as np
 
 from .. import folders, frames
 from ..files import write_text
-from ..spec import PIXEL_CONVENTION, InputError
+from ..frames import PIXEL_CONVENTION
+from ..spec import InputError
 from ..tables import Table
 from .measure import Analysis, analyze_folder
 

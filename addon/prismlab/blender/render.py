@@ -50,7 +50,7 @@ from .scene import MM, build
 # samples agree.
 ADAPTIVE_THRESHOLD = 1e-7
 ADAPTIVE_MIN_SAMPLES = 4
-ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"
+ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"  # as recorded in scene.json
 # How the windows of a region render are sampled (``window_sampling``):
 #   exact: adaptive sampling, then every edge pixel that stopped early re-rendered with all samples
 #          (bit-identical to "plain" and to the full frame; the default for a plate -- collimators get
@@ -136,7 +136,7 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
                 seconds, cpu, rerendered = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp),
-                                                           verbose, window_sampling, scene, _seams_mm(built.prism))
+                                                           verbose, window_sampling, scene, built.prism)
             else:
                 (seconds, cpu), rerendered = _render_still(exposure, verbose), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
@@ -205,7 +205,7 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
                     scratch: Path, verbose: bool, sampling: str = "plain", scene: Scene | None = None,
-                    seams_mm: np.ndarray | None = None) -> tuple[float, float, dict[str, int] | None]:
+                    prism: bpy.types.Object | None = None) -> tuple[float, float, dict[str, int] | None]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
     zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
@@ -223,7 +223,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     that stopped early rendered again without adaptive sampling, grouped into
     few small windows (``geometry.pixel_windows``): the pixels an exact outline
     comes near (``geometry.edge_pixels``) and those whose rays cross a seam
-    between the triangles of a prism face (``seams_mm``,
+    between the triangles of the Blender ``prism``'s faces (``_seams_mm``,
     ``geometry.seam_pixels``).  The other pixels see one radiance in every
     sample (the backlight or the black plate); ``_stopped_early`` says which of
     those that stopped early are kept.  Bit-identical to "plain".
@@ -269,7 +269,8 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
             stopped = [(x0, y0, x1, y1) for x0, y0, x1, y1 in windows
                        if (counts[y0:y1 + 1, x0:x1 + 1] < samples).any()]
             edges = edge_pixels(scene, exposure) if stopped else np.zeros(counts.shape, bool)
-            if stopped and seams_mm is not None and len(seams_mm):
+            seams_mm = _seams_mm(prism) if stopped else None
+            if seams_mm is not None and len(seams_mm):
                 edges |= seam_pixels(scene, seams_mm, stopped)
             redo = _stopped_early(frame, counts, edges, windows, samples)
             again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
@@ -290,7 +291,6 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
             rerendered = {"stopped_early": int((inside & (counts < samples)).sum()),
                           "pixels": int(redo.sum()), "windows": len(again),
                           "window_pixels": sum((x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in again)}
-            layer.cycles.pass_debug_sample_count = False
         compat.set_image_format(r.image_settings, image_format)
         image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
         try:

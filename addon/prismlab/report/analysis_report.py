@@ -20,7 +20,8 @@ from ..analysis import distortion, quality
 from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
 from ..files import write_bytes, write_text
-from ..spec import PIXEL_CONVENTION, InputError
+from ..frames import PIXEL_CONVENTION
+from ..spec import InputError
 from ..tables import Table
 from . import figures
 

@@ -33,7 +33,8 @@ from .. import __version__
 from ..analysis.measure import analyze_folder
 from ..files import write_text
 from ..run import check_out_dir, process_cpu_seconds, resolve_scene
-from ..spec import PIXEL_CONVENTION, InputError
+from ..frames import PIXEL_CONVENTION
+from ..spec import InputError
 from ..tables import Table
 
 FORMAT = "prismlab-bench/1"

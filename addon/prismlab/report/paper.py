@@ -20,7 +20,7 @@ from typing import Any
 from .. import paper_values
 from ..run import check_out_dir
 from ..files import write_bytes, write_text
-from ..spec import PIXEL_CONVENTION
+from ..frames import PIXEL_CONVENTION
 from ..tables import Table
 from . import aerial, conclusions, photographs
 from .analysis_report import AnalysisResult, table1, table2

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..files import write_bytes, write_text
-from ..spec import EXPOSURE_FILES, PIXEL_CONVENTION, InputError
+from ..frames import PIXEL_CONVENTION
+from ..spec import EXPOSURE_FILES, InputError
 from ..sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
 
 SCORE_FORMAT = "prismlab-score/1"
