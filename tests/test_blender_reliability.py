@@ -66,13 +66,17 @@ def _kill_when(proc: subprocess.Popen, landed, timeout_s: float = 300.0) -> bool
     raise AssertionError("the render neither landed a file nor finished")
 
 
+def _copy_of(folder, out):
+    """A copy of the render ``folder`` at ``out``, and its snapshot."""
+    out.mkdir()
+    for p in folder.iterdir():
+        (out / p.name).write_bytes(p.read_bytes())
+    return out, _snapshot(out)
+
+
 def test_a_render_killed_as_its_first_file_lands_leaves_the_previous_render_analyzable(rendered, tmp_path):
     path, first = rendered
-    out = tmp_path / "out"
-    out.mkdir()
-    for p in first.iterdir():
-        (out / p.name).write_bytes(p.read_bytes())
-    old = _snapshot(out)
+    out, old = _copy_of(first, tmp_path / "out")
     temp_before = _temp_scratch()
 
     def first_file_landed() -> bool:  # any file of the new render, in its staging folder or in place
@@ -110,11 +114,7 @@ def test_a_render_killed_as_its_first_file_lands_leaves_the_previous_render_anal
 
 def test_a_second_writer_is_refused_with_one_line_naming_the_folder(rendered, tmp_path, capfd):
     path, first = rendered
-    out = tmp_path / "out"
-    out.mkdir()
-    for p in first.iterdir():
-        (out / p.name).write_bytes(p.read_bytes())
-    old = _snapshot(out)
+    out, old = _copy_of(first, tmp_path / "out")
     lock = folders.lock_path(out)
     # A long render holds the lock; it is killed once the second writers have been refused.
     proc = _prismlab("render", str(path), "--out", str(out), "--force", "--samples", "100000")

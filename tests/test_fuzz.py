@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import small_scenes
+import toml_text
 from prismlab import cli, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
@@ -47,32 +48,6 @@ values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=
                       max_leaves=8)
 
 
-def _toml(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, str):
-        return json.dumps(value)  # a JSON string is a TOML basic string, except for rare escapes (then invalid TOML)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    return "{ " + ", ".join(f"{json.dumps(k)} = {_toml(v)}" for k, v in value.items()) + " }"
-
-
-def _dump(data: dict) -> str:
-    lines = []
-    for key, value in data.items():
-        if not isinstance(value, dict):
-            lines.append(f"{json.dumps(key)} = {_toml(value)}")
-    for key, value in data.items():
-        if isinstance(value, dict):
-            lines.append(f"[{json.dumps(key)}]")
-            lines += [f"{json.dumps(k)} = {_toml(v)}" for k, v in value.items()]
-    return "\n".join(lines) + "\n"
-
-
 @st.composite
 def mutated_scenes(draw):
     data = json.loads(json.dumps(draw(st.sampled_from([PLATE, COLLIMATORS]))))
@@ -99,7 +74,7 @@ def mutated_scenes(draw):
                 target[key] = type(old)(old * factor) if isinstance(old, float) else int(old * factor)
         else:
             target[key] = draw(values)
-    return _dump(data)
+    return toml_text.dumps(data)
 
 
 raw_files = st.one_of(

@@ -14,6 +14,7 @@ import pytest
 
 from conftest import SCENES
 import small_scenes
+import toml_text
 from prismlab import cli, folders, polygons, spec
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
@@ -45,35 +46,8 @@ def _fig6(tmp_path: Path, table: str, key: str, value, name: str = "scene.toml")
     data = tomllib.loads(FIG6)
     data.setdefault(table, {})[key] = value
     path = tmp_path / name
-    path.write_text(_dump(data), encoding="utf-8")
+    path.write_text(toml_text.dumps(data), encoding="utf-8")
     return path
-
-
-def _dump(data: dict) -> str:
-    out = []
-    for k, v in data.items():
-        if not isinstance(v, dict):
-            out.append(f"{k} = {json.dumps(v)}")
-    for k, v in data.items():
-        if isinstance(v, dict):
-            out.append(f"[{k}]")
-            for kk, vv in v.items():
-                if isinstance(vv, dict):
-                    vv = "{ " + ", ".join(f"{a} = {json.dumps(b)}" for a, b in vv.items()) + " }"
-                    out.append(f"{kk} = {vv}")
-                else:
-                    out.append(f"{kk} = {_num(vv)}")
-    return "\n".join(out) + "\n"
-
-
-def _num(v) -> str:
-    if isinstance(v, float) and v != v:
-        return "nan"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v) if isinstance(v, float) else str(v)
-    return json.dumps(v)
 
 
 # --------------------------------------------------------------------------- 1. thick plates
@@ -182,7 +156,7 @@ def test_3_many_small_holes_are_refused_at_once(tmp_path, capfd):
     data = tomllib.loads(FIG6)
     data["plate"].update(holes_per_semidiagonal=3000, pitch_mm=0.05, hole_diameter_mm=0.02)
     path = tmp_path / "scene.toml"
-    path.write_text(_dump(data))
+    path.write_text(toml_text.dumps(data))
     _refused(capfd, path, "holes_per_semidiagonal: must be <= 200")
 
 
@@ -236,7 +210,7 @@ def test_5_a_prism_apex_outside_0_to_90_degrees_is_refused(tmp_path, capfd, apex
     del data["prism"]["power_prism_dioptres"]
     data["prism"]["apex_deg"] = apex
     path = tmp_path / "scene.toml"
-    path.write_text(_dump(data))
+    path.write_text(toml_text.dumps(data))
     _refused(capfd, path, r"prism\.apex_deg: must be in \(0, 90\) degrees")
 
 
@@ -245,7 +219,7 @@ def test_5_a_prism_that_reflects_totally_is_refused(tmp_path, capfd):
     del data["prism"]["power_prism_dioptres"]
     data["prism"]["apex_deg"] = 60.0
     path = tmp_path / "scene.toml"
-    path.write_text(_dump(data))
+    path.write_text(toml_text.dumps(data))
     _refused(capfd, path, r"prism\.apex_deg: the axial ray reflects totally")
 
 
