@@ -291,7 +291,7 @@ def _area(box: tuple[int, int, int, int]) -> int:
 def _outlines_px(scene: Scene, exposure: str) -> tuple[np.ndarray, ...]:
     """``trace.image_outline_px`` of every target (256 points), as the windows and edge pixels take them
     (kept for the last few scenes: a region render asks twice per exposure)."""
-    return tuple(trace._outlines_px(scene, scene.targets(), exposure, 256))
+    return tuple(trace.image_outlines_px(scene, scene.targets(), exposure, 256))
 
 
 def edge_pixels(scene: Scene, exposure: str) -> np.ndarray:

@@ -193,8 +193,8 @@ def paint_outlines(scene: Scene, exposure: str, level: float = 1.0, outline_poin
     (``trace.image_outline_px``): its pixels' area centroids are the centroid truth exactly."""
     w, h = scene.camera.resolution_px
     image = np.zeros((h, w), dtype=float)
-    for target in scene.targets():
-        paint_polygon(image, trace.image_outline_px(scene, target, exposure, outline_points), level)
+    for outline in trace.image_outlines_px(scene, scene.targets(), exposure, outline_points):
+        paint_polygon(image, outline, level)
     return image
 
 

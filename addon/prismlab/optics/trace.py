@@ -229,6 +229,12 @@ def image_points_px(scene: Scene, targets, exposure: str) -> list[tuple[float, f
     return _points_px(scene, targets, exposure)
 
 
+def image_outlines_px(scene: Scene, targets, exposure: str, outline_points: int = 256) -> list[np.ndarray]:
+    """``image_outline_px`` of many targets, solved together (one Newton run per plane)."""
+    _check_exposure(exposure)
+    return _outlines_px(scene, targets, exposure, outline_points)
+
+
 def _outline_object_points(scene: Scene, target: Target, n: int) -> list[tuple[np.ndarray, float | None]]:
     """The target's outline(s) as object points: the hole's rims, or the collimator's cone."""
     theta = 2.0 * math.pi * np.arange(n) / n
