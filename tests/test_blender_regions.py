@@ -248,3 +248,23 @@ def test_full_frame_and_regions_flags_exclude_each_other(capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(["render", "fig6", "--regions", "--full-frame"])
     assert exc.value.code == 2 and "not allowed with argument" in capsys.readouterr().err
+
+
+def test_uncompressed_window_files_are_read_exactly_and_a_missing_scanline_is_refused(tmp_path):
+    from prismlab.blender import exr
+
+    rng = np.random.default_rng(7)
+    planes = {c: rng.random((5, 7), dtype=np.float32) for c in "RGB"}
+    path = tmp_path / "window.exr"
+    OpenEXR.File({"compression": OpenEXR.NO_COMPRESSION, "type": OpenEXR.scanlineimage},
+                 {c: planes[c] for c in "RGB"}).write(str(path))
+    read = exr.read_uncompressed(path)
+    assert sorted(read) == ["B", "G", "R"] and all(np.array_equal(read[c], planes[c]) for c in "RGB")
+    # the offset table (5 uint64) ends where the first scanline block begins
+    data = bytearray(path.read_bytes())
+    table = next(p for p in range(8, len(data) - 40) if int.from_bytes(data[p:p + 8], "little") == p + 40)
+    second = int.from_bytes(data[table + 8:table + 16], "little")
+    data[second:second + 4] = (0).to_bytes(4, "little")  # the second scanline claims row 0: row 1 is missing
+    path.write_bytes(bytes(data))
+    with pytest.raises(exr.ExrLayoutError, match="1 scanlines missing"):
+        exr.read_uncompressed(path)

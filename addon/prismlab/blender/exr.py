@@ -138,14 +138,20 @@ def read_uncompressed(path: str | Path) -> dict[str, np.ndarray]:
         chans = channels(attrs["channels"])  # sorted by name, as stored in every scanline
         line = sum(CHANNEL_BYTES[t] for _, t in chans) * width
         rows = np.empty((height, line), np.uint8)
+        filled = np.zeros(height, bool)
         for offset in table:
             at = offset + 4 * multipart
             y, size = struct.unpack_from("<ii", data, at)
-            if size != line:
-                raise ExrLayoutError(f"{path}: scanline of {size} bytes, expected {line}")
+            if size != line or not 0 <= y - ymin < height:
+                raise ExrLayoutError(f"{path}: scanline {y} of {size} bytes, expected rows {ymin}..{ymax} of {line}")
             rows[y - ymin] = np.frombuffer(data, np.uint8, line, at + 8)
+            filled[y - ymin] = True
+        if not filled.all():
+            raise ExrLayoutError(f"{path}: {int((~filled).sum())} scanlines missing")
         start = 0
         for name, kind in chans:
+            if name in out:
+                raise ExrLayoutError(f"{path}: channel {name} stored twice")
             stop = start + CHANNEL_BYTES[kind] * width
             out[name] = rows[:, start:stop].copy().view(_DTYPES[kind]).reshape(height, width)
             start = stop
