@@ -11,7 +11,9 @@ centroid of the hole image, which is what the centroid truth is.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -26,11 +28,13 @@ SPIKE_RATIO = 0.1              # a pixel brighter than 10x all its neighbours is
 
 @dataclass(frozen=True)
 class Blob:
-    """One hole image: intensity centroid (OpenCV px) and lit area (px, in units of the backlight)."""
+    """One hole image: intensity centroid (OpenCV px), lit area (px, in units of the backlight) and, once
+    measured, the position's covariance (var x, cov xy, var y; px^2)."""
 
     x: float
     y: float
     area_px: float
+    cov_px: tuple[float, float, float] | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)
@@ -40,9 +44,24 @@ class BlobSet:
     blobs: tuple[Blob, ...]
     backlight: float
     at_edge: tuple[tuple[float, float], ...]
+    windows: tuple["CentroidWindow", ...] = field(default=(), compare=False, repr=False)
 
     def positions(self) -> np.ndarray:
         return np.array([(b.x, b.y) for b in self.blobs], dtype=float).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class CentroidWindow:
+    """The pixels a centroid was taken over: rows ya:yb, columns xa:xb, the blob's own pixels among them
+    (None: all), the background subtracted and the border pixels it was the median of."""
+
+    xa: int
+    xb: int
+    ya: int
+    yb: int
+    mine: np.ndarray | None
+    background: float
+    ring_pixels: int
 
 
 # Above this fraction of positive pixels the whole-image dilation is the cheaper way to the same maximum.
@@ -112,16 +131,17 @@ def find_blobs(image: np.ndarray, source: str) -> BlobSet:
     backlight = min(backlight, top)
 
     h, w = image.shape
-    blobs, at_edge = [], []
+    blobs, at_edge, windows = [], [], []
     for i in range(1, count):
         x0, y0, bw, bh, _ = stats[i]
         if x0 == 0 or y0 == 0 or x0 + bw == w or y0 + bh == h:
             at_edge.append((float(x0 + (bw - 1) / 2), float(y0 + (bh - 1) / 2)))
             continue
-        blob = _centroid(image, owner, i, (x0, y0, bw, bh), backlight)
-        if blob is not None:
-            blobs.append(blob)
-    return BlobSet(tuple(blobs), backlight, tuple(at_edge))
+        found = _centroid(image, owner, i, (x0, y0, bw, bh), backlight)
+        if found is not None:
+            blobs.append(found[0])
+            windows.append(found[1])
+    return BlobSet(tuple(blobs), backlight, tuple(at_edge), tuple(windows))
 
 
 def _territories(labels: np.ndarray, stats: np.ndarray, count: int) -> np.ndarray | None:
@@ -171,8 +191,9 @@ def _component_peak(image: np.ndarray, labels: np.ndarray, stats: np.ndarray, i:
     return float(image[window][labels[window] == i].max())
 
 
-def _centroid(image: np.ndarray, owner: np.ndarray | None, i: int, box: tuple[int, int, int, int], backlight: float) -> Blob | None:
-    """Background-subtracted intensity centroid of component ``i`` over its window."""
+def _centroid(image: np.ndarray, owner: np.ndarray | None, i: int, box: tuple[int, int, int, int],
+              backlight: float) -> tuple[Blob, CentroidWindow] | None:
+    """Background-subtracted intensity centroid of component ``i`` over its window, and the window."""
     x0, y0, bw, bh = (int(v) for v in box)
     m = WINDOW_MARGIN_PX
     h, w = image.shape
@@ -191,4 +212,55 @@ def _centroid(image: np.ndarray, owner: np.ndarray | None, i: int, box: tuple[in
     ys, xs = np.mgrid[ya:yb, xa:xb]
     cx = float((weight * xs).sum() / total)
     cy = float((weight * ys).sum() / total)
-    return Blob(cx, cy, total / (backlight - background))
+    window = CentroidWindow(xa, xb, ya, yb, None if owner is None else mine, background, int(ring.sum()))
+    return Blob(cx, cy, total / (backlight - background)), window
+
+
+_ERF = np.frompyfunc(math.erf, 1, 1)
+
+
+def _clipped_variance(mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """Var(max(X, 0)) for X ~ N(mean, var): a pixel whose noise the clip at zero cuts off in part."""
+    sd = np.sqrt(np.maximum(var, 1e-300))
+    a = mean / sd
+    cdf = 0.5 * (1.0 + _ERF(a / math.sqrt(2.0)).astype(float))
+    pdf = np.exp(-0.5 * a * a) / math.sqrt(2.0 * math.pi)
+    m1 = mean * cdf + sd * pdf
+    m2 = (mean * mean + var) * cdf + mean * sd * pdf
+    return np.clip(m2 - m1 * m1, 0.0, var)
+
+
+def centroid_covariance(image: np.ndarray, blob: Blob, window: CentroidWindow, backlight: float,
+                        expected: np.ndarray, variance: np.ndarray) -> tuple[float, float, float]:
+    """The centroid's covariance (var x, cov xy, var y; px^2) by propagating the window's pixel noise:
+    ``expected`` pixel values and their ``variance`` (arrays of the window's shape; the fit's model and
+    noise model, ``fit.measure_targets``).
+
+    c = sum(w x) / sum(w), w = clip(v - b, 0, backlight - b): each weight moves c by (x - c) / sum(w)
+    per unit, and its variance is that of the clipped noisy pixel (a Gaussian cut at 0 or at the top,
+    from the expected value: half a background pixel's noise survives the clip, with less variance than
+    it had).  The background b (the median of the window's border, variance pi/2 times the border's mean
+    variance over its pixel count) moves every weight above zero: dc/db = -sum over w > 0 of (x - c) / sum(w)."""
+    win = image[window.ya:window.yb, window.xa:window.xb].astype(float)
+    mine = np.ones(win.shape, bool) if window.mine is None else window.mine
+    b = window.background
+    top = backlight - b
+    w = np.where(mine, np.clip(win - b, 0.0, top), 0.0)
+    total = float(w.sum())
+    ys, xs = np.mgrid[window.ya:window.yb, window.xa:window.xb]
+    dx, dy = (xs - blob.x) / total, (ys - blob.y) / total
+    mean = expected - b
+    noisy = mine & (variance > 0)
+    var = np.zeros(win.shape)
+    m, v = mean[noisy], variance[noisy]
+    var[noisy] = np.where(m < 0.5 * top, _clipped_variance(m, v), _clipped_variance(top - m, v))
+    sxx, sxy, syy = float((dx * dx * var).sum()), float((dx * dy * var).sum()), float((dy * dy * var).sum())
+    ring = np.ones(win.shape, bool)
+    ring[1:-1, 1:-1] = False
+    ring &= mine
+    if window.ring_pixels and np.any(ring):
+        var_b = 0.5 * math.pi * float(np.mean(variance[ring])) / window.ring_pixels
+        lit = mine & (w > 0)
+        gx, gy = -float(dx[lit].sum()), -float(dy[lit].sum())
+        sxx, sxy, syy = sxx + gx * gx * var_b, sxy + gx * gy * var_b, syy + gy * gy * var_b
+    return sxx, sxy, syy

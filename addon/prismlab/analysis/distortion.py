@@ -97,6 +97,68 @@ def quantities(scene: Scene, targets: tuple[Target, ...], before: dict[str, tupl
     return out
 
 
+def quantities_array(scene: Scene, targets: tuple[Target, ...], labels: tuple[str, ...], before: np.ndarray,
+                     after: np.ndarray) -> np.ndarray:
+    """``quantities`` for many sets of positions at once (the uncertainty's variants): ``before``,
+    ``after`` (V, N, 2) OpenCV px in the order of ``labels``, NaN where an image is missing; returns
+    (V, N, len(QUANTITIES)) mm, NaN where ``quantities`` has no entry.  The same definitions, in
+    arrays (tests/test_uncertainty.py checks them against ``quantities`` to 1e-12 mm)."""
+    p = scene.camera.pixel_pitch_mm
+    cx, cy = scene.principal_point_px
+
+    def mm(arr):
+        return np.stack([(arr[..., 0] - cx) * p, (cy - arr[..., 1]) * p], axis=-1)
+
+    b, a = mm(np.asarray(before, float)), mm(np.asarray(after, float))
+    index = {lab: i for i, lab in enumerate(labels)}
+    c = index["0"]
+    cb, ca = b[:, c], a[:, c]
+    d0 = ca - cb
+    out = np.full(b.shape[:2] + (len(QUANTITIES),), np.nan)
+    by_label = {t.label: t for t in targets}
+    normals = {}
+    for row in ROWS:
+        members = [index[t.label] for t in targets if t.semidiagonal in row and t.label in index]
+        nominal = np.array(SEMIDIAGONAL_UNIT[row[1]])
+        axis = np.broadcast_to(nominal, cb.shape).copy()
+        if members:
+            rel = b[:, members] - cb[:, None, :]
+            rel = rel[:, np.all(np.isfinite(rel[0]), axis=-1)]   # the images found (every variant has the same)
+            if rel.shape[1]:
+                _, _, vt = np.linalg.svd(rel, full_matrices=False)
+                fitted = vt[:, 0]
+                axis = np.where((fitted @ nominal)[:, None] > 0, fitted, -fitted)
+        normals[row] = np.stack([-axis[:, 1], axis[:, 0]], axis=-1)
+    for lab, i in index.items():
+        t = by_label.get(lab)
+        if t is None:
+            continue
+        if lab == "0":
+            out[:, i] = 0.0
+            out[:, i, QUANTITIES.index("t")] = np.hypot(d0[:, 0], d0[:, 1])
+            continue
+        n = normals[row_of(t.semidiagonal)]
+        pb, pa = b[:, i], a[:, i]
+        rb, ra = pb - cb, pa - ca
+        r_m = np.hypot(rb[:, 0], rb[:, 1])
+        r_p = np.hypot(ra[:, 0], ra[:, 1])
+        move = pa - pb
+        rel = move - d0
+        t_mm = np.sum(move * n, axis=-1)
+        out[:, i] = np.stack([r_m, r_p, r_p - r_m, t_mm, t_mm - np.sum(d0 * n, axis=-1),
+                              np.sum(rel * rb, axis=-1) / r_m, np.sum(rel * n, axis=-1)], axis=-1)
+    return out
+
+
+def quantities_dicts(labels: tuple[str, ...], values: np.ndarray) -> list[dict[str, dict[str, float]]]:
+    """``quantities_array``'s (V, N, Q) as V dicts like ``quantities``'."""
+    out = []
+    for v in values:
+        out.append({lab: dict(zip(QUANTITIES, map(float, row))) for lab, row in zip(labels, v)
+                    if np.all(np.isfinite(row))})
+    return out
+
+
 def azimuth_deg(v: np.ndarray) -> float:
     """Azimuth of an image-plane vector (mm, +X right, +Y up), counted from +X toward +Y, in [0, 360)."""
     return math.degrees(math.atan2(v[1], v[0])) % 360.0
@@ -172,6 +234,44 @@ def pair_estimates(scene: Scene, targets: tuple[Target, ...], label_quantities: 
         ftan = None if scene.prism is None else washer.f_tan_eps0_from_D_r(asym, scene.prism.refractive_index, beta)
         out.append(PairEstimate(number, math.degrees(beta), halves, asym, ftan))
     out.sort(key=lambda e: e.beta_deg)
+    return out
+
+
+def pair_arrays(scene: Scene, targets: tuple[Target, ...], labels: tuple[str, ...], values: np.ndarray,
+                central_mm: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+    """``pair_estimates`` for many variants at once: ``values`` from ``quantities_array``, ``central_mm``
+    (V, 2) the central displacement C_a - C_b of each; number -> {"I-II" / "III-IV": H, "asymmetry",
+    "f_tan_eps0"} arrays (V,) in mm, for the numbers ``pair_estimates`` gives."""
+    index = {lab: i for i, lab in enumerate(labels)}
+    j = QUANTITIES.index("D_r")
+    apex = central_mm / np.maximum(np.hypot(central_mm[:, 0], central_mm[:, 1]), 1e-300)[:, None]
+    by_number: dict[str, dict[str, Target]] = {}
+    for t in targets:
+        if t.label != "0" and t.label in index and np.all(np.isfinite(values[0, index[t.label]])):
+            by_number.setdefault(target_number(t), {})[t.semidiagonal] = t
+    out = {}
+    for number, sides in by_number.items():
+        halves = {}
+        for row in ROWS:
+            if row[0] in sides and row[1] in sides:
+                halves[row] = (values[:, index[sides[row[1]].label], j] - values[:, index[sides[row[0]].label], j]) / 2.0
+        if not halves:
+            continue
+        beta = math.radians(next(iter(sides.values())).beta_deg)
+        if len(halves) == 2:
+            h1, h2 = halves.values()
+            asym = np.hypot(h1, h2)
+        else:
+            row, h = next(iter(halves.items()))
+            cos = apex @ np.array(SEMIDIAGONAL_UNIT[row[1]])
+            if abs(cos[0]) < MIN_ROW_COSINE:
+                continue
+            asym = h / cos
+        entry = {"-".join(row): h for row, h in halves.items()}
+        entry["asymmetry"] = asym
+        if scene.prism is not None:
+            entry["f_tan_eps0"] = asym / (washer.eps_ratio(scene.prism.refractive_index, beta) / math.cos(beta) ** 2 - 1.0)
+        out[number] = entry
     return out
 
 

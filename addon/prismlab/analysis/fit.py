@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .blobs import Blob, BlobSet
+from .blobs import Blob, BlobSet, centroid_covariance
 
 METHODS = ("centroid", "fit")
 DEFAULT_METHOD = "centroid"
@@ -47,6 +47,7 @@ class EllipseFit:
     pixels: int
     iterations: int
     converged: bool
+    cov_px: tuple[float, float, float] = (math.nan, math.nan, math.nan)   # var x, cov xy, var y of the centre
 
     @property
     def semi_axes_px(self) -> tuple[float, float]:
@@ -252,11 +253,12 @@ def _model(xs, ys, p, derivatives=True, first_sample=0.0, centre_inside=None):
 
 
 def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
-                 first_sample: float = 0.0) -> list[EllipseFit]:
+                 first_sample: float = 0.0, with_noise: bool = False):
     """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order (``first_sample``: the
-    weight of the pixel-centre sample, ``first_sample_weight``)."""
+    weight of the pixel-centre sample, ``first_sample_weight``), each with its centre's covariance
+    (``position_covariances``).  ``with_noise``: (fits, the exposure's ``NoiseModel``, parameters (n, 7))."""
     if not blobs.blobs:
-        return []
+        return ([], NoiseModel((0.0,) * len(NOISE_TERMS)), np.zeros((0, N_PARAMS))) if with_noise else []
     image = np.asarray(image)
     centres = np.array([(b.x, b.y) for b in blobs.blobs], dtype=float)
     r_eq = np.sqrt(np.maximum(np.array([b.area_px for b in blobs.blobs]), 1.0) / math.pi)
@@ -287,11 +289,13 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
     res = (vals - model) * mask
     npix = mask.sum(axis=1)
     rms = np.sqrt((res**2).sum(axis=1) / np.maximum(npix, 1))
-    return [
+    cov, noise = position_covariances(xs, ys, vals, weight, mask & conv[:, None], p, first_sample)
+    fits = [
         EllipseFit(float(q[2]), float(q[3]), float(q[4]), float(q[5]), float(q[6]), float(q[1]), float(q[0]),
-                   float(r), int(n), int(it), bool(c))
-        for q, r, n, it, c in zip(p, rms, npix, iters, conv)
+                   float(r), int(n), int(it), bool(c), (float(s[0, 0]), float(s[0, 1]), float(s[1, 1])))
+        for q, r, n, it, c, s in zip(p, rms, npix, iters, conv, cov)
     ]
+    return (fits, noise, p) if with_noise else fits
 
 
 def _noise_weights(xs, ys, vals, mask, p, first_sample=0.0):
@@ -312,23 +316,85 @@ def _noise_weights(xs, ys, vals, mask, p, first_sample=0.0):
         return np.ones(mask.shape)
     r2 = ((vals - model) ** 2 / np.maximum(lev**2, 1e-30))[k]
     terms = (edge, edge * sin2psi, c * (1.0 - c), np.ones(mask.shape))
-    basis = np.stack([t[k] for t in terms], axis=1)
-    best, best_cost = None, math.inf
-    for size in range(len(terms), 0, -1):
-        for active in itertools.combinations(range(len(terms)), size):
-            sol = np.linalg.lstsq(basis[:, active], r2, rcond=None)[0]
-            if np.any(sol < 0):
-                continue
-            coef = np.zeros(len(terms))
-            coef[list(active)] = sol
-            cost = float(np.sum((basis @ coef - r2) ** 2))
-            if cost < best_cost:
-                best, best_cost = coef, cost
+    best = _nonnegative_fit(np.stack([t[k] for t in terms], axis=1), r2)
     if best is None:
         best = np.array([0.0, 0.0, 0.0, 1.0])
     floor = 1e-3 * max(float(best.max()), 1e-300)
     var = sum(b * t for b, t in zip(best[:3], terms)) + max(best[3], floor)
     return 1.0 / var
+
+
+def _nonnegative_fit(basis: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+    """Non-negative least squares of ``target`` on the columns of ``basis`` by trying every subset of
+    columns (the basis is small); None when no subset gives non-negative coefficients."""
+    n = basis.shape[1]
+    best, best_cost = None, math.inf
+    for size in range(n, 0, -1):
+        for active in itertools.combinations(range(n), size):
+            sol = np.linalg.lstsq(basis[:, active], target, rcond=None)[0]
+            if np.any(sol < 0):
+                continue
+            coef = np.zeros(n)
+            coef[list(active)] = sol
+            cost = float(np.sum((basis @ coef - target) ** 2))
+            if cost < best_cost:
+                best, best_cost = coef, cost
+    return best
+
+
+def _noise_terms(jac: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The noise model's terms at every pixel (``NOISE_TERMS``), from the model's Jacobian."""
+    lev = p[:, 1:2]
+    c = np.clip(jac[..., 1], 0.0, 1.0)
+    gx, gy = jac[..., 2], jac[..., 3]
+    g2 = gx * gx + gy * gy
+    edge = np.sqrt(g2) / np.maximum(np.abs(lev), 1e-30)
+    sin2psi = 2.0 * np.abs(gx * gy) / np.maximum(g2, 1e-300)
+    return edge, edge * sin2psi, c * (1.0 - c), c, np.ones(jac.shape[:-1])
+
+
+NOISE_TERMS = ("edge_length", "edge_length_sin2psi", "coverage_binomial", "coverage", "constant")
+"""The uncertainty's pixel-noise model, in units of the level squared: the fit's weighting terms
+(``_noise_weights``) and a term in the coverage c (a sensor's shot noise, proportional to the signal)."""
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """An exposure's pixel noise: variance = level^2 * sum(coef_k * term_k) (``NOISE_TERMS``), fitted to the
+    fit's leverage-corrected squared residuals (``position_covariances``)."""
+
+    coef: tuple[float, ...]
+
+    def variance(self, jac: np.ndarray, p: np.ndarray) -> np.ndarray:
+        terms = _noise_terms(jac, p)
+        return p[:, 1:2] ** 2 * sum(c * t for c, t in zip(self.coef, terms))
+
+    def to_dict(self) -> dict:
+        return dict(zip(NOISE_TERMS, self.coef))
+
+
+def position_covariances(xs, ys, vals, weight, mask, p, first_sample=0.0):
+    """Each fitted centre's covariance (n, 2, 2) px^2, and the exposure's ``NoiseModel``.
+
+    The estimate's linear response to the pixels' noise is A = (J^T W J)^-1 J^T W (J the model's
+    Jacobian, W the weights the fit used); its covariance is the sandwich A V A^T, V the pixels'
+    variances from a noise model fitted (non-negative least squares over the exposure) to the squared
+    residuals divided by 1 - h (h the pixel's leverage, w J (J^T W J)^-1 J^T: a fit absorbs part of
+    its pixels' noise).  The sandwich holds for any weights, so the fit's own are kept."""
+    model, jac = _model(xs, ys, p, first_sample=first_sample)
+    jw = jac * weight[..., None]
+    normal = np.einsum("npi,npj->nij", jw, jac)
+    inv = np.linalg.pinv(normal)
+    lev = np.einsum("npi,nij,npj->np", jw, inv, jac)
+    k = mask.astype(bool) & (weight > 0)
+    r2 = ((vals - model) ** 2 / np.maximum(1.0 - lev, 0.05) / np.maximum(p[:, 1:2] ** 2, 1e-30))[k]
+    terms = _noise_terms(jac, p)
+    coef = _nonnegative_fit(np.stack([t[k] for t in terms], axis=1), r2) if np.any(k) else None
+    noise = NoiseModel(tuple(float(c) for c in (coef if coef is not None else np.zeros(len(terms)))))
+    var = noise.variance(jac, p)
+    meat = np.einsum("npi,np,npj->nij", jw, var, jw)
+    cov = inv @ meat @ inv
+    return cov[:, 2:4, 2:4], noise
 
 
 def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
@@ -378,26 +444,58 @@ def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
 # --------------------------------------------------------------------------- the entry point
 
 
+def _window_variances(noise: NoiseModel, params: np.ndarray, windows, first_sample: float) -> list[np.ndarray]:
+    """The expected pixel values (the fitted ellipse) and the noise model's pixel variances over every
+    centroid window (``blobs.CentroidWindow``); one padded array pass."""
+    if not windows:
+        return []
+    hs = [w.yb - w.ya for w in windows]
+    ws = [w.xb - w.xa for w in windows]
+    size = max(h * w for h, w in zip(hs, ws))
+    xs = np.zeros((len(windows), size))
+    ys = np.zeros((len(windows), size))
+    for i, w in enumerate(windows):
+        gy, gx = np.mgrid[w.ya:w.yb, w.xa:w.xb].astype(float)
+        n = gx.size
+        xs[i, :n], ys[i, :n] = gx.ravel(), gy.ravel()
+        xs[i, n:], ys[i, n:] = gx.ravel()[0], gy.ravel()[0]
+    model, jac = _model(xs, ys, params[:len(windows)], first_sample=first_sample)
+    var = noise.variance(jac, params[:len(windows)])
+    return [(model[i, :h * w].reshape(h, w), var[i, :h * w].reshape(h, w)) for i, (h, w) in enumerate(zip(hs, ws))]
+
+
 def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD,
                     first_sample: float = 0.0) -> tuple[BlobSet, dict]:
     """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses;
-    ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``).
+    ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``),
+    each with its position's covariance (``Blob.cov_px``: the fit's by ``position_covariances``, the
+    centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model).
 
     Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
     "fit", how many fits converged and which blobs fell back to their centroid (a fit that did not
-    converge or moved more than ``MAX_SHIFT_PX`` from it).
+    converge or moved more than ``MAX_SHIFT_PX`` from it); for both, the exposure's noise model.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    # The centroid's pixel noise from one unweighted pass of the fit (its residuals are all it needs).
+    fits, noise, params = fit_ellipses(image, blobs, weighted=method == "fit", first_sample=first_sample,
+                                       with_noise=True)
+    variances = _window_variances(noise, params, blobs.windows, first_sample)
+
+    def centroid(i: int, b: Blob) -> Blob:
+        if i >= len(variances):
+            return b
+        return replace(b, cov_px=centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i]))
+
     if method == "centroid":
-        return blobs, {"method": "centroid"}
-    fits = fit_ellipses(image, blobs, first_sample=first_sample)
+        measured = tuple(centroid(i, b) for i, b in enumerate(blobs.blobs))
+        return replace(blobs, blobs=measured), {"method": "centroid", "noise_model": noise.to_dict()}
     out, fallback = [], []
     for i, (b, f) in enumerate(zip(blobs.blobs, fits)):
         if f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX:
-            out.append(Blob(f.x, f.y, f.area_px))
+            out.append(Blob(f.x, f.y, f.area_px, f.cov_px))
         else:
-            out.append(b)
+            out.append(centroid(i, b))
             fallback.append([b.x, b.y])
     record = {
         "method": "fit",
@@ -406,5 +504,6 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
         "fallback_to_centroid_px": fallback,
         "rms_residual_median": float(np.median([f.rms_residual for f in fits])) if fits else None,
         "iterations_max": max((f.iterations for f in fits), default=0),
+        "noise_model": noise.to_dict(),
     }
     return replace(blobs, blobs=tuple(out)), record

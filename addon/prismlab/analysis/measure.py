@@ -15,7 +15,7 @@ import numpy as np
 
 from ..optics import trace
 from ..spec import InputError, Scene, Target
-from . import distortion
+from . import distortion, uncertainty
 from .blobs import BlobSet, find_blobs
 from .fit import DEFAULT_METHOD, first_sample_weight, measure_targets
 from .inputs import RenderFolder, load_render_folder
@@ -31,6 +31,8 @@ class TargetMeasurement:
     after: tuple[float, float] | None
     true_before: tuple[float, float]
     true_after: tuple[float, float]
+    cov_before: tuple[float, float, float] | None = None   # var x, cov xy, var y (px^2), from the pixels
+    cov_after: tuple[float, float, float] | None = None
 
     @property
     def err_before_px(self) -> float | None:
@@ -79,6 +81,11 @@ class Analysis:
     seconds: float
     method: str = DEFAULT_METHOD
     method_record: dict | None = None
+    propagation: uncertainty.Propagation | None = None
+    measured_u: dict[str, dict[str, float]] | None = None
+    pairs_u: dict[str, dict[str, float]] | None = None
+    f_tan_eps0_mean_u: float | None = None
+    t_zero_u: dict[tuple[str, str], float] | None = None
 
     @property
     def scene(self) -> Scene:
@@ -123,6 +130,9 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
         b = blobs.blobs[index]
         return (b.x, b.y)
 
+    def covariance(blobs: BlobSet, index: int | None):
+        return None if index is None else blobs.blobs[index].cov_px
+
     targets = tuple(
         TargetMeasurement(
             t,
@@ -130,6 +140,8 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
             position(blobs_after, labels.after.get(t.label)),
             truth[t.label].centroid_before,
             truth[t.label].centroid_after,
+            covariance(blobs_before, labels.before.get(t.label)),
+            covariance(blobs_after, labels.after.get(t.label)),
         )
         for t in labels.targets
     )
@@ -141,6 +153,7 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     exact = distortion.quantities(scene, labels.targets, true_before, true_after)
     d0 = distortion.central_displacement_mm(scene, before, after)
     d0_exact = distortion.central_displacement_mm(scene, true_before, true_after)
+    prop, u = propagate(scene, labels.targets, targets)
     return Analysis(
         folder,
         blobs_before,
@@ -157,7 +170,45 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
         time.perf_counter() - start,
         method,
         {"before": record_before, "after": record_after},
+        prop,
+        *u,
     )
+
+
+def propagate(scene: Scene, layout: tuple[Target, ...], targets: tuple[TargetMeasurement, ...]):
+    """The measured positions' noise sources (``uncertainty.propagation``) and the standard uncertainty of
+    every measured quantity: {label: {quantity: u mm}}, {number: {row / "asymmetry" / "f_tan_eps0": u mm}},
+    u of the mean f tan eps_0, and u of each row's t(0)."""
+    labels = tuple(m.target.label for m in targets)
+
+    def derive(b, a):
+        return distortion.quantities_dicts(labels, distortion.quantities_array(scene, layout, labels, b, a))
+
+    prop = uncertainty.propagation(
+        labels, {m.target.label: m.before for m in targets if m.before is not None},
+        {m.target.label: m.after for m in targets if m.after is not None},
+        {m.target.label: m.cov_before for m in targets}, {m.target.label: m.cov_after for m in targets}, derive)
+    b, a = prop.stacked()
+    values = distortion.quantities_array(scene, layout, labels, b, a)
+    u_q = prop.u_of(values)
+    measured_u = {lab: dict(zip(distortion.QUANTITIES, map(float, u_q[i])))
+                  for i, lab in enumerate(labels) if np.all(np.isfinite(values[0, i]))}
+    p = scene.camera.pixel_pitch_mm
+    i0 = labels.index("0")
+    central = np.stack([(a[:, i0, 0] - b[:, i0, 0]) * p, (b[:, i0, 1] - a[:, i0, 1]) * p], axis=-1)
+    pairs = distortion.pair_arrays(scene, layout, labels, values, central)
+    pairs_u = {number: {k: float(prop.u_of(v)) for k, v in entry.items()} for number, entry in pairs.items()}
+    ftan = [entry["f_tan_eps0"] for entry in pairs.values() if "f_tan_eps0" in entry]
+    mean_u = float(prop.u_of(np.mean(ftan, axis=0))) if ftan else None
+    t_zero_u = {}
+    for row in distortion.ROWS:
+        on_row = [i for i, lab in enumerate(labels) if lab != "0" and lab in measured_u
+                  and distortion.row_of(targets[i].target.semidiagonal) == row]
+        if on_row:
+            i = on_row[0]
+            t0 = values[:, i, distortion.QUANTITIES.index("t")] - values[:, i, distortion.QUANTITIES.index("D_t")]
+            t_zero_u[row] = float(prop.u_of(t0))
+    return prop, (measured_u, pairs_u, mean_u, t_zero_u)
 
 
 def analyze_folder(path: Path, images: str = "exr", *, method: str = DEFAULT_METHOD) -> Analysis:

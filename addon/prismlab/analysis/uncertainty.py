@@ -1,0 +1,183 @@
+"""Standard uncertainties of everything derived from measured image positions, with their correlations.
+
+Every image position has a 2 x 2 covariance estimated from its own pixels (``fit.measure_targets``:
+the fit's sandwich through its Jacobian, the centroid's linear propagation, both with the exposure's
+fitted pixel-noise model). Images are independent of one another (disjoint pixels; the two exposures,
+and separate renders, have independent sampling noise), so the noise of one analysis is a set of
+independent standard-normal sources, two per image: position = measured + L z, L L^T its covariance.
+
+Any derived quantity q = g(positions) — r_p, D_r, t, D_t, the half-differences, f tan eps_0, Table 4,
+the curves of Fig. 4, f eps_T, Table 3's ratios — gets its standard uncertainty by first-order
+propagation over every source, u(q)^2 = sum_k (dq/dz_k)^2, the derivatives by central differences
+of g itself at one standard deviation (g is smooth on that scale: 1e-3 px). The central image enters
+every quantity, and the correlations it makes are exact: the sources are shared, not the uncertainties.
+A quantity of several renders (a curve's central image against curve 1's) takes each render's sources.
+The propagation never sees the truth. ``docs/analysis.md`` ("Uncertainty") has the proof of honesty.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+Position = tuple[float, float]
+Covariance = tuple[float, float, float]           # var x, cov xy, var y (px^2)
+COVERAGE_FACTOR = 2.0                              # U = k u, k = 2 (about 95 %)
+
+
+def sigma_rho(cov: Covariance | None) -> tuple[float | None, float | None, float | None]:
+    """(sigma_x, sigma_y, rho_xy) of a position's covariance; Nones when it has none."""
+    if cov is None or not all(math.isfinite(c) for c in cov):
+        return None, None, None
+    sx, sy = math.sqrt(max(cov[0], 0.0)), math.sqrt(max(cov[2], 0.0))
+    rho = cov[1] / (sx * sy) if sx > 0 and sy > 0 else 0.0
+    return sx, sy, max(-1.0, min(1.0, rho))
+
+
+def _factor(cov: Covariance) -> np.ndarray:
+    """L with L L^T = the covariance (its eigen-decomposition: exact for a singular one too)."""
+    m = np.array([[cov[0], cov[1]], [cov[1], cov[2]]], dtype=float)
+    vals, vecs = np.linalg.eigh(m)
+    return vecs * np.sqrt(np.maximum(vals, 0.0))
+
+
+@dataclass(frozen=True)
+class Variant:
+    """The image positions of one analysis (OpenCV px) and the quantities derived from them
+    (``distortion.quantities``' dict), as measured or moved along one noise source."""
+
+    before: Mapping[str, Position]
+    after: Mapping[str, Position]
+    measured: Mapping[str, Mapping[str, float]]
+
+
+@dataclass(frozen=True)
+class Propagation:
+    """One analysis' positions (``labels``; NaN where an image is missing) and their independent noise
+    sources: ``moves[k]`` (2 exposures, N, 2) is source k's one-standard-deviation displacement of
+    every position (one image's, along a column of its covariance's factor)."""
+
+    labels: tuple[str, ...]
+    before: np.ndarray
+    after: np.ndarray
+    moves: np.ndarray
+    derive: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+
+    @property
+    def sources(self) -> int:
+        return len(self.moves)
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (1 + 2K, N, 2): the measured ones, then moved by +1 and by -1 along each source."""
+        k = self.sources
+        base = np.stack([self.before, self.after])
+        var = np.concatenate([base[None], base[None] + self.moves, base[None] - self.moves]) if k else base[None]
+        return var[:, 0], var[:, 1]
+
+    def u_of(self, values: np.ndarray) -> np.ndarray:
+        """The standard uncertainty from values (1 + 2K, ...) computed on ``stacked`` positions."""
+        k = self.sources
+        values = np.asarray(values, float)
+        g = (values[1:1 + k] - values[1 + k:]) / 2.0
+        return np.sqrt(np.sum(g * g, axis=0))
+
+    def gradients_of(self, values: np.ndarray) -> np.ndarray:
+        k = self.sources
+        values = np.asarray(values, float)
+        return (values[1:1 + k] - values[1 + k:]) / 2.0
+
+    @cached_property
+    def variants(self) -> tuple[Variant, ...]:
+        """Every stacked variant as dicts, with ``derive``'s quantities (label -> quantity -> value)."""
+        b, a = self.stacked()
+        q = self.derive(b, a) if self.derive else None
+        out = []
+        for v in range(len(b)):
+            before = {lab: (float(x), float(y)) for lab, (x, y) in zip(self.labels, b[v]) if np.isfinite(x)}
+            after = {lab: (float(x), float(y)) for lab, (x, y) in zip(self.labels, a[v]) if np.isfinite(x)}
+            out.append(Variant(before, after, {} if q is None else q[v]))
+        return tuple(out)
+
+    def u(self, fn: Callable[[Variant], Any]) -> Any:
+        """The standard uncertainty of fn(variant)'s value (elementwise for an array)."""
+        out = self.u_of(np.array([np.asarray(fn(v), float) for v in self.variants]))
+        return float(out) if out.ndim == 0 else out
+
+
+def propagation(labels: Sequence[str], before: Mapping[str, Position], after: Mapping[str, Position],
+                cov_before: Mapping[str, Covariance | None], cov_after: Mapping[str, Covariance | None],
+                derive: Callable[[np.ndarray, np.ndarray], Any] | None = None) -> Propagation:
+    """The positions' noise sources (two per image with a finite covariance); ``derive(B, A)`` maps
+    stacked positions (V, N, 2) to V dicts of derived quantities, for ``Propagation.variants``."""
+    labels = tuple(labels)
+    index = {lab: i for i, lab in enumerate(labels)}
+    arrays = []
+    for positions in (before, after):
+        arr = np.full((len(labels), 2), np.nan)
+        for lab, xy in positions.items():
+            if lab in index:
+                arr[index[lab]] = xy
+        arrays.append(arr)
+    moves = []
+    for e, (positions, covs) in enumerate(((before, cov_before), (after, cov_after))):
+        for lab in positions:
+            cov = covs.get(lab)
+            if lab not in index or cov is None or not all(math.isfinite(c) for c in cov):
+                continue
+            for column in _factor(cov).T:
+                if np.any(column):
+                    m = np.zeros((2, len(labels), 2))
+                    m[e, index[lab]] = column
+                    moves.append(m)
+    moves_arr = np.array(moves) if moves else np.zeros((0, 2, len(labels), 2))
+    return Propagation(labels, arrays[0], arrays[1], moves_arr, derive)
+
+
+def joint_u(fn: Callable[[Sequence[Variant]], Any], props: Sequence[Propagation]) -> Any:
+    """The standard uncertainty of a quantity of several analyses, fn(variants, one per analysis in
+    order): each analysis' sources moved in turn, the others at their measured values."""
+    base = [p.variants[0] for p in props]
+    total = np.zeros(np.shape(fn(base)))
+    for i, prop in enumerate(props):
+        k = prop.sources
+        for j in range(k):
+            vp, vm = list(base), list(base)
+            vp[i], vm[i] = prop.variants[1 + j], prop.variants[1 + k + j]
+            g = (np.asarray(fn(vp), float) - np.asarray(fn(vm), float)) / 2.0
+            total = total + g * g
+    out = np.sqrt(total)
+    return float(out) if out.ndim == 0 else out
+
+
+def expanded(u: float | None) -> float | None:
+    """U = k u (k = 2)."""
+    return None if u is None else COVERAGE_FACTOR * u
+
+
+def plus_minus(value: float | None, u: float | None, scale: float = 1.0, places: int = 3) -> str:
+    """'value ± U' with U = k u (k = 2), both times ``scale``, for a report's cell."""
+    if value is None:
+        return ""
+    if u is None or not math.isfinite(u):
+        return f"{value * scale:.{places}f}"
+    return f"{value * scale:.{places}f} ± {COVERAGE_FACTOR * u * scale:.{places}f}"
+
+
+def z_scores(measured: Sequence[float], exact: Sequence[float], u: Sequence[float]) -> np.ndarray:
+    """Normalised errors (measured - exact) / u."""
+    m, e, s = (np.asarray(v, float) for v in (measured, exact, u))
+    return (m - e) / s
+
+
+def coverage_stats(z: Sequence[float]) -> dict[str, float]:
+    """The z-scores' count, standard deviation (about zero: the error's RMS in units of u), mean and the
+    fraction within |z| <= 2."""
+    z = np.asarray(z, float)
+    z = z[np.isfinite(z)]
+    if not z.size:
+        return {"count": 0, "std": math.nan, "mean": math.nan, "within_2": math.nan}
+    return {"count": int(z.size), "std": float(np.sqrt(np.mean(z * z))), "mean": float(np.mean(z)),
+            "within_2": float(np.mean(np.abs(z) <= 2.0))}

@@ -1,0 +1,190 @@
+"""The uncertainty's propagation against a Monte Carlo: exact-coverage images of a small tipped plate behind
+a prism (``synthetic.paint_outlines``) with noise added afresh for every trial, measured by the analyzer's
+own steps; the spread of each measured quantity about its Monte Carlo mean against the standard
+uncertainty estimated from each trial's pixels (positions, r_p, D_r, t, D_t, half-differences, f tan eps_0).
+
+The trials are tiled side by side into one image per exposure, so one vectorised fit measures them all
+(the noise model is then pooled over the trials, as it is over an exposure's images)."""
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+import small_scenes
+from prismlab import spec
+from prismlab.analysis import distortion, synthetic
+from prismlab.analysis.blobs import find_blobs
+from prismlab.analysis.fit import measure_targets
+from prismlab.analysis.labels import label_exposures
+from prismlab.analysis.measure import TargetMeasurement, propagate
+
+TRIALS = 16
+SEED = 22
+SCENE = 'title = "uncertainty"\n' + small_scenes.PLATE
+
+
+def _noisy(image, rng, noise):
+    if noise == "sampling":        # a renderer's independent samples: Binomial(64, coverage) / 64
+        return rng.binomial(64, np.clip(image, 0.0, 1.0)) / 64.0
+    return image + 0.01 * rng.standard_normal(image.shape)   # a sensor's noise on every pixel
+
+
+def _trials(scene, method, noise, trials=TRIALS):
+    """Per trial: (positions before, after, covariances before, after) by label."""
+    rng = np.random.default_rng(SEED)
+    clean = {e: synthetic.paint_outlines(scene, e) for e in ("before", "after")}
+    h, w = clean["before"].shape
+    measured = {}
+    for e, image in clean.items():
+        mosaic = np.concatenate([_noisy(image, rng, noise) for _ in range(trials)], axis=1)
+        blobs, _ = measure_targets(mosaic, find_blobs(mosaic, e), method)
+        measured[e] = blobs
+    reference = {e: find_blobs(image, e) for e, image in clean.items()}
+    labels = label_exposures(scene, reference["before"], reference["after"], "before", "after")
+    out = []
+    for k in range(trials):
+        trial = []
+        for e, index in (("before", labels.before), ("after", labels.after)):
+            ref = reference[e].positions()
+            pos, cov = {}, {}
+            for b in measured[e].blobs:
+                x = b.x - k * w
+                if not -0.5 <= x < w - 0.5:
+                    continue
+                i = int(np.argmin(np.hypot(ref[:, 0] - x, ref[:, 1] - b.y)))
+                label = next(lab for lab, j in index.items() if j == i)
+                pos[label], cov[label] = (x, b.y), b.cov_px
+            trial.append((pos, cov))
+        out.append((trial[0][0], trial[1][0], trial[0][1], trial[1][1]))
+    return labels, out
+
+
+def _kinds(scene, layout, pb, pa, cb, ca):
+    targets = tuple(TargetMeasurement(t, pb[t.label], pa[t.label], (0.0, 0.0), (0.0, 0.0), cb[t.label], ca[t.label])
+                    for t in layout)
+    _, (measured_u, pairs_u, _, _) = propagate(scene, layout, targets)
+    measured = distortion.quantities(scene, layout, pb, pa)
+    d0 = distortion.central_displacement_mm(scene, pb, pa)
+    pairs = distortion.pair_estimates(scene, layout, measured, distortion.azimuth_deg(d0))
+    out = {"position": ([], [])}
+    for t in layout:
+        for xy, cov in ((pb[t.label], cb[t.label]), (pa[t.label], ca[t.label])):
+            out["position"][0].extend(xy)
+            out["position"][1].extend((math.sqrt(cov[0]), math.sqrt(cov[2])))
+    for q in ("r_p", "D_r", "t", "D_t"):
+        out[q] = ([measured[lab][q] for lab in sorted(measured) if lab != "0"],
+                  [measured_u[lab][q] for lab in sorted(measured) if lab != "0"])
+    out["half_difference"] = ([h for e in pairs for _, h in sorted(e.half_difference_mm.items())],
+                              [pairs_u[e.number]["-".join(r)] for e in pairs for r, _ in sorted(e.half_difference_mm.items())])
+    out["f_tan_eps0"] = ([e.f_tan_eps0_mm for e in pairs], [pairs_u[e.number]["f_tan_eps0"] for e in pairs])
+    return out
+
+
+def _ratio(runs, kind):
+    """RMS of (value - Monte Carlo mean) / u over the trials and the kind's quantities."""
+    values = np.array([r[kind][0] for r in runs], float)
+    u = np.array([r[kind][1] for r in runs], float)
+    z = (values - values.mean(axis=0)) / u * math.sqrt(len(runs) / (len(runs) - 1))
+    return float(np.sqrt(np.mean(z * z))), z.size
+
+
+DERIVED = ("r_p", "D_r", "t", "D_t", "half_difference", "f_tan_eps0")
+
+
+@pytest.mark.parametrize("method, noise", [("fit", "sampling"), ("centroid", "sensor")])
+def test_propagated_uncertainty_matches_the_monte_carlo_spread(method, noise):
+    """Images with noise: the positions' estimated sigmas and the derived quantities' propagated u within
+    10 % of the Monte Carlo spread (each pooled: 16 trials x 44 coordinates, x 50 derived numbers)."""
+    scene = spec.from_dict(tomllib.loads(SCENE), source="test")
+    labels, trials = _trials(scene, method, noise)
+    layout = tuple(t for t in labels.targets if all(t.label in tr[0] and t.label in tr[1] for tr in trials))
+    assert len(layout) >= 10
+    runs = [_kinds(scene, layout, *tr) for tr in trials]
+    ratio, count = _ratio(runs, "position")
+    print(method, noise, "position", count, round(ratio, 3))
+    assert count >= 700 and 0.9 <= ratio <= 1.1, ratio
+    for r in runs:
+        r["derived"] = tuple(sum((list(r[k][i]) for k in DERIVED), []) for i in (0, 1))
+    ratio, count = _ratio(runs, "derived")
+    print(method, noise, "derived", count, round(ratio, 3))
+    assert count >= 700 and 0.9 <= ratio <= 1.1, ratio
+
+
+def test_propagation_with_the_central_images_correlations_matches_a_gaussian_monte_carlo():
+    """Positions drawn from their covariances (the central images enter every quantity): each kind's
+    propagated u within 5 % of the spread over 4000 draws; the half-differences' u taken as if the two
+    sides' D_r were independent would be 20 % short."""
+    scene = spec.from_dict(tomllib.loads(SCENE), source="test")
+    labels, trials = _trials(scene, "fit", "sampling", trials=1)
+    pb, pa, cb, ca = trials[0]
+    layout = tuple(t for t in labels.targets if t.label in pb and t.label in pa)
+    names = tuple(t.label for t in layout)
+    targets = tuple(TargetMeasurement(t, pb[t.label], pa[t.label], (0.0, 0.0), (0.0, 0.0), cb[t.label], ca[t.label])
+                    for t in layout)
+    _, (measured_u, pairs_u, _, _) = propagate(scene, layout, targets)
+    rng = np.random.default_rng(7)
+    draws = 4000
+
+    def draw(positions, covs):
+        out = np.empty((draws, len(names), 2))
+        for i, lab in enumerate(names):
+            c = covs[lab]
+            out[:, i] = rng.multivariate_normal(positions[lab], [[c[0], c[1]], [c[1], c[2]]], size=draws)
+        return out
+
+    b, a = draw(pb, cb), draw(pa, ca)
+    values = distortion.quantities_array(scene, layout, names, b, a)
+    spread = values.std(axis=0)
+    for q in ("r_p", "D_r", "t", "D_t"):
+        j = distortion.QUANTITIES.index(q)
+        ratio = [spread[i, j] / measured_u[lab][q] for i, lab in enumerate(names) if lab != "0"]
+        assert 0.95 <= float(np.sqrt(np.mean(np.square(ratio)))) <= 1.05, q
+    p = scene.camera.pixel_pitch_mm
+    i0 = names.index("0")
+    central = np.stack([(a[:, i0, 0] - b[:, i0, 0]) * p, (b[:, i0, 1] - a[:, i0, 1]) * p], axis=-1)
+    pairs = distortion.pair_arrays(scene, layout, names, values, central)
+    j = distortion.QUANTITIES.index("D_r")
+    naive = []
+    for number, entry in pairs.items():
+        for key, h in entry.items():
+            assert 0.95 <= h.std() / pairs_u[number][key] <= 1.05, (number, key)
+        for row in distortion.ROWS:
+            key = "-".join(row)
+            if key in entry:
+                sides = [f"{s}-{number}" for s in row]
+                naive.append(entry[key].std() / (0.5 * math.hypot(*(measured_u[s]["D_r"] for s in sides))))
+    assert naive and min(naive) > 1.15
+
+
+@pytest.mark.parametrize("preset", ["fig6", "fig9", "aerial_150mm"])
+def test_the_arrays_give_the_quantities_and_pairs_of_the_dicts(preset):
+    """distortion.quantities_array / pair_arrays (the variants' batch) against quantities / pair_estimates."""
+    from prismlab.optics import trace
+    from prismlab.presets import PRESETS_DIR
+
+    scene = spec.load(PRESETS_DIR / f"{preset}.toml")
+    truth = trace.truth(scene)
+    pb = {t.target.label: t.centroid_before for t in truth}
+    pa = {t.target.label: t.centroid_after for t in truth}
+    layout = scene.targets()
+    names = tuple(t.label for t in layout)
+    values = distortion.quantities_array(scene, layout, names, np.array([[pb[n] for n in names]]),
+                                         np.array([[pa[n] for n in names]]))
+    expected = distortion.quantities(scene, layout, pb, pa)
+    got = distortion.quantities_dicts(names, values)[0]
+    assert got.keys() == expected.keys()
+    for label, row in expected.items():
+        for q, v in row.items():
+            assert got[label][q] == pytest.approx(v, abs=1e-12)
+    d0 = distortion.central_displacement_mm(scene, pb, pa)
+    pairs = distortion.pair_arrays(scene, layout, names, values, d0[None, :])
+    estimates = distortion.pair_estimates(scene, layout, expected, distortion.azimuth_deg(d0))
+    assert sorted(pairs) == sorted(e.number for e in estimates)
+    for e in estimates:
+        for row, h in e.half_difference_mm.items():
+            assert pairs[e.number]["-".join(row)][0] == pytest.approx(h, abs=1e-12)
+        if e.f_tan_eps0_mm is not None:
+            assert pairs[e.number]["f_tan_eps0"][0] == pytest.approx(e.f_tan_eps0_mm, abs=1e-10)
