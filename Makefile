@@ -36,11 +36,11 @@ test: $(STAMP)
 	touch $@
 
 # The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
-# the binary's own checks (tests/test_blender_binary.py: the refusal below 4.2, exit statuses).
+# the binary's own checks (tests/blender/test_blender_binary.py: the refusal below 4.2, exit statuses).
 compat: $(STAMP) .venv-bpy42/.installed .venv-bpy45/.installed
-	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
-	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
-	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_blender_binary.py; \
+	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
+	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
+	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/blender/test_blender_binary.py; \
 	else echo "compat: no blender binary on the PATH; its checks skipped"; fi
 
 clean:

@@ -18,7 +18,7 @@ PACKAGE = ROOT / "addon" / "prismlab"
 sys.path.insert(0, str(ROOT / "addon"))
 
 from prismlab import __version__  # noqa: E402
-from prismlab.files import atomic_path  # noqa: E402
+from prismlab.outputs.atomic import atomic_path  # noqa: E402
 
 
 def _excluded(rel: Path, patterns: list[str]) -> bool:

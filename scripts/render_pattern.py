@@ -9,7 +9,7 @@ import sys
 
 import bpy
 
-from prismlab import cycles_settings
+from prismlab.blender import settings
 from prismlab.blender import scene as blender_scene
 from prismlab.cli import main
 
@@ -24,6 +24,6 @@ def _configure_with_debug_patterns(*args, **kwargs):
 
 
 if __name__ == "__main__":
-    cycles_settings.SETTINGS["cycles"]["sampling_pattern"] = sys.argv[1]
+    settings.SETTINGS["cycles"]["sampling_pattern"] = sys.argv[1]
     blender_scene.configure_cycles = _configure_with_debug_patterns
     sys.exit(main(["render", *sys.argv[2:]]))

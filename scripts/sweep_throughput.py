@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from prismlab.sweep import ITEM_JSON, ITEMS_DIR, run_sweep
+from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, run_sweep
 
 
 def measure(sweep: Path, out: Path, workers: int) -> dict:

@@ -2,8 +2,9 @@
 
 ``pytest -m "not blender"`` runs the pure tests; there ``bpy`` is blocked
 (``sys.modules["bpy"] = None``) so a test that needs Blender but lacks the
-marker fails instead of silently importing it, and modules marked whole
-(``pytestmark = pytest.mark.blender``) are not even imported.
+marker fails instead of silently importing it.  Tests are deselected by their
+marker (registered in pyproject.toml); a module that needs ``bpy`` to be
+imported at all starts with ``pytest.importorskip("bpy")``.
 
 The folders are constants (``from conftest import SCENES``) because module-level
 code and ``parametrize`` need them before any fixture runs.
@@ -20,7 +21,7 @@ import pytest
 # of the pure run on 2 cores). One thread, unless the caller chose otherwise; set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from prismlab.presets import PRESETS_DIR
+from prismlab.scene.presets import PRESETS_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository's root (scripts/, docs/, pyproject.toml)."""
@@ -30,21 +31,12 @@ DOCS = ROOT / "docs"
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "blender: needs Blender (the bpy module or a blender binary); "
-                            "deselect with -m 'not blender'")
     if _pure_only(config):
         sys.modules["bpy"] = None  # type: ignore[assignment]
 
 
 def _pure_only(config: pytest.Config) -> bool:
     return "not blender" in (config.getoption("markexpr") or "")
-
-
-def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
-    if _pure_only(config) and collection_path.suffix == ".py" and collection_path.name.startswith("test_"):
-        if "pytestmark = pytest.mark.blender" in collection_path.read_text(encoding="utf-8"):
-            return True
-    return None
 
 
 @pytest.fixture()

@@ -12,9 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .frames import PIXEL_CENTRES
-from .presets import scene_path
-from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
+from .scene.frames import PIXEL_CENTRES
+from .scene.presets import scene_path
+from .scene.model import MAX_SAMPLES, MAX_SEED
+from .scene.errors import InputError, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 RESOLUTION_HELP = "image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)"
@@ -85,7 +86,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .report.bench import run_bench
+    from .studies.bench import run_bench
 
     samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
     sys.stdout.write(run_bench(
@@ -103,7 +104,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
-    from .presets import copy_presets, preset_names, preset_title
+    from .scene.presets import copy_presets, preset_names, preset_title
 
     if args.copy:
         for path in copy_presets(Path(args.copy), force=args.force):
@@ -117,7 +118,7 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def _cmd_soak(args: argparse.Namespace) -> int:
-    from .report.soak import run_soak
+    from .studies.soak import run_soak
 
     sys.stdout.write(run_soak(str(scene_path(args.scene)), args.renders, args.samples,
                               tuple(args.resolution) if args.resolution else None, Path(args.out), args.force,
@@ -126,7 +127,7 @@ def _cmd_soak(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .studies.sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                     progress=_progress)
@@ -139,7 +140,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_score(args: argparse.Namespace) -> int:
-    from .report.score import score_dir
+    from .studies.score import score_dir
 
     result = score_dir(Path(args.dir), detections=Path(args.detections) if args.detections else None,
                        baseline=args.baseline, images=args.images)

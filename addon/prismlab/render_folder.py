@@ -12,29 +12,32 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .optics import trace
-from .frames import PIXEL_CONVENTION
-from .spec import (EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict,
-                   shorten)
+from .scene.errors import InputError, shorten
+from .scene.frames import PIXEL_CONVENTION
+from .scene.model import Scene
+from .scene.reader import from_dict
 
 __all__ = ["EXPOSURES", "EXPOSURE_FILES", "PIXEL_CONVENTION", "SAME_IN_BOTH", "SCENE_FILE", "SCENE_FORMAT",
            "header_strings", "read_scene_record", "scene_record"]
 
-EXPOSURES = tuple(EXPOSURE_FILES)
+SCENE_FORMAT = "prismlab-scene/1"
+SCENE_FILE = "scene.json"
+EXPOSURE_FILES = {"before": "before.exr", "after": "after.exr"}
+EXPOSURES = tuple(EXPOSURE_FILES)  # ("before", "after"): without and with the prism (and the camera's tip)
 # Header strings the renderer writes identically into both exposures of one render.
 SAME_IN_BOTH = ("prismlab:scene_file", "prismlab:seed", "prismlab:samples", "prismlab:version")
 
 
-def scene_record(scene: Scene, scene_file: str, render: dict[str, Any] | None, versions: dict[str, str],
-                 exposures: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The ``scene.json`` of a render of ``scene`` (``render``: its settings; ``exposures``: exposure ->
-    file and times)."""
+def scene_record(scene: Scene, scene_file: str, derived: dict[str, Any], render: dict[str, Any] | None,
+                 versions: dict[str, str], exposures: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The ``scene.json`` of a render of ``scene`` (``derived``: the exact trace's
+    ``trace.derived_quantities(scene)``; ``render``: its settings; ``exposures``: exposure -> file and times)."""
     return {
         "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
         "scene_file": scene_file,
         "scene": scene.to_dict(),
-        "derived": trace.derived_quantities(scene),
+        "derived": derived,
         "render": render,
         "versions": versions,
         "exposures": exposures,
@@ -63,7 +66,7 @@ def header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
 
 
 def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
-    """Read ``scene.json`` and rebuild its scene with ``spec.from_dict``."""
+    """Read ``scene.json`` and rebuild its scene with ``scene.reader.from_dict``."""
     if not path.is_file():
         raise InputError(f"{path}: missing")
     try:

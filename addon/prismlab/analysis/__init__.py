@@ -12,5 +12,5 @@ OpenCV's distortion models to the measured before/after centroids;
 
 This layer never imports ``bpy`` or ``prismlab.blender``: it meets the
 renderer only through the files on disk.  Pixel coordinates follow OpenCV
-(``prismlab.frames``).
+(``prismlab.scene.frames``).
 """

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..spec import InputError
+from ..scene.errors import InputError
 
 DETECTION_FRACTION = 0.3       # of the backlight level
 WINDOW_MARGIN_PX = 3

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import frames
+from ..scene import frames
 from ..optics import trace, washer
-from ..spec import SEMIDIAGONAL_UNIT, Scene, Target
+from ..scene.model import SEMIDIAGONAL_UNIT, Scene, Target
 
 ROWS = (("I", "II"), ("III", "IV"))
 QUANTITIES = ("r_m", "r_p", "D_r", "t", "D_t", "d_radial", "d_tangential")

@@ -17,9 +17,11 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
-from ..files import quiet_stderr
+from ..outputs.atomic import quiet_stderr
 from ..render_folder import SAME_IN_BOTH, read_scene_record
-from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
+from ..render_folder import EXPOSURE_FILES, SCENE_FILE
+from ..scene.errors import InputError
+from ..scene.model import Scene
 
 CHANNELS = ("R", "G", "B")
 _EXR_MAGIC = b"\x76\x2f\x31\x01"

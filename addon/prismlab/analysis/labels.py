@@ -29,8 +29,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .. import frames
-from ..spec import SEMIDIAGONAL_UNIT, InputError, Scene, Target
+from ..scene import frames
+from ..scene.model import SEMIDIAGONAL_UNIT, Scene, Target
+from ..scene.errors import InputError
 from .blobs import BlobSet
 
 LINE_TOLERANCE = 0.15      # of the typical spacing: how far off a row a blob may lie

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..optics import trace
-from ..spec import InputError, Scene, Target
+from ..scene.errors import InputError
+from ..scene.model import Scene, Target
 from . import distortion
 from .blobs import BlobSet, find_blobs
 from .fit import DEFAULT_METHOD, first_sample_weight, measure_targets

@@ -23,11 +23,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import folders, frames
-from ..files import write_text
-from ..frames import PIXEL_CONVENTION
-from ..spec import InputError
-from ..tables import Table
+from ..outputs import commit
+from ..scene import frames
+from ..outputs.atomic import write_text
+from ..scene.frames import PIXEL_CONVENTION
+from ..scene.errors import InputError
+from ..outputs.tables import Table
 from .measure import Analysis, analyze_folder
 
 FIT_FORMAT = "prismlab-opencv-fit/1"
@@ -249,10 +250,10 @@ def write_fit(fit: OpenCVFit, out_dir: Path) -> tuple[Path, Path]:
 def fit_dir(path: Path, model: str = ALL_MODELS) -> OpenCVFit:
     """Measure the render folder ``path``, fit the models and write the results into it."""
     models = resolve_models(model)
-    folders.check_writable(Path(path), "fit")
-    folders.check_names_free(Path(path), folders.FIT_FILES, "fit")
-    with folders.locked(Path(path)):
+    commit.check_writable(Path(path), "fit")
+    commit.check_names_free(Path(path), commit.FIT_FILES, "fit")
+    with commit.locked(Path(path)):
         fit = fit_analysis(analyze_folder(Path(path)), models)
-        with folders.writing(Path(path), (), "fit", lock=False) as stage:  # both files or neither
+        with commit.writing(Path(path), (), "fit", lock=False) as stage:  # both files or neither
             write_fit(fit, stage)
     return fit

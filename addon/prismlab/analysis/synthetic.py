@@ -17,10 +17,11 @@ import numpy as np
 import OpenEXR
 
 from .. import render_folder
-from ..files import atomic_path, write_text
+from ..outputs.atomic import atomic_path, write_text
 from ..optics import trace
-from ..polygons import polygon_area
-from ..spec import EXPOSURE_FILES, SCENE_FILE, Scene
+from ..optics.polygons import polygon_area
+from ..render_folder import EXPOSURE_FILES, SCENE_FILE
+from ..scene.model import Scene
 
 
 def _half_disc_primitive(x: np.ndarray) -> np.ndarray:
@@ -104,7 +105,7 @@ def hole_image_radius_px(scene: Scene) -> float:
 def scene_record(scene: Scene, scene_file: str = "") -> dict:
     """A ``scene.json`` in the renderer's contract for ``scene``."""
     return render_folder.scene_record(
-        scene, scene_file, {"engine": "prismlab.analysis.synthetic (exact area coverage)"}, {},
+        scene, scene_file, trace.derived_quantities(scene), {"engine": "prismlab.analysis.synthetic (exact area coverage)"}, {},
         {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES})
 
 

@@ -1,10 +1,10 @@
 """The exact trace's truth of every target as a table: ``prismlab truth SCENE`` and a sweep item's ``truth.csv``."""
 from __future__ import annotations
 
-from ..frames import PIXEL_CENTRES
+from ..scene.frames import PIXEL_CENTRES
 from ..optics.trace import truth
-from ..spec import Scene
-from ..tables import Table
+from ..scene.model import Scene
+from ..outputs.tables import Table
 
 TRUTH_COLUMNS = (
     "label", "semidiagonal", "index", "beta_deg",

@@ -9,7 +9,7 @@
   ``use_nodes``).  Renders are bit-identical on 4.2, 4.5 and 5.0 with it.
 * ``has_setting``: Cycles' ``use_sample_subset`` is not in 4.2 (4.5 and 5.0 have it; without it
   every sample is rendered, which is what ``False`` asks for); every other entry of
-  ``prismlab.cycles_settings.SETTINGS`` exists in all three.
+  ``prismlab.blender.settings.SETTINGS`` exists in all three.
 * Blender 5.0's new World has a 0.05 grey background where 4.x's is black:
   ``scene._world`` always sets the background's strength itself, so nothing here.
 """
@@ -48,7 +48,7 @@ def node_tree(idblock):
     return idblock.node_tree
 
 
-# Entries of prismlab.cycles_settings.SETTINGS that an older supported Blender lacks, and since which version
+# Entries of prismlab.blender.settings.SETTINGS that an older supported Blender lacks, and since which version
 # they exist; absent, Blender behaves as the table's value asks.
 NEWER_SETTINGS = {("cycles", "use_sample_subset"): (4, 5, 0)}
 

@@ -1,7 +1,7 @@
 """Render the before/after exposures of a scene into ``before.exr``, ``after.exr`` and ``scene.json``.
 
 "before" has no prism and no camera tipping; "after" is the scene as written.
-The folder is committed whole (``prismlab.folders.writing``): both exposures
+The folder is committed whole (``prismlab.outputs.commit.writing``): both exposures
 are rendered and written into a locked staging folder beside it, which then
 replaces it in one step, without the outputs of an earlier analysis; a killed
 render leaves the folder as it was.
@@ -34,15 +34,19 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from .. import folders
-from ..cycles_settings import render_settings
-from ..files import quiet_fd, write_text
-from ..frames import blender_border, blender_rows
-from ..geometry import edge_pixels, pixel_windows, seam_pixels, target_windows
+from ..outputs import commit
+from .settings import render_settings
+from ..outputs.atomic import quiet_fd, write_text
+from ..scene.frames import blender_border, blender_rows
+from ..optics.geometry import edge_pixels, pixel_windows, seam_pixels, target_windows
 from ..optics import trace
 from ..render_folder import header_strings, scene_record
-from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
-from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
+from ..outputs.commit import check_out_dir, default_out_dir
+from ..outputs.clock import process_cpu_seconds
+from ..optics.checks import resolve_scene
+from ..render_folder import EXPOSURE_FILES, SCENE_FILE
+from ..scene.errors import InputError
+from ..scene.model import Scene
 from . import compat, exr
 from .scene import MM, build
 
@@ -119,9 +123,10 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
             window_sampling: str = "exact") -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
-    record = scene_record(scene, scene_file, None, {"prismlab": __version__, "blender": bpy.app.version_string}, {})
-    with folders.writing(out, folders.render_drop(out), "render") as stage:
-        tmp = folders.scratch(stage)
+    record = scene_record(scene, scene_file, trace.derived_quantities(scene), None,
+                          {"prismlab": __version__, "blender": bpy.app.version_string}, {})
+    with commit.writing(out, commit.render_drop(out), "render") as stage:
+        tmp = commit.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
         windows = {exposure: target_windows(scene, exposure) for exposure in EXPOSURE_FILES} if scene.render.regions else None
         for exposure, name in EXPOSURE_FILES.items():

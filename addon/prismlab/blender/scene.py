@@ -2,7 +2,7 @@
 
 Scale: 1 Blender unit = 1 m (scene mm x 0.001).  The Blender camera sits at
 the origin, so its local frame (looking down -Z, +Y up, +X right) is the scene
-frame of ``prismlab.spec``.  Everything goes into the collection ``prismlab``;
+frame of ``prismlab.scene``.  Everything goes into the collection ``prismlab``;
 building again replaces it.
 
 * Plate (``[plate]``): an opaque black mesh, square in X-Y, front face at
@@ -32,11 +32,11 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from ..cycles_settings import SETTINGS
-from ..frames import blender_sensor_mm
-from ..geometry import backlight_quad_mm, camera_clip_m, hole_segments, plate_mesh, prism_mesh
+from .settings import SETTINGS
+from ..scene.frames import blender_sensor_mm
+from ..optics.geometry import backlight_quad_mm, camera_clip_m, hole_segments, plate_mesh, prism_mesh
 from ..optics import trace
-from ..spec import Scene
+from ..scene.model import Scene
 from . import compat
 
 COLLECTION = "prismlab"
@@ -179,7 +179,7 @@ def _world(scene: Scene) -> bpy.types.World:
 
 
 def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
-    """Apply ``prismlab.cycles_settings.SETTINGS`` and the scene's resolution, samples, seed and threads."""
+    """Apply ``prismlab.blender.settings.SETTINGS`` and the scene's resolution, samples, seed and threads."""
     blocks = {
         "render": bpy_scene.render,
         "image_settings": bpy_scene.render.image_settings,

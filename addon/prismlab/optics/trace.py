@@ -17,7 +17,7 @@ the pinhole gives exactly the chief ray that reaches the target.
   the pinhole, and the truth is the centroid of that overlap.
 
 Image positions invert the forward trace by Newton's method, converged to
-1e-9 px.  Frames and pixel conventions: ``prismlab.frames``.
+1e-9 px.  Frames and pixel conventions: ``prismlab.scene.frames``.
 """
 from __future__ import annotations
 
@@ -30,9 +30,12 @@ from typing import Any
 
 import numpy as np
 
-from ..frames import frame_extent_px, principal_point_px, px_to_sensor_mm, sensor_mm_to_px
-from ..polygons import clip_convex, counter_clockwise, polygon_area, polygon_centroid
-from ..spec import EXPOSURE_FILES, Scene, SpecError, Target, load
+from ..scene.frames import frame_extent_px, principal_point_px, px_to_sensor_mm, sensor_mm_to_px
+from .polygons import clip_convex, counter_clockwise, polygon_area, polygon_centroid
+from ..render_folder import EXPOSURE_FILES
+from ..scene.model import Scene, Target
+from ..scene.errors import SpecError
+from ..scene.reader import load
 
 EXPOSURES = tuple(EXPOSURE_FILES)  # ("before", "after")
 NEWTON_TOLERANCE_PX = 1e-9

@@ -18,20 +18,21 @@ from typing import Any
 
 import numpy as np
 
-from .. import paper_values, spec
+from . import paper_values
 from ..analysis import distortion
-from ..files import write_text
+from ..outputs.atomic import write_text
 from ..optics import washer as w
-from ..presets import PRESETS_DIR
-from ..tables import Table
+from ..scene.presets import PRESETS_DIR
+from ..outputs.tables import Table
 from . import model_tables as mt
 from .analysis_report import AnalysisResult
 from .photos import photograph
+from ..scene import model, reader
 
 AERIAL_SCENE = PRESETS_DIR / "aerial_150mm.toml"
 TIPPING_SCENE = PRESETS_DIR / "tipping.toml"
 BENCH_SCENE = PRESETS_DIR / "bench.toml"
-U_APEX = np.array(spec.SEMIDIAGONAL_UNIT["IV"])
+U_APEX = np.array(model.SEMIDIAGONAL_UNIT["IV"])
 UM = 1000.0
 
 
@@ -55,7 +56,7 @@ QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((120
 # centroid bias (docs/analysis.md: 0.0008 against 0.0012 px RMS on aerial_150mm at 4800 px, 512 samples).
 METHOD = "fit"
 
-# As printed (prismlab.paper_values): Table 4's beta -> (D_r mm, D_t mm); Fig. 4's f eps_T of curves 2-5; Fig. 3's.
+# As printed (prismlab.report.paper_values): Table 4's beta -> (D_r mm, D_t mm); Fig. 4's f eps_T of curves 2-5; Fig. 3's.
 PAPER_TABLE4 = {beta: row[:2] for beta, row in paper_values.TABLE4.items()}
 PAPER_FIG4_F_EPS_T = paper_values.FIG4_F_EPS_T_MM
 PAPER_F_EPS_T_TIPPING = paper_values.FIG3_F_EPS_T_MM
@@ -71,16 +72,16 @@ class AerialPhotos:
     settings: dict[str, Settings]
 
 
-def curve_scene(curve: int) -> spec.Scene:
+def curve_scene(curve: int) -> model.Scene:
     """aerial_150mm with the camera tipped toward IV (the apex side) by the eps_T of Fig. 4's curve 2-5."""
-    base = spec.load(AERIAL_SCENE)
+    base = reader.load(AERIAL_SCENE)
     data = base.to_dict()
     eps_T = mt.fig4_eps_T()[curve - 1]
     data["title"] = (f"Washer 1957, Fig. 4 curve {curve}: aerial_150mm with the camera tipped toward IV, "
                      f"f eps_T = {mt.F_MM * eps_T:.4f} mm")
     data["camera"]["tip_deg"] = math.degrees(eps_T)
     data["camera"]["tip_azimuth_deg"] = mt.TOWARD_APEX_AZIMUTH_DEG
-    return spec.from_dict(data, f"curve{curve}.toml")
+    return reader.from_dict(data, f"curve{curve}.toml")
 
 
 def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
@@ -94,7 +95,7 @@ def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
     curves = [shoot(AERIAL_SCENE, "aerial_150mm", "aerial")]
     for k in range(2, 6):
         path = out / "scenes" / f"curve{k}.toml"
-        write_text(path, spec.dumps_toml(curve_scene(k)))
+        write_text(path, reader.dumps_toml(curve_scene(k)))
         curves.append(shoot(path, f"curve{k}", "aerial"))
     return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping"),
                         shoot(BENCH_SCENE, "bench", "bench"), settings)

@@ -3,7 +3,7 @@
 Outputs (in DIR): ``measurements.csv``, ``distortion.csv``, ``table1.md/.csv``,
 ``table2.md/.csv``, ``summary.json``, ``double_exposure.png``,
 ``distortion.png``.  Everything is computed before the first file is written,
-the outputs are committed together (``prismlab.folders``), and bad input writes nothing.  Definitions
+the outputs are committed together (``prismlab.outputs.commit``), and bad input writes nothing.  Definitions
 and sign conventions: ``docs/analysis.md``.
 """
 from __future__ import annotations
@@ -15,14 +15,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import __version__, folders, paper_values
+from .. import __version__
+from ..outputs import commit
+from . import paper_values
 from ..analysis import distortion, quality
 from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
-from ..files import write_bytes, write_text
-from ..frames import PIXEL_CONVENTION
-from ..spec import InputError
-from ..tables import Table
+from ..outputs.atomic import write_bytes, write_text
+from ..scene.frames import PIXEL_CONVENTION
+from ..scene.errors import InputError
+from ..outputs.tables import Table
 from . import figures
 
 SUMMARY_FORMAT = "prismlab-analysis/1"
@@ -283,9 +285,9 @@ def analyze_results(path: Path, strict: bool = False, threshold_px: float = 0.02
     if method not in METHODS:
         raise InputError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
     start = time.perf_counter()
-    folders.check_writable(Path(path), "analyze")
-    folders.check_names_free(Path(path), folders.ANALYSIS_FILES, "analyze")
-    with folders.locked(Path(path)):
+    commit.check_writable(Path(path), "analyze")
+    commit.check_names_free(Path(path), commit.ANALYSIS_FILES, "analyze")
+    with commit.locked(Path(path)):
         return _analyze_locked(Path(path), strict, threshold_px, start, images, figures_png, method)
 
 
@@ -316,7 +318,7 @@ def _analyze_locked(path: Path, strict: bool, threshold_px: float, start: float,
     data["images"] = {"kind": kind, **{e.name: {"file": e.path.name, "background": e.background, "noise": e.noise}
                                          for e in (analysis.folder.before, analysis.folder.after)}}
     stale = () if figures_png else FIGURE_FILES
-    with folders.writing(folder, stale, "analyze", lock=False) as stage:  # committed whole
+    with commit.writing(folder, stale, "analyze", lock=False) as stage:  # committed whole
         for name, text in texts.items():
             write_text(stage / name, text)
         for name, png in images.items():

@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
-from .. import paper_values
+from . import paper_values
 from ..analysis import distortion
 from ..optics import washer as w
-from ..tables import Table
+from ..outputs.tables import Table
 from .analysis_report import AnalysisResult
 
 N = paper_values.EXAMPLE_N
-# Table 5's bins (lower, upper) in mm, and the cameras of f = 130, 150, 210 mm in each (prismlab.paper_values).
+# Table 5's bins (lower, upper) in mm, and the cameras of f = 130, 150, 210 mm in each (prismlab.report.paper_values).
 CENSUS = tuple(((lower, upper), *counts) for _, lower, upper, *counts in paper_values.TABLE5)
 FOCAL_MM = paper_values.TABLE5_FOCAL_MM
 # (focal length, half-field beta deg, D_t tolerance mm) -> the paper's count of cameras within, as Sec. 4.3 states it

@@ -16,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..tables import Table  # noqa: E402
+from ..outputs.tables import Table  # noqa: E402
 from . import model_tables  # noqa: E402
 
 DPI = 150

@@ -22,12 +22,13 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .. import paper_values, spec
+from . import paper_values
 from ..optics import trace
 from ..optics import washer as w
-from ..presets import PRESETS_DIR
-from ..spec import InputError
-from ..tables import Table
+from ..scene.presets import PRESETS_DIR
+from ..scene.errors import InputError
+from ..outputs.tables import Table
+from ..scene import model, reader
 
 F_MM = paper_values.EXAMPLE_FOCAL_MM
 ALPHA = paper_values.EXAMPLE_ALPHA_ARCMIN * w.ARCMIN
@@ -48,7 +49,7 @@ TABLE7_BETAS_DEG = paper_values.TABLE7_BETAS_DEG
 FIG4_CURVES = ("no tipping", "f eps_T = f eps_0", "neutralized at 30 deg", "neutralized at 37.5 deg",
                "neutralized at 45 deg")
 
-_U_APEX = np.array(spec.SEMIDIAGONAL_UNIT["IV"])
+_U_APEX = np.array(model.SEMIDIAGONAL_UNIT["IV"])
 
 
 def model_table(name: str) -> Table:
@@ -89,7 +90,7 @@ def paper_ratios(D_r_mm: float, D_t_mm: float) -> tuple[float | None, float, flo
 
 
 def _scene(angles_deg: Iterable[float], semidiagonals: tuple[str, ...], prism: bool,
-           eps_T: float = 0.0, tip_azimuth_deg: float = 0.0) -> spec.Scene:
+           eps_T: float = 0.0, tip_azimuth_deg: float = 0.0) -> model.Scene:
     """The paper's collimator camera (f = 150 mm) with or without the 3' prism, tipped by eps_T (rad)."""
     data = {
         "title": "Washer 1957 Sec. 2 example: f = 150 mm, 3-minute prism of index 1.5",
@@ -101,7 +102,7 @@ def _scene(angles_deg: Iterable[float], semidiagonals: tuple[str, ...], prism: b
     if prism:
         data["prism"] = {"apex_deg": math.degrees(ALPHA), "refractive_index": N,
                          "base_azimuth_deg": BASE_AZIMUTH_DEG, "distance_mm": 20.0, "axial_thickness_mm": 4.0}
-    scene = spec.from_dict(data, source="prismlab.report.model_tables")
+    scene = reader.from_dict(data, source="prismlab.report.model_tables")
     trace.check_scene(scene)
     return scene
 
@@ -109,7 +110,7 @@ def _scene(angles_deg: Iterable[float], semidiagonals: tuple[str, ...], prism: b
 class _Images:
     """Exact image points (sensor mm) of every target of a scene in both exposures."""
 
-    def __init__(self, scene: spec.Scene):
+    def __init__(self, scene: model.Scene):
         self.points = {
             (t.label, e): np.array(trace.image_point_mm(scene, t, e))
             for t in scene.targets() for e in trace.EXPOSURES
@@ -214,7 +215,7 @@ TABLE4_COLUMNS = (
 
 def table4() -> Table:
     """Table 4: D_r (Eq. 9), D_t (Eq. 12) and their ratios for f = 150 mm, alpha = 3', n = 1.5."""
-    images = _Images(_scene(TABLE4_BETAS_DEG, spec.SEMIDIAGONALS, prism=True))
+    images = _Images(_scene(TABLE4_BETAS_DEG, model.SEMIDIAGONALS, prism=True))
     rows = []
     for beta_deg in TABLE4_BETAS_DEG:
         row = _table4_row(beta_deg)
@@ -243,7 +244,7 @@ def table4() -> Table:
 SCENES_DIR = PRESETS_DIR
 """The preset scene files (package data)."""
 TABLE3_SCENE = SCENES_DIR / "bench.toml"
-def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
+def table3_deviations(scene: model.Scene) -> dict[float, tuple[float, float]]:
     """beta deg -> (eps_r, eps_t) rad by the exact trace of a collimator scene with its base toward III.
 
     eps_t: deviation parallel to the principal section (toward IV) of the rays along I and II, their mean;
@@ -254,7 +255,7 @@ def table3_deviations(scene: spec.Scene) -> dict[float, tuple[float, float]]:
 
 
 def deviations_from_images(points: dict[str, tuple[float, float]], v: float,
-                           targets: Iterable[spec.Target]) -> dict[float, tuple[float, float]]:
+                           targets: Iterable[model.Target]) -> dict[float, tuple[float, float]]:
     """beta deg -> (eps_r, eps_t) rad from the deviated images ``points`` (mm from the principal point, +X right,
     +Y up) of a collimator bank seen by a pinhole at ``v`` mm; the definitions of ``table3_deviations``
     (docs/model.md), for traced and measured images alike."""

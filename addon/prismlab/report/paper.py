@@ -17,11 +17,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .. import paper_values
-from ..run import check_out_dir
-from ..files import write_bytes, write_text
-from ..frames import PIXEL_CONVENTION
-from ..tables import Table
+from . import paper_values
+from ..outputs.commit import check_out_dir
+from ..outputs.atomic import write_bytes, write_text
+from ..scene.frames import PIXEL_CONVENTION
+from ..outputs.tables import Table
 from . import aerial, conclusions, photographs
 from .analysis_report import AnalysisResult, table1, table2
 from .html import markdown_to_html
@@ -33,7 +33,7 @@ PHOTOGRAPHS = ("fig6", "fig9")
 QUICK_PHOTOGRAPH = (8, (800, 800))
 """--quick: samples and pixels of the fig6 and fig9 photographs."""
 
-# Table 5 as printed (prismlab.paper_values): range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm.
+# Table 5 as printed (prismlab.report.paper_values): range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm.
 PAPER_TABLE5 = tuple((label, *counts) for label, _, _, *counts in paper_values.TABLE5)
 
 

@@ -1,0 +1,384 @@
+"""``prismlab score``: any pipeline's detections against the exact truth of every item of a sweep.
+
+Each exposure's detections are matched one-to-one to its targets' centroid truth (``truth.csv``),
+nearest pairs first, within half the smallest spacing of the true images.  Per item and per value of
+every varied key: completeness (matched / targets), false detections (unmatched), RMS and worst error,
+bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``score.png`` into the sweep folder.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..outputs.atomic import write_bytes, write_text
+from ..scene.frames import PIXEL_CONVENTION
+from ..render_folder import EXPOSURE_FILES
+from ..scene.errors import InputError
+from .sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
+
+SCORE_FORMAT = "prismlab-score/1"
+EXPOSURES = tuple(EXPOSURE_FILES)
+MAX_DETECTIONS_BYTES = 256 * 2**20
+MIN_MATCH_RADIUS_PX = 1.0
+
+
+@dataclass
+class Stats:
+    """Scores of a set of (truth, detection) matches."""
+
+    targets: int = 0
+    matched: int = 0
+    false: int = 0
+    dx: list[float] | None = None
+    dy: list[float] | None = None
+
+    def add(self, other: "Stats") -> None:
+        self.targets += other.targets
+        self.matched += other.matched
+        self.false += other.false
+        self.dx = (self.dx or []) + (other.dx or [])
+        self.dy = (self.dy or []) + (other.dy or [])
+
+    def to_dict(self) -> dict[str, Any]:
+        dx, dy = np.array(self.dx or []), np.array(self.dy or [])
+        err = np.hypot(dx, dy)
+        nan = float("nan")
+        return {
+            "targets": self.targets,
+            "matched": self.matched,
+            "completeness": self.matched / self.targets if self.targets else nan,
+            "false_detections": self.false,
+            "rms_px": float(np.sqrt(np.mean(err**2))) if err.size else nan,
+            "worst_px": float(err.max()) if err.size else nan,
+            "bias_x_px": float(dx.mean()) if dx.size else nan,
+            "bias_y_px": float(dy.mean()) if dy.size else nan,
+        }
+
+
+def match(truth: np.ndarray, found: np.ndarray) -> tuple[list[tuple[int, int]], float]:
+    """One-to-one matches (truth index, detection index), nearest first, within the match radius."""
+    truth = np.asarray(truth, float).reshape(-1, 2)
+    found = np.asarray(found, float).reshape(-1, 2)
+    if len(truth) > 1:
+        d = np.hypot(*(truth[:, None, :] - truth[None, :, :]).transpose(2, 0, 1))
+        d[np.diag_indices(len(truth))] = np.inf
+        radius = max(MIN_MATCH_RADIUS_PX, 0.5 * float(d.min()))
+    else:
+        radius = 10.0 * MIN_MATCH_RADIUS_PX
+    if not len(truth) or not len(found):
+        return [], radius
+    dist = np.hypot(*(truth[:, None, :] - found[None, :, :]).transpose(2, 0, 1))
+    pairs = sorted((float(dist[i, j]), i, j) for i, j in zip(*np.nonzero(dist <= radius)))
+    used_t, used_f, out = set(), set(), []
+    for _, i, j in pairs:
+        if i not in used_t and j not in used_f:
+            used_t.add(i)
+            used_f.add(j)
+            out.append((int(i), int(j)))
+    return out, radius
+
+
+def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
+    pairs, _ = match(truth, found)
+    truth = np.asarray(truth, float).reshape(-1, 2)
+    found = np.asarray(found, float).reshape(-1, 2)
+    return Stats(len(truth), len(pairs), len(found) - len(pairs),
+                 [float(found[j, 0] - truth[i, 0]) for i, j in pairs],
+                 [float(found[j, 1] - truth[i, 1]) for i, j in pairs])
+
+
+# --------------------------------------------------------------------------- detections
+
+
+def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
+    """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection."""
+    try:
+        if path.stat().st_size > MAX_DETECTIONS_BYTES:
+            raise InputError(f"{path}: larger than {MAX_DETECTIONS_BYTES >> 20} MiB")
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the detections file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    reader = csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))
+    header = [h.strip() for h in next(reader, [])]
+    need = ("item", "exposure", "x", "y")
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected a header item,exposure,x,y")
+    col = {c: header.index(c) for c in need}
+    points: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for number, row in enumerate(reader, start=2):
+        try:
+            item, exposure = row[col["item"]].strip(), row[col["exposure"]].strip()
+            x, y = float(row[col["x"]]), float(row[col["y"]])
+        except (IndexError, ValueError):
+            raise InputError(f"{path}: row {number}: expected item, exposure and two numbers x, y") from None
+        if item not in items:
+            raise InputError(f"{path}: row {number}: item {item!r} is not an item of the sweep")
+        if exposure not in EXPOSURES:
+            raise InputError(f"{path}: row {number}: exposure must be before or after, got {exposure!r}")
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InputError(f"{path}: row {number}: x and y must be finite")
+        points.setdefault((item, exposure), []).append((x, y))
+    return {k: np.array(v) for k, v in points.items()}
+
+
+def _images_of(folder: Path, images: str) -> str:
+    if images == "auto":
+        return "png" if (folder / "before.png").is_file() else "exr"
+    return images
+
+
+def analyzer_detections(folder: Path, images: str) -> tuple[dict[str, np.ndarray], str]:
+    """prismlab's analyzer: its labelled targets and any extra blobs of both exposures (or why it failed)."""
+    from ..analysis.measure import analyze_folder
+
+    try:
+        analysis = analyze_folder(folder, _images_of(folder, images))
+    except InputError as exc:
+        return {e: np.zeros((0, 2)) for e in EXPOSURES}, str(exc)
+    return {"before": analysis.blobs_before.positions(), "after": analysis.blobs_after.positions()}, ""
+
+
+def opencv_detections(folder: Path, images: str) -> tuple[dict[str, np.ndarray], str]:
+    """OpenCV's baseline: the image thresholded half-way to its (median-filtered) peak, and
+    ``cv2.connectedComponentsWithStats`` centroids of the components of 2 px or more."""
+    import cv2
+
+    from ..analysis.inputs import read_exposure, read_png_exposure
+
+    kind = _images_of(folder, images)
+    out = {}
+    for exposure, name in EXPOSURE_FILES.items():
+        try:
+            if kind == "png":
+                image = read_png_exposure(folder / f"{exposure}.png", exposure).image
+            else:
+                image = read_exposure(folder / name, exposure).image
+        except InputError as exc:
+            return {e: np.zeros((0, 2)) for e in EXPOSURES}, str(exc)
+        peak = float(cv2.medianBlur(image.astype(np.float32), 3).max())
+        binary = (image > 0.5 * peak).astype(np.uint8)
+        count, _, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+        keep = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= 2]
+        out[exposure] = centroids[keep].reshape(-1, 2).astype(float)
+    return out, ""
+
+
+# --------------------------------------------------------------------------- the scorecard
+
+
+@dataclass
+class ScoreResult:
+    data: dict[str, Any]
+    lines: list[str]
+
+
+def _load_sweep_dir(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    path = folder / SWEEP_JSON
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except OSError:
+        raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    items = []
+    for entry in record.get("sweep", {}).get("items", []):
+        item_dir = folder / ITEMS_DIR / entry["id"]
+        try:
+            info = json.loads((item_dir / ITEM_JSON).read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
+            continue  # not rendered (yet)
+        if info.get("digest") != entry.get("digest"):
+            continue
+        items.append({**entry, "dir": item_dir})
+    if not items:
+        raise InputError(f"{folder}: no complete items to score")
+    return record, items
+
+
+def _truth_points(item_dir: Path) -> dict[str, np.ndarray]:
+    rows = read_truth_csv(item_dir / TRUTH_CSV)
+    return {e: np.array([(r[f"x_centroid_{e}"], r[f"y_centroid_{e}"]) for r in rows]) for e in EXPOSURES}
+
+
+def score_dir(folder: Path, detections: Path | None = None, baseline: str | None = None,
+              images: str = "auto") -> ScoreResult:
+    """Score the pipelines on every complete item of a sweep folder; write score.md, score.json, score.png."""
+    if images not in ("auto", "exr", "png"):
+        raise InputError(f"--images: must be auto, exr or png, got {images!r}")
+    if baseline not in (None, "opencv"):
+        raise InputError(f"--baseline: must be opencv, got {baseline!r}")
+    folder = Path(folder)
+    record, items = _load_sweep_dir(folder)
+    keys = list(record["sweep"].get("varied_keys", []))
+    given = read_detections(detections, {i["id"] for i in items}) if detections is not None else None
+    pipelines = [detections.stem if detections is not None else "prismlab"]
+    if baseline:
+        pipelines.append("opencv")
+
+    per_item: dict[str, dict[str, Any]] = {p: {} for p in pipelines}
+    pooled: dict[str, dict[str, dict[Any, Stats]]] = {p: {k: {} for k in keys} for p in pipelines}
+    overall = {p: Stats() for p in pipelines}
+    for item in items:
+        truth = _truth_points(item["dir"])
+        for p in pipelines:
+            error = ""
+            if given is not None and p == pipelines[0]:
+                found = {e: given.get((item["id"], e), np.zeros((0, 2))) for e in EXPOSURES}
+            elif p == "opencv":
+                found, error = opencv_detections(item["dir"], images)
+            else:
+                found, error = analyzer_detections(item["dir"], images)
+            stats = Stats()
+            for e in EXPOSURES:
+                stats.add(score_exposure(truth[e], found[e]))
+            overall[p].add(stats)
+            for k in keys:
+                value = item["varied"].get(k)
+                pooled[p][k].setdefault(_hashable(value), Stats()).add(stats)
+            per_item[p][item["id"]] = {**stats.to_dict(), "varied": item["varied"], "error": error}
+
+    data = {
+        "format": SCORE_FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "truth": "area centroid of each target's exact image (truth.csv x/y_centroid_<exposure>)",
+        "matching": "one-to-one, nearest first, within half the smallest spacing of the true images "
+                    f"(at least {MIN_MATCH_RADIUS_PX} px)",
+        "folder": str(folder),
+        "sweep_file": record["sweep"].get("sweep_file"),
+        "items_scored": len(items),
+        "items_in_sweep": len(record["sweep"].get("items", [])),
+        "varied_keys": keys,
+        "pipelines": {
+            p: {
+                "overall": overall[p].to_dict(),
+                "by_key": {k: [{"value": v, **s.to_dict()} for v, s in sorted(pooled[p][k].items(), key=_order)]
+                           for k in keys},
+                "items": per_item[p],
+            }
+            for p in pipelines
+        },
+    }
+    write_text(folder / "score.json", _json(data))
+    write_text(folder / "score.md", score_markdown(data))
+    write_bytes(folder / "score.png", score_png(data))
+    lines = [f"scored {len(items)} item(s) of {folder}"]
+    for p in pipelines:
+        o = data["pipelines"][p]["overall"]
+        lines.append(f"{p}: completeness {o['completeness']:.3f}, {o['false_detections']} false, RMS {o['rms_px']:.4f} px, "
+                     f"worst {o['worst_px']:.4f} px, bias ({o['bias_x_px']:+.4f}, {o['bias_y_px']:+.4f}) px")
+    lines += [f"scorecard: {folder / 'score.md'}", f"plot: {folder / 'score.png'}"]
+    return ScoreResult(data, lines)
+
+
+def _hashable(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _order(kv: tuple[Any, Stats]) -> tuple:
+    v = kv[0]
+    return (0, v, "") if isinstance(v, (int, float)) and not isinstance(v, bool) else (1, 0, str(v))
+
+
+def _json(data: Any) -> str:
+    def clean(x: Any) -> Any:
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        return x
+
+    return json.dumps(clean(data), indent=2) + "\n"
+
+
+def _f(v: Any, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return ""
+    if isinstance(v, float):
+        return f"{v:.{digits}f}"
+    return str(v)
+
+
+_COLS = (("completeness", "complete", 3), ("false_detections", "false", 0), ("rms_px", "RMS px", 4),
+         ("worst_px", "worst px", 4), ("bias_x_px", "bias x px", 4), ("bias_y_px", "bias y px", 4))
+
+
+def score_markdown(data: dict[str, Any]) -> str:
+    pipelines = list(data["pipelines"])
+    out = [f"# Scorecard: {data['sweep_file']}", "",
+           f"{data['items_scored']} of {data['items_in_sweep']} items scored; truth: {data['truth']}; "
+           f"matching: {data['matching']}. Pixels: {data['pixel_convention']}.", "", "## Overall", "",
+           "| pipeline | " + " | ".join(c[1] for c in _COLS) + " |", "|---|" + "---:|" * len(_COLS)]
+    for p in pipelines:
+        o = data["pipelines"][p]["overall"]
+        out.append(f"| {p} | " + " | ".join(_f(o[c], d) for c, _, d in _COLS) + " |")
+    for k in data["varied_keys"]:
+        out += ["", f"## By {k}", "",
+                f"| {k} | " + " | ".join(f"{p} {c[1]}" for p in pipelines for c in _COLS) + " |",
+                "|---:|" + "---:|" * (len(_COLS) * len(pipelines))]
+        rows = {p: data["pipelines"][p]["by_key"][k] for p in pipelines}
+        for n in range(len(rows[pipelines[0]])):
+            value = rows[pipelines[0]][n]["value"]
+            out.append(f"| {_f(value, 4)} | " + " | ".join(_f(rows[p][n][c], d) for p in pipelines for c, _, d in _COLS) + " |")
+    out += ["", "## Items", "",
+            "| item | " + " | ".join(data["varied_keys"]) + " | "
+            + " | ".join(f"{p} {c[1]}" for p in pipelines for c in _COLS) + " |",
+            "|---|" + "---:|" * (len(data["varied_keys"]) + len(_COLS) * len(pipelines))]
+    for item_id, first in data["pipelines"][pipelines[0]]["items"].items():
+        cells = [_f(first["varied"].get(k), 4) for k in data["varied_keys"]]
+        cells += [_f(data["pipelines"][p]["items"][item_id][c], d) for p in pipelines for c, _, d in _COLS]
+        out.append(f"| {item_id} | " + " | ".join(cells) + " |")
+    errors = [(p, i, s["error"]) for p in pipelines for i, s in data["pipelines"][p]["items"].items() if s["error"]]
+    if errors:
+        out += ["", "## Failures", ""] + [f"- {p}, item {i}: {e.splitlines()[0]}" for p, i, e in errors]
+    return "\n".join(out) + "\n"
+
+
+def score_png(data: dict[str, Any]) -> bytes:
+    """RMS and worst error against each varied key, one panel per key, every pipeline."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = data["varied_keys"] or ["item"]
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
+    for ax, k in zip(axes[0], keys):
+        for n, (p, pdata) in enumerate(data["pipelines"].items()):
+            colour = f"C{n}"
+            items = list(pdata["items"].items())
+            if k == "item":
+                xs = list(range(len(items)))
+            else:
+                xs = [s["varied"].get(k) for _, s in items]
+            numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs)
+            if not numeric:
+                xs = [str(x) for x in xs]
+            ax.scatter(xs, [s["rms_px"] for _, s in items], s=12, color=colour, alpha=0.6, label=f"{p} RMS (item)")
+            ax.scatter(xs, [s["worst_px"] for _, s in items], s=12, color=colour, marker="x", alpha=0.6,
+                       label=f"{p} worst (item)")
+            if k != "item" and numeric and len({*xs}) < len(xs):
+                rows = pdata["by_key"][k]
+                ax.plot([r["value"] for r in rows], [r["rms_px"] for r in rows], color=colour, label=f"{p} RMS")
+        ax.set_xlabel(k)
+        ax.set_ylabel("error vs centroid truth, px")
+        ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    return buf.getvalue()

@@ -1,0 +1,196 @@
+"""Sweep files without Blender: expansion, seeding, validation of every item, refusals; prismlab score on
+detections with a known offset."""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from prismlab import cli
+from prismlab.optics import trace
+from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, load_sweep, read_truth_csv, truth_csv
+from prismlab.scene.errors import InputError
+
+from small_scenes import PLATE
+from prismlab.scene import reader
+
+SWEEP = """
+base = "small.toml"
+seed = 5
+samples = 8
+[grid]
+"prism.base_azimuth_deg" = [0, 90, 200]
+"sensor.read_noise_e" = [2.0, 8.0]
+[random]
+count = 2
+"camera.tip_deg" = [0.0, 1.0]
+[sensor]
+psf = "gaussian"
+psf_sigma_px = 0.7
+"""
+
+
+def _write(tmp_path: Path, sweep: str = SWEEP) -> Path:
+    (tmp_path / "small.toml").write_text('title = "small"\n' + PLATE + "[render]\nsamples = 4\nregions = true\n")
+    path = tmp_path / "sweep.toml"
+    path.write_text(sweep)
+    return path
+
+
+def test_items_are_the_grid_times_the_draws_seeded(tmp_path):
+    sweep = load_sweep(_write(tmp_path))
+    assert len(sweep.items) == 3 * 2 * 2
+    assert sweep.varied_keys == ("prism.base_azimuth_deg", "sensor.read_noise_e", "camera.tip_deg")
+    assert [i.id for i in sweep.items] == [f"{n:04d}" for n in range(12)]
+    grid = [(i.varied["prism.base_azimuth_deg"], i.varied["sensor.read_noise_e"]) for i in sweep.items]
+    assert grid[::2] == [(a, r) for a in (0, 90, 200) for r in (2.0, 8.0)] and grid[::2] == grid[1::2]
+    tips = [i.varied["camera.tip_deg"] for i in sweep.items]
+    assert all(0.0 <= t <= 1.0 for t in tips) and len(set(tips)) == len(tips)
+    for item in sweep.items:
+        assert item.scene["prism"]["base_azimuth_deg"] == item.varied["prism.base_azimuth_deg"]
+        assert item.scene["camera"]["tip_deg"] == item.varied["camera.tip_deg"]
+        assert item.scene["render"]["samples"] == 8  # the sweep's override
+        assert item.sensor["read_noise_e"] == item.varied["sensor.read_noise_e"]
+        assert item.sensor["psf_sigma_px"] == 0.7
+    assert len({i.scene["render"]["seed"] for i in sweep.items}) == len(sweep.items)
+    again = load_sweep(tmp_path / "sweep.toml")
+    assert again.digest == sweep.digest and [i.digest for i in again.items] == [i.digest for i in sweep.items]
+    (tmp_path / "sweep.toml").write_text(SWEEP.replace("seed = 5", "seed = 6"))
+    other = load_sweep(tmp_path / "sweep.toml")
+    assert other.digest != sweep.digest and [i.varied for i in other.items] != [i.varied for i in sweep.items]
+
+
+@pytest.mark.parametrize("change, message", [
+    (('"prism.base_azimuth_deg" = [0, 90, 200]', '"prism.base_azimuth_deg" = [0, "x"]'),
+     r"item 0004: prism\.base_azimuth_deg: must be a number"),
+    (('"prism.base_azimuth_deg" = [0, 90, 200]', '"prism.distance_mm" = [10.0, 900.0]'),
+     r"item 0004: prism\.distance_mm: the prism reaches"),
+    (('"prism.base_azimuth_deg" = [0, 90, 200]', '"prism.colour" = [1]'), r"item 0000: prism\.colour: unknown key"),
+    (('"sensor.read_noise_e" = [2.0, 8.0]', '"sensor.bit_depth" = [12, 20]'), r"item 0002: sensor\.bit_depth"),
+    (('"camera.tip_deg" = [0.0, 1.0]', '"camera.tip_deg" = [1.0, 0.0]'), r"random\.camera\.tip_deg: must be \[low, high\]"),
+    (("[grid]", "[grid]\n\"lens.x\" = [1]"), r"grid\.lens\.x: a varied key must be"),
+    (("seed = 5", "seed = 5\nsamplez = 3"), r"samplez: unknown key"),
+    (('base = "small.toml"', 'base = "nosuchpreset"'), r"base: no preset named"),
+])
+def test_a_bad_sweep_file_is_refused_naming_the_item_and_key(tmp_path, capsys, change, message):
+    path = _write(tmp_path, SWEEP.replace(*change))
+    with pytest.raises(InputError, match=message):
+        load_sweep(path)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("prismlab: error: ")
+    assert not out.exists()  # nothing written
+
+
+def test_preset_base_and_too_many_items(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('base = "fig6"\n[grid]\n"prism.base_azimuth_deg" = [0, 45]\n')
+    sweep = load_sweep(path)
+    assert len(sweep.items) == 2 and sweep.base_path.name == "fig6.toml"
+    path.write_text('base = "fig6"\n[grid]\n"prism.base_azimuth_deg" = [0, 45]\n[random]\ncount = 6000\n'
+                    '"camera.tip_deg" = [0, 1]\n')
+    with pytest.raises(InputError, match="12000 items; at most 10000"):
+        load_sweep(path)
+
+
+@pytest.fixture(scope="module")
+def fake_sweep(tmp_path_factory) -> tuple[Path, object]:
+    """A sweep folder with every item's truth.csv and item.json as the runner writes them (no images)."""
+    tmp_path = tmp_path_factory.mktemp("fake_sweep")
+    sweep = load_sweep(_write(tmp_path))
+    out = tmp_path / "out"
+    for item in sweep.items:
+        folder = out / ITEMS_DIR / item.id
+        folder.mkdir(parents=True)
+        (folder / TRUTH_CSV).write_text(truth_csv(reader.from_dict(item.scene)))
+        (folder / ITEM_JSON).write_text(json.dumps({"digest": item.digest, "varied": item.varied}))
+    (out / SWEEP_JSON).write_text(json.dumps({"sweep": sweep.to_dict()}))
+    return out, sweep
+
+
+def _fake_sweep_dir(fake_sweep, tmp_path: Path) -> tuple[Path, object]:
+    out, sweep = fake_sweep
+    shutil.copytree(out, tmp_path / "out")
+    return tmp_path / "out", sweep
+
+
+def test_truth_csv_is_the_exact_trace(fake_sweep):
+    out, sweep = fake_sweep
+    item = sweep.items[3]
+    rows = read_truth_csv(out / ITEMS_DIR / item.id / TRUTH_CSV)
+    truth = trace.truth(reader.from_dict(item.scene))
+    assert [r["label"] for r in rows] == [t.target.label for t in truth]
+    for r, t in zip(rows, truth):
+        assert (r["x_centroid_after"], r["y_centroid_after"]) == t.centroid_after
+        assert (r["x_point_before"], r["y_point_before"]) == t.point_before
+
+
+def test_score_recovers_a_known_offset_exactly(fake_sweep, tmp_path):
+    out, sweep = _fake_sweep_dir(fake_sweep, tmp_path)
+    dx, dy = 0.25, -0.125
+    lines = ["item,exposure,x,y"]
+    extra = 0
+    for n, item in enumerate(sweep.items):
+        for r in read_truth_csv(out / ITEMS_DIR / item.id / TRUTH_CSV):
+            for e in ("before", "after"):
+                if n == 0 and e == "after" and r["label"] == "0":
+                    continue  # one target missed
+                lines.append(f"{item.id},{e},{r[f'x_centroid_{e}'] + dx!r},{r[f'y_centroid_{e}'] + dy!r}")
+        if n == 1:
+            lines.append(f"{item.id},before,5.0,5.0")  # one false detection
+            extra += 1
+    detections = tmp_path / "mine.csv"
+    detections.write_text("\n".join(lines) + "\n")
+    assert cli.main(["score", str(out), "--detections", str(detections)]) == 0
+    data = json.loads((out / "score.json").read_text())
+    overall = data["pipelines"]["mine"]["overall"]
+    targets = sum(2 * len(read_truth_csv(out / ITEMS_DIR / i.id / TRUTH_CSV)) for i in sweep.items)
+    assert overall["targets"] == targets and overall["matched"] == targets - 1
+    assert overall["completeness"] == pytest.approx((targets - 1) / targets, abs=1e-15)
+    assert overall["false_detections"] == extra
+    assert overall["bias_x_px"] == pytest.approx(dx, abs=1e-12) and overall["bias_y_px"] == pytest.approx(dy, abs=1e-12)
+    assert overall["rms_px"] == pytest.approx(math.hypot(dx, dy), abs=1e-12)
+    assert overall["worst_px"] == pytest.approx(math.hypot(dx, dy), abs=1e-12)
+    by_azimuth = data["pipelines"]["mine"]["by_key"]["prism.base_azimuth_deg"]
+    assert [row["value"] for row in by_azimuth] == [0, 90, 200]
+    assert all(row["bias_x_px"] == pytest.approx(dx, abs=1e-12) for row in by_azimuth)
+    assert len(data["pipelines"]["mine"]["by_key"]["camera.tip_deg"]) == len(sweep.items)
+    item0 = data["pipelines"]["mine"]["items"][sweep.items[0].id]
+    assert item0["matched"] == item0["targets"] - 1
+    assert "| mine |" in (out / "score.md").read_text()
+    assert (out / "score.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bad_detections_are_refused(fake_sweep, tmp_path, capsys):
+    out, sweep = _fake_sweep_dir(fake_sweep, tmp_path)
+    bad = tmp_path / "bad.csv"
+    for text, message in (("item,x,y\n", "missing column"), ("item,exposure,x,y\n9999,before,1,2\n", "row 2: item '9999'"),
+                          (f"item,exposure,x,y\n{sweep.items[0].id},during,1,2\n", "exposure must be"),
+                          (f"item,exposure,x,y\n{sweep.items[0].id},before,1,nan\n", "finite")):
+        bad.write_text(text)
+        assert cli.main(["score", str(out), "--detections", str(bad)]) == 2
+        assert message in capsys.readouterr().err
+    assert not (out / "score.json").exists()
+
+
+def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, tmp_path):
+    from prismlab.studies.sweep import check_out, done_items
+
+    out, sweep = _fake_sweep_dir(fake_sweep, tmp_path)
+    (out / SWEEP_JSON).write_text(json.dumps({"sweep": {**sweep.to_dict(), "digest": sweep.digest}}))
+    check_out(out, sweep, force=False)  # the same sweep: resumed
+    assert done_items(out, sweep) == {i.id for i in sweep.items}
+    other = load_sweep(_write(tmp_path, SWEEP.replace("seed = 5", "seed = 6")))
+    with pytest.raises(InputError, match="holds another sweep.*--force"):
+        check_out(out, other, force=False)
+    check_out(out, other, force=True)
+    assert done_items(out, other) == set()  # none of its items is the other sweep's
+    stray = tmp_path / "stray"
+    stray.mkdir()
+    (stray / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="not empty and holds no sweep"):
+        check_out(stray, sweep, force=False)
