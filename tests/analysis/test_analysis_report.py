@@ -70,7 +70,7 @@ def test_every_output_is_written_and_parses(fig6):
 def test_measurements_agree_with_centroid_truth(fig6):
     rows = _csv(fig6 / "measurements.csv")
     assert len(rows) == 49
-    assert list(rows[0])[:14] == list(analysis_report.MEASUREMENT_COLUMNS)
+    assert list(rows[0]) == list(analysis_report.MEASUREMENT_COLUMNS)
     for r in rows:
         assert _f(r["err_before_px"]) <= 0.002 and _f(r["err_after_px"]) <= 0.002, r["label"]
         assert math.hypot(_f(r["x_after"]) - _f(r["x_true_after"]), _f(r["y_after"]) - _f(r["y_true_after"])) \

@@ -20,6 +20,7 @@ from prismlab.analysis.blobs import find_blobs
 from prismlab.analysis.fit import measure_targets
 from prismlab.analysis.labels import label_exposures
 from prismlab.analysis.measure import TargetMeasurement, propagate
+from prismlab.optics import trace
 
 TRIALS = 16
 SEED = 22
@@ -83,32 +84,41 @@ def _kinds(scene, layout, pb, pa, cb, ca):
     return out
 
 
-def _ratio(runs, kind):
-    """RMS of (value - Monte Carlo mean) / u over the trials and the kind's quantities."""
+def _ratio(runs, kind, exact=None):
+    """RMS of (value - reference) / u over the trials and the kind's quantities; the reference is the exact
+    value (``exact``: the same kinds of the centroid truth) or else the Monte Carlo mean."""
     values = np.array([r[kind][0] for r in runs], float)
     u = np.array([r[kind][1] for r in runs], float)
-    z = (values - values.mean(axis=0)) / u * math.sqrt(len(runs) / (len(runs) - 1))
+    if exact is None:
+        z = (values - values.mean(axis=0)) / u * math.sqrt(len(runs) / (len(runs) - 1))
+    else:
+        z = (values - np.array(exact[kind][0], float)) / u
     return float(np.sqrt(np.mean(z * z))), z.size
 
 
 DERIVED = ("r_p", "D_r", "t", "D_t", "half_difference", "f_tan_eps0")
 
 
-@pytest.mark.parametrize("method, noise", [("fit", "sampling"), ("centroid", "sensor")])
-def test_propagated_uncertainty_matches_the_monte_carlo_spread(method, noise):
-    """Images with noise: the positions' estimated sigmas and the derived quantities' propagated u within
-    10 % of the Monte Carlo spread (each pooled: 16 trials x 44 coordinates, x 50 derived numbers)."""
+@pytest.mark.parametrize("method, noise", [("fit", "sampling"), ("centroid", "sampling"), ("fit", "sensor")])
+def test_propagated_uncertainty_matches_the_monte_carlo_errors(method, noise):
+    """Images with noise: the errors against the exact values (the centroid truth, and the same definitions
+    applied to it) in units of the estimated u have an RMS within 10 % of 1, for the positions and for
+    the derived quantities (each pooled: 16 trials x 44 coordinates, x 50 derived numbers)."""
     scene = reader.from_dict(tomllib.loads(SCENE), source="test")
     labels, trials = _trials(scene, method, noise)
     layout = tuple(t for t in labels.targets if all(t.label in tr[0] and t.label in tr[1] for tr in trials))
     assert len(layout) >= 10
     runs = [_kinds(scene, layout, *tr) for tr in trials]
-    ratio, count = _ratio(runs, "position")
+    truth = {t.target.label: t for t in trace.truth(scene)}
+    unit = {lab: (1.0, 0.0, 1.0) for lab in truth}
+    exact = _kinds(scene, layout, {k: t.centroid_before for k, t in truth.items()},
+                   {k: t.centroid_after for k, t in truth.items()}, unit, unit)
+    ratio, count = _ratio(runs, "position", exact)
     print(method, noise, "position", count, round(ratio, 3))
     assert count >= 700 and 0.9 <= ratio <= 1.1, ratio
-    for r in runs:
+    for r in (*runs, exact):
         r["derived"] = tuple(sum((list(r[k][i]) for k in DERIVED), []) for i in (0, 1))
-    ratio, count = _ratio(runs, "derived")
+    ratio, count = _ratio(runs, "derived", exact)
     print(method, noise, "derived", count, round(ratio, 3))
     assert count >= 700 and 0.9 <= ratio <= 1.1, ratio
 

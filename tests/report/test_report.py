@@ -122,13 +122,31 @@ def test_html_is_self_contained(report):
 
 CSV_COLUMNS = {
     "table3.csv": ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured", "eps_r_over_eps_t_measured",
+                   "eps_t_over_eps0_measured_u", "eps_r_over_eps0_measured_u", "eps_r_over_eps_t_measured_u",
                    "eps_t_over_eps0_exact", "eps_r_over_eps0_exact", "eps_r_over_eps_t_exact", "sec_beta"),
-    "table4.csv": ("beta_deg", "D_r_measured_mm", "D_t_measured_mm", "D_r_exact_mm", "D_t_exact_mm",
-                   "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm"),
-    "compensation.csv": ("curve", "beta_deg", "D_measured_mm", "D_exact_mm", "D_washer_mm"),
-    "tipping.csv": ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm", "D_T2_exact_mm",
-                    "D_T1_washer_mm", "D_T2_washer_mm"),
+    "table4.csv": ("beta_deg", "D_r_measured_mm", "D_r_measured_u_mm", "D_t_measured_mm", "D_t_measured_u_mm",
+                   "D_r_exact_mm", "D_t_exact_mm", "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm"),
+    "compensation.csv": ("curve", "beta_deg", "D_measured_mm", "D_measured_u_mm", "D_exact_mm", "D_washer_mm"),
+    "tipping.csv": ("beta_deg", "D_T1_measured_mm", "D_T1_measured_u_mm", "D_T2_measured_mm", "D_T2_measured_u_mm",
+                    "D_T1_exact_mm", "D_T2_exact_mm", "D_T1_washer_mm", "D_T2_washer_mm"),
 }
+
+
+def test_every_measured_number_has_its_uncertainty(report):
+    """Every *_measured column of the aerial CSVs has a standard uncertainty beside it, positive and finite."""
+    for name in ("table3.csv", "table4.csv", "compensation.csv", "tipping.csv", "fig3.csv", "fig1_fig2.csv",
+                 "fig4_central_images.csv"):
+        with open(report.parent / name, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        measured = [c for c in rows[0] if c.endswith(("_measured_mm", "_measured"))
+                    and not c.startswith(("eps_P", "eps_T"))]
+        assert measured, name
+        for c in measured:
+            u = c.replace("_measured_mm", "_measured_u_mm") if c.endswith("_mm") else c + "_u"
+            assert u in rows[0], (name, c)
+            values = [float(r[u]) for r in rows if r[u] not in ("", None)]
+            assert values and all(math.isfinite(v) and v >= 0 for v in values), (name, u)
+            assert max(values) > 0, (name, u)
 
 
 def _csv(report, name: str) -> list[dict[str, str]]:

@@ -219,15 +219,16 @@ def _centroid(image: np.ndarray, owner: np.ndarray | None, i: int, box: tuple[in
 _ERF = np.frompyfunc(math.erf, 1, 1)
 
 
-def _clipped_variance(mean: np.ndarray, var: np.ndarray) -> np.ndarray:
-    """Var(max(X, 0)) for X ~ N(mean, var): a pixel whose noise the clip at zero cuts off in part."""
+def _clipped_moments(mean: np.ndarray, var: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """E[max(X, 0)] - max(mean, 0) and Var(max(X, 0)) for X ~ N(mean, var): a pixel whose noise the clip at
+    zero cuts off in part (the clip's bias and the noise that survives it)."""
     sd = np.sqrt(np.maximum(var, 1e-300))
     a = mean / sd
     cdf = 0.5 * (1.0 + _ERF(a / math.sqrt(2.0)).astype(float))
     pdf = np.exp(-0.5 * a * a) / math.sqrt(2.0 * math.pi)
     m1 = mean * cdf + sd * pdf
     m2 = (mean * mean + var) * cdf + mean * sd * pdf
-    return np.clip(m2 - m1 * m1, 0.0, var)
+    return m1 - np.maximum(mean, 0.0), np.clip(m2 - m1 * m1, 0.0, var)
 
 
 def centroid_covariance(image: np.ndarray, blob: Blob, window: CentroidWindow, backlight: float,
@@ -239,7 +240,8 @@ def centroid_covariance(image: np.ndarray, blob: Blob, window: CentroidWindow, b
     c = sum(w x) / sum(w), w = clip(v - b, 0, backlight - b): each weight moves c by (x - c) / sum(w)
     per unit, and its variance is that of the clipped noisy pixel (a Gaussian cut at 0 or at the top,
     from the expected value: half a background pixel's noise survives the clip, with less variance than
-    it had).  The background b (the median of the window's border, variance pi/2 times the border's mean
+    it had); the clip's mean shift of the weights (background noise made positive) moves c by a bias,
+    added as its square.  The background b (the median of the window's border, variance pi/2 times the border's mean
     variance over its pixel count) moves every weight above zero: dc/db = -sum over w > 0 of (x - c) / sum(w)."""
     win = image[window.ya:window.yb, window.xa:window.xb].astype(float)
     mine = np.ones(win.shape, bool) if window.mine is None else window.mine
@@ -252,9 +254,16 @@ def centroid_covariance(image: np.ndarray, blob: Blob, window: CentroidWindow, b
     mean = expected - b
     noisy = mine & (variance > 0)
     var = np.zeros(win.shape)
+    shift = np.zeros(win.shape)
     m, v = mean[noisy], variance[noisy]
-    var[noisy] = np.where(m < 0.5 * top, _clipped_variance(m, v), _clipped_variance(top - m, v))
+    low, high = _clipped_moments(m, v), _clipped_moments(top - m, v)
+    lower = m < 0.5 * top
+    var[noisy] = np.where(lower, low[1], high[1])
+    shift[noisy] = np.where(lower, low[0], -high[0])
+    # the clip's bias of the weights moves the centroid by a known amount: counted as its square
+    bx, by = float((dx * shift).sum()), float((dy * shift).sum())
     sxx, sxy, syy = float((dx * dx * var).sum()), float((dx * dy * var).sum()), float((dy * dy * var).sum())
+    sxx, sxy, syy = sxx + bx * bx, sxy + bx * by, syy + by * by
     ring = np.ones(win.shape, bool)
     ring[1:-1, 1:-1] = False
     ring &= mine

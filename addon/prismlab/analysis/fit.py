@@ -464,12 +464,55 @@ def _window_variances(noise: NoiseModel, params: np.ndarray, windows, first_samp
     return [(model[i, :h * w].reshape(h, w), var[i, :h * w].reshape(h, w)) for i, (h, w) in enumerate(zip(hs, ws))]
 
 
+PHASES = 5
+"""Sub-pixel phases per axis over which the centroid's pixelisation error is taken as unknown."""
+
+
+def _centroid_pixelisation(params: np.ndarray, windows, first_sample: float) -> np.ndarray:
+    """(n, 3): the mean square of the intensity centroid's pixelisation error (var x, cov xy, var y; px^2)
+    over PHASES x PHASES sub-pixel positions of each blob's fitted ellipse, on its centroid window.
+
+    The centroid of an exactly pixelised image is not its area centroid (docs/analysis.md: 0.001-0.013 px);
+    the error depends on where the image falls within the pixels, which a measurement treats as unknown: a
+    Type B component of the centroid's uncertainty, its RMS over the phases of the image the fit found."""
+    n = min(len(windows), len(params))
+    out = np.zeros((len(windows), 3))
+    if not n:
+        return out
+    offsets = (np.arange(PHASES) + 0.5) / PHASES - 0.5
+    shifts = np.array([(dx, dy) for dy in offsets for dx in offsets])
+    k = len(shifts)
+    hs = [w.yb - w.ya for w in windows[:n]]
+    ws = [w.xb - w.xa for w in windows[:n]]
+    size = max(h * w for h, w in zip(hs, ws))
+    xs = np.zeros((n, size))
+    ys = np.zeros((n, size))
+    valid = np.zeros((n, size), bool)
+    for i, w in enumerate(windows[:n]):
+        gy, gx = np.mgrid[w.ya:w.yb, w.xa:w.xb].astype(float)
+        m = gx.size
+        xs[i, :m], ys[i, :m], valid[i, :m] = gx.ravel(), gy.ravel(), True
+    q = np.repeat(params[:n], k, axis=0)
+    q[:, 0], q[:, 1] = 0.0, 1.0
+    q[:, 2] += np.tile(shifts[:, 0], n)
+    q[:, 3] += np.tile(shifts[:, 1], n)
+    X, Y, V = (np.repeat(a, k, axis=0) for a in (xs, ys, valid))
+    model, _ = _model(X, Y, q, derivatives=False, first_sample=first_sample)
+    wgt = np.clip(model, 0.0, 1.0) * V
+    total = np.maximum(wgt.sum(axis=1), 1e-300)
+    bx = ((wgt * X).sum(axis=1) / total - q[:, 2]).reshape(n, k)
+    by = ((wgt * Y).sum(axis=1) / total - q[:, 3]).reshape(n, k)
+    out[:n] = np.stack([np.mean(bx * bx, axis=1), np.mean(bx * by, axis=1), np.mean(by * by, axis=1)], axis=1)
+    return out
+
+
 def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD,
                     first_sample: float = 0.0) -> tuple[BlobSet, dict]:
     """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses;
     ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``),
     each with its position's covariance (``Blob.cov_px``: the fit's by ``position_covariances``, the
-    centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model).
+    centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model plus its pixelisation
+    error's mean square over sub-pixel phases, ``_centroid_pixelisation``).
 
     Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
     "fit", how many fits converged and which blobs fell back to their centroid (a fit that did not
@@ -481,11 +524,14 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     fits, noise, params = fit_ellipses(image, blobs, weighted=method == "fit", first_sample=first_sample,
                                        with_noise=True)
     variances = _window_variances(noise, params, blobs.windows, first_sample)
+    pixelisation = _centroid_pixelisation(params, blobs.windows, first_sample)
 
     def centroid(i: int, b: Blob) -> Blob:
         if i >= len(variances):
             return b
-        return replace(b, cov_px=centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i]))
+        sxx, sxy, syy = centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i])
+        pxx, pxy, pyy = pixelisation[i]
+        return replace(b, cov_px=(sxx + pxx, sxy + pxy, syy + pyy))
 
     if method == "centroid":
         measured = tuple(centroid(i, b) for i, b in enumerate(blobs.blobs))

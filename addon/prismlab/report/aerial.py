@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import paper_values
-from ..analysis import distortion
+from ..analysis import distortion, uncertainty
 from ..outputs.atomic import write_text
 from ..optics import washer as w
 from ..scene.presets import PRESETS_DIR
@@ -149,26 +149,55 @@ def _um(x: float | None, y: float | None) -> float | None:
     return None if x is None or y is None else (x - y) * UM
 
 
+def _u(result: AnalysisResult, fn) -> float:
+    """The standard uncertainty of fn(measured quantities) of one photograph, from its pixels
+    (``analysis.uncertainty``: every image's noise sources, the central images' correlations included)."""
+    return result.analysis.propagation.u(lambda v: fn(v.measured))
+
+
+def _u_joint(results: tuple[AnalysisResult, ...], fn) -> float:
+    """The standard uncertainty of fn(list of measured quantities, one per photograph): independent renders."""
+    return uncertainty.joint_u(lambda vs: fn([v.measured for v in vs]), [r.analysis.propagation for r in results])
+
+
+PAPER_ROUNDING_MM = 0.0005
+"""Half the last printed digit of Table 4 (0.001 mm)."""
+
+
+def differs_from_paper(measured: float, paper: float | None, u: float, rounding: float = PAPER_ROUNDING_MM) -> bool | None:
+    """A measured value differs from the paper's printed one only when by more than its rounding plus U (k = 2)."""
+    if paper is None:
+        return None
+    return abs(measured - paper) > rounding + uncertainty.expanded(u)
+
+
 # --------------------------------------------------------------------------- Table 4 and Figs. 1-2
 
 
-TABLE4_COLUMNS = ("beta_deg", "D_r_measured_mm", "D_t_measured_mm", "D_r_exact_mm", "D_t_exact_mm",
-                  "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm",
-                  "D_r_error_um", "D_t_error_um")
+TABLE4_COLUMNS = ("beta_deg", "D_r_measured_mm", "D_r_measured_u_mm", "D_t_measured_mm", "D_t_measured_u_mm",
+                  "D_r_exact_mm", "D_t_exact_mm", "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm",
+                  "D_r_error_um", "D_t_error_um", "D_r_U_um", "D_t_U_um", "D_r_differs_from_paper",
+                  "D_t_differs_from_paper")
 
 
 def table4(result: AnalysisResult) -> Table:
-    """Table 4 measured from the aerial_150mm photograph beside the exact trace, Washer and the paper."""
+    """Table 4 measured from the aerial_150mm photograph beside the exact trace, Washer and the paper, each
+    measured number with its standard uncertainty."""
     model = {row[0]: row for row in mt.table4().rows}
     i_r, i_t = mt.TABLE4_COLUMNS.index("D_r_model_mm"), mt.TABLE4_COLUMNS.index("D_t_model_mm")
     m, e = _quantities(result, "measured"), _quantities(result, "exact")
     rows = []
     for beta in _betas(result):
         dr, dt, er, et = D_r_half(m, beta), D_t_across(m, beta), D_r_half(e, beta), D_t_across(e, beta)
+        ur = _u(result, lambda q: D_r_half(q, beta))
+        ut = _u(result, lambda q: D_t_across(q, beta))
         paper = PAPER_TABLE4.get(beta, (None, None))
-        rows.append((beta, dr, dt, er, et, model[beta][i_r], model[beta][i_t], *paper, _um(dr, er), _um(dt, et)))
+        rows.append((beta, dr, ur, dt, ut, er, et, model[beta][i_r], model[beta][i_t], *paper, _um(dr, er),
+                     _um(dt, et), uncertainty.expanded(ur) * UM, uncertainty.expanded(ut) * UM,
+                     differs_from_paper(dr, paper[0], ur), differs_from_paper(dt, paper[1], ut)))
     digits = {c: 6 for c in TABLE4_COLUMNS}
-    digits.update({"beta_deg": 1, "D_r_paper_mm": 3, "D_t_paper_mm": 3, "D_r_error_um": 3, "D_t_error_um": 3})
+    digits.update({"beta_deg": 1, "D_r_paper_mm": 3, "D_t_paper_mm": 3, "D_r_error_um": 3, "D_t_error_um": 3,
+                   "D_r_U_um": 3, "D_t_U_um": 3, "D_r_measured_u_mm": 7, "D_t_measured_u_mm": 7})
     s = result.analysis.scene
     return Table(
         TABLE4_COLUMNS, tuple(rows),
@@ -181,13 +210,16 @@ def table4(result: AnalysisResult) -> Table:
                "D_t = t(beta) - t(0) across it, along I and II (their mean).",
                "*_exact: the same definitions applied to the exact trace's image centroids; *_washer: Eq. (9) and "
                "Eq. (11) with Eq. (8); *_paper: Washer (1957), Table 4 as printed (to 0.001 mm); "
-               "*_error_um: measured - exact, micrometres."),
+               "*_error_um: measured - exact, micrometres.",
+               "*_u_mm: standard uncertainty from the pixels (k = 1), the central images' correlations included; "
+               "*_U_um: U = 2u (k = 2, about 95 %), micrometres; *_differs_from_paper: |measured - paper| > "
+               "0.0005 mm (the paper's rounding) + U."),
     )
 
 
-FIG12_COLUMNS = ("beta_deg", "f_tan_eps0_measured_mm", "f_tan_eps0_exact_mm", "f_eps0_washer_mm",
-                 "eps_P_measured_arcmin", "eps_P_exact_arcmin", "eps_P_washer_arcmin",
-                 "f_eps_T_measured_mm", "f_eps_T_exact_mm", "f_eps_T_washer_mm",
+FIG12_COLUMNS = ("beta_deg", "f_tan_eps0_measured_mm", "f_tan_eps0_measured_u_mm", "f_tan_eps0_exact_mm",
+                 "f_eps0_washer_mm", "eps_P_measured_arcmin", "eps_P_exact_arcmin", "eps_P_washer_arcmin",
+                 "f_eps_T_measured_mm", "f_eps_T_measured_u_mm", "f_eps_T_exact_mm", "f_eps_T_washer_mm",
                  "eps_T_measured_arcmin", "eps_T_washer_arcmin")
 
 
@@ -208,9 +240,11 @@ def fig12(result: AnalysisResult) -> Table:
         fT_m, fT_e = dm / math.tan(beta) ** 2, de / math.tan(beta) ** 2
         eps_T_w = w.eps_T_neutralizing(mt.ALPHA, mt.N, beta)
         exact_eps_P = fig1[beta_deg][3] if beta_deg in fig1 else None
-        rows.append((beta_deg, fe0_m, fe0_e, mt.F_MM * w.eps_0(mt.ALPHA, mt.N),
+        u_dr = _u(result, lambda q: D_r_half(q, beta_deg))
+        rows.append((beta_deg, fe0_m, w.f_tan_eps0_from_D_r(u_dr, mt.N, beta), fe0_e, mt.F_MM * w.eps_0(mt.ALPHA, mt.N),
                      math.atan(fe0_m / f) * ratio / w.ARCMIN, exact_eps_P, w.eps_P(mt.ALPHA, mt.N, beta) / w.ARCMIN,
-                     fT_m, fT_e, mt.F_MM * eps_T_w, math.atan(fT_m / f) / w.ARCMIN, eps_T_w / w.ARCMIN))
+                     fT_m, u_dr / math.tan(beta) ** 2, fT_e, mt.F_MM * eps_T_w, math.atan(fT_m / f) / w.ARCMIN,
+                     eps_T_w / w.ARCMIN))
     return Table(
         FIG12_COLUMNS, tuple(rows),
         title="Figs. 1-2 measured: eps_P, the neutralizing eps_T, f eps_0 and f eps_T from the measured D_r",
@@ -223,14 +257,16 @@ def fig12(result: AnalysisResult) -> Table:
                "*_exact: f eps_0 and f eps_T by the same inversions of the exact D_r; eps_P_exact: the traced "
                "deviation in the principal section (mean of IV and III); *_washer: Eq. (7), Eq. (3) halved.",
                "At small beta the inversions divide by small numbers (tan^2 7.5 deg = 0.017): a 0.1 um error in "
-               "D_r is 6 um in f eps_T there."),
+               "D_r is 6 um in f eps_T there.",
+               "*_u_mm: standard uncertainty from the pixels (k = 1); both inversions are linear in D_r."),
     )
 
 
 # --------------------------------------------------------------------------- Figs. 3-4: compensation by tipping
 
 
-COMPENSATION_COLUMNS = ("curve", "beta_deg", "D_measured_mm", "D_exact_mm", "D_washer_mm", "error_um")
+COMPENSATION_COLUMNS = ("curve", "beta_deg", "D_measured_mm", "D_measured_u_mm", "D_exact_mm", "D_washer_mm",
+                        "error_um", "U_um")
 
 
 def _signed_betas(result: AnalysisResult) -> list[float]:
@@ -245,8 +281,10 @@ def compensation(curves: tuple[AnalysisResult, ...]) -> Table:
         m, e = _quantities(result, "measured"), _quantities(result, "exact")
         for beta in _signed_betas(result):
             dm, de = diameter_D(m, beta), diameter_D(e, beta)
-            rows.append((k, beta, dm, de, mt.curve_D_model_mm(k, beta), _um(dm, de)))
-    digits = {"beta_deg": 1, "D_measured_mm": 6, "D_exact_mm": 6, "D_washer_mm": 6, "error_um": 3}
+            u = _u(result, lambda q: diameter_D(q, beta))
+            rows.append((k, beta, dm, u, de, mt.curve_D_model_mm(k, beta), _um(dm, de), uncertainty.expanded(u) * UM))
+    digits = {"beta_deg": 1, "D_measured_mm": 6, "D_measured_u_mm": 7, "D_exact_mm": 6, "D_washer_mm": 6,
+              "error_um": 3, "U_um": 3}
     tips = ", ".join(f"{mt.F_MM * e:.4f}" for e in mt.fig4_eps_T())
     return Table(
         COMPENSATION_COLUMNS, tuple(rows),
@@ -258,12 +296,19 @@ def compensation(curves: tuple[AnalysisResult, ...]) -> Table:
                f"Camera and prism tipped together toward IV by f eps_T = {tips} mm (curves 1-5; the paper prints "
                "0.065, 0.135, 0.146, 0.162).",
                "*_washer: Eqs. (4)/(5) plus Eqs. (1)/(2); *_exact: the exact trace's image centroids; "
-               "error_um: measured - exact."),
+               "error_um: measured - exact; D_measured_u_mm: standard uncertainty from the pixels (k = 1), "
+               "U_um = 2u (k = 2)."),
     )
 
 
-CENTRAL_COLUMNS = ("curve", "f_eps_T_washer_mm", "f_eps_T_paper_mm", "bar_measured_mm", "bar_exact_mm",
-                   "central_from_principal_point_measured_mm", "central_from_principal_point_exact_mm")
+CENTRAL_COLUMNS = ("curve", "f_eps_T_washer_mm", "f_eps_T_paper_mm", "bar_measured_mm", "bar_measured_u_mm",
+                   "bar_exact_mm", "central_from_principal_point_measured_mm",
+                   "central_from_principal_point_measured_u_mm", "central_from_principal_point_exact_mm")
+
+
+def _central_toward_apex(scene: model.Scene, v: uncertainty.Variant) -> float:
+    """C_a - C_b toward IV (mm) of one variant's positions (``central_toward_apex_mm``'s definition)."""
+    return float(distortion.central_displacement_mm(scene, v.before, v.after) @ U_APEX)
 
 
 def central_images(curves: tuple[AnalysisResult, ...]) -> Table:
@@ -272,8 +317,15 @@ def central_images(curves: tuple[AnalysisResult, ...]) -> Table:
     rows = []
     for k, (result, eps_T) in enumerate(zip(curves, mt.fig4_eps_T()), start=1):
         cm, ce = central_toward_apex_mm(result, "measured"), central_toward_apex_mm(result, "exact")
-        rows.append((k, mt.F_MM * eps_T, PAPER_FIG4_F_EPS_T.get(k), c1["measured"] - cm, c1["exact"] - ce, cm, ce))
+        scene = result.analysis.scene
+        u_c = result.analysis.propagation.u(lambda v: _central_toward_apex(scene, v))
+        u_bar = 0.0 if k == 1 else uncertainty.joint_u(
+            lambda vs: _central_toward_apex(curves[0].analysis.scene, vs[0]) - _central_toward_apex(scene, vs[1]),
+            [curves[0].analysis.propagation, result.analysis.propagation])
+        rows.append((k, mt.F_MM * eps_T, PAPER_FIG4_F_EPS_T.get(k), c1["measured"] - cm, u_bar, c1["exact"] - ce,
+                     cm, u_c, ce))
     digits = {c: 5 for c in CENTRAL_COLUMNS}
+    digits.update({"bar_measured_u_mm": 7, "central_from_principal_point_measured_u_mm": 7})
     digits.update({"curve": 0, "f_eps_T_paper_mm": 3})
     return Table(
         CENTRAL_COLUMNS, tuple(rows),
@@ -299,10 +351,14 @@ def fig3(curve1: AnalysisResult, tipping: AnalysisResult) -> Table:
         dt_m, dt_e = diameter_D(t_m, -beta), diameter_D(t_e, -beta)
         b = math.radians(abs(beta))
         dt_w = w.D_T2(f, eps_T, b) if beta > 0 else w.D_T1(f, eps_T, b)
-        rows.append((beta, dp_m, dp_e, dp_w, dt_m, dt_e, dt_w, dt_m - dp_m, dt_e - dp_e, dt_w - dp_w))
-    columns = ("beta_deg", "D_P_measured_mm", "D_P_exact_mm", "D_P_washer_mm", "D_T_measured_mm", "D_T_exact_mm",
-               "D_T_washer_mm", "D_T_minus_D_P_measured_mm", "D_T_minus_D_P_exact_mm", "D_T_minus_D_P_washer_mm")
-    digits = {c: 6 for c in columns}
+        u_p = _u(curve1, lambda q: diameter_D(q, beta))
+        u_t = _u(tipping, lambda q: diameter_D(q, -beta))
+        rows.append((beta, dp_m, u_p, dp_e, dp_w, dt_m, u_t, dt_e, dt_w, dt_m - dp_m, math.hypot(u_p, u_t),
+                     dt_e - dp_e, dt_w - dp_w))
+    columns = ("beta_deg", "D_P_measured_mm", "D_P_measured_u_mm", "D_P_exact_mm", "D_P_washer_mm", "D_T_measured_mm",
+               "D_T_measured_u_mm", "D_T_exact_mm", "D_T_washer_mm", "D_T_minus_D_P_measured_mm",
+               "D_T_minus_D_P_measured_u_mm", "D_T_minus_D_P_exact_mm", "D_T_minus_D_P_washer_mm")
+    digits = {c: 7 if c.endswith("_u_mm") else 6 for c in columns}
     digits["beta_deg"] = 1
     return Table(
         columns, tuple(rows), title="Fig. 3 measured: D_P of the 3' prism, D_T of the tipped camera, D_T - D_P",
@@ -311,15 +367,17 @@ def fig3(curve1: AnalysisResult, tipping: AnalysisResult) -> Table:
                f"{f * math.tan(eps_T):.4f} mm toward IV) read at -beta, which is the tipping toward III that "
                "imitates the prism (mirror symmetry); beta > 0 on IV.",
                "Washer: Eqs. (4)/(5) and Eqs. (1)/(2); the model figure's f eps_T is Eq. (3) halved at 45 deg, "
-               "0.1625 mm, the scene's the paper's printed 0.162 mm."),
+               "0.1625 mm, the scene's the paper's printed 0.162 mm.",
+               "*_u_mm: standard uncertainty from the pixels (k = 1); the two photographs are independent."),
     )
 
 
 # --------------------------------------------------------------------------- camera tipping alone, Eqs. (1)-(3)
 
 
-TIPPING_COLUMNS = ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm", "D_T2_exact_mm",
-                   "D_T1_washer_mm", "D_T2_washer_mm", "f_eps_T_measured_mm", "f_eps_T_exact_mm")
+TIPPING_COLUMNS = ("beta_deg", "D_T1_measured_mm", "D_T1_measured_u_mm", "D_T2_measured_mm", "D_T2_measured_u_mm",
+                   "D_T1_exact_mm", "D_T2_exact_mm", "D_T1_washer_mm", "D_T2_washer_mm", "f_eps_T_measured_mm",
+                   "f_eps_T_measured_u_mm", "f_eps_T_exact_mm")
 
 
 def f_eps_T_fit(rows: list[tuple[float, float, float]]) -> float:
@@ -343,14 +401,20 @@ def tipping(result: AnalysisResult) -> tuple[Table, dict[str, float]]:
         d1m, d2m = diameter_D(m, beta), diameter_D(m, -beta)
         d1e, d2e = diameter_D(e, beta), diameter_D(e, -beta)
         t2 = math.tan(b) ** 2
-        rows.append((beta, d1m, d2m, d1e, d2e, w.D_T1(f, eps_T, b), w.D_T2(f, eps_T, b),
-                     -(d1m - d2m) / (2 * t2), -(d1e - d2e) / (2 * t2)))
+        u1 = _u(result, lambda q: diameter_D(q, beta))
+        u2 = _u(result, lambda q: diameter_D(q, -beta))
+        u_f = _u(result, lambda q: -(diameter_D(q, beta) - diameter_D(q, -beta)) / (2 * t2))
+        rows.append((beta, d1m, u1, d2m, u2, d1e, d2e, w.D_T1(f, eps_T, b), w.D_T2(f, eps_T, b),
+                     -(d1m - d2m) / (2 * t2), u_f, -(d1e - d2e) / (2 * t2)))
         fit_m.append((beta, d1m, d2m))
         fit_e.append((beta, d1e, d2e))
+    betas = [b for b in _betas(result) if b != 0]
     recovered = {"measured_mm": f_eps_T_fit(fit_m), "exact_mm": f_eps_T_fit(fit_e),
+                 "measured_u_mm": _u(result, lambda q: f_eps_T_fit([(b, diameter_D(q, b), diameter_D(q, -b))
+                                                                     for b in betas])),
                  "scene_mm": f * math.tan(eps_T), "paper_mm": PAPER_F_EPS_T_TIPPING}
     recovered["error_um"] = (recovered["measured_mm"] - recovered["scene_mm"]) * UM
-    digits = {c: 6 for c in TIPPING_COLUMNS}
+    digits = {c: 7 if c.endswith("_u_mm") else 6 for c in TIPPING_COLUMNS}
     digits["beta_deg"] = 1
     table = Table(
         TIPPING_COLUMNS, tuple(rows),
@@ -360,7 +424,8 @@ def tipping(result: AnalysisResult) -> tuple[Table, dict[str, float]]:
                "D = r_p - r_m from the tipped photograph's central image.",
                "f_eps_T = -(D_T1 - D_T2) / (2 tan^2 beta): Eq. (3) with the 1/2 it lacks as printed.",
                f"Fitted over every beta (least squares, weights tan^4 beta): f eps_T = "
-               f"{recovered['measured_mm']:.5f} mm measured, {recovered['exact_mm']:.5f} mm exact, "
+               f"{recovered['measured_mm']:.5f} mm measured (U = {2 * recovered['measured_u_mm'] * UM:.3f} um, k = 2), "
+               f"{recovered['exact_mm']:.5f} mm exact, "
                f"{recovered['scene_mm']:.5f} mm in the scene (the paper's 0.162 mm); measured - scene = "
                f"{recovered['error_um']:+.3f} um."),
     )
@@ -371,20 +436,29 @@ def tipping(result: AnalysisResult) -> tuple[Table, dict[str, float]]:
 
 
 TABLE3_COLUMNS = ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured", "eps_r_over_eps_t_measured",
+                  "eps_t_over_eps0_measured_u", "eps_r_over_eps0_measured_u", "eps_r_over_eps_t_measured_u",
                   "eps_t_over_eps0_exact", "eps_r_over_eps0_exact", "eps_r_over_eps_t_exact", "sec_beta",
                   "eps_t_over_eps0_washer", "eps_r_over_eps0_washer",
                   "eps_t_over_eps0_paper", "eps_r_over_eps0_paper", "eps_r_over_eps_t_paper", "sec_beta_paper",
                   "worst_ratio_error_percent")
 
 
-def measured_deviations(result: AnalysisResult) -> dict[float, tuple[float, float]]:
+def measured_deviations(result: AnalysisResult, variant: uncertainty.Variant | None = None) -> dict[float, tuple[float, float]]:
     """beta -> (eps_r, eps_t) rad from the measured deviated images, the undeviated central image (the
-    principal point) as origin, the scene's focal length as the pinhole distance."""
+    principal point) as origin, the scene's focal length as the pinhole distance (``variant``: those
+    positions instead, for the uncertainty)."""
     a = result.analysis
     scene = a.scene
-    origin = distortion.to_mm(scene, a.before_positions()["0"])
-    points = {label: tuple(distortion.to_mm(scene, xy) - origin) for label, xy in a.after_positions().items()}
+    before, after = (a.before_positions(), a.after_positions()) if variant is None else (variant.before, variant.after)
+    origin = distortion.to_mm(scene, before["0"])
+    points = {label: tuple(distortion.to_mm(scene, xy) - origin) for label, xy in after.items()}
     return mt.deviations_from_images(points, scene.image_distance_mm, scene.targets())
+
+
+def _table3_ratios(deviations: dict[float, tuple[float, float]]) -> np.ndarray:
+    """(beta, 3): eps_t/eps_0, eps_r/eps_0, eps_r/eps_t in the order of the betas."""
+    e0 = deviations[0.0][1]
+    return np.array([(et / e0, er / e0, er / et) for er, et in deviations.values()])
 
 
 def table3(result: AnalysisResult) -> Table:
@@ -392,8 +466,9 @@ def table3(result: AnalysisResult) -> Table:
     measured = measured_deviations(result)
     exact = mt.table3_deviations(result.analysis.scene)
     m0, e0 = measured[0.0][1], exact[0.0][1]
+    ratios_u = result.analysis.propagation.u(lambda v: _table3_ratios(measured_deviations(result, v)))
     rows = []
-    for beta, (er_m, et_m) in measured.items():
+    for (beta, (er_m, et_m)), u3 in zip(measured.items(), ratios_u):
         er_e, et_e = exact[beta]
         b = math.radians(beta)
         ratio = w.eps_ratio(result.analysis.scene.prism.refractive_index, b)
@@ -401,9 +476,9 @@ def table3(result: AnalysisResult) -> Table:
         pm = (et_m / m0, er_m / m0, er_m / et_m)
         pe = (et_e / e0, er_e / e0, er_e / et_e)
         worst = max(abs(x / y - 1.0) for x, y in zip(pm, pe)) * 100.0
-        rows.append((beta, *pm, *pe, 1.0 / math.cos(b), ratio * math.cos(b), ratio,
+        rows.append((beta, *pm, *u3, *pe, 1.0 / math.cos(b), ratio * math.cos(b), ratio,
                      *((paper[1], paper[2], paper[3], paper[4]) if paper else (None,) * 4), worst))
-    digits = {c: 5 for c in TABLE3_COLUMNS}
+    digits = {c: 7 if c.endswith("_u") else 5 for c in TABLE3_COLUMNS}
     digits.update({"beta_deg": 0, "worst_ratio_error_percent": 4})
     for c in ("eps_t_over_eps0_paper", "eps_r_over_eps0_paper", "eps_r_over_eps_t_paper", "sec_beta_paper"):
         digits[c] = 4
@@ -418,7 +493,7 @@ def table3(result: AnalysisResult) -> Table:
                "f = the scene's focal length; *_exact: the exact trace (model_tables.table3_deviations).",
                "*_washer: Eq. (7) for eps_r/eps_0 and Eq. (8) eps_t = eps_r cos beta; *_paper: Washer (1957) Table 3 "
                "(its sec 25 deg = 1.0134 is a misprint of 1.1034); worst_ratio_error_percent: the largest "
-               "|measured/exact - 1| of the three ratios."),
+               "|measured/exact - 1| of the three ratios; *_measured_u: standard uncertainty from the pixels (k = 1)."),
     )
 
 
@@ -436,10 +511,13 @@ def summary_numbers(tables: dict[str, Table], recovered: dict[str, float]) -> di
     """The goals of the aerial half, measured: worst errors in um and percent."""
     return {
         "table4_worst_um": max(worst(tables["table4"], "D_r_error_um"), worst(tables["table4"], "D_t_error_um")),
+        "table4_worst_U_um": max(worst(tables["table4"], "D_r_U_um"), worst(tables["table4"], "D_t_U_um")),
         "compensation_worst_um": worst(tables["compensation"], "error_um"),
+        "compensation_worst_U_um": worst(tables["compensation"], "U_um"),
         "table3_worst_percent": worst(tables["table3"], "worst_ratio_error_percent"),
         "tipping_f_eps_T_error_um": recovered["error_um"],
         "tipping_f_eps_T_measured_mm": recovered["measured_mm"],
+        "tipping_f_eps_T_U_um": uncertainty.expanded(recovered["measured_u_mm"]) * UM,
     }
 
 
@@ -517,8 +595,10 @@ def measure_all(photos: AerialPhotos) -> AerialPart:
     return AerialPart(tables, csvs, figures(tables, photos.bench), summary_numbers(tables, recovered), photos)
 
 
-GOALS = (("Table 4: D_r, D_t measured - exact, worst over beta", "table4_worst_um", 0.3, "um"),
+GOALS = (("Table 4: D_r, D_t measured - exact, worst over beta", "table4_worst_um", 0.05, "um"),
+         ("Table 4: U (k = 2) of every D_r, D_t, worst", "table4_worst_U_um", 0.05, "um"),
          ("Figs. 3-4: curves 1-5 measured - exact, worst", "compensation_worst_um", 0.3, "um"),
+         ("Figs. 3-4: U (k = 2) of curves 1-5, worst", "compensation_worst_U_um", 0.3, "um"),
          ("tipping.toml: f eps_T recovered (Eq. 3 with 1/2) - 0.162 mm", "tipping_f_eps_T_error_um", 0.5, "um"),
          ("Table 3: ratios measured / exact - 1, worst", "table3_worst_percent", 0.05, "%"))
 

@@ -18,7 +18,7 @@ from typing import Any
 from .. import __version__
 from ..outputs import commit
 from . import paper_values
-from ..analysis import distortion, quality
+from ..analysis import distortion, quality, uncertainty
 from ..analysis.fit import DEFAULT_METHOD, METHODS
 from ..analysis.measure import Analysis, analyze_folder
 from ..outputs.atomic import write_bytes, write_text
@@ -51,20 +51,23 @@ def _row_order(analysis: Analysis, row: tuple[str, str]):
 
 MEASUREMENT_COLUMNS = (
     "label", "semidiagonal", "index", "beta_deg",
-    "x_before", "y_before", "x_after", "y_after",
+    "x_before", "y_before", "sigma_x_before_px", "sigma_y_before_px", "rho_xy_before",
+    "x_after", "y_after", "sigma_x_after_px", "sigma_y_after_px", "rho_xy_after",
     "x_true_before", "y_true_before", "x_true_after", "y_true_after",
     "err_before_px", "err_after_px",
 )
 
 
 def measurements_table(analysis: Analysis) -> Table:
-    """One row per target of the layout: measured and true centroids (OpenCV px) and their distances."""
+    """One row per target of the layout: measured centroids with their standard uncertainties and
+    correlation (from the pixels, ``analysis.uncertainty``), true centroids (OpenCV px) and their distances."""
     rows = []
     for m in analysis.targets:
         t = m.target
         rows.append((
             t.label, t.semidiagonal, t.index, t.beta_deg,
-            *(m.before or (None, None)), *(m.after or (None, None)),
+            *(m.before or (None, None)), *(uncertainty.sigma_rho(m.cov_before) if m.before else (None,) * 3),
+            *(m.after or (None, None)), *(uncertainty.sigma_rho(m.cov_after) if m.after else (None,) * 3),
             *m.true_before, *m.true_after, m.err_before_px, m.err_after_px,
         ))
     return Table(MEASUREMENT_COLUMNS, tuple(rows))
@@ -73,17 +76,26 @@ def measurements_table(analysis: Analysis) -> Table:
 def distortion_columns() -> tuple[str, ...]:
     cols = ["label", "semidiagonal", "index", "beta_deg", "method"]
     for name in distortion.QUANTITIES:
-        cols += [f"{name}_mm", f"{name}_washer_mm", f"{name}_exact_mm"]
+        cols += [f"{name}_mm", f"{name}_u_mm", f"{name}_washer_mm", f"{name}_exact_mm"]
     return tuple(cols)
 
 
+def _u(analysis: Analysis, label: str, name: str) -> float | None:
+    """The standard uncertainty of a measured quantity (mm), None where it was not measured."""
+    return (analysis.measured_u or {}).get(label, {}).get(name)
+
+
 def distortion_table(analysis: Analysis) -> Table:
-    """One row per target: Washer's quantities measured, by his formulas and by the exact trace (mm)."""
+    """One row per target: Washer's quantities measured (with their standard uncertainty), by his
+    formulas and by the exact trace (mm)."""
     rows = []
     for t in analysis.labels.targets:
         row: list[Any] = [t.label, t.semidiagonal, t.index, t.beta_deg, analysis.method]
         for name in distortion.QUANTITIES:
-            for source in (analysis.measured, analysis.washer, analysis.exact):
+            for source in (analysis.measured, "u", analysis.washer, analysis.exact):
+                if source == "u":
+                    row.append(_u(analysis, t.label, name) if t.label in analysis.measured else None)
+                    continue
                 value = None if source is None or t.label not in source else source[t.label][name]
                 row.append(value)
         rows.append(tuple(row))
@@ -97,7 +109,9 @@ def table1(analysis: Analysis) -> Table:
     """Table 1: along III-IV, r_p, D_r (the half-difference, signed by side), r_p - r_m and f tan eps0 (Eq. (6))."""
     pairs = {e.number: e for e in analysis.pairs}
     paper = is_paper_scene(analysis)
-    cols = ["target", "beta_deg", "r_p_mm", "D_r_mm", "r_p_minus_r_m_mm", "f_tan_eps0_mm"]
+    cols = ["target", "beta_deg", "r_p_mm", "r_p_u_mm", "D_r_mm", "D_r_u_mm", "r_p_minus_r_m_mm",
+            "r_p_minus_r_m_u_mm", "f_tan_eps0_mm", "f_tan_eps0_u_mm"]
+    pairs_u = analysis.pairs_u or {}
     if paper:
         cols += ["beta_paper_deg", "r_p_paper_mm", "D_r_paper_mm", "f_tan_eps0_paper_mm"]
     rows = []
@@ -111,11 +125,16 @@ def table1(analysis: Analysis) -> Table:
         else:
             d_r = None if half is None else (half if t.semidiagonal == "IV" else -half)
         ftan = e.f_tan_eps0_mm if e and t.semidiagonal == "III" else None
-        row = [t.label, t.beta_deg, measured["r_p"] if measured else None, d_r, measured["D_r"] if measured else None, ftan]
+        pu = pairs_u.get(number, {}) if t.label != "0" else {}
+        d_r_u = (0.0 if measured else None) if t.label == "0" else (None if d_r is None else pu.get("III-IV"))
+        ftan_u = None if ftan is None else pu.get("f_tan_eps0")
+        row = [t.label, t.beta_deg, measured["r_p"] if measured else None, _u(analysis, t.label, "r_p") if measured else None,
+               d_r, d_r_u, measured["D_r"] if measured else None, _u(analysis, t.label, "D_r") if measured else None,
+               ftan, ftan_u]
         if paper:
             row += list(paper_values.TABLE1.get(t.label, (None, None, None, None)))
         rows.append(tuple(row))
-    digits = {c: 2 for c in cols}
+    digits = {c: 4 if c.endswith("_u_mm") else 2 for c in cols}
     digits.update({"beta_deg": 1, "beta_paper_deg": 1, "r_p_paper_mm": 1, "D_r_paper_mm": 1, "f_tan_eps0_paper_mm": 1})
     d0 = math.hypot(*analysis.central_displacement_mm)
     notes = [
@@ -125,6 +144,8 @@ def table1(analysis: Analysis) -> Table:
         "r_p_minus_r_m: each image's own D_r.",
         "f_tan_eps0: Eq. (6) with tan eps0 for eps0 and eps_P/eps0 from Eq. (7), the rows combined by Eq. (15); "
         "listed once per pair, on III.",
+        "*_u_mm: standard uncertainty (k = 1) from the pixels, propagated with the central images' correlations "
+        "(docs/analysis.md, Uncertainty); U = 2u covers about 95 %.",
         "beta: from the plate's layout, atan(k pitch / u).",
     ]
     if paper:
@@ -136,7 +157,7 @@ def table1(analysis: Analysis) -> Table:
 def table2(analysis: Analysis) -> Table:
     """Table 2: along I-II, the transverse displacement t and D_t = t(beta) - t(0)."""
     paper = is_paper_scene(analysis)
-    cols = ["target", "beta_deg", "t_mm", "D_t_mm"]
+    cols = ["target", "beta_deg", "t_mm", "t_u_mm", "D_t_mm", "D_t_u_mm"]
     if paper:
         cols += ["beta_paper_deg", "t_paper_mm", "D_t_paper_mm"]
     b, a = analysis.before_positions(), analysis.after_positions()
@@ -145,17 +166,19 @@ def table2(analysis: Analysis) -> Table:
     for t in _row_order(analysis, ("I", "II")):
         measured = analysis.measured.get(t.label)
         if t.label == "0":
-            row = [t.label, 0.0, t0, 0.0]
+            row = [t.label, 0.0, t0, (analysis.t_zero_u or {}).get(("I", "II")), 0.0, 0.0]
         else:
-            row = [t.label, t.beta_deg, measured["t"] if measured else None, measured["D_t"] if measured else None]
+            row = [t.label, t.beta_deg, measured["t"] if measured else None, _u(analysis, t.label, "t") if measured else None,
+                   measured["D_t"] if measured else None, _u(analysis, t.label, "D_t") if measured else None]
         if paper:
             row += list(paper_values.TABLE2.get(t.label, (None, None, None)))
         rows.append(tuple(row))
-    digits = {c: 2 for c in cols}
+    digits = {c: 4 if c.endswith("_u_mm") else 2 for c in cols}
     digits.update({"beta_deg": 1, "beta_paper_deg": 1})
     notes = [
         f"Measured from {analysis.folder.path}. t: displacement of the deviated image from the undeviated one "
         "perpendicular to the row I-II, positive toward IV; D_t = t(beta) - t(0).",
+        "*_u_mm: standard uncertainty (k = 1) from the pixels, with the central images' correlations.",
     ]
     if paper:
         notes.append("*_paper: Washer (1957), Table 2.")
@@ -214,12 +237,17 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
             "after_px": list(analysis.after_positions()["0"]),
             "displacement_mm": [float(d0[0]), float(d0[1])],
             "separation_mm": sep,
+            "before_sigma_rho_px": list(uncertainty.sigma_rho(_central(analysis).cov_before)),
+            "after_sigma_rho_px": list(uncertainty.sigma_rho(_central(analysis).cov_after)),
             "separation_exact_mm": math.hypot(*analysis.exact_central_displacement_mm),
         },
         "f_tan_eps0_mm": {
             "equation": "Eq. (6) with tan(eps0) for eps0, eps_P/eps0 from Eq. (7), rows combined by Eq. (15)",
             "per_target": {e.number: e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None},
             "mean": mean,
+            "u_per_target": {e.number: (analysis.pairs_u or {}).get(e.number, {}).get("f_tan_eps0")
+                             for e in pairs if e.f_tan_eps0_mm is not None},
+            "mean_u": analysis.f_tan_eps0_mean_u,
             "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs
                                        if e.f_tan_eps0_mm is not None},
             "exact_trace_mean": sum(exact_ftan) / len(exact_ftan) if exact_ftan else None,
@@ -244,6 +272,10 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
         "seconds": {"measurement": analysis.seconds},
         "outputs": outputs,
     }
+
+
+def _central(analysis: Analysis):
+    return next(m for m in analysis.targets if m.target.label == "0")
 
 
 def _json(data: Any) -> str:
@@ -342,7 +374,9 @@ def summary_lines(result: AnalysisResult) -> list[str]:
     lines.append(f"error vs centroid truth: before RMS {err['before']['rms_px']:.4f} px (worst {err['before']['worst_px']:.4f}), "
                  f"after RMS {err['after']['rms_px']:.4f} px (worst {err['after']['worst_px']:.4f})")
     if ftan is not None:
-        lines.append(f"f tan eps0 (Eq. 6): mean {ftan:.3f} mm; central images {data['central_image']['separation_mm']:.3f} mm apart")
+        u = data["f_tan_eps0_mm"].get("mean_u")
+        lines.append(f"f tan eps0 (Eq. 6): mean {uncertainty.plus_minus(ftan, u)} mm (± U, k = 2); "
+                     f"central images {data['central_image']['separation_mm']:.3f} mm apart")
     lines.append(f"Table 1: {folder / 'table1.md'}")
     lines.append(f"Table 2: {folder / 'table2.md'}")
     if FIGURE_FILES[0] in data["outputs"]:
