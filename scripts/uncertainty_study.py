@@ -8,7 +8,9 @@ reused), measures each with both methods (fit, centroid), and pools the normalis
 measured quantity against the same definition applied to the exact trace's centroid truth, per scene,
 method and kind of quantity. Honest: the RMS of z within 0.85-1.2 and 93-97 % of |z| <= 2.
 Writes ``OUT/coverage.md``, ``OUT/coverage.json`` and ``OUT/z_histogram.png`` (with ``--docs``, also the
-table and the histogram into that folder as ``uncertainty_coverage.md`` and ``uncertainty_z.png``).
+table and the histogram into that folder as ``uncertainty_coverage.md`` and ``uncertainty_z.png``). Each
+seed's z are kept in ``OUT/z/seedNNN.json`` (a seed measured already is skipped): ``--no-summary`` measures
+a range of seeds only, ``--summary-only`` pools them.
 """
 from __future__ import annotations
 
@@ -132,20 +134,36 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("renders/uncertainty"))
     ap.add_argument("--docs", type=Path, default=None)
+    ap.add_argument("--no-summary", action="store_true", help="measure the seeds only (one of several processes)")
+    ap.add_argument("--summary-only", action="store_true", help="pool the seeds measured already")
     args = ap.parse_args(argv)
     start, cpu = time.perf_counter(), time.process_time()
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    if not args.summary_only:
+        for seed in seeds:
+            done = args.out / "z" / f"seed{seed:03d}.json"
+            if done.is_file():
+                continue
+            per_seed = {}
+            for stem in SCENES:
+                folder = _render(stem, seed, args.out)
+                for method in METHODS:
+                    a = analyze_folder(folder, method=method)
+                    per_seed[f"{stem}/{method}"] = _z_plate(a) if stem == "fig6" else _z_aerial(a)
+            done.parent.mkdir(parents=True, exist_ok=True)
+            done.write_text(json.dumps(per_seed) + "\n")
+            print(f"seed {seed} done, {time.perf_counter() - start:.0f} s", flush=True)
+        if args.no_summary:
+            return 0
     z: dict[tuple[str, str, str], list[float]] = {}
     pooled: dict[tuple[str, str], list[float]] = {}
-    for seed in range(args.first_seed, args.first_seed + args.seeds):
-        for stem in SCENES:
-            folder = _render(stem, seed, args.out)
-            for method in METHODS:
-                a = analyze_folder(folder, method=method)
-                kinds = _z_plate(a) if stem == "fig6" else _z_aerial(a)
-                for kind, values in kinds.items():
-                    z.setdefault((stem, method, kind), []).extend(values)
-                    pooled.setdefault((stem, method), []).extend(values)
-        print(f"seed {seed} done, {time.perf_counter() - start:.0f} s", flush=True)
+    for seed in seeds:
+        per_seed = json.loads((args.out / "z" / f"seed{seed:03d}.json").read_text())
+        for key, kinds in per_seed.items():
+            stem, method = key.split("/")
+            for kind, values in kinds.items():
+                z.setdefault((stem, method, kind), []).extend(values)
+                pooled.setdefault((stem, method), []).extend(values)
     rows = {f"{s}/{m}/{k}": _stats_row(v) for (s, m, k), v in z.items()}
     load = os.getloadavg()
     record = {"seeds": args.seeds, "first_seed": args.first_seed, "scenes": {k: {"samples": v[0], "resolution": v[1]}

@@ -273,3 +273,32 @@ def test_uncompressed_window_files_are_read_exactly_and_a_missing_scanline_is_re
     path.write_bytes(bytes(data))
     with pytest.raises(exr.ExrLayoutError, match="1 scanlines missing"):
         exr.read_uncompressed(path)
+
+
+def test_a_tipped_scene_takes_the_before_exposure_of_its_untipped_twin(tmp_path):
+    """The report renders curve 1's before exposure once for the tipped curves 2-5: camera tipping and the
+    prism are the after exposure's only, so a tipped scene rendered in full has the untipped twin's before
+    pixels bit for bit; rendered with ``before_from``, it takes them (its own header) and analyzes alike;
+    a folder of another scene is refused."""
+    untipped = _write(tmp_path, "flat", COLLIMATORS)
+    data = tomllib.loads(COLLIMATORS)
+    data["camera"]["tip_deg"], data["camera"]["tip_azimuth_deg"] = 0.4, 45.0
+    data["title"] = "tipped twin"
+    tipped = tmp_path / "tipped.toml"
+    tipped.write_text(reader.dumps_toml(reader.from_dict(data)), encoding="utf-8")
+    flat = render.render_exposures(untipped, out_dir=tmp_path / "flat_r")
+    full = render.render_exposures(tipped, out_dir=tmp_path / "full_r")
+    reused = render.render_exposures(tipped, out_dir=tmp_path / "reused_r", before_from=flat)
+    for folder in (full, reused):
+        assert np.array_equal(_read(folder / "before.exr")[0], _read(flat / "before.exr")[0])
+        assert np.array_equal(_read(folder / "after.exr")[0], _read(full / "after.exr")[0])
+    assert _read(reused / "before.exr")[1]["prismlab:scene"] == _read(full / "before.exr")[1]["prismlab:scene"]
+    record = json.loads((reused / "scene.json").read_text())
+    assert record["exposures"]["before"]["reused_from"] == str(flat)
+    assert cli.main(["analyze", str(reused), "--no-figures", "--method", "fit"]) == 0
+    assert cli.main(["analyze", str(full), "--no-figures", "--method", "fit"]) == 0
+    assert (reused / "measurements.csv").read_text() == (full / "measurements.csv").read_text().replace(
+        "full_r", "reused_r")
+    other = _write(tmp_path, "other", COLLIMATORS, samples=4)
+    with pytest.raises(ValueError, match="not this scene's"):
+        render.render_exposures(other, out_dir=tmp_path / "other_r", before_from=flat)

@@ -506,11 +506,19 @@ def _centroid_pixelisation(params: np.ndarray, windows, first_sample: float) -> 
     return out
 
 
+RENDER_FLOOR_PX = 0.0002
+"""A Cycles render's position error that no pixel statistic shows (standard uncertainty per coordinate,
+Type B): on aerial_150mm at 4800 x 4800 px and 2048 samples the fit's errors are 0.00030 / 0.00025 px RMS
+(before / after) against its sampling noise's 0.00020, and the largest repeat at 512 samples on the same
+images: a fixed error of the renders (docs/analysis.md, Uncertainty)."""
+
+
 def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_METHOD,
-                    first_sample: float = 0.0) -> tuple[BlobSet, dict]:
+                    first_sample: float = 0.0, floor_px: float = 0.0) -> tuple[BlobSet, dict]:
     """The blobs of ``image`` measured by ``method`` ("centroid": as found; "fit": fitted ellipses;
     ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``),
-    each with its position's covariance (``Blob.cov_px``: the fit's by ``position_covariances``, the
+    each with its position's covariance (``floor_px``: a Type B standard uncertainty added per coordinate,
+    ``RENDER_FLOOR_PX`` for a Cycles render) (``Blob.cov_px``: the fit's by ``position_covariances``, the
     centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model plus its pixelisation
     error's mean square over sub-pixel phases, ``_centroid_pixelisation``).
 
@@ -523,6 +531,7 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     # The centroid's pixel noise from one unweighted pass of the fit (its residuals are all it needs).
     fits, noise, params = fit_ellipses(image, blobs, weighted=method == "fit", first_sample=first_sample,
                                        with_noise=True)
+    floor = floor_px * floor_px
     variances = _window_variances(noise, params, blobs.windows, first_sample)
     pixelisation = _centroid_pixelisation(params, blobs.windows, first_sample)
 
@@ -531,15 +540,16 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
             return b
         sxx, sxy, syy = centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i])
         pxx, pxy, pyy = pixelisation[i]
-        return replace(b, cov_px=(sxx + pxx, sxy + pxy, syy + pyy))
+        return replace(b, cov_px=(sxx + pxx + floor, sxy + pxy, syy + pyy + floor))
 
     if method == "centroid":
         measured = tuple(centroid(i, b) for i, b in enumerate(blobs.blobs))
-        return replace(blobs, blobs=measured), {"method": "centroid", "noise_model": noise.to_dict()}
+        return replace(blobs, blobs=measured), {"method": "centroid", "noise_model": noise.to_dict(),
+                                                "floor_px": floor_px}
     out, fallback = [], []
     for i, (b, f) in enumerate(zip(blobs.blobs, fits)):
         if f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX:
-            out.append(Blob(f.x, f.y, f.area_px, f.cov_px))
+            out.append(Blob(f.x, f.y, f.area_px, (f.cov_px[0] + floor, f.cov_px[1], f.cov_px[2] + floor)))
         else:
             out.append(centroid(i, b))
             fallback.append([b.x, b.y])
@@ -551,5 +561,6 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
         "rms_residual_median": float(np.median([f.rms_residual for f in fits])) if fits else None,
         "iterations_max": max((f.iterations for f in fits), default=0),
         "noise_model": noise.to_dict(),
+        "floor_px": floor_px,
     }
     return replace(blobs, blobs=tuple(out)), record

@@ -18,7 +18,7 @@ from ..scene.errors import InputError
 from ..scene.model import Scene, Target
 from . import distortion, uncertainty
 from .blobs import BlobSet, find_blobs
-from .fit import DEFAULT_METHOD, first_sample_weight, measure_targets
+from .fit import DEFAULT_METHOD, RENDER_FLOOR_PX, first_sample_weight, measure_targets
 from .inputs import RenderFolder, load_render_folder
 from .labels import Labels, label_exposures
 
@@ -114,10 +114,12 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     scene = folder.scene
     # Cycles' pixel-centre first sample, in the fit's model of an EXR pixel (fit.first_sample_weight).
     first = first_sample_weight(folder.record.get("render")) if folder.before.path.suffix == ".exr" else 0.0
+    # a Cycles render's fixed position error, a Type B component of every position (fit.RENDER_FLOOR_PX)
+    floor = RENDER_FLOOR_PX if (folder.record.get("render") or {}).get("engine") == "CYCLES" else 0.0
     blobs_before, record_before = measure_targets(
-        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method, first)
+        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method, first, floor)
     blobs_after, record_after = measure_targets(
-        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method, first)
+        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method, first, floor)
     labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
     try:
         trace.check_scene(scene)

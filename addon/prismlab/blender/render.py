@@ -79,13 +79,16 @@ def render_exposures(
     regions: bool | None = None,
     adaptive_windows: bool = False,
     window_sampling: str = "exact",
+    before_from: Path | None = None,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
 
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
     bit-identical to the full frame, see ``_render_windows``);
-    ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
+    ``adaptive_windows=True`` is "adaptive"; scene.json records which.  ``before_from``: a render folder
+    whose before exposure is this scene's (``same_before``: the same camera, targets and render settings;
+    prism and tipping belong to the after exposure only): its pixels are taken, not rendered again."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
     if adaptive_windows:
         window_sampling = "adaptive"
@@ -100,7 +103,31 @@ def render_exposures(
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling, before_from)
+
+
+def _before_defining(scene_dict: dict) -> dict:
+    """What a scene's before exposure depends on: all but its title, prism and camera tipping."""
+    data = json.loads(json.dumps(scene_dict))
+    data.pop("title", None)
+    data.pop("prism", None)
+    data.pop("paper", None)
+    for key in ("tip_deg", "tip_azimuth_deg"):
+        data.get("camera", {}).pop(key, None)
+    return data
+
+
+def same_before(scene: Scene, folder: Path, window_sampling: str) -> bool:
+    """True when ``folder`` is a render whose before exposure is ``scene``'s, pixel for pixel."""
+    try:
+        record = json.loads((Path(folder) / SCENE_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    mine = scene_record(scene, "", {}, None, {}, {})["scene"]
+    return (record.get("versions", {}).get("blender") == bpy.app.version_string
+            and (record.get("render") or {}).get("window_sampling") == window_sampling
+            and _before_defining(record.get("scene", {})) == _before_defining(mine)
+            and (Path(folder) / EXPOSURE_FILES["before"]).is_file())
 
 
 def render_scene(
@@ -120,7 +147,7 @@ def render_scene(
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            window_sampling: str = "exact") -> Path:
+            window_sampling: str = "exact", before_from: Path | None = None) -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record = scene_record(scene, scene_file, trace.derived_quantities(scene), None,
@@ -129,7 +156,15 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
         tmp = commit.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
         windows = {exposure: target_windows(scene, exposure) for exposure in EXPOSURE_FILES} if scene.render.regions else None
+        if before_from is not None:
+            if not same_before(scene, before_from, window_sampling if windows else None):
+                raise ValueError(f"{before_from}: its before exposure is not this scene's")
         for exposure, name in EXPOSURE_FILES.items():
+            if exposure == "before" and before_from is not None:
+                raw[exposure].write_bytes((Path(before_from) / name).read_bytes())
+                record["exposures"][exposure] = {"file": name, "seconds": 0.0, "cpu_seconds": 0.0,
+                                                 "reused_from": str(before_from)}
+                continue
             built = build(scene, exposure, bpy_scene)
             record["render"] = render_settings(
                 scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)

@@ -88,15 +88,17 @@ def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
     """Render and measure every aerial scene into ``out`` (curve scene files into ``out/scenes/``)."""
     settings = QUICK_SETTINGS if quick else SETTINGS
 
-    def shoot(scene_path: Path, name: str, kind: str) -> AnalysisResult:
+    def shoot(scene_path: Path, name: str, kind: str, before_from: Path | None = None) -> AnalysisResult:
         s = settings[kind]
-        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD)
+        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD,
+                          before_from=before_from)
 
     curves = [shoot(AERIAL_SCENE, "aerial_150mm", "aerial")]
     for k in range(2, 6):
         path = out / "scenes" / f"curve{k}.toml"
         write_text(path, reader.dumps_toml(curve_scene(k)))
-        curves.append(shoot(path, f"curve{k}", "aerial"))
+        # the camera tipped with the prism changes the after exposure only: curve 1's before is theirs
+        curves.append(shoot(path, f"curve{k}", "aerial", before_from=curves[0].folder))
     return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping"),
                         shoot(BENCH_SCENE, "bench", "bench"), settings)
 

@@ -14,10 +14,11 @@ def measure(folder: Path, pngs: bool = True, method: str = "centroid") -> Analys
 
 def photograph(scene_path: Path, out_dir: Path, force: bool, samples: int | None = None,
                resolution: tuple[int, int] | None = None, pngs: bool = True,
-               method: str = "centroid") -> AnalysisResult:
-    """Render ``scene_path`` with region rendering into ``out_dir`` and measure it there."""
+               method: str = "centroid", before_from: Path | None = None) -> AnalysisResult:
+    """Render ``scene_path`` with region rendering into ``out_dir`` and measure it there (``before_from``:
+    a render folder whose before exposure is this scene's, taken instead of rendered again)."""
     from ..blender.render import render_exposures  # bpy only when rendering
 
     folder = render_exposures(scene_path, out_dir=out_dir, force=force, samples=samples, resolution=resolution,
-                              regions=True)
+                              regions=True, before_from=before_from)
     return measure(folder, pngs, method)
