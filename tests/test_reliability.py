@@ -280,4 +280,4 @@ def test_7_render_force_drops_the_outputs_of_the_previous_analysis(tmp_path):
     (folder / "summary.json").write_text(json.dumps({"outputs": ["extra_figure.png", "table1.md"]}))
     drop = folders.render_drop(folder)
     kept = sorted(p.name for p in folder.iterdir() if not drop(p.name))
-    assert kept == ["notes.txt"]
+    assert kept == ["extra_figure.png", "notes.txt"]  # a name summary.json lists is not prismlab's to remove

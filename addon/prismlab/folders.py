@@ -271,24 +271,12 @@ def scratch(stage: Path) -> Path:
     return path
 
 
-def previous_analysis_outputs(folder: Path) -> set[str]:
-    """Names the previous analysis and fit of ``folder`` wrote: the known outputs plus what its
-    ``summary.json`` lists under ``outputs``."""
-    import json
-
-    names = set(ANALYSIS_FILES) | set(FIT_FILES)
-    path = Path(folder) / "summary.json"
-    try:
-        if path.is_file() and path.stat().st_size < 1 << 20:
-            outputs = json.loads(path.read_text(encoding="utf-8")).get("outputs")
-            if isinstance(outputs, list):
-                names |= {n for n in outputs if isinstance(n, str) and "/" not in n}
-    except (OSError, ValueError, RecursionError, AttributeError):
-        pass
-    return names
+WRITTEN_FILES = frozenset((*RENDER_FILES, *ANALYSIS_FILES, *FIT_FILES))
+"""Every file prismlab writes into a render folder: all that a new render (``--force``) may remove.  A fixed
+list: never a name read from a file in the folder (a ``summary.json`` listing ``NOTES.txt`` deleted it)."""
 
 
 def render_drop(folder: Path) -> Callable[[str], bool]:
-    """What a new render drops from the old folder: the old render and every output derived from it."""
-    names = set(RENDER_FILES) | previous_analysis_outputs(folder)
-    return lambda name: name in names or name.startswith(".prismlab")
+    """What a new render drops from the old folder: the old render, every output derived from it and
+    prismlab's own scratch; the user's files stay."""
+    return lambda name: name in WRITTEN_FILES or name.startswith(".prismlab")

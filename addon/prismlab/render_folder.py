@@ -9,13 +9,14 @@ carries the same facts as ``prismlab:*`` strings.  Pixel coordinates follow Open
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
+from . import reader
 from .optics import trace
 from .frames import PIXEL_CONVENTION
-from .spec import (EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict,
-                   shorten)
+from .spec import EXPOSURE_FILES, SCENE_FILE, SCENE_FORMAT, InputError, Scene, from_dict
 
 __all__ = ["EXPOSURES", "EXPOSURE_FILES", "PIXEL_CONVENTION", "SAME_IN_BOTH", "SCENE_FILE", "SCENE_FORMAT",
            "header_strings", "read_scene_record", "scene_record"]
@@ -64,18 +65,9 @@ def header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
 
 def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
     """Read ``scene.json`` and rebuild its scene with ``spec.from_dict``."""
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise InputError(f"{path}: missing")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a usable scene record (nested too deeply)") from None
-    except (ValueError, MemoryError) as exc:  # e.g. an integer beyond Python's digit limit
-        raise InputError(f"{path}: not a usable scene record ({shorten(str(exc))})") from None
+    data = reader.load_json(path, reader.SCENE_RECORD)
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     if data.get("format") != SCENE_FORMAT:

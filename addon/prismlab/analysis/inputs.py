@@ -9,7 +9,6 @@ Anything else is refused with one ``InputError`` naming the file.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 import OpenEXR
 
+from .. import reader
 from ..files import quiet_stderr
 from ..render_folder import SAME_IN_BOTH, read_scene_record
 from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
@@ -121,11 +121,7 @@ def _check_pair(folder: Path, scene: Scene, record: dict[str, Any], before: Expo
             raise InputError(f"{exp.path}: header prismlab:exposure is {said!r}; expected {exp.name!r} (mismatched exposures)")
         stamped = exp.header.get("prismlab:scene")
         if stamped is not None:
-            try:
-                same = json.loads(stamped) == record["scene"]
-            except json.JSONDecodeError:
-                same = False
-            if not same:
+            if reader.parse_json(stamped, f"{exp.path}: header prismlab:scene", reader.EXR_HEADER) != record["scene"]:
                 raise InputError(f"{exp.path}: rendered from another scene than {SCENE_FILE} describes (mismatched exposures)")
     for key in SAME_IN_BOTH:
         if key in before.header and key in after.header and before.header[key] != after.header[key]:

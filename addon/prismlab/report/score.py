@@ -7,24 +7,25 @@ bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``sco
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import folders, reader
 from ..files import write_bytes, write_text
 from ..frames import PIXEL_CONVENTION
-from ..spec import EXPOSURE_FILES, InputError
+from ..spec import EXPOSURE_FILES, InputError, shorten
 from ..sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
 
 SCORE_FORMAT = "prismlab-score/1"
 EXPOSURES = tuple(EXPOSURE_FILES)
-MAX_DETECTIONS_BYTES = 256 * 2**20
 MIN_MATCH_RADIUS_PX = 1.0
+SCORE_FILES = ("score.json", "score.md", "score.png")
 
 
 @dataclass
@@ -96,37 +97,31 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 
 
 def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
-    """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection."""
-    try:
-        if path.stat().st_size > MAX_DETECTIONS_BYTES:
-            raise InputError(f"{path}: larger than {MAX_DETECTIONS_BYTES >> 20} MiB")
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the detections file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    reader = csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))
-    header = [h.strip() for h in next(reader, [])]
+    """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
+    one bounded reader (``reader.DETECTIONS``), row by row, the points kept as doubles."""
+    rows = reader.csv_rows(path, reader.DETECTIONS)
+    number, cells = next(rows, (1, []))
+    header = [h.strip() for h in cells]
     need = ("item", "exposure", "x", "y")
     missing = [c for c in need if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected a header item,exposure,x,y")
-    col = {c: header.index(c) for c in need}
-    points: dict[tuple[str, str], list[tuple[float, float]]] = {}
-    for number, row in enumerate(reader, start=2):
+    col = [header.index(c) for c in need]
+    points: dict[tuple[str, str], array] = {}
+    for number, row in rows:
         try:
-            item, exposure = row[col["item"]].strip(), row[col["exposure"]].strip()
-            x, y = float(row[col["x"]]), float(row[col["y"]])
+            item, exposure, x, y = (row[c].strip() for c in col)
+            x, y = float(x), float(y)
         except (IndexError, ValueError):
             raise InputError(f"{path}: row {number}: expected item, exposure and two numbers x, y") from None
         if item not in items:
-            raise InputError(f"{path}: row {number}: item {item!r} is not an item of the sweep")
+            raise InputError(f"{path}: row {number}: item {shorten(repr(item), 40)} is not an item of the sweep")
         if exposure not in EXPOSURES:
-            raise InputError(f"{path}: row {number}: exposure must be before or after, got {exposure!r}")
+            raise InputError(f"{path}: row {number}: exposure must be before or after, got {shorten(repr(exposure), 40)}")
         if not (math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{path}: row {number}: x and y must be finite")
-        points.setdefault((item, exposure), []).append((x, y))
-    return {k: np.array(v) for k, v in points.items()}
+        points.setdefault((item, exposure), array("d")).extend((x, y))
+    return {k: np.frombuffer(v, dtype=float).reshape(-1, 2) for k, v in points.items()}
 
 
 def _images_of(folder: Path, images: str) -> str:
@@ -266,9 +261,10 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
             for p in pipelines
         },
     }
-    write_text(folder / "score.json", _json(data))
-    write_text(folder / "score.md", score_markdown(data))
-    write_bytes(folder / "score.png", score_png(data))
+    files = {"score.json": _json(data).encode(), "score.md": score_markdown(data).encode(), "score.png": score_png(data)}
+    with folders.writing(folder, SCORE_FILES, "score") as stage:  # the three files, one set: old or new
+        for name, content in files.items():
+            write_bytes(stage / name, content)
     lines = [f"scored {len(items)} item(s) of {folder}"]
     for p in pipelines:
         o = data["pipelines"][p]["overall"]
@@ -373,7 +369,9 @@ def score_png(data: dict[str, Any]) -> bytes:
                 ax.plot([r["value"] for r in rows], [r["rms_px"] for r in rows], color=colour, label=f"{p} RMS")
         ax.set_xlabel(k)
         ax.set_ylabel("error vs centroid truth, px")
-        ax.set_yscale("log")
+        if any(y > 0 for _, pdata in data["pipelines"].items() for s in pdata["items"].values()
+               for y in (s["rms_px"], s["worst_px"]) if math.isfinite(y)):
+            ax.set_yscale("log")  # else nothing to draw on a log axis (none matched, or exact): linear
         ax.grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
