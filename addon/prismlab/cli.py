@@ -6,15 +6,17 @@ or key and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
 from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .frames import PIXEL_CENTRES
-from .presets import scene_path
-from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
+from .scene.frames import PIXEL_CENTRES
+from .scene.presets import scene_path
+from .scene.model import MAX_SAMPLES, MAX_SEED
+from .scene.errors import InputError, printable, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 RESOLUTION_HELP = "image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)"
@@ -85,7 +87,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .report.bench import run_bench
+    from .studies.bench import run_bench
 
     samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
     sys.stdout.write(run_bench(
@@ -103,7 +105,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
-    from .presets import copy_presets, preset_names, preset_title
+    from .scene.presets import copy_presets, preset_names, preset_title
 
     if args.copy:
         for path in copy_presets(Path(args.copy), force=args.force):
@@ -117,7 +119,7 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def _cmd_soak(args: argparse.Namespace) -> int:
-    from .report.soak import run_soak
+    from .studies.soak import run_soak
 
     sys.stdout.write(run_soak(str(scene_path(args.scene)), args.renders, args.samples,
                               tuple(args.resolution) if args.resolution else None, Path(args.out), args.force,
@@ -126,20 +128,23 @@ def _cmd_soak(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .studies.sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                     progress=_progress)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
-          f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {len(run.failed)} failed); "
-          f"manifest: {run.out / 'manifest.csv'}")
+          f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {run.warned} warn, "
+          f"{len(run.failed)} failed); manifest: {run.out / 'manifest.csv'}")
+    if run.warned:
+        print(f"warning: {run.warned} item{'s' if run.warned != 1 else ''} whose own analysis warned: status warn "
+              "in the manifest, its warning column says why", file=sys.stderr)
     for item_id, error in sorted(run.failed.items()):
         print(f"item {item_id} failed: {error.splitlines()[0]}", file=sys.stderr)
     return 1 if run.failed else 0
 
 
 def _cmd_score(args: argparse.Namespace) -> int:
-    from .report.score import score_dir
+    from .studies.score import score_dir
 
     result = score_dir(Path(args.dir), detections=Path(args.detections) if args.detections else None,
                        baseline=args.baseline, images=args.images)
@@ -312,11 +317,29 @@ def _non_negative_int(text: str) -> int:
     return _whole_number(text, 0, MAX_SEED)
 
 
+class _Printable:
+    """A text stream whose writes show control characters escaped (``scene.errors.printable``; line breaks
+    and tabs kept): a title, a key name or a path a user wrote cannot drive the terminal."""
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        return self._stream.write(printable(text, keep="\n\t"))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow chatter: bad values are refused instead
-    try:
-        return args.func(args)
-    except InputError as exc:
-        print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
-        return 2
+    with contextlib.redirect_stdout(_Printable(sys.stdout)), contextlib.redirect_stderr(_Printable(sys.stderr)):
+        args = build_parser().parse_args(argv)
+        with warnings.catch_warnings():
+            # A Python warning is a message to prismlab's developers (the tests show them), never to its user:
+            # bad values are refused with an InputError instead, and numpy's overflow chatter is expected.
+            warnings.simplefilter("ignore")
+            try:
+                return args.func(args)
+            except InputError as exc:
+                print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
+                return 2

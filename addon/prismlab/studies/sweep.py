@@ -1,0 +1,465 @@
+"""``prismlab sweep``: a sweep file -> validated items -> renders with their truth, on Dask distributed.
+
+Orchestration above ``blender`` and ``analysis``: the client never imports ``bpy``; each Dask task
+imports the renderer lazily (a worker process imports bpy once) and renders one item.  An item is
+rendered into ``DIR/.staging/`` and renamed whole into ``DIR/items/<id>/`` (its ``item.json`` written
+last before the rename), so an item folder exists only when complete.  docs/sweeps.md has the format.
+"""
+from __future__ import annotations
+
+import contextlib
+import copy
+import csv
+import io
+import json
+import os
+import platform
+import shutil
+import socket
+import sys
+import time
+import uuid
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import __version__, render_folder
+from ..imaging.sensor import Sensor
+from ..outputs import commit
+from ..outputs.atomic import write_bytes, write_text
+from ..scene import model, reader
+from ..scene.errors import InputError, shorten
+from ..scene.frames import PIXEL_CONVENTION
+from .items import (ITEM_FORMAT, ITEM_JSON, ITEM_SCENE, TRUTH_CSV, damaged_file, files_record, read_truth_csv,
+                    truth_csv)
+from .sweep_file import Item, Sweep, load_sweep
+
+__all__ = ["ITEM_JSON", "ITEMS_DIR", "MANIFEST", "SWEEP_JSON", "TRUTH_CSV", "check_out", "done_items", "load_sweep",
+           "manifest_csv", "read_truth_csv", "render_item", "run_sweep", "truth_csv"]
+
+SWEEP_FORMAT = "prismlab-sweep/1"
+SWEEP_JSON = "sweep.json"
+MANIFEST = "manifest.csv"
+ITEMS_DIR = "items"
+STAGING_DIR = ".staging"
+LOCK_FILE = ".lock"  # the lock of sweeps before the writer's lock beside the folder (outputs.commit.locked)
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+SCHEDULER_TIMEOUT_S = 3.0
+
+
+# --------------------------------------------------------------------------- one item, on a worker
+
+
+def render_item(task: dict[str, Any]) -> dict[str, Any]:
+    """The Dask task: render one item into a staging folder and rename it into ``items/<id>/``.
+
+    Imports the renderer here (a worker process imports bpy once, at its first item).
+    """
+    start, cpu0 = time.perf_counter(), time.process_time()
+    out = Path(task["out"])
+    item_id = task["id"]
+    final = out / ITEMS_DIR / item_id
+    if (final / ITEM_JSON).is_file():
+        return {"id": item_id, "status": "done", "skipped": True}
+    if "bpy" not in sys.modules:  # a client that imported bpy passed Blender's script folders on in sys.path
+        sys.path[:] = [p for p in sys.path if not _blender_scripts_dir(p)]
+    from ..blender.render import render_exposures  # lazy: only workers import bpy
+
+    threads = _worker_threads(task.get("workers_per_host") or {})
+    tag = f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    staging = out / STAGING_DIR / tag  # the renderer makes it; nothing else is in it before
+    scene_file = out / STAGING_DIR / f"{tag}.toml"
+    try:
+        scene_dict = copy.deepcopy(task["scene"])
+        scene_dict["render"]["threads"] = threads
+        toml = reader.dumps_toml(reader.from_dict(scene_dict, str(scene_file)))
+        write_text(scene_file, toml)
+        with contextlib.redirect_stderr(io.StringIO()):
+            render_exposures(scene_file, out_dir=staging)
+        write_text(staging / ITEM_SCENE, toml)
+        scene = reader.from_dict(task["scene"], f"{ITEMS_DIR}/{item_id}/{render_folder.SCENE_FILE}")
+        write_text(staging / TRUTH_CSV, truth_csv(scene))
+        sensor = Sensor(**{k: v for k, v in task["sensor"].items() if k in Sensor.__dataclass_fields__}) \
+            if task["sensor"] else None
+        if sensor is not None:
+            write_sensor_images(staging, scene, sensor, task["seed"], task["index"])
+        record = json.loads((staging / render_folder.SCENE_FILE).read_text(encoding="utf-8"))
+        record["scene_file"] = f"{ITEMS_DIR}/{item_id}/{ITEM_SCENE}"
+        record["sensor"] = task["sensor"]
+        record["sweep_item"] = {"id": item_id, "index": task["index"], "varied": task["varied"],
+                                "digest": task["digest"]}
+        write_text(staging / render_folder.SCENE_FILE, json.dumps(record, indent=2) + "\n")
+        analysis = {"exr": _analysis_errors(staging, "exr")}
+        if sensor is not None:
+            analysis["png"] = _analysis_errors(staging, "png")
+        import resource
+        result = {
+            "format": ITEM_FORMAT,
+            "id": item_id,
+            "index": task["index"],
+            "digest": task["digest"],
+            "varied": task["varied"],
+            "render_seed": task["scene"]["render"]["seed"],
+            "sensor": task["sensor"],
+            "status": "done",
+            "seconds": time.perf_counter() - start,
+            "cpu_seconds_worker_process": time.process_time() - cpu0,
+            "render_cpu_seconds": sum(e["cpu_seconds"] for e in record["exposures"].values()),
+            "cycles_threads": threads,
+            "worker_pid": os.getpid(),
+            "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "blender": record["versions"]["blender"],  # as the renderer recorded it in scene.json
+            "analysis": analysis,
+            "files": files_record(staging),
+        }
+        write_text(staging / ITEM_JSON, json.dumps(result, indent=2) + "\n")
+        final.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.rename(staging, final)  # the item is complete only now
+        except OSError:
+            if (final / ITEM_JSON).is_file():
+                return {"id": item_id, "status": "done", "skipped": True}
+            raise
+        return result
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+        scene_file.unlink(missing_ok=True)
+
+
+def _blender_scripts_dir(path: str) -> bool:
+    """A ``scripts`` folder of Blender's (inside the bpy wheel or ~/.config/blender), which ``import bpy``
+    appends to sys.path; before bpy is imported its ``scripts/modules/bpy`` would shadow the real one."""
+    parts = Path(path).parts
+    return "scripts" in parts and any(p in ("bpy", "blender") for p in parts[:parts.index("scripts")])
+
+
+def _worker_threads(workers_per_host: dict[str, int]) -> int:
+    """Cycles threads: this host's cores shared among the sweep's workers on it."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    try:
+        from distributed import get_worker
+        host = get_worker().address.split("://")[-1].rsplit(":", 1)[0]
+        share = workers_per_host.get(host, 1)
+    except (ImportError, ValueError):
+        share = 1
+    return max(1, cores // max(1, share))
+
+
+def write_sensor_images(folder: Path, scene: model.Scene, sensor: Sensor, seed: int, index: int) -> None:
+    """``before.png``, ``after.png``: the sensor model applied to the EXRs of ``folder``."""
+    from ..analysis.inputs import read_exposure
+    from ..imaging.sensor import exposure_rng, expose, png_bytes
+
+    for k, (exposure, name) in enumerate(render_folder.EXPOSURE_FILES.items()):
+        image = read_exposure(folder / name, exposure).image
+        dn = expose(image, scene.render.backlight_strength, sensor, scene.camera.pixel_pitch_mm,
+                    exposure_rng(seed, index, k))
+        write_bytes(folder / f"{exposure}.png", png_bytes(dn))
+
+
+def _analysis_errors(folder: Path, images: str) -> dict[str, Any]:
+    """The analyzer's error against the centroid truth (or why it failed)."""
+    from ..analysis.inputs import load_render_folder
+    from ..analysis.measure import analyze
+    from ..analysis.quality import RMS_LIMIT_PX, measurement_warnings
+
+    try:
+        analysis = analyze(load_render_folder(folder, images=images))
+    except Exception as exc:  # the analyzer's verdict is recorded; the item's images and truth stand
+        return {"error": f"{images} analysis: {exc}"}
+    b, a = analysis.error("before"), analysis.error("after")
+    # the sensor's noise moves centroids by more than the EXR's limit: a PNG warns only of missing targets
+    limit = RMS_LIMIT_PX if images == "exr" else float("inf")
+    return {"rms_before_px": b.rms_px, "rms_after_px": a.rms_px, "worst_px": max(b.worst_px, a.worst_px),
+            "found_before": b.count, "found_after": a.count, "targets": len(analysis.targets),
+            "warnings": measurement_warnings(analysis, limit)}
+
+
+# --------------------------------------------------------------------------- the client
+
+
+@dataclass
+class SweepRun:
+    """What ``run_sweep`` did."""
+
+    out: Path
+    total: int
+    already_done: int
+    rendered: list[str]
+    failed: dict[str, str]
+    seconds: float
+    warned: int = 0  # done items whose own analysis warned (status warn in the manifest)
+
+
+def _machine() -> dict[str, Any]:
+    import psutil
+
+    return {"platform": platform.platform(), "python": platform.python_version(), "cpu_count": os.cpu_count(),
+            "memory_gb": round(psutil.virtual_memory().total / 2**30, 1),
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+
+
+def _versions() -> dict[str, str]:
+    import cv2
+    import dask
+    import distributed
+
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        bpy_version = version("bpy")  # the wheel's version, without importing it into the client
+    except PackageNotFoundError:
+        bpy_version = None
+    return {"prismlab": __version__, "dask": dask.__version__, "distributed": distributed.__version__,
+            "numpy": np.__version__, "opencv": cv2.__version__, "bpy": bpy_version}
+
+
+def _item_info(out: Path, item: Item) -> dict[str, Any]:
+    """The item's ``item.json`` if it is of this resolved item, else {}."""
+    try:
+        info = reader.load_json(out / ITEMS_DIR / item.id / ITEM_JSON, reader.ITEM_RECORD)
+    except InputError:
+        return {}
+    return info if isinstance(info, dict) and info.get("digest") == item.digest else {}
+
+
+def done_items(out: Path, sweep: Sweep) -> set[str]:
+    """Items whose folder is complete, made from the same resolved item and undamaged (every file recorded in
+    its item.json present, of its size; truth.csv, scene.json, scene.toml of their digest): the others are
+    rendered (again)."""
+    done = set()
+    for item in sweep.items:
+        info = _item_info(out, item)
+        if info and damaged_file(out / ITEMS_DIR / item.id, info) is None:
+            done.add(item.id)
+    return done
+
+
+def enclosing_sweep(out: Path) -> Path | None:
+    """The sweep folder that ``out`` lies inside (a folder above it holding a ``sweep.json``), or None."""
+    for parent in Path(os.path.abspath(out)).parents:
+        if (parent / SWEEP_JSON).is_file():
+            return parent
+    return None
+
+
+def check_out(out: Path, sweep: Sweep, force: bool) -> None:
+    """Refuse a file, a folder inside another sweep's folder, a non-empty folder that is not a sweep's, or
+    another sweep's folder without ``force``."""
+    if os.path.lexists(out) and not out.is_dir():
+        raise InputError(f"{out}: the output path exists and is not a folder")
+    outer = enclosing_sweep(out)
+    if outer is not None:
+        raise InputError(f"{out}: inside the sweep folder {outer}; give an --out outside every sweep folder")
+    if not out.is_dir() or force:
+        return
+    previous = out / SWEEP_JSON
+    if previous.is_file():
+        try:
+            old = reader.load_json(previous, reader.SWEEP_RECORD)
+        except InputError:
+            old = {}
+        old = old.get("sweep") if isinstance(old, dict) and isinstance(old.get("sweep"), dict) else {}
+        if old.get("digest") != sweep.digest:
+            raise InputError(f"{previous}: {out} holds another sweep "
+                             f"({shorten(str(old.get('sweep_file', '?')), 80)}); use --force to replace its items")
+    elif any(p.name != LOCK_FILE for p in out.iterdir()):
+        raise InputError(f"{out}: the output folder is not empty and holds no sweep; use --force to write into it")
+
+
+MANIFEST_TAIL = ("render_seed", "labelled_rms_before_px", "labelled_rms_after_px", "labelled_worst_px",
+                 "png_labelled_rms_before_px", "png_labelled_rms_after_px", "png_labelled_worst_px",
+                 "warning", "error")
+"""The analyzer's own error: its labelled targets against their centroid truth (``score``'s ``rms_px`` is
+another number: detections matched to the truth nearest first, docs/sweeps.md)."""
+
+
+def item_warnings(info: dict[str, Any]) -> list[str]:
+    """The warnings of an item's own analysis (``item.json``): the EXRs' (missing or unmatched targets, RMS
+    above ``analysis.quality.RMS_LIMIT_PX``), the sensor images' missing targets, or an analysis that failed."""
+    from ..analysis.quality import RMS_LIMIT_PX
+
+    out = []
+    for kind, analysis in sorted(info.get("analysis", {}).items()):
+        if not isinstance(analysis, dict):
+            continue
+        if "error" in analysis:
+            out.append(str(analysis["error"]))
+        elif "warnings" in analysis:
+            out += [f"{kind}: {w}" for w in analysis["warnings"]]
+        else:  # recorded before the warnings were
+            found = min(analysis.get("found_before", 0), analysis.get("found_after", 0))
+            if found < analysis.get("targets", 0):
+                out.append(f"{kind}: {analysis.get('targets', 0) - found} targets not found or not matched")
+            rms = max(analysis.get("rms_before_px") or 0.0, analysis.get("rms_after_px") or 0.0)
+            if kind == "exr" and rms > RMS_LIMIT_PX:
+                out.append(f"{kind}: RMS error against the centroid truth {rms:.4f} px exceeds {RMS_LIMIT_PX:g} px")
+    return out
+
+
+def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Counter]:
+    """``manifest.csv`` (one row per item, read from the item folders) and the count of each status:
+    done, warn (its own analysis warned), failed, pending."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(("id", "status", "seconds", *sweep.varied_keys, *MANIFEST_TAIL))
+    statuses: Counter = Counter()
+
+    def cell(v: Any) -> str:
+        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+
+    for item in sweep.items:
+        info = _item_info(out, item)
+        warnings = item_warnings(info) if info else []
+        status = ("warn" if warnings else "done") if info else ("failed" if item.id in failed else "pending")
+        statuses[status] += 1
+        a = info.get("analysis", {})
+        exr, png = a.get("exr", {}), a.get("png", {})
+        error = failed.get(item.id, "") or exr.get("error", "") or png.get("error", "")
+        writer.writerow((item.id, status, cell(round(info["seconds"], 3)) if info else "",
+                         *(cell(item.varied[k]) for k in sweep.varied_keys),
+                         item.scene["render"]["seed"],
+                         cell(exr.get("rms_before_px")), cell(exr.get("rms_after_px")), cell(exr.get("worst_px")),
+                         cell(png.get("rms_before_px")), cell(png.get("rms_after_px")), cell(png.get("worst_px")),
+                         shorten(warnings[0]) if warnings else "", shorten(error.splitlines()[0]) if error else ""))
+    return buf.getvalue(), statuses
+
+
+def manifest_csv(out: Path, sweep: Sweep, failed: dict[str, str]) -> str:
+    """``manifest.csv``'s text (``manifest``)."""
+    return manifest(out, sweep, failed)[0]
+
+
+def check_scheduler(address: str) -> str:
+    """A Dask scheduler's address, checked before anything is written: a scheme Dask connects across hosts
+    with (tcp, tls, ws, wss; none: tcp), a host and port, and something accepting connections there within
+    ``SCHEDULER_TIMEOUT_S``."""
+    shown = shorten(repr(address), 80)
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_SCHEMES:
+        raise InputError(f"--scheduler: {shown}: the scheme must be one of {', '.join(SCHEDULER_SCHEMES)}")
+    host, _, port = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"--scheduler: {shown}: expected {scheme}://HOST:PORT (for example tcp://127.0.0.1:8786)")
+    try:
+        socket.create_connection((host, int(port)), timeout=SCHEDULER_TIMEOUT_S).close()
+    except OSError as exc:
+        raise InputError(f"--scheduler: cannot reach {shown} within {SCHEDULER_TIMEOUT_S:g} s "
+                         f"({exc.strerror or type(exc).__name__})") from None
+    return f"{scheme}://{rest}"
+
+
+def _client(workers: int | None, scheduler: str | None):
+    """A Dask client: a local cluster of ``workers`` processes, one thread each, or an existing scheduler."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--scheduler: cannot reach {scheduler} ({exc})") from None
+    cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster)
+
+
+def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
+              scheduler: str | None = None, force: bool = False,
+              progress: Callable[[str], None] | None = None) -> SweepRun:
+    """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
+    (arguments, the scheduler's address, the sweep file and every item, the output folder) comes before
+    anything is written."""
+    if workers is not None and scheduler:
+        raise InputError("--workers and --scheduler: give one of them")
+    if workers is not None and not 1 <= workers <= 256:
+        raise InputError(f"--workers: must be in [1, 256], got {workers}")
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler)
+    sweep = load_sweep(sweep_path)
+    out = Path(out_dir)
+    check_out(out, sweep, force)
+    with commit.locked(out, create_parent=True):  # the lock score and other sweeps take too
+        done = done_items(out, sweep) if out.is_dir() else set()
+        todo = [item for item in sweep.items if item.id not in done]
+        # the cluster before the first write: a scheduler that does not answer as one leaves nothing behind
+        client = _client(workers, scheduler) if todo else None
+        try:
+            commit.recover(commit.canonical(out))
+            out.mkdir(parents=True, exist_ok=True)
+            _prepare(out, sweep, done)
+            failed: dict[str, str] = {}
+            write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
+            rendered: list[str] = []
+            start = time.perf_counter()
+            say = progress or (lambda line: None)
+            say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
+            if todo:
+                _render_all(out, sweep, todo, client, done, rendered, failed, start, say)
+        finally:
+            if client is not None:
+                cluster = getattr(client, "cluster", None)
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        text, statuses = manifest(out, sweep, failed)
+        write_text(out / MANIFEST, text)
+        return SweepRun(out, len(sweep.items), len(sweep.items) - len(todo), rendered, failed,
+                        time.perf_counter() - start, statuses["warn"])
+
+
+def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
+    """Clear what a killed run left, move aside the items not ``done`` (of another sweep, of another resolved
+    item, or damaged) and write ``sweep.json``."""
+    shutil.rmtree(out / STAGING_DIR, ignore_errors=True)  # items in flight when a run was killed
+    if (out / ITEMS_DIR).is_dir():  # items of another sweep (--force), of another resolved item, or damaged
+        for folder in (out / ITEMS_DIR).iterdir():
+            if folder.name not in done:
+                trash = out / STAGING_DIR / f"old-{folder.name}-{uuid.uuid4().hex[:8]}"
+                trash.parent.mkdir(parents=True, exist_ok=True)
+                os.rename(folder, trash)
+        shutil.rmtree(out / STAGING_DIR, ignore_errors=True)
+    (out / LOCK_FILE).unlink(missing_ok=True)  # an earlier version's lock inside the folder
+    record = {"format": SWEEP_FORMAT, "pixel_convention": PIXEL_CONVENTION, "sweep": sweep.to_dict(),
+              "versions": _versions(), "machine": _machine(),
+              "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
+
+
+def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
+                failed: dict[str, str], start: float, say: Callable[[str], None]) -> None:
+    from distributed import as_completed
+
+    per_host: dict[str, int] = {}
+    for info in client.scheduler_info()["workers"].values():
+        per_host[info["host"]] = per_host.get(info["host"], 0) + 1
+    futures = {}
+    for item in todo:
+        task = {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
+                "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
+                "workers_per_host": per_host}
+        fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
+                            pure=False)
+        futures[fut] = item.id
+    for fut in as_completed(list(futures)):
+        item_id = futures[fut]
+        try:
+            result = fut.result()
+            if not result.get("skipped"):
+                rendered.append(item_id)
+            done.add(item_id)
+        except Exception as exc:  # a failed item is reported, the others go on
+            failed[item_id] = f"{type(exc).__name__}: {exc}"
+        text, statuses = manifest(out, sweep, failed)
+        write_text(out / MANIFEST, text)
+        hours = (time.perf_counter() - start) / 3600.0
+        rate = len(rendered) / hours if hours > 0 else 0.0
+        say(f"sweep: {len(done)}/{len(sweep.items)} done ({statuses['warn']} warn), {len(failed)} failed, "
+            f"{rate:.1f} items/h")
