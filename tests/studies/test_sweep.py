@@ -88,7 +88,7 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
     after = _item_state(out)
     assert sorted(after) == ["0000", "0001", "0002", "0003"]  # none lost
     assert all(after[i] == before_kill[i] for i in before_kill)  # none rendered twice
-    assert lines[-1].startswith("sweep: 4/4 done, 0 failed")
+    assert lines[-1].startswith("sweep: 4/4 done (") and ", 0 failed" in lines[-1]
     assert not (out / ".staging").exists() or not any((out / ".staging").iterdir())
 
     # 3. The manifest: every item done, its varied keys, the analyzer's error against the truth.
@@ -97,11 +97,12 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
     with (out / MANIFEST).open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["id"] for r in rows] == ["0000", "0001", "0002", "0003"]
-    assert {r["status"] for r in rows} == {"done"}
+    for r in rows:  # warn: the item's own EXR analysis warned, and says why
+        assert r["status"] == "done" and r["warning"] == "" or r["status"] == "warn" and r["warning"].startswith("exr: "), r
     assert [float(r["prism.base_azimuth_deg"]) for r in rows] == [20, 20, 200, 200]
     for r in rows:
         assert float(r["camera.tip_deg"]) == items[r["id"]]["varied"]["camera.tip_deg"]
-        assert 0 < float(r["rms_before_px"]) < 0.2 and 0 < float(r["png_rms_after_px"]) < 0.2
+        assert 0 < float(r["labelled_rms_before_px"]) < 0.2 and 0 < float(r["png_labelled_rms_after_px"]) < 0.2
         assert float(r["seconds"]) > 0
 
     # 4. truth.csv is the exact trace of the item's scene; the scene is the sweep's item; the PNGs are 16-bit.

@@ -14,24 +14,31 @@ from __future__ import annotations
 
 import io
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..analysis import distortion  # noqa: E402
-from ..analysis.measure import Analysis  # noqa: E402
+from ..analysis import distortion
+from ..analysis.measure import Analysis
 
 ARROW_COLOUR = "#c0392b"
 CIRCLE_COLOUR = "#1f5fa8"
 DPI = 150
 
 
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend, imported when a figure is drawn (seconds on a loaded machine:
+    not paid by a command that refuses its input first)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def _png(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
+    _pyplot().close(fig)
     return buf.getvalue()
 
 
@@ -56,6 +63,7 @@ def double_exposure_png(analysis: Analysis) -> bytes:
     pts = np.array(list(b.values()) + list(a.values()))
     pad = 0.06 * float(np.ptp(pts, axis=0).max()) + 10.0
     (x0, y0), (x1, y1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 8))
     ax.imshow(negative, cmap="gray", vmin=0.0, vmax=1.0, interpolation="antialiased",
               extent=(-0.5, before.shape[1] - 0.5, before.shape[0] - 0.5, -0.5))
@@ -95,6 +103,7 @@ def _series(targets, values: dict[str, dict[str, float]], row: tuple[str, str], 
 def distortion_png(analysis: Analysis) -> bytes:
     """Fig. 7: measured D_r (x) and D_t (o) with Washer's (solid) and the exact (dashed) curves."""
     curves = distortion.model_curves(analysis.scene)
+    plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
     panels = (
         ("Fig. 7: D_r along III-IV, D_t along I-II", (("III", "IV"), "D_r", "x"), (("I", "II"), "D_t", "o")),

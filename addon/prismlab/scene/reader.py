@@ -433,7 +433,7 @@ def _open_regular(path: str | Path, bounds: Bounds) -> int:
 def decode(data: bytes, source: Any, bounds: Bounds) -> str:
     """``data`` as text: UTF-8, no NUL, within the line bounds."""
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # a leading byte-order mark (some editors write one) is not text
     except UnicodeDecodeError as exc:
         raise _error(source, f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     check_text(text, source, bounds)
@@ -465,7 +465,7 @@ _TOML_STRINGS = re.compile(
 _JSON_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
 _OPENERS = str.maketrans("[{]}", "(())")
 _NOT_BRACKET = re.compile(r"[^()]+")
-_PART = r"[A-Za-z0-9_-]+"
+_PART = r"(?<![A-Za-z0-9_-])[A-Za-z0-9_-]++"  # a whole bare word, never backtracked into: linear time
 _DOT = r"[ \t]*\.[ \t]*"
 
 
@@ -578,6 +578,8 @@ def csv_rows(path: str | Path, bounds: Bounds) -> Iterator[tuple[int, list[str]]
             except UnicodeDecodeError as exc:
                 raise _error(path, f"line {number}: not UTF-8 text ({exc.reason})") from None
             line = line.rstrip("\r\n")
+            if number == 1:
+                line = line.removeprefix("\ufeff")
             if len(line) > bounds.max_line_chars or (not raw.endswith(b"\n") and len(raw) > 4 * bounds.max_line_chars):
                 raise _error(path, f"line {number} is longer than {bounds.max_line_chars} characters")
             if "\x00" in line:

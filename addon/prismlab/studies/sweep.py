@@ -375,17 +375,17 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
               scheduler: str | None = None, force: bool = False,
               progress: Callable[[str], None] | None = None) -> SweepRun:
     """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
-    (arguments, the scheduler's address, the sweep file and every item, the output folder) comes before
+    (arguments, the sweep file and every item, the output folder, the scheduler's address) comes before
     anything is written."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
         raise InputError(f"--workers: must be in [1, 256], got {workers}")
-    if scheduler is not None:
-        scheduler = check_scheduler(scheduler)
     sweep = load_sweep(sweep_path)
     out = Path(out_dir)
     check_out(out, sweep, force)
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler)
     with commit.locked(out, create_parent=True):  # the lock score and other sweeps take too
         done = done_items(out, sweep) if out.is_dir() else set()
         todo = [item for item in sweep.items if item.id not in done]
