@@ -381,7 +381,7 @@ def test_8_a_nul_in_a_title_is_refused(tmp_path, capfd):
 
 def test_8_an_escape_sequence_in_a_title_is_shown_escaped_on_stdout(tmp_path, capfd):
     path = tmp_path / "scene.toml"
-    path.write_text('title = "a\\u001b[2Jb"\n' + FIG6.split("\n", 1)[1])
+    path.write_text('title = "a\\u001b[2Jb"\n' + small_scenes.PLATE)
     rc, out, err = _run(capfd, ["truth", path])
     assert rc == 0, err
     assert "\x1b" not in out and "a\\x1b[2Jb" in out

@@ -23,7 +23,6 @@ import pytest
 
 import small_scenes
 import toml_text
-from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
@@ -31,7 +30,7 @@ from prismlab.scene import reader
 from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, load_sweep, truth_csv
 from prismlab.studies import score as score_module
 
-FIG6 = (SCENES / "fig6.toml").read_text()
+BASE = 'title = "small"\n' + small_scenes.PLATE  # the base of the scene cases: 12 targets, traced in ms
 SMALL = 'title = "small"\n' + small_scenes.PLATE + "[render]\nsamples = 4\nregions = true\n"
 USER_FILES = {"NOTES.txt": b"my notes\n", "mydata/x.csv": b"1,2\n"}
 SCORE_SET = ("score.json", "score.md", "score.png")
@@ -40,8 +39,8 @@ SCORE_SET = ("score.json", "score.md", "score.png")
 
 
 def _scene_texts() -> dict[str, str | bytes]:
-    body = FIG6.split("\n", 1)[1]
-    data = tomllib.loads(FIG6)
+    body = BASE.split("\n", 1)[1]
+    data = tomllib.loads(BASE)
 
     def with_value(table: str, key: str, value) -> str:
         d = json.loads(json.dumps(data))
@@ -49,42 +48,42 @@ def _scene_texts() -> dict[str, str | bytes]:
         return toml_text.dumps(d)
 
     return {
-        "dotted-5000": FIG6 + "[render]\n" + "a." * 5000 + "b = 1\n",
-        "dotted-17": FIG6 + "[render]\n" + "a." * 16 + "b = 1\n",
-        "dotted-16": FIG6 + "x." * 15 + "y = 1\n",
-        "dotted-quoted": FIG6 + "[render]\n" + ".".join(['"a.b"'] * 40) + " = 1\n",
-        "header-parts": FIG6 + "[" + ".".join(["t"] * 3000) + "]\n",
-        "inline-dotted": FIG6 + "x = { " + "a." * 100 + "b = 1 }\n",
+        "dotted-5000": BASE + "[render]\n" + "a." * 5000 + "b = 1\n",
+        "dotted-17": BASE + "[render]\n" + "a." * 16 + "b = 1\n",
+        "dotted-16": BASE + "x." * 15 + "y = 1\n",
+        "dotted-quoted": BASE + "[render]\n" + ".".join(['"a.b"'] * 40) + " = 1\n",
+        "header-parts": BASE + "[" + ".".join(["t"] * 3000) + "]\n",
+        "inline-dotted": BASE + "x = { " + "a." * 100 + "b = 1 }\n",
         "deep-array": "a = " + "[" * 40 + "]" * 40,
         "deep-inline": "a = " + "{b = " * 40 + "1" + "}" * 40,
         "deep-unclosed": "a = " + "[" * 5000,
-        "deep-in-string": FIG6 + 'x = "' + "[" * 5000 + '"\n',
-        "many-lines": FIG6 + "\n" * 3000,
-        "big": FIG6 + "# " + "x" * (70 << 10) + "\n",
-        "nul-raw": FIG6.replace("[camera]", "[cam\x00era]"),
+        "deep-in-string": BASE + 'x = "' + "[" * 5000 + '"\n',
+        "many-lines": BASE + "\n" * 3000,
+        "big": BASE + "# " + "x" * (70 << 10) + "\n",
+        "nul-raw": BASE.replace("[camera]", "[cam\x00era]"),
         "nul-escaped-title": 'title = "a\\u0000b"\n' + body,
-        "nul-key": FIG6 + '"k\\u0000" = 1\n',
+        "nul-key": BASE + '"k\\u0000" = 1\n',
         "esc-title": 'title = "\\u001b[2J\\u001b[31mred"\n' + body,
-        "esc-key": FIG6 + '[render]\n"\\u001b]0;pwned\\u0007" = 1\n',
+        "esc-key": BASE + '[render]\n"\\u001b]0;pwned\\u0007" = 1\n',
         "bidi-title": 'title = "abc\\u202edcba"\n' + body,
         "cr-title": 'title = "line\\rover"\n' + body,
-        "latin1": FIG6.encode("utf-8") + b"# caf\xe9\n",
-        "utf16": FIG6.encode("utf-16"),
-        "bom": b"\xef\xbb\xbf" + FIG6.encode(),
+        "latin1": BASE.encode("utf-8") + b"# caf\xe9\n",
+        "utf16": BASE.encode("utf-16"),
+        "bom": b"\xef\xbb\xbf" + BASE.encode(),
         "azimuth-1e300": with_value("prism", "base_azimuth_deg", 1e300),
         "azimuth-361": with_value("prism", "base_azimuth_deg", 361.0),
         "tip-azimuth-inf": with_value("camera", "tip_azimuth_deg", float("inf")),
         "tip-azimuth-nan": with_value("camera", "tip_azimuth_deg", float("nan")),
         "tip-azimuth-neg": with_value("camera", "tip_azimuth_deg", -1e20),
         "huge-int": with_value("render", "samples", 10**4000),
-        "huge-float": FIG6 + "x = 1e99999\n",
+        "huge-float": BASE + "x = 1e99999\n",
         "title-long": 'title = "' + "t" * 60000 + '"\n' + body,
-        "key-long": FIG6 + "[render]\n" + "k" * 60000 + " = 1\n",
+        "key-long": BASE + "[render]\n" + "k" * 60000 + " = 1\n",
         "empty": "",
         "only-comment": "# nothing\n",
         "binary": bytes(range(256)),
-        "crlf": FIG6.replace("\n", "\r\n"),
-        "ok": FIG6,
+        "crlf": BASE.replace("\n", "\r\n"),
+        "ok": BASE,
     }
 
 
