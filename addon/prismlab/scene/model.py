@@ -46,6 +46,7 @@ MAX_LENGTH_MM = 1e6  # every length: focal length, sensor, pitch, distances, thi
 MAX_REDUCTION = 1e4
 MAX_REFRACTIVE_INDEX = 5.0
 MAX_DIAMETER_ARCMIN = 600.0
+MAX_AZIMUTH_DEG = 360.0  # an azimuth beyond one turn either way has no meaning (1e300 rendered)
 BACKLIGHT_RANGE = (1e-3, 1e6)
 
 
