@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "addon"))
 from prismlab.analysis import distortion, uncertainty  # noqa: E402
 from prismlab.analysis.measure import analyze_folder  # noqa: E402
 from prismlab.report import aerial  # noqa: E402
+from prismlab.scene.errors import InputError  # noqa: E402
 from prismlab.scene.presets import PRESETS_DIR  # noqa: E402
 
 SCENES = {"fig6": (None, None), "aerial_150mm": (256, (2400, 2400))}
@@ -136,20 +137,27 @@ def main(argv=None) -> int:
     ap.add_argument("--docs", type=Path, default=None)
     ap.add_argument("--no-summary", action="store_true", help="measure the seeds only (one of several processes)")
     ap.add_argument("--summary-only", action="store_true", help="pool the seeds measured already")
+    ap.add_argument("--reverse", action="store_true", help="the seeds from the last (a helper process)")
     args = ap.parse_args(argv)
     start, cpu = time.perf_counter(), time.process_time()
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if not args.summary_only:
-        for seed in seeds:
+        for seed in (reversed(seeds) if args.reverse else seeds):
             done = args.out / "z" / f"seed{seed:03d}.json"
             if done.is_file():
                 continue
             per_seed = {}
             for stem in SCENES:
-                folder = _render(stem, seed, args.out)
+                try:
+                    folder = _render(stem, seed, args.out)
+                except InputError as exc:   # another process of the study is rendering it (its folder locked)
+                    print(f"seed {seed} skipped: {exc}", flush=True)
+                    break
                 for method in METHODS:
                     a = analyze_folder(folder, method=method)
                     per_seed[f"{stem}/{method}"] = _z_plate(a) if stem == "fig6" else _z_aerial(a)
+            if len(per_seed) < len(SCENES) * len(METHODS):
+                continue
             done.parent.mkdir(parents=True, exist_ok=True)
             done.write_text(json.dumps(per_seed) + "\n")
             print(f"seed {seed} done, {time.perf_counter() - start:.0f} s", flush=True)

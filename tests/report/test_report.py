@@ -138,11 +138,10 @@ def test_every_measured_number_has_its_uncertainty(report):
                  "fig4_central_images.csv"):
         with open(report.parent / name, newline="", encoding="utf-8") as fh:
             rows = list(csv.DictReader(fh))
-        measured = [c for c in rows[0] if c.endswith(("_measured_mm", "_measured"))
-                    and not c.startswith(("eps_P", "eps_T"))]
+        measured = [c for c in rows[0] if c.endswith(("_measured_mm", "_measured", "_measured_arcmin"))]
         assert measured, name
         for c in measured:
-            u = c.replace("_measured_mm", "_measured_u_mm") if c.endswith("_mm") else c + "_u"
+            u = c + "_u" if c.endswith("_measured") else c.replace("_measured_", "_measured_u_")
             assert u in rows[0], (name, c)
             values = [float(r[u]) for r in rows if r[u] not in ("", None)]
             assert values and all(math.isfinite(v) and v >= 0 for v in values), (name, u)

@@ -37,9 +37,16 @@ def aerial_result(tmp_path_factory):
 
 def test_table4_measured_equals_exact_and_washer(aerial_result):
     t = aerial.table4(aerial_result)
-    assert t.columns[:9] == ("beta_deg", "D_r_measured_mm", "D_t_measured_mm", "D_r_exact_mm", "D_t_exact_mm",
-                             "D_r_washer_mm", "D_t_washer_mm", "D_r_paper_mm", "D_t_paper_mm")
+    assert t.columns[:11] == ("beta_deg", "D_r_measured_mm", "D_r_measured_u_mm", "D_t_measured_mm",
+                              "D_t_measured_u_mm", "D_r_exact_mm", "D_t_exact_mm", "D_r_washer_mm", "D_t_washer_mm",
+                              "D_r_paper_mm", "D_t_paper_mm")
     rows = {r[0]: dict(zip(t.columns, r)) for r in t.rows}
+    for r in rows.values():
+        for q in ("D_r", "D_t"):
+            assert math.isfinite(r[f"{q}_measured_u_mm"]) and r[f"{q}_measured_u_mm"] >= 0
+            assert r[f"{q}_U_um"] == pytest.approx(2 * 1000 * r[f"{q}_measured_u_mm"])
+            assert r[f"{q}_differs_from_paper"] is (abs(r[f"{q}_measured_mm"] - r[f"{q}_paper_mm"])
+                                                    > 0.0005 + 2 * r[f"{q}_measured_u_mm"])
     assert sorted(rows) == list(mt.TABLE4_BETAS_DEG)
     for beta, r in rows.items():
         # the painted discs sit on the true centroids: measured = exact to the centroider's error on 4-px discs
@@ -68,8 +75,10 @@ def test_figs_1_2_recover_eps_0_and_the_neutralizing_tip(aerial_result):
 def test_tipping_recovers_f_eps_T(tmp_path):
     result = _synthetic(tmp_path, _at(aerial.TIPPING_SCENE, 2400), "tipping")
     table, recovered = aerial.tipping(result)
-    assert table.columns[:7] == ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm",
-                                 "D_T2_exact_mm", "D_T1_washer_mm", "D_T2_washer_mm")
+    assert table.columns[:9] == ("beta_deg", "D_T1_measured_mm", "D_T1_measured_u_mm", "D_T2_measured_mm",
+                                 "D_T2_measured_u_mm", "D_T1_exact_mm", "D_T2_exact_mm", "D_T1_washer_mm",
+                                 "D_T2_washer_mm")
+    assert recovered["measured_u_mm"] > 0
     assert recovered["scene_mm"] == pytest.approx(paper_values.FIG3_F_EPS_T_MM, abs=1e-5)
     assert recovered["exact_mm"] == pytest.approx(paper_values.FIG3_F_EPS_T_MM, abs=1e-5)   # Eq. (3) with its 1/2 is exact to eps^3
     assert abs(recovered["error_um"]) < 2.0   # the centroider on 4-px discs; +-0.5 um is met at 4800 px
@@ -82,9 +91,10 @@ def test_tipping_recovers_f_eps_T(tmp_path):
 def test_table3_ratios_from_the_bench_images(tmp_path):
     result = _synthetic(tmp_path, _at(aerial.BENCH_SCENE, 1600), "bench")
     t = aerial.table3(result)
-    assert t.columns[:8] == ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured",
-                             "eps_r_over_eps_t_measured", "eps_t_over_eps0_exact", "eps_r_over_eps0_exact",
-                             "eps_r_over_eps_t_exact", "sec_beta")
+    assert t.columns[:11] == ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured",
+                              "eps_r_over_eps_t_measured", "eps_t_over_eps0_measured_u", "eps_r_over_eps0_measured_u",
+                              "eps_r_over_eps_t_measured_u", "eps_t_over_eps0_exact", "eps_r_over_eps0_exact",
+                              "eps_r_over_eps_t_exact", "sec_beta")
     rows = {r[0]: dict(zip(t.columns, r)) for r in t.rows}
     assert sorted(rows) == [float(b) for b in range(0, 50, 5)]
     assert max(r["worst_ratio_error_percent"] for r in rows.values()) < 0.05
@@ -100,6 +110,13 @@ def test_curve_scenes_tip_the_camera_toward_the_apex():
         assert mt.F_MM * math.radians(scene.camera.tip_deg) == pytest.approx(mt.F_MM * mt.fig4_eps_T()[k - 1])
         assert reader.from_dict(reader.load(aerial.AERIAL_SCENE).to_dict()).prism == scene.prism
     assert mt.F_MM * mt.fig4_eps_T()[1] == pytest.approx(mt.F_MM * w.eps_0(mt.ALPHA, mt.N))
+
+
+def test_a_difference_from_the_paper_is_flagged_only_beyond_its_rounding_plus_U():
+    assert aerial.differs_from_paper(0.0216, 0.021, u=0.0) is True          # 0.6 um off, nothing to cover it
+    assert aerial.differs_from_paper(0.0216, 0.021, u=0.00006) is False     # 0.5 um rounding + 0.12 um U
+    assert aerial.differs_from_paper(0.0219, 0.022, u=0.0) is False          # within the rounding
+    assert aerial.differs_from_paper(0.0219, None, u=0.0) is None
 
 
 def test_f_eps_T_fit_is_eq3_halved():

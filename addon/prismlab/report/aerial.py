@@ -44,13 +44,14 @@ class Settings:
     samples: int
 
 
-# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples (at 2400 px and 256
-# samples the centroider is off by up to 0.01 px, 1 um: tipping.toml gave f eps_T 0.67 um off).  The bench's ratios
-# need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
-SETTINGS = {"aerial": Settings((4800, 4800), 512), "tipping": Settings((4800, 4800), 512),
-            "bench": Settings((3200, 3200), 64)}
-QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((1200, 1200), 16),
-                  "bench": Settings((1600, 1600), 16)}
+# Table 4 at the samples where U (k = 2) reaches about 0.05 um: 0.05 mm pixels (4800 px over 240 mm), 2048 samples
+# (U 0.050-0.051 um; 0.105-0.109 at 512; docs/report.md).  Curves 2-5 and tipping keep 512 samples (curves U 0.12 um,
+# tipping's f eps_T needs +-0.5 um) and share one before exposure, so the report stays within about 5 minutes.
+# The bench's ratios need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
+SETTINGS = {"aerial": Settings((4800, 4800), 2048), "curves": Settings((4800, 4800), 512),
+            "tipping": Settings((4800, 4800), 512), "bench": Settings((3200, 3200), 64)}
+QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "curves": Settings((1200, 1200), 16),
+                  "tipping": Settings((1200, 1200), 16), "bench": Settings((1600, 1600), 16)}
 
 # The measurement of every collimator image: the least-squares fit of its exact pixel coverage, which has no
 # centroid bias (docs/analysis.md: 0.0008 against 0.0012 px RMS on aerial_150mm at 4800 px, 512 samples).
@@ -97,9 +98,10 @@ def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
     for k in range(2, 6):
         path = out / "scenes" / f"curve{k}.toml"
         write_text(path, reader.dumps_toml(curve_scene(k)))
-        # the camera tipped with the prism changes the after exposure only: curve 1's before is theirs
-        curves.append(shoot(path, f"curve{k}", "aerial", before_from=curves[0].folder))
-    return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping"),
+        # tipping the camera (and the prism) changes the after exposure only: curve 2's before serves 3-5
+        curves.append(shoot(path, f"curve{k}", "curves", before_from=curves[1].folder if k > 2 else None))
+    shared = curves[1].folder if settings["tipping"] == settings["curves"] else None
+    return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping", before_from=shared),
                         shoot(BENCH_SCENE, "bench", "bench"), settings)
 
 
@@ -220,9 +222,9 @@ def table4(result: AnalysisResult) -> Table:
 
 
 FIG12_COLUMNS = ("beta_deg", "f_tan_eps0_measured_mm", "f_tan_eps0_measured_u_mm", "f_tan_eps0_exact_mm",
-                 "f_eps0_washer_mm", "eps_P_measured_arcmin", "eps_P_exact_arcmin", "eps_P_washer_arcmin",
-                 "f_eps_T_measured_mm", "f_eps_T_measured_u_mm", "f_eps_T_exact_mm", "f_eps_T_washer_mm",
-                 "eps_T_measured_arcmin", "eps_T_washer_arcmin")
+                 "f_eps0_washer_mm", "eps_P_measured_arcmin", "eps_P_measured_u_arcmin", "eps_P_exact_arcmin",
+                 "eps_P_washer_arcmin", "f_eps_T_measured_mm", "f_eps_T_measured_u_mm", "f_eps_T_exact_mm",
+                 "f_eps_T_washer_mm", "eps_T_measured_arcmin", "eps_T_measured_u_arcmin", "eps_T_washer_arcmin")
 
 
 def fig12(result: AnalysisResult) -> Table:
@@ -243,10 +245,13 @@ def fig12(result: AnalysisResult) -> Table:
         eps_T_w = w.eps_T_neutralizing(mt.ALPHA, mt.N, beta)
         exact_eps_P = fig1[beta_deg][3] if beta_deg in fig1 else None
         u_dr = _u(result, lambda q: D_r_half(q, beta_deg))
-        rows.append((beta_deg, fe0_m, w.f_tan_eps0_from_D_r(u_dr, mt.N, beta), fe0_e, mt.F_MM * w.eps_0(mt.ALPHA, mt.N),
-                     math.atan(fe0_m / f) * ratio / w.ARCMIN, exact_eps_P, w.eps_P(mt.ALPHA, mt.N, beta) / w.ARCMIN,
-                     fT_m, u_dr / math.tan(beta) ** 2, fT_e, mt.F_MM * eps_T_w, math.atan(fT_m / f) / w.ARCMIN,
-                     eps_T_w / w.ARCMIN))
+        u_fe0, u_fT = w.f_tan_eps0_from_D_r(u_dr, mt.N, beta), u_dr / math.tan(beta) ** 2
+        # d atan(x / f) / dx = f / (f^2 + x^2)
+        rows.append((beta_deg, fe0_m, u_fe0, fe0_e, mt.F_MM * w.eps_0(mt.ALPHA, mt.N),
+                     math.atan(fe0_m / f) * ratio / w.ARCMIN, u_fe0 * f / (f * f + fe0_m ** 2) * ratio / w.ARCMIN,
+                     exact_eps_P, w.eps_P(mt.ALPHA, mt.N, beta) / w.ARCMIN,
+                     fT_m, u_fT, fT_e, mt.F_MM * eps_T_w, math.atan(fT_m / f) / w.ARCMIN,
+                     u_fT * f / (f * f + fT_m ** 2) / w.ARCMIN, eps_T_w / w.ARCMIN))
     return Table(
         FIG12_COLUMNS, tuple(rows),
         title="Figs. 1-2 measured: eps_P, the neutralizing eps_T, f eps_0 and f eps_T from the measured D_r",
@@ -619,8 +624,9 @@ def markdown(part: AerialPart) -> list[str]:
     s = part.photos.settings
     lines = ["## Sec. 2 photographed: the aerial camera, Table 4, Figs. 1-4 and camera tipping", "",
              "Collimator-bank scenes rendered by Cycles with region rendering and measured from the pixels alone "
-             f"(aerial_150mm and curves 2-5 at {s['aerial'].resolution[0]} x {s['aerial'].resolution[1]} px, "
-             f"{s['aerial'].samples} samples; tipping at {s['tipping'].resolution[0]} px, {s['tipping'].samples} "
+             f"(aerial_150mm at {s['aerial'].resolution[0]} x {s['aerial'].resolution[1]} px, "
+             f"{s['aerial'].samples} samples; curves 2-5 at {s['curves'].resolution[0]} px, {s['curves'].samples} "
+             f"samples, sharing one before exposure with tipping at {s['tipping'].resolution[0]} px, {s['tipping'].samples} "
              f"samples; bench at {s['bench'].resolution[0]} px, {s['bench'].samples} samples). The *measured* "
              "columns come from the images, *exact* from the same definitions applied to the exact trace's image "
              "centroids, *washer* from his equations, *paper* as printed. Measured and exact differ by the "
