@@ -532,11 +532,15 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     fits, noise, params = fit_ellipses(image, blobs, weighted=method == "fit", first_sample=first_sample,
                                        with_noise=True)
     floor = floor_px * floor_px
-    variances = _window_variances(noise, params, blobs.windows, first_sample)
-    pixelisation = _centroid_pixelisation(params, blobs.windows, first_sample)
+    fitted = [f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX for b, f in zip(blobs.blobs, fits)]
+    # the centroid's covariance only where a centroid is the measurement (all of them, or the fit's fallbacks)
+    need = [i for i in range(len(blobs.windows)) if method == "centroid" or not fitted[i]]
+    windows = [blobs.windows[i] for i in need]
+    variances = dict(zip(need, _window_variances(noise, params[need], windows, first_sample)))
+    pixelisation = dict(zip(need, _centroid_pixelisation(params[need], windows, first_sample)))
 
     def centroid(i: int, b: Blob) -> Blob:
-        if i >= len(variances):
+        if i not in variances:
             return b
         sxx, sxy, syy = centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i])
         pxx, pxy, pyy = pixelisation[i]
@@ -548,7 +552,7 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
                                                 "floor_px": floor_px}
     out, fallback = [], []
     for i, (b, f) in enumerate(zip(blobs.blobs, fits)):
-        if f.converged and math.hypot(f.x - b.x, f.y - b.y) <= MAX_SHIFT_PX:
+        if fitted[i]:
             out.append(Blob(f.x, f.y, f.area_px, (f.cov_px[0] + floor, f.cov_px[1], f.cov_px[2] + floor)))
         else:
             out.append(centroid(i, b))
