@@ -56,3 +56,13 @@ def fresh_blender():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     return bpy.context.scene
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory) -> Path:
+    """``prismlab report --quick`` run once per session (Blender): report.md's path."""
+    from prismlab import cli
+
+    out = tmp_path_factory.mktemp("report")
+    assert cli.main(["report", "--out", str(out), "--force", "--quick"]) == 0
+    return out / "report.md"

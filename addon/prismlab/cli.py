@@ -157,6 +157,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         quick=args.quick,
+        progress=lambda step: print(step.line(), file=sys.stderr, flush=True),
     ))
     return 0
 

@@ -28,6 +28,21 @@ HALF_FIELD_DEG = {130.0: 45.0, 150.0: 45.0, 210.0: 30.0}
 """The half-fields Sec. 4.3 uses: 90 deg total for the 6-inch cameras, 60 deg for the 8 1/4-inch ones (130 mm: as 150)."""
 
 
+PAPER_TABLE5 = tuple((label, *counts) for label, _, _, *counts in paper_values.TABLE5)
+"""Table 5 as printed: range of f tan eps_0 (mm) -> cameras of f = 130, 150, 210 mm."""
+
+
+def table5() -> Table:
+    """Table 5: the paper's distribution of f tan eps_0 over 113 calibrated cameras (data, not computed)."""
+    totals = tuple(sum(row[k] for row in PAPER_TABLE5) for k in (1, 2, 3))
+    return Table(
+        ("f_tan_eps0_range_mm", "cameras_f130mm", "cameras_f150mm", "cameras_f210mm"),
+        PAPER_TABLE5 + (("total", *totals),),
+        title="Table 5 (the paper's data): distribution of f tan eps_0 for 113 cameras of three focal lengths",
+        notes=("Washer (1957), Table 5, as printed: measured on cameras calibrated at NBS, not reproduced here.",),
+    )
+
+
 def f_tan_eps0_limit(D_t_mm: float, beta_deg: float) -> float:
     """The largest f tan eps_0 whose tangential distortion at beta stays within D_t (Eq. (13) inverted)."""
     return w.f_tan_eps0_from_D_t(D_t_mm, N, math.radians(beta_deg))

@@ -47,8 +47,8 @@ def _equal_radii_px(analysis: Analysis) -> list[float]:
     return sorted(full) if full else sorted(np.mean(r) for r in by_number.values() if len(r) >= 2)
 
 
-def double_exposure_png(analysis: Analysis) -> bytes:
-    """Fig. 6 (or 9) as the paper draws it, from the two exposures."""
+def double_exposure_png(analysis: Analysis, mark: str = "") -> bytes:
+    """Fig. 6 (or 9) as the paper draws it, from the two exposures; ``mark``: a note under the title."""
     before, after = analysis.folder.before.image, analysis.folder.after.image
     level = max(analysis.blobs_before.backlight, analysis.blobs_after.backlight)
     negative = 1.0 - np.clip((before + after) / level, 0.0, 1.0)
@@ -76,7 +76,8 @@ def double_exposure_png(analysis: Analysis) -> bytes:
     ax.set_aspect("equal")
     ax.set_xlabel("x (px, OpenCV)")
     ax.set_ylabel("y (px, OpenCV)")
-    ax.set_title(f"Double exposure: {analysis.scene.title or analysis.folder.scene_file}", fontsize=9)
+    title = f"Double exposure: {analysis.scene.title or analysis.folder.scene_file}"
+    ax.set_title(f"{title}\n{mark}" if mark else title, fontsize=9, color="#b3261e" if mark else "black")
     fig.tight_layout()
     return _png(fig)
 
@@ -92,8 +93,10 @@ def _series(targets, values: dict[str, dict[str, float]], row: tuple[str, str], 
     return np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
 
 
-def distortion_png(analysis: Analysis) -> bytes:
-    """Fig. 7: measured D_r (x) and D_t (o) with Washer's (solid) and the exact (dashed) curves."""
+def distortion_png(analysis: Analysis, mark: str = "", others: tuple = ()) -> bytes:
+    """Fig. 7: measured D_r (x) and D_t (o) with Washer's (solid) and the exact (dashed) curves; ``others``:
+    (label, model_curves of another scene) drawn dash-dotted (the exact trace of another prism); ``mark``: a note
+    (the --quick mark) under the title."""
     curves = distortion.model_curves(analysis.scene)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
     panels = (
@@ -110,6 +113,9 @@ def distortion_png(analysis: Analysis) -> bytes:
                     x, y = _series(probes, values, row, quantity)
                     ax.plot(x, y, style, color=colours[quantity], lw=1.0,
                             label=f"{name}: {'Washer' if source == 'washer' else 'exact trace'}")
+            for other, (probes, values) in others:
+                x, y = _series(probes, values, row, quantity)
+                ax.plot(x, y, "-.", color=colours[quantity], lw=0.9, alpha=0.8, label=f"{name}: {other}")
             x, y = _series(analysis.labels.targets, analysis.measured, row, quantity)
             ax.plot(x, y, marker, color=colours[quantity], ms=6, mfc="none", label=f"{name}: measured")
         ax.axhline(0.0, color="0.6", lw=0.5)
@@ -118,6 +124,7 @@ def distortion_png(analysis: Analysis) -> bytes:
         ax.set_xlabel("beta (deg): negative toward III / I, positive toward IV / II")
         ax.legend(fontsize=7, loc="upper left")
     axes[0].set_ylabel("distortion (mm on the image plane)")
-    fig.suptitle(analysis.scene.title or analysis.folder.scene_file, fontsize=9)
+    title = analysis.scene.title or analysis.folder.scene_file
+    fig.suptitle(f"{title}\n{mark}" if mark else title, fontsize=9, color="#b3261e" if mark else "black")
     fig.tight_layout()
     return _png(fig)

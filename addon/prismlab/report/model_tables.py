@@ -277,6 +277,12 @@ def deviations_from_images(points: dict[str, tuple[float, float]], v: float,
     return out
 
 
+def signed_delta(eps_r_over_eps_t: float, printed_delta: float, sec_beta: float) -> float:
+    """Table 3's Delta with its sign: the printed magnitude, signed as the paper's own eps_r/eps_t - sec beta
+    (the true sec beta: the printed sec 25 deg is a misprint, its Delta was computed with the right one)."""
+    return math.copysign(printed_delta, round(eps_r_over_eps_t - sec_beta, 4)) if printed_delta else 0.0
+
+
 def table3() -> Table:
     """Table 3: eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta and Delta of the 5.00 prism-dioptre prism, traced."""
     deviations = table3_deviations(trace.load_scene(TABLE3_SCENE))
@@ -289,6 +295,8 @@ def table3() -> Table:
         sec = 1.0 / math.cos(math.radians(beta))
         paper = paper_values.TABLE3.get(int(beta))
         printed = paper or (None,) * 6
+        if paper:  # Delta as printed lost its sign: signed from the paper's own eps_r/eps_t and the true sec beta
+            printed = (*paper[:5], signed_delta(paper[3], paper[5], sec))
         rows.append((beta, eps_t / w.ARCMIN, eps_t / eps_0, eps_r / eps_0, eps_r / eps_t, sec,
                      eps_r / eps_t - sec, *printed))
     return Table(
@@ -298,7 +306,8 @@ def table3() -> Table:
         notes=("Exact vector-Snell trace of scenes/bench.toml (base toward III): eps_t of the rays along I and II "
                "parallel to the principal section, eps_r in the principal section (mean of sides IV and III).",
                "Delta = eps_r/eps_t - sec beta (Eq. (8)); *_paper: Washer (1957), Table 3 as printed (measured "
-               "eps_t; its eps_r/eps_0 from Eq. (7)); the paper prints Delta without its sign, and its sec 25 deg = "
+               "eps_t; its eps_r/eps_0 from Eq. (7)); the paper prints Delta without its sign (Delta_paper here: "
+               "signed as its own eps_r/eps_t - sec beta: -0.0017 at 5 deg), and its sec 25 deg = "
                f"{paper_values.TABLE3[25][4]:.4f} is a misprint of {1.0 / math.cos(math.radians(25.0)):.4f}.",
                f"The paper's eps_t column ({paper_values.TABLE3[0][0]:.2f} at 0 deg) cannot be minutes of arc of a "
                "5.00 prism-dioptre "

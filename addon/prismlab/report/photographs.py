@@ -36,7 +36,7 @@ def _negative(image: np.ndarray, level: float) -> np.ndarray:
 
 
 def _frame(ax, result: AnalysisResult, points: np.ndarray) -> None:
-    pad = 0.06 * float(np.ptp(points, axis=0).max()) + 10.0
+    pad = 0.13 * float(np.ptp(points, axis=0).max()) + 10.0  # room for the labels outside the outermost holes
     (x0, y0), (x1, y1) = points.min(axis=0) - pad, points.max(axis=0) + pad
     ax.set_xlim(x0, x1)
     ax.set_ylim(y1, y0)
@@ -45,17 +45,26 @@ def _frame(ax, result: AnalysisResult, points: np.ndarray) -> None:
     ax.set_ylabel("y (px, OpenCV)")
 
 
-def _labels(ax, result: AnalysisResult, positions: dict[str, tuple[float, float]]) -> None:
+def _labels(ax, result: AnalysisResult, positions: dict[str, tuple[float, float]], every: int = 0) -> None:
+    """Each semi-diagonal's numeral beyond its outermost hole; hole numbers beside the holes, off the diagonal
+    (the outermost only, or every ``every``-th)."""
     a = result.analysis
     centre = np.array(positions["0"])
     for s in ("I", "II", "III", "IV"):
         found = [t for t in a.labels.targets if t.semidiagonal == s and t.label in positions]
-        if found:
-            outer = max(found, key=lambda t: t.beta_deg)
-            p = np.array(positions[outer.label])
-            ax.text(*(p + 0.07 * (p - centre)), s, ha="center", va="center", fontsize=13, color=LABEL)
-            ax.text(*(p + 0.025 * (p - centre) + np.array([0.0, 0.02 * np.linalg.norm(p - centre)])),
-                    outer.label.split("-")[1], ha="center", va="center", fontsize=7, color=LABEL)
+        if not found:
+            continue
+        outer = max(found, key=lambda t: t.beta_deg)
+        p = np.array(positions[outer.label])
+        ax.text(*(p + 0.075 * (p - centre)), s, ha="center", va="center", fontsize=13, color=LABEL)
+        for t in found:
+            k = int(t.label.split("-")[1])
+            if t is outer or (every and k % every == 0):
+                q = np.array(positions[t.label])
+                out = q - centre
+                side = np.array([-out[1], out[0]]) / max(np.linalg.norm(out), 1e-9)
+                ax.text(*(q + side * 0.035 * np.linalg.norm(p - centre)), str(k), ha="center", va="center",
+                        fontsize=7, color=LABEL)
 
 
 def _show(ax, image: np.ndarray, level: float) -> None:
@@ -63,22 +72,26 @@ def _show(ax, image: np.ndarray, level: float) -> None:
               extent=(-0.5, image.shape[1] - 0.5, image.shape[0] - 0.5, -0.5))
 
 
-def fig5_png(result: AnalysisResult) -> bytes:
+def _title(ax, text: str, mark: str) -> None:
+    ax.set_title(f"{text}\n{mark}" if mark else text, fontsize=8, color="#b3261e" if mark else "black")
+
+
+def fig5_png(result: AnalysisResult, mark: str = "") -> bytes:
     """Fig. 5: the target pattern before the prism, the before exposure's pixels as a negative."""
     a = result.analysis
     before = a.folder.before.image
     b = a.before_positions()
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig, ax = plt.subplots(figsize=(7, 7.3))
     _show(ax, before, a.blobs_before.backlight)
-    _labels(ax, result, b)
+    _labels(ax, result, b, every=3)
     _frame(ax, result, np.array(list(b.values())))
-    ax.set_title("Fig. 5: the plate's holes before the prism (before exposure, rendered pixels; semi-diagonals "
-                 "I-IV, outermost hole numbers)", fontsize=8)
+    _title(ax, "Fig. 5: the plate's holes before the prism\n(the before exposure's pixels as a negative; "
+               "semi-diagonals I-IV, hole numbers)", mark)
     fig.tight_layout()
     return _png(fig)
 
 
-def negative_png(result: AnalysisResult, title: str) -> bytes:
+def negative_png(result: AnalysisResult, title: str, mark: str = "") -> bytes:
     """Figs. 6/9: both exposures' pixels on one negative, arrows, and an enlarged inset of an outer pair."""
     a = result.analysis
     before, after = a.folder.before.image, a.folder.after.image
@@ -111,6 +124,6 @@ def negative_png(result: AnalysisResult, title: str) -> bytes:
         inset.set_yticks([])
         inset.set_title(f"{t.label} enlarged: + before, x after", fontsize=7)
         ax.indicate_inset_zoom(inset, edgecolor="0.4")
-    ax.set_title(title, fontsize=8)
+    _title(ax, title, mark)
     fig.tight_layout()
     return _png(fig)

@@ -1,0 +1,50 @@
+"""What every section module shares: the measured run and the aerial tables as one value, rows of a table as
+dicts, the --quick mark of the figures."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ...tables import Table
+from ..plan import Run
+
+QUICK_MARK = "QUICK RUN (--quick): small renders, accuracy goals not expected"
+
+
+@dataclass(frozen=True)
+class Context:
+    """What the section builders read: the measured photographs (``run``), the aerial half's tables
+    (``aerial``: table4, fig12, fig3, compensation, central_images, tipping, table3) and their figures."""
+
+    run: Run
+    aerial: Any
+
+    @property
+    def quick(self) -> bool:
+        return self.run.quick
+
+    @property
+    def mark(self) -> str:
+        """The note every figure title of a quick run carries ('' otherwise)."""
+        return QUICK_MARK if self.run.quick else ""
+
+    def result(self, name: str):
+        return self.run.results[name]
+
+    def describe(self, name: str) -> str:
+        return self.run.describe(name)
+
+
+def records(table: Table) -> list[dict[str, Any]]:
+    """The rows of ``table`` as dicts by column name."""
+    return [dict(zip(table.columns, row)) for row in table.rows]
+
+
+def by(table: Table, key: str) -> dict[Any, dict[str, Any]]:
+    """The rows of ``table`` keyed by one column."""
+    return {r[key]: r for r in records(table)}
+
+
+def worst_of(items: list[tuple[Any, float]]) -> tuple[Any, float]:
+    """The (key, value) of the largest |value|."""
+    return max(items, key=lambda kv: abs(kv[1]))
