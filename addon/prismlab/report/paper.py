@@ -21,10 +21,10 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..files import write_bytes, write_text
-from ..frames import PIXEL_CONVENTION
-from ..run import check_out_dir
-from ..tables import Table
+from ..outputs.atomic import write_bytes, write_text
+from ..outputs.commit import check_out_dir
+from ..outputs.tables import Table
+from ..scene.frames import PIXEL_CONVENTION
 from . import aerial, conclusions
 from .document import Row, Section, summary_csv, summary_markdown
 from .html import markdown_to_html
@@ -40,7 +40,7 @@ table5 = conclusions.table5
 
 @dataclass(frozen=True)
 class AerialTables:
-    """The aerial half's tables computed from the photographs (``aerial``'s definitions)."""
+    """The aerial half's tables computed from the photographs (``aerial``'s definitions) and their CSV texts."""
 
     tables: dict[str, Table]
     csvs: dict[str, str]
@@ -49,15 +49,8 @@ class AerialTables:
 def aerial_tables(run: Run) -> AerialTables:
     """Table 4, Figs. 1-4, tipping and Table 3 from the collimator photographs; their CSVs (machine names)."""
     curves = tuple(run.results[n] for n in ("aerial_150mm", "curve2", "curve3", "curve4", "curve5"))
-    curve1, tipping = curves[0], run.results["tipping"]
-    tip_table, _ = aerial.tipping(tipping)
-    tables = {"table4": aerial.table4(curve1), "fig12": aerial.fig12(curve1), "fig3": aerial.fig3(curve1, tipping),
-              "compensation": aerial.compensation(curves), "central_images": aerial.central_images(curves),
-              "tipping": tip_table, "table3": aerial.table3(run.results["bench"])}
-    csvs = {f"{name}.csv": tables[name].to_csv() for name in ("table4", "compensation", "tipping", "table3")}
-    csvs.update({"fig1_fig2.csv": tables["fig12"].to_csv(), "fig3.csv": tables["fig3"].to_csv(),
-                 "fig4_central_images.csv": tables["central_images"].to_csv()})
-    return AerialTables(tables, csvs)
+    tables = aerial.tables(curves, run.results["tipping"], run.results["bench"])
+    return AerialTables(tables, {file: tables[name].to_csv() for name, file in aerial.CSV_FILES.items()})
 
 
 def _machine() -> str:
@@ -111,7 +104,10 @@ def front_matter(run: Run, rows: list[Row], wall: float, cpu: float, load: tuple
         "photographs bear it out), ✗ not, – not re-created. *Paper against exact* says how far the paper is from "
         "the truth and why (its rounding, its slips, its set-up).",
         "",
-        f"**{ok} of {len(rows)} met**" + (", not met: " + "; ".join(r.item for r in bad) if bad else "") + ".",
+        f"{ok} of {len(rows)} items meet their goal" + ("; not met: " + "; ".join(r.item for r in bad) if bad else "")
+        + f"; {sum(r.ok is None for r in rows)} not re-created.",
+        "",
+        "**Every item of the paper**",
         "",
         summary_markdown(rows),
     ]

@@ -10,7 +10,7 @@ import re
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-from ..tables import Table
+from ..outputs.tables import Table
 from .document import number
 
 UNITS = {"mm": "mm", "um": "µm", "deg": "°", "arcmin": "′", "px": "px", "percent": "%"}

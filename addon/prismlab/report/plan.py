@@ -10,9 +10,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
-from .. import spec
-from ..files import write_text
-from ..presets import PRESETS_DIR
+from ..outputs.atomic import write_text
+from ..scene import model, reader
+from ..scene.presets import PRESETS_DIR
 from .analysis_report import AnalysisResult
 
 Progress = Callable[["Step"], None]
@@ -25,7 +25,7 @@ class Settings:
     resolution: tuple[int, int] | None
     samples: int | None
 
-    def text(self, scene: spec.Scene) -> str:
+    def text(self, scene: model.Scene) -> str:
         w, h = self.resolution or tuple(scene.camera.resolution_px)
         size = f"{w}²" if w == h else f"{w} × {h}"
         return f"{size} px, {self.samples or scene.render.samples} samples"
@@ -70,7 +70,7 @@ def _curve_scene(curve: int) -> Callable[[Path], Path]:
         from . import aerial
 
         path = out / "scenes" / f"curve{curve}.toml"
-        write_text(path, spec.dumps_toml(aerial.curve_scene(curve)))
+        write_text(path, reader.dumps_toml(aerial.curve_scene(curve)))
         return path
     return write
 

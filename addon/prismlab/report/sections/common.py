@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ...tables import Table
+from ...outputs.tables import Table
 from ..plan import Run
 
 QUICK_MARK = "QUICK RUN (--quick): small renders, accuracy goals not expected"

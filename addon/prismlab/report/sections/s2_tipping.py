@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import math
 
-from ... import paper_values
+from .. import paper_values
 from ...optics import washer as w
-from ...tables import Table
+from ...outputs.tables import Table
 from .. import aerial
 from .. import model_figures as mf
 from .. import model_tables as mt

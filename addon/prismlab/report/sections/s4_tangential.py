@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 
-from ... import paper_values, spec
+from .. import paper_values
+from ...scene import model, reader
 from ...analysis import distortion
 from ...optics import trace
 from ...optics import washer as w
-from ...tables import Table
+from ...outputs.tables import Table
 from .. import aerial, conclusions, photographs, figures
 from .. import model_tables as mt
 from ..analysis_report import _row_order
@@ -28,25 +29,25 @@ POSITION_GOAL_PX = 0.02
 # --------------------------------------------------------------------------- the double exposure: Figs. 5-7, Tables 1-2
 
 
-def _exact_quantities(scene: spec.Scene) -> dict[str, dict[str, float]]:
+def _exact_quantities(scene: model.Scene) -> dict[str, dict[str, float]]:
     """Washer's quantities of every target by the exact trace (point truth) of ``scene``."""
     targets = scene.targets()
     b, a = ({t.label: xy for t, xy in zip(targets, trace.image_points_px(scene, targets, e))} for e in ("before", "after"))
     return distortion.quantities(scene, targets, b, a)
 
 
-def _prism_variant(scene: spec.Scene, distance_mm: float, thickness_mm: float) -> spec.Scene:
+def _prism_variant(scene: model.Scene, distance_mm: float, thickness_mm: float) -> model.Scene:
     data = scene.to_dict()
     data["prism"]["distance_mm"] = distance_mm
     data["prism"]["axial_thickness_mm"] = thickness_mm
-    return spec.from_dict(data, "prism variant")
+    return reader.from_dict(data, "prism variant")
 
 
 THIN = (0.01, 0.01)
 """A thin prism at the lens: 0.01 mm of glass 0.01 mm before the pinhole (the trace only; too thin to render)."""
 
 
-def _eq6_gain(scene: spec.Scene, beta_deg: float) -> float:
+def _eq6_gain(scene: model.Scene, beta_deg: float) -> float:
     """d D_r / d f tan eps_0 of Eq. (6) at beta: an error in D_r is one in f tan eps_0 divided by this."""
     b = math.radians(beta_deg)
     return w.eps_ratio(scene.prism.refractive_index, b) / math.cos(b) ** 2 - 1.0
@@ -158,7 +159,7 @@ def _table2(ctx: Context, thin: dict[str, dict[str, float]]) -> tuple[str, dict]
     return text, out
 
 
-def _fig7(ctx: Context, thin_scene: spec.Scene) -> tuple[list[str], dict[str, bytes], dict]:
+def _fig7(ctx: Context, thin_scene: model.Scene) -> tuple[list[str], dict[str, bytes], dict]:
     a = ctx.result("fig6").analysis
     scene = a.scene
     variants = {"4 mm": (scene.prism.distance_mm, scene.prism.axial_thickness_mm), "2.2 mm": (scene.prism.distance_mm, 2.2),
@@ -219,9 +220,11 @@ def _experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
         figure("fig6.png", "Fig. 6: the double exposure, photographed",
                f"Fig. 6: both exposures of {ctx.describe('fig6')} on one negative, base toward III; an arrow from "
                "each undeviated to its deviated image (true length), the outermost pair of IV enlarged. The III–IV "
-               "row shows the radial asymmetric distortion, the I–II row bows."),
+               "row shows the radial asymmetric distortion, the I–II row bows. The images found lie within "
+               f"{number(e.rms_px, 4)} px RMS of the exact ones (after the prism)."),
         figure("fig6_measured.png", "Fig. 6 as measured: the centroids",
-               f"Fig. 6 as measured: the centroids found in both exposures, the arrows and the circles through the "
+               f"Fig. 6 as measured on {ctx.describe('fig6')}: the centroids found in both exposures, the arrows "
+               "and the circles through the "
                f"undeviated images at equal distances; deviated images within {number(e.rms_px, 4)} px RMS "
                f"({number(e.worst_px, 4)} px worst) of the exact ones."),
         t1_text, t2_text, *f7_blocks]
@@ -369,8 +372,8 @@ def _azimuths(result, source: str) -> dict[str, tuple[float, float, float, float
     for e in pairs:
         h = e.half_difference_mm
         if ("I", "II") in h and ("III", "IV") in h:
-            v = h[("I", "II")] * np.array(spec.SEMIDIAGONAL_UNIT["II"]) + h[("III", "IV")] * np.array(
-                spec.SEMIDIAGONAL_UNIT["IV"])
+            v = h[("I", "II")] * np.array(model.SEMIDIAGONAL_UNIT["II"]) + h[("III", "IV")] * np.array(
+                model.SEMIDIAGONAL_UNIT["IV"])
             az = (math.degrees(math.atan2(v[1], v[0])) + 180.0) % 360.0 - 180.0
             out[e.number] = (e.beta_deg, h[("I", "II")], h[("III", "IV")], az)
     return out
@@ -425,9 +428,10 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     e = a9.error("after")
     blocks = [figure("fig9.png", "Fig. 9: the double exposure, photographed",
                      f"Fig. 9: both exposures of {ctx.describe('fig9')} on one negative, the principal section at 45° "
-                     "to I–II and III–IV, alternate holes covered: radial and tangential distortion along both rows."),
+                     "to I–II and III–IV, alternate holes covered: radial and tangential distortion along both rows; "
+                     f"the images found within {number(e.rms_px, 4)} px RMS of the exact ones."),
               figure("fig9_measured.png", "Fig. 9 as measured: the centroids",
-                     f"Fig. 9 as measured: deviated images within {number(e.rms_px, 4)} px RMS "
+                     f"Fig. 9 as measured on {ctx.describe('fig9')}: deviated images within {number(e.rms_px, 4)} px RMS "
                      f"({number(e.worst_px, 4)} px worst) of the exact ones."),
               eq_text, az_text]
     k = max(eqr)
@@ -532,15 +536,16 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
                    title="Table 5: f tan ε₀ measured on 113 cameras at NBS (the paper's data, as printed)",
                    notes=["Data of the Bureau's calibrations: nothing to re-create; used below for Sec. 4.3's counts."])
     t6 = mt.table6()
-    rows6, worst6 = [], 0.0
+    rows6, cells6 = [], []
     for r in records(t6):
         p = paper_values.TABLE6[r["eps_0_arcmin"]]
         cells = [number(r["eps_0_arcmin"], 2)]
         for k, f in enumerate(mt.TABLE6_FOCAL_MM):
             model = r[f"f_tan_eps0_f{f:g}_model_mm"]
-            worst6 = max(worst6, abs(p[k] - model))
+            cells6.append((p[k], model))
             cells += [number(p[k], 3), number(model, 5)]
         rows6.append(cells)
+    worst6 = max(cells6, key=lambda pm: abs(pm[0] - pm[1]))
     t6_text = plain(("ε₀ (′)", "f = 130 mm: paper (mm)", "f = 130 mm: f tan ε₀ (mm)", "f = 150 mm: paper (mm)",
                      "f = 150 mm: f tan ε₀ (mm)", "f = 210 mm: paper (mm)", "f = 210 mm: f tan ε₀ (mm)"), rows6,
                     title="Table 6: f tan ε₀ as a function of f and ε₀",
@@ -612,7 +617,8 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
     rows = [
         not_recreated("Table 5: f tan ε₀ of 113 calibrated cameras", "4.3", "8 + 87 + 18 cameras",
                       "data of NBS calibrations, shown as printed", key="table5"),
-        arithmetic_row("Table 6: f tan ε₀ (56 cells by arithmetic)", worst6, "9 cells one unit off (rounding)", "table6"),
+        arithmetic_row(f"Table 6: f tan ε₀, worst of its {len(cells6)} cells", *worst6,
+                       "9 cells one unit off: its rounding", "table6"),
         accuracy("Table 7: f tan ε₀ for D_t = 0.015 mm at 45°", "4.3", t7m[0], t7m[1], D_GOAL_UM, digits=4,
                  paper=paper_values.TABLE7[0.015][2], versus=f"Washer {t7m[2]:.4f}: printed 0.020",
                  key="table7_015_45"),
@@ -628,10 +634,12 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
     return [t5_text, t6_text, t7_text, counts_text, bound_text], rows
 
 
-def arithmetic_row(item: str, worst_mm: float, versus: str, key: str) -> Row:
-    """A table of arithmetic: the paper's printed cells against the model (nothing measured)."""
-    return Row(item, "4.3", "mm", "printed to 0.001", None, None, 4, worst_mm * UM, "µm (paper − model, worst)", 1,
-               "paper within 1 unit (1 µm) of the model", worst_mm <= 0.0010005, versus, key=key)
+def arithmetic_row(item: str, printed_mm: float, model_mm: float, versus: str, key: str) -> Row:
+    """A table of arithmetic (nothing to photograph): the paper's printed cell against the model's, the
+    paper within one unit of its last place."""
+    return Row(item, "4.3", "mm", printed_mm, None, model_mm, 5, (printed_mm - model_mm) * UM,
+               "µm (paper − exact)", 2, "paper within 1 µm (its last place)", abs(printed_mm - model_mm) <= 0.0010005,
+               versus, key=key)
 
 
 def section(ctx: Context) -> Section:
