@@ -347,10 +347,10 @@ def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(
     old = {p.name: p.read_bytes() for p in out.iterdir()}
     real = render._render_still
 
-    def interrupted(exposure, verbose):
+    def interrupted(exposure, verbose, *rest):
         if exposure == "after":
             raise KeyboardInterrupt
-        return real(exposure, verbose)
+        return real(exposure, verbose, *rest)
 
     monkeypatch.setattr(render, "_render_still", interrupted)
     with pytest.raises(KeyboardInterrupt):
