@@ -1,0 +1,105 @@
+"""A sweep item's folder, ``DIR/items/<id>/``: its files, their record in ``item.json`` and the checks that
+find a damaged one (docs/sweeps.md).
+
+``item.json`` (written last, before the folder is renamed into place) records each file's size and SHA-256
+(``files``).  On resume an item whose files are missing, of another size or whose ``truth.csv`` or
+``scene.json`` differ from the record is rendered again; ``score`` refuses, naming the file, any file it
+reads that differs from the record.  ``truth.csv`` is read strictly (the columns, one row per label, every
+number finite) through the one bounded reader.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from ..analysis.truth import TRUTH_COLUMNS, truth_table
+from ..scene import model, reader
+from ..scene.errors import InputError
+from ..scene.frames import PIXEL_CONVENTION
+
+ITEM_FORMAT = "prismlab-sweep-item/1"
+ITEM_JSON = "item.json"
+TRUTH_CSV = "truth.csv"
+ITEM_SCENE = "scene.toml"
+CHECKED_ON_RESUME = (TRUTH_CSV, "scene.json", ITEM_SCENE)
+"""Small files whose digest is checked on resume (the images: their size)."""
+TRUTH_TABLE = reader.Bounds("truth table", 4 << 20, 20_000, 2_000)
+TEXT_COLUMNS = ("label", "semidiagonal")
+
+
+def truth_csv(scene: model.Scene) -> str:
+    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
+    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
+
+
+def read_truth_csv(path: Path) -> list[dict[str, Any]]:
+    """Rows of a ``truth.csv``, numbers as floats; ``InputError`` naming the file if it is damaged (missing,
+    empty, other columns, a cell that is not a finite number, a label twice)."""
+    if not os.path.lexists(path):
+        raise InputError(f"{path}: missing; the item is damaged (prismlab sweep renders it again)")
+    rows = reader.csv_rows(path, TRUTH_TABLE)
+    _, header = next(rows, (0, []))
+    expected = list(TRUTH_COLUMNS)
+    if header != expected:
+        raise InputError(f"{path}: not a truth table (expected the columns {','.join(expected[:4])},...); "
+                         "the item is damaged")
+    out, labels = [], set()
+    for number, cells in rows:
+        if len(cells) != len(expected):
+            raise InputError(f"{path}: line {number}: {len(cells)} cells, expected {len(expected)}; the item is damaged")
+        try:
+            row = {k: (v if k in TEXT_COLUMNS else float(v)) for k, v in zip(expected, cells)}
+        except ValueError:
+            raise InputError(f"{path}: line {number}: a cell is not a number; the item is damaged") from None
+        if not all(math.isfinite(v) for k, v in row.items() if k not in TEXT_COLUMNS):
+            raise InputError(f"{path}: line {number}: a number is not finite; the item is damaged")
+        if row["label"] in labels:
+            raise InputError(f"{path}: line {number}: target {row['label']} appears twice; the item is damaged")
+        labels.add(row["label"])
+        out.append(row)
+    if not out:
+        raise InputError(f"{path}: no targets; the item is damaged")
+    return out
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def files_record(folder: Path) -> dict[str, dict[str, Any]]:
+    """``item.json``'s ``files``: size and SHA-256 of every file of the item folder."""
+    return {p.name: {"bytes": p.stat().st_size, "sha256": sha256(p)}
+            for p in sorted(Path(folder).iterdir()) if p.is_file() and p.name != ITEM_JSON}
+
+
+def damaged_file(folder: Path, info: dict[str, Any], names: tuple[str, ...] | None = None,
+                 digests: tuple[str, ...] = CHECKED_ON_RESUME) -> Path | None:
+    """The first file of ``folder`` that differs from ``item.json``'s record ``info`` (missing, another size,
+    or for ``digests`` another SHA-256), or None; ``names``: the files to check (default: every one recorded).
+    An item recorded before the files were (no ``files``): only its truth table is checked."""
+    record = info.get("files")
+    if not isinstance(record, dict):
+        try:
+            read_truth_csv(Path(folder) / TRUTH_CSV)
+        except InputError:
+            return Path(folder) / TRUTH_CSV
+        return None
+    for name in names if names is not None else sorted(record):
+        path, want = Path(folder) / name, record.get(name)
+        if not isinstance(want, dict):
+            continue
+        try:
+            if not path.is_file() or path.is_symlink() or path.stat().st_size != want.get("bytes"):
+                return path
+            if name in digests and sha256(path) != want.get("sha256"):
+                return path
+        except OSError:
+            return path
+    return None
