@@ -43,7 +43,28 @@ def _cmd_truth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_board_file(path: Path) -> bool:
+    """True for a readable scene file with a ``[board]`` (rendered as captures); anything else goes the
+    plate and collimator way, which names what is wrong with it."""
+    from .optics.captures import is_board_scene, read_board_scene_data
+
+    try:
+        return path.is_file() and is_board_scene(read_board_scene_data(path))
+    except InputError:
+        return False
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
+    path = scene_path(args.scene)
+    if _is_board_file(path):
+        from .blender.captures import render_captures
+
+        if args.adaptive_windows:
+            raise InputError("--adaptive-windows: not for a board's captures")
+        print(render_captures(path, out_dir=Path(args.out) if args.out else None, force=args.force,
+                              samples=args.samples, resolution=tuple(args.resolution) if args.resolution else None,
+                              seed=args.seed, verbose=args.verbose, regions=not args.full_frame))
+        return 0
     from .blender.render import render_exposures
 
     out = render_exposures(
@@ -81,6 +102,16 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from .analysis.opencv_fit import fit_dir, fit_table
 
     sys.stdout.write(fit_table(fit_dir(Path(args.dir), args.model)).format(args.format))
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from .analysis.calibrate import calibrate_dir, calibration_table, coefficient_table, distance_table
+
+    run = calibrate_dir(Path(args.dir), args.model, args.detector,
+                        Path(args.detections) if args.detections else None, figures=not args.no_figures)
+    for table in (calibration_table(run), coefficient_table(run), distance_table(run)):
+        sys.stdout.write(table.format(args.format))
     return 0
 
 
@@ -253,6 +284,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="radial, radial_tangential, thin_prism, tilted or all (default: all)")
     _format_option(p)
     p.set_defaults(func=_cmd_fit)
+
+    p = sub.add_parser("calibrate", help="calibrate a camera from a board's captures with OpenCV and score it "
+                       "against the exact truth (docs/calibration.md)")
+    p.add_argument("dir", help="captures folder (prismlab render of a scene with [board]); calibration.json, "
+                   "calibration.yml, calibration.md, detections.csv and true_error.png are written into it")
+    p.add_argument("--model", default="thin_prism", help="pinhole, radial, radial_tangential, thin_prism, rational, "
+                   "tilted or all (default: thin_prism)")
+    p.add_argument("--detector", choices=("edges", "opencv", "truth"), default="edges",
+                   help="opencv: cv2.findChessboardCornersSB on the pixels; edges: those corners refined by the exact "
+                   "area sums along the board's lines; truth: the exact corners (the ideal detector) (default: edges)")
+    p.add_argument("--detections", metavar="FILE.csv", help="your own detections instead: columns capture, id, "
+                   "x_px, y_px (OpenCV px)")
+    _flag(p, "--no-figures", "do not write true_error.png")
+    _format_option(p)
+    p.set_defaults(func=_cmd_calibrate)
 
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")

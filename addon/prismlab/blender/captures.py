@@ -1,0 +1,177 @@
+"""Render the captures of a board scene: ``captures/NNN.exr``, the exact truth ``captures/NNN.csv`` and
+``captures.json`` (``prismlab.capture_folder``), the folder committed whole.
+
+Each capture is the ``after`` exposure of the scene's camera and prism (``scene.build``: black world,
+Cycles' metrology settings) with the board's mesh (``optics.boards``: white squares emitting
+``backlight_strength``, black ones emitting 0) placed at the capture's pose: OpenCV camera-frame
+vertices R p + t turned into the scene (Blender camera) frame by (x, -y, -z).  With ``regions``
+(the default) only the pixels where the result depends on the samples are rendered: those an edge of the
+board's exact image comes near (``optics.captures.edge_pixels``) and those whose rays cross a seam between
+the prism's triangles (``geometry.seam_pixels``), in few windows (``geometry.pixel_windows``); every other
+pixel sees one radiance in every sample and is filled with it: 0 off the board and on black squares, and
+on white squares the value Cycles gives a white pixel, read from a window rendered wholly inside a white
+square.  Bit-identical to the full frame (``tests/test_blender_captures.py``).  The truth comes from the exact trace, never
+from Blender.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from .. import __version__, folders
+from ..capture_folder import (CAPTURES_FILE, capture_truth, captures_record, image_name, truth_csv,
+                              truth_name)
+from ..cycles_settings import render_settings
+from ..files import write_text
+from ..optics.boards import board_to_camera, opencv_to_scene
+from ..optics.captures import BoardScene, load_board_scene
+from ..run import check_out_dir, default_out_dir
+from ..frames import blender_rows
+from ..geometry import pixel_windows, seam_pixels
+from ..optics.captures import edge_pixels, white_pixels
+from . import compat, exr
+from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _seams_mm
+from .scene import COLLECTION, _material, _mesh_object, build
+
+CAPTURE_FILES = (CAPTURES_FILE, "captures")
+
+
+def _board_object(coll, bs: BoardScene, pose, white, black):
+    verts, quads, material = bs.board.mesh()
+    cam = board_to_camera(verts, pose.rvec, pose.tvec_mm)
+    return _mesh_object(coll, "board", opencv_to_scene(cam), quads.tolist(), [white, black], material.tolist())
+
+
+def render_captures(scene_path, out_dir: Path | None = None, force: bool = False, samples: int | None = None,
+                    resolution: tuple[int, int] | None = None, seed: int | None = None,
+                    verbose: bool = False, regions: bool = True) -> Path:
+    """``prismlab render`` of a scene with ``[board]``: every capture, its truth and ``captures.json``."""
+    bs = load_board_scene(scene_path, samples, resolution, seed)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    check_out_dir(out, force)
+    with _quiet_stdout(not verbose):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy_scene = bpy.context.scene
+    truth = capture_truth(bs)
+    worst = max(float(miss.max()) for _, _, miss in truth)
+    labels = bs.board.labels()
+    scene = dataclasses.replace(bs.scene, render=dataclasses.replace(bs.scene.render, regions=False))
+    drop = folders.render_drop(out)
+    with folders.writing(out, lambda name: drop(name) or name in CAPTURE_FILES, "render") as stage:
+        tmp = folders.scratch(stage)
+        (stage / "captures").mkdir()
+        built = build(scene, "after", bpy_scene)
+        far_m = max(float(np.abs(p.tvec_mm[2])) for p in bs.poses) * 1e-3
+        built.camera.data.clip_end = max(built.camera.data.clip_end, 4.0 * far_m)
+        white = _material("board_white", "emission", Color=(1.0, 1.0, 1.0, 1.0),
+                          Strength=scene.render.backlight_strength)
+        black = _material("board_black", "emission", Color=(0.0, 0.0, 0.0, 1.0), Strength=0.0)
+        settings = render_settings(scene, 0, None)
+        settings["regions"] = regions
+        settings["window_sampling"] = "plain, the rest filled with its one radiance" if regions else None
+        w, h = scene.camera.resolution_px
+        seams_mm = _seams_mm(built.prism) if regions else None
+        seams = (seam_pixels(scene, seams_mm, [(0, 0, w - 1, h - 1)]) if seams_mm is not None and len(seams_mm)
+                 else np.zeros((h, w), bool))  # the camera and prism stay: one mask for every capture
+        settings["targets"] = (f"{bs.board.kind} board: white squares emitting, black ones not"
+                               f"{', region-rendered' if regions else ', full frame'}")
+        per_capture = []
+        coll = bpy.data.collections[COLLECTION]
+        for k, pose in enumerate(bs.poses):
+            board = _board_object(coll, bs, pose, white, black)
+            raw = Path(tmp) / f"{k:03d}.exr"
+            bpy_scene.render.filepath = str(raw)
+            name = f"capture {k + 1}/{len(bs.poses)}"
+            if regions:
+                seconds, cpu, windows = _render_regions(name, bs, pose, bpy_scene, Path(tmp), seams, verbose)
+            else:
+                (seconds, cpu), windows = _render_still(name, verbose), None
+            mesh = board.data
+            bpy.data.objects.remove(board)
+            bpy.data.meshes.remove(mesh)
+            exr.stamp(raw, stage / image_name(k), {"prismlab:format": "prismlab-captures/1",
+                                                  "prismlab:capture": str(k),
+                                                  "prismlab:scene_file": str(scene_path),
+                                                  "prismlab:version": __version__})
+            points, px, miss = truth[k]
+            write_text(stage / truth_name(k), truth_csv(labels, points, px))
+            per_capture.append({"image": image_name(k), "truth": truth_name(k), "rvec": list(pose.rvec),
+                                "tvec_mm": list(pose.tvec_mm), "forward_check_worst_px": float(miss.max()),
+                                "windows": windows,
+                                "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)})
+        record = captures_record(bs, str(scene_path), settings,
+                                 {"prismlab": __version__, "blender": bpy.app.version_string}, per_capture, worst)
+        write_text(stage / CAPTURES_FILE, json.dumps(record, indent=2) + "\n")
+    return out
+
+
+def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, seams: np.ndarray, verbose: bool):
+    """Render one capture's edge and ``seams`` pixels in windows, fill the rest; save the frame to
+    ``render.filepath``.  (wall s, CPU s, {"windows", "window_pixels", "edge_pixels"})."""
+    scene = bs.scene
+    w, h = scene.camera.resolution_px
+    edges = edge_pixels(scene, bs.board, pose) | seams
+    white = white_pixels(scene, bs.board, pose) & ~edges
+    samples = bpy_scene.cycles.samples
+    windows = pixel_windows(edges, WINDOW_COST_PIXEL_SAMPLES / samples)
+    probe = _white_probe(white)
+    r = bpy_scene.render
+    path = r.filepath
+    frame = np.zeros((h, w, 4), np.float32)
+    frame[..., 3] = 1.0
+    progress = _Progress(name, verbose, len(windows) + 1)
+    r.use_border = r.use_crop_to_border = True
+    r.use_persistent_data = True
+    image_format = compat.image_format(r.image_settings)
+    layer = next(v for v in bpy_scene.view_layers if v.use)
+    compat.multilayer_exr(r.image_settings)
+    try:
+        for k, window in enumerate([probe, *windows] if probe else windows):
+            progress.part = k
+            pixels, _ = _render_window(window, r, w, h, scratch / "window.exr", progress, verbose, layer.name, None)
+            x0, y0, x1, y1 = window
+            if k == 0 and probe:
+                level = pixels[..., :3]
+                if not (level == level[0, 0]).all():
+                    raise RuntimeError(f"{name}: the pixels wholly inside a white square differ: {np.unique(level)}")
+                frame[white] = pixels[0, 0]
+            else:
+                frame[y0:y1 + 1, x0:x1 + 1] = np.where(edges[y0:y1 + 1, x0:x1 + 1, None], pixels,
+                                                       frame[y0:y1 + 1, x0:x1 + 1])
+        compat.set_image_format(r.image_settings, image_format)
+        image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
+        try:
+            image.pixels.foreach_set(blender_rows(frame).ravel())
+            with _quiet_stdout(not verbose):
+                image.save_render(path, scene=bpy_scene)
+        finally:
+            bpy.data.images.remove(image)
+    finally:
+        r.use_border = r.use_crop_to_border = r.use_persistent_data = False
+        compat.set_image_format(r.image_settings, image_format)
+        r.filepath = path
+    seconds, cpu = progress.finish()
+    return seconds, cpu, {"windows": len(windows), "window_pixels": sum(
+        (x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in windows), "edge_pixels": int(edges.sum())}
+
+
+def _white_probe(white: np.ndarray, side: int = 4) -> tuple[int, int, int, int] | None:
+    """A ``side`` x ``side`` window of pixels all white off the edges (None when there is no white)."""
+    if not white.any():
+        return None
+    h, w = white.shape
+    c = np.cumsum(np.cumsum(np.pad(white, ((1, 0), (1, 0))).astype(np.int64), 0), 1)
+    full = c[side:, side:] - c[:-side, side:] - c[side:, :-side] + c[:-side, :-side]
+    ys, xs = np.nonzero(full == side * side)
+    if not len(ys):
+        y, x = np.argwhere(white)[0]
+        return (int(x), int(y), int(x), int(y))
+    k = len(ys) // 2
+    return (int(xs[k]), int(ys[k]), int(xs[k]) + side - 1, int(ys[k]) + side - 1)
+
+
+__all__ = ["render_captures"]

@@ -1,0 +1,428 @@
+"""Captures of a calibration board: the board's poses before the camera, and the exact image of every
+corner through the prism (the truth a calibration is judged by).
+
+A pose is OpenCV's: ``rvec``, ``tvec_mm`` take board-frame points (``prismlab.optics.boards``) into the
+OpenCV camera frame (x right, y down, z forward), P_cam = R P_board + t.  The prism (and the camera) stay
+fixed; only the board moves.  The image of a board point is the sensor point whose ray -- from the lens
+centre through both faces of the prism (``trace._forward``) -- meets the board's plane at that point:
+Newton's method on the forward trace, converged to 1e-9 px; ``forward_miss_px`` is the independent check
+(trace the solved pixel forward, intersect the plane, measure the miss in pixels).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..frames import frame_extent_px, sensor_mm_to_px
+from ..spec import Scene, SpecError
+from . import trace
+from .boards import board_rotation, opencv_to_scene
+
+MAX_CAPTURES = 200
+MAX_CAPTURE_PIXELS = 1 << 29  # count x W x H of one render: 200 captures of 2.7 Mpx
+MAX_PLACEMENT_ATTEMPTS = 2000  # random poses tried per capture before the ranges are refused
+OUTLINE_SAMPLES = 16  # points per edge of the board's outline checked against the frame
+_FLIP = np.array([1.0, -1.0, -1.0])  # OpenCV camera frame <-> scene frame (its own inverse)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """One capture's board pose in OpenCV's camera frame."""
+
+    rvec: tuple[float, float, float]
+    tvec_mm: tuple[float, float, float]
+
+    def rotation(self) -> np.ndarray:
+        import cv2
+
+        return cv2.Rodrigues(np.asarray(self.rvec, float).reshape(3, 1))[0]
+
+
+@dataclass(frozen=True)
+class Captures:
+    """``[captures]``: ``count`` random poses drawn with ``seed`` from the ranges, or explicit ``poses``.
+
+    Ranges (lo, hi): ``distance_mm`` of the board's centre along the axis (OpenCV z), ``tilt_deg`` of its
+    normal from the axis (about a random in-plane axis), ``roll_deg`` about its normal.  ``in_frame``: the
+    whole board, margin included, at least ``margin_px`` inside the frame in every capture.
+    """
+
+    count: int
+    seed: int = 0
+    distance_mm: tuple[float, float] = (300.0, 500.0)
+    tilt_deg: tuple[float, float] = (0.0, 30.0)
+    roll_deg: tuple[float, float] = (-15.0, 15.0)
+    in_frame: bool = True
+    margin_px: float = 8.0
+    poses: tuple[Pose, ...] = ()
+
+
+# --------------------------------------------------------------------------- the exact image of board points
+
+
+def _rays_opencv(scene: Scene, sensor_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rays (origin, unit direction) in OpenCV's camera frame that leave the camera for sensor points (N, 2) mm."""
+    origin, d = trace._forward(scene, "after", sensor_mm)
+    return origin * _FLIP, d * _FLIP
+
+
+def _board_hits(scene: Scene, sensor_mm: np.ndarray, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Where the rays of sensor points (N, 2) meet the board's plane, in the board frame (N, 2) mm."""
+    o, d = _rays_opencv(scene, sensor_mm)
+    ob, db = (o - t) @ rot, d @ rot  # R^T (o - t), R^T d, row-wise
+    lam = -ob[:, 2:3] / db[:, 2:3]
+    return ob[:, :2] + lam * db[:, :2]
+
+
+def board_points_px(scene: Scene, points_mm: np.ndarray, pose: Pose) -> np.ndarray:
+    """Exact OpenCV pixel images (N, 2) of board points (N, 2 or 3; z = 0) in ``pose``.
+
+    Newton's method on the forward trace, every point its own problem, to 1e-9 px; the start is the
+    pinhole image.  ``TraceError`` if a ray reflects totally or the solve does not converge.
+    """
+    xy = np.asarray(points_mm, float)[:, :2]
+    rot, t = pose.rotation(), np.asarray(pose.tvec_mm, float)
+    cam = np.column_stack([xy, np.zeros(len(xy))]) @ rot.T + t
+    v = scene.image_distance_mm
+    s = np.column_stack([v * cam[:, 0] / cam[:, 2], -v * cam[:, 1] / cam[:, 2]])  # sensor mm, +Y up
+    h = 1e-4
+    tol_mm = trace.NEWTON_TOLERANCE_PX * scene.camera.pixel_pitch_mm
+    dx, dy = np.array([h, 0.0]), np.array([0.0, h])
+    active = np.ones(len(xy), bool)
+    for _ in range(60):
+        rows = np.flatnonzero(active)
+        if len(rows) == 0:
+            break
+        sr = s[rows]
+        f = _board_hits(scene, sr, rot, t) - xy[rows]
+        jx = (_board_hits(scene, sr + dx, rot, t) - _board_hits(scene, sr - dx, rot, t)) / (2 * h)
+        jy = (_board_hits(scene, sr + dy, rot, t) - _board_hits(scene, sr - dy, rot, t)) / (2 * h)
+        det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+        step = np.column_stack([(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det,
+                                (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det])
+        s[rows] = sr - step
+        if not np.all(np.isfinite(s[rows])):
+            raise trace.TraceError("a ray to the board reflects totally or misses the prism")
+        active[rows] = np.max(np.abs(step), axis=1) >= tol_mm
+    if np.any(active):
+        raise trace.TraceError("the inverse trace did not converge")
+    x, y = sensor_mm_to_px(scene, s[:, 0], s[:, 1])
+    return np.column_stack([x, y])
+
+
+def forward_miss_px(scene: Scene, px: np.ndarray, points_mm: np.ndarray, pose: Pose) -> np.ndarray:
+    """The independent check of ``board_points_px``: trace each pixel forward, intersect the board's plane and
+    express the miss from its board point in pixels (through the local derivative of the forward trace)."""
+    from ..frames import px_to_sensor_mm
+
+    rot, t = pose.rotation(), np.asarray(pose.tvec_mm, float)
+    xy = np.asarray(points_mm, float)[:, :2]
+    sx, sy = px_to_sensor_mm(scene, px[:, 0], px[:, 1])
+    s = np.column_stack([sx, sy])
+    miss = _board_hits(scene, s, rot, t) - xy
+    p = scene.camera.pixel_pitch_mm
+    # board mm per pixel: d(board)/d(px) by central differences of one pixel
+    jx = (_board_hits(scene, s + [p / 2, 0], rot, t) - _board_hits(scene, s - [p / 2, 0], rot, t))
+    jy = (_board_hits(scene, s - [0, p / 2], rot, t) - _board_hits(scene, s + [0, p / 2], rot, t))
+    det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
+    ex = (jy[:, 1] * miss[:, 0] - jy[:, 0] * miss[:, 1]) / det
+    ey = (-jx[:, 1] * miss[:, 0] + jx[:, 0] * miss[:, 1]) / det
+    return np.hypot(ex, ey)
+
+
+def pinhole_points_px(scene: Scene, points_mm: np.ndarray, pose: Pose) -> np.ndarray:
+    """The pinhole images (no prism) of board points (N, 2 or 3): the starting guess, and the quick check."""
+    xy = np.asarray(points_mm, float)[:, :2]
+    cam = np.column_stack([xy, np.zeros(len(xy))]) @ pose.rotation().T + np.asarray(pose.tvec_mm, float)
+    (fx, _, cx), (_, fy, cy), _ = scene.camera_matrix
+    return np.column_stack([fx * cam[:, 0] / cam[:, 2] + cx, fy * cam[:, 1] / cam[:, 2] + cy])
+
+
+# --------------------------------------------------------------------------- poses
+
+
+def _outline_samples(outline: np.ndarray, n: int = OUTLINE_SAMPLES) -> np.ndarray:
+    """Points along a closed polygon (K, 2): ``n`` per edge."""
+    a, b = outline, np.roll(outline, -1, axis=0)
+    f = np.arange(n)[:, None, None] / n
+    return (a[None] + f * (b - a)[None]).reshape(-1, 2)
+
+
+def in_frame(scene: Scene, px: np.ndarray, margin_px: float) -> bool:
+    (x0, x1), (y0, y1) = frame_extent_px(*scene.camera.resolution_px)
+    return bool(np.all(px[:, 0] >= x0 + margin_px) and np.all(px[:, 0] <= x1 - margin_px)
+                and np.all(px[:, 1] >= y0 + margin_px) and np.all(px[:, 1] <= y1 - margin_px))
+
+
+def prism_far_mm(scene: Scene) -> float:
+    """How far from the lens the prism reaches (0 without one): every board point must lie beyond."""
+    prism = scene.prism
+    if prism is None:
+        return 0.0
+    aperture = trace.prism_aperture_radius_mm(scene)
+    return prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
+
+
+def check_pose(scene: Scene, board, captures: Captures, pose: Pose) -> str:
+    """'' if the pose is usable, else why not: the board behind the prism, facing away, or out of frame."""
+    rot, t = pose.rotation(), np.asarray(pose.tvec_mm, float)
+    outline = _outline_samples(board.outline_mm())
+    cam = np.column_stack([outline, np.zeros(len(outline))]) @ rot.T + t
+    if cam[:, 2].min() <= prism_far_mm(scene) + 1.0:
+        return f"the board comes within {cam[:, 2].min():.1f} mm of the lens, not beyond the prism"
+    normal = rot[:, 2]
+    if not normal @ (rot @ board.centre_mm() + t) > 0:
+        return "the board faces away from the camera"
+    if captures.in_frame:
+        slack = 10.0 + (2.0 * scene.focal_length_px * math.tan(scene.prism.axial_deviation_rad)
+                        if scene.prism is not None else 0.0)
+        if not in_frame(scene, pinhole_points_px(scene, outline, pose), captures.margin_px - slack):
+            return "the board falls outside the frame"
+        if not in_frame(scene, board_points_px(scene, outline, pose), captures.margin_px):
+            return "the board falls outside the frame"
+    return ""
+
+
+def sample_poses(scene: Scene, board, captures: Captures, source: str = "") -> tuple[Pose, ...]:
+    """The captures' poses: the explicit ones (each checked), or ``count`` drawn from the ranges with ``seed``.
+
+    A draw: distance, tilt, tilt azimuth (uniform 0-360 deg), roll, and the board centre's direction
+    uniform over the frame; a draw that puts the board out of frame (or behind the prism) is drawn again,
+    at most MAX_PLACEMENT_ATTEMPTS times per capture, else ``SpecError`` naming ``captures``.
+    """
+    if captures.poses:
+        for k, pose in enumerate(captures.poses):
+            why = check_pose(scene, board, captures, pose)
+            if why:
+                raise SpecError(source, f"captures.poses[{k}]", why)
+        return captures.poses
+    rng = np.random.default_rng(captures.seed)
+    w, h = scene.camera.resolution_px
+    (fx, _, cx), (_, fy, cy), _ = scene.camera_matrix
+    half_u, half_v = (w / 2.0) / fx, (h / 2.0) / fy
+    poses = []
+    for k in range(captures.count):
+        for _ in range(MAX_PLACEMENT_ATTEMPTS):
+            d = rng.uniform(*captures.distance_mm)
+            tilt = rng.uniform(*captures.tilt_deg)
+            azimuth = rng.uniform(0.0, 360.0)
+            roll = rng.uniform(*captures.roll_deg)
+            u, v = rng.uniform(-half_u, half_u), rng.uniform(-half_v, half_v)
+            rot = board_rotation(tilt, azimuth, roll)
+            t = d * np.array([u, v, 1.0]) - rot @ board.centre_mm()
+            import cv2
+
+            rvec = cv2.Rodrigues(rot)[0].ravel()
+            pose = Pose(tuple(map(float, rvec)), tuple(map(float, t)))
+            try:
+                if not check_pose(scene, board, captures, pose):
+                    poses.append(pose)
+                    break
+            except trace.TraceError:
+                continue
+        else:
+            raise SpecError(source, "captures", f"capture {k}: no pose in {MAX_PLACEMENT_ATTEMPTS} draws puts the "
+                            "whole board in the frame; widen distance_mm, narrow tilt_deg or use a smaller board")
+    return tuple(poses)
+
+
+__all__ = ["Captures", "MAX_CAPTURES", "MAX_CAPTURE_PIXELS", "Pose", "board_points_px", "check_pose",
+           "forward_miss_px", "in_frame", "opencv_to_scene", "pinhole_points_px", "sample_poses"]
+
+
+# --------------------------------------------------------------------------- the board scene file
+
+
+@dataclass(frozen=True)
+class BoardScene:
+    """A scene file with ``[board]`` and ``[captures]``: the camera, the prism and the render settings as a
+    ``Scene`` (no plate, no collimators), the board, the captures and their poses."""
+
+    scene: Scene
+    board: object
+    captures: Captures
+    poses: tuple[Pose, ...]
+
+    @property
+    def source(self) -> str:
+        return self.scene.source
+
+
+def _range(t, key: str, default: tuple[float, float], lo: float, hi: float) -> tuple[float, float]:
+    value = t.raw(key, list(default))
+    if (not isinstance(value, list) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise t.error(key, f"must be [lo, hi], two numbers, got {value!r}")
+    a, b = (float(v) for v in value)
+    if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+        raise t.error(key, f"must satisfy {lo:g} <= lo <= hi <= {hi:g}, got {value!r}")
+    return (a, b)
+
+
+def _vector(t, key: str, value) -> tuple[float, float, float]:
+    if (not isinstance(value, list) or len(value) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+            or not all(math.isfinite(float(v)) and abs(float(v)) < 1e6 for v in value)):
+        raise t.error(key, f"must be three finite numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def parse_captures(t) -> Captures:
+    """``[captures]`` (a ``spec._SectionReader``): a count, a seed and ranges, or ``poses`` (a list of
+    ``{ rvec = [..], tvec_mm = [..] }``), bounded."""
+    poses_raw = t.raw("poses", None)
+    in_frame_ = t.boolean("in_frame", True)
+    margin = t.number("margin_px", 8.0)
+    if not 0.0 <= margin <= 1e4:
+        raise t.error("margin_px", f"must be in [0, 10000], got {margin:g}")
+    if poses_raw is not None:
+        if any(t.has(k) for k in ("count", "seed", "distance_mm", "tilt_deg", "roll_deg")):
+            raise t.error("poses", "give either poses or count with its ranges, not both")
+        if not isinstance(poses_raw, list) or not 1 <= len(poses_raw) <= MAX_CAPTURES:
+            raise t.error("poses", f"must be a list of 1 to {MAX_CAPTURES} poses")
+        poses = []
+        for k, item in enumerate(poses_raw):
+            key = f"poses[{k}]"
+            if not isinstance(item, dict) or set(item) != {"rvec", "tvec_mm"}:
+                raise t.error(key, "must be { rvec = [rx, ry, rz], tvec_mm = [x, y, z] }")
+            poses.append(Pose(_vector(t, key + ".rvec", item["rvec"]), _vector(t, key + ".tvec_mm", item["tvec_mm"])))
+        t.finish()
+        return Captures(len(poses), in_frame=in_frame_, margin_px=margin, poses=tuple(poses))
+    count = t.integer("count", required=True)
+    if not 1 <= count <= MAX_CAPTURES:
+        raise t.error("count", f"must be in [1, {MAX_CAPTURES}], got {count}")
+    seed = t.integer("seed", 0)
+    if not 0 <= seed < 2**63:
+        raise t.error("seed", f"must be in [0, 2^63), got {seed}")
+    distance = _range(t, "distance_mm", Captures.distance_mm, 1e-3, 1e6)
+    if not distance[0] > 0:
+        raise t.error("distance_mm", "must be > 0")
+    tilt = _range(t, "tilt_deg", Captures.tilt_deg, 0.0, 80.0)
+    roll = _range(t, "roll_deg", Captures.roll_deg, -180.0, 180.0)
+    t.finish()
+    return Captures(count, seed, distance, tilt, roll, in_frame_, margin)
+
+
+def board_scene_from_dict(data, source: str = "") -> BoardScene:
+    """Validate a parsed board scene file: ``title``, ``[camera]`` (no ``reduction``: the board moves, the
+    pinhole's distance is the focal length), ``[board]``, ``[captures]``, optional ``[prism]``, ``[render]``."""
+    from .. import spec
+    from .boards import parse_board
+
+    top = spec._SectionReader(source, "", dict(data))
+    title = top.string("title", "")
+    for other in ("plate", "collimators", "paper"):
+        if top.has(other):
+            top.used.add(other)
+            raise top.error(other, "a scene with [board] photographs the board; remove this section")
+    camera = spec._parse_camera(spec._SectionReader(source, "camera", top.raw("camera", required=True)), False)
+    if camera.tip_deg:
+        raise SpecError(source, "camera.tip_deg", "must be 0 with [board]: the poses are in the camera's frame")
+    board = parse_board(spec._SectionReader(source, "board", top.raw("board", required=True)))
+    captures = parse_captures(spec._SectionReader(source, "captures", top.raw("captures", required=True)))
+    prism = spec._parse_prism(spec._SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
+    render = spec._parse_render(spec._SectionReader(source, "render", top.raw("render", {})))
+    top.finish()
+    w, h = camera.resolution_px
+    if captures.count * w * h > MAX_CAPTURE_PIXELS:
+        raise SpecError(source, "captures.count", f"{captures.count} captures of {w}x{h} px are "
+                        f"{captures.count * w * h} px; at most {MAX_CAPTURE_PIXELS} are rendered")
+    scene = Scene(camera, None, None, prism, render, title, source)
+    if prism is not None:
+        aperture = trace.prism_aperture_radius_mm(scene)
+        if prism.axial_thickness_mm - aperture * math.tan(prism.apex_rad) <= 0:
+            raise SpecError(source, "prism.axial_thickness_mm", "the prism does not cover the field: make it "
+                            f"thicker than {aperture * math.tan(prism.apex_rad):.2f} mm")
+    try:
+        poses = sample_poses(scene, board, captures, source)
+    except trace.TraceError as exc:
+        raise SpecError(source, "captures", f"a capture cannot be traced ({exc})") from None
+    return BoardScene(scene, board, captures, poses)
+
+
+def is_board_scene(data) -> bool:
+    """True for a parsed scene file with a ``[board]`` section."""
+    return isinstance(data, dict) and "board" in data
+
+
+def read_board_scene_data(path) -> dict:
+    """The parsed TOML of a board scene file (bounded as every scene file, ``spec.read_regular_file``)."""
+    import tomllib
+    from pathlib import Path
+
+    from .. import spec
+
+    path = Path(path)
+    raw = spec.read_regular_file(path, spec.MAX_SCENE_FILE_BYTES, "scene file")
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError, ValueError, MemoryError) as exc:
+        raise SpecError(str(path), "", f"not a usable TOML file ({exc})") from None
+
+
+def load_board_scene(path, samples: int | None = None, resolution: tuple[int, int] | None = None,
+                     seed: int | None = None) -> BoardScene:
+    """Read and validate a board scene file, with the command line's overrides of ``render.samples``,
+    ``render.seed`` and ``camera.resolution_px`` (the sensor keeps its width; the poses are drawn for it)."""
+    data = read_board_scene_data(path)
+    sections = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    if samples is not None or seed is not None:
+        render = sections.setdefault("render", {})
+        if isinstance(render, dict):
+            render.update({k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None})
+    if resolution is not None and isinstance(sections.get("camera"), dict):
+        sections["camera"]["resolution_px"] = list(resolution)
+    return board_scene_from_dict(sections, str(path))
+
+
+# --------------------------------------------------------------------------- region rendering of a capture
+
+EDGE_TOLERANCE_PX = 0.01  # a pixel whose square comes this near an edge's exact image is rendered
+_EDGE_SAMPLE_PX = 4.0  # exact points along each edge's image this far apart, joined by chords
+_EDGE_STEP_PX = 0.02  # the chords walked at this step when marking pixels
+
+
+def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
+    """(H, W) bool: the pixels whose square comes within EDGE_TOLERANCE_PX of the exact image of one of the
+    board's edges (``boards.grid_lines_mm``).  Every other pixel lies wholly on one square (or off the
+    board): every sample of it sees one radiance.  The images are traced exactly every 4 px and joined by
+    chords (a chord departs from the curved image by far less than 1e-4 px there), walked every 0.02 px;
+    a pixel is marked when a point lies within the tolerance plus the chord step of its square."""
+    from .boards import grid_lines_mm
+
+    w, h = scene.camera.resolution_px
+    mask = np.zeros((h, w), bool)
+    margin = EDGE_TOLERANCE_PX + _EDGE_STEP_PX
+    for a, b in grid_lines_mm(board):
+        ends = pinhole_points_px(scene, np.array([a, b]), pose)
+        n = max(2, int(np.ceil(np.hypot(*(ends[1] - ends[0])) / _EDGE_SAMPLE_PX)) + 1)
+        f = np.linspace(0.0, 1.0, n)[:, None]
+        poly = board_points_px(scene, a + f * (b - a), pose)
+        seg = np.hypot(*(poly[1:] - poly[:-1]).T)
+        pieces = np.maximum(1, np.ceil(seg / _EDGE_STEP_PX).astype(int))
+        t = np.concatenate([np.arange(k) / k for k in pieces] + [np.ones(1)])
+        start = np.r_[np.repeat(poly[:-1], pieces, axis=0), poly[-1:]]
+        step = np.r_[np.repeat(poly[1:] - poly[:-1], pieces, axis=0), np.zeros((1, 2))]
+        t[-1] = 0.0
+        points = start + step * t[:, None]
+        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            x = np.floor(points[:, 0] + sx * margin + 0.5).astype(int)
+            y = np.floor(points[:, 1] + sy * margin + 0.5).astype(int)
+            keep = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            mask[y[keep], x[keep]] = True
+    return mask
+
+
+def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
+    """(H, W) bool: the pixels whose centre's ray (the exact forward trace) meets a white part of the board."""
+    from ..frames import px_to_sensor_mm
+    from .boards import cell_colour
+
+    w, h = scene.camera.resolution_px
+    gx, gy = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    sx, sy = px_to_sensor_mm(scene, gx.ravel(), gy.ravel())
+    with np.errstate(all="ignore"):
+        hits = _board_hits(scene, np.column_stack([sx, sy]), pose.rotation(), np.asarray(pose.tvec_mm, float))
+    return cell_colour(board, hits).reshape(h, w).astype(bool)
