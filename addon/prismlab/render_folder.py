@@ -8,14 +8,17 @@ carries the same facts as ``prismlab:*`` strings.  Pixel coordinates follow Open
 """
 from __future__ import annotations
 
+import csv
+import io
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from .scene.errors import InputError, shorten
 from .scene.frames import PIXEL_CONVENTION
 from .scene.model import Scene
-from .scene.reader import from_dict
+from .scene.reader import from_dict, read_regular_file
 
 __all__ = ["EXPOSURES", "EXPOSURE_FILES", "PIXEL_CONVENTION", "SAME_IN_BOTH", "SCENE_FILE", "SCENE_FORMAT",
            "header_strings", "read_scene_record", "scene_record"]
@@ -87,3 +90,104 @@ def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
         raise InputError(f"{path}: has no 'scene' object")
     scene = from_dict(data["scene"], source=str(path))
     return scene, data
+
+
+# --------------------------------------------------------------------------- the captures folder of a board scene
+# (docs/calibration.md)
+#
+#     captures.json        format prismlab-captures/1: camera_matrix (the pinhole's nominal K), resolution_px, the
+#                          resolved scene (board, prism, camera, render; the captures as explicit poses), per capture
+#                          its image, its truth file and the board pose (rvec, tvec_mm in OpenCV's camera frame: x
+#                          right, y down, z forward), the truth's check, the versions
+#     captures/NNN.exr     capture NNN: linear float RGB, white squares = the board's emission, black = 0
+#     captures/NNN.csv     its exact truth: id, X_mm, Y_mm, Z_mm (board frame), x_px, y_px (OpenCV pixels)
+#
+# ``prismlab.blender.captures`` writes it; ``prismlab.analysis.calibrate`` reads it (the images to detect, the truth
+# only to score).
+
+CAPTURES_FORMAT = "prismlab-captures/1"
+CAPTURES_FILE = "captures.json"
+CAPTURES_DIR = "captures"
+TRUTH_COLUMNS = ("id", "X_mm", "Y_mm", "Z_mm", "x_px", "y_px")
+MAX_CAPTURES_JSON_BYTES = 1 << 24
+MAX_TRUTH_CSV_BYTES = 1 << 22
+
+
+def image_name(k: int) -> str:
+    return f"{CAPTURES_DIR}/{k:03d}.exr"
+
+
+def truth_name(k: int) -> str:
+    return f"{CAPTURES_DIR}/{k:03d}.csv"
+
+
+def scene_dict(bs) -> dict[str, Any]:
+    """The resolved board scene file, every default filled in, the captures as explicit poses: re-read by
+    ``board_scene_from_dict`` it gives the same scene and poses."""
+    out = bs.scene.to_dict()
+    out["board"] = {k: v for k, v in asdict(bs.board).items()}
+    out["captures"] = {"in_frame": bs.captures.in_frame, "margin_px": bs.captures.margin_px,
+                       "poses": [{"rvec": list(p.rvec), "tvec_mm": list(p.tvec_mm)} for p in bs.poses]}
+    return out
+
+
+def truth_csv(labels: list[str], points, px) -> str:
+    """One capture's truth as CSV text (full float precision)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(TRUTH_COLUMNS)
+    for label, p, q in zip(labels, points, px):
+        w.writerow([label, repr(float(p[0])), repr(float(p[1])), repr(float(p[2])), repr(float(q[0])),
+                    repr(float(q[1]))])
+    return buf.getvalue()
+
+
+def captures_record(bs, scene_file: str, render: dict[str, Any] | None, versions: dict[str, str],
+                    per_capture: list[dict[str, Any]], worst_miss_px: float) -> dict[str, Any]:
+    """The ``captures.json`` of a render of ``bs``."""
+    return {
+        "format": CAPTURES_FORMAT,
+        "pixel_convention": PIXEL_CONVENTION,
+        "scene_file": scene_file,
+        "camera_matrix": [list(row) for row in bs.scene.camera_matrix],
+        "resolution_px": list(bs.scene.camera.resolution_px),
+        "board": {"kind": bs.board.kind, "object_points": "(col * square_mm, row * square_mm, 0), row-major"},
+        "scene": scene_dict(bs),
+        "truth": {"method": "Newton on the exact forward trace to 1e-9 px",
+                  "forward_check_worst_px": worst_miss_px},
+        "render": render,
+        "versions": versions,
+        "captures": per_capture,
+    }
+
+
+def read_truth(path: Path):
+    """(ids, object points (N, 3) mm, exact image (N, 2) px) of one capture's truth CSV."""
+    import numpy as np
+
+    text = read_regular_file(path, MAX_TRUTH_CSV_BYTES, "truth file").decode("utf-8", "replace")
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows or tuple(rows[0]) != TRUTH_COLUMNS:
+        raise InputError(f"{path}: expected the columns {', '.join(TRUTH_COLUMNS)}")
+    try:
+        ids = [r[0] for r in rows[1:]]
+        values = np.array([[float(v) for v in r[1:]] for r in rows[1:]], float).reshape(-1, 5)
+    except (ValueError, IndexError):
+        raise InputError(f"{path}: a row is not id and five numbers") from None
+    return ids, values[:, :3], values[:, 3:]
+
+
+def read_captures_record(folder: Path) -> dict[str, Any]:
+    """``captures.json`` of ``folder``, checked to be a captures record (the scene is rebuilt by the reader)."""
+    path = Path(folder) / CAPTURES_FILE
+    if not path.is_file():
+        raise InputError(f"{path}: missing (not a captures folder: render a scene with [board] first)")
+    try:
+        data = json.loads(read_regular_file(path, MAX_CAPTURES_JSON_BYTES, "captures record").decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise InputError(f"{path}: not valid JSON ({shorten(str(exc))})") from None
+    if not isinstance(data, dict) or data.get("format") != CAPTURES_FORMAT:
+        raise InputError(f"{path}: format is not {CAPTURES_FORMAT!r}")
+    if not isinstance(data.get("scene"), dict) or not isinstance(data.get("captures"), list):
+        raise InputError(f"{path}: has no 'scene' object or 'captures' list")
+    return data

@@ -160,7 +160,7 @@ def test_region_setting_round_trips_through_the_panel(addon, tmp_path):
 
 def test_every_preset_loads_from_the_presets_menu(addon):
     assert "PRISMLAB_MT_presets" in dir(bpy.types)
-    for name in presets.preset_names():
+    for name in presets.preset_names(boards=False):
         assert bpy.ops.prismlab.load_preset(name=name) == {"FINISHED"}
         assert addon.scene_file == str(presets.preset_path(name))
         assert addon.title == presets.preset_title(name) and addon.title

@@ -15,7 +15,7 @@ from prismlab.optics import trace
 from prismlab.scene.presets import PRESETS_DIR
 from prismlab.report import analysis_report
 from prismlab.studies.sweep import load_sweep
-from prismlab.scene import errors, reader
+from prismlab.scene import errors, presets, reader
 
 FIG6 = (PRESETS_DIR / "fig6.toml").read_text(encoding="utf-8")
 FIG6_SMALL = FIG6.replace("resolution_px = [2000, 2000]", "resolution_px = [800, 800]")  # the flag's test only
@@ -28,7 +28,7 @@ def _without_flag(text: str) -> str:
 
 
 def test_the_presets_declare_their_figure():
-    figures = {p.stem: reader.load(p).paper_figure for p in sorted(PRESETS_DIR.glob("*.toml"))}
+    figures = {n: reader.load(PRESETS_DIR / f"{n}.toml").paper_figure for n in presets.preset_names(boards=False)}
     assert figures == {"aerial_150mm": "", "bench": "", "fig6": "fig6", "fig9": "fig9", "tipping": ""}
     scene = reader.load(PRESETS_DIR / "fig6.toml")
     assert scene.to_dict()["paper"] == {"figure": "fig6"}

@@ -23,15 +23,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import folders
-from ..capture_folder import read_captures, read_truth
-from ..files import write_bytes, write_text
-from ..frames import PIXEL_CONVENTION, px_to_sensor_mm
-from ..optics import trace
-from ..optics.captures import BoardScene, _rays_opencv
+from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict
 from ..optics.opencv_prism import fitted_coefficients, predicted_coefficients
-from ..spec import InputError
-from ..tables import Table
+from ..outputs import commit as folders
+from ..outputs.atomic import write_bytes, write_text
+from ..outputs.tables import Table
+from ..render_folder import read_captures_record, read_truth
+from ..scene.errors import InputError
+from ..scene.frames import PIXEL_CONVENTION, px_to_sensor_mm
+from ..scene.reader import read_regular_file
 from .board_corners import refine_corners
 from .inputs import read_exposure
 from .opencv_fit import COEFFICIENTS
@@ -106,8 +106,6 @@ def detect_chessboard(image: np.ndarray, board) -> np.ndarray | None:
 def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | None]:
     """The user's detections: CSV ``capture, id, x_px, y_px`` (OpenCV pixels); a capture with no rows is not
     detected.  ``id`` indexes the board's object points."""
-    from ..spec import read_regular_file
-
     text = read_regular_file(path, MAX_DETECTIONS_BYTES, "detections file").decode("utf-8", "replace")
     rows = list(csv.reader(io.StringIO(text)))
     if not rows or tuple(c.strip() for c in rows[0][:4]) != DETECTION_COLUMNS:
@@ -286,6 +284,15 @@ def detection_summary(run: CalibrationRun) -> dict:
             "corners_found": int(every.size), "corners_expected": len(run.detections) * run.board.cols * run.board.rows,
             "rms_px": float(np.sqrt(np.mean(every ** 2))) if every.size else None,
             "worst_px": float(every.max()) if every.size else None, "per_capture": per}
+
+
+def read_captures(folder: Path) -> tuple[BoardScene, dict]:
+    """``captures.json`` of ``folder`` and its board scene rebuilt (the poses as recorded)."""
+    data = read_captures_record(folder)
+    bs = board_scene_from_dict(data["scene"], source=str(Path(folder) / "captures.json"))
+    if len(data["captures"]) != len(bs.poses):
+        raise InputError(f"{folder}: captures.json lists {len(data['captures'])} captures and {len(bs.poses)} poses")
+    return bs, data
 
 
 def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edges",

@@ -9,10 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..capture_folder import (CAPTURES_FILE, capture_truth, captures_record, image_name, truth_csv,
-                              truth_name)
-from ..files import write_text
-from ..optics.captures import BoardScene, board_points_px
+from ..optics.captures import BoardScene, board_points_px, capture_truth
+from ..outputs.atomic import write_text
+from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
 from .synthetic import paint_polygon, write_exr
 
 EDGE_POINTS = 16  # traced points along each edge of a square's outline

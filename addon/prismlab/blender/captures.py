@@ -22,17 +22,16 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from .. import __version__, folders
-from ..capture_folder import (CAPTURES_FILE, capture_truth, captures_record, image_name, truth_csv,
-                              truth_name)
-from ..cycles_settings import render_settings
-from ..files import write_text
+from .. import __version__
 from ..optics.boards import board_to_camera, opencv_to_scene
-from ..optics.captures import BoardScene, load_board_scene
-from ..run import check_out_dir, default_out_dir
-from ..frames import blender_rows
-from ..geometry import pixel_windows, seam_pixels
-from ..optics.captures import edge_pixels, white_pixels
+from ..optics.captures import BoardScene, capture_truth, edge_pixels, load_board_scene, white_pixels
+from ..optics.geometry import pixel_windows, seam_pixels
+from ..outputs import commit as folders
+from ..outputs.atomic import write_text
+from ..outputs.commit import check_out_dir, default_out_dir
+from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
+from ..scene.frames import blender_rows
+from .settings import render_settings
 from . import compat, exr
 from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _seams_mm
 from .scene import COLLECTION, _material, _mesh_object, build

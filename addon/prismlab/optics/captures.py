@@ -15,8 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..frames import frame_extent_px, sensor_mm_to_px
-from ..spec import Scene, SpecError
+from ..scene.errors import SpecError
+from ..scene.frames import frame_extent_px, px_to_sensor_mm, sensor_mm_to_px
+from ..scene.model import Scene
+from ..scene import reader as spec
 from . import trace
 from .boards import board_rotation, opencv_to_scene
 
@@ -115,8 +117,6 @@ def board_points_px(scene: Scene, points_mm: np.ndarray, pose: Pose) -> np.ndarr
 def forward_miss_px(scene: Scene, px: np.ndarray, points_mm: np.ndarray, pose: Pose) -> np.ndarray:
     """The independent check of ``board_points_px``: trace each pixel forward, intersect the board's plane and
     express the miss from its board point in pixels (through the local derivative of the forward trace)."""
-    from ..frames import px_to_sensor_mm
-
     rot, t = pose.rotation(), np.asarray(pose.tvec_mm, float)
     xy = np.asarray(points_mm, float)[:, :2]
     sx, sy = px_to_sensor_mm(scene, px[:, 0], px[:, 1])
@@ -308,7 +308,6 @@ def parse_captures(t) -> Captures:
 def board_scene_from_dict(data, source: str = "") -> BoardScene:
     """Validate a parsed board scene file: ``title``, ``[camera]`` (no ``reduction``: the board moves, the
     pinhole's distance is the focal length), ``[board]``, ``[captures]``, optional ``[prism]``, ``[render]``."""
-    from .. import spec
     from .boards import parse_board
 
     top = spec._SectionReader(source, "", dict(data))
@@ -351,8 +350,6 @@ def read_board_scene_data(path) -> dict:
     """The parsed TOML of a board scene file (bounded as every scene file, ``spec.read_regular_file``)."""
     import tomllib
     from pathlib import Path
-
-    from .. import spec
 
     path = Path(path)
     raw = spec.read_regular_file(path, spec.MAX_SCENE_FILE_BYTES, "scene file")
@@ -417,7 +414,6 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
 
 def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     """(H, W) bool: the pixels whose centre's ray (the exact forward trace) meets a white part of the board."""
-    from ..frames import px_to_sensor_mm
     from .boards import cell_colour
 
     w, h = scene.camera.resolution_px
@@ -426,3 +422,13 @@ def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     with np.errstate(all="ignore"):
         hits = _board_hits(scene, np.column_stack([sx, sy]), pose.rotation(), np.asarray(pose.tvec_mm, float))
     return cell_colour(board, hits).reshape(h, w).astype(bool)
+
+
+def capture_truth(bs: BoardScene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per capture: (object points (N, 3) mm, exact image (N, 2) px, forward-trace miss (N,) px)."""
+    points = bs.board.object_points()
+    out = []
+    for pose in bs.poses:
+        px = board_points_px(bs.scene, points, pose)
+        out.append((points, px, forward_miss_px(bs.scene, px, points, pose)))
+    return out

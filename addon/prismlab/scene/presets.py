@@ -20,9 +20,13 @@ def preset_path(stem: str) -> Path:
     return PRESETS_DIR / f"{stem}.toml"
 
 
-def preset_names() -> list[str]:
-    """The presets' names (file stems), sorted."""
-    return sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+def preset_names(boards: bool | None = None) -> list[str]:
+    """The presets' names (file stems), sorted; ``boards`` True: only those photographing a calibration board
+    (a ``[board]`` section, rendered as captures), False: only the others (the paper's plate and collimators)."""
+    names = sorted(p.stem for p in PRESETS_DIR.glob("*.toml"))
+    if boards is None:
+        return names
+    return [n for n in names if ("board" in tomllib.loads(preset_path(n).read_text(encoding="utf-8"))) == boards]
 
 
 def preset_title(name: str) -> str:

@@ -85,7 +85,7 @@ class PRISMLAB_MT_presets(bpy.types.Menu):
     bl_label = "Presets"
 
     def draw(self, context):
-        for name in presets.preset_names():
+        for name in presets.preset_names(boards=False):  # the panel edits plate and collimator scenes
             self.layout.operator(PRISMLAB_OT_load_preset.bl_idname, text=name).name = name
 
 

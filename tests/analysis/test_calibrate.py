@@ -1,0 +1,83 @@
+"""``prismlab calibrate`` on painted captures (exact area coverage of the exact images, no Blender): detection,
+calibration, and the truth's scores (a)-(e)."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from board_scenes import small
+from prismlab import cli
+from prismlab.analysis import calibrate
+from prismlab.analysis.synthetic_captures import write_captures_folder
+from prismlab.optics.captures import board_scene_from_dict
+
+
+@pytest.fixture(scope="module")
+def prism_folder(tmp_path_factory):
+    return write_captures_folder(tmp_path_factory.mktemp("prism"), board_scene_from_dict(small()))
+
+
+@pytest.fixture(scope="module")
+def pinhole_folder(tmp_path_factory):
+    return write_captures_folder(tmp_path_factory.mktemp("pinhole"), board_scene_from_dict(small(prism=False)))
+
+
+def test_opencv_finds_every_corner_and_the_edges_refine_them_to_the_exact(prism_folder):
+    sb = calibrate.run_calibration(prism_folder, ("radial",), "opencv")
+    edges = calibrate.run_calibration(prism_folder, ("radial",), "edges")
+    a, b = calibrate.detection_summary(sb), calibrate.detection_summary(edges)
+    assert a["detected"] == b["detected"] == 8 and a["corners_found"] == a["corners_expected"] == 8 * 24
+    assert 0.003 < a["rms_px"] < 0.06  # findChessboardCornersSB's own error on exact images
+    assert b["rms_px"] < 1e-3 and b["worst_px"] < 3e-3
+
+
+def test_a_pinhole_camera_calibrates_to_the_truth(pinhole_folder):
+    run = calibrate.run_calibration(pinhole_folder, ("pinhole", "radial_tangential"), "truth")
+    for cal, te in zip(run.calibrations, run.true_errors):
+        assert cal.rms_px < 1e-4  # the truth fits a pinhole exactly
+        assert te.rms_px < 1e-3 and te.worst_px < 5e-3
+        assert np.allclose(cal.camera_matrix, [[533.333333, 0, 239.5], [0, 533.333333, 179.5], [0, 0, 1]], atol=1e-3)
+        assert all(r < 1e-3 for _, r, _ in te.by_distance)  # a central camera: no error at any distance
+
+
+def test_the_prism_is_reported_beside_the_reprojection_rms(prism_folder):
+    run = calibrate.run_calibration(prism_folder, ("pinhole", "thin_prism"), "truth")
+    pinhole, thin = run.true_errors
+    assert pinhole.covered_rms_px > 1.0  # the prism's distortion: a pinhole cannot fit it
+    assert thin.covered_rms_px < 0.5 * pinhole.covered_rms_px
+    assert run.calibrations[1].rms_px < thin.covered_rms_px  # reprojection RMS is not accuracy
+    rms = [r for _, r, _ in thin.by_distance]
+    assert max(rms) > 1.5 * min(rms)  # non-central: the error grows away from the boards' distance
+    pred = run.predicted[1]["fitted"]
+    c = run.calibrations[1].coefficients()
+    assert c["s1"] + c["p2"] == pytest.approx(pred["s1_plus_p2"], rel=0.15)
+    assert c["s3"] + c["p1"] == pytest.approx(pred["s3_plus_p1"], rel=0.15)
+
+
+def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder, tmp_path, capsys):
+    folder = tmp_path / "caps"
+    shutil.copytree(prism_folder, folder)
+    assert cli.main(["calibrate", str(folder), "--model", "radial_tangential"]) == 0
+    out = capsys.readouterr().out
+    assert "radial_tangential" in out and "(a) detection error" in out
+    data = json.loads((folder / "calibration.json").read_text())
+    assert data["format"] == "prismlab-calibration/1" and data["detection"]["detected"] == 8
+    model = data["models"][0]
+    fs = cv2.FileStorage(str(folder / "calibration.yml"), cv2.FILE_STORAGE_READ)
+    assert np.allclose(fs.getNode("camera_matrix").mat(), model["camera_matrix"])
+    assert fs.getNode("rms").real() == pytest.approx(model["reprojection_rms_px"])
+    fs.release()
+    assert (folder / "true_error.png").read_bytes()[:4] == b"\x89PNG"
+    rows = (folder / "detections.csv").read_text().splitlines()
+    assert rows[0] == "capture,id,x_px,y_px" and len(rows) == 1 + 8 * 24
+    # the user's own detections: the file just written, read back
+    assert cli.main(["calibrate", str(folder), "--detections", str(folder / "detections.csv"), "--no-figures"]) == 0
+    assert json.loads((folder / "calibration.json").read_text())["detector"] == "file"
+    assert cli.main(["calibrate", str(folder), "--model", "fisheye"]) == 2
+    assert "--model: unknown model 'fisheye'" in capsys.readouterr().err
+    assert cli.main(["calibrate", str(tmp_path)]) == 2
+    assert "captures.json: missing" in capsys.readouterr().err

@@ -1,0 +1,56 @@
+"""Rendered captures of a board: region rendering bit-identical to the full frame, the folder's contract, and
+OpenCV detecting every corner of the Cycles render near the exact truth."""
+from __future__ import annotations
+
+import json
+import tomllib
+
+import numpy as np
+import OpenEXR
+import pytest
+
+pytest.importorskip("bpy")
+
+from board_scenes import SMALL
+from prismlab import cli
+from prismlab.analysis import calibrate
+from prismlab.render_folder import read_truth
+
+pytestmark = pytest.mark.blender
+
+
+def _pixels(path):
+    return OpenEXR.File(str(path)).channels()["RGB"].pixels
+
+
+def test_region_rendered_captures_equal_the_full_frame_and_carry_their_truth(tmp_path, capsys):
+    scene = tmp_path / "board.toml"
+    scene.write_text(SMALL.replace("count = 8", "count = 3"))
+    regions, full = tmp_path / "regions", tmp_path / "full"
+    assert cli.main(["render", str(scene), "--out", str(regions)]) == 0
+    assert cli.main(["render", str(scene), "--out", str(full), "--full-frame"]) == 0
+    capsys.readouterr()
+    record = json.loads((regions / "captures.json").read_text())
+    assert record["format"] == "prismlab-captures/1" and record["resolution_px"] == [480, 360]
+    assert record["truth"]["forward_check_worst_px"] < 1e-6 and record["render"]["regions"] is True
+    for item in record["captures"]:
+        a, b = _pixels(regions / item["image"]), _pixels(full / item["image"])
+        assert np.array_equal(a, b)  # the windows and the filled pixels are exactly the full frame's
+        assert item["windows"]["edge_pixels"] < 0.2 * 480 * 360
+        ids, points, px = read_truth(regions / item["truth"])
+        assert len(ids) == 24 and np.array_equal(points[:, 2], np.zeros(24))
+    run = calibrate.run_calibration(regions, ("radial_tangential",), "opencv")
+    det = calibrate.detection_summary(run)
+    assert det["corners_found"] == det["corners_expected"] == 72
+    assert det["rms_px"] < 0.08
+    run = calibrate.run_calibration(regions, ("radial_tangential",), "edges")
+    assert calibrate.detection_summary(run)["rms_px"] < 0.03
+
+
+def test_a_board_scene_without_a_file_key_is_refused_before_blender(tmp_path, capsys):
+    data = tomllib.loads(SMALL)
+    scene = tmp_path / "bad.toml"
+    scene.write_text(SMALL.replace("cols = 6", "cols = 1"))
+    assert cli.main(["render", str(scene), "--out", str(tmp_path / "out")]) == 2
+    assert "board.cols: must be in [2, 100], got 1" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists() and data["board"]["cols"] == 6

@@ -1,0 +1,40 @@
+"""Small board scenes for the calibration tests: a 480 x 360 camera, a 6 x 4 chessboard."""
+from __future__ import annotations
+
+import tomllib
+
+SMALL = """
+title = "a small chessboard through a prism"
+[camera]
+focal_length_mm = 4.0
+sensor_mm = 3.6
+resolution_px = [480, 360]
+[board]
+kind = "chessboard"
+cols = 6
+rows = 4
+square_mm = 25.0
+[captures]
+count = 8
+seed = 3
+distance_mm = [330.0, 450.0]
+tilt_deg = [10.0, 35.0]
+roll_deg = [-20.0, 20.0]
+[prism]
+power_prism_dioptres = 3.0
+refractive_index = 1.5
+base_azimuth_deg = 225.0
+distance_mm = 5.0
+axial_thickness_mm = 2.0
+[render]
+samples = 16
+"""
+
+
+def small(prism: bool = True, **captures) -> dict:
+    """The small scene as a parsed file, without the prism if asked, with [captures] keys replaced."""
+    data = tomllib.loads(SMALL)
+    if not prism:
+        del data["prism"]
+    data["captures"].update(captures)
+    return data

@@ -1,0 +1,133 @@
+"""Boards and captures: object points as OpenCV takes them, the mesh's pattern, the exact corner truth against its
+forward check and against the pinhole, the first-order thin prism against the exact trace, refusals."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from board_scenes import small
+from conftest import SCENES
+from prismlab.optics import opencv_prism, trace
+from prismlab.optics.boards import Chessboard, cell_colour
+from prismlab.optics.captures import (board_points_px, board_scene_from_dict, capture_truth, edge_pixels,
+                                      forward_miss_px, load_board_scene, pinhole_points_px, white_pixels)
+from prismlab.scene.errors import SpecError
+
+
+def test_object_points_are_opencvs_row_major_grid():
+    board = Chessboard(9, 6, 20.0)
+    pts = board.object_points()
+    expected = np.zeros((54, 3))
+    expected[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2) * 20.0  # the OpenCV tutorial's objp
+    assert np.array_equal(pts, expected)
+    assert board.pattern_size == (9, 6)
+
+
+def test_the_mesh_is_the_pattern_with_a_white_margin():
+    board = Chessboard(9, 6, 20.0, margin_squares=1.0)
+    verts, quads, material = board.mesh()
+    assert len(quads) == (9 + 3) * (6 + 3) and verts[:, 2].max() == 0.0
+    centres = verts[quads].mean(axis=1)[:, :2]
+    assert np.array_equal(cell_colour(board, centres), (material == 0).astype(int))  # WHITE = 0
+    assert cell_colour(board, np.array([[-10.0, -10.0]]))[0] == 0  # square (0, 0), before the first corner: black
+    assert cell_colour(board, np.array([[10.0, -10.0]]))[0] == 1
+    assert cell_colour(board, np.array([[-30.0, 50.0], [1000.0, 0.0]])).tolist() == [1, 0]  # margin; off the board
+    assert (material == 1).sum() == 35  # black squares of 10 x 7
+
+
+def test_preset_corner_truth_passes_its_forward_check_to_1e_6_px():
+    bs = load_board_scene(SCENES / "calib_chessboard.toml")
+    assert len(bs.poses) == 24
+    worst = 0.0
+    for points, px, miss in capture_truth(bs):
+        w, h = bs.scene.camera.resolution_px
+        assert px[:, 0].min() > 8 and px[:, 0].max() < w - 9 and px[:, 1].min() > 8 and px[:, 1].max() < h - 9
+        worst = max(worst, float(miss.max()))
+    assert worst < 1e-6
+
+
+def test_without_a_prism_the_truth_is_opencvs_pinhole():
+    bs = board_scene_from_dict(small(prism=False))
+    k = np.array(bs.scene.camera_matrix)
+    points = bs.board.object_points()
+    for pose in bs.poses:
+        exact = board_points_px(bs.scene, points, pose)
+        cv, _ = cv2.projectPoints(points, np.array(pose.rvec), np.array(pose.tvec_mm), k, np.zeros(5))
+        assert np.abs(exact - cv.reshape(-1, 2)).max() < 1e-8
+        assert np.abs(exact - pinhole_points_px(bs.scene, points, pose)).max() < 1e-8
+
+
+def test_a_miss_is_measured_in_pixels():
+    bs = board_scene_from_dict(small())
+    points, pose = bs.board.object_points()[:5], bs.poses[0]
+    px = board_points_px(bs.scene, points, pose)
+    assert np.allclose(forward_miss_px(bs.scene, px + [0.3, 0.0], points, pose), 0.3, rtol=1e-3)
+
+
+def test_the_first_order_thin_prism_is_exact_to_second_order_in_the_apex():
+    bs = board_scene_from_dict(small())
+    g = np.linspace(-0.45, 0.45, 7)
+    w_img = np.column_stack([a.ravel() for a in np.meshgrid(g, g)])
+    errors = []
+    for apex_deg in (1.0, 0.25):
+        prism = dataclasses.replace(bs.scene.prism, apex_deg=apex_deg)
+        scene = dataclasses.replace(bs.scene, prism=prism)
+        v = scene.image_distance_mm
+        _, d = trace._forward(scene, "after", np.column_stack([w_img[:, 0] * v, -w_img[:, 1] * v]))
+        d = d * [1.0, -1.0, -1.0]
+        w_obj = d[:, :2] / d[:, 2:3]
+        first = opencv_prism.first_order_image(w_obj, prism.apex_rad, 1.5, prism.base_azimuth_deg)
+        assert np.abs(w_img - w_obj).max() > 50 * np.abs(first - w_img).max()
+        errors.append(np.abs(first - w_img).max())
+    assert 12.0 < errors[0] / errors[1] < 20.0  # 16 for a second-order remainder
+
+
+def test_predicted_coefficients_follow_the_base_and_the_offset():
+    apex = math.radians(3.0)
+    pred = opencv_prism.predicted_coefficients(apex, 1.5, 0.0)  # base toward +x
+    a2 = (1.5 ** 2 - 1) / 3.0
+    assert pred["s1"] == pytest.approx(-apex * a2) and pred["s3"] == pytest.approx(0.0, abs=1e-15)
+    assert pred["p1"] == pred["p2"] == 0.0 and pred["eps0_rad"] == pytest.approx(apex * 0.5)
+    shifted = opencv_prism.predicted_coefficients(apex, 1.5, 0.0, (0.01, -0.02))
+    assert shifted["s1_plus_p2"] == pytest.approx(pred["s1"]) and shifted["p1"] == pytest.approx(-0.01)
+
+
+def test_region_masks_cover_every_edge_and_fill_the_rest():
+    bs = board_scene_from_dict(small(count=1))
+    pose = bs.poses[0]
+    edges, white = edge_pixels(bs.scene, bs.board, pose), white_pixels(bs.scene, bs.board, pose)
+    corners = board_points_px(bs.scene, bs.board.object_points(), pose)
+    assert edges[np.rint(corners[:, 1]).astype(int), np.rint(corners[:, 0]).astype(int)].all()
+    assert 0.02 < edges.mean() < 0.2 and white.sum() > 10 * edges.sum() / 4
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("count", 0, r"captures\.count: must be in \[1, 200\]"),
+    ("count", 201, r"captures\.count: must be in \[1, 200\]"),
+    ("tilt_deg", [40.0, 30.0], r"captures\.tilt_deg: must satisfy 0 <= lo <= hi <= 80"),
+    ("distance_mm", [10.0, 12.0], r"captures: capture 0: no pose in 2000 draws"),
+    ("poses", [{"rvec": [0, 0, 0], "tvec_mm": [0, 0, 400]}], r"captures\.poses: give either poses or count"),
+])
+def test_bad_captures_are_refused_naming_the_key(key, value, message):
+    with pytest.raises(SpecError, match=message):
+        board_scene_from_dict(small(**{key: value}))
+
+
+def test_bad_boards_and_oversized_renders_are_refused():
+    data = small()
+    data["board"]["kind"] = "checkers"
+    with pytest.raises(SpecError, match=r"board\.kind: must be one of 'chessboard'"):
+        board_scene_from_dict(data)
+    data = small()
+    data["camera"]["resolution_px"] = [4096, 4096]
+    data["captures"]["count"] = 40
+    with pytest.raises(SpecError, match=r"captures\.count: 40 captures of 4096x4096 px"):
+        board_scene_from_dict(data)
+    data = small()
+    data["captures"] = {"poses": [{"rvec": [0.0, 0.0, 0.0], "tvec_mm": [0.0, 0.0, 4.0]}]}
+    with pytest.raises(SpecError, match=r"captures\.poses\[0\]: the board comes within"):
+        board_scene_from_dict(data)
