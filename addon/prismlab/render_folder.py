@@ -11,14 +11,16 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .scene.errors import InputError, shorten
+from .scene import reader
+from .scene.errors import InputError
 from .scene.frames import PIXEL_CONVENTION
 from .scene.model import Scene
-from .scene.reader import from_dict, read_regular_file
+from .scene.reader import Bounds, csv_rows, from_dict
 
 __all__ = ["EXPOSURES", "EXPOSURE_FILES", "PIXEL_CONVENTION", "SAME_IN_BOTH", "SCENE_FILE", "SCENE_FORMAT",
            "header_strings", "read_scene_record", "scene_record"]
@@ -70,18 +72,9 @@ def header_strings(record: dict[str, Any], exposure: str) -> dict[str, str]:
 
 def read_scene_record(path: Path) -> tuple[Scene, dict[str, Any]]:
     """Read ``scene.json`` and rebuild its scene with ``scene.reader.from_dict``."""
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise InputError(f"{path}: missing")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise InputError(f"{path}: not a usable scene record (nested too deeply)") from None
-    except (ValueError, MemoryError) as exc:  # e.g. an integer beyond Python's digit limit
-        raise InputError(f"{path}: not a usable scene record ({shorten(str(exc))})") from None
+    data = reader.load_json(path, reader.SCENE_RECORD)
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     if data.get("format") != SCENE_FORMAT:
@@ -109,8 +102,7 @@ CAPTURES_FORMAT = "prismlab-captures/1"
 CAPTURES_FILE = "captures.json"
 CAPTURES_DIR = "captures"
 TRUTH_COLUMNS = ("id", "X_mm", "Y_mm", "Z_mm", "x_px", "y_px")
-MAX_CAPTURES_JSON_BYTES = 1 << 24
-MAX_TRUTH_CSV_BYTES = 1 << 22
+CAPTURES_RECORD = Bounds("captures record", 16 << 20, 400_000, 16 << 20)
 
 
 def image_name(k: int) -> str:
@@ -162,30 +154,26 @@ def captures_record(bs, scene_file: str, render: dict[str, Any] | None, versions
 
 
 def read_truth(path: Path):
-    """(ids, object points (N, 3) mm, exact image (N, 2) px) of one capture's truth CSV."""
+    """(ids, object points (N, 3) mm, exact image (N, 2) px) of one capture's truth CSV (the bounded reader)."""
     import numpy as np
 
-    text = read_regular_file(path, MAX_TRUTH_CSV_BYTES, "truth file").decode("utf-8", "replace")
-    rows = list(csv.reader(io.StringIO(text)))
-    if not rows or tuple(rows[0]) != TRUTH_COLUMNS:
+    rows = list(csv_rows(path, reader.TRUTH_TABLE))
+    if not rows or tuple(rows[0][1]) != TRUTH_COLUMNS:
         raise InputError(f"{path}: expected the columns {', '.join(TRUTH_COLUMNS)}")
     try:
-        ids = [r[0] for r in rows[1:]]
-        values = np.array([[float(v) for v in r[1:]] for r in rows[1:]], float).reshape(-1, 5)
+        ids = [r[0] for _, r in rows[1:]]
+        values = np.array([[float(v) for v in r[1:6]] for _, r in rows[1:]], float).reshape(-1, 5)
     except (ValueError, IndexError):
-        raise InputError(f"{path}: a row is not id and five numbers") from None
+        raise InputError(f"{path}: a row is not an id and five numbers") from None
     return ids, values[:, :3], values[:, 3:]
 
 
 def read_captures_record(folder: Path) -> dict[str, Any]:
     """``captures.json`` of ``folder``, checked to be a captures record (the scene is rebuilt by the reader)."""
     path = Path(folder) / CAPTURES_FILE
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise InputError(f"{path}: missing (not a captures folder: render a scene with [board] first)")
-    try:
-        data = json.loads(read_regular_file(path, MAX_CAPTURES_JSON_BYTES, "captures record").decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise InputError(f"{path}: not valid JSON ({shorten(str(exc))})") from None
+    data = reader.load_json(path, CAPTURES_RECORD)
     if not isinstance(data, dict) or data.get("format") != CAPTURES_FORMAT:
         raise InputError(f"{path}: format is not {CAPTURES_FORMAT!r}")
     if not isinstance(data.get("scene"), dict) or not isinstance(data.get("captures"), list):

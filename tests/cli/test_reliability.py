@@ -101,8 +101,8 @@ def test_2_a_fifo_is_refused_not_waited_on(tmp_path, capfd):
 
 def test_2_a_huge_scene_file_is_refused_before_it_is_read(tmp_path, capfd):
     path = tmp_path / "scene.toml"
-    path.write_text(FIG6 + "\n#" + "x" * reader.MAX_SCENE_FILE_BYTES)
-    _refused(capfd, path, "at most 1048576 are read")
+    path.write_text(FIG6 + "\n#" + "x" * reader.SCENE_FILE.max_bytes)
+    _refused(capfd, path, f"at most {reader.SCENE_FILE.max_bytes} are read")
 
 
 @pytest.fixture(scope="module")
@@ -233,7 +233,7 @@ def test_6_long_numbers_and_huge_key_names_are_shortened(tmp_path, capfd):
     path = tmp_path / "scene.toml"
     path.write_text(FIG6 + "\n[render]\nseed = " + "9" * 300 + "\n")
     err = _refused(capfd, path, r"render\.seed: must be <= 2147483647, got 999999999999\.\.\.\(300 digits\)")
-    path.write_text(FIG6 + "\n[render]\n" + "k" * 100000 + " = 1\n")
+    path.write_text(FIG6 + "\n[render]\n" + "k" * 50000 + " = 1\n")
     err = _refused(capfd, path, r"render\.kkkk.*\.\.\.: unknown key")
 
 
@@ -283,4 +283,4 @@ def test_7_render_force_drops_the_outputs_of_the_previous_analysis(tmp_path):
     (folder / "summary.json").write_text(json.dumps({"outputs": ["extra_figure.png", "table1.md"]}))
     drop = commit.render_drop(folder)
     kept = sorted(p.name for p in folder.iterdir() if not drop(p.name))
-    assert kept == ["notes.txt"]
+    assert kept == ["extra_figure.png", "notes.txt"]  # a name summary.json lists is not prismlab's to remove

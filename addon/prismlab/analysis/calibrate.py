@@ -31,7 +31,7 @@ from ..outputs.tables import Table
 from ..render_folder import read_captures_record, read_truth
 from ..scene.errors import InputError
 from ..scene.frames import PIXEL_CONVENTION, px_to_sensor_mm
-from ..scene.reader import read_regular_file
+from ..scene.reader import DETECTIONS, csv_rows
 from .board_corners import refine_corners
 from .inputs import read_exposure
 from .opencv_fit import COEFFICIENTS
@@ -43,7 +43,6 @@ HEATMAP_PNG = "true_error.png"
 CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG)
 DETECTORS = ("edges", "opencv", "truth")
 DETECTION_COLUMNS = ("capture", "id", "x_px", "y_px")
-MAX_DETECTIONS_BYTES = 1 << 24
 
 _FIX_RATIONAL = cv2.CALIB_FIX_K4 | cv2.CALIB_FIX_K5 | cv2.CALIB_FIX_K6
 MODEL_FLAGS = {
@@ -104,14 +103,14 @@ def detect_chessboard(image: np.ndarray, board) -> np.ndarray | None:
 
 
 def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | None]:
-    """The user's detections: CSV ``capture, id, x_px, y_px`` (OpenCV pixels); a capture with no rows is not
-    detected.  ``id`` indexes the board's object points."""
-    text = read_regular_file(path, MAX_DETECTIONS_BYTES, "detections file").decode("utf-8", "replace")
-    rows = list(csv.reader(io.StringIO(text)))
-    if not rows or tuple(c.strip() for c in rows[0][:4]) != DETECTION_COLUMNS:
+    """The user's detections: CSV ``capture, id, x_px, y_px`` (OpenCV pixels; the bounded reader); a capture
+    without every id is not detected.  ``id`` indexes the board's object points."""
+    rows = csv_rows(path, DETECTIONS)
+    first = next(rows, None)
+    if first is None or tuple(c.strip() for c in first[1][:4]) != DETECTION_COLUMNS:
         raise InputError(f"{path}: expected the columns {', '.join(DETECTION_COLUMNS)}")
     out: list[dict[int, tuple[float, float]]] = [dict() for _ in range(count)]
-    for line, row in enumerate(rows[1:], start=2):
+    for line, row in rows:
         try:
             k, i, x, y = int(row[0]), int(row[1]), float(row[2]), float(row[3])
         except (ValueError, IndexError):
@@ -119,13 +118,7 @@ def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | 
         if not (0 <= k < count and 0 <= i < n_points and math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{path}: line {line}: capture or id out of range, or a coordinate not finite")
         out[k][i] = (x, y)
-    result = []
-    for d in out:
-        if len(d) == n_points:
-            result.append(np.array([d[i] for i in range(n_points)], float))
-        else:
-            result.append(None)
-    return result
+    return [np.array([d[i] for i in range(n_points)], float) if len(d) == n_points else None for d in out]
 
 
 # --------------------------------------------------------------------------- calibration

@@ -347,16 +347,8 @@ def is_board_scene(data) -> bool:
 
 
 def read_board_scene_data(path) -> dict:
-    """The parsed TOML of a board scene file (bounded as every scene file, ``spec.read_regular_file``)."""
-    import tomllib
-    from pathlib import Path
-
-    path = Path(path)
-    raw = spec.read_regular_file(path, spec.MAX_SCENE_FILE_BYTES, "scene file")
-    try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError, ValueError, MemoryError) as exc:
-        raise SpecError(str(path), "", f"not a usable TOML file ({exc})") from None
+    """The parsed TOML of a board scene file (the bounded reader, as every scene file)."""
+    return spec.load_toml(path, spec.SCENE_FILE)
 
 
 def load_board_scene(path, samples: int | None = None, resolution: tuple[int, int] | None = None,

@@ -10,268 +10,44 @@ from __future__ import annotations
 import contextlib
 import copy
 import csv
-import fcntl
-import hashlib
 import io
-import itertools
 import json
-import math
 import os
 import platform
 import shutil
+import socket
 import sys
 import time
-import tomllib
 import uuid
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 import numpy as np
 
-from .. import __version__
-from ..analysis.truth import truth_table
+from .. import __version__, render_folder
+from ..imaging.sensor import Sensor
+from ..outputs import commit
 from ..outputs.atomic import write_bytes, write_text
-from ..optics import trace
-from ..scene.presets import preset_path
-from ..imaging.sensor import Sensor, parse_sensor
-from ..scene.frames import PIXEL_CONVENTION
-from ..scene.errors import InputError
 from ..scene import model, reader
-from .. import render_folder
+from ..scene.errors import InputError, shorten
+from ..scene.frames import PIXEL_CONVENTION
+from .items import (ITEM_FORMAT, ITEM_JSON, ITEM_SCENE, TRUTH_CSV, damaged_file, files_record, read_truth_csv,
+                    truth_csv)
+from .sweep_file import Item, Sweep, load_sweep
+
+__all__ = ["ITEM_JSON", "ITEMS_DIR", "MANIFEST", "SWEEP_JSON", "TRUTH_CSV", "check_out", "done_items", "load_sweep",
+           "manifest_csv", "read_truth_csv", "render_item", "run_sweep", "truth_csv"]
 
 SWEEP_FORMAT = "prismlab-sweep/1"
-ITEM_FORMAT = "prismlab-sweep-item/1"
 SWEEP_JSON = "sweep.json"
 MANIFEST = "manifest.csv"
 ITEMS_DIR = "items"
 STAGING_DIR = ".staging"
-LOCK_FILE = ".lock"
-ITEM_JSON = "item.json"
-TRUTH_CSV = "truth.csv"
-ITEM_SCENE = "scene.toml"
-MAX_ITEMS = 10000
-MAX_VALUES = 1000           # per grid key
-MAX_PIXELS = 64_000_000     # per exposure: bounded before work starts
-TOP_KEYS = ("base", "seed", "samples", "resolution_px", "regions", "title", "grid", "random", "sensor")
-TABLES = ("camera", "plate", "collimators", "prism", "render", "sensor")
-
-
-@dataclass(frozen=True)
-class Item:
-    """One image pair of a sweep: its varied values and the resolved scene and sensor."""
-
-    index: int
-    id: str
-    varied: dict[str, Any]
-    scene: dict[str, Any]
-    sensor: dict[str, Any] | None
-    digest: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"index": self.index, "id": self.id, "varied": self.varied, "digest": self.digest,
-                "render_seed": self.scene["render"]["seed"]}
-
-
-@dataclass(frozen=True)
-class Sweep:
-    """A validated sweep file with every item resolved."""
-
-    path: Path
-    base: str
-    base_path: Path
-    seed: int
-    overrides: dict[str, Any]
-    grid: dict[str, list[Any]]
-    random_count: int
-    random: dict[str, list[float]]
-    sensor: dict[str, Any] | None
-    items: tuple[Item, ...]
-    title: str = ""
-    digest: str = field(default="")
-
-    @property
-    def varied_keys(self) -> tuple[str, ...]:
-        return (*self.grid, *self.random)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "sweep_file": str(self.path),
-            "title": self.title,
-            "base": self.base,
-            "base_file": str(self.base_path),
-            "seed": self.seed,
-            "overrides": self.overrides,
-            "grid": self.grid,
-            "random": {"count": self.random_count, **self.random},
-            "sensor": self.sensor,
-            "varied_keys": list(self.varied_keys),
-            "digest": self.digest,
-            "items": [item.to_dict() for item in self.items],
-        }
-
-
-# --------------------------------------------------------------------------- the sweep file
-
-
-def _digest(data: Any) -> str:
-    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
-def _base_path(sweep_path: Path, base: str) -> Path:
-    """A preset name (``fig6``) or a scene file path relative to the sweep file."""
-    if "/" not in base and not base.endswith(".toml"):
-        path = preset_path(base)
-        if not path.is_file():
-            raise InputError(f"{sweep_path}: base: no preset named {base!r}")
-        return path
-    return (sweep_path.parent / base).resolve()
-
-
-def _check_key(sweep_path: Path, where: str, key: Any) -> tuple[str, str]:
-    if not isinstance(key, str) or key.count(".") != 1 or key.split(".")[0] not in TABLES:
-        raise InputError(f"{sweep_path}: {where}.{key}: a varied key must be 'table.key' with table one of "
-                         f"{', '.join(TABLES)}")
-    table, name = key.split(".")
-    return table, name
-
-
-def load_sweep(path: str | Path) -> Sweep:
-    """Read a sweep file and resolve and validate every item (scene file checks and the exact trace's
-    geometry checks); raises ``InputError`` naming the file, the item and the key."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the sweep file ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not a UTF-8 text file ({exc.reason})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    for key in data:
-        if key not in TOP_KEYS:
-            raise InputError(f"{path}: {key}: unknown key (expected {', '.join(TOP_KEYS)})")
-    base = data.get("base")
-    if not isinstance(base, str) or not base:
-        raise InputError(f"{path}: base: must name a preset or a scene file, got {base!r}")
-    base_path = _base_path(path, base)
-    base_scene = reader.load(base_path)
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
-        raise InputError(f"{path}: seed: must be a whole number in [0, 2^31), got {seed!r}")
-    title = data.get("title", "")
-    if not isinstance(title, str):
-        raise InputError(f"{path}: title: must be a string, got {title!r}")
-
-    overrides: dict[str, Any] = {}
-    if "samples" in data:
-        s = data["samples"]
-        if isinstance(s, bool) or not isinstance(s, int) or not 1 <= s <= 65536:
-            raise InputError(f"{path}: samples: must be a whole number in [1, 65536], got {s!r}")
-        overrides["samples"] = s
-    if "resolution_px" in data:
-        r = data["resolution_px"]
-        if (not isinstance(r, list) or len(r) != 2
-                or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in r)):
-            raise InputError(f"{path}: resolution_px: must be two whole numbers [W, H], each >= 8, got {r!r}")
-        overrides["resolution_px"] = r
-    if "regions" in data:
-        if not isinstance(data["regions"], bool):
-            raise InputError(f"{path}: regions: must be true or false, got {data['regions']!r}")
-        overrides["regions"] = data["regions"]
-
-    grid = data.get("grid", {})
-    if not isinstance(grid, dict):
-        raise InputError(f"{path}: grid: must be a table")
-    for key, values in grid.items():
-        _check_key(path, "grid", key)
-        if not isinstance(values, list) or not values or len(values) > MAX_VALUES:
-            raise InputError(f"{path}: grid.{key}: must be a list of 1 to {MAX_VALUES} values")
-    if not isinstance(data.get("random", {}), dict):
-        raise InputError(f"{path}: random: must be a table")
-    rand = dict(data.get("random", {}))
-    count = rand.pop("count", 1 if not rand else None)
-    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_ITEMS:
-        raise InputError(f"{path}: random.count: must be a whole number in [1, {MAX_ITEMS}], got {count!r}")
-    for key, bounds in rand.items():
-        _check_key(path, "random", key)
-        if key in grid:
-            raise InputError(f"{path}: random.{key}: is also in [grid]")
-        if (not isinstance(bounds, list) or len(bounds) != 2
-                or any(isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) for b in bounds)
-                or bounds[0] > bounds[1]):
-            raise InputError(f"{path}: random.{key}: must be [low, high], two finite numbers, low <= high, got {bounds!r}")
-    sensor_table = data.get("sensor")
-    if sensor_table is not None and not isinstance(sensor_table, dict):
-        raise InputError(f"{path}: sensor: must be a table")
-    if any(k.startswith("sensor.") for k in (*grid, *rand)) and sensor_table is None:
-        sensor_table = {}
-
-    total = math.prod(len(v) for v in grid.values()) * count
-    if total > MAX_ITEMS:
-        raise InputError(f"{path}: grid: {total} items; at most {MAX_ITEMS}")
-
-    base_dict = base_scene.to_dict()
-    base_dict.pop("paper", None)  # an item varies the scene: it is not the paper's figure
-    if "resolution_px" in overrides:
-        base_dict["camera"]["resolution_px"] = list(overrides["resolution_px"])
-    if "samples" in overrides:
-        base_dict["render"]["samples"] = overrides["samples"]
-    if "regions" in overrides:
-        base_dict["render"]["regions"] = overrides["regions"]
-
-    width = max(4, len(str(total - 1)))
-    draws = np.random.default_rng([seed, 0x5EED])
-    items = []
-    points = list(itertools.product(*grid.values())) if grid else [()]
-    for point in points:
-        for _ in range(count):
-            index = len(items)
-            varied = dict(zip(grid, point))
-            for key, (lo, hi) in rand.items():
-                varied[key] = float(lo + (hi - lo) * draws.random())
-            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base_dict, sensor_table, varied))
-    sweep = Sweep(path, base, base_path, seed, overrides, dict(grid), count, rand,
-                  None if sensor_table is None else dict(sensor_table), tuple(items), title)
-    digest = _digest({"base": sweep.base, "seed": seed, "items": [(i.id, i.digest) for i in items]})
-    return Sweep(**{**sweep.__dict__, "digest": digest})
-
-
-def render_seed(seed: int, index: int) -> int:
-    """Each item's Cycles seed, drawn from the sweep's seed and the item's index."""
-    return int(np.random.default_rng([seed, index, 0xC7C1E5]).integers(0, 2**31 - 1))
-
-
-def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
-                  sensor_table: dict[str, Any] | None, varied: dict[str, Any]) -> Item:
-    where = f"{path}: item {item_id}"
-    data = copy.deepcopy(base)
-    data["render"]["seed"] = render_seed(seed, index)
-    sensor_values = dict(sensor_table or {})
-    for key, value in varied.items():
-        table, name = key.split(".")
-        if table == "sensor":
-            sensor_values[name] = value
-            continue
-        if table not in data:
-            raise InputError(f"{where}: {key}: the base scene has no [{table}] table")
-        if name == "resolution_px" and table == "camera":
-            value = list(value) if isinstance(value, list) else value
-        data[table][name] = value
-        if table == "prism" and name == "apex_deg":
-            data[table].pop("power_prism_dioptres", None)
-        if table == "prism" and name == "power_prism_dioptres":
-            data[table].pop("apex_deg", None)
-    scene = reader.from_dict(data, where)
-    w, h = scene.camera.resolution_px
-    if w * h > MAX_PIXELS:
-        raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
-    trace.check_scene(scene)
-    sensor = None
-    if sensor_table is not None:
-        sensor = parse_sensor(sensor_values, f"{where}: ").to_dict()
-    resolved = scene.to_dict()
-    return Item(index, item_id, varied, resolved, sensor, _digest({"scene": resolved, "sensor": sensor}))
+LOCK_FILE = ".lock"  # the lock of sweeps before the writer's lock beside the folder (outputs.commit.locked)
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+SCHEDULER_TIMEOUT_S = 3.0
 
 
 # --------------------------------------------------------------------------- one item, on a worker
@@ -337,6 +113,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
             "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             "blender": record["versions"]["blender"],  # as the renderer recorded it in scene.json
             "analysis": analysis,
+            "files": files_record(staging),
         }
         write_text(staging / ITEM_JSON, json.dumps(result, indent=2) + "\n")
         final.parent.mkdir(parents=True, exist_ok=True)
@@ -371,20 +148,6 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
     return max(1, cores // max(1, share))
 
 
-def truth_csv(scene: model.Scene) -> str:
-    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
-
-
-def read_truth_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of a ``truth.csv``, numbers as floats."""
-    lines = [line for line in path.read_text(encoding="utf-8").splitlines() if not line.startswith("#")]
-    rows = []
-    for row in csv.DictReader(lines):
-        rows.append({k: (v if k in ("label", "semidiagonal") else float(v)) for k, v in row.items()})
-    return rows
-
-
 def write_sensor_images(folder: Path, scene: model.Scene, sensor: Sensor, seed: int, index: int) -> None:
     """``before.png``, ``after.png``: the sensor model applied to the EXRs of ``folder``."""
     from ..analysis.inputs import read_exposure
@@ -401,14 +164,18 @@ def _analysis_errors(folder: Path, images: str) -> dict[str, Any]:
     """The analyzer's error against the centroid truth (or why it failed)."""
     from ..analysis.inputs import load_render_folder
     from ..analysis.measure import analyze
+    from ..analysis.quality import RMS_LIMIT_PX, measurement_warnings
 
     try:
         analysis = analyze(load_render_folder(folder, images=images))
     except Exception as exc:  # the analyzer's verdict is recorded; the item's images and truth stand
         return {"error": f"{images} analysis: {exc}"}
     b, a = analysis.error("before"), analysis.error("after")
+    # the sensor's noise moves centroids by more than the EXR's limit: a PNG warns only of missing targets
+    limit = RMS_LIMIT_PX if images == "exr" else float("inf")
     return {"rms_before_px": b.rms_px, "rms_after_px": a.rms_px, "worst_px": max(b.worst_px, a.worst_px),
-            "found_before": b.count, "found_after": a.count, "targets": len(analysis.targets)}
+            "found_before": b.count, "found_after": a.count, "targets": len(analysis.targets),
+            "warnings": measurement_warnings(analysis, limit)}
 
 
 # --------------------------------------------------------------------------- the client
@@ -424,6 +191,7 @@ class SweepRun:
     rendered: list[str]
     failed: dict[str, str]
     seconds: float
+    warned: int = 0  # done items whose own analysis warned (status warn in the manifest)
 
 
 def _machine() -> dict[str, Any]:
@@ -449,83 +217,142 @@ def _versions() -> dict[str, str]:
             "numpy": np.__version__, "opencv": cv2.__version__, "bpy": bpy_version}
 
 
-@contextlib.contextmanager
-def _locked(out: Path) -> Iterator[None]:
-    fh = open(out / LOCK_FILE, "a+")
+def _item_info(out: Path, item: Item) -> dict[str, Any]:
+    """The item's ``item.json`` if it is of this resolved item, else {}."""
     try:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise InputError(f"{out}: another prismlab sweep is running on this folder") from None
-        yield
-    finally:
-        fh.close()
+        info = reader.load_json(out / ITEMS_DIR / item.id / ITEM_JSON, reader.ITEM_RECORD)
+    except InputError:
+        return {}
+    return info if isinstance(info, dict) and info.get("digest") == item.digest else {}
 
 
 def done_items(out: Path, sweep: Sweep) -> set[str]:
-    """Items whose folder is complete and was made from the same resolved item."""
+    """Items whose folder is complete, made from the same resolved item and undamaged (every file recorded in
+    its item.json present, of its size; truth.csv, scene.json, scene.toml of their digest): the others are
+    rendered (again)."""
     done = set()
     for item in sweep.items:
-        path = out / ITEMS_DIR / item.id / ITEM_JSON
-        try:
-            if json.loads(path.read_text(encoding="utf-8")).get("digest") == item.digest:
-                done.add(item.id)
-        except (OSError, json.JSONDecodeError):
-            pass
+        info = _item_info(out, item)
+        if info and damaged_file(out / ITEMS_DIR / item.id, info) is None:
+            done.add(item.id)
     return done
 
 
+def enclosing_sweep(out: Path) -> Path | None:
+    """The sweep folder that ``out`` lies inside (a folder above it holding a ``sweep.json``), or None."""
+    for parent in Path(os.path.abspath(out)).parents:
+        if (parent / SWEEP_JSON).is_file():
+            return parent
+    return None
+
+
 def check_out(out: Path, sweep: Sweep, force: bool) -> None:
-    """Refuse a file, a non-empty folder that is not a sweep's, or another sweep's folder without ``force``."""
-    if out.exists() and not out.is_dir():
+    """Refuse a file, a folder inside another sweep's folder, a non-empty folder that is not a sweep's, or
+    another sweep's folder without ``force``."""
+    if os.path.lexists(out) and not out.is_dir():
         raise InputError(f"{out}: the output path exists and is not a folder")
+    outer = enclosing_sweep(out)
+    if outer is not None:
+        raise InputError(f"{out}: inside the sweep folder {outer}; give an --out outside every sweep folder")
     if not out.is_dir() or force:
         return
     previous = out / SWEEP_JSON
     if previous.is_file():
         try:
-            old = json.loads(previous.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+            old = reader.load_json(previous, reader.SWEEP_RECORD)
+        except InputError:
             old = {}
-        if old.get("sweep", {}).get("digest") != sweep.digest:
-            raise InputError(f"{previous}: {out} holds another sweep ({old.get('sweep', {}).get('sweep_file', '?')}); "
-                             "use --force to replace its items")
+        old = old.get("sweep") if isinstance(old, dict) and isinstance(old.get("sweep"), dict) else {}
+        if old.get("digest") != sweep.digest:
+            raise InputError(f"{previous}: {out} holds another sweep "
+                             f"({shorten(str(old.get('sweep_file', '?')), 80)}); use --force to replace its items")
     elif any(p.name != LOCK_FILE for p in out.iterdir()):
         raise InputError(f"{out}: the output folder is not empty and holds no sweep; use --force to write into it")
 
 
-MANIFEST_TAIL = ("render_seed", "rms_before_px", "rms_after_px", "worst_px",
-                 "png_rms_before_px", "png_rms_after_px", "png_worst_px", "error")
+MANIFEST_TAIL = ("render_seed", "labelled_rms_before_px", "labelled_rms_after_px", "labelled_worst_px",
+                 "png_labelled_rms_before_px", "png_labelled_rms_after_px", "png_labelled_worst_px",
+                 "warning", "error")
+"""The analyzer's own error: its labelled targets against their centroid truth (``score``'s ``rms_px`` is
+another number: detections matched to the truth nearest first, docs/sweeps.md)."""
 
 
-def manifest_csv(out: Path, sweep: Sweep, failed: dict[str, str]) -> str:
-    """``manifest.csv``: one row per item, read from the item folders."""
+def item_warnings(info: dict[str, Any]) -> list[str]:
+    """The warnings of an item's own analysis (``item.json``): the EXRs' (missing or unmatched targets, RMS
+    above ``analysis.quality.RMS_LIMIT_PX``), the sensor images' missing targets, or an analysis that failed."""
+    from ..analysis.quality import RMS_LIMIT_PX
+
+    out = []
+    for kind, analysis in sorted(info.get("analysis", {}).items()):
+        if not isinstance(analysis, dict):
+            continue
+        if "error" in analysis:
+            out.append(str(analysis["error"]))
+        elif "warnings" in analysis:
+            out += [f"{kind}: {w}" for w in analysis["warnings"]]
+        else:  # recorded before the warnings were
+            found = min(analysis.get("found_before", 0), analysis.get("found_after", 0))
+            if found < analysis.get("targets", 0):
+                out.append(f"{kind}: {analysis.get('targets', 0) - found} targets not found or not matched")
+            rms = max(analysis.get("rms_before_px") or 0.0, analysis.get("rms_after_px") or 0.0)
+            if kind == "exr" and rms > RMS_LIMIT_PX:
+                out.append(f"{kind}: RMS error against the centroid truth {rms:.4f} px exceeds {RMS_LIMIT_PX:g} px")
+    return out
+
+
+def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Counter]:
+    """``manifest.csv`` (one row per item, read from the item folders) and the count of each status:
+    done, warn (its own analysis warned), failed, pending."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(("id", "status", "seconds", *sweep.varied_keys, *MANIFEST_TAIL))
+    statuses: Counter = Counter()
+
+    def cell(v: Any) -> str:
+        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+
     for item in sweep.items:
-        info: dict[str, Any] = {}
-        try:
-            info = json.loads((out / ITEMS_DIR / item.id / ITEM_JSON).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
-            pass
-        if info.get("digest") != item.digest:
-            info = {}
-        status = "done" if info else ("failed" if item.id in failed else "pending")
+        info = _item_info(out, item)
+        warnings = item_warnings(info) if info else []
+        status = ("warn" if warnings else "done") if info else ("failed" if item.id in failed else "pending")
+        statuses[status] += 1
         a = info.get("analysis", {})
         exr, png = a.get("exr", {}), a.get("png", {})
         error = failed.get(item.id, "") or exr.get("error", "") or png.get("error", "")
-
-        def cell(v: Any) -> str:
-            return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
-
         writer.writerow((item.id, status, cell(round(info["seconds"], 3)) if info else "",
                          *(cell(item.varied[k]) for k in sweep.varied_keys),
                          item.scene["render"]["seed"],
                          cell(exr.get("rms_before_px")), cell(exr.get("rms_after_px")), cell(exr.get("worst_px")),
                          cell(png.get("rms_before_px")), cell(png.get("rms_after_px")), cell(png.get("worst_px")),
-                         error.splitlines()[0] if error else ""))
-    return buf.getvalue()
+                         shorten(warnings[0]) if warnings else "", shorten(error.splitlines()[0]) if error else ""))
+    return buf.getvalue(), statuses
+
+
+def manifest_csv(out: Path, sweep: Sweep, failed: dict[str, str]) -> str:
+    """``manifest.csv``'s text (``manifest``)."""
+    return manifest(out, sweep, failed)[0]
+
+
+def check_scheduler(address: str) -> str:
+    """A Dask scheduler's address, checked before anything is written: a scheme Dask connects across hosts
+    with (tcp, tls, ws, wss; none: tcp), a host and port, and something accepting connections there within
+    ``SCHEDULER_TIMEOUT_S``."""
+    shown = shorten(repr(address), 80)
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_SCHEMES:
+        raise InputError(f"--scheduler: {shown}: the scheme must be one of {', '.join(SCHEDULER_SCHEMES)}")
+    host, _, port = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError(f"--scheduler: {shown}: expected {scheme}://HOST:PORT (for example tcp://127.0.0.1:8786)")
+    try:
+        socket.create_connection((host, int(port)), timeout=SCHEDULER_TIMEOUT_S).close()
+    except OSError as exc:
+        raise InputError(f"--scheduler: cannot reach {shown} within {SCHEDULER_TIMEOUT_S:g} s "
+                         f"({exc.strerror or type(exc).__name__})") from None
+    return f"{scheme}://{rest}"
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -547,7 +374,9 @@ def _client(workers: int | None, scheduler: str | None):
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
               progress: Callable[[str], None] | None = None) -> SweepRun:
-    """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster."""
+    """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
+    (arguments, the sweep file and every item, the output folder, the scheduler's address) comes before
+    anything is written."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
@@ -555,68 +384,82 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
     sweep = load_sweep(sweep_path)
     out = Path(out_dir)
     check_out(out, sweep, force)
-    out.mkdir(parents=True, exist_ok=True)
-    with _locked(out):
-        shutil.rmtree(out / STAGING_DIR, ignore_errors=True)  # items in flight when a run was killed
-        done = done_items(out, sweep)
-        if (out / ITEMS_DIR).is_dir():  # with --force: items of another sweep or of another resolved item
-            for folder in (out / ITEMS_DIR).iterdir():
-                if folder.name not in done:
-                    trash = out / STAGING_DIR / f"old-{folder.name}-{uuid.uuid4().hex[:8]}"
-                    trash.parent.mkdir(parents=True, exist_ok=True)
-                    os.rename(folder, trash)
-            shutil.rmtree(out / STAGING_DIR, ignore_errors=True)
-        record = {"format": SWEEP_FORMAT, "pixel_convention": PIXEL_CONVENTION, "sweep": sweep.to_dict(),
-                  "versions": _versions(), "machine": _machine(),
-                  "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-        write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
-        failed: dict[str, str] = {}
-        write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler)
+    with commit.locked(out, create_parent=True):  # the lock score and other sweeps take too
+        done = done_items(out, sweep) if out.is_dir() else set()
         todo = [item for item in sweep.items if item.id not in done]
-        rendered: list[str] = []
-        start = time.perf_counter()
-        say = progress or (lambda line: None)
-        say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
-        if todo:
-            _render_all(out, sweep, todo, workers, scheduler, done, rendered, failed, start, say)
-        write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
+        # the cluster before the first write: a scheduler that does not answer as one leaves nothing behind
+        client = _client(workers, scheduler) if todo else None
+        try:
+            commit.recover(commit.canonical(out))
+            out.mkdir(parents=True, exist_ok=True)
+            _prepare(out, sweep, done)
+            failed: dict[str, str] = {}
+            write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
+            rendered: list[str] = []
+            start = time.perf_counter()
+            say = progress or (lambda line: None)
+            say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
+            if todo:
+                _render_all(out, sweep, todo, client, done, rendered, failed, start, say)
+        finally:
+            if client is not None:
+                cluster = getattr(client, "cluster", None)
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        text, statuses = manifest(out, sweep, failed)
+        write_text(out / MANIFEST, text)
         return SweepRun(out, len(sweep.items), len(sweep.items) - len(todo), rendered, failed,
-                        time.perf_counter() - start)
+                        time.perf_counter() - start, statuses["warn"])
 
 
-def _render_all(out: Path, sweep: Sweep, todo: list[Item], workers: int | None, scheduler: str | None,
-                done: set[str], rendered: list[str], failed: dict[str, str], start: float,
-                say: Callable[[str], None]) -> None:
+def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
+    """Clear what a killed run left, move aside the items not ``done`` (of another sweep, of another resolved
+    item, or damaged) and write ``sweep.json``."""
+    shutil.rmtree(out / STAGING_DIR, ignore_errors=True)  # items in flight when a run was killed
+    if (out / ITEMS_DIR).is_dir():  # items of another sweep (--force), of another resolved item, or damaged
+        for folder in (out / ITEMS_DIR).iterdir():
+            if folder.name not in done:
+                trash = out / STAGING_DIR / f"old-{folder.name}-{uuid.uuid4().hex[:8]}"
+                trash.parent.mkdir(parents=True, exist_ok=True)
+                os.rename(folder, trash)
+        shutil.rmtree(out / STAGING_DIR, ignore_errors=True)
+    (out / LOCK_FILE).unlink(missing_ok=True)  # an earlier version's lock inside the folder
+    record = {"format": SWEEP_FORMAT, "pixel_convention": PIXEL_CONVENTION, "sweep": sweep.to_dict(),
+              "versions": _versions(), "machine": _machine(),
+              "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
+
+
+def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
+                failed: dict[str, str], start: float, say: Callable[[str], None]) -> None:
     from distributed import as_completed
 
-    client = _client(workers, scheduler)
-    try:
-        per_host: dict[str, int] = {}
-        for info in client.scheduler_info()["workers"].values():
-            per_host[info["host"]] = per_host.get(info["host"], 0) + 1
-        futures = {}
-        for item in todo:
-            task = {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
-                    "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
-                    "workers_per_host": per_host}
-            fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
-                                pure=False)
-            futures[fut] = item.id
-        for fut in as_completed(list(futures)):
-            item_id = futures[fut]
-            try:
-                result = fut.result()
-                if not result.get("skipped"):
-                    rendered.append(item_id)
-                done.add(item_id)
-            except Exception as exc:  # a failed item is reported, the others go on
-                failed[item_id] = f"{type(exc).__name__}: {exc}"
-            write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
-            hours = (time.perf_counter() - start) / 3600.0
-            rate = len(rendered) / hours if hours > 0 else 0.0
-            say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(failed)} failed, {rate:.1f} items/h")
-    finally:
-        cluster = getattr(client, "cluster", None)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    per_host: dict[str, int] = {}
+    for info in client.scheduler_info()["workers"].values():
+        per_host[info["host"]] = per_host.get(info["host"], 0) + 1
+    futures = {}
+    for item in todo:
+        task = {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
+                "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
+                "workers_per_host": per_host}
+        fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
+                            pure=False)
+        futures[fut] = item.id
+    for fut in as_completed(list(futures)):
+        item_id = futures[fut]
+        try:
+            result = fut.result()
+            if not result.get("skipped"):
+                rendered.append(item_id)
+            done.add(item_id)
+        except Exception as exc:  # a failed item is reported, the others go on
+            failed[item_id] = f"{type(exc).__name__}: {exc}"
+        text, statuses = manifest(out, sweep, failed)
+        write_text(out / MANIFEST, text)
+        hours = (time.perf_counter() - start) / 3600.0
+        rate = len(rendered) / hours if hours > 0 else 0.0
+        say(f"sweep: {len(done)}/{len(sweep.items)} done ({statuses['warn']} warn), {len(failed)} failed, "
+            f"{rate:.1f} items/h")
