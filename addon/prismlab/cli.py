@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -108,7 +109,18 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from .analysis.calibrate import calibrate_dir, calibration_table, coefficient_table, distance_table
+    from .analysis.calibrate import calibrate_dir, calibration_table, coefficient_table, distance_table, import_model
+
+    if args.import_model:
+        lens, te = import_model(Path(args.dir), Path(args.import_model))
+        print(f"{args.import_model}: {lens} against the exact truth at {te.depth_mm:.1f} mm, after a fitted rotation "
+              f"of {math.degrees(math.sqrt(sum(float(v) ** 2 for v in te.rvec))):.4f} deg")
+        print(f"true error, covered: RMS {te.covered_rms_px:.4f} px, worst {te.covered_worst_px:.4f} px "
+              f"({int(te.covered.sum())} grid points)")
+        print(f"true error, whole frame: RMS {te.rms_px:.4f} px, worst {te.worst_px:.4f} px")
+        for depth, rms, worst in te.by_distance:
+            print(f"  at {depth:8.1f} mm: RMS {rms:.4f} px, worst {worst:.4f} px")
+        return 0
 
     run = calibrate_dir(Path(args.dir), args.model, args.detector,
                         Path(args.detections) if args.detections else None, figures=not args.no_figures)
@@ -293,7 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("calibrate", help="calibrate a camera from a board's captures with OpenCV and score it "
                        "against the exact truth (docs/calibration.md)")
     p.add_argument("dir", help="captures folder (prismlab render of a scene with [board]); calibration.json, "
-                   "calibration.yml, calibration.md, detections.csv and true_error.png are written into it")
+                   "calibration.yml, calibration.md, detections.csv, true_error.png, corners.vnl (mrcal's corners "
+                   "cache) and mrcal-calibrate-cameras.sh (the command that fits it) are written into it")
     p.add_argument("--model", default="thin_prism", help="pinhole, radial, radial_tangential, thin_prism, rational, "
                    "tilted or all (default: thin_prism)")
     p.add_argument("--detector", choices=("edges", "opencv", "truth"), default="edges",
@@ -302,6 +315,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--detections", metavar="FILE.csv", help="your own detections instead: columns capture, id, "
                    "x_px, y_px (OpenCV px)")
     _flag(p, "--no-figures", "do not write true_error.png")
+    p.add_argument("--import-model", metavar="FILE.cameramodel", help="score a camera model in mrcal's .cameramodel "
+                   "format (OpenCV lens models; mrcal need not be installed) against the captures' truth; writes nothing")
     _format_option(p)
     p.set_defaults(func=_cmd_calibrate)
 

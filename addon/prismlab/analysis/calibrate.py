@@ -34,13 +34,15 @@ from ..scene.frames import PIXEL_CONVENTION, px_to_sensor_mm
 from ..scene.reader import DETECTIONS, csv_rows
 from .board_corners import refine_corners
 from .inputs import read_exposure
+from .mrcal_io import CORNERS_VNL, LENSMODELS, MRCAL_COMMAND, corners_vnl, mrcal_command, read_cameramodel
 from .opencv_fit import COEFFICIENTS
 
 CALIBRATION_FORMAT = "prismlab-calibration/1"
 CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD = "calibration.json", "calibration.yml", "calibration.md"
 DETECTIONS_CSV = "detections.csv"
 HEATMAP_PNG = "true_error.png"
-CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG)
+CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG, CORNERS_VNL,
+                   MRCAL_COMMAND)
 DETECTORS = ("edges", "opencv", "truth")
 DETECTION_COLUMNS = ("capture", "id", "x_px", "y_px")
 
@@ -536,4 +538,23 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
             write_text(stage / DETECTIONS_CSV, detections_csv(run))
             if figures:
                 write_bytes(stage / HEATMAP_PNG, heatmap_png(run))
+            write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
+            model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")
+            focal = float(run.calibrations[0].camera_matrix[0, 0])
+            write_text(stage / MRCAL_COMMAND, "#!/bin/sh\n# fits corners.vnl with mrcal (run in this folder)\n"
+                       + mrcal_command(model, run.board, run.image_size, focal) + "\n")
     return run
+
+
+def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
+    """``--import-model``: a ``.cameramodel`` (mrcal's, or any in its format) scored against the captures' truth
+    like (c): the rotation fitted over the grid the boards cover, at their median distance."""
+    bs, record = read_captures(folder)
+    lens, k, dist, size = read_cameramodel(Path(model_path))
+    if tuple(size) != tuple(bs.scene.camera.resolution_px):
+        raise InputError(f"{model_path}: imagersize {list(size)} is not the captures' {list(bs.scene.camera.resolution_px)}")
+    truth = [read_truth(Path(folder) / str(item.get("truth", "")))[2] for item in record["captures"]]
+    hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
+    cal = Calibration(lens, float("nan"), k, dist, (), (), np.full(18, np.nan), np.zeros(0), ())
+    depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
+    return lens, true_error(bs, cal, depth, hull)

@@ -1,0 +1,89 @@
+"""Where each OpenCV model stops fitting: the calibration preset's captures through prisms of several powers,
+each calibrated with every model from the exact corners (the ideal detector, so that only the model's error
+remains), scored by the true projection error (docs/calibration.md, "The sweep").
+
+The captures are painted with the exact coverage of the exact images (``analysis.synthetic_captures``), not
+rendered: the detector is not what is measured here.  ``scripts/calibration_sweep.py`` runs it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+import tempfile
+from pathlib import Path
+
+from ..analysis import calibrate
+from ..analysis.synthetic_captures import write_captures_folder
+from ..optics.captures import BoardScene, load_board_scene, sample_poses
+from ..optics import trace
+from ..outputs.tables import Table
+from ..scene.model import apex_from_power
+
+POWERS = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0)
+MODELS = ("pinhole", "radial", "radial_tangential", "thin_prism", "rational", "tilted")
+
+
+def with_power(bs: BoardScene, power: float) -> BoardScene:
+    """The same camera, board and capture ranges through a prism of ``power`` prism dioptres (none at 0); the
+    poses drawn again so that the board stays in the frame."""
+    import math
+
+    if power == 0.0:
+        scene = dataclasses.replace(bs.scene, prism=None)
+    else:
+        prism = bs.scene.prism
+        apex = math.degrees(apex_from_power(power, prism.refractive_index))
+        prism = dataclasses.replace(prism, apex_deg=apex, power_prism_dioptres=power)
+        scene = dataclasses.replace(bs.scene, prism=prism)
+        # the glass as thin as the preset's, or just thick enough to cover the field at its apex edge
+        edge = trace.prism_aperture_radius_mm(scene) * math.tan(math.radians(apex))
+        scene = dataclasses.replace(scene, prism=dataclasses.replace(
+            prism, axial_thickness_mm=max(prism.axial_thickness_mm, edge + 0.5)))
+    return dataclasses.replace(bs, scene=scene, poses=sample_poses(scene, bs.board, bs.captures))
+
+
+def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
+    """One row per (power, model): the reprojection RMS and the true error (covered, whole frame)."""
+    base = load_board_scene(scene_file)
+    rows = []
+    for power in powers:
+        bs = with_power(base, power)
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = write_captures_folder(Path(tmp), bs)
+            run = calibrate.run_calibration(folder, tuple(models), "truth")
+        for cal, te in zip(run.calibrations, run.true_errors):
+            near, far = te.by_distance[0], te.by_distance[-1]
+            rows.append((power, cal.model, cal.rms_px, te.covered_rms_px, te.covered_worst_px, te.rms_px,
+                         near[1], far[1]))
+    return Table(("prism (prism dioptres)", "model", "reprojection RMS (px)", "true RMS, covered (px)",
+                  "true worst, covered (px)", "true RMS, frame (px)", "true RMS at 0.5 x distance (px)",
+                  "true RMS at 10 x distance (px)"), tuple(rows),
+                 title=f"OpenCV's models against prisms of increasing power ({Path(scene_file).name}, exact corners)",
+                 places=4, digits={"prism (prism dioptres)": 1})
+
+
+def sweep_png(table: Table) -> bytes:
+    """The true error (covered) and the reprojection RMS against the prism's power, one line per model."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    powers, models = table.column("prism (prism dioptres)"), table.column("model")
+    true, reproj = table.column("true RMS, covered (px)"), table.column("reprojection RMS (px)")
+    for name in dict.fromkeys(models):
+        idx = [i for i, m in enumerate(models) if m == name]
+        line, = ax.plot([powers[i] for i in idx], [true[i] for i in idx], "o-", label=f"{name}: true error")
+        ax.plot([powers[i] for i in idx], [reproj[i] for i in idx], "x:", color=line.get_color())
+    ax.set_yscale("log")
+    ax.set_xlabel("prism power (prism dioptres)")
+    ax.set_ylabel("px (RMS)")
+    ax.set_title("true projection error (o, solid) and reprojection RMS (x, dotted)", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    return buf.getvalue()
