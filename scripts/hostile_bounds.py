@@ -51,16 +51,19 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
          ["truth", scene("dotted50k.toml", fig6 + "[render]\n" + "a." * 50_000 + "b = 1\n")]),
         ("scene: dotted key of 200 000 parts (400 kB; was > 120 s)",
          ["truth", scene("dotted200k.toml", fig6 + "[render]\n" + "a." * 200_000 + "b = 1\n")]),
+        ("scene: dotted key of 30 000 parts within the size bound (60 kB)",
+         ["truth", scene("dotted30k.toml", fig6 + "[render]\n" + "a." * 30_000 + "b = 1\n")]),
         ("scene: table header of 100 000 quoted parts",
          ["truth", scene("header.toml", fig6 + "[" + ".".join(['"k"'] * 100_000) + "]\n")]),
-        ("scene: 256 KiB of nested empty arrays, then an unknown key (the parser's worst case)",
-         ["truth", scene("pairs.toml", fig6 + "x = [" + "[[]]," * (250 * KIB // 5) + "]\n")]),
-        ("scene: 256 KiB of inline tables under an unknown key",
-         ["truth", scene("inline.toml", fig6 + "x = [" + "{a=1}," * (250 * KIB // 6) + "]\n")]),
-        ("scene: 256 KiB array of floats as an angle list",
-         ["truth", scene("floats.toml", fig6 + "x = [" + "1.5, " * (250 * KIB // 5) + "]\n")]),
-        ("scene: 20 000 keys, each a line", ["truth", scene("keys.toml", fig6 + "".join(
-            f"k{i} = {i}\n" for i in range(19_900)))]),
+        ("scene: 62 KiB of nested empty arrays under an unknown key (the parser's worst case found)",
+         ["truth", scene("pairs.toml", fig6 + "x = [" + "[[]]," * (62 * KIB // 5) + "]\n")]),
+        ("scene: 62 KiB of inline tables under an unknown key",
+         ["truth", scene("inline.toml", fig6 + "x = [" + "{a=1}," * (62 * KIB // 6) + "]\n")]),
+        ("scene: 62 KiB array of floats under an unknown key",
+         ["truth", scene("floats.toml", fig6 + "x = [" + "1.5, " * (62 * KIB // 5) + "]\n")]),
+        ("scene: 1960 keys, one a line, then an unknown one", ["truth", scene("keys.toml", fig6 + "[x]\n" + "".join(
+            f"k{i} = {i}\n" for i in range(1960)))]),
+        ("scene: 3000 lines", ["truth", scene("lines.toml", fig6 + "\n" * 3000)]),
         ("scene: 100 000-deep array", ["truth", scene("deep.toml", "a = " + "[" * 100_000 + "]" * 100_000)]),
         ("scene: 4301-digit integer", ["truth", scene("digits.toml", "a = " + "9" * 4301)]),
         ("scene: 1 GiB sparse file", ["truth", _sparse(tmp / "sparse.toml", 1 << 30)]),
@@ -71,6 +74,11 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("sweep: nested 500 deep (was a RecursionError)",
          ["sweep", scene("deep_sweep.toml", 'base = "fig6"\nseed = ' + "[" * 500 + "]" * 500), "--out", out]),
         ("sweep: a FIFO (was a hang)", ["sweep", _fifo(tmp / "fifo_sweep.toml"), "--out", out]),
+        ("sweep: 126 KiB of nested empty arrays under an unknown key",
+         ["sweep", scene("pairs_sweep.toml", 'base = "fig6"\nx = [' + "[[]]," * (126 * KIB // 5) + "]\n"), "--out", out]),
+        ("sweep: 100 items of distinct geometry, the last one's prism beyond the plate",
+         ["sweep", scene("last_bad.toml", f'base = "{sweep_base}"\n[grid]\n"prism.distance_mm" = ['
+                         + ", ".join(f"{10 + i / 100:.2f}" for i in range(99)) + ", 900.0]\n"), "--out", out]),
         ("sweep: a grid of 10^30 items",
          ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
              f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'
@@ -160,18 +168,36 @@ def _fifo(path: Path) -> str:
     return str(path)
 
 
-def measure(argv: list[str]) -> tuple[int, float, float, str]:
-    """(exit status, wall s, peak RSS MB, stderr) of ``python -m prismlab argv`` (killed after 120 s)."""
+# The child reports its own peak (VmHWM: this process image only; ru_maxrss would count the parent's image
+# it was forked from).
+CHILD = """
+import atexit, os, sys
+def hwm():
+    with open("/proc/self/status") as fh:
+        kb = next(line.split()[1] for line in fh if line.startswith("VmHWM:"))
+    with open(os.environ["PRISMLAB_HWM_FILE"], "w") as out:
+        out.write(kb)
+atexit.register(hwm)
+from prismlab.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def measure(argv: list[str], hwm_file: Path) -> tuple[int, float, float, str]:
+    """(exit status, wall s, peak RSS MB, stderr) of ``prismlab argv`` in a fresh process (killed after 120 s)."""
+    hwm_file.unlink(missing_ok=True)
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "addon"), "PRISMLAB_HWM_FILE": str(hwm_file)}
     start = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "prismlab", *argv], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT / "addon")})
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, env=env)
     timer = threading.Timer(120, proc.kill)
     timer.start()
     err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
+    rc = proc.wait()
     timer.cancel()
     wall = time.perf_counter() - start
-    return os.waitstatus_to_exitcode(status), wall, usage.ru_maxrss / 1024, err.decode("utf-8", "replace")
+    rss = int(hwm_file.read_text()) / 1024 if hwm_file.is_file() else float("nan")
+    return rc, wall, rss, err.decode("utf-8", "replace")
 
 
 def main(argv: list[str]) -> int:
@@ -184,7 +210,7 @@ def main(argv: list[str]) -> int:
         for name, args in _cases(Path(tmp)):
             if pattern not in name:
                 continue
-            rc, wall, rss, err = measure(args)
+            rc, wall, rss, err = measure(args, Path(tmp) / "hwm.txt")
             worst = (max(worst[0], wall), max(worst[1], rss))
             print(f"| {name} | {rc} | {err.count(chr(10))} | {wall:.2f} | {rss:.0f} |", flush=True)
             if rc != 2 or err.count("\n") != 1:

@@ -149,5 +149,6 @@ def test_render_force_into_an_analyzed_folder_drops_the_old_analysis(rendered, t
     for name in ("table1.md", "distortion.png", "opencv_fit.json", "new_figure.png", "notes.txt"):
         (out / name).write_text("old")
     render.render_exposures(path, out_dir=out, force=True, samples=1, resolution=(60, 50))
-    assert sorted(p.name for p in out.iterdir()) == sorted([*commit.RENDER_FILES, "notes.txt"])
+    # the user's files stay, a name summary.json lists among them: --force removes only prismlab's own files
+    assert sorted(p.name for p in out.iterdir()) == sorted([*commit.RENDER_FILES, "new_figure.png", "notes.txt"])
     assert _scratch(tmp_path, "out") == []

@@ -142,3 +142,15 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
     assert summary["images"]["before"]["background"] == pytest.approx(64.0, abs=1.0)  # the black level
     assert summary["images"]["before"]["noise"] == pytest.approx(1.04, rel=0.15)  # 5 e read noise at 0.2 DN/e
     assert summary["targets"]["matched_after"] == summary["targets"]["in_layout"]
+
+    # 7. Damaged items (issue 18): score refuses them by name; a resume renders exactly them again.
+    truth = out / ITEMS_DIR / "0001" / TRUTH_CSV
+    truth.write_text(truth.read_text()[:200])
+    exr = out / ITEMS_DIR / "0002" / "after.exr"
+    exr.write_bytes(exr.read_bytes()[:1000])
+    assert cli.main(["score", str(out)]) == 2
+    run = run_sweep(sweep_file, out)
+    assert sorted(run.rendered) == ["0001", "0002"] and run.failed == {}
+    state = _item_state(out)
+    assert all(state[i] == after[i] for i in ("0000", "0003"))
+    assert cli.main(["score", str(out)]) == 0
