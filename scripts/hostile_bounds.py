@@ -183,8 +183,9 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-def measure(argv: list[str], hwm_file: Path) -> tuple[int, float, float, str]:
-    """(exit status, wall s, peak RSS MB, stderr) of ``prismlab argv`` in a fresh process (killed after 120 s)."""
+def measure(argv: list[str], hwm_file: Path) -> tuple[int, float, float, float, str]:
+    """(exit status, wall s, CPU s, peak RSS MB, stderr) of ``prismlab argv`` in a fresh process (killed after
+    120 s); the CPU seconds include the interpreter's start and imports."""
     hwm_file.unlink(missing_ok=True)
     env = {**os.environ, "PYTHONPATH": str(ROOT / "addon"), "PRISMLAB_HWM_FILE": str(hwm_file)}
     start = time.perf_counter()
@@ -193,29 +194,32 @@ def measure(argv: list[str], hwm_file: Path) -> tuple[int, float, float, str]:
     timer = threading.Timer(120, proc.kill)
     timer.start()
     err = proc.stderr.read()
-    rc = proc.wait()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
     timer.cancel()
     wall = time.perf_counter() - start
     rss = int(hwm_file.read_text()) / 1024 if hwm_file.is_file() else float("nan")
-    return rc, wall, rss, err.decode("utf-8", "replace")
+    return proc.returncode, wall, usage.ru_utime + usage.ru_stime, rss, err.decode("utf-8", "replace")
 
 
 def main(argv: list[str]) -> int:
     pattern = argv[0] if argv else ""
     print(f"load before: {os.getloadavg()[0]:.2f} (1-min average, {os.cpu_count()} cores)")
-    print("| input | exit | stderr lines | wall s | peak RSS MB |")
-    print("|---|---:|---:|---:|---:|")
-    worst = (0.0, 0.0)
+    print("| input | exit | stderr lines | wall s | CPU s | peak RSS MB |")
+    print("|---|---:|---:|---:|---:|---:|")
+    rc, wall, cpu, rss, err = measure(["--version"], Path(tempfile.gettempdir()) / "prismlab-hwm-version.txt")
+    print(f"| (baseline: `prismlab --version`, the interpreter's start) | {rc} | 0 | {wall:.2f} | {cpu:.2f} | {rss:.0f} |")
+    worst = (0.0, 0.0, 0.0)
     with tempfile.TemporaryDirectory(prefix="prismlab-hostile-") as tmp:
         for name, args in _cases(Path(tmp)):
             if pattern not in name:
                 continue
-            rc, wall, rss, err = measure(args, Path(tmp) / "hwm.txt")
-            worst = (max(worst[0], wall), max(worst[1], rss))
-            print(f"| {name} | {rc} | {err.count(chr(10))} | {wall:.2f} | {rss:.0f} |", flush=True)
+            rc, wall, cpu, rss, err = measure(args, Path(tmp) / "hwm.txt")
+            worst = (max(worst[0], wall), max(worst[1], cpu), max(worst[2], rss))
+            print(f"| {name} | {rc} | {err.count(chr(10))} | {wall:.2f} | {cpu:.2f} | {rss:.0f} |", flush=True)
             if rc != 2 or err.count("\n") != 1:
                 print(f"  ^ {err.strip()[:300]!r}", flush=True)
-    print(f"worst: {worst[0]:.2f} s, {worst[1]:.0f} MB; load after: {os.getloadavg()[0]:.2f}")
+    print(f"worst: {worst[0]:.2f} s wall, {worst[1]:.2f} CPU s, {worst[2]:.0f} MB; load after: {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Reading every input file, and the scene file's sections.
 
-The one bounded reader (``Bounds``; ``load_toml``, ``load_json``, ``parse_json``, ``csv_rows``) reads scene and
+The one bounded reader (``Bounds``; ``load_toml``, ``load_json``, ``parse_json``, ``csv_chunks``) reads scene and
 sweep files (TOML), a render folder's ``scene.json`` and EXR header strings and a sweep's records (JSON),
 detections and truth tables (CSV).  Before anything is parsed: a regular file (opened without blocking: a FIFO
 or a device is refused, never waited on), at most ``max_bytes``, UTF-8 without NUL, at most ``max_lines``
@@ -12,7 +12,6 @@ key), one terminal-safe line (docs/reliability.md).  Then a scene file's section
 """
 from __future__ import annotations
 
-import codecs
 import csv
 import json
 import math
@@ -384,7 +383,7 @@ SCENE_RECORD = Bounds("scene record", 8 << 20, 200_000, 8 << 20)
 EXR_HEADER = Bounds("EXR header string", 8 << 20, 200_000, 8 << 20)
 SWEEP_RECORD = Bounds("sweep record", 64 << 20, 4_000_000, 64 << 20)
 ITEM_RECORD = Bounds("item record", 1 << 20, 20_000, 1 << 20)
-DETECTIONS = Bounds("detections file", 64 << 20, 4_000_000, 1_000)
+DETECTIONS = Bounds("detections file", 32 << 20, 2_000_000, 1_000)
 TRUTH_TABLE = Bounds("truth table", 4 << 20, 20_000, 1_000)
 
 
@@ -556,38 +555,77 @@ def load_json(path: str | Path, bounds: Bounds) -> Any:
 # --------------------------------------------------------------------------- CSV
 
 
-def csv_rows(path: str | Path, bounds: Bounds) -> Iterator[tuple[int, list[str]]]:
-    """(line number, cells) of every row of a CSV file that is not blank or a ``#`` comment, streamed: each
-    line is bounded (length, UTF-8, NUL) before it is parsed, so memory stays small whatever the file."""
+CSV_CHUNK_BYTES = 1 << 20
+
+
+def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[tuple[list[int], list[list[str]]]]:
+    """(line numbers, rows) of a CSV file, about 1 MiB of lines at a time, blank lines and ``#`` comments
+    left out: each chunk is bounded (lines, their length, UTF-8, NUL) before it is parsed, in C-speed passes,
+    so memory stays small and time linear whatever the file."""
     fd = _open_regular(path, bounds)
-    decoder = codecs.getincrementaldecoder("utf-8")()
     with os.fdopen(fd, "rb") as fh:
-        number = 0
+        number, rest, first = 0, b"", True
         while True:
             try:
-                raw = fh.readline(4 * bounds.max_line_chars + 2)
+                block = fh.read(CSV_CHUNK_BYTES)
             except OSError as exc:
                 raise _error(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
-            if not raw:
-                return
-            number += 1
-            if number > bounds.max_lines:
-                raise _error(path, f"the {bounds.what} has more than {bounds.max_lines} lines")
-            try:
-                line = decoder.decode(raw, final=True)
-            except UnicodeDecodeError as exc:
-                raise _error(path, f"line {number}: not UTF-8 text ({exc.reason})") from None
-            line = line.rstrip("\r\n")
-            if number == 1:
-                line = line.removeprefix("\ufeff")
-            if len(line) > bounds.max_line_chars or (not raw.endswith(b"\n") and len(raw) > 4 * bounds.max_line_chars):
-                raise _error(path, f"line {number} is longer than {bounds.max_line_chars} characters")
-            if "\x00" in line:
-                raise _error(path, f"line {number}: a NUL character; the {bounds.what} must be text")
-            if not line.strip() or line.startswith("#"):
+            data = rest + block
+            cut = data.rfind(b"\n") + 1 if block else len(data)
+            if block and cut == 0 and len(data) > 4 * bounds.max_line_chars:
+                raise _error(path, f"line {number + 1} is longer than {bounds.max_line_chars} characters")
+            piece, rest = data[:cut], data[cut:]
+            if not piece:
+                if not block:
+                    return
                 continue
-            try:
-                cells = next(csv.reader([line]), [])
-            except csv.Error as exc:
-                raise _error(path, f"line {number}: not a CSV row ({exc})") from None
-            yield number, cells
+            if first:
+                piece, first = piece.removeprefix(b"\xef\xbb\xbf"), False  # a byte-order mark is not text
+            lines = _csv_lines(piece, number, path, bounds)
+            yield _csv_parse(lines, number, path)
+            number += len(lines)
+
+
+def _csv_parse(lines: list[str], number: int, path: Any) -> tuple[list[int], list[list[str]]]:
+    """(line numbers, rows) of a chunk's lines, blank lines and comments left out; without quotes and comments
+    (the common case) the rows are the lines split at commas, as ``csv`` would split them, only faster."""
+    joined = "\n".join(lines)
+    if '"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined \
+            and (not lines or lines[0] and lines[-1]) and not joined.isspace():
+        return list(range(number + 1, number + len(lines) + 1)), [line.split(",") for line in lines]
+    keep = [k for k, line in enumerate(lines) if line and not line.startswith("#") and not line.isspace()]
+    try:
+        rows = list(csv.reader([lines[k] for k in keep], strict=True))
+    except csv.Error as exc:
+        raise _error(path, f"not a CSV table ({exc})") from None
+    if len(rows) != len(keep):  # a quoted field across lines
+        raise _error(path, f"a quoted field spans lines after line {number + 1}; not a table of rows")
+    return [number + k + 1 for k in keep], rows
+
+
+def _csv_lines(piece: bytes, number: int, path: Any, bounds: Bounds) -> list[str]:
+    """The lines of a chunk of whole lines that starts after line ``number``, each within the bounds."""
+    newline, nul = b"\n", b"\x00"
+    if nul in piece:
+        line = number + piece.count(newline, 0, piece.index(nul)) + 1
+        raise _error(path, f"line {line}: a NUL character; the {bounds.what} must be text")
+    try:
+        text = piece.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = number + piece.count(newline, 0, exc.start) + 1
+        raise _error(path, f"line {line}: not UTF-8 text ({exc.reason})") from None
+    lines = text.replace("\r\n", "\n").split("\n")
+    if lines[-1] == "":
+        lines.pop()
+    if number + len(lines) > bounds.max_lines:
+        raise _error(path, f"the {bounds.what} has more than {bounds.max_lines} lines")
+    if max(map(len, lines), default=0) > bounds.max_line_chars:
+        k = next(k for k, line in enumerate(lines) if len(line) > bounds.max_line_chars)
+        raise _error(path, f"line {number + k + 1} is longer than {bounds.max_line_chars} characters")
+    return lines
+
+
+def csv_rows(path: str | Path, bounds: Bounds) -> Iterator[tuple[int, list[str]]]:
+    """(line number, cells) of every row of a CSV file that is not blank or a ``#`` comment (``csv_chunks``)."""
+    for numbers, rows in csv_chunks(path, bounds):
+        yield from zip(numbers, rows)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from array import array
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -101,30 +101,58 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 
 def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
     """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
-    one bounded reader (``reader.DETECTIONS``), row by row, the points kept as doubles."""
-    rows = reader.csv_rows(path, reader.DETECTIONS)
-    number, cells = next(rows, (1, []))
-    header = [h.strip() for h in cells]
+    one bounded reader (``scene.reader.DETECTIONS``) a chunk of rows at a time, each column checked whole."""
+    chunks = reader.csv_chunks(path, reader.DETECTIONS)
+    numbers, rows = next(((n, r) for n, r in chunks if r), ([1], [[]]))  # the first chunk with a row
+    header = [h.strip() for h in rows[0]]
     need = ("item", "exposure", "x", "y")
     missing = [c for c in need if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected a header item,exposure,x,y")
     col = [header.index(c) for c in need]
-    points: dict[tuple[str, str], array] = {}
-    for number, row in rows:
-        try:
-            item, exposure, x, y = (row[c].strip() for c in col)
-            x, y = float(x), float(y)
-        except (IndexError, ValueError):
-            raise InputError(f"{path}: row {number}: expected item, exposure and two numbers x, y") from None
-        if item not in items:
-            raise InputError(f"{path}: row {number}: item {shorten(repr(item), 40)} is not an item of the sweep")
-        if exposure not in EXPOSURES:
-            raise InputError(f"{path}: row {number}: exposure must be before or after, got {shorten(repr(exposure), 40)}")
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise InputError(f"{path}: row {number}: x and y must be finite")
-        points.setdefault((item, exposure), array("d")).extend((x, y))
-    return {k: np.frombuffer(v, dtype=float).reshape(-1, 2) for k, v in points.items()}
+    parts: dict[tuple[str, str], list[np.ndarray]] = {}
+    for numbers, rows in itertools.chain([(numbers[1:], rows[1:])], chunks):
+        for key, xy in _detection_rows(path, numbers, rows, col, items).items():
+            parts.setdefault(key, []).append(xy)
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def _detection_rows(path: Path, numbers: list[int], rows: list[list[str]], col: list[int],
+                    items: set[str]) -> dict[tuple[str, str], np.ndarray]:
+    """One chunk's detections by (item, exposure); the first bad row refused naming its line."""
+    def refuse(k: int, what: str) -> InputError:
+        return InputError(f"{path}: row {numbers[k]}: {what}")
+
+    width = max(col) + 1
+    short = next((k for k, row in enumerate(rows) if len(row) < width), None)
+    if short is not None:
+        raise refuse(short, "expected item, exposure and two numbers x, y")
+    item, exposure = ([row[c].strip() for row in rows] for c in col[:2])
+    try:
+        xy = np.array([(row[col[2]], row[col[3]]) for row in rows], dtype=float).reshape(-1, 2)
+    except ValueError:
+        k = next(k for k, row in enumerate(rows) if not _numbers(row[col[2]], row[col[3]]))
+        raise refuse(k, "expected item, exposure and two numbers x, y") from None
+    for values, known, what in ((item, items, "item {} is not an item of the sweep"),
+                                (exposure, set(EXPOSURES), "exposure must be before or after, got {}")):
+        unknown = set(values) - known
+        if unknown:
+            k = next(k for k, v in enumerate(values) if v in unknown)
+            raise refuse(k, what.format(shorten(repr(values[k]), 40)))
+    if not np.all(np.isfinite(xy)):
+        raise refuse(int(np.argmin(np.isfinite(xy).all(axis=1))), "x and y must be finite")
+    names, which = np.unique(np.array([f"{i}\t{e}" for i, e in zip(item, exposure)]), return_inverse=True)
+    order = np.argsort(which, kind="stable")  # each (item, exposure)'s rows together, in file order
+    bounds = np.searchsorted(which[order], np.arange(len(names) + 1))
+    return {tuple(str(name).split("\t")): xy[order[a:b]] for name, a, b in zip(names, bounds[:-1], bounds[1:])}
+
+
+def _numbers(*texts: str) -> bool:
+    try:
+        [float(t) for t in texts]
+    except ValueError:
+        return False
+    return True
 
 
 def _images_of(folder: Path, images: str) -> str:
