@@ -165,7 +165,8 @@ def main(argv=None) -> int:
             return 0
     z: dict[tuple[str, str, str], list[float]] = {}
     pooled: dict[tuple[str, str], list[float]] = {}
-    for seed in seeds:
+    measured = [seed for seed in seeds if (args.out / "z" / f"seed{seed:03d}.json").is_file()]
+    for seed in measured:
         per_seed = json.loads((args.out / "z" / f"seed{seed:03d}.json").read_text())
         for key, kinds in per_seed.items():
             stem, method = key.split("/")
@@ -174,7 +175,7 @@ def main(argv=None) -> int:
                 pooled.setdefault((stem, method), []).extend(values)
     rows = {f"{s}/{m}/{k}": _stats_row(v) for (s, m, k), v in z.items()}
     load = os.getloadavg()
-    record = {"seeds": args.seeds, "first_seed": args.first_seed, "scenes": {k: {"samples": v[0], "resolution": v[1]}
+    record = {"seeds": len(measured), "seed_list": measured, "first_seed": args.first_seed, "scenes": {k: {"samples": v[0], "resolution": v[1]}
                                                                           for k, v in SCENES.items()},
               "bounds": {"std": STD_BOUNDS, "within_2": WITHIN_BOUNDS}, "rows": rows,
               "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu, "load_average": load}
@@ -185,7 +186,7 @@ def main(argv=None) -> int:
         lines.append(f"| {s} | {m} | {k} | {r['count']} | {r['std']:.3f} | {r['mean']:+.3f} | "
                      f"{100 * r['within_2']:.1f} % | {'yes' if r['honest'] else 'NO'} |")
     lines.append("")
-    lines.append(f"{args.seeds} seeds ({args.first_seed}..{args.first_seed + args.seeds - 1}); fig6 at its defaults, "
+    lines.append(f"{len(measured)} seeds ({', '.join(map(str, measured))}); fig6 at its defaults, "
                  f"aerial_150mm at 2400 x 2400 px, 256 samples; {record['wall_s']:.0f} s wall, "
                  f"load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} at the end.")
     text = "\n".join(lines) + "\n"

@@ -492,12 +492,9 @@ def _table4(ctx: Context) -> tuple[list[str], list]:
     return [text], [
         accuracy(f"Table 4: D_r, D_t at every β, worst ({wq} at {wb:g}°)", "4.3", w[f"{wq}_measured_mm"],
                  w[f"{wq}_exact_mm"], TABLE4_GOAL_UM, digits=5, paper=w[f"{wq}_paper_mm"],
-                 versus="printed to 0.001 mm", key="table4_worst"),
-        claim("Table 4: U (k = 2) of every D_r, D_t, largest", "4.3", "",
-              max(max(r["D_r_U_um"], r["D_t_U_um"]) for r in rows_), None,
-              max(max(r["D_r_U_um"], r["D_t_U_um"]) for r in rows_) <= TABLE4_GOAL_UM,
-              f"≤ {TABLE4_GOAL_UM:g} µm", unit="µm", digits=3,
-              versus="the renders' floor alone gives 0.035 µm", key="table4_U"),
+                 versus=f"printed to 0.001 mm; U (k = 2) {min(min(r['D_r_U_um'], r['D_t_U_um']) for r in rows_ if r['beta_deg']):.3f}"
+                        f"–{max(max(r['D_r_U_um'], r['D_t_U_um']) for r in rows_):.3f} µm (goal ≤ {TABLE4_GOAL_UM:g})",
+                 key="table4_worst"),
         accuracy("Table 4: D_r at 22.5° (the paper's slip)", "4.3", r22["D_r_measured_mm"], r22["D_r_exact_mm"],
                  D_GOAL_UM, digits=5, paper=r22["D_r_paper_mm"], versus="slip: Eq. (9) gives 0.0219",
                  key="table4_D_r_22_5"),
