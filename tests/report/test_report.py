@@ -134,7 +134,7 @@ def test_tables_are_headed_for_people(report):
     assert list(t4[0])[:3] == ["β (°)", "D_r paper (mm)", "D_r Washer (mm)"] and "D_r error (µm)" in t4[0]
     # the CSVs keep their machine names
     with open(report.parent / "table4.csv", newline="", encoding="utf-8") as fh:
-        assert next(csv.reader(fh))[:3] == ["beta_deg", "D_r_measured_mm", "D_t_measured_mm"]
+        assert next(csv.reader(fh))[:3] == ["beta_deg", "D_r_measured_mm", "D_r_measured_u_mm"]
 
 
 def test_table3_delta_signed_and_misprints_explained(report):
