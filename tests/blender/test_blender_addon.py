@@ -53,11 +53,17 @@ def test_register_and_unregister_twice(fresh_blender):
     assert panel.PRISMLAB_PT_panel.is_registered
     assert panel.PRISMLAB_PT_panel.bl_space_type == "VIEW_3D" and panel.PRISMLAB_PT_panel.bl_region_type == "UI"
     assert panel.PRISMLAB_PT_panel.bl_label == "Prism Effect"
-    for name in ("load_scene", "save_scene", "build_scene", "render_exposures"):
-        assert hasattr(bpy.ops.prismlab, name)
+    operators = ("load_scene", "load_preset", "save_scene", "build_scene", "render_exposures")
+    for name in operators:  # an operator's RNA type exists only while its class is registered
+        assert getattr(bpy.ops.prismlab, name).get_rna_type().identifier == f"PRISMLAB_OT_{name}"
+    with pytest.raises(KeyError):
+        bpy.ops.prismlab.no_such_operator.get_rna_type()
     prismlab.unregister()
     prismlab.unregister()
     assert not hasattr(bpy.types.Scene, "prismlab")
+    for name in operators:
+        with pytest.raises(KeyError):
+            getattr(bpy.ops.prismlab, name).get_rna_type()
     assert not any(cls.is_registered for cls in ui.CLASSES)
 
 

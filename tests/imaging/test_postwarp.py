@@ -7,6 +7,7 @@ after centroid is, to the accuracy a warp of a point-sampled image allows.
 """
 from __future__ import annotations
 
+import time
 import tomllib
 
 import numpy as np
@@ -53,8 +54,11 @@ def test_warps_put_every_hole_near_its_exact_after_centroid():
     image, truth = _painted_before(PLATE)
     maps = postwarp.exact_maps(PLATE)
     warped = {m: postwarp.remap(image, maps, m) for m in ("linear", "lanczos4")}
+    c0 = time.process_time()
     warped["area"], map_cpu, remap_cpu = postwarp.area_warp(PLATE, image)
-    assert map_cpu >= 0 and remap_cpu >= 0
+    spent = time.process_time() - c0
+    # the two CPU times split the call's own: the exact trace of 16 points per pixel costs ~20x the resampling
+    assert 0 <= remap_cpu < map_cpu <= map_cpu + remap_cpu <= spent
     true_after = np.array([t.centroid_after for t in truth])
     for name, after in warped.items():
         assert after.dtype == np.float32 and after.shape == image.shape

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import prismlab
 from prismlab.scene import frames
 from prismlab.optics import polygons
 from prismlab.scene.presets import PRESETS_DIR
@@ -90,12 +91,28 @@ def test_blender_sensor_keeps_the_pixels_square():
 
 
 def test_pixel_convention_is_stated_once():
-    # the convention's words stand in frames.py alone; every other module takes them from there
-    package = Path(frames.__file__).parent
+    # the convention's words stand in scene/frames.py alone; every other module takes them from there
+    package = Path(prismlab.__file__).parent
     stating = sorted(str(p.relative_to(package)) for p in package.rglob("*.py")
                      if "top-left pixel centre" in p.read_text(encoding="utf-8"))
-    assert stating == ["frames.py"]
-    assert frames.PIXEL_CENTRES in frames.PIXEL_CONVENTION
+    assert stating == ["scene/frames.py"]
+
+
+def test_the_stated_convention_is_the_one_the_conversions_use():
+    # "pixel centres at integers, origin at the top-left pixel centre, x right, y down": a point at the top-left
+    # pixel's centre is (0, 0); one pixel pitch right on the sensor is +1 in x, one pixel pitch up is -1 in y
+    scene = reader.from_dict({"camera": {"focal_length_mm": 100.0, "reduction": 2.0, "sensor_mm": 40.0,
+                                         "resolution_px": [400, 300]},
+                              "plate": {"pitch_mm": 10.0, "holes_per_semidiagonal": 2, "hole_diameter_mm": 1.0}})
+    p = scene.camera.pixel_pitch_mm
+    half_w, half_h = 200 * p, 150 * p  # the sensor's half extent: the outer edges of the outer pixels
+    x, y = frames.sensor_mm_to_px(scene, -half_w + p / 2, half_h - p / 2)  # the top-left pixel's centre
+    assert (x, y) == pytest.approx((0.0, 0.0), abs=1e-9)
+    x1, y1 = frames.sensor_mm_to_px(scene, -half_w + 1.5 * p, half_h - 1.5 * p)
+    assert (x1, y1) == pytest.approx((1.0, 1.0), abs=1e-9)  # x right, y down
+    assert frames.pixel_index(np.array([-0.5, 0.49, 0.5])).tolist() == [0.0, 0.0, 1.0]  # pixel i spans [i-0.5, i+0.5)
+    assert frames.frame_extent_px(400, 300) == ((-0.5, 399.5), (-0.5, 299.5))
+    assert "top-left pixel centre" in frames.PIXEL_CONVENTION and "y down" in frames.PIXEL_CONVENTION
 
 
 # --------------------------------------------------------------------------- polygons

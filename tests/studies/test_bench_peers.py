@@ -99,7 +99,8 @@ def test_post_warps_start_from_prismlabs_own_before_exposure(peers):
     rows = {p["name"]: p for p in peers["data"]["peers"]}
     for name in NAMES[4:]:
         assert rows[name]["exposures"]["before"] == rows["prismlab"]["exposures"]["before"]
-        assert rows[name]["map_cpu_s"] > 0 and rows[name]["remap_cpu_s"] >= 0
+        # the warp's cost is its map (the exact trace of every pixel, ~20x the resampling on this scene)
+        assert 0 <= rows[name]["remap_cpu_s"] < rows[name]["map_cpu_s"], name
         assert rows[name]["exposures"]["after"]["cpu_s"] == pytest.approx(rows[name]["map_cpu_s"] + rows[name]["remap_cpu_s"])
     assert rows["postwarp_area"]["supersampling"] == 4 and rows["postwarp_linear"]["supersampling"] == 1
     afters = {rows[n]["exposures"]["after"]["rms_px"] for n in NAMES[4:]}

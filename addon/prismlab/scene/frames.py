@@ -16,12 +16,20 @@ checks the Blender version first).
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
     import numpy as np
 
-    from .model import Scene
+
+class Scene(Protocol):
+    """What the conversions read of a scene (``prismlab.scene.model.Scene``, which imports this module)."""
+
+    @property
+    def camera(self) -> Any: ...
+
+    @property
+    def principal_point_px(self) -> tuple[float, float]: ...
 
 PIXEL_CENTRES = "pixel centres at integers, origin at the top-left pixel centre, x right, y down"
 PIXEL_CONVENTION = f"OpenCV: {PIXEL_CENTRES}"

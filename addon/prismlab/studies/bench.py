@@ -19,28 +19,26 @@ import json
 import math
 import os
 import platform
-import shutil
 import statistics
 import tempfile
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .. import __version__
-from ..analysis.measure import analyze_folder
 from ..outputs.atomic import write_text
 from ..outputs.commit import check_out_dir
-from ..outputs.clock import process_cpu_seconds
 from ..optics.checks import resolve_scene
 from ..scene.frames import PIXEL_CONVENTION
 from ..scene.errors import InputError
 from ..outputs.tables import Table
+from ..render_folder import EXPOSURES
+from .runs import Run, measure_render
 
 FORMAT = "prismlab-bench/1"
-EXPOSURES = ("before", "after")
 TARGET_RMS_PX = 0.01
 
 DEFINITIONS = {
@@ -65,71 +63,6 @@ DEFINITIONS = {
     "rms_exponent": "k of RMS ∝ samples^k, least squares in log-log over this run's sample counts",
     "cpu_exponent": "k of CPU-s ∝ samples^k, the same fit",
 }
-
-
-@dataclass(frozen=True)
-class ExposureRun:
-    """One exposure of one render: seconds and the centroid error against truth."""
-
-    cpu_s: float
-    wall_s: float
-    rms_px: float
-    worst_px: float
-    worst_label: str
-    targets: int
-
-
-@dataclass(frozen=True)
-class Run:
-    """One render of a scene at one sample count and seed, measured."""
-
-    scene: str
-    samples: int
-    seed: int
-    repeat: int
-    resolution: tuple[int, int]
-    pixels: int
-    cpu_s: float
-    wall_s: float
-    exposures: dict[str, ExposureRun]
-    blender: str
-    threads: int
-    regions: bool
-    windows: dict[str, int] | None
-
-
-def measure_render(scene_file: str, samples: int, seed: int, repeat: int,
-                   resolution: tuple[int, int] | None, work: Path, regions: bool | None = None) -> Run:
-    """Render both exposures of one scene into ``work``, time and analyze them, then delete ``work``.
-
-    ``regions`` overrides ``[render] regions`` (None: as the scene file says)."""
-    start = (process_cpu_seconds(), time.perf_counter())
-    from ..blender.render import render_exposures  # bpy only when rendering
-
-    out = render_exposures(scene_file, out_dir=work, samples=samples, resolution=resolution, seed=seed,
-                           regions=regions)
-    end = (process_cpu_seconds(), time.perf_counter())
-    try:
-        analysis = analyze_folder(out)
-    except InputError as exc:
-        raise InputError(f"{scene_file} at {samples} samples, seed {seed}: the render cannot be measured: {exc}") from None
-    exposures = {}
-    for exposure in EXPOSURES:
-        err = analysis.error(exposure)
-        timing = analysis.folder.record["exposures"][exposure]
-        exposures[exposure] = ExposureRun(
-            cpu_s=timing["cpu_seconds"], wall_s=timing["seconds"],
-            rms_px=err.rms_px, worst_px=err.worst_px, worst_label=err.worst_label, targets=err.count,
-        )
-    scene = analysis.scene
-    width, height = scene.camera.resolution_px
-    record = analysis.folder.record
-    run = Run(scene_file, samples, seed, repeat, (width, height), width * height,
-              end[0] - start[0], end[1] - start[1], exposures,
-              record["versions"]["blender"], scene.render.threads,
-              record["render"]["regions"], record["render"]["windows"])
-    shutil.rmtree(work)
-    return run
 
 
 def _fit_exponent(xs: Sequence[float], ys: Sequence[float]) -> float | None:

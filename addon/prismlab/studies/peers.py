@@ -31,7 +31,8 @@ from ..imaging import postwarp
 from ..analysis.inputs import Exposure, load_render_folder
 from ..analysis.measure import analyze
 from ..scene.errors import InputError
-from .bench import EXPOSURES, ExposureRun, Run, measure_render
+from ..render_folder import EXPOSURES
+from .runs import ExposureRun, Run, measure_render
 
 PEERS = ("prismlab", "prismlab_plain", "prismlab_adaptive", "floor", "postwarp_linear", "postwarp_lanczos4", "postwarp_area")
 FLOOR_SAMPLES = 1
