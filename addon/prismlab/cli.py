@@ -37,19 +37,18 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_truth(args: argparse.Namespace) -> int:
-    from .optics.trace import load_scene
-    from .analysis.truth import truth_table
+    from . import api
 
-    sys.stdout.write(truth_table(load_scene(scene_path(args.scene))).format(args.format))
+    sys.stdout.write(api.truth_table(api.load_scene(args.scene)).format(args.format))
     return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from .blender.render import render_exposures
+    from . import api
 
-    out = render_exposures(
-        scene_path(args.scene),
-        out_dir=Path(args.out) if args.out else None,
+    out = api.render(
+        args.scene,
+        Path(args.out) if args.out else None,
         force=args.force,
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
@@ -63,10 +62,11 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .report.analysis_report import analyze_results, summary_lines
+    from . import api
+    from .report.analysis_report import summary_lines
 
-    result = analyze_results(Path(args.dir), strict=args.strict, threshold_px=args.threshold,
-                             images=args.images, figures_png=not args.no_figures, method=args.method)
+    result = api.write_analysis(args.dir, strict=args.strict, threshold_px=args.threshold, images=args.images,
+                                figures=not args.no_figures, method=args.method)
     for line in summary_lines(result):
         print(line)
     for warning in result.warnings:
@@ -179,25 +179,21 @@ def _force_option(p: argparse.ArgumentParser) -> None:
     _flag(p, "--force", "write into a non-empty output folder")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="prismlab",
-        description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
-        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}.",
-    )
-    parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_model(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("model", help="Washer's analytic model beside the exact trace: the data of a table or figure")
     p.add_argument("table", choices=MODEL_TABLES, help="which table or figure of the paper")
     _format_option(p)
     p.set_defaults(func=_cmd_model)
 
+
+def _add_truth(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("truth", help="exact ray-traced image positions of every target of a scene file")
     p.add_argument("scene", help=SCENE_HELP)
     _format_option(p)
     p.set_defaults(func=_cmd_truth)
 
+
+def _add_render(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("render", help="render the before and after exposures of a scene file with Cycles")
     p.add_argument("scene", help=SCENE_HELP)
     p.add_argument("--out", help="output folder (default: renders/<scene file stem>/)")
@@ -214,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     _flag(p, "--verbose", "show Cycles' own log")
     p.set_defaults(func=_cmd_render)
 
+
+def _add_analyze(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
     _flag(p, "--strict", "exit 2 on any warning (targets missing or unmatched, RMS error above --threshold, "
@@ -228,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "pixelised ellipse (docs/analysis.md) (default: centroid)")
     p.set_defaults(func=_cmd_analyze)
 
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="output folder: items/<id>/, manifest.csv, sweep.json; "
@@ -238,6 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
     _flag(p, "--force", "replace the items of another sweep in --out")
     p.set_defaults(func=_cmd_sweep)
 
+
+def _add_score(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("score", help="score a pipeline's detections against the truth of every item of a sweep")
     p.add_argument("dir", help="sweep folder (prismlab sweep --out)")
     p.add_argument("--detections", metavar="FILE.csv", help="columns item, exposure, x, y (OpenCV px); "
@@ -247,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="images the analyzer and the baseline measure (default: png where a sensor was applied)")
     p.set_defaults(func=_cmd_score)
 
+
+def _add_fit(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json; "
                    "opencv_fit.json and opencv_fit.md are written into it")
@@ -255,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     _format_option(p)
     p.set_defaults(func=_cmd_fit)
 
+
+def _add_bench(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
     p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
@@ -269,11 +275,15 @@ def build_parser() -> argparse.ArgumentParser:
     _force_option(p)
     p.set_defaults(func=_cmd_bench)
 
+
+def _add_scenes(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scenes", help="list the preset scenes (a preset's name works wherever a scene file does)")
     p.add_argument("--copy", metavar="DIR", help="write every preset's scene file into DIR, for editing")
     _flag(p, "--force", "with --copy: overwrite files of the same names")
     p.set_defaults(func=_cmd_scenes)
 
+
+def _add_soak(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("soak", help="render one scene N times in one process: resident memory per render, bit-identity")
     p.add_argument("scene", nargs="?", default="fig6", help=SCENE_HELP + " (default: fig6)")
     p.add_argument("--renders", type=_positive_int, default=30, metavar="N", help="renders (default: 30)")
@@ -283,6 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     _force_option(p)
     p.set_defaults(func=_cmd_soak)
 
+
+def _add_report(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
     p.add_argument("--out", help="output folder (default: renders/report/)")
     _force_option(p)
@@ -290,6 +302,23 @@ def build_parser() -> argparse.ArgumentParser:
     _resolution_option(p, "image size of the photographs in pixels (overrides [camera] resolution_px)")
     _flag(p, "--quick", "small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
     p.set_defaults(func=_cmd_report)
+
+
+COMMANDS = (_add_model, _add_truth, _add_render, _add_analyze, _add_sweep, _add_score, _add_fit, _add_bench,
+            _add_scenes, _add_soak, _add_report)
+"""Each adds one command to the parser, in the order ``prismlab --help`` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="prismlab",
+        description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
+        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}.",
+    )
+    parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in COMMANDS:
+        add(sub)
     return parser
 
 

@@ -87,6 +87,14 @@ def render_exposures(
     bit-identical to the full frame, see ``_render_windows``);
     ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling)
+
+
+def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: str = "", verbose: bool = False,
+                 adaptive_windows: bool = False, window_sampling: str = "exact") -> Path:
+    """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
+    scene); ``scene_file`` is what scene.json records as its file."""
     if adaptive_windows:
         window_sampling = "adaptive"
     if window_sampling not in WINDOW_SAMPLING:
@@ -96,11 +104,11 @@ def render_exposures(
     if window_sampling == "adaptive" and not scene.render_regions:
         raise InputError("--adaptive-windows: needs region rendering (not --full-frame, [render] regions = false "
                          "or a Fresnel prism)")
-    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    out = Path(out_dir)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling)
+    return _render(scene, out, scene_file, bpy.context.scene, verbose, window_sampling)
 
 
 def render_scene(

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ..scene.errors import InputError
 from ..scene.model import Scene
-from ..scene.reader import from_dict, load
+from ..scene.reader import load, with_changes
 from . import trace
 
 
@@ -31,16 +31,15 @@ def resolve_scene(
         len(resolution) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in resolution)
     ):
         raise InputError(f"--resolution: must be two whole numbers W H, each >= 8, got {list(resolution)!r}")
-    scene = load(scene_path)
-    data = scene.to_dict()
+    changes: dict[str, object] = {}
     if resolution is not None:
-        data["camera"]["resolution_px"] = list(resolution)
+        changes["camera.resolution_px"] = list(resolution)
     if samples is not None:
-        data["render"]["samples"] = samples
+        changes["render.samples"] = samples
     if seed is not None:
-        data["render"]["seed"] = seed
+        changes["render.seed"] = seed
     if regions is not None:
-        data["render"]["regions"] = bool(regions)
-    scene = from_dict(data, scene.source)
+        changes["render.regions"] = bool(regions)
+    scene = with_changes(load(scene_path), changes)
     trace.check_scene(scene)
     return scene

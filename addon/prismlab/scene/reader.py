@@ -304,6 +304,42 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     return Scene(camera, plate, col, prism, render, title, source, paper)
 
 
+MAX_CHANGE_PARTS = 4  # "plate.keep_every.I" has three
+
+
+def with_changes(scene: Scene, changes: Mapping[str, Any]) -> Scene:
+    """A new scene: ``scene`` with ``changes`` made and validated as a scene file is.
+
+    Keys are dotted as in the file (``"camera.resolution_px"``, ``"render.samples"``, ``"title"``); a value
+    of None removes the key or table (``"prism": None``); tuples become TOML arrays.  ``SpecError`` names
+    the key."""
+    data = scene.to_dict()
+    for key, value in changes.items():
+        parts = str(key).split(".")
+        if len(parts) > MAX_CHANGE_PARTS or not all(parts):
+            raise SpecError(scene.source, shorten(str(key), 64), f"not a key of a scene file "
+                            f"(at most {MAX_CHANGE_PARTS} dotted parts, none empty)")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise SpecError(scene.source, ".".join(parts[: i + 1]), "is a value, not a table")
+        if value is None:
+            node.pop(parts[-1], None)
+        else:
+            node[parts[-1]] = _as_toml(value)
+    return from_dict(data, scene.source)
+
+
+def _as_toml(value: Any) -> Any:
+    """``value`` as ``tomllib`` would give it: tuples as lists, inside tables too."""
+    if isinstance(value, (list, tuple)):
+        return [_as_toml(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _as_toml(v) for k, v in value.items()}
+    return value
+
+
 def load(path: str | Path) -> Scene:
     """Read and validate a scene file; raises ``SpecError`` naming the file and key."""
     path = Path(path)
