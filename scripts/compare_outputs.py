@@ -33,6 +33,8 @@ REPO = Path(__file__).resolve().parents[1]
 MODELS = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 TIMING_KEYS = {"seconds", "cpu_seconds", "timings"}
 EXR_TIMING = {"prismlab:seconds", "prismlab:cpu_seconds"}
+# Lines that report how long a command took (report.md's last paragraph): their numbers are set aside.
+TIMING_LINES = re.compile(r"Written in [\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+\)")
 TEXT = {".md", ".csv", ".txt", ".html", ".toml", ".stdout", ".stderr", ".status"}
 
 
@@ -142,6 +144,7 @@ def compare_file(rel: Path, old: Side, new: Side) -> str | None:
         return None if ja == jb else "JSON differs (timings and paths aside)"
     if rel.suffix in TEXT:
         ta, tb = old.normalize(a.read_text()), new.normalize(b.read_text())
+        ta, tb = (TIMING_LINES.sub("Written in N s wall, N CPU s (load average N)", t) for t in (ta, tb))
         if rel.suffix == ".stderr":  # the render's progress lines carry its seconds
             ta, tb = (re.sub(r"\d+\.\d+ s\b", "N s", t) for t in (ta, tb))
         if ta == tb:
@@ -168,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("old", help="the old revision (e.g. 722ce1b)")
     ap.add_argument("new", nargs="?", help="the new revision (default: this working tree)")
-    ap.add_argument("--resolution", type=int, default=160, help="render size N x N (default: 160)")
+    ap.add_argument("--resolution", type=int, default=400, help="render size N x N (default: 400)")
     ap.add_argument("--samples", type=int, default=8, help="render samples (default: 8)")
     ap.add_argument("--no-report", action="store_true", help="skip report --quick")
     ap.add_argument("--keep", type=Path, help="keep the outputs in this folder")

@@ -79,14 +79,14 @@ def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: b
     """Render both exposures of ``scene`` (a Scene, a scene file or a preset's name) with Cycles into the
     render folder ``out`` (a file's default: ``renders/<stem>/``); returns the folder.  The keyword
     arguments override the scene's ``[render]`` and ``[camera] resolution_px``.  Needs ``bpy``."""
+    if isinstance(scene, Scene) and out is None:
+        raise InputError("render: a Scene needs an output folder (out)")
     from .blender import render as blender_render  # bpy only when rendering
 
     if not isinstance(scene, Scene):
         return blender_render.render_exposures(scene_path(scene), out_dir=Path(out) if out is not None else None,
                                                force=force, samples=samples, resolution=resolution, seed=seed,
                                                verbose=verbose, regions=regions, adaptive_windows=adaptive_windows)
-    if out is None:
-        raise InputError("render: a Scene needs an output folder (out)")
     changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
                "render.regions": regions}
     scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})

@@ -12,6 +12,7 @@ import pytest
 
 from conftest import SCENES
 import small_scenes
+from prismlab.render_folder import EXPOSURES
 from prismlab import cli
 from prismlab.analysis import fit, synthetic
 from prismlab.analysis.blobs import find_blobs
@@ -190,7 +191,7 @@ def test_fit_measures_the_centroid_truth_of_exact_outline_images(tmp_path, name,
     folder = synthetic.write_outline_render_folder(tmp_path / "exact", scene)
     fitted = analyze_folder(folder, method="fit")
     centroid = analyze_folder(folder, method="centroid")
-    for exposure in trace.EXPOSURES:
+    for exposure in EXPOSURES:
         assert fitted.error(exposure).count == len(scene.targets())
         assert fitted.error(exposure).worst_px <= 0.0005
         assert centroid.error(exposure).worst_px > 3 * fitted.error(exposure).worst_px

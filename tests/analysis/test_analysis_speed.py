@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
+from prismlab.render_folder import EXPOSURES
 from prismlab import cli
 from prismlab.analysis import blobs, synthetic
 from prismlab.optics import trace
@@ -22,7 +23,7 @@ def test_truth_of_all_targets_at_once_equals_the_truth_target_by_target():
         scene = trace.load_scene(SCENES / f"{name}.toml")
         together = trace.truth(scene, outline_points=64)
         for t in together[::7]:
-            for exposure in trace.EXPOSURES:
+            for exposure in EXPOSURES:
                 point = trace.image_point_px(scene, t.target, exposure)
                 centroid = trace.image_centroid_px(scene, t.target, exposure, 64)
                 mine = (getattr(t, f"point_{exposure}"), getattr(t, f"centroid_{exposure}"))
@@ -37,7 +38,7 @@ def test_image_points_of_many_targets_at_once_equal_them_one_by_one():
     for name in ("fig6", "tipping", "aerial_150mm"):
         scene = trace.load_scene(SCENES / f"{name}.toml")
         probes = distortion._probe_targets(scene, 40)[::3]
-        for exposure in trace.EXPOSURES:
+        for exposure in EXPOSURES:
             together = trace.image_points_px(scene, probes, exposure)
             assert len(together) == len(probes)
             for target, point in zip(probes, together):

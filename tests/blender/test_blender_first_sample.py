@@ -10,6 +10,7 @@ import pytest
 from matplotlib.path import Path as PolygonPath
 
 from conftest import SCENES
+from prismlab.render_folder import EXPOSURES
 from prismlab import cli
 from prismlab.analysis import fit
 from prismlab.analysis.inputs import load_render_folder
@@ -40,7 +41,7 @@ def test_first_sample_goes_through_the_pixel_centre(tmp_path, samples):
                      "--samples", str(samples)]) == 0
     folder = load_render_folder(out)
     assert fit.first_sample_weight(folder.record["render"]) == 1 / samples
-    for exposure in trace.EXPOSURES:
+    for exposure in EXPOSURES:
         image = getattr(folder, exposure).image / folder.scene.render.backlight_strength
         centres = _centres_inside(folder.scene, exposure)
         assert centres.sum() > 100

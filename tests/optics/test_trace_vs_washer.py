@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
+from prismlab.render_folder import EXPOSURES
 from prismlab.report import paper_values
 from prismlab.optics import trace
 from prismlab.optics import washer as w
@@ -34,7 +35,7 @@ def _scene(base_azimuth_deg=225.0, angles=(0, 15, 30, 45), prism=True, tip_deg=0
 def _points(scene):
     """{(label, exposure): sensor point (mm)} for every target."""
     return {(t.label, e): np.array(trace.image_point_mm(scene, t, e))
-            for t in scene.targets() for e in trace.EXPOSURES}
+            for t in scene.targets() for e in EXPOSURES}
 
 
 def _label(semi, beta):

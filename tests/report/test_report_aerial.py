@@ -11,7 +11,8 @@ from prismlab.report import paper_values
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.optics import washer as w
-from prismlab.report import aerial
+from prismlab.analysis import aerial_quantities
+from prismlab.report import aerial, aerial_photos
 from prismlab.report import model_tables as mt
 from prismlab.report.photos import measure
 from prismlab.scene import model, reader
@@ -32,7 +33,7 @@ def _at(path, px: int) -> model.Scene:
 
 @pytest.fixture(scope="module")
 def aerial_result(tmp_path_factory):
-    return _synthetic(tmp_path_factory.mktemp("aerial"), _at(aerial.AERIAL_SCENE, 2400), "aerial_150mm")
+    return _synthetic(tmp_path_factory.mktemp("aerial"), _at(aerial_photos.AERIAL_SCENE, 2400), "aerial_150mm")
 
 
 def test_table4_measured_equals_exact_and_washer(aerial_result):
@@ -66,7 +67,7 @@ def test_figs_1_2_recover_eps_0_and_the_neutralizing_tip(aerial_result):
 
 
 def test_tipping_recovers_f_eps_T(tmp_path):
-    result = _synthetic(tmp_path, _at(aerial.TIPPING_SCENE, 2400), "tipping")
+    result = _synthetic(tmp_path, _at(aerial_photos.TIPPING_SCENE, 2400), "tipping")
     table, recovered = aerial.tipping(result)
     assert table.columns[:7] == ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exact_mm",
                                  "D_T2_exact_mm", "D_T1_washer_mm", "D_T2_washer_mm")
@@ -80,7 +81,7 @@ def test_tipping_recovers_f_eps_T(tmp_path):
 
 
 def test_table3_ratios_from_the_bench_images(tmp_path):
-    result = _synthetic(tmp_path, _at(aerial.BENCH_SCENE, 1600), "bench")
+    result = _synthetic(tmp_path, _at(aerial_photos.BENCH_SCENE, 1600), "bench")
     t = aerial.table3(result)
     assert t.columns[:8] == ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measured",
                              "eps_r_over_eps_t_measured", "eps_t_over_eps0_exact", "eps_r_over_eps0_exact",
@@ -95,14 +96,14 @@ def test_table3_ratios_from_the_bench_images(tmp_path):
 
 def test_curve_scenes_tip_the_camera_toward_the_apex():
     for k in range(2, 6):
-        scene = aerial.curve_scene(k)
+        scene = aerial_photos.curve_scene(k)
         assert scene.camera.tip_azimuth_deg == mt.TOWARD_APEX_AZIMUTH_DEG
         assert mt.F_MM * math.radians(scene.camera.tip_deg) == pytest.approx(mt.F_MM * mt.fig4_eps_T()[k - 1])
-        assert reader.from_dict(reader.load(aerial.AERIAL_SCENE).to_dict()).prism == scene.prism
+        assert reader.from_dict(reader.load(aerial_photos.AERIAL_SCENE).to_dict()).prism == scene.prism
     assert mt.F_MM * mt.fig4_eps_T()[1] == pytest.approx(mt.F_MM * w.eps_0(mt.ALPHA, mt.N))
 
 
 def test_f_eps_T_fit_is_eq3_halved():
     f, eps_T = 150.0, 0.162 / 150.0
     rows = [(b, w.D_T1(f, eps_T, math.radians(b)), w.D_T2(f, eps_T, math.radians(b))) for b in (15.0, 30.0, 45.0)]
-    assert aerial.f_eps_T_fit(rows) == pytest.approx(0.162, rel=1e-12)
+    assert aerial_quantities.f_eps_T_fit(rows) == pytest.approx(0.162, rel=1e-12)

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..scene import frames
 from ..optics import trace, washer
+from ..render_folder import EXPOSURES
 from ..scene.model import SEMIDIAGONAL_UNIT, Scene, Target
 
 ROWS = (("I", "II"), ("III", "IV"))
@@ -262,7 +263,7 @@ def model_curves(scene: Scene, samples: int = 40) -> dict[str, tuple[tuple[Targe
     """Continuous exact-trace (point truth) and Washer curves: {"exact" | "washer": (probe targets, quantities)}."""
     probes = _probe_targets(scene, samples)
     before, after = ({t.label: xy for t, xy in zip(probes, trace.image_points_px(scene, probes, exposure))}
-                     for exposure in ("before", "after"))
+                     for exposure in EXPOSURES)
     out = {"exact": (probes, quantities(scene, probes, before, after))}
     predicted = washer_quantities(scene, probes)
     if predicted is not None:

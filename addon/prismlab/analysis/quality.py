@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from ..render_folder import EXPOSURES
 from .measure import Analysis
 
 RMS_LIMIT_PX = 0.02
@@ -35,7 +36,7 @@ def measurement_warnings(analysis: Analysis, rms_limit_px: float = RMS_LIMIT_PX)
     for exposure, extra in (("before", labels.extra_before), ("after", labels.extra_after)):
         if extra:
             out.append(f"{exposure}: {len(extra)} blob{'s' if len(extra) != 1 else ''} matched no target")
-    for exposure in ("before", "after"):
+    for exposure in EXPOSURES:
         err = analysis.error(exposure)
         if err.count and err.rms_px > rms_limit_px:
             out.append(f"{exposure}: RMS error against the centroid truth {err.rms_px:.4f} px exceeds "

@@ -35,7 +35,7 @@ from mathutils import Matrix, Vector
 from .settings import SETTINGS
 from ..scene.frames import blender_sensor_mm
 from ..optics.geometry import backlight_quad_mm, camera_clip_m, hole_segments, plate_mesh, prism_mesh
-from ..optics import trace
+from ..render_folder import EXPOSURES
 from ..scene.model import Scene
 from . import compat
 
@@ -207,8 +207,8 @@ def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
 
 def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None) -> BuiltExposure:
     """Build ``exposure`` ('before': no prism, no tipping; 'after': as written) of a checked scene."""
-    if exposure not in trace.EXPOSURES:
-        raise ValueError(f"exposure must be one of {trace.EXPOSURES}, got {exposure!r}")
+    if exposure not in EXPOSURES:
+        raise ValueError(f"exposure must be one of {EXPOSURES}, got {exposure!r}")
     bpy_scene = bpy_scene or bpy.context.scene
     coll = _clear_collection(bpy_scene)
     camera = _camera(coll, scene, exposure)

@@ -32,12 +32,11 @@ import numpy as np
 
 from ..scene.frames import frame_extent_px, principal_point_px, px_to_sensor_mm, sensor_mm_to_px
 from .polygons import clip_convex, counter_clockwise, polygon_area, polygon_centroid
-from ..render_folder import EXPOSURE_FILES
+from ..render_folder import EXPOSURES
 from ..scene.model import Scene, Target
 from ..scene.errors import SpecError
 from ..scene.reader import load
 
-EXPOSURES = tuple(EXPOSURE_FILES)  # ("before", "after")
 NEWTON_TOLERANCE_PX = 1e-9
 # Margin kept between a target's image and the edge of the frame, px.
 FRAME_MARGIN_PX = 2.0

@@ -1,10 +1,7 @@
-"""The aerial-camera half of ``prismlab report``, photographed and measured.
-
-Collimator-bank scenes rendered with region rendering and measured from the
-pixels alone (``photos.measure``): ``aerial_150mm`` (Table 4, Figs. 1-2,
-curve 1 of Fig. 4 and D_P of Fig. 3), the same camera tipped toward IV by the
-eps_T of Fig. 4's curves 2-5 (scene files written into ``DIR/scenes/``),
-``tipping`` (Eqs. (1)-(3), D_T of Fig. 3) and ``bench`` (Table 3, Fig. 8).
+"""The aerial-camera half of ``prismlab report``: the tables, figures and markdown of its photographs
+(``aerial_photos``: ``aerial_150mm`` for Table 4, Figs. 1-2, curve 1 of Fig. 4 and D_P of Fig. 3; the
+tipped cameras of Fig. 4's curves 2-5; ``tipping`` for Eqs. (1)-(3) and D_T of Fig. 3; ``bench`` for
+Table 3 and Fig. 8), whose quantities ``analysis.aerial_quantities`` measures.
 Every table has the columns measured | Washer | exact (the same definition
 applied to the exact trace's image centroids) and the paper's where printed.
 Definitions: ``model_tables`` and docs/model.md; pixel coordinates follow OpenCV.
@@ -13,48 +10,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from . import paper_values
-from ..analysis import distortion
-from ..outputs.atomic import write_text
+from ..analysis import aerial_quantities as aq
 from ..optics import washer as w
-from ..scene.presets import PRESETS_DIR
 from ..outputs.tables import Table
 from . import model_tables as mt
 from .analysis_report import AnalysisResult
-from .photos import photograph
-from ..scene import model, reader
+from .aerial_photos import AerialPhotos
 
-AERIAL_SCENE = PRESETS_DIR / "aerial_150mm.toml"
-TIPPING_SCENE = PRESETS_DIR / "tipping.toml"
-BENCH_SCENE = PRESETS_DIR / "bench.toml"
-U_APEX = np.array(model.SEMIDIAGONAL_UNIT["IV"])
 UM = 1000.0
 
-
-@dataclass(frozen=True)
-class Settings:
-    """Pixels and samples of one render (the sensor keeps its width)."""
-
-    resolution: tuple[int, int]
-    samples: int
-
-
-# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples (at 2400 px and 256
-# samples the centroider is off by up to 0.01 px, 1 um: tipping.toml gave f eps_T 0.67 um off).  The bench's ratios
-# need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
-SETTINGS = {"aerial": Settings((4800, 4800), 512), "tipping": Settings((4800, 4800), 512),
-            "bench": Settings((3200, 3200), 64)}
-QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((1200, 1200), 16),
-                  "bench": Settings((1600, 1600), 16)}
-
-# The measurement of every collimator image: the least-squares fit of its exact pixel coverage, which has no
-# centroid bias (docs/analysis.md: 0.0008 against 0.0012 px RMS on aerial_150mm at 4800 px, 512 samples).
-METHOD = "fit"
 
 # As printed (prismlab.report.paper_values): Table 4's beta -> (D_r mm, D_t mm); Fig. 4's f eps_T of curves 2-5; Fig. 3's.
 PAPER_TABLE4 = {beta: row[:2] for beta, row in paper_values.TABLE4.items()}
@@ -62,87 +29,7 @@ PAPER_FIG4_F_EPS_T = paper_values.FIG4_F_EPS_T_MM
 PAPER_F_EPS_T_TIPPING = paper_values.FIG3_F_EPS_T_MM
 
 
-@dataclass(frozen=True)
-class AerialPhotos:
-    """The measured renders: curves[0] is aerial_150mm (curve 1, Table 4), curves[1:] the tipped cameras."""
-
-    curves: tuple[AnalysisResult, ...]
-    tipping: AnalysisResult
-    bench: AnalysisResult
-    settings: dict[str, Settings]
-
-
-def curve_scene(curve: int) -> model.Scene:
-    """aerial_150mm with the camera tipped toward IV (the apex side) by the eps_T of Fig. 4's curve 2-5."""
-    base = reader.load(AERIAL_SCENE)
-    data = base.to_dict()
-    eps_T = mt.fig4_eps_T()[curve - 1]
-    data["title"] = (f"Washer 1957, Fig. 4 curve {curve}: aerial_150mm with the camera tipped toward IV, "
-                     f"f eps_T = {mt.F_MM * eps_T:.4f} mm")
-    data["camera"]["tip_deg"] = math.degrees(eps_T)
-    data["camera"]["tip_azimuth_deg"] = mt.TOWARD_APEX_AZIMUTH_DEG
-    return reader.from_dict(data, f"curve{curve}.toml")
-
-
-def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
-    """Render and measure every aerial scene into ``out`` (curve scene files into ``out/scenes/``)."""
-    settings = QUICK_SETTINGS if quick else SETTINGS
-
-    def shoot(scene_path: Path, name: str, kind: str) -> AnalysisResult:
-        s = settings[kind]
-        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD)
-
-    curves = [shoot(AERIAL_SCENE, "aerial_150mm", "aerial")]
-    for k in range(2, 6):
-        path = out / "scenes" / f"curve{k}.toml"
-        write_text(path, reader.dumps_toml(curve_scene(k)))
-        curves.append(shoot(path, f"curve{k}", "aerial"))
-    return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping"),
-                        shoot(BENCH_SCENE, "bench", "bench"), settings)
-
-
 # --------------------------------------------------------------------------- one definition, two sources
-
-
-def _quantities(result: AnalysisResult, source: str) -> dict[str, dict[str, float]]:
-    """Washer's quantities per label (mm) from the measured images or the exact trace's image centroids."""
-    return result.analysis.measured if source == "measured" else result.analysis.exact
-
-
-def _label(semidiagonal: str, beta_deg: float) -> str:
-    return "0" if beta_deg == 0 else f"{semidiagonal}-{beta_deg:g}"
-
-
-def _betas(result: AnalysisResult) -> list[float]:
-    return sorted({t.beta_deg for t in result.analysis.scene.targets()})
-
-
-def D_r_half(quantities: dict[str, dict[str, float]], beta_deg: float) -> float:
-    """Table 4's D_r: half-difference of r_p - r_m along IV and III (the principal section)."""
-    if beta_deg == 0:
-        return 0.0
-    return 0.5 * (quantities[_label("IV", beta_deg)]["D_r"] - quantities[_label("III", beta_deg)]["D_r"])
-
-
-def D_t_across(quantities: dict[str, dict[str, float]], beta_deg: float) -> float:
-    """Table 4's D_t: t(beta) - t(0) along I and II (across the principal section), their mean."""
-    if beta_deg == 0:
-        return 0.0
-    return float(np.mean([quantities[_label(s, beta_deg)]["D_t"] for s in ("I", "II")]))
-
-
-def diameter_D(quantities: dict[str, dict[str, float]], signed_beta_deg: float) -> float:
-    """r_p - r_m on the diameter III-IV at signed beta (> 0 on IV, the apex side)."""
-    if signed_beta_deg == 0:
-        return 0.0
-    return quantities[_label("IV" if signed_beta_deg > 0 else "III", abs(signed_beta_deg))]["D_r"]
-
-
-def central_toward_apex_mm(result: AnalysisResult, source: str) -> float:
-    """The deviated central image from the undeviated one (the principal point of autocollimation), toward IV."""
-    a = result.analysis
-    d = a.central_displacement_mm if source == "measured" else a.exact_central_displacement_mm
-    return float(np.asarray(d) @ U_APEX)
 
 
 def _um(x: float | None, y: float | None) -> float | None:
@@ -161,10 +48,10 @@ def table4(result: AnalysisResult) -> Table:
     """Table 4 measured from the aerial_150mm photograph beside the exact trace, Washer and the paper."""
     model = {row[0]: row for row in mt.table4().rows}
     i_r, i_t = mt.TABLE4_COLUMNS.index("D_r_model_mm"), mt.TABLE4_COLUMNS.index("D_t_model_mm")
-    m, e = _quantities(result, "measured"), _quantities(result, "exact")
+    m, e = aq.quantities(result.analysis, "measured"), aq.quantities(result.analysis, "exact")
     rows = []
-    for beta in _betas(result):
-        dr, dt, er, et = D_r_half(m, beta), D_t_across(m, beta), D_r_half(e, beta), D_t_across(e, beta)
+    for beta in aq.betas(result.analysis):
+        dr, dt, er, et = aq.D_r_half(m, beta), aq.D_t_across(m, beta), aq.D_r_half(e, beta), aq.D_t_across(e, beta)
         paper = PAPER_TABLE4.get(beta, (None, None))
         rows.append((beta, dr, dt, er, et, model[beta][i_r], model[beta][i_t], *paper, _um(dr, er), _um(dt, et)))
     digits = {c: 6 for c in TABLE4_COLUMNS}
@@ -195,15 +82,15 @@ def fig12(result: AnalysisResult) -> Table:
     """Figs. 1-2 from the measured D_r: eps_P (Eq. (6) inverted, Eq. (7)), the neutralizing eps_T (Eq. (3) with
     its 1/2), f eps_0 and f eps_T at every beta of the bank."""
     f = result.analysis.scene.image_distance_mm
-    m, e = _quantities(result, "measured"), _quantities(result, "exact")
+    m, e = aq.quantities(result.analysis, "measured"), aq.quantities(result.analysis, "exact")
     fig1 = {row[0]: row for row in mt.fig1().rows}
     rows = []
-    for beta_deg in _betas(result):
+    for beta_deg in aq.betas(result.analysis):
         if beta_deg == 0:
             continue
         beta = math.radians(beta_deg)
         ratio = w.eps_ratio(mt.N, beta)
-        dm, de = D_r_half(m, beta_deg), D_r_half(e, beta_deg)
+        dm, de = aq.D_r_half(m, beta_deg), aq.D_r_half(e, beta_deg)
         fe0_m, fe0_e = w.f_tan_eps0_from_D_r(dm, mt.N, beta), w.f_tan_eps0_from_D_r(de, mt.N, beta)
         fT_m, fT_e = dm / math.tan(beta) ** 2, de / math.tan(beta) ** 2
         eps_T_w = w.eps_T_neutralizing(mt.ALPHA, mt.N, beta)
@@ -234,7 +121,7 @@ COMPENSATION_COLUMNS = ("curve", "beta_deg", "D_measured_mm", "D_exact_mm", "D_w
 
 
 def _signed_betas(result: AnalysisResult) -> list[float]:
-    pos = [b for b in _betas(result) if b > 0]
+    pos = [b for b in aq.betas(result.analysis) if b > 0]
     return [-b for b in reversed(pos)] + pos
 
 
@@ -242,9 +129,9 @@ def compensation(curves: tuple[AnalysisResult, ...]) -> Table:
     """Fig. 4 measured: curves 1-5 over the diameter III-IV, D from each photograph's central image."""
     rows = []
     for k, result in enumerate(curves, start=1):
-        m, e = _quantities(result, "measured"), _quantities(result, "exact")
+        m, e = aq.quantities(result.analysis, "measured"), aq.quantities(result.analysis, "exact")
         for beta in _signed_betas(result):
-            dm, de = diameter_D(m, beta), diameter_D(e, beta)
+            dm, de = aq.diameter_D(m, beta), aq.diameter_D(e, beta)
             rows.append((k, beta, dm, de, mt.curve_D_model_mm(k, beta), _um(dm, de)))
     digits = {"beta_deg": 1, "D_measured_mm": 6, "D_exact_mm": 6, "D_washer_mm": 6, "error_um": 3}
     tips = ", ".join(f"{mt.F_MM * e:.4f}" for e in mt.fig4_eps_T())
@@ -268,10 +155,10 @@ CENTRAL_COLUMNS = ("curve", "f_eps_T_washer_mm", "f_eps_T_paper_mm", "bar_measur
 
 def central_images(curves: tuple[AnalysisResult, ...]) -> Table:
     """Fig. 4's bar graph from the photographs: each curve's central image from curve 1's, toward the base."""
-    c1 = {s: central_toward_apex_mm(curves[0], s) for s in ("measured", "exact")}
+    c1 = {s: aq.central_toward_apex_mm(curves[0].analysis, s) for s in ("measured", "exact")}
     rows = []
     for k, (result, eps_T) in enumerate(zip(curves, mt.fig4_eps_T()), start=1):
-        cm, ce = central_toward_apex_mm(result, "measured"), central_toward_apex_mm(result, "exact")
+        cm, ce = (aq.central_toward_apex_mm(result.analysis, s) for s in ("measured", "exact"))
         rows.append((k, mt.F_MM * eps_T, PAPER_FIG4_F_EPS_T.get(k), c1["measured"] - cm, c1["exact"] - ce, cm, ce))
     digits = {c: 5 for c in CENTRAL_COLUMNS}
     digits.update({"curve": 0, "f_eps_T_paper_mm": 3})
@@ -290,13 +177,13 @@ def fig3(curve1: AnalysisResult, tipping: AnalysisResult) -> Table:
     """Fig. 3 measured: D_P (aerial_150mm), D_T (tipping, mirrored to a tip toward III) and D_T - D_P."""
     eps_T = math.radians(tipping.analysis.scene.camera.tip_deg)
     f = tipping.analysis.scene.image_distance_mm
-    p_m, p_e = _quantities(curve1, "measured"), _quantities(curve1, "exact")
-    t_m, t_e = _quantities(tipping, "measured"), _quantities(tipping, "exact")
+    p_m, p_e = aq.quantities(curve1.analysis, "measured"), aq.quantities(curve1.analysis, "exact")
+    t_m, t_e = aq.quantities(tipping.analysis, "measured"), aq.quantities(tipping.analysis, "exact")
     rows = []
     for beta in _signed_betas(curve1):
-        dp_m, dp_e, dp_w = diameter_D(p_m, beta), diameter_D(p_e, beta), mt.curve_D_model_mm(1, beta)
+        dp_m, dp_e, dp_w = aq.diameter_D(p_m, beta), aq.diameter_D(p_e, beta), mt.curve_D_model_mm(1, beta)
         # the tipping scene tips toward IV; Fig. 3's tipping toward III imitates the prism: mirror beta
-        dt_m, dt_e = diameter_D(t_m, -beta), diameter_D(t_e, -beta)
+        dt_m, dt_e = aq.diameter_D(t_m, -beta), aq.diameter_D(t_e, -beta)
         b = math.radians(abs(beta))
         dt_w = w.D_T2(f, eps_T, b) if beta > 0 else w.D_T1(f, eps_T, b)
         rows.append((beta, dp_m, dp_e, dp_w, dt_m, dt_e, dt_w, dt_m - dp_m, dt_e - dp_e, dt_w - dp_w))
@@ -322,32 +209,25 @@ TIPPING_COLUMNS = ("beta_deg", "D_T1_measured_mm", "D_T2_measured_mm", "D_T1_exa
                    "D_T1_washer_mm", "D_T2_washer_mm", "f_eps_T_measured_mm", "f_eps_T_exact_mm")
 
 
-def f_eps_T_fit(rows: list[tuple[float, float, float]]) -> float:
-    """Eq. (3) with its 1/2 fitted over beta: (D_T1 - D_T2)/2 = -f eps_T tan^2 beta, least squares."""
-    num = sum(-(d1 - d2) / 2.0 * math.tan(math.radians(b)) ** 2 for b, d1, d2 in rows)
-    den = sum(math.tan(math.radians(b)) ** 4 for b, _, _ in rows)
-    return num / den
-
-
 def tipping(result: AnalysisResult) -> tuple[Table, dict[str, float]]:
     """tipping.toml measured: D_T1 (IV, toward which the camera tips) and D_T2 (III) against Eqs. (1)-(2);
     f eps_T recovered by Eq. (3) with its 1/2 per beta and fitted over all."""
     scene = result.analysis.scene
     f, eps_T = scene.image_distance_mm, math.radians(scene.camera.tip_deg)
-    m, e = _quantities(result, "measured"), _quantities(result, "exact")
+    m, e = aq.quantities(result.analysis, "measured"), aq.quantities(result.analysis, "exact")
     rows, fit_m, fit_e = [], [], []
-    for beta in _betas(result):
+    for beta in aq.betas(result.analysis):
         if beta == 0:
             continue
         b = math.radians(beta)
-        d1m, d2m = diameter_D(m, beta), diameter_D(m, -beta)
-        d1e, d2e = diameter_D(e, beta), diameter_D(e, -beta)
+        d1m, d2m = aq.diameter_D(m, beta), aq.diameter_D(m, -beta)
+        d1e, d2e = aq.diameter_D(e, beta), aq.diameter_D(e, -beta)
         t2 = math.tan(b) ** 2
         rows.append((beta, d1m, d2m, d1e, d2e, w.D_T1(f, eps_T, b), w.D_T2(f, eps_T, b),
                      -(d1m - d2m) / (2 * t2), -(d1e - d2e) / (2 * t2)))
         fit_m.append((beta, d1m, d2m))
         fit_e.append((beta, d1e, d2e))
-    recovered = {"measured_mm": f_eps_T_fit(fit_m), "exact_mm": f_eps_T_fit(fit_e),
+    recovered = {"measured_mm": aq.f_eps_T_fit(fit_m), "exact_mm": aq.f_eps_T_fit(fit_e),
                  "scene_mm": f * math.tan(eps_T), "paper_mm": PAPER_F_EPS_T_TIPPING}
     recovered["error_um"] = (recovered["measured_mm"] - recovered["scene_mm"]) * UM
     digits = {c: 6 for c in TIPPING_COLUMNS}
@@ -377,19 +257,9 @@ TABLE3_COLUMNS = ("beta_deg", "eps_t_over_eps0_measured", "eps_r_over_eps0_measu
                   "worst_ratio_error_percent")
 
 
-def measured_deviations(result: AnalysisResult) -> dict[float, tuple[float, float]]:
-    """beta -> (eps_r, eps_t) rad from the measured deviated images, the undeviated central image (the
-    principal point) as origin, the scene's focal length as the pinhole distance."""
-    a = result.analysis
-    scene = a.scene
-    origin = distortion.to_mm(scene, a.before_positions()["0"])
-    points = {label: tuple(distortion.to_mm(scene, xy) - origin) for label, xy in a.after_positions().items()}
-    return mt.deviations_from_images(points, scene.image_distance_mm, scene.targets())
-
-
 def table3(result: AnalysisResult) -> Table:
     """Table 3 photographed: eps_t/eps_0, eps_r/eps_0 and eps_r/eps_t of the 5.00 prism-dioptre prism."""
-    measured = measured_deviations(result)
+    measured = aq.measured_deviations(result.analysis)
     exact = mt.table3_deviations(result.analysis.scene)
     m0, e0 = measured[0.0][1], exact[0.0][1]
     rows = []

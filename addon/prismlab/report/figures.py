@@ -12,27 +12,14 @@ lies along III-IV.
 """
 from __future__ import annotations
 
-import io
+import numpy as np
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..analysis import distortion  # noqa: E402
-from ..analysis.measure import Analysis  # noqa: E402
+from ..analysis import distortion
+from ..analysis.measure import Analysis
+from .plots import plt, png_bytes
 
 ARROW_COLOUR = "#c0392b"
 CIRCLE_COLOUR = "#1f5fa8"
-DPI = 150
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _equal_radii_px(analysis: Analysis) -> list[float]:
@@ -78,7 +65,7 @@ def double_exposure_png(analysis: Analysis) -> bytes:
     ax.set_ylabel("y (px, OpenCV)")
     ax.set_title(f"Double exposure: {analysis.scene.title or analysis.folder.scene_file}", fontsize=9)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def _signed_beta(t) -> float:
@@ -120,4 +107,4 @@ def distortion_png(analysis: Analysis) -> bytes:
     axes[0].set_ylabel("distortion (mm on the image plane)")
     fig.suptitle(analysis.scene.title or analysis.folder.scene_file, fontsize=9)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)

@@ -8,18 +8,13 @@ diameter and, beside them, the central image of each curve.
 """
 from __future__ import annotations
 
-import io
 from typing import Sequence
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from ..outputs.tables import Table
+from . import model_tables
+from .plots import plt, png_bytes
 
-from ..outputs.tables import Table  # noqa: E402
-from . import model_tables  # noqa: E402
-
-DPI = 150
 COLOURS = ("#c0392b", "#1f5fa8", "#2e8b57", "#8e44ad", "#d68910")
 
 Points = tuple[str, Sequence[float], Sequence[float], str, int]
@@ -30,13 +25,6 @@ def _points(ax, points: Sequence[Points]) -> None:
     for label, xs, ys, marker, colour in points:
         ax.plot(list(xs), list(ys), marker, color=COLOURS[colour % len(COLOURS)], ms=6, mfc="none", mew=1.2,
                 label=label)
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _curves(ax, table: Table, x: str, series: tuple[tuple[str, str, str | None], ...]) -> None:
@@ -55,7 +43,7 @@ def _finish(fig, ax, table: Table, xlabel: str, ylabel: str) -> bytes:
     ax.set_ylabel(ylabel)
     ax.set_title(table.title, fontsize=8)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def fig1_png(table: Table, points: Sequence[Points] = ()) -> bytes:
@@ -112,7 +100,7 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
     bars.set_xlabel("central image from the principal point of\nautocollimation, toward the base (mm)")
     bars.legend(fontsize=7)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: dict[str, Sequence[float]],
@@ -129,7 +117,7 @@ def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: d
     ax.set_title(title, fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def model_figures() -> dict[str, bytes]:

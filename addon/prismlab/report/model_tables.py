@@ -29,6 +29,8 @@ from ..scene.presets import PRESETS_DIR
 from ..scene.errors import InputError
 from ..outputs.tables import Table
 from ..scene import model, reader
+from ..analysis import aerial_quantities as aq
+from ..render_folder import EXPOSURES
 
 F_MM = paper_values.EXAMPLE_FOCAL_MM
 ALPHA = paper_values.EXAMPLE_ALPHA_ARCMIN * w.ARCMIN
@@ -113,7 +115,7 @@ class _Images:
     def __init__(self, scene: model.Scene):
         self.points = {
             (t.label, e): np.array(trace.image_point_mm(scene, t, e))
-            for t in scene.targets() for e in trace.EXPOSURES
+            for t in scene.targets() for e in EXPOSURES
         }
 
     def point(self, semidiagonal: str, beta_deg: float, exposure: str) -> np.ndarray:
@@ -251,31 +253,7 @@ def table3_deviations(scene: model.Scene) -> dict[float, tuple[float, float]]:
     eps_r: deviation in the principal section, mean of the apex (IV) and base (III) sides; at 0 both are eps_0.
     """
     points = {t.label: trace.image_point_mm(scene, t, "after") for t in scene.targets()}
-    return deviations_from_images(points, scene.image_distance_mm, scene.targets())
-
-
-def deviations_from_images(points: dict[str, tuple[float, float]], v: float,
-                           targets: Iterable[model.Target]) -> dict[float, tuple[float, float]]:
-    """beta deg -> (eps_r, eps_t) rad from the deviated images ``points`` (mm from the principal point, +X right,
-    +Y up) of a collimator bank seen by a pinhole at ``v`` mm; the definitions of ``table3_deviations``
-    (docs/model.md), for traced and measured images alike."""
-    targets = tuple(targets)
-
-    def direction(label: str) -> np.ndarray:
-        d = np.array([*points[label], -v])
-        return d / np.linalg.norm(d)
-
-    def toward_apex(label: str) -> float:
-        d = direction(label)
-        return math.atan2(float(d[:2] @ _U_APEX), -d[2])
-
-    eps_0 = math.asin(float(direction("0")[:2] @ _U_APEX))
-    out = {0.0: (eps_0, eps_0)}
-    for beta in sorted({t.beta_deg for t in targets if t.label != "0"}):
-        eps_t = float(np.mean([math.asin(float(direction(f"{s}-{beta:g}")[:2] @ _U_APEX)) for s in ("I", "II")]))
-        eps_r = 0.5 * (toward_apex(f"IV-{beta:g}") + toward_apex(f"III-{beta:g}"))
-        out[beta] = (eps_r, eps_t)
-    return out
+    return aq.deviations_from_images(points, scene.image_distance_mm, scene.targets())
 
 
 def table3() -> Table:

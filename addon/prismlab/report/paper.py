@@ -22,7 +22,7 @@ from ..outputs.commit import check_out_dir
 from ..outputs.atomic import write_bytes, write_text
 from ..scene.frames import PIXEL_CONVENTION
 from ..outputs.tables import Table
-from . import aerial, conclusions, photographs
+from . import aerial, aerial_photos, conclusions, photographs
 from .analysis_report import AnalysisResult, table1, table2
 from .html import markdown_to_html
 from .model_tables import SCENES_DIR, model_table
@@ -127,7 +127,7 @@ def build_report(out_dir: Path | None = None, force: bool = False, samples: int 
     if quick:
         samples = samples or QUICK_PHOTOGRAPH[0]
         resolution = resolution or QUICK_PHOTOGRAPH[1]
-    part = aerial.measure_all(aerial.photograph_all(out, force, quick))
+    part = aerial.measure_all(aerial_photos.photograph_all(out, force, quick))
     photo_lines, _ = _photographs_part(out, force, samples, resolution)
     for name, text in part.csvs.items():
         write_text(out / name, text)

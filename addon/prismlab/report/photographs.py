@@ -8,27 +8,14 @@ Pixel coordinates follow OpenCV.
 """
 from __future__ import annotations
 
-import io
+import numpy as np
 
-import matplotlib
+from ..analysis import synthetic
+from .plots import plt, png_bytes
+from .analysis_report import AnalysisResult
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..analysis import synthetic  # noqa: E402
-from .analysis_report import AnalysisResult  # noqa: E402
-
-DPI = 150
 ARROW = "#c0392b"
 LABEL = "#1f5fa8"
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _negative(image: np.ndarray, level: float) -> np.ndarray:
@@ -75,7 +62,7 @@ def fig5_png(result: AnalysisResult) -> bytes:
     ax.set_title("Fig. 5: the plate's holes before the prism (before exposure, rendered pixels; semi-diagonals "
                  "I-IV, outermost hole numbers)", fontsize=8)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def negative_png(result: AnalysisResult, title: str) -> bytes:
@@ -113,4 +100,4 @@ def negative_png(result: AnalysisResult, title: str) -> bytes:
         ax.indicate_inset_zoom(inset, edgecolor="0.4")
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)

@@ -255,6 +255,11 @@ class Scene:
         return self.prism is None or not self.prism.fresnel
 
 
+def target_label(semidiagonal: str, position: int | float) -> str:
+    """A target's label: its semi-diagonal and its hole number or collimator angle (``"I-3"``, ``"IV-22.5"``)."""
+    return f"{semidiagonal}-{position:g}" if isinstance(position, float) else f"{semidiagonal}-{position}"
+
+
 def _plate_targets(plate: Plate, u: float) -> tuple[Target, ...]:
     targets = [Target("0", "0", 0, 0.0, position_mm=(0.0, 0.0, -u))]
     for s in SEMIDIAGONALS:
@@ -264,7 +269,7 @@ def _plate_targets(plate: Plate, u: float) -> tuple[Target, ...]:
                 continue
             r = k * plate.pitch_mm
             targets.append(
-                Target(f"{s}-{k}", s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
+                Target(target_label(s, k), s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
             )
     return tuple(targets)
 
@@ -281,7 +286,7 @@ def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
             b = math.radians(beta)
             targets.append(
                 Target(
-                    f"{s}-{beta:g}",
+                    target_label(s, beta),
                     s,
                     i,
                     beta,

@@ -18,12 +18,11 @@ import numpy as np
 
 from ..outputs.atomic import write_bytes, write_text
 from ..scene.frames import PIXEL_CONVENTION
-from ..render_folder import EXPOSURE_FILES
+from ..render_folder import EXPOSURE_FILES, EXPOSURES
 from ..scene.errors import InputError
 from .sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
 
 SCORE_FORMAT = "prismlab-score/1"
-EXPOSURES = tuple(EXPOSURE_FILES)
 MAX_DETECTIONS_BYTES = 256 * 2**20
 MIN_MATCH_RADIUS_PX = 1.0
 
@@ -346,12 +345,7 @@ def score_markdown(data: dict[str, Any]) -> str:
 
 def score_png(data: dict[str, Any]) -> bytes:
     """RMS and worst error against each varied key, one panel per key, every pipeline."""
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..report.plots import plt, png_bytes  # matplotlib only when drawing
 
     keys = data["varied_keys"] or ["item"]
     fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
@@ -378,7 +372,4 @@ def score_png(data: dict[str, Any]) -> bytes:
         ax.grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=100)
