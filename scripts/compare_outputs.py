@@ -4,12 +4,13 @@
 
 OLD_REV (and NEW_REV, if given; else this working tree) is checked out into a temporary git worktree; with
 the same Python (this venv, ``PYTHONPATH`` pointed at each tree's ``addon/``) both run, on every preset:
-``truth`` (md, csv), ``render`` (N x N pixels, few samples), ``analyze`` with both methods, ``fit``; and once
-``model`` for every table and figure and ``report --quick``.  Then every file written and every command's
-stdout, stderr and exit status are compared: files ``cmp``-identical, EXR pixels bitwise and their headers,
-JSON and text after setting aside what is not the code's output — timings (JSON keys ``seconds``,
-``cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``; ``N.N s`` in the progress lines on
-stderr) and paths (each tree's root, its presets folder, its output folder).  Exit 0 when all are
+``truth`` (md, csv), ``render`` (N x N pixels, 2N for ``bench``; few samples), ``analyze`` with both
+methods and ``fit``; and once ``model`` for every table and figure and ``report --quick``.  Then every
+file written and every command's stdout, stderr and exit status are compared: files ``cmp``-identical,
+EXR pixels bitwise and their headers, JSON and text after setting aside what is not the code's output —
+timings (JSON keys ``seconds``, ``cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``;
+``N.N s`` in the render's progress lines on stderr, analyze's "in N s:", report.md's "Written in N s
+wall ...") and paths (each tree's root, its presets folder, its output folder).  Exit 0 when all are
 identical, 1 otherwise, with the differences listed.
 """
 from __future__ import annotations
@@ -34,7 +35,15 @@ MODELS = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4"
 TIMING_KEYS = {"seconds", "cpu_seconds", "timings"}
 EXR_TIMING = {"prismlab:seconds", "prismlab:cpu_seconds"}
 # Lines that report how long a command took (report.md's last paragraph): their numbers are set aside.
-TIMING_LINES = re.compile(r"Written in [\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+\)")
+TIMING_LINES = re.compile(r"Written in [\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+\)|(?<=^analyzed )(.*) in [\d.]+ s:", re.M)
+# The bench preset's small collimator images need more pixels to be found and named than the others.
+RESOLUTION_SCALE = {"bench": 2}
+
+
+def _timing_aside(m: re.Match) -> str:
+    return f"{m[1]} in N s:" if m[1] is not None else "Written in N s wall, N CPU s (load average N)"
+
+
 TEXT = {".md", ".csv", ".txt", ".html", ".toml", ".stdout", ".stderr", ".status"}
 
 
@@ -94,9 +103,9 @@ for key, args in json.loads(sys.argv[1]):
 
 
 def commands(presets: list[str], resolution: int, samples: int, report: bool) -> list[tuple[str, list[str]]]:
-    res = ["--resolution", str(resolution), str(resolution)]
     out: list[tuple[str, list[str]]] = []
     for name in presets:
+        res = ["--resolution", *[str(resolution * RESOLUTION_SCALE.get(name, 1))] * 2]
         out += [(f"truth-{name}-md", ["truth", name]), (f"truth-{name}-csv", ["truth", name, "--format", "csv"]),
                 (f"render-{name}", ["render", name, "--out", f"render/{name}", "--samples", str(samples), *res]),
                 ("", ["copy", f"render/{name}", f"render/{name}-fit"]),
@@ -144,7 +153,7 @@ def compare_file(rel: Path, old: Side, new: Side) -> str | None:
         return None if ja == jb else "JSON differs (timings and paths aside)"
     if rel.suffix in TEXT:
         ta, tb = old.normalize(a.read_text()), new.normalize(b.read_text())
-        ta, tb = (TIMING_LINES.sub("Written in N s wall, N CPU s (load average N)", t) for t in (ta, tb))
+        ta, tb = (TIMING_LINES.sub(_timing_aside, t) for t in (ta, tb))
         if rel.suffix == ".stderr":  # the render's progress lines carry its seconds
             ta, tb = (re.sub(r"\d+\.\d+ s\b", "N s", t) for t in (ta, tb))
         if ta == tb:

@@ -17,7 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, run_sweep
+from prismlab.studies.sweep import run_sweep
+from prismlab.studies.sweep_folder import ITEM_JSON, ITEMS_DIR
 
 
 def measure(sweep: Path, out: Path, workers: int) -> dict:

@@ -179,22 +179,17 @@ def _force_option(p: argparse.ArgumentParser) -> None:
     _flag(p, "--force", "write into a non-empty output folder")
 
 
-def _add_model(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("model", help="Washer's analytic model beside the exact trace: the data of a table or figure")
+def _model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("table", choices=MODEL_TABLES, help="which table or figure of the paper")
     _format_option(p)
-    p.set_defaults(func=_cmd_model)
 
 
-def _add_truth(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("truth", help="exact ray-traced image positions of every target of a scene file")
+def _truth_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help=SCENE_HELP)
     _format_option(p)
-    p.set_defaults(func=_cmd_truth)
 
 
-def _add_render(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("render", help="render the before and after exposures of a scene file with Cycles")
+def _render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help=SCENE_HELP)
     p.add_argument("--out", help="output folder (default: renders/<scene file stem>/)")
     _force_option(p)
@@ -208,11 +203,9 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     _flag(p, "--adaptive-windows", "with region rendering: adaptive sampling inside the windows (pixels whose "
           "samples agree stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
     _flag(p, "--verbose", "show Cycles' own log")
-    p.set_defaults(func=_cmd_render)
 
 
-def _add_analyze(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
+def _analyze_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json")
     _flag(p, "--strict", "exit 2 on any warning (targets missing or unmatched, RMS error above --threshold, "
           "no displacement through a prism)")
@@ -224,11 +217,9 @@ def _add_analyze(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=("centroid", "fit"), default="centroid",
                    help="centroid: background-subtracted intensity centroid; fit: least-squares fit of an exactly "
                    "pixelised ellipse (docs/analysis.md) (default: centroid)")
-    p.set_defaults(func=_cmd_analyze)
 
 
-def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")
+def _sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="output folder: items/<id>/, manifest.csv, sweep.json; "
                    "rerunning renders only what is missing")
@@ -236,32 +227,26 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786) "
                    "whose workers have prismlab installed and see --out")
     _flag(p, "--force", "replace the items of another sweep in --out")
-    p.set_defaults(func=_cmd_sweep)
 
 
-def _add_score(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("score", help="score a pipeline's detections against the truth of every item of a sweep")
+def _score_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", help="sweep folder (prismlab sweep --out)")
     p.add_argument("--detections", metavar="FILE.csv", help="columns item, exposure, x, y (OpenCV px); "
                    "default: prismlab's own analyzer")
     p.add_argument("--baseline", choices=("opencv",), help="also score OpenCV's blob centroids as a reference")
     p.add_argument("--images", choices=("auto", "exr", "png"), default="auto",
                    help="images the analyzer and the baseline measure (default: png where a sensor was applied)")
-    p.set_defaults(func=_cmd_score)
 
 
-def _add_fit(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("fit", help="fit OpenCV's distortion models to the exposures of a render folder")
+def _fit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", help="render folder with before.exr, after.exr and scene.json; "
                    "opencv_fit.json and opencv_fit.md are written into it")
     p.add_argument("--model", default="all",
                    help="radial, radial_tangential, thin_prism, tilted or all (default: all)")
     _format_option(p)
-    p.set_defaults(func=_cmd_fit)
 
 
-def _add_bench(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
+def _bench_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
     p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
                    help=f"sample counts to render (default: 16 32 64; with --peers one, default {PEER_SAMPLES})")
@@ -273,40 +258,55 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
           "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     _force_option(p)
-    p.set_defaults(func=_cmd_bench)
 
 
-def _add_scenes(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scenes", help="list the preset scenes (a preset's name works wherever a scene file does)")
+def _scenes_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--copy", metavar="DIR", help="write every preset's scene file into DIR, for editing")
     _flag(p, "--force", "with --copy: overwrite files of the same names")
-    p.set_defaults(func=_cmd_scenes)
 
 
-def _add_soak(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("soak", help="render one scene N times in one process: resident memory per render, bit-identity")
+def _soak_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", default="fig6", help=SCENE_HELP + " (default: fig6)")
     p.add_argument("--renders", type=_positive_int, default=30, metavar="N", help="renders (default: 30)")
     p.add_argument("--samples", type=_positive_int, default=1, help="samples per pixel (default: 1)")
     _resolution_option(p, "image size in pixels (default: 200 200)", default=[200, 200])
     p.add_argument("--out", default="renders/soak", help="output folder for soak.json and soak.md (default: renders/soak/)")
     _force_option(p)
-    p.set_defaults(func=_cmd_soak)
 
 
-def _add_report(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
+def _report_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="output folder (default: renders/report/)")
     _force_option(p)
     p.add_argument("--samples", type=_positive_int, help="samples per pixel of the photographs (overrides [render] samples)")
     _resolution_option(p, "image size of the photographs in pixels (overrides [camera] resolution_px)")
     _flag(p, "--quick", "small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
-    p.set_defaults(func=_cmd_report)
 
 
-COMMANDS = (_add_model, _add_truth, _add_render, _add_analyze, _add_sweep, _add_score, _add_fit, _add_bench,
-            _add_scenes, _add_soak, _add_report)
-"""Each adds one command to the parser, in the order ``prismlab --help`` lists them."""
+COMMANDS = (
+    ("model", "Washer's analytic model beside the exact trace: the data of a table or figure",
+     _model_options, _cmd_model),
+    ("truth", "exact ray-traced image positions of every target of a scene file",
+     _truth_options, _cmd_truth),
+    ("render", "render the before and after exposures of a scene file with Cycles",
+     _render_options, _cmd_render),
+    ("analyze", "measure the exposures in a render folder and derive Washer's quantities",
+     _analyze_options, _cmd_analyze),
+    ("sweep", "render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)",
+     _sweep_options, _cmd_sweep),
+    ("score", "score a pipeline's detections against the truth of every item of a sweep",
+     _score_options, _cmd_score),
+    ("fit", "fit OpenCV's distortion models to the exposures of a render folder",
+     _fit_options, _cmd_fit),
+    ("bench", "accuracy per CPU-second: render, measure and time scenes at several sample counts",
+     _bench_options, _cmd_bench),
+    ("scenes", "list the preset scenes (a preset's name works wherever a scene file does)",
+     _scenes_options, _cmd_scenes),
+    ("soak", "render one scene N times in one process: resident memory per render, bit-identity",
+     _soak_options, _cmd_soak),
+    ("report", "regenerate the paper's tables and figures into one report.md with its PNGs",
+     _report_options, _cmd_report),
+)
+"""(name, help, options, run) of every command, in the order ``prismlab --help`` lists them."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -317,8 +317,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for add in COMMANDS:
-        add(sub)
+    for name, help, options, run in COMMANDS:
+        p = sub.add_parser(name, help=help)
+        options(p)
+        p.set_defaults(func=run)
     return parser
 
 

@@ -6,11 +6,14 @@ prints.  The layer order is docs/architecture.md's."""
 from __future__ import annotations
 
 import ast
+import functools
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+
+import pytest
 
 import prismlab
 
@@ -51,14 +54,24 @@ def layer_of(module: str) -> str:
     return best[1]
 
 
+@functools.lru_cache(maxsize=None)
+def _modules(package: Path) -> frozenset[str]:
+    return frozenset(module_name(p, package) for p in package.rglob("*.py"))
+
+
+@functools.lru_cache(maxsize=None)
+def _parsed(path: Path) -> ast.Module:
+    return ast.parse(path.read_text(encoding="utf-8"), str(path))
+
+
 def imports_of(path: Path, package: Path = PACKAGE) -> list[tuple[int, str, str]]:
     """(line, imported prismlab module, the statement as written) of every import in ``path``; ``from X import
     y`` counts as an import of ``X.y`` when that is a module, else of ``X``."""
     me = module_name(path, package)
     base = me.split(".") if is_package(path) else me.split(".")[:-1]
-    modules = {module_name(p, package) for p in package.rglob("*.py")}
+    modules = _modules(package)
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    for node in ast.walk(_parsed(path)):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == "prismlab":
@@ -165,7 +178,7 @@ def test_a_planted_back_import_fails_naming_it(tmp_path):
 
 def _imports_bpy(path: Path) -> list[int]:
     lines = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(_parsed(path)):
         names = ([a.name for a in node.names] if isinstance(node, ast.Import)
                  else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
         if any(n.split(".")[0] in ("bpy", "bmesh", "mathutils", "bpy_extras") for n in names):
@@ -183,6 +196,8 @@ def test_only_blender_imports_bpy():
 PROBE = """
 import importlib, json, pkgutil, sys
 sys.modules["bpy"] = None
+import pytest
+
 import prismlab
 failed = {}
 for info in pkgutil.walk_packages(prismlab.__path__, "prismlab."):
@@ -224,10 +239,20 @@ def test_only_cli_prints():
     package = Path(prismlab.__file__).parent
     printing = {}
     for path in sorted(package.rglob("*.py")):
-        lines = sorted({n.lineno for n in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+        lines = sorted({n.lineno for n in ast.walk(_parsed(path))
                         if _writes_to_the_terminal(n)})
         if lines:
             printing[path.relative_to(package).as_posix()] = lines
     assert printing.pop("cli.py")
     assert printing.pop("blender/render.py")
     assert printing == {}
+
+
+@pytest.mark.parametrize("reader, writer, contract", [
+    ("studies/score.py", "prismlab.studies.sweep", "prismlab.studies.sweep_folder"),
+    ("analysis/inputs.py", "prismlab.blender.render", "prismlab.render_folder"),
+])
+def test_a_folder_is_read_through_its_contract_only(reader, writer, contract):
+    """``score`` knows a sweep folder, ``analysis`` a render folder, only through the folder's contract module."""
+    targets = {t for _, t, _ in imports_of(PACKAGE / reader)}
+    assert contract in targets and not any(t == writer or t.startswith(writer + ".") for t in targets)

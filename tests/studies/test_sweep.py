@@ -20,7 +20,8 @@ bpy = pytest.importorskip("bpy")  # collected without Blender too: -m "not blend
 
 from prismlab import cli
 from prismlab.optics import trace
-from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, MANIFEST, SWEEP_JSON, TRUTH_CSV, read_truth_csv, run_sweep
+from prismlab.studies.sweep import run_sweep
+from prismlab.studies.sweep_folder import ITEM_JSON, ITEMS_DIR, MANIFEST, SWEEP_JSON, TRUTH_CSV, read_truth_csv
 
 from small_scenes import PLATE
 from prismlab.scene import reader

@@ -11,7 +11,8 @@ import pytest
 
 from prismlab import cli
 from prismlab.optics import trace
-from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, load_sweep, read_truth_csv, truth_csv
+from prismlab.studies.sweep import load_sweep
+from prismlab.studies.sweep_folder import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv, truth_csv
 from prismlab.scene.errors import InputError
 
 from small_scenes import PLATE

@@ -20,7 +20,7 @@ from ..outputs.atomic import write_bytes, write_text
 from ..scene.frames import PIXEL_CONVENTION
 from ..render_folder import EXPOSURE_FILES, EXPOSURES
 from ..scene.errors import InputError
-from .sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
+from .sweep_folder import TRUTH_CSV, complete_items, read_truth_csv
 
 SCORE_FORMAT = "prismlab-score/1"
 MAX_DETECTIONS_BYTES = 256 * 2**20
@@ -180,29 +180,6 @@ class ScoreResult:
     lines: list[str]
 
 
-def _load_sweep_dir(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    path = folder / SWEEP_JSON
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except OSError:
-        raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
-    items = []
-    for entry in record.get("sweep", {}).get("items", []):
-        item_dir = folder / ITEMS_DIR / entry["id"]
-        try:
-            info = json.loads((item_dir / ITEM_JSON).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
-            continue  # not rendered (yet)
-        if info.get("digest") != entry.get("digest"):
-            continue
-        items.append({**entry, "dir": item_dir})
-    if not items:
-        raise InputError(f"{folder}: no complete items to score")
-    return record, items
-
-
 def _truth_points(item_dir: Path) -> dict[str, np.ndarray]:
     rows = read_truth_csv(item_dir / TRUTH_CSV)
     return {e: np.array([(r[f"x_centroid_{e}"], r[f"y_centroid_{e}"]) for r in rows]) for e in EXPOSURES}
@@ -216,7 +193,7 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     if baseline not in (None, "opencv"):
         raise InputError(f"--baseline: must be opencv, got {baseline!r}")
     folder = Path(folder)
-    record, items = _load_sweep_dir(folder)
+    record, items = complete_items(folder)
     keys = list(record["sweep"].get("varied_keys", []))
     given = read_detections(detections, {i["id"] for i in items}) if detections is not None else None
     pipelines = [detections.stem if detections is not None else "prismlab"]

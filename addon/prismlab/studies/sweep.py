@@ -30,26 +30,17 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from .. import __version__
-from ..analysis.truth import truth_table
 from ..outputs.atomic import write_bytes, write_text
 from ..optics import trace
 from ..scene.presets import preset_path
 from ..imaging.sensor import Sensor, parse_sensor
 from ..scene.frames import PIXEL_CONVENTION
 from ..scene.errors import InputError
+from .sweep_folder import (ITEM_FORMAT, ITEM_JSON, ITEM_SCENE, ITEMS_DIR, LOCK_FILE, MANIFEST, STAGING_DIR,
+                           SWEEP_FORMAT, SWEEP_JSON, TRUTH_CSV, truth_csv)
 from ..scene import model, reader
 from .. import render_folder
 
-SWEEP_FORMAT = "prismlab-sweep/1"
-ITEM_FORMAT = "prismlab-sweep-item/1"
-SWEEP_JSON = "sweep.json"
-MANIFEST = "manifest.csv"
-ITEMS_DIR = "items"
-STAGING_DIR = ".staging"
-LOCK_FILE = ".lock"
-ITEM_JSON = "item.json"
-TRUTH_CSV = "truth.csv"
-ITEM_SCENE = "scene.toml"
 MAX_ITEMS = 10000
 MAX_VALUES = 1000           # per grid key
 MAX_PIXELS = 64_000_000     # per exposure: bounded before work starts
@@ -369,20 +360,6 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
     except (ImportError, ValueError):
         share = 1
     return max(1, cores // max(1, share))
-
-
-def truth_csv(scene: model.Scene) -> str:
-    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
-
-
-def read_truth_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of a ``truth.csv``, numbers as floats."""
-    lines = [line for line in path.read_text(encoding="utf-8").splitlines() if not line.startswith("#")]
-    rows = []
-    for row in csv.DictReader(lines):
-        rows.append({k: (v if k in ("label", "semidiagonal") else float(v)) for k, v in row.items()})
-    return rows
 
 
 def write_sensor_images(folder: Path, scene: model.Scene, sensor: Sensor, seed: int, index: int) -> None:
