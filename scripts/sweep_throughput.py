@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from prismlab.studies.sweep import run_sweep
-from prismlab.studies.sweep_folder import ITEM_JSON, ITEMS_DIR
+from prismlab.studies.items import ITEM_JSON
+from prismlab.studies.sweep_folder import ITEMS_DIR
 
 
 def measure(sweep: Path, out: Path, workers: int) -> dict:

@@ -6,6 +6,7 @@ or key and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
 from pathlib import Path
@@ -15,7 +16,7 @@ from . import __version__
 from .scene.frames import PIXEL_CENTRES
 from .scene.presets import scene_path
 from .scene.model import MAX_SAMPLES, MAX_SEED
-from .scene.errors import InputError, shorten
+from .scene.errors import InputError, printable, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 RESOLUTION_HELP = "image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)"
@@ -132,8 +133,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                     progress=_progress)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
-          f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {len(run.failed)} failed); "
-          f"manifest: {run.out / 'manifest.csv'}")
+          f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {run.warned} warn, "
+          f"{len(run.failed)} failed); manifest: {run.out / 'manifest.csv'}")
+    if run.warned:
+        print(f"warning: {run.warned} item{'s' if run.warned != 1 else ''} whose own analysis warned: status warn "
+              "in the manifest, its warning column says why", file=sys.stderr)
     for item_id, error in sorted(run.failed.items()):
         print(f"item {item_id} failed: {error.splitlines()[0]}", file=sys.stderr)
     return 1 if run.failed else 0
@@ -344,11 +348,29 @@ def _non_negative_int(text: str) -> int:
     return _whole_number(text, 0, MAX_SEED)
 
 
+class _Printable:
+    """A text stream whose writes show control characters escaped (``scene.errors.printable``; line breaks
+    and tabs kept): a title, a key name or a path a user wrote cannot drive the terminal."""
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        return self._stream.write(printable(text, keep="\n\t"))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow chatter: bad values are refused instead
-    try:
-        return args.func(args)
-    except InputError as exc:
-        print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
-        return 2
+    with contextlib.redirect_stdout(_Printable(sys.stdout)), contextlib.redirect_stderr(_Printable(sys.stderr)):
+        args = build_parser().parse_args(argv)
+        with warnings.catch_warnings():
+            # A Python warning is a message to prismlab's developers (the tests show them), never to its user:
+            # bad values are refused with an InputError instead, and numpy's overflow chatter is expected.
+            warnings.simplefilter("ignore")
+            try:
+                return args.func(args)
+            except InputError as exc:
+                print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
+                return 2

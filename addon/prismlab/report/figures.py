@@ -16,7 +16,7 @@ import numpy as np
 
 from ..analysis import distortion
 from ..analysis.measure import Analysis
-from .plots import plt, png_bytes
+from .plots import png_bytes, pyplot
 
 ARROW_COLOUR = "#c0392b"
 CIRCLE_COLOUR = "#1f5fa8"
@@ -43,6 +43,7 @@ def double_exposure_png(analysis: Analysis) -> bytes:
     pts = np.array(list(b.values()) + list(a.values()))
     pad = 0.06 * float(np.ptp(pts, axis=0).max()) + 10.0
     (x0, y0), (x1, y1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 8))
     ax.imshow(negative, cmap="gray", vmin=0.0, vmax=1.0, interpolation="antialiased",
               extent=(-0.5, before.shape[1] - 0.5, before.shape[0] - 0.5, -0.5))
@@ -82,6 +83,7 @@ def _series(targets, values: dict[str, dict[str, float]], row: tuple[str, str], 
 def distortion_png(analysis: Analysis) -> bytes:
     """Fig. 7: measured D_r (x) and D_t (o) with Washer's (solid) and the exact (dashed) curves."""
     curves = distortion.model_curves(analysis.scene)
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
     panels = (
         ("Fig. 7: D_r along III-IV, D_t along I-II", (("III", "IV"), "D_r", "x"), (("I", "II"), "D_t", "o")),

@@ -13,7 +13,7 @@ from typing import Sequence
 
 from ..outputs.tables import Table
 from . import model_tables
-from .plots import plt, png_bytes
+from .plots import png_bytes, pyplot
 
 COLOURS = ("#c0392b", "#1f5fa8", "#2e8b57", "#8e44ad", "#d68910")
 
@@ -48,6 +48,7 @@ def _finish(fig, ax, table: Table, xlabel: str, ylabel: str) -> bytes:
 
 def fig1_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 1: eps_P (Eq. 7) and the neutralizing tipping eps_T against beta, minutes of arc."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("eps_P_arcmin", "eps_P", "eps_P_exact_arcmin"), ("eps_T_arcmin", "eps_T", None)))
@@ -56,6 +57,7 @@ def fig1_png(table: Table, points: Sequence[Points] = ()) -> bytes:
 
 def fig2_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 2: the principal point (f eps_0) and the point of symmetry (f eps_T) against beta, mm."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("f_eps0_mm", "f eps_0 (principal point)", None),
@@ -66,6 +68,7 @@ def fig2_png(table: Table, points: Sequence[Points] = ()) -> bytes:
 
 def fig3_png(table: Table, points: Sequence[Points] = ()) -> bytes:
     """Fig. 3: D_P, D_T and D_T - D_P over the diameter (beta > 0 toward the apex side IV), mm."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("D_P_mm", "D_P", "D_P_exact_mm"), ("D_T_mm", "D_T", "D_T_exact_mm"),
@@ -77,6 +80,7 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
              measured_bars: Sequence[float] | None = None) -> bytes:
     """Fig. 4: curves 1-5 over the diameter, and each curve's central image (model and exact) as bars;
     ``points`` and ``measured_bars`` (one per curve) drawn from the photographs."""
+    plt = pyplot()
     fig, (ax, bars) = plt.subplots(1, 2, figsize=(10.5, 4.6), gridspec_kw={"width_ratios": (2.2, 1)})
     _points(ax, points)
     series = tuple((f"D_curve{k}_mm", f"{k}: {name}", f"D_curve{k}_exact_mm")
@@ -106,6 +110,7 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
 def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: dict[str, Sequence[float]],
              measured: dict[str, Sequence[float]], title: str) -> bytes:
     """Fig. 8: eps_r/eps_0 (x) and eps_t/eps_0 (o) against beta, Washer solid, exact dashed, measured points."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for colour, (key, label, marker) in zip(COLOURS, (("eps_r", "eps_r / eps_0", "x"), ("eps_t", "eps_t / eps_0", "o"))):
         ax.plot(list(betas), list(model[key]), "-", color=colour, lw=1.2, label=f"{label}: Washer (Eqs. 7, 8)")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis import synthetic
-from .plots import plt, png_bytes
+from .plots import png_bytes, pyplot
 from .analysis_report import AnalysisResult
 
 ARROW = "#c0392b"
@@ -52,6 +52,7 @@ def _show(ax, image: np.ndarray, level: float) -> None:
 
 def fig5_png(result: AnalysisResult) -> bytes:
     """Fig. 5: the target pattern before the prism, the before exposure's pixels as a negative."""
+    plt = pyplot()
     a = result.analysis
     before = a.folder.before.image
     b = a.before_positions()
@@ -67,6 +68,7 @@ def fig5_png(result: AnalysisResult) -> bytes:
 
 def negative_png(result: AnalysisResult, title: str) -> bytes:
     """Figs. 6/9: both exposures' pixels on one negative, arrows, and an enlarged inset of an outer pair."""
+    plt = pyplot()
     a = result.analysis
     before, after = a.folder.before.image, a.folder.after.image
     level = max(a.blobs_before.backlight, a.blobs_after.backlight)

@@ -1,0 +1,270 @@
+"""A sweep file (docs/sweeps.md) -> a validated ``Sweep`` with every item resolved, through the one bounded
+reader (``scene.reader.SWEEP_FILE``) and the scene's own limits.
+
+Every varied key must reach its item's scene unchanged: a key the scene would drop, normalise or that a
+worker overrides, and two keys that contradict each other (``prism.apex_deg`` and
+``prism.power_prism_dioptres``; ``samples`` and ``grid.render.samples``), are refused naming both, so no
+item is labelled with a value it was not rendered with.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..imaging.sensor import parse_sensor
+from ..optics import trace
+from ..scene import model, reader
+from ..scene.errors import InputError, shorten
+from ..scene.presets import preset_path
+
+MAX_ITEMS = 10000
+MAX_VALUES = 1000           # per grid key
+MAX_PIXELS = 64_000_000     # per exposure: bounded before work starts
+TOP_KEYS = ("base", "seed", "samples", "resolution_px", "regions", "title", "grid", "random", "sensor")
+TABLES = ("camera", "plate", "collimators", "prism", "render", "sensor")
+OVERRIDES = {"samples": "render.samples", "resolution_px": "camera.resolution_px", "regions": "render.regions"}
+"""The sweep file's top-level keys and the scene key each sets in every item."""
+EXCLUSIVE = (("prism.apex_deg", "prism.power_prism_dioptres"),)
+"""Pairs of scene keys of which an item keeps one: varying both would label items with a value they lack."""
+SET_BY_WORKER = {"render.threads": "each worker sets it to its share of the host's cores"}
+
+
+@dataclass(frozen=True)
+class Item:
+    """One image pair of a sweep: its varied values and the resolved scene and sensor."""
+
+    index: int
+    id: str
+    varied: dict[str, Any]
+    scene: dict[str, Any]
+    sensor: dict[str, Any] | None
+    digest: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "id": self.id, "varied": self.varied, "digest": self.digest,
+                "render_seed": self.scene["render"]["seed"]}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep file with every item resolved."""
+
+    path: Path
+    base: str
+    base_path: Path
+    seed: int
+    overrides: dict[str, Any]
+    grid: dict[str, list[Any]]
+    random_count: int
+    random: dict[str, list[float]]
+    sensor: dict[str, Any] | None
+    items: tuple[Item, ...]
+    title: str = ""
+    digest: str = field(default="")
+
+    @property
+    def varied_keys(self) -> tuple[str, ...]:
+        return (*self.grid, *self.random)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "sweep_file": str(self.path),
+            "title": self.title,
+            "base": self.base,
+            "base_file": str(self.base_path),
+            "seed": self.seed,
+            "overrides": self.overrides,
+            "grid": self.grid,
+            "random": {"count": self.random_count, **self.random},
+            "sensor": self.sensor,
+            "varied_keys": list(self.varied_keys),
+            "digest": self.digest,
+            "items": [item.to_dict() for item in self.items],
+        }
+
+
+def digest(data: Any) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _whole(value: Any, low: int, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+def _base_path(sweep_path: Path, base: Any) -> Path:
+    """A preset name (``fig6``) or a scene file path relative to the sweep file."""
+    if not isinstance(base, str) or not base:
+        raise InputError(f"{sweep_path}: base: must name a preset or a scene file, got {shorten(repr(base), 60)}")
+    if "/" not in base and not base.endswith(".toml"):
+        path = preset_path(base)
+        if not path.is_file():
+            raise InputError(f"{sweep_path}: base: no preset named {shorten(repr(base), 60)}")
+        return path
+    return (sweep_path.parent / base).resolve()
+
+
+def _check_key(sweep_path: Path, where: str, key: Any) -> None:
+    if not isinstance(key, str) or key.count(".") != 1 or key.split(".")[0] not in TABLES:
+        raise InputError(f"{sweep_path}: {where}.{key}: a varied key must be 'table.key' with table one of "
+                         f"{', '.join(TABLES)}")
+
+
+def _top(path: Path, data: dict[str, Any]) -> tuple[int, str, dict[str, Any]]:
+    """The seed, the title and the overrides of every item, within the scene's own limits."""
+    for key in data:
+        if key not in TOP_KEYS:
+            raise InputError(f"{path}: {key}: unknown key (expected {', '.join(TOP_KEYS)})")
+    seed, title = data.get("seed", 0), data.get("title", "")
+    if not _whole(seed, 0, model.MAX_SEED):
+        raise InputError(f"{path}: seed: must be a whole number in [0, {model.MAX_SEED}], got {shorten(repr(seed), 60)}")
+    if not isinstance(title, str):
+        raise InputError(f"{path}: title: must be a string, got {shorten(repr(title), 60)}")
+    overrides = {k: data[k] for k in OVERRIDES if k in data}
+    if "samples" in overrides and not _whole(overrides["samples"], 1, model.MAX_SAMPLES):
+        raise InputError(f"{path}: samples: must be a whole number in [1, {model.MAX_SAMPLES}], "
+                         f"got {shorten(repr(overrides['samples']), 60)}")
+    r = overrides.get("resolution_px", [8, 8])
+    if not isinstance(r, list) or len(r) != 2 or not all(_whole(v, 8, model.MAX_RESOLUTION_PX) for v in r):
+        raise InputError(f"{path}: resolution_px: must be two whole numbers [W, H], each in "
+                         f"[8, {model.MAX_RESOLUTION_PX}], got {shorten(repr(r), 60)}")
+    if not isinstance(overrides.get("regions", True), bool):
+        raise InputError(f"{path}: regions: must be true or false, got {shorten(repr(overrides['regions']), 60)}")
+    return seed, title, overrides
+
+
+def _varied(path: Path, data: dict[str, Any]) -> tuple[dict[str, list[Any]], int, dict[str, list[float]]]:
+    """The grid, the number of draws and the drawn keys' bounds."""
+    grid, rand = data.get("grid", {}), data.get("random", {})
+    if not isinstance(grid, dict):
+        raise InputError(f"{path}: grid: must be a table")
+    if not isinstance(rand, dict):
+        raise InputError(f"{path}: random: must be a table")
+    for key, values in grid.items():
+        _check_key(path, "grid", key)
+        if not isinstance(values, list) or not values or len(values) > MAX_VALUES:
+            raise InputError(f"{path}: grid.{key}: must be a list of 1 to {MAX_VALUES} values")
+    rand = dict(rand)
+    count = rand.pop("count", 1 if not rand else None)
+    if not _whole(count, 1, MAX_ITEMS):
+        raise InputError(f"{path}: random.count: must be a whole number in [1, {MAX_ITEMS}], got {shorten(repr(count), 60)}")
+    for key, bounds in rand.items():
+        _check_key(path, "random", key)
+        if key in grid:
+            raise InputError(f"{path}: random.{key}: is also in [grid]")
+        if (not isinstance(bounds, list) or len(bounds) != 2
+                or any(isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) for b in bounds)
+                or bounds[0] > bounds[1]):
+            raise InputError(f"{path}: random.{key}: must be [low, high], two finite numbers, low <= high, "
+                             f"got {shorten(repr(bounds), 60)}")
+    total = math.prod(len(v) for v in grid.values()) * count
+    if total > MAX_ITEMS:
+        raise InputError(f"{path}: grid: {total} items; at most {MAX_ITEMS}")
+    return grid, count, rand
+
+
+def _check_contradictions(path: Path, overrides: dict[str, Any], grid: dict[str, Any], rand: dict[str, Any]) -> None:
+    """Varied keys that contradict a top-level key or each other, or that a worker overrides: refused naming both."""
+    where = {**{k: f"grid.{k}" for k in grid}, **{k: f"random.{k}" for k in rand}}
+    for top, key in OVERRIDES.items():
+        if top in overrides and key in where:
+            raise InputError(f"{path}: {top} and {where[key]}: both set {key} of every item; give one of them")
+    for a, b in EXCLUSIVE:
+        if a in where and b in where:
+            raise InputError(f"{path}: {where[a]} and {where[b]}: an item's scene keeps only one of "
+                             f"{a} and {b}; vary one of them")
+    for key, why in SET_BY_WORKER.items():
+        if key in where:
+            raise InputError(f"{path}: {where[key]}: not a key a sweep can vary ({why})")
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file and resolve and validate every item (scene file checks and the exact trace's
+    geometry checks); raises ``InputError`` naming the file, the item and the key."""
+    path = Path(path)
+    data = reader.load_toml(path, reader.SWEEP_FILE)
+    seed, title, overrides = _top(path, data)
+    base, base_path = data.get("base"), _base_path(path, data.get("base"))
+    grid, count, rand = _varied(path, data)
+    _check_contradictions(path, overrides, grid, rand)
+    sensor_table = data.get("sensor")
+    if sensor_table is not None and not isinstance(sensor_table, dict):
+        raise InputError(f"{path}: sensor: must be a table")
+    if any(k.startswith("sensor.") for k in (*grid, *rand)) and sensor_table is None:
+        sensor_table = {}
+    base_dict = reader.load(base_path).to_dict()
+    base_dict.pop("paper", None)  # an item varies the scene: it is not the paper's figure
+    for top, value in overrides.items():
+        table, name = OVERRIDES[top].split(".")
+        base_dict[table][name] = copy.deepcopy(value)
+    items = _items(path, seed, base_dict, sensor_table, grid, count, rand)
+    sweep = Sweep(path, base, base_path, seed, overrides, dict(grid), count, rand,
+                  None if sensor_table is None else dict(sensor_table), items, title)
+    return Sweep(**{**sweep.__dict__,
+                    "digest": digest({"base": base, "seed": seed, "items": [(i.id, i.digest) for i in items]})})
+
+
+def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, Any] | None,
+           grid: dict[str, list[Any]], count: int, rand: dict[str, list[float]]) -> tuple[Item, ...]:
+    total = math.prod(len(v) for v in grid.values()) * count
+    width = max(4, len(str(total - 1)))
+    draws = np.random.default_rng([seed, 0x5EED])
+    items: list[Item] = []
+    checked: set[str] = set()  # geometries already traced (items differing only in render or sensor keys)
+    for point in itertools.product(*grid.values()):
+        for _ in range(count):
+            index = len(items)
+            varied = dict(zip(grid, point))
+            for key, (lo, hi) in rand.items():
+                varied[key] = float(lo + (hi - lo) * draws.random())
+            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied, checked))
+    return tuple(items)
+
+
+def render_seed(seed: int, index: int) -> int:
+    """Each item's Cycles seed, drawn from the sweep's seed and the item's index."""
+    return int(np.random.default_rng([seed, index, 0xC7C1E5]).integers(0, 2**31 - 1))
+
+
+def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
+                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], checked: set[str]) -> Item:
+    where = f"{path}: item {item_id}"
+    data = copy.deepcopy(base)
+    data["render"]["seed"] = render_seed(seed, index)
+    sensor_values = dict(sensor_table or {})
+    for key, value in varied.items():
+        table, name = key.split(".")
+        if table == "sensor":
+            sensor_values[name] = value
+            continue
+        if table not in data:
+            raise InputError(f"{where}: {key}: the base scene has no [{table}] table")
+        data[table][name] = copy.deepcopy(value)
+        for pair in EXCLUSIVE:  # the base scene's other key of the pair yields to the varied one
+            if key in pair:
+                other = pair[1 - pair.index(key)].split(".")[1]
+                data[table].pop(other, None)
+    scene = reader.from_dict(data, where)
+    w, h = scene.camera.resolution_px
+    if w * h > MAX_PIXELS:
+        raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
+    resolved = scene.to_dict()
+    geometry = digest({k: v for k, v in resolved.items() if k not in ("render", "title")})
+    if geometry not in checked:
+        trace.check_scene(scene)
+        checked.add(geometry)
+    sensor = None if sensor_table is None else parse_sensor(sensor_values, f"{where}: ").to_dict()
+    for key, value in varied.items():  # what the item is labelled with is what it is rendered with
+        table, name = key.split(".")
+        kept = (sensor or {}) if table == "sensor" else resolved.get(table, {})
+        if kept.get(name) != value:
+            raise InputError(f"{where}: {key}: the item's scene keeps {shorten(repr(kept.get(name)), 40)}, not the "
+                             f"varied {shorten(repr(value), 40)}; its label would be wrong (docs/sweeps.md)")
+    return Item(index, item_id, varied, resolved, sensor, digest({"scene": resolved, "sensor": sensor}))
