@@ -48,3 +48,20 @@ def fresh_blender():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     return bpy.context.scene
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory) -> Path:
+    """``prismlab report --quick`` run once per session (Blender): report.md's path; what the command wrote to
+    stderr (its progress lines) is kept beside the folder in ``stderr.txt``."""
+    import contextlib
+    import io
+
+    from prismlab import cli
+
+    base = tmp_path_factory.mktemp("quick")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert cli.main(["report", "--out", str(base / "report"), "--force", "--quick"]) == 0
+    (base / "stderr.txt").write_text(err.getvalue(), encoding="utf-8")
+    return base / "report" / "report.md"

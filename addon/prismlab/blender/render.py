@@ -79,8 +79,12 @@ def render_exposures(
     regions: bool | None = None,
     adaptive_windows: bool = False,
     window_sampling: str = "exact",
+    progress_lines: bool = True,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+
+    ``progress_lines``: one progress line per exposure on stderr (False: none, for callers that report their
+    own progress, such as ``prismlab report``).
 
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
@@ -88,11 +92,11 @@ def render_exposures(
     ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
-    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling)
+    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling, progress_lines)
 
 
 def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: str = "", verbose: bool = False,
-                 adaptive_windows: bool = False, window_sampling: str = "exact") -> Path:
+                 adaptive_windows: bool = False, window_sampling: str = "exact", progress_lines: bool = True) -> Path:
     """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
     scene); ``scene_file`` is what scene.json records as its file."""
     if adaptive_windows:
@@ -108,7 +112,7 @@ def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: s
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, scene_file, bpy.context.scene, verbose, window_sampling)
+    return _render(scene, out, scene_file, bpy.context.scene, verbose, window_sampling, progress_lines)
 
 
 def render_scene(
@@ -128,7 +132,7 @@ def render_scene(
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            window_sampling: str = "exact") -> Path:
+            window_sampling: str = "exact", lines: bool = True) -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record = scene_record(scene, scene_file, trace.derived_quantities(scene), None,
@@ -149,9 +153,9 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
                 seconds, cpu, rerendered = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp),
-                                                           verbose, window_sampling, scene, built.prism)
+                                                           verbose, window_sampling, scene, built.prism, lines)
             else:
-                (seconds, cpu), rerendered = _render_still(exposure, verbose), None
+                (seconds, cpu), rerendered = _render_still(exposure, verbose, lines), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
             if rerendered is not None:
                 record["exposures"][exposure]["rerendered"] = rerendered
@@ -166,15 +170,16 @@ class _Progress:
 
     _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
-    def __init__(self, name: str, verbose: bool, parts: int = 1):
+    def __init__(self, name: str, verbose: bool, parts: int = 1, lines: bool = True):
         self.name = name
+        self.lines = lines  # False: nothing written (the caller reports progress itself)
         self.verbose = verbose
         self.parts = parts  # Cycles renders making up the exposure (windows of a region render)
         self.part = 0
         self.start = time.perf_counter()
         self.cpu_start = process_cpu_seconds()
         self.fraction = 0.0
-        self.live = sys.stderr.isatty()
+        self.live = lines and sys.stderr.isatty()
 
     def __call__(self, stats: str, *_: Any) -> None:
         if self.verbose:
@@ -194,14 +199,15 @@ class _Progress:
         seconds = time.perf_counter() - self.start
         cpu = process_cpu_seconds() - self.cpu_start
         self.fraction = 1.0
-        sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
-        sys.stderr.flush()
+        if self.lines:
+            sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
+            sys.stderr.flush()
         return seconds, cpu
 
 
-def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:
+def _render_still(exposure: str, verbose: bool, lines: bool = True) -> tuple[float, float]:
     """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
-    progress = _Progress(exposure, verbose)
+    progress = _Progress(exposure, verbose, lines=lines)
     _cycles(progress, verbose)
     return progress.finish()
 
@@ -218,7 +224,8 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
                     scratch: Path, verbose: bool, sampling: str = "plain", scene: Scene | None = None,
-                    prism: bpy.types.Object | None = None) -> tuple[float, float, dict[str, int] | None]:
+                    prism: bpy.types.Object | None = None,
+                    lines: bool = True) -> tuple[float, float, dict[str, int] | None]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
     zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
@@ -248,7 +255,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
-    progress = _Progress(exposure, verbose, len(windows))
+    progress = _Progress(exposure, verbose, len(windows), lines)
     r.use_border = r.use_crop_to_border = True
     # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
     r.use_persistent_data = True
