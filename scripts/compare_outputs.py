@@ -200,10 +200,10 @@ def main(argv: list[str] | None = None) -> int:
             trees[side] = tree
         sides = {s: Side(f"{s} ({(args.old if s == 'old' else args.new) or 'working tree'})", trees[s], work / f"out-{s}")
                  for s in ("old", "new")}
-        presets = sides["new"].presets()
-        if presets != sides["old"].presets():
-            print(f"presets differ: {sides['old'].presets()} != {presets}")
-            return 1
+        old_presets, new_presets = sides["old"].presets(), sides["new"].presets()
+        presets = [p for p in new_presets if p in old_presets]
+        if presets != new_presets or presets != old_presets:
+            print(f"presets of one side only (not compared): {sorted(set(old_presets) ^ set(new_presets))}")
         for side in sides.values():
             start = time.perf_counter()
             side.run_all(commands(presets, args.resolution, args.samples, not args.no_report))
