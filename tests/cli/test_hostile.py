@@ -153,6 +153,20 @@ def test_2_render_force_keeps_files_a_summary_json_lists(tmp_path):
     assert (folder / "scene.json").read_text() == "new"
 
 
+def test_2_sweep_force_removes_only_item_folders(tmp_path, monkeypatch):
+    from prismlab.studies import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "_versions", dict)  # not what is tested: importing Dask costs seconds
+
+    out, sweep = _sweep_dir(tmp_path)
+    (out / ITEMS_DIR / "mine").mkdir()
+    (out / ITEMS_DIR / "mine" / "data.csv").write_text("1,2\n")
+    (out / ITEMS_DIR / "9999").mkdir()  # a stale item of another sweep
+    sweep_module._prepare(out, sweep, {sweep.items[0].id})
+    assert (out / ITEMS_DIR / "mine" / "data.csv").read_text() == "1,2\n"
+    assert sorted(p.name for p in (out / ITEMS_DIR).iterdir()) == [sweep.items[0].id, "mine"]
+
+
 # --------------------------------------------------------------------------- 3. score
 
 

@@ -26,7 +26,6 @@ TRUTH_CSV = "truth.csv"
 ITEM_SCENE = "scene.toml"
 CHECKED_ON_RESUME = (TRUTH_CSV, "scene.json", ITEM_SCENE)
 """Small files whose digest is checked on resume (the images: their size)."""
-TRUTH_TABLE = reader.Bounds("truth table", 4 << 20, 20_000, 2_000)
 TEXT_COLUMNS = ("label", "semidiagonal")
 
 
@@ -40,7 +39,7 @@ def read_truth_csv(path: Path) -> list[dict[str, Any]]:
     empty, other columns, a cell that is not a finite number, a label twice)."""
     if not os.path.lexists(path):
         raise InputError(f"{path}: missing; the item is damaged (prismlab sweep renders it again)")
-    rows = reader.csv_rows(path, TRUTH_TABLE)
+    rows = reader.csv_rows(path, reader.TRUTH_TABLE)
     _, header = next(rows, (0, []))
     expected = list(TRUTH_COLUMNS)
     if header != expected:

@@ -420,8 +420,8 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     item, or damaged) and write ``sweep.json``."""
     shutil.rmtree(out / STAGING_DIR, ignore_errors=True)  # items in flight when a run was killed
     if (out / ITEMS_DIR).is_dir():  # items of another sweep (--force), of another resolved item, or damaged
-        for folder in (out / ITEMS_DIR).iterdir():
-            if folder.name not in done:
+        for folder in (out / ITEMS_DIR).iterdir():  # an item's name is its number: anything else is not ours
+            if folder.name not in done and folder.name.isdigit() and folder.is_dir() and not folder.is_symlink():
                 trash = out / STAGING_DIR / f"old-{folder.name}-{uuid.uuid4().hex[:8]}"
                 trash.parent.mkdir(parents=True, exist_ok=True)
                 os.rename(folder, trash)
