@@ -12,21 +12,16 @@ Definitions: ``model_tables`` and docs/model.md; pixel coordinates follow OpenCV
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from . import paper_values
 from ..analysis import distortion
-from ..outputs.atomic import write_text
 from ..optics import washer as w
 from ..scene.presets import PRESETS_DIR
 from ..outputs.tables import Table
 from . import model_tables as mt
 from .analysis_report import AnalysisResult
-from .photos import photograph
 from ..scene import model, reader
 
 AERIAL_SCENE = PRESETS_DIR / "aerial_150mm.toml"
@@ -36,40 +31,10 @@ U_APEX = np.array(model.SEMIDIAGONAL_UNIT["IV"])
 UM = 1000.0
 
 
-@dataclass(frozen=True)
-class Settings:
-    """Pixels and samples of one render (the sensor keeps its width)."""
-
-    resolution: tuple[int, int]
-    samples: int
-
-
-# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples (at 2400 px and 256
-# samples the centroider is off by up to 0.01 px, 1 um: tipping.toml gave f eps_T 0.67 um off).  The bench's ratios
-# need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
-SETTINGS = {"aerial": Settings((4800, 4800), 512), "tipping": Settings((4800, 4800), 512),
-            "bench": Settings((3200, 3200), 64)}
-QUICK_SETTINGS = {"aerial": Settings((1200, 1200), 16), "tipping": Settings((1200, 1200), 16),
-                  "bench": Settings((1600, 1600), 16)}
-
-# The measurement of every collimator image: the least-squares fit of its exact pixel coverage, which has no
-# centroid bias (docs/analysis.md: 0.0008 against 0.0012 px RMS on aerial_150mm at 4800 px, 512 samples).
-METHOD = "fit"
-
 # As printed (prismlab.report.paper_values): Table 4's beta -> (D_r mm, D_t mm); Fig. 4's f eps_T of curves 2-5; Fig. 3's.
 PAPER_TABLE4 = {beta: row[:2] for beta, row in paper_values.TABLE4.items()}
 PAPER_FIG4_F_EPS_T = paper_values.FIG4_F_EPS_T_MM
 PAPER_F_EPS_T_TIPPING = paper_values.FIG3_F_EPS_T_MM
-
-
-@dataclass(frozen=True)
-class AerialPhotos:
-    """The measured renders: curves[0] is aerial_150mm (curve 1, Table 4), curves[1:] the tipped cameras."""
-
-    curves: tuple[AnalysisResult, ...]
-    tipping: AnalysisResult
-    bench: AnalysisResult
-    settings: dict[str, Settings]
 
 
 def curve_scene(curve: int) -> model.Scene:
@@ -82,23 +47,6 @@ def curve_scene(curve: int) -> model.Scene:
     data["camera"]["tip_deg"] = math.degrees(eps_T)
     data["camera"]["tip_azimuth_deg"] = mt.TOWARD_APEX_AZIMUTH_DEG
     return reader.from_dict(data, f"curve{curve}.toml")
-
-
-def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
-    """Render and measure every aerial scene into ``out`` (curve scene files into ``out/scenes/``)."""
-    settings = QUICK_SETTINGS if quick else SETTINGS
-
-    def shoot(scene_path: Path, name: str, kind: str) -> AnalysisResult:
-        s = settings[kind]
-        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD)
-
-    curves = [shoot(AERIAL_SCENE, "aerial_150mm", "aerial")]
-    for k in range(2, 6):
-        path = out / "scenes" / f"curve{k}.toml"
-        write_text(path, reader.dumps_toml(curve_scene(k)))
-        curves.append(shoot(path, f"curve{k}", "aerial"))
-    return AerialPhotos(tuple(curves), shoot(TIPPING_SCENE, "tipping", "tipping"),
-                        shoot(BENCH_SCENE, "bench", "bench"), settings)
 
 
 # --------------------------------------------------------------------------- one definition, two sources
@@ -422,150 +370,15 @@ def table3(result: AnalysisResult) -> Table:
     )
 
 
-def aerial_csvs(tables: dict[str, Table]) -> dict[str, str]:
-    """file name -> CSV text of the aerial tables."""
-    return {f"{name}.csv": t.to_csv() for name, t in tables.items()}
+def tables(curves: tuple[AnalysisResult, ...], tipping_result: AnalysisResult,
+           bench: AnalysisResult) -> dict[str, Table]:
+    """Every aerial table from the photographs: curves[0] is aerial_150mm (curve 1), curves[1:] curves 2-5."""
+    return {"table4": table4(curves[0]), "fig12": fig12(curves[0]), "fig3": fig3(curves[0], tipping_result),
+            "compensation": compensation(curves), "central_images": central_images(curves),
+            "tipping": tipping(tipping_result)[0], "table3": table3(bench)}
 
 
-def worst(table: Table, column: str) -> float:
-    """The largest |value| of a column (None skipped)."""
-    return max(abs(v) for v in table.column(column) if v is not None)
-
-
-def summary_numbers(tables: dict[str, Table], recovered: dict[str, float]) -> dict[str, Any]:
-    """The goals of the aerial half, measured: worst errors in um and percent."""
-    return {
-        "table4_worst_um": max(worst(tables["table4"], "D_r_error_um"), worst(tables["table4"], "D_t_error_um")),
-        "compensation_worst_um": worst(tables["compensation"], "error_um"),
-        "table3_worst_percent": worst(tables["table3"], "worst_ratio_error_percent"),
-        "tipping_f_eps_T_error_um": recovered["error_um"],
-        "tipping_f_eps_T_measured_mm": recovered["measured_mm"],
-    }
-
-
-# --------------------------------------------------------------------------- the figures with measured points
-
-
-def _col(table: Table, name: str) -> list[Any]:
-    return table.column(name)
-
-
-def figures(tables: dict[str, Table], bench: AnalysisResult) -> dict[str, bytes]:
-    """fig1.png - fig4.png and fig8.png: the model curves with the photographs' measured points."""
-    from . import model_figures as mf
-
-    f12, f3, comp, central = tables["fig12"], tables["fig3"], tables["compensation"], tables["central_images"]
-    b = _col(f12, "beta_deg")
-    fig1 = mf.fig1_png(mt.fig1(), (
-        ("eps_P: measured (Eq. 6 inverted)", b, _col(f12, "eps_P_measured_arcmin"), "x", 0),
-        ("eps_T: measured (Eq. 3 with 1/2)", b, _col(f12, "eps_T_measured_arcmin"), "o", 1)))
-    fig2 = mf.fig2_png(mt.fig2(), (
-        ("f eps_0: measured", b, _col(f12, "f_tan_eps0_measured_mm"), "x", 0),
-        ("f eps_T: measured", b, _col(f12, "f_eps_T_measured_mm"), "o", 1)))
-    b3 = _col(f3, "beta_deg")
-    fig3 = mf.fig3_png(mt.fig3(), (
-        ("D_P: measured", b3, _col(f3, "D_P_measured_mm"), "x", 0),
-        ("D_T: measured", b3, _col(f3, "D_T_measured_mm"), "o", 1),
-        ("D_T - D_P: measured", b3, _col(f3, "D_T_minus_D_P_measured_mm"), "s", 2)))
-    fig4_table, bars = mt.fig4_with_central_images()
-    points = []
-    for k in range(1, 6):
-        rows = [r for r in comp.rows if r[0] == k]
-        points.append(("measured (o), one colour per curve" if k == 1 else "_nolegend_", [r[1] for r in rows],
-                       [r[2] for r in rows], "o", k - 1))
-    fig4 = mf.fig4_png(fig4_table, bars, points, _col(central, "bar_measured_mm"))
-    t3 = tables["table3"]
-    fig8 = mf.fig8_png(
-        _col(t3, "beta_deg"),
-        {"eps_r": _col(t3, "eps_r_over_eps0_washer"), "eps_t": _col(t3, "eps_t_over_eps0_washer")},
-        {"eps_r": _col(t3, "eps_r_over_eps0_exact"), "eps_t": _col(t3, "eps_t_over_eps0_exact")},
-        {"eps_r": _col(t3, "eps_r_over_eps0_measured"), "eps_t": _col(t3, "eps_t_over_eps0_measured")},
-        "Fig. 8: eps_r/eps_0 and eps_t/eps_0 of the 5.00 prism-dioptre prism, photographed on the bench")
-    return {"fig1.png": fig1, "fig2.png": fig2, "fig3.png": fig3, "fig4.png": fig4, "fig8.png": fig8}
-
-
-# --------------------------------------------------------------------------- the report's part
-
-
-@dataclass(frozen=True)
-class AerialPart:
-    """The aerial half measured: its tables, CSV texts, PNGs, report lines and goal numbers."""
-
-    tables: dict[str, Table]
-    csvs: dict[str, str]
-    pngs: dict[str, bytes]
-    numbers: dict[str, Any]
-    photos: AerialPhotos
-
-
-def measure_all(photos: AerialPhotos) -> AerialPart:
-    """Every aerial table and figure from the measured photographs."""
-    curve1 = photos.curves[0]
-    tip_table, recovered = tipping(photos.tipping)
-    tables = {
-        "table4": table4(curve1),
-        "fig12": fig12(curve1),
-        "fig3": fig3(curve1, photos.tipping),
-        "compensation": compensation(photos.curves),
-        "central_images": central_images(photos.curves),
-        "tipping": tip_table,
-        "table3": table3(photos.bench),
-    }
-    csvs = {f"{name}.csv": tables[name].to_csv() for name in ("table4", "compensation", "tipping", "table3")}
-    csvs.update({"fig1_fig2.csv": tables["fig12"].to_csv(), "fig3.csv": tables["fig3"].to_csv(),
-                 "fig4_central_images.csv": tables["central_images"].to_csv()})
-    return AerialPart(tables, csvs, figures(tables, photos.bench), summary_numbers(tables, recovered), photos)
-
-
-GOALS = (("Table 4: D_r, D_t measured - exact, worst over beta", "table4_worst_um", 0.3, "um"),
-         ("Figs. 3-4: curves 1-5 measured - exact, worst", "compensation_worst_um", 0.3, "um"),
-         ("tipping.toml: f eps_T recovered (Eq. 3 with 1/2) - 0.162 mm", "tipping_f_eps_T_error_um", 0.5, "um"),
-         ("Table 3: ratios measured / exact - 1, worst", "table3_worst_percent", 0.05, "%"))
-
-
-def goals_table(numbers: dict[str, Any]) -> Table:
-    """The issue's accuracy goals against what the photographs gave."""
-    rows = tuple((name, f"+-{limit:g} {unit}", abs(numbers[key]), "yes" if abs(numbers[key]) <= limit else "NO")
-                 for name, key, limit, unit in GOALS)
-    return Table(("quantity", "goal", "measured_worst", "met"), rows,
-                 title="The aerial half's accuracy goals, measured from the photographs", digits={"measured_worst": 4})
-
-
-def markdown(part: AerialPart) -> list[str]:
-    """report.md's lines of the aerial half."""
-    t = part.tables
-    s = part.photos.settings
-    lines = ["## Sec. 2 photographed: the aerial camera, Table 4, Figs. 1-4 and camera tipping", "",
-             "Collimator-bank scenes rendered by Cycles with region rendering and measured from the pixels alone "
-             f"(aerial_150mm and curves 2-5 at {s['aerial'].resolution[0]} x {s['aerial'].resolution[1]} px, "
-             f"{s['aerial'].samples} samples; tipping at {s['tipping'].resolution[0]} px, {s['tipping'].samples} "
-             f"samples; bench at {s['bench'].resolution[0]} px, {s['bench'].samples} samples). The *measured* "
-             "columns come from the images, *exact* from the same definitions applied to the exact trace's image "
-             "centroids, *washer* from his equations, *paper* as printed. Measured and exact differ by the "
-             "measurement's error (hundredths of a micrometre, the fit of each image's exact pixel coverage); Washer and exact by his first-order "
-             "formulas (under 0.02 um in Table 4, up to 0.9 um on the tipped curves 2-5, where Eqs. (1)-(2) drop "
-             "terms in eps_T^2 and the prism and the tipping are added as if independent); the paper by its "
-             "rounding to 0.001 mm.", "",
-             goals_table(part.numbers).to_markdown(), "",
-             t["table4"].to_markdown(), "", t["fig12"].to_markdown(), "",
-             "![Fig. 1: eps_P and eps_T, measured points](fig1.png)", "",
-             "*Fig. 1: eps_P (Eq. 7) and the neutralizing eps_T; crosses and circles measured from the photograph.*",
-             "", "![Fig. 2: f eps_0 and f eps_T, measured points](fig2.png)", "",
-             "*Fig. 2: the principal point (f eps_0) and the point of symmetry (f eps_T) from the principal point of "
-             "autocollimation, measured points from Eq. (6) and Eq. (3) inverted.*", "",
-             t["fig3"].to_markdown(), "", "![Fig. 3: D_P, D_T, D_T - D_P with measured points](fig3.png)", "",
-             "*Fig. 3: D_P of the prism, D_T of the tipped camera, D_T - D_P; points from the photographs.*", "",
-             t["compensation"].to_markdown(), "", t["central_images"].to_markdown(), "",
-             "![Fig. 4: compensation by tipping, measured points](fig4.png)", "",
-             "*Fig. 4: curves 1-5 and the central images; circles and open bars measured from the five "
-             "photographs.*", "", t["tipping"].to_markdown(), ""]
-    return lines
-
-
-def table3_markdown(part: AerialPart) -> list[str]:
-    """report.md's lines of Table 3 and Fig. 8 photographed."""
-    return ["## Table 3 and Fig. 8 photographed: the 5.00 prism-dioptre prism on the optical bench", "",
-            part.tables["table3"].to_markdown(), "",
-            "![Fig. 8: eps_r/eps_0 and eps_t/eps_0, measured](fig8.png)", "",
-            "*Fig. 8: eps_r/eps_0 (x) and eps_t/eps_0 (o) measured from the bench photograph, Washer solid, "
-            "exact dashed.*", ""]
+CSV_FILES = {"table4": "table4.csv", "compensation": "compensation.csv", "tipping": "tipping.csv",
+             "table3": "table3.csv", "fig12": "fig1_fig2.csv", "fig3": "fig3.csv",
+             "central_images": "fig4_central_images.csv"}
+"""The aerial tables' CSV files (machine names), by table."""

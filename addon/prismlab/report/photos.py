@@ -19,5 +19,5 @@ def photograph(scene_path: Path, out_dir: Path, force: bool, samples: int | None
     from ..blender.render import render_exposures  # bpy only when rendering
 
     folder = render_exposures(scene_path, out_dir=out_dir, force=force, samples=samples, resolution=resolution,
-                              regions=True)
+                              regions=True, progress_lines=False)
     return measure(folder, pngs, method)
