@@ -9,8 +9,8 @@ methods and ``fit``; and once ``model`` for every table and figure and ``report 
 file written and every command's stdout, stderr and exit status are compared: files ``cmp``-identical,
 EXR pixels bitwise and their headers, JSON and text after setting aside what is not the code's output —
 timings (JSON keys ``seconds``, ``cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``;
-``N.N s`` in the render's progress lines on stderr, analyze's "in N s:", report.md's "Written in N s
-wall ...") and paths (each tree's root, its presets folder, its output folder).  Exit 0 when all are
+the seconds in the progress lines on stderr, analyze's "in N s:", report.md's "N s wall, N CPU s
+(load average ...)" and "Made: <date>") and paths (each tree's root, its presets folder, its output folder).  Exit 0 when all are
 identical, 1 otherwise, with the differences listed.
 """
 from __future__ import annotations
@@ -34,14 +34,19 @@ REPO = Path(__file__).resolve().parents[1]
 MODELS = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 TIMING_KEYS = {"seconds", "cpu_seconds", "timings"}
 EXR_TIMING = {"prismlab:seconds", "prismlab:cpu_seconds"}
-# Lines that report how long a command took (report.md's last paragraph): their numbers are set aside.
-TIMING_LINES = re.compile(r"Written in [\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+\)|(?<=^analyzed )(.*) in [\d.]+ s:", re.M)
+# What reports how long a command took or when it ran (analyze's first line, report.md): set aside.
+TIMING_LINES = re.compile(r"[\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+(?: at the end)?\)|(?<=^analyzed )(.*) in [\d.]+ s:"
+                          r"|(?<=Made:)(\*\*|</strong>) \d{4}-\d\d-\d\d \d\d:\d\d UTC", re.M)
 # The bench preset's small collimator images need more pixels to be found and named than the others.
 RESOLUTION_SCALE = {"bench": 2}
 
 
 def _timing_aside(m: re.Match) -> str:
-    return f"{m[1]} in N s:" if m[1] is not None else "Written in N s wall, N CPU s (load average N)"
+    if m[1] is not None:
+        return f"{m[1]} in N s:"
+    if m[2] is not None:
+        return f"{m[2]} <date> UTC"
+    return "N s wall, N CPU s (load average N)"
 
 
 TEXT = {".md", ".csv", ".txt", ".html", ".toml", ".stdout", ".stderr", ".status"}
@@ -155,7 +160,7 @@ def compare_file(rel: Path, old: Side, new: Side) -> str | None:
         ta, tb = old.normalize(a.read_text()), new.normalize(b.read_text())
         ta, tb = (TIMING_LINES.sub(_timing_aside, t) for t in (ta, tb))
         if rel.suffix == ".stderr":  # the render's progress lines carry its seconds
-            ta, tb = (re.sub(r"\d+\.\d+ s\b", "N s", t) for t in (ta, tb))
+            ta, tb = (re.sub(r"\s+\d+(\.\d+)? s\b", " N s", t) for t in (ta, tb))
         if ta == tb:
             return None
         la, lb = ta.splitlines(), tb.splitlines()
