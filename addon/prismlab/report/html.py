@@ -6,7 +6,7 @@ paragraphs, bold title lines, italic captions, bullet lists, pipe tables
 their own (with the italic line after them as the figure's caption), inline
 code and bold.  The page fits a 1280 px window (tables wrap their headings and
 cells, never scroll sideways) and prints as a handout: every ``##`` section
-starts a page, no figure or table is split across pages.
+starts a page (the summary stays on the front page), no figure or table row is split across pages.
 """
 from __future__ import annotations
 
@@ -34,10 +34,10 @@ li{font-size:.9rem}code{background:#f4f4f4;overflow-wrap:anywhere}p{max-width:66
 @media print{
  @page{size:A4;margin:14mm 12mm}
  body{max-width:none;margin:0;padding:0;font-size:10pt}
- h2{break-before:page}h2,h3{break-after:avoid}
- figure,table,tr,.keep{break-inside:avoid}
+ h2{break-before:page}h2[id^="s-summary"]{break-before:auto}h2,h3,p:has(+table){break-after:avoid}
+ figure,tr,.keep{break-inside:avoid}thead{display:table-header-group}
  table{font-size:7pt}th,td{padding:1px 3px}
- img{max-height:23cm;border:none}
+ img{max-height:11.5cm;border:none}
 }
 """
 

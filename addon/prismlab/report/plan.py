@@ -89,9 +89,9 @@ SHOTS: tuple[Shot, ...] = (
     Shot("bench", "Table 3, Fig. 8", PRESETS_DIR / "bench.toml", Settings((3200, 3200), 64),
          Settings((1600, 1600), 16), "fit"),
     Shot("fig6", "Tables 1-2, Figs. 5-7", PRESETS_DIR / "fig6.toml", Settings(None, None), PHOTOGRAPH_QUICK,
-         pngs=True, overridable=True),
+         overridable=True),
     Shot("fig9", "Fig. 9, Eqs. (14)-(15)", PRESETS_DIR / "fig9.toml", Settings(None, None), PHOTOGRAPH_QUICK,
-         pngs=True, overridable=True),
+         overridable=True),
 )
 
 
