@@ -83,7 +83,7 @@ def accuracy(item: str, section: str, measured: float | None, exact: float | Non
     error = None if measured is None or exact is None else (measured - exact) * scale
     ok = None if error is None else abs(error) <= limit
     return Row(item, section, unit, paper, measured, exact, digits, error, error_unit, error_digits,
-               f"within ±{limit:g} {error_unit}", ok, versus, key=key)
+               f"within ±{limit:.3g} {error_unit}", ok, versus, key=key)
 
 
 def claim(item: str, section: str, paper: str, measured: float | None, exact: float | None, holds: bool | None,

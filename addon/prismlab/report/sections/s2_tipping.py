@@ -81,8 +81,11 @@ def _fig2(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
             Col("f_eps_T_measured_mm", "f ε_T measured (mm)", 5)]
     rows = records(t)
     f_eps_T_err = [(r["beta_deg"], (r["f_eps_T_measured_mm"] - r["f_eps_T_exact_mm"]) * UM) for r in rows]
-    table = Table(t.columns + ("f_eps_T_error_um",), tuple(row + (err,) for row, (_, err) in zip(t.rows, f_eps_T_err)),
+    f_eps0_err = [(r["f_tan_eps0_measured_mm"] - r["f_tan_eps0_exact_mm"]) * UM for r in rows]
+    table = Table(t.columns + ("f_eps0_error_um", "f_eps_T_error_um"),
+                  tuple(row + (e0, err) for row, e0, (_, err) in zip(t.rows, f_eps0_err, f_eps_T_err)),
                   digits=t.digits, places=t.places)
+    cols.insert(4, Col("f_eps0_error_um", "f tan ε₀ error (µm)", 2))
     text = view(table, cols + [Col("f_eps_T_error_um", "f ε_T error (µm)", 2)],
                 title="Fig. 2 measured: the principal point (f ε₀) and the point of symmetry (f ε_T)",
                 notes=["f tan ε₀: Eq. (6) inverted at each β from the measured D_r; f ε_T = D_r / tan² β; both from "
@@ -252,7 +255,7 @@ def section(ctx: Context) -> Section:
         claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
               f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
               abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1) * 100
-              <= RATIO_GOAL_PERCENT, f"|error| ≤ {RATIO_GOAL_PERCENT} %", unit="× ε₀", digits=4,
+              <= RATIO_GOAL_PERCENT, f"within ±{RATIO_GOAL_PERCENT} %", unit="× ε₀", digits=4,
               scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e),
               error_unit="%", versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45"),
         accuracy("Fig. 2: f ε₀, the principal point from the principal point of autocollimation", "2.2", fe0[0],
@@ -272,8 +275,9 @@ def section(ctx: Context) -> Section:
                  central[5]["bar_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG4_F_EPS_T_MM[5],
                  versus="0.16253 printed 0.162", key="fig4_bar5"),
         claim("§2.3: curve 5 neutralizes the asymmetric distortion at 45° ((D_1 − D_2)/2)", "2.3", "0 (complete)",
-              curve5[3] * UM, curve5[2] * UM, abs(curve5[3]) * UM <= 1.0, "|measured| ≤ 1 µm (of 162)", unit="µm",
-              digits=3, error_unit="µm", error_digits=3, versus="exact −0.04 µm: Washer's first order",
+              curve5[3] * UM, curve5[2] * UM, abs(curve5[3]) * UM <= 1.0, "within ±1 µm of 0 (curve 1: 162 µm)",
+              unit="µm", digits=3, error_unit="µm", error_digits=3,
+              versus=f"exact {number(curve5[2] * UM, 3, True)} µm: Washer's first order",
               key="claim_neutralized_45"),
         claim("§2.3 claim: tipping does not compensate D_t (45°, curve 5 against curve 1)", "2.3",
               "“negligible” compensation", curve5[5] * UM, curve5[4] * UM,

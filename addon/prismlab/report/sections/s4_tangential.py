@@ -239,14 +239,14 @@ def _experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                  versus="tuned: the prism's distance sets it to 6.40", key="fig6_separation"),
         accuracy("Table 1: f tan ε₀ by Eq. (6) at hole 15", "4", t1["III-15"][11], t1["III-15"][12],
                  goal_um / _eq6_gain(a.scene, t1["III-15"][2]), digits=3, paper="6.6 (6.8 computed)", error_digits=1,
-                 versus=f"{(6.6 / t1['III-15'][12] - 1) * 100:+.0f} %; his five pairs spread 6.1–6.7",
+                 versus=f"{number((6.6 / t1['III-15'][12] - 1) * 100, 0, True)} %; his five pairs spread 6.1–6.7",
                  key="table1_f_tan_eps0"),
         accuracy("Table 1: D_r at hole 15 (35.1°)", "4", t1["IV-15"][7], t1["IV-15"][8], goal_um, digits=3,
-                 paper=7.1, error_digits=2, versus=f"{(7.1 / t1['IV-15'][8] - 1) * 100:+.0f} %: the set-up "
+                 paper=7.1, error_digits=2, versus=f"{number((7.1 / t1['IV-15'][8] - 1) * 100, 0, True)} %: the set-up "
                  "(pitch, prism distance chosen)", key="table1_D_r_15"),
         accuracy("Table 2: D_t at hole 18 on I (40.1°)", "4", t2_18[10], t2_18[9], goal_um, digits=3,
                  paper="3.34 (II: 3.40)", error_digits=2,
-                 versus=f"{(3.34 / t2_18[9] - 1) * 100:+.0f} %; Washer's Eq. (13) {t2_18[7]:.2f}: his set-up",
+                 versus=f"{number((3.34 / t2_18[9] - 1) * 100, 0, True)} %; Washer's Eq. (13) {t2_18[7]:.2f}: his set-up",
                  key="table2_D_t_18"),
         claim("Fig. 7: D_r larger than D_t (hole 15: D_r on IV over D_t on I)", "4", "“appreciably larger”",
               t1["IV-15"][7] / t2["I-15"][10], t1["IV-15"][8] / t2["I-15"][9],
@@ -254,7 +254,7 @@ def _experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
               versus=f"the paper's 7.1/2.37 = {7.1 / 2.37:.2f}", key="fig7_ratio"),
         claim("Fig. 7 right: D_r along I–II at hole 18 (Washer's model: 0)", "4", "0 (not discussed)",
               a.measured["I-18"]["D_r"], a.exact["I-18"]["D_r"],
-              abs(a.measured["I-18"]["D_r"] - a.exact["I-18"]["D_r"]) * UM <= goal_um, f"|error| ≤ {goal_um:.0f} µm",
+              abs(a.measured["I-18"]["D_r"] - a.exact["I-18"]["D_r"]) * UM <= goal_um, f"within ±{goal_um:.0f} µm",
               unit="mm", digits=3, scale=UM, error_unit="µm", error_digits=1,
               versus=f"4 mm of glass; a thin prism at the lens: {at18['thin, at the lens'][2]:.2f}",
               key="fig7_D_r_across"),
@@ -330,7 +330,7 @@ def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                  by3[45.0]["eps_t_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
                  scale=100.0 / by3[45.0]["eps_t_over_eps0_exact"], error_unit="%", error_digits=4,
                  paper=paper_values.TABLE3[45][1],
-                 versus=f"{paper_values.TABLE3[45][1] - by3[45.0]['eps_t_over_eps0_exact']:+.4f}: measured on his "
+                 versus=f"{number(paper_values.TABLE3[45][1] - by3[45.0]['eps_t_over_eps0_exact'], 4, True)}: measured on his "
                  "bench", key="table3_eps_t_45"),
         accuracy("Fig. 8: ε_r/ε₀ at 45°", "4.1", by3[45.0]["eps_r_over_eps0_measured"],
                  by3[45.0]["eps_r_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
@@ -338,7 +338,7 @@ def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                  paper=paper_values.TABLE3[45][2], versus="Eq. (7) 1.7417; thin-prism model",
                  key="fig8_eps_r_45"),
         claim("Eq. (8) claim: ε_r/ε_t departs from sec β by ≤ 0.2 %", "4.1",
-              f"≤ 0.2 % (its Table 3: {dep['paper'][1]:+.2f} %)", dep["measured"][1], dep["exact"][1],
+              f"≤ 0.2 % (its Table 3: {number(dep['paper'][1], 2, True)} %)", dep["measured"][1], dep["exact"][1],
               abs(dep["measured"][1]) <= 0.2, "|Δ| / sec β ≤ 0.2 % at every β", unit="%", digits=3,
               error_unit="%", error_digits=4, versus="the paper's own data exceed it at 45°",
               key="claim_eq8"),
@@ -385,13 +385,14 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     eq = conclusions.eqs_14_15(r6, r9)
     eqr = by(eq, "target")
     eq_text = view(eq, [Col("target"), Col("beta_deg"), Col("D_t0_measured_mm", "D_t0 measured (mm)", 3),
+                        Col("D_t0_exact_mm", "D_t0 exact (mm)", 3),
                         Col("hypot_D_t1_D_t2_measured_mm", "√(D_t1² + D_t2²) measured (mm)", 3),
-                        Col("hypot_D_t1_D_t2_exact_mm", "√(D_t1² + D_t2²) exact (mm)", 3),
                         Col("eq14_residual_measured_mm", "Eq. (14) residual measured (µm)", 0, UM),
-                        Col("D_r0_measured_mm", "D_r0 measured (mm)", 3),
+                        Col("eq14_residual_exact_mm", "Eq. (14) residual exact (µm)", 0, UM),
+                        Col("D_r0_measured_mm", "D_r0 measured (mm)", 3), Col("D_r0_exact_mm", "D_r0 exact (mm)", 3),
                         Col("hypot_D_r1_D_r2_measured_mm", "√(D_r1² + D_r2²) measured (mm)", 3),
-                        Col("hypot_D_r1_D_r2_exact_mm", "√(D_r1² + D_r2²) exact (mm)", 3),
-                        Col("eq15_residual_measured_mm", "Eq. (15) residual measured (µm)", 0, UM)],
+                        Col("eq15_residual_measured_mm", "Eq. (15) residual measured (µm)", 0, UM),
+                        Col("eq15_residual_exact_mm", "Eq. (15) residual exact (µm)", 0, UM)],
                    title="Eqs. (14) and (15) from the two photographs: D_0² = D_1² + D_2²",
                    notes=["0: fig6 (principal section along III–IV); 1, 2: fig9 (at 45° to both rows): D_t across "
                           "I–II and across III–IV, D_r the half-differences along each row. Residual: left − right "
@@ -420,8 +421,8 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                    title="Sec. 4.2's claim checked: the azimuth of maximum D_r, “readily determined from D_r1 and D_r2”",
                    notes=[f"The resultant of D_r1 along II and D_r2 along IV, its azimuth from +X toward +Y; the "
                           f"prism's principal section (toward the apex) lies at {apex:.1f}°, 45° from both rows. "
-                          f"Over every pair (Eq. (15)'s resultant): measured {wrap(overall_m):+.2f}°, exact "
-                          f"{wrap(overall_e):+.2f}°."])
+                          f"Over every pair (Eq. (15)'s resultant): measured {number(wrap(overall_m), 2, True)}°, exact "
+                          f"{number(wrap(overall_e), 2, True)}°."])
     pngs = {"fig9.png": photographs.negative_png(r9, "Fig. 9: the same prism, its principal section at 45° to both rows",
                                                  ctx.mark),
             "fig9_measured.png": figures.double_exposure_png(a9, ctx.mark)}
@@ -449,7 +450,7 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
         claim("§4.2 claim: azimuth of maximum D_r from D_r1, D_r2 (fig9)", "4.2",
               f"the principal section, {apex:.0f}°", wrap(overall_m), wrap(overall_e),
               abs(wrap(overall_m) - apex) <= 1.0, "within 1° of the principal section", unit="°", digits=2,
-              error_unit="°", error_digits=3, versus=f"exact {wrap(overall_e) - apex:+.2f}° off", key="claim_azimuth"),
+              error_unit="°", error_digits=3, versus=f"exact {number(wrap(overall_e) - apex, 2, True)}° off", key="claim_azimuth"),
     ]
     return blocks, pngs, out_rows
 
@@ -523,7 +524,7 @@ def _ratios(ctx: Context) -> tuple[str, list, dict]:
     return text, [claim("Table 4's ratios from the photograph: D_r/D_t at 45° (D_r > D_t at every β)", "4.3",
                         paper_values.TABLE4[45.0][2], by_b[45.0][3], by_b[45.0][2], holds, "D_r/D_t > 1 at every β",
                         unit="", digits=3, error_digits=4,
-                        versus=f"{paper_values.TABLE4[45.0][2] - by_b[45.0][2]:+.3f}: his rounded 0.162/0.048",
+                        versus=f"{number(paper_values.TABLE4[45.0][2] - by_b[45.0][2], 3, True)}: his rounded 0.162/0.048",
                         key="claim_table4_ratios")], {"fe": fe, "rows": by_b}
 
 
