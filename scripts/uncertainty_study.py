@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "addon"))
 
 from prismlab.analysis import distortion, uncertainty  # noqa: E402
 from prismlab.analysis.measure import analyze_folder  # noqa: E402
-from prismlab.report import aerial  # noqa: E402
+from prismlab.analysis import aerial_quantities as aq  # noqa: E402
 from prismlab.scene.errors import InputError  # noqa: E402
 from prismlab.scene.presets import PRESETS_DIR  # noqa: E402
 
@@ -85,19 +85,19 @@ def _z_aerial(a) -> dict[str, list[float]]:
     n = a.scene.prism.refractive_index
     for beta in betas:
         b = math.radians(beta)
-        u_r = prop.u(lambda v: aerial.D_r_half(v.measured, beta))
-        u_t = prop.u(lambda v: aerial.D_t_across(v.measured, beta))
-        z_r = (aerial.D_r_half(a.measured, beta) - aerial.D_r_half(a.exact, beta)) / u_r
+        u_r = prop.u(lambda v: aq.D_r_half(v.measured, beta))
+        u_t = prop.u(lambda v: aq.D_t_across(v.measured, beta))
+        z_r = (aq.D_r_half(a.measured, beta) - aq.D_r_half(a.exact, beta)) / u_r
         out["table4_D_r"].append(z_r)
-        out["table4_D_t"].append((aerial.D_t_across(a.measured, beta) - aerial.D_t_across(a.exact, beta)) / u_t)
-        fm = distortion.washer.f_tan_eps0_from_D_r(aerial.D_r_half(a.measured, beta), n, b)
-        fe = distortion.washer.f_tan_eps0_from_D_r(aerial.D_r_half(a.exact, beta), n, b)
+        out["table4_D_t"].append((aq.D_t_across(a.measured, beta) - aq.D_t_across(a.exact, beta)) / u_t)
+        fm = distortion.washer.f_tan_eps0_from_D_r(aq.D_r_half(a.measured, beta), n, b)
+        fe = distortion.washer.f_tan_eps0_from_D_r(aq.D_r_half(a.exact, beta), n, b)
         out["f_tan_eps0"].append((fm - fe) / distortion.washer.f_tan_eps0_from_D_r(u_r, n, b))
-        out["f_eps_T"].append((aerial.D_r_half(a.measured, beta) - aerial.D_r_half(a.exact, beta))
+        out["f_eps_T"].append((aq.D_r_half(a.measured, beta) - aq.D_r_half(a.exact, beta))
                               / math.tan(b) ** 2 / (u_r / math.tan(b) ** 2))
         for signed in (beta, -beta):
-            u = prop.u(lambda v: aerial.diameter_D(v.measured, signed))
-            out["curve_D"].append((aerial.diameter_D(a.measured, signed) - aerial.diameter_D(a.exact, signed)) / u)
+            u = prop.u(lambda v: aq.diameter_D(v.measured, signed))
+            out["curve_D"].append((aq.diameter_D(a.measured, signed) - aq.diameter_D(a.exact, signed)) / u)
     return out
 
 

@@ -94,6 +94,16 @@ def render_exposures(
     whose before exposure is this scene's (``same_before``: the same camera, targets and render settings;
     prism and tipping belong to the after exposure only): its pixels are taken, not rendered again."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling, progress_lines,
+                        before_from)
+
+
+def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: str = "", verbose: bool = False,
+                 adaptive_windows: bool = False, window_sampling: str = "exact", progress_lines: bool = True,
+                 before_from: Path | None = None) -> Path:
+    """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
+    scene); ``scene_file`` is what scene.json records as its file."""
     if adaptive_windows:
         window_sampling = "adaptive"
     if window_sampling not in WINDOW_SAMPLING:
@@ -103,12 +113,11 @@ def render_exposures(
     if window_sampling == "adaptive" and not scene.render_regions:
         raise InputError("--adaptive-windows: needs region rendering (not --full-frame, [render] regions = false "
                          "or a Fresnel prism)")
-    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+    out = Path(out_dir)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling, progress_lines,
-                   before_from)
+    return _render(scene, out, scene_file, bpy.context.scene, verbose, window_sampling, progress_lines, before_from)
 
 
 def _before_defining(scene_dict: dict) -> dict:
