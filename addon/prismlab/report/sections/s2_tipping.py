@@ -248,6 +248,8 @@ def section(ctx: Context) -> Section:
     central = by(t["central_images"], "curve")
     wc = worst_of(comp_errs)
     curve5, curve1 = tan_rows[4], tan_rows[0]
+    # eps_P/eps_0 of the 3' prism: its images move f eps_0 = 65 um, so Table 4's 0.3 um is this relative goal
+    ratio_goal = D_GOAL_UM / (fe0[1] * UM) * 100.0
     rows = (
         accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2", recovered["measured_mm"],
                  recovered["scene_mm"], TIP_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
@@ -255,7 +257,7 @@ def section(ctx: Context) -> Section:
         claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
               f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
               abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1) * 100
-              <= RATIO_GOAL_PERCENT, f"within ±{RATIO_GOAL_PERCENT} %", unit="× ε₀", digits=4,
+              <= ratio_goal, f"within ±{ratio_goal:.2f} % (0.3 µm of f ε₀)", unit="× ε₀", digits=4,
               scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e),
               error_unit="%", versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45"),
         accuracy("Fig. 2: f ε₀, the principal point from the principal point of autocollimation", "2.2", fe0[0],

@@ -628,9 +628,10 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
               c["68 of 87"]["cameras_within"] == 68, "the paper's count", unit="", digits=0, error_digits=0,
               versus="counts follow from Table 5", key="sec43_count_015"),
         claim("§4.3 claim: largest asymmetric distortion for a centre between PP and PS (D_t = 0.015 mm)", "4.3",
-              "≤ 0.030 mm", bound_m, bound_e, bound_m <= 0.030, "≤ 0.030 mm", unit="mm", digits=5, scale=UM,
-              error_unit="µm", error_digits=3, versus=f"PS − PP {sep['point_of_symmetry_from_principal_point_mm']:.4f} "
-              "mm (≤ 0.030)", key="claim_0030"),
+              "≤ 0.030 mm", bound_m, bound_e, round(bound_m, 3) <= 0.030, "≤ 0.030 mm to the paper's 0.001 mm",
+              unit="mm", digits=5, scale=UM,
+              error_unit="µm", error_digits=3, versus=f"exact {bound_e:.5f}: at the bound; PS − PP "
+              f"{sep['point_of_symmetry_from_principal_point_mm']:.4f} mm", key="claim_0030"),
     ]
     return [t5_text, t6_text, t7_text, counts_text, bound_text], rows
 
