@@ -38,3 +38,10 @@ def small(prism: bool = True, **captures) -> dict:
         del data["prism"]
     data["captures"].update(captures)
     return data
+
+
+def small_circles(**captures) -> dict:
+    """The small scene with OpenCV's 4 x 11 asymmetric circle grid instead of the chessboard."""
+    data = small(**captures)
+    data["board"] = {"kind": "circles", "cols": 4, "rows": 11, "spacing_mm": 15.0, "diameter_mm": 10.0}
+    return data

@@ -81,3 +81,14 @@ def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder
     assert "--model: unknown model 'fisheye'" in capsys.readouterr().err
     assert cli.main(["calibrate", str(tmp_path)]) == 2
     assert "captures.json: missing" in capsys.readouterr().err
+
+
+def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
+    from board_scenes import small_circles
+
+    folder = write_captures_folder(tmp_path / "circles", board_scene_from_dict(small_circles(count=4)))
+    opencv = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "opencv"))
+    refined = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "edges"))
+    assert opencv["detected"] == refined["detected"] == 4
+    assert 0.005 < opencv["rms_px"] < 0.1  # findCirclesGrid's blob centres
+    assert refined["rms_px"] < 0.005  # the area centroid of each disc from the pixels

@@ -23,6 +23,26 @@ def _pixels(path):
     return OpenEXR.File(str(path)).channels()["RGB"].pixels
 
 
+CIRCLES = SMALL.replace("count = 8", "count = 3").replace(
+    'kind = "chessboard"\ncols = 6\nrows = 4\nsquare_mm = 25.0',
+    'kind = "circles"\ncols = 4\nrows = 11\nspacing_mm = 15.0\ndiameter_mm = 10.0')
+
+
+def test_circle_grid_captures_equal_the_full_frame_and_are_found(tmp_path, capsys):
+    scene = tmp_path / "circles.toml"
+    scene.write_text(CIRCLES)
+    assert 'kind = "circles"' in CIRCLES
+    regions, full = tmp_path / "regions", tmp_path / "full"
+    assert cli.main(["render", str(scene), "--out", str(regions)]) == 0
+    assert cli.main(["render", str(scene), "--out", str(full), "--full-frame"]) == 0
+    capsys.readouterr()
+    record = json.loads((regions / "captures.json").read_text())
+    for item in record["captures"]:
+        assert np.array_equal(_pixels(regions / item["image"]), _pixels(full / item["image"]))
+    det = calibrate.detection_summary(calibrate.run_calibration(regions, ("radial_tangential",), "edges"))
+    assert det["corners_found"] == det["corners_expected"] == 3 * 44 and det["rms_px"] < 0.02
+
+
 def test_region_rendered_captures_equal_the_full_frame_and_carry_their_truth(tmp_path, capsys):
     scene = tmp_path / "board.toml"
     scene.write_text(SMALL.replace("count = 8", "count = 3"))

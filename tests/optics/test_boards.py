@@ -131,3 +131,24 @@ def test_bad_boards_and_oversized_renders_are_refused():
     data["captures"] = {"poses": [{"rvec": [0.0, 0.0, 0.0], "tvec_mm": [0.0, 0.0, 4.0]}]}
     with pytest.raises(SpecError, match=r"captures\.poses\[0\]: the board comes within"):
         board_scene_from_dict(data)
+
+
+def test_circle_grid_points_are_opencvs_asymmetric_grid_and_their_truth_is_the_image_centroid():
+    from board_scenes import small_circles
+    from prismlab.optics.boards import Circles
+
+    board = Circles(4, 11, 15.0, 10.0)
+    expected = [((2 * j + i % 2) * 15.0, i * 15.0, 0.0) for i in range(11) for j in range(4)]  # calibrate.cpp's
+    assert np.array_equal(board.object_points(), np.array(expected))
+    assert board.colour_at(np.array([[0.0, 0.0], [4.9, 0.0], [5.1, 0.0], [15.0, 15.0], [7.5, 7.5]])).tolist() == [1, 1, 0, 1, 0]
+    bs = board_scene_from_dict(small_circles(count=2))
+    for points, px, miss in capture_truth(bs):
+        assert miss.max() < 1e-6
+        centre = board_points_px(bs.scene, points, bs.poses[0])
+        bias = np.linalg.norm(px - centre, axis=1)  # a tilted circle's image centroid is not its centre's image
+        assert 1e-4 < bias.max() < 0.5
+        break
+    data = small_circles()
+    data["board"]["diameter_mm"] = 22.0
+    with pytest.raises(SpecError, match=r"board\.diameter_mm: circles overlap"):
+        board_scene_from_dict(data)

@@ -20,8 +20,8 @@ from prismlab.scene.presets import PRESETS_DIR, scene_path
 from prismlab.scene.errors import InputError
 from prismlab.scene import reader
 
-NAMES = ["aerial_150mm", "bench", "calib_chessboard", "fig6", "fig9", "tipping"]
-BOARDS = ["calib_chessboard"]  # rendered as captures (optics.captures), not by reader.load
+NAMES = ["aerial_150mm", "bench", "calib_chessboard", "calib_circles", "fig6", "fig9", "tipping"]
+BOARDS = ["calib_chessboard", "calib_circles"]  # rendered as captures (optics.captures), not by reader.load
 
 
 def test_the_presets_are_the_package_data_and_the_repo_links_there():

@@ -104,6 +104,43 @@ def detect_chessboard(image: np.ndarray, board) -> np.ndarray | None:
     return c.reshape(-1, 2)
 
 
+def detect_circles(image: np.ndarray, board) -> np.ndarray | None:
+    """``cv2.findCirclesGrid`` (CALIB_CB_ASYMMETRIC_GRID) on one capture, white discs made dark as its blob
+    detector wants them: the centres (N, 2) in its order, or None when the grid is not found."""
+    gray = 255 - to_8bit(image)
+    found, centres = cv2.findCirclesGrid(gray, board.pattern_size, flags=cv2.CALIB_CB_ASYMMETRIC_GRID)
+    if not found or centres is None or len(centres) != board.cols * board.rows:
+        return None
+    return centres.reshape(-1, 2).astype(np.float64)
+
+
+def refine_centroids(image: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Each disc's area centroid from the pixels: the intensity-weighted mean position of the pixels within
+    half the distance to the nearest other centre (the background is 0, a disc's pixels its coverage)."""
+    d = np.sqrt(((centres[:, None] - centres[None]) ** 2).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    radius = 0.5 * d.min(axis=1)
+    h, w = image.shape
+    out = centres.copy()
+    for k, ((cx, cy), r) in enumerate(zip(centres, radius)):
+        x0, x1 = max(int(cx - r) - 1, 0), min(int(cx + r) + 2, w)
+        y0, y1 = max(int(cy - r) - 1, 0), min(int(cy + r) + 2, h)
+        gx, gy = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
+        v = image[y0:y1, x0:x1] * ((gx - cx) ** 2 + (gy - cy) ** 2 <= r * r)
+        if v.sum() > 0:
+            out[k] = ((v * gx).sum() / v.sum(), (v * gy).sum() / v.sum())
+    return out
+
+
+def detect(image: np.ndarray, board, refine: bool) -> np.ndarray | None:
+    """The board's features from the pixels: chessboard corners or circle centres, refined if asked."""
+    if board.kind == "circles":
+        found = detect_circles(image, board)
+        return refine_centroids(image, found) if found is not None and refine else found
+    found = detect_chessboard(image, board)
+    return refine_corners(image, found, board.cols, board.rows) if found is not None and refine else found
+
+
 def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | None]:
     """The user's detections: CSV ``capture, id, x_px, y_px`` (OpenCV pixels; the bounded reader); a capture
     without every id is not detected.  ``id`` indexes the board's object points."""
@@ -307,10 +344,7 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
     elif detector in ("opencv", "edges"):
         for item in record["captures"]:
             image = read_exposure(Path(folder) / str(item.get("image", "")), "capture").image
-            found = detect_chessboard(image, board)
-            if found is not None and detector == "edges":
-                found = refine_corners(image, found, board.cols, board.rows)
-            detections.append(found)
+            detections.append(detect(image, board, detector == "edges"))
     else:
         raise InputError(f"--detector: must be one of {', '.join(DETECTORS)}, got {detector!r}")
     errors = []
@@ -319,7 +353,7 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
             errors.append(None)
             continue
         e = np.linalg.norm(d - t, axis=1)
-        if (board.cols + board.rows) % 2 == 0:  # a board turned half round looks the same: either order
+        if board.kind == "circles" or (board.cols + board.rows) % 2 == 0:  # either order: half round alike
             e = min(e, np.linalg.norm(d[::-1] - t, axis=1), key=lambda v: float(np.sum(v ** 2)))
         errors.append(e)
     size = tuple(bs.scene.camera.resolution_px)
@@ -384,7 +418,7 @@ def calibration_dict(run: CalibrationRun) -> dict:
         "folder": str(run.folder),
         "detector": run.detector,
         "board": {"kind": run.board.kind, "pattern_size": list(run.board.pattern_size),
-                  "square_mm": run.board.square_mm},
+                  "spacing_mm": getattr(run.board, "square_mm", getattr(run.board, "spacing_mm", None))},
         "image_size": list(run.image_size),
         "coefficient_order": list(COEFFICIENTS),
         "detection": detection_summary(run),
@@ -538,11 +572,12 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
             write_text(stage / DETECTIONS_CSV, detections_csv(run))
             if figures:
                 write_bytes(stage / HEATMAP_PNG, heatmap_png(run))
-            write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
-            model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")
-            focal = float(run.calibrations[0].camera_matrix[0, 0])
-            write_text(stage / MRCAL_COMMAND, "#!/bin/sh\n# fits corners.vnl with mrcal (run in this folder)\n"
-                       + mrcal_command(model, run.board, run.image_size, focal) + "\n")
+            if run.board.kind == "chessboard":  # mrcal-calibrate-cameras takes chessboards only
+                write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
+                model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")
+                focal = float(run.calibrations[0].camera_matrix[0, 0])
+                write_text(stage / MRCAL_COMMAND, "#!/bin/sh\n# fits corners.vnl with mrcal (run in this folder)\n"
+                           + mrcal_command(model, run.board, run.image_size, focal) + "\n")
     return run
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..optics.captures import BoardScene, board_points_px, capture_truth
+from ..optics.captures import BoardScene, board_points_px, capture_truth, white_regions_px
 from ..outputs.atomic import write_text
 from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
 from .synthetic import paint_polygon, write_exr
@@ -17,26 +17,19 @@ from .synthetic import paint_polygon, write_exr
 EDGE_POINTS = 16  # traced points along each edge of a square's outline
 
 
-def _outline(bs: BoardScene, pose, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
-    f = np.arange(EDGE_POINTS) / EDGE_POINTS
-    sides = [np.column_stack([x0 + f * (x1 - x0), np.full_like(f, y0)]),
-             np.column_stack([np.full_like(f, x1), y0 + f * (y1 - y0)]),
-             np.column_stack([x1 - f * (x1 - x0), np.full_like(f, y1)]),
-             np.column_stack([np.full_like(f, x0), y1 - f * (y1 - y0)])]
-    return board_points_px(bs.scene, np.concatenate(sides), pose)
-
-
 def paint_capture(bs: BoardScene, pose, level: float = 1.0) -> np.ndarray:
     """One capture (H, W): the board (margin included) white at ``level``, its black squares 0."""
     w, h = bs.scene.camera.resolution_px
     image = np.zeros((h, w))
-    board = bs.board
-    paint_polygon(image, _outline(bs, pose, *board.extent_mm()), level)
-    s = board.square_mm
-    for j in range(board.rows + 1):
-        for i in range(board.cols + 1):
-            if (i + j) % 2 == 0:
-                paint_polygon(image, _outline(bs, pose, (i - 1) * s, (j - 1) * s, i * s, j * s), -level)
+    outlines = bs.board.feature_outlines_mm()
+    if outlines is not None:  # white discs on black
+        for ring in outlines:
+            paint_polygon(image, board_points_px(bs.scene, ring, pose), level)
+        return np.clip(image, 0.0, level)
+    outline, black = white_regions_px(bs.scene, bs.board, pose, EDGE_POINTS)
+    paint_polygon(image, outline, level)
+    for square in black:
+        paint_polygon(image, square, -level)
     return np.clip(image, 0.0, level)
 
 

@@ -40,9 +40,10 @@ CAPTURE_FILES = (CAPTURES_FILE, "captures")
 
 
 def _board_object(coll, bs: BoardScene, pose, white, black):
-    verts, quads, material = bs.board.mesh()
+    verts, faces, material = bs.board.mesh()
     cam = board_to_camera(verts, pose.rvec, pose.tvec_mm)
-    return _mesh_object(coll, "board", opencv_to_scene(cam), quads.tolist(), [white, black], material.tolist())
+    faces = faces.tolist() if hasattr(faces, "tolist") else faces
+    return _mesh_object(coll, "board", opencv_to_scene(cam), faces, [white, black], material.tolist())
 
 
 def render_captures(scene_path, out_dir: Path | None = None, force: bool = False, samples: int | None = None,

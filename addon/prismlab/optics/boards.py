@@ -91,6 +91,96 @@ class Chessboard:
         material = np.where(inside & ((si + sj) % 2 == 0), BLACK, WHITE)
         return verts, quads, material.astype(np.int64)
 
+    def edges_mm(self) -> list[np.ndarray]:
+        """Every straight edge of the mesh as a polyline (2, 2) in the board frame (``grid_lines_mm``)."""
+        return [np.array([a, b]) for a, b in grid_lines_mm(self)]
+
+    def colour_at(self, xy_mm: np.ndarray) -> np.ndarray:
+        """(N,) int: 1 on white, 0 on black or off the board (``cell_colour``)."""
+        return cell_colour(self, xy_mm)
+
+    def feature_outlines_mm(self, n: int = 256) -> None:
+        """A chessboard's features are points (its inner corners), not areas."""
+        return None
+
+
+CIRCLE_SEGMENTS = 256  # polygon sides of a circle in the mesh (minimax radius): <= r * 3.8e-5 from the circle
+
+
+@dataclass(frozen=True)
+class Circles:
+    """OpenCV's asymmetric circle grid: ``cols`` circles per row, ``rows`` rows, ``findCirclesGrid`` with
+    CALIB_CB_ASYMMETRIC_GRID.  Circle (j, i) -- row i, column j -- has its centre at ((2 j + i mod 2) s, i s),
+    s = ``spacing_mm``, the object points as OpenCV's calibration sample writes them.  White discs of
+    ``diameter_mm`` on black (the world); the features' truth is the area centroid of each disc's exact image.
+    """
+
+    cols: int
+    rows: int
+    spacing_mm: float
+    diameter_mm: float
+    margin_mm: float = 0.0
+    kind: str = "circles"
+
+    @property
+    def pattern_size(self) -> tuple[int, int]:
+        return (self.cols, self.rows)
+
+    def object_points(self) -> np.ndarray:
+        i, j = np.meshgrid(np.arange(self.rows), np.arange(self.cols), indexing="ij")
+        i, j = i.ravel(), j.ravel()
+        return np.column_stack([(2 * j + i % 2) * self.spacing_mm, i * self.spacing_mm,
+                                np.zeros(i.size)]).astype(np.float64)
+
+    def labels(self) -> list[str]:
+        return [str(k) for k in range(self.cols * self.rows)]
+
+    def extent_mm(self) -> tuple[float, float, float, float]:
+        r = self.diameter_mm / 2.0 + self.margin_mm
+        s = self.spacing_mm
+        return (-r, -r, (2 * (self.cols - 1) + 1) * s + r, (self.rows - 1) * s + r)
+
+    def outline_mm(self) -> np.ndarray:
+        x0, y0, x1, y1 = self.extent_mm()
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+
+    def centre_mm(self) -> np.ndarray:
+        x0, y0, x1, y1 = self.extent_mm()
+        return np.array([(x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0])
+
+    def feature_outlines_mm(self, n: int = 256) -> list[np.ndarray]:
+        """Each circle's exact outline, ``n`` points (the truth's polygons, traced)."""
+        theta = 2.0 * math.pi * np.arange(n) / n
+        r = self.diameter_mm / 2.0
+        ring = np.column_stack([r * np.cos(theta), r * np.sin(theta)])
+        return [c[:2] + ring for c in self.object_points()]
+
+    def edges_mm(self) -> list[np.ndarray]:
+        """Each circle's outline as a closed polyline (the mesh's polygon lies within r * 3.8e-5 of it)."""
+        return [np.vstack([o, o[:1]]) for o in self.feature_outlines_mm(CIRCLE_SEGMENTS)]
+
+    def colour_at(self, xy_mm: np.ndarray) -> np.ndarray:
+        """(N,) int: 1 inside a circle, else 0 (in blocks: N x circles distances at a time stay small)."""
+        centres = self.object_points()[:, :2]
+        r = self.diameter_mm / 2.0
+        out = np.zeros(len(xy_mm), np.int64)
+        step = max(1, (1 << 22) // len(centres))
+        for a in range(0, len(xy_mm), step):
+            d2 = ((xy_mm[a:a + step, None, :] - centres[None, :, :]) ** 2).sum(axis=-1)
+            out[a:a + step] = d2.min(axis=1) <= r * r
+        return out
+
+    def mesh(self) -> tuple[np.ndarray, list[list[int]], np.ndarray]:
+        """One white regular polygon per circle (vertices at the minimax radius 2r/(1 + cos(pi/N)), so the
+        polygon departs from the circle by at most r tan^2(pi/2N) either way), wound toward the camera."""
+        n = CIRCLE_SEGMENTS
+        r = self.diameter_mm / 2.0 * 2.0 / (1.0 + math.cos(math.pi / n))
+        theta = -2.0 * math.pi * np.arange(n) / n
+        ring = np.column_stack([r * np.cos(theta), r * np.sin(theta), np.zeros(n)])
+        verts = np.vstack([ring + c for c in self.object_points()])
+        faces = [list(range(k * n, (k + 1) * n)) for k in range(self.cols * self.rows)]
+        return verts, faces, np.full(len(faces), WHITE, np.int64)
+
 
 def board_to_camera(points_mm: np.ndarray, rvec: np.ndarray, tvec_mm: np.ndarray) -> np.ndarray:
     """Board-frame points (N, 3) -> OpenCV camera frame (x right, y down, z forward): R p + t."""
@@ -124,11 +214,18 @@ __all__ = ["BLACK", "WHITE", "Chessboard", "MAX_BOARD_CORNERS", "MAX_BOARD_SIDE"
 
 # --------------------------------------------------------------------------- the file's [board] section
 
-BOARD_KINDS = ("chessboard",)
+BOARD_KINDS = ("chessboard", "circles")
 
 
-def parse_board(t) -> Chessboard:
-    """``[board]`` of a scene file (a ``spec._SectionReader``): ``kind`` and the kind's keys, bounded."""
+def _length(t, key: str, default: float | None = None) -> float:
+    value = t.number(key, default, required=default is None)
+    if not 0.0 < value <= 1e4:
+        raise t.error(key, f"must be in (0, 10000] mm, got {value:g}")
+    return value
+
+
+def parse_board(t):
+    """``[board]`` of a scene file (a ``scene.reader._SectionReader``): ``kind`` and the kind's keys, bounded."""
     kind = t.string("kind", "")
     if kind not in BOARD_KINDS:
         raise t.error("kind", f"must be one of {', '.join(map(repr, BOARD_KINDS))}, got {kind!r}")
@@ -138,6 +235,17 @@ def parse_board(t) -> Chessboard:
             raise t.error(key, f"must be in [2, {MAX_BOARD_SIDE}], got {value}")
     if cols * rows > MAX_BOARD_CORNERS:
         raise t.error("cols", f"cols x rows must be at most {MAX_BOARD_CORNERS}, got {cols * rows}")
+    if kind == "circles":
+        spacing = _length(t, "spacing_mm")
+        diameter = _length(t, "diameter_mm")
+        if not diameter < spacing * math.sqrt(2.0):
+            raise t.error("diameter_mm", f"circles overlap: diameter {diameter:g} mm >= the nearest centres' "
+                          f"distance {spacing * math.sqrt(2.0):g} mm (spacing_mm x sqrt 2)")
+        margin = t.number("margin_mm", 0.0)
+        if not 0.0 <= margin <= 1e4:
+            raise t.error("margin_mm", f"must be in [0, 10000] mm, got {margin:g}")
+        t.finish()
+        return Circles(cols, rows, spacing, diameter, margin)
     square = t.number("square_mm", required=True)
     if not 0.0 < square <= 1e4:
         raise t.error("square_mm", f"must be in (0, 10000] mm, got {square:g}")

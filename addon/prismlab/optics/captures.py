@@ -375,20 +375,20 @@ _EDGE_STEP_PX = 0.02  # the chords walked at this step when marking pixels
 
 def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     """(H, W) bool: the pixels whose square comes within EDGE_TOLERANCE_PX of the exact image of one of the
-    board's edges (``boards.grid_lines_mm``).  Every other pixel lies wholly on one square (or off the
+    board's edges (``board.edges_mm()``: straight segments, or polylines such as circles).  Every other pixel lies wholly on one square (or off the
     board): every sample of it sees one radiance.  The images are traced exactly every 4 px and joined by
     chords (a chord departs from the curved image by far less than 1e-4 px there), walked every 0.02 px;
     a pixel is marked when a point lies within the tolerance plus the chord step of its square."""
-    from .boards import grid_lines_mm
-
     w, h = scene.camera.resolution_px
     mask = np.zeros((h, w), bool)
     margin = EDGE_TOLERANCE_PX + _EDGE_STEP_PX
-    for a, b in grid_lines_mm(board):
-        ends = pinhole_points_px(scene, np.array([a, b]), pose)
-        n = max(2, int(np.ceil(np.hypot(*(ends[1] - ends[0])) / _EDGE_SAMPLE_PX)) + 1)
-        f = np.linspace(0.0, 1.0, n)[:, None]
-        poly = board_points_px(scene, a + f * (b - a), pose)
+    for line in board.edges_mm():
+        if len(line) == 2:  # a straight edge: exact points every _EDGE_SAMPLE_PX along it
+            ends = pinhole_points_px(scene, line, pose)
+            n = max(2, int(np.ceil(np.hypot(*(ends[1] - ends[0])) / _EDGE_SAMPLE_PX)) + 1)
+            f = np.linspace(0.0, 1.0, n)[:, None]
+            line = line[0] + f * (line[1] - line[0])
+        poly = board_points_px(scene, line, pose)
         seg = np.hypot(*(poly[1:] - poly[:-1]).T)
         pieces = np.maximum(1, np.ceil(seg / _EDGE_STEP_PX).astype(int))
         t = np.concatenate([np.arange(k) / k for k in pieces] + [np.ones(1)])
@@ -404,23 +404,55 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     return mask
 
 
+def rectangle_outline_px(scene: Scene, pose: Pose, x0: float, y0: float, x1: float, y1: float,
+                         points_per_edge: int = 16) -> np.ndarray:
+    """The exact image (K, 2) px of the board-frame rectangle [x0, x1] x [y0, y1]: ``points_per_edge`` traced
+    points along each edge, in order."""
+    f = np.arange(points_per_edge) / points_per_edge
+    sides = [np.column_stack([x0 + f * (x1 - x0), np.full_like(f, y0)]),
+             np.column_stack([np.full_like(f, x1), y0 + f * (y1 - y0)]),
+             np.column_stack([x1 - f * (x1 - x0), np.full_like(f, y1)]),
+             np.column_stack([np.full_like(f, x0), y1 - f * (y1 - y0)])]
+    return board_points_px(scene, np.concatenate(sides), pose)
+
+
+def white_regions_px(scene: Scene, board, pose: Pose, points_per_edge: int = 16) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The exact images of the board's outline (margin included) and of each of its black squares."""
+    s = board.square_mm
+    black = [rectangle_outline_px(scene, pose, (i - 1) * s, (j - 1) * s, i * s, j * s, points_per_edge)
+             for j in range(board.rows + 1) for i in range(board.cols + 1) if (i + j) % 2 == 0]
+    return rectangle_outline_px(scene, pose, *board.extent_mm(), points_per_edge), black
+
+
 def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     """(H, W) bool: the pixels whose centre's ray (the exact forward trace) meets a white part of the board."""
-    from .boards import cell_colour
-
     w, h = scene.camera.resolution_px
     gx, gy = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
     sx, sy = px_to_sensor_mm(scene, gx.ravel(), gy.ravel())
     with np.errstate(all="ignore"):
         hits = _board_hits(scene, np.column_stack([sx, sy]), pose.rotation(), np.asarray(pose.tvec_mm, float))
-    return cell_colour(board, hits).reshape(h, w).astype(bool)
+    return board.colour_at(hits).reshape(h, w).astype(bool)
+
+
+def feature_truth_px(scene: Scene, board, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """The exact image (N, 2) px of each feature and the forward check's worst miss (N,) px: the point itself (a
+    chessboard's corner), or for an area feature (a circle) the area centroid of its exact image, its outline
+    traced at 256 points (each point checked)."""
+    from .polygons import polygon_centroid
+
+    outlines = board.feature_outlines_mm()
+    points = board.object_points()
+    if outlines is None:
+        px = board_points_px(scene, points, pose)
+        return px, forward_miss_px(scene, px, points, pose)
+    n = len(outlines[0])
+    ring = np.concatenate(outlines)
+    traced = board_points_px(scene, ring, pose)
+    miss = forward_miss_px(scene, traced, ring, pose).reshape(-1, n).max(axis=1)
+    return np.array([polygon_centroid(traced[k * n:(k + 1) * n]) for k in range(len(outlines))]), miss
 
 
 def capture_truth(bs: BoardScene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per capture: (object points (N, 3) mm, exact image (N, 2) px, forward-trace miss (N,) px)."""
     points = bs.board.object_points()
-    out = []
-    for pose in bs.poses:
-        px = board_points_px(bs.scene, points, pose)
-        out.append((points, px, forward_miss_px(bs.scene, px, points, pose)))
-    return out
+    return [(points, *feature_truth_px(bs.scene, bs.board, pose)) for pose in bs.poses]
