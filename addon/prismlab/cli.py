@@ -42,6 +42,13 @@ def _cmd_truth(args: argparse.Namespace) -> int:
     from .optics.trace import load_scene
     from .analysis.truth import truth_table
 
+    path = scene_path(args.scene)
+    if _is_board_file(path):
+        from .analysis.calibrate import captures_truth_table
+        from .optics.captures import load_board_scene
+
+        sys.stdout.write(captures_truth_table(load_board_scene(path)).format(args.format))
+        return 0
     sys.stdout.write(truth_table(load_scene(scene_path(args.scene))).format(args.format))
     return 0
 

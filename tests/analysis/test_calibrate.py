@@ -71,7 +71,8 @@ def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder
     assert np.allclose(fs.getNode("camera_matrix").mat(), model["camera_matrix"])
     assert fs.getNode("rms").real() == pytest.approx(model["reprojection_rms_px"])
     fs.release()
-    assert (folder / "true_error.png").read_bytes()[:4] == b"\x89PNG"
+    for png in ("true_error.png", "detections.png", "coefficients.png"):
+        assert (folder / png).read_bytes()[:4] == b"\x89PNG" and f"![{png}]({png})" in (folder / "calibration.md").read_text()
     rows = (folder / "detections.csv").read_text().splitlines()
     assert rows[0] == "capture,id,x_px,y_px" and len(rows) == 1 + 8 * 24
     # the user's own detections: the file just written, read back
@@ -92,3 +93,17 @@ def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
     assert opencv["detected"] == refined["detected"] == 4
     assert 0.005 < opencv["rms_px"] < 0.1  # findCirclesGrid's blob centres
     assert refined["rms_px"] < 0.005  # the area centroid of each disc from the pixels
+
+
+def test_truth_of_a_board_scene_lists_every_feature_of_every_capture(tmp_path, capsys):
+    import tomllib
+
+    from board_scenes import SMALL
+
+    scene = tmp_path / "board.toml"
+    scene.write_text(SMALL.replace("count = 8", "count = 2"))
+    assert tomllib.loads(scene.read_text())["captures"]["count"] == 2
+    assert cli.main(["truth", str(scene), "--format", "csv"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "capture,id,X_mm,Y_mm,x_px,y_px,forward_check_px" and len(lines) == 1 + 2 * 24
+    assert max(float(line.split(",")[-1]) for line in lines[1:]) < 1e-6

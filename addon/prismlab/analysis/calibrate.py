@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict
+from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict, capture_truth
 from ..optics.opencv_prism import fitted_coefficients, predicted_coefficients
 from ..outputs import commit as folders
 from ..outputs.atomic import write_bytes, write_text
@@ -41,8 +41,10 @@ CALIBRATION_FORMAT = "prismlab-calibration/1"
 CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD = "calibration.json", "calibration.yml", "calibration.md"
 DETECTIONS_CSV = "detections.csv"
 HEATMAP_PNG = "true_error.png"
-CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG, CORNERS_VNL,
-                   MRCAL_COMMAND)
+DETECTIONS_PNG = "detections.png"
+COEFFICIENTS_PNG = "coefficients.png"
+CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG, DETECTIONS_PNG,
+                   COEFFICIENTS_PNG, CORNERS_VNL, MRCAL_COMMAND)
 DETECTORS = ("edges", "opencv", "truth")
 DETECTION_COLUMNS = ("capture", "id", "x_px", "y_px")
 
@@ -526,10 +528,66 @@ def heatmap_png(run: CalibrationRun) -> bytes:
         ax.set_ylim(h - 0.5, -0.5)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
+    return _png(fig)
+
+
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
+
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
     return buf.getvalue()
+
+
+def detections_png(run: CalibrationRun) -> bytes:
+    """Every detection's error against the exact image, as arrows magnified 1000 x over the frame."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    w, h = run.image_size
+    for d, t in zip(run.detections, run.truth):
+        if d is None:
+            continue
+        e = d - t
+        ax.quiver(t[:, 0], t[:, 1], e[:, 0], e[:, 1], angles="xy", scale_units="xy", scale=1e-3, width=0.002)
+        ax.plot(t[:, 0], t[:, 1], ".", ms=1.5, color="grey")
+    det = detection_summary(run)
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_aspect("equal")
+    rms = det["rms_px"] if det["rms_px"] is not None else float("nan")
+    ax.set_title(f"detector {run.detector}: error against the exact images x 1000\n"
+                 f"{det['corners_found']} of {det['corners_expected']} found, RMS {rms:.4f} px", fontsize=9)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def coefficients_png(run: CalibrationRun) -> bytes:
+    """(d) as bars: each thin-prism model's p1, p2, s1..s4 and the gauge-free sums beside the predictions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = coefficient_table(run)
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    if table.rows:
+        labels = [f"{m}\n{c}" if len({r[0] for r in table.rows}) > 1 else c
+                  for m, c in zip(table.column("model"), table.column("coefficient"))]
+        x = np.arange(len(labels))
+        for k, (name, col) in enumerate((("recovered", "recovered"), ("series", "predicted: series"),
+                                         ("fitted over the field", "predicted: fitted over the field"))):
+            ax.bar(x + (k - 1) * 0.27, table.column(col), 0.27, label=name)
+        ax.set_xticks(x, labels, fontsize=6)
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.legend(fontsize=7)
+    ax.set_title("(d) OpenCV's coefficients against Washer's prism to first order", fontsize=9)
+    fig.tight_layout()
+    return _png(fig)
 
 
 def detections_csv(run: CalibrationRun) -> str:
@@ -543,6 +601,18 @@ def detections_csv(run: CalibrationRun) -> str:
     return buf.getvalue()
 
 
+def captures_truth_table(bs: BoardScene) -> Table:
+    """``prismlab truth`` of a board scene: every feature's exact image in every capture, and its forward check."""
+    rows = []
+    for k, (points, px, miss) in enumerate(capture_truth(bs)):
+        for i, (p, q, m) in enumerate(zip(points, px, miss)):
+            rows.append((k, i, float(p[0]), float(p[1]), float(q[0]), float(q[1]), float(m)))
+    return Table(("capture", "id", "X_mm", "Y_mm", "x_px", "y_px", "forward_check_px"), tuple(rows),
+                 title=f"Exact images of the {bs.board.kind} board's features in {len(bs.poses)} captures",
+                 digits={"X_mm": 3, "Y_mm": 3, "x_px": 6, "y_px": 6}, places=3,
+                 notes=(f"Pixels: {PIXEL_CONVENTION}.",))
+
+
 def resolve_calibration_models(name: str) -> tuple[str, ...]:
     if name == "all":
         return tuple(MODEL_FLAGS)
@@ -553,8 +623,9 @@ def resolve_calibration_models(name: str) -> tuple[str, ...]:
 
 def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edges",
                   detections_file: Path | None = None, figures: bool = True) -> CalibrationRun:
-    """``prismlab calibrate``: run and write calibration.json, calibration.yml, calibration.md, detections.csv
-    and true_error.png into the captures folder (all or nothing)."""
+    """``prismlab calibrate``: run and write ``CALIBRATE_FILES`` into the captures folder (all or nothing):
+    calibration.json, .yml, .md (with the figures), detections.csv, true_error.png, detections.png,
+    coefficients.png, and for a chessboard mrcal's corners.vnl with its command."""
     models = resolve_calibration_models(model)
     if detector not in DETECTORS:
         raise InputError(f"--detector: must be one of {', '.join(DETECTORS)}, got {detector!r}")
@@ -568,10 +639,13 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
             write_bytes(stage / CALIBRATION_YML, calibration_yml(run, folders.scratch(stage) / "c.yml"))
             md = "\n".join(t.to_markdown() for t in (calibration_table(run), coefficient_table(run),
                                                       distance_table(run)))
-            write_text(stage / CALIBRATION_MD, md)
             write_text(stage / DETECTIONS_CSV, detections_csv(run))
             if figures:
                 write_bytes(stage / HEATMAP_PNG, heatmap_png(run))
+                write_bytes(stage / DETECTIONS_PNG, detections_png(run))
+                write_bytes(stage / COEFFICIENTS_PNG, coefficients_png(run))
+                md += "".join(f"\n![{name}]({name})\n" for name in (DETECTIONS_PNG, HEATMAP_PNG, COEFFICIENTS_PNG))
+            write_text(stage / CALIBRATION_MD, md)
             if run.board.kind == "chessboard":  # mrcal-calibrate-cameras takes chessboards only
                 write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
                 model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")

@@ -2,19 +2,17 @@
 each calibrated with every model from the exact corners (the ideal detector, so that only the model's error
 remains), scored by the true projection error (docs/calibration.md, "The sweep").
 
-The captures are painted with the exact coverage of the exact images (``analysis.synthetic_captures``), not
-rendered: the detector is not what is measured here.  ``scripts/calibration_sweep.py`` runs it.
+Nothing is rendered or painted: the detections are the exact corners (``optics.captures.capture_truth``),
+so the detector is not what is measured here, only the models.  ``scripts/calibration_sweep.py`` runs it.
 """
 from __future__ import annotations
 
 import dataclasses
 import io
-import tempfile
 from pathlib import Path
 
 from ..analysis import calibrate
-from ..analysis.synthetic_captures import write_captures_folder
-from ..optics.captures import BoardScene, load_board_scene, sample_poses
+from ..optics.captures import BoardScene, capture_truth, load_board_scene, sample_poses
 from ..optics import trace
 from ..outputs.tables import Table
 from ..scene.model import apex_from_power
@@ -44,14 +42,19 @@ def with_power(bs: BoardScene, power: float) -> BoardScene:
 
 def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
     """One row per (power, model): the reprojection RMS and the true error (covered, whole frame)."""
+    import cv2
+    import numpy as np
+
     base = load_board_scene(scene_file)
     rows = []
     for power in powers:
         bs = with_power(base, power)
-        with tempfile.TemporaryDirectory() as tmp:
-            folder = write_captures_folder(Path(tmp), bs)
-            run = calibrate.run_calibration(folder, tuple(models), "truth")
-        for cal, te in zip(run.calibrations, run.true_errors):
+        truth = [px for _, px, _ in capture_truth(bs)]
+        size = tuple(bs.scene.camera.resolution_px)
+        depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
+        hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
+        cals = [calibrate.calibrate(m, bs.board.object_points(), truth, size) for m in models]
+        for cal, te in ((c, calibrate.true_error(bs, c, depth, hull)) for c in cals):
             near, far = te.by_distance[0], te.by_distance[-1]
             rows.append((power, cal.model, cal.rms_px, te.covered_rms_px, te.covered_worst_px, te.rms_px,
                          near[1], far[1]))
