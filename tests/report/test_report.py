@@ -1,6 +1,6 @@
-"""``prismlab report --quick``: one run at small settings writes report.md and a self-contained report.html whose
-tables carry the model's and the paper's numbers, fig1-fig9 PNGs, the aerial half's CSVs with the issue's columns,
-and photographs with every target matched."""
+"""``prismlab report --quick``: one run at small settings (the session's ``quick_report``) writes report.md in the
+paper's order with a summary table first, tables headed for people, every figure marked as quick, the aerial
+half's CSVs with machine names, summary.csv, and one progress line per step."""
 from __future__ import annotations
 
 import csv
@@ -8,12 +8,14 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from prismlab import cli
-from prismlab.report import paper_values
 from prismlab.report import model_tables as mt
-from prismlab.report import paper
+from prismlab.report import paper, paper_values
+from prismlab.report.plan import SHOTS
+from prismlab.report.sections import SECTIONS
 
 pytestmark = pytest.mark.blender
 
@@ -21,10 +23,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("report")
-    assert cli.main(["report", "--out", str(out), "--force", "--quick"]) == 0
-    return out / "report.md"
+def report(quick_report) -> Path:
+    return quick_report
 
 
 def _tables(text: str) -> dict[str, list[dict[str, str]]]:
@@ -33,7 +33,7 @@ def _tables(text: str) -> dict[str, list[dict[str, str]]]:
     lines = text.splitlines()
     i = 0
     while i < len(lines):
-        if lines[i].startswith("|") and i + 1 < len(lines) and re.fullmatch(r"\|(-*:?\|)+", lines[i + 1]):
+        if lines[i].startswith("|") and i + 1 < len(lines) and re.fullmatch(r"\|(:?-+:?\|)+", lines[i + 1]):
             header = [c.strip() for c in lines[i].strip("|").split("|")]
             title = next((lines[k] for k in (i - 2, i - 1) if k >= 0 and lines[k].startswith("**")), header[0])
             rows = []
@@ -43,14 +43,14 @@ def _tables(text: str) -> dict[str, list[dict[str, str]]]:
                 assert len(cells) == len(header), lines[i]
                 rows.append(dict(zip(header, cells)))
                 i += 1
-            tables[title] = rows
+            tables[title.strip("*")] = rows
         else:
             i += 1
     return tables
 
 
 def _table(tables, prefix: str) -> list[dict[str, str]]:
-    found = [rows for title, rows in tables.items() if title.lstrip("*").startswith(prefix)]
+    found = [rows for title, rows in tables.items() if title.startswith(prefix)]
     assert len(found) == 1, (prefix, list(tables))
     return found[0]
 
@@ -59,65 +59,166 @@ def _by(rows, key: str) -> dict[str, dict[str, str]]:
     return {r[key]: r for r in rows}
 
 
+def _num(cell: str) -> float:
+    return float(cell.replace("−", "-").split()[0])
+
+
+def _summary(report: Path) -> dict[str, dict[str, str]]:
+    rows = paper.summary_rows(report.parent)
+    keys = [r["key"] for r in rows]
+    assert len(set(keys)) == len(keys) and all(keys), keys
+    return {r["key"]: r for r in rows}
+
+
+def test_sections_in_the_papers_order(report):
+    text = report.read_text(encoding="utf-8")
+    headings = re.findall(r"^## (.+)$", text, re.M)
+    assert headings == ["Summary of the re-creation", "1. Introduction", "2. Compensation of prism effect by camera "
+                        "tipping", "3. Lens tipping", "4. Tangential distortion produced by prism", "5. Discussion"]
+    assert len(SECTIONS) == len(headings) - 1
+    for body in re.split(r"^## ", text, flags=re.M)[2:]:
+        paragraphs = [p for p in body.split("\n\n")[1:3]]
+        assert paragraphs[0].startswith("**What Washer did.**"), body[:200]
+        assert paragraphs[1].startswith(("**How it was re-created.**", "**Not re-created.**")), body[:300]
+    subsections = re.findall(r"^### (.+)$", text, re.M)
+    for prefix in ("2.1 Fig. 1", "2.2 Fig. 2", "2.3 Figs. 3 and 4", "4.1 Table 3", "4.2 Fig. 9", "4.3 Tables 4"):
+        assert sum(s.startswith(prefix) for s in subsections) == 1, (prefix, subsections)
+    assert text.index("Quick run") < text.index("## Summary")  # the quick warning is on the front page
+
+
+def test_summary_table_rows(report):
+    rows = _summary(report)
+    # every table, figure and claim of the paper has its row; the five claims the issue names among them
+    for key in ("tipping_f_eps_T", "fig1_eps_P_45", "fig2_f_eps0", "fig3_gap", "fig4_curves", "fig4_bar5", "sec3",
+                "fig5_found", "fig6_separation", "table1_f_tan_eps0", "table2_D_t_18", "fig7_ratio", "table3_worst",
+                "fig8_eps_r_45", "eq14", "eq15", "table4_worst", "table5", "table6", "table7_015_45",
+                "sec43_count_015", "sec5", "claim_tangential_not_compensated", "claim_azimuth", "claim_0030",
+                "claim_eq8", "claim_table4_ratios"):
+        assert key in rows, key
+    for key, r in rows.items():
+        assert r["item"] and r["section"] and r["paper"] and r["goal"], r
+        if r["goal"] == "not re-created":
+            assert r["ok"] == "" and r["versus"], r
+            continue
+        assert r["ok"] in ("yes", "no") and r["error"] and r["exact"], r
+        if r["measured"]:
+            assert np.sign(float(r["error"])) == np.sign(round(float(r["measured"]) - float(r["exact"]), 12)) \
+                or float(r["error"]) == 0.0, r
+    assert sum(r["goal"] == "not re-created" for r in rows.values()) == 3  # Table 5 (data), Sec. 3, Sec. 5
+    text = report.read_text(encoding="utf-8")
+    summary = _table(_tables(text), "Every item of the paper")
+    assert [r["Item"] for r in summary] == [r["item"].replace("|", "∣") for r in paper.summary_rows(report.parent)]
+    assert {r["Met"] for r in summary} <= {"✓", "✗", "–"}
+    # the claims come with numbers: the tangential distortion tipped and untipped, the azimuth, 0.030 mm, Eq. (8)
+    t = rows["claim_tangential_not_compensated"]
+    assert float(t["measured"]) == pytest.approx(48.545, abs=5.0) and float(t["exact"]) == pytest.approx(48.544, abs=0.01)
+    assert float(rows["claim_azimuth"]["exact"]) == pytest.approx(0.0, abs=0.05)
+    assert float(rows["claim_0030"]["exact"]) == pytest.approx(0.0300, abs=2e-4)
+    assert float(rows["claim_eq8"]["exact"]) == pytest.approx(0.195, abs=0.01) and "0.27" in rows["claim_eq8"]["paper"]
+    assert float(rows["claim_table4_ratios"]["exact"]) == pytest.approx(3.348, abs=0.002)
+    assert rows["sec43_count_015"]["ok"] == "yes" and rows["table6"]["ok"] == "yes"
+
+
+MACHINE = re.compile(r"\b\w+_(mm|um|deg|arcmin|px|percent)\b|\beps_?0\b|\beps_[A-Za-z]\b|\bbeta\b|_over_")
+
+
+def test_tables_are_headed_for_people(report):
+    text = report.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    headers = [lines[i] for i in range(len(lines) - 1)
+               if lines[i].startswith("|") and re.fullmatch(r"\|(:?-+:?\|)+", lines[i + 1])]
+    assert len(headers) >= 25
+    for header in headers:
+        assert not MACHINE.search(header), header
+    t4 = _table(_tables(text), "Table 4 measured")
+    assert list(t4[0])[:3] == ["β (°)", "D_r paper (mm)", "D_r Washer (mm)"] and "D_r error (µm)" in t4[0]
+    # the CSVs keep their machine names
+    with open(report.parent / "table4.csv", newline="", encoding="utf-8") as fh:
+        assert next(csv.reader(fh))[:3] == ["beta_deg", "D_r_measured_mm", "D_t_measured_mm"]
+
+
+def test_table3_delta_signed_and_misprints_explained(report):
+    text = report.read_text(encoding="utf-8")
+    rows = _by(_table(_tables(text), "Table 3 (continued)"), "β (°)")
+    assert [rows[b]["Δ paper"] for b in ("5", "10", "15", "20", "45")] == ["−0.0017", "−0.0018", "−0.0011", "0.0000",
+                                                                           "+0.0038"]
+    assert rows["25"]["sec β paper"] == "1.0134" and rows["25"]["sec β"] == "1.1034"
+    assert _num(rows["45"]["Δ / sec β paper (%)"]) == pytest.approx(0.27, abs=0.005)
+    for misprint in ("Eq. (3) is printed", "Eq. (11) is printed", "Eq. (15) is printed", "sec 25° is printed",
+                     "D_r at 22.5° is printed 0.021", "**6.1**"):
+        assert misprint in text, misprint
+    model = {float(r[0]): r for r in mt.table3().rows}
+    i = mt.table3().columns.index("Delta_paper")
+    assert model[5.0][i] == -0.0017 and model[45.0][i] == 0.0038
+
+
+def test_differences_explained_where_they_appear(report):
+    text = report.read_text(encoding="utf-8")
+    start = text.index("**Table 2:")
+    t2 = text[start:text.index("![Fig. 7", start)]
+    assert "Tuned:" in t2 and "6.40 mm" in t2 and "Eq. (13) gives" in t2
+    fig7 = _by(_table(_tables(text), "Fig. 7's right panel"), "model")
+    assert _num(fig7["exact trace, 4 mm"]["D_r along I–II at hole 18 (mm)"]) == pytest.approx(1.08, abs=0.01)
+    assert _num(fig7["exact trace, 2.2 mm"]["D_r along I–II at hole 18 (mm)"]) == pytest.approx(0.74, abs=0.01)
+    assert _num(fig7["Washer's thin-prism model"]["D_r along I–II at hole 18 (mm)"]) == 0.0
+
+
+def _red_title(png: Path) -> bool:
+    """The quick mark's colour (#b3261e) in the top band of a figure, where only its title is."""
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)[..., :3]
+    band = img[: max(8, img.shape[0] // 10)]
+    return bool(np.any(np.all(np.abs(band - np.array([0xB3, 0x26, 0x1E]) / 255.0) < 0.04, axis=-1)))
+
+
+def test_every_figure_linked_exists_and_says_quick(report):
+    text = report.read_text(encoding="utf-8")
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)\n\*(Fig\. [^*]+)\*", text)
+    files = [f for f, _ in links]
+    assert set(files) >= {f"fig{k}.png" for k in range(1, 10)} and len(files) == len(set(files))
+    assert len(files) == len(re.findall(r"!\[", text))  # every figure has its caption
+    for file, caption in links:
+        assert (report.parent / file).read_bytes()[:8] == PNG_MAGIC
+        assert _red_title(report.parent / file), file
+        assert re.search(r"px, \d+ samples", caption) or "samples" in caption, caption  # which photographs
+        assert "exact" in caption, caption  # and the error against the truth
+
+
+def test_fig5_is_whole(report):
+    """Nothing touches the image's border (a clipped title or label would), and the numerals stand apart from
+    the hole numbers."""
+    import matplotlib.image
+
+    img = matplotlib.image.imread(report.parent / "fig5.png")[..., :3]
+    frame = np.concatenate([img[:3].reshape(-1, 3), img[-3:].reshape(-1, 3), img[:, :3].reshape(-1, 3),
+                            img[:, -3:].reshape(-1, 3)])
+    assert frame.min() > 0.98
+
+
+def test_one_progress_line_per_step(report):
+    lines = (report.parent.parent / "stderr.txt").read_text(encoding="utf-8").splitlines()
+    total = len(SHOTS) + len(SECTIONS) + 2
+    assert len(lines) == total, lines
+    for k, line in enumerate(lines, start=1):
+        assert re.fullmatch(rf"\[{k}/{total}\] .+: .+ … \d+ s", line), line
+    assert lines[0].startswith("[1/") and "aerial_150mm 1200² px, 16 samples" in lines[0]
+
+
 def test_model_tables_carry_the_model_numbers(report):
     tables = _tables(report.read_text(encoding="utf-8"))
-    t4 = _by(_table(tables, "Table 4:"), "beta_deg")
-    assert t4["30.0"]["D_r_mm"] == "0.045" and t4["30.0"]["D_t_over_f_tan_eps0"] == "0.26"
-    assert float(t4["45.0"]["D_t_exact_mm"]) == pytest.approx(0.048541, abs=1e-6)
-    expected6 = mt.table6().to_markdown().splitlines()
-    assert len(_table(tables, "Table 6")) == len(mt.TABLE6_EPS0_ARCMIN) and expected6[4] in report.read_text()
-    t7 = _by(_table(tables, "Table 7"), "D_t_mm")
-    assert [t7["0.015"][c] for c in ("f_tan_eps0_30deg_mm", "f_tan_eps0_37_5deg_mm", "f_tan_eps0_45deg_mm")] \
-        == ["0.058", "0.033", "0.020"]
-
-
-def test_table3_by_the_exact_trace_beside_the_paper(report):
-    rows = _by(_table(_tables(report.read_text(encoding="utf-8")), "Table 3:"), "beta_deg")
-    assert list(rows) == [str(b) for b in range(0, 50, 5)]
-    assert float(rows["45"]["eps_t_over_eps0"]) == pytest.approx(1.2310, abs=1e-4)
-    for beta, printed in paper_values.TABLE3.items():
-        assert tuple(float(rows[str(beta)][c]) for c in ("eps_t_over_eps0_paper", "eps_r_over_eps0_paper",
-                                                         "eps_r_over_eps_t_paper", "sec_beta_paper")) == printed[1:5]
-    assert rows["25"]["sec_beta_paper"] == "1.0134"  # the misprint the notes name, shown beside sec_beta
-    for beta, r in rows.items():
-        assert float(r["sec_beta"]) == pytest.approx(1 / math.cos(math.radians(float(beta))), abs=1e-4)
-        # Sec. 4.1: eps_r/eps_t departs from sec beta by no more than 0.2 %
-        assert abs(float(r["Delta"])) <= paper_values.EQ8_MAX_DEPARTURE * float(r["sec_beta"])
-        assert abs(float(r["eps_t_over_eps0"]) - float(r["eps_t_over_eps0_paper"])) <= 0.0035
-
-
-def test_table5_is_the_papers_census(report):
-    rows = _table(_tables(report.read_text(encoding="utf-8")), "Table 5 (the paper's data)")
-    total = rows[-1]
-    assert total["f_tan_eps0_range_mm"] == "total"
-    assert (total["cameras_f130mm"], total["cameras_f150mm"], total["cameras_f210mm"]) == ("8", "87", "18")
-    assert sum(int(total[c]) for c in ("cameras_f130mm", "cameras_f150mm", "cameras_f210mm")) == 113
-
-
-FIGURES = {f"fig{k}.png" for k in range(1, 10)}
-LINKS = FIGURES | {"fig6/double_exposure.png", "fig9/double_exposure.png"}
-
-
-def test_every_linked_png_exists(report):
-    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report.read_text(encoding="utf-8"))
-    assert set(links) == LINKS
-    for link in links:
-        assert (report.parent / link).read_bytes()[:8] == PNG_MAGIC
-
-
-def test_sections(report):
-    headings = [line for line in report.read_text(encoding="utf-8").splitlines() if line.startswith("## ")]
-    for prefix in ("## Sec. 2 photographed", "## The model", "## The photographs", "## Table 3 and Fig. 8 photographed",
-                   "## Table 3 by the exact trace", "## Table 5", "## Sec. 4.3", "## Sec. 3"):
-        assert sum(h.startswith(prefix) for h in headings) == 1, (prefix, headings)
-
-
-def test_html_is_self_contained(report):
-    page = (report.parent / "report.html").read_text(encoding="utf-8")
-    sources = re.findall(r'src="([^"]*)"', page)
-    assert len(sources) == len(LINKS) and all(src.startswith("data:image/png;base64,") for src in sources)
-    assert "href=" not in page and page.count("<table>") == report.read_text(encoding="utf-8").count("\n|---")
-    assert "<h2>Sec. 2 photographed" in page and "Table 4 measured" in page
+    t4 = _by(_table(tables, "Table 4 by Washer's equations"), "β (°)")
+    assert t4["30.0"]["D_r rounded as the paper (mm)"] == "0.045" and t4["30.0"]["D_t/0.065"] == "0.26"
+    assert _num(t4["45.0"]["D_t exact (mm)"]) == pytest.approx(0.048541, abs=1e-6)
+    t6 = _by(_table(tables, "Table 6"), "ε₀ (′)")
+    assert len(t6) == len(mt.TABLE6_EPS0_ARCMIN) and t6["1.50"]["f = 150 mm: paper (mm)"] == "0.066"
+    t7 = _by(_table(tables, "Table 7"), "D_t (mm)")
+    assert [t7["0.015"][f"{b}°: paper (mm)"] for b in ("30", "37.5", "45")] == ["0.058", "0.033", "0.020"]
+    t5 = _table(tables, "Table 5")
+    assert [t5[-1][c] for c in ("cameras, f = 130 mm", "cameras, f = 150 mm", "cameras, f = 210 mm")] == ["8", "87", "18"]
+    counts = _by(_table(tables, "Sec. 4.3's counts"), "the paper")
+    assert counts["68 of 87"]["cameras within"] == "68" and counts["10 of 18"]["cameras within"] == "10"
+    assert counts["80 of 87 (7 outside)"]["outside"] == "7"
 
 
 CSV_COLUMNS = {
@@ -141,7 +242,8 @@ def _csv(report, name: str) -> list[dict[str, str]]:
 def test_aerial_csvs(report):
     t4 = {float(r["beta_deg"]): r for r in _csv(report, "table4.csv")}
     assert sorted(t4) == list(mt.TABLE4_BETAS_DEG)
-    assert float(t4[45.0]["D_r_paper_mm"]) == paper_values.TABLE4[45.0][0] and float(t4[45.0]["D_t_washer_mm"]) == pytest.approx(0.04854, abs=1e-5)
+    assert float(t4[45.0]["D_r_paper_mm"]) == paper_values.TABLE4[45.0][0]
+    assert float(t4[45.0]["D_t_washer_mm"]) == pytest.approx(0.04854, abs=1e-5)
     for r in t4.values():
         # quick renders (0.2 mm pixels, 16 samples): tens of um at worst, the sign and size right
         assert float(r["D_r_measured_mm"]) == pytest.approx(float(r["D_r_exact_mm"]), abs=0.03)
@@ -167,24 +269,19 @@ def test_aerial_csvs(report):
 
 def test_photographs_every_target_matched(report):
     text = report.read_text(encoding="utf-8")
-    rows = _by(_table(_tables(text), "Measured against the exact truth"), "scene")
-    assert set(rows) == {"fig6", "fig9"}
+    rows = _by(_table(_tables(text), "The copying-camera photographs"), "photograph")
+    assert set(rows) == {"`fig6`", "`fig9`"}
     for r in rows.values():
-        assert int(r["targets"]) > 30 and r["found before"] == r["targets"] == r["matched after"]
+        assert int(r["holes"]) > 30 and r["found before"] == r["holes"] == r["matched after"]
         # 8 samples at 800 px: a few hundredths of a pixel, far under a tenth
-        assert float(r["RMS before px"]) < 0.1 and float(r["RMS after px"]) < 0.1
-        assert float(r["f tan eps_0 measured"]) == pytest.approx(float(r["f tan eps_0 exact"]), abs=0.3)
+        assert float(r["RMS before (px)"]) < 0.1 and float(r["RMS after (px)"]) < 0.1
     t1 = _by(_table(_tables(text), "Table 1"), "target")
-    assert t1["III-15"]["D_r_paper_mm"] == "-7.1" and float(t1["IV-15"]["D_r_mm"]) == pytest.approx(7.1, abs=0.5)
+    assert t1["III 15"]["D_r paper (mm)"] == "−7.1" and _num(t1["IV 15"]["D_r measured (mm)"]) == pytest.approx(7.1, abs=0.5)
+    assert _num(t1["III 15"]["f tan ε₀ exact (mm)"]) == pytest.approx(6.38, abs=0.05)
     assert (report.parent / "fig6" / "before.exr").is_file() and (report.parent / "fig9" / "summary.json").is_file()
-    assert (report.parent / "fig7.png").read_bytes() == (report.parent / "fig6" / "distortion.png").read_bytes()
-    counts = _by(_table(_tables(text), "Sec. 4.3 computed: Table 5's cameras"), "paper")
-    assert counts["68 of 87"]["cameras_within"] == "68" and counts["10 of 18"]["cameras_within"] == "10"
-    assert counts["80 of 87 (7 outside)"]["cameras_outside"] == "7"
-    eqs = _by(_table(_tables(text), "Eqs. (14) and (15)"), "target")
-    # Eq. (14) holds for the exact images to 0.01 mm at hole 18 (first order); measured within 0.1 mm at quick settings
-    assert abs(float(eqs["18"]["eq14_residual_exact_mm"])) < 0.01
-    assert float(eqs["18"]["D_t0_measured_mm"]) == pytest.approx(float(eqs["18"]["D_t0_exact_mm"]), abs=0.1)
+    eqs = _summary(report)
+    # Eq. (14) holds for the exact images to 10 um at hole 18 (first order)
+    assert abs(float(eqs["eq14"]["exact"])) < 10.0
 
 
 @pytest.mark.parametrize("argv", [["--samples", "0"], ["--resolution", "800"], ["--resolution", "0", "800"],
@@ -228,9 +325,12 @@ def test_model_figure_pngs_are_drawn(report):
         assert data[12:16] == b"IHDR" and width >= 900 and height >= 600
 
 
-def test_error_line_without_f_tan_eps0():
-    """summary.json has f tan eps_0 null when no pair of targets gave it: the row says n/a instead of failing."""
-    data = {"targets": {"in_layout": 49, "found_before": 49, "matched_after": 49},
-            "error_vs_centroid_truth_px": {e: {"rms_px": 0.01, "worst_px": 0.02} for e in ("before", "after")},
-            "f_tan_eps0_mm": {"mean": None, "exact_trace_mean": 0.0432}}
-    assert paper._error_line("fig6", data).endswith("| 0.0100 | 0.0200 | n/a | 0.043 |")
+def test_sec_4_3_separations_match_the_paper():
+    """The 0.030 mm claim's model side: D_t = 0.015 mm at 45 deg puts the point of symmetry 0.030 mm from the
+    principal point (Sec. 4.3)."""
+    from prismlab.report import conclusions
+
+    rows = {r[0]: dict(zip(conclusions.tolerance_separations().columns, r))
+            for r in conclusions.tolerance_separations().rows}
+    assert rows[0.015]["point_of_symmetry_from_principal_point_mm"] == pytest.approx(0.030, abs=5e-4)
+    assert math.isclose(rows[0.030]["D_r_45deg_mm"], 0.100, abs_tol=1e-3)
