@@ -121,7 +121,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     if args.import_model:
         lens, te = import_model(Path(args.dir), Path(args.import_model))
         print(f"{args.import_model}: {lens} against the exact truth at {te.depth_mm:.1f} mm, after a fitted rotation "
-              f"of {math.degrees(math.sqrt(sum(float(v) ** 2 for v in te.rvec))):.4f} deg")
+              f"of {math.degrees(math.sqrt(sum(float(v) ** 2 for v in te.rvec))):.4f} deg and translation of "
+              f"{math.sqrt(sum(float(v) ** 2 for v in te.tvec_mm)):.3f} mm")
         print(f"true error, covered: RMS {te.covered_rms_px:.4f} px, worst {te.covered_worst_px:.4f} px "
               f"({int(te.covered.sum())} grid points)")
         print(f"true error, whole frame: RMS {te.rms_px:.4f} px, worst {te.worst_px:.4f} px")

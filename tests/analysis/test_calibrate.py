@@ -47,11 +47,11 @@ def test_a_pinhole_camera_calibrates_to_the_truth(pinhole_folder):
 def test_the_prism_is_reported_beside_the_reprojection_rms(prism_folder):
     run = calibrate.run_calibration(prism_folder, ("pinhole", "thin_prism"), "truth")
     pinhole, thin = run.true_errors
-    assert pinhole.covered_rms_px > 1.0  # the prism's distortion: a pinhole cannot fit it
-    assert thin.covered_rms_px < 0.5 * pinhole.covered_rms_px
-    assert run.calibrations[1].rms_px < thin.covered_rms_px  # reprojection RMS is not accuracy
+    assert pinhole.covered_rms_px > 0.15 and pinhole.rms_px > 0.8  # the prism's distortion: a pinhole cannot fit it
+    assert thin.covered_rms_px < 0.1 * pinhole.covered_rms_px
+    assert run.calibrations[1].rms_px < thin.covered_rms_px < thin.rms_px  # reprojection RMS is not accuracy
     rms = [r for _, r, _ in thin.by_distance]
-    assert max(rms) > 1.5 * min(rms)  # non-central: the error grows away from the boards' distance
+    assert rms[0] > 5 * rms[2] and rms[-1] > 5 * rms[2]  # non-central: the error grows away from the boards
     pred = run.predicted[1]["fitted"]
     c = run.calibrations[1].coefficients()
     assert c["s1"] + c["p2"] == pytest.approx(pred["s1_plus_p2"], rel=0.15)

@@ -71,7 +71,7 @@ def test_an_imported_model_scores_as_the_calibration_it_holds(folder, tmp_path, 
     path.write_text(MODEL.replace("533.3333333, 533.3333333, 239.5, 179.5, 0, 0, 0, 0, 0,",
                                   ", ".join(repr(float(v)) for v in [k[0, 0], k[1, 1], k[0, 2], k[1, 2], *d[:5]])))
     lens, imported = calibrate.import_model(folder, path)
-    assert lens == "LENSMODEL_OPENCV5" and imported.covered_rms_px > 0.1
+    assert lens == "LENSMODEL_OPENCV5" and imported.covered_rms_px > 0.01
     assert imported.covered_rms_px == pytest.approx(te.covered_rms_px, rel=0.05)  # the hull: truth vs detections
     assert imported.rms_px == pytest.approx(te.rms_px, rel=1e-6)
     assert cli.main(["calibrate", str(folder), "--import-model", str(path)]) == 0
@@ -90,4 +90,4 @@ def test_mrcal_calibrates_the_exported_corners_and_is_scored(folder, tmp_path, c
     lens, te = calibrate.import_model(work, work / "camera-0.cameramodel")
     assert lens == "LENSMODEL_OPENCV12"
     opencv = calibrate.run_calibration(work, ("thin_prism",), "truth").true_errors[0]
-    assert te.covered_rms_px < 0.5 and te.covered_rms_px < 2.0 * opencv.covered_rms_px
+    assert te.covered_rms_px < 0.1 and te.covered_rms_px < 3.0 * opencv.covered_rms_px

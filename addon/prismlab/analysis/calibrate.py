@@ -6,8 +6,9 @@ by default refined by ``board_corners.refine_corners``), from the truth (``--det
 the ideal detector, isolating the model's own error) or from the user's file (``--detections``).  The
 truth is read only to score: (a) detection error against the exact corner images; (b) the reprojection
 RMS OpenCV reports; (c) the true projection error of the recovered model over a dense grid of the frame,
-at the boards' distance, after fitting the rotation between the calibrated and the true camera frames
-(as mrcal's projection-diff does: without it the prism's deviation would count as error); (d) the
+at the boards' distances, after fitting the transform between the calibrated and the true camera frames
+(rotation and translation, as mrcal's projection-diff fits them at finite distances: without it the
+prism's deviation would count as error); (d) the
 recovered p1, p2, s1..s4 beside Washer's first-order thin prism (``optics.opencv_prism``); (e) the true
 error against distance: a prism before the lens makes the camera non-central.  docs/calibration.md.
 """
@@ -238,26 +239,28 @@ def project(cal_k: np.ndarray, dist: np.ndarray, points: np.ndarray, rvec: np.nd
     return img.reshape(-1, 2), jac
 
 
-def fit_rotation(cal: Calibration, points: np.ndarray, px: np.ndarray) -> np.ndarray:
-    """The rotation (rvec) of the true camera frame into the calibrated one that best maps the exact points
-    (N, 3) onto their pixels (N, 2) through the calibrated model: Gauss-Newton on projectPoints' Jacobian."""
-    rvec = np.zeros(3)
+def fit_transform(cal: Calibration, points: np.ndarray, px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid transform (rvec, tvec mm) of the true camera frame into the calibrated one that best maps the
+    exact points (N, 3) onto their pixels (N, 2) through the calibrated model, as mrcal's projection-diff
+    fits it at a finite distance: Gauss-Newton on projectPoints' Jacobian (rvec, tvec columns; least norm
+    where a plane of points leaves a direction undetermined)."""
+    rvec, tvec = np.zeros(3), np.zeros(3)
     for _ in range(50):
-        img, jac = project(cal.camera_matrix, cal.dist, points, rvec)
-        a = jac[:, :3]
-        step = np.linalg.lstsq(a, (px - img).reshape(-1), rcond=None)[0]
-        rvec = rvec + step
+        img, jac = project(cal.camera_matrix, cal.dist, points, rvec, tvec)
+        step = np.linalg.lstsq(jac[:, :6], (px - img).reshape(-1), rcond=1e-12)[0]
+        rvec, tvec = rvec + step[:3], tvec + step[3:]
         if np.max(np.abs(step)) < 1e-13:
             break
-    return rvec
+    return rvec, tvec
 
 
 @dataclass(frozen=True)
 class TrueError:
-    """(c): the recovered model against the exact trace over the grid, after the fitted rotation."""
+    """(c): the recovered model against the exact trace over the grid, after the fitted transform."""
 
     depth_mm: float
     rvec: np.ndarray
+    tvec_mm: np.ndarray
     rms_px: float
     worst_px: float
     covered_rms_px: float
@@ -269,25 +272,40 @@ class TrueError:
 
 
 def true_error(bs: BoardScene, cal: Calibration, depth_mm: float, covered_hull: np.ndarray | None,
-               step: int = GRID_STEP_PX) -> TrueError:
-    """(c) and (e) for one calibration: the rotation fitted at ``depth_mm`` (the boards' median distance)
-    over the covered grid (the whole grid without a hull), the error everywhere, then at other depths."""
+               step: int = GRID_STEP_PX, depths_mm: tuple[float, ...] | None = None) -> TrueError:
+    """(c) and (e) for one calibration.  The transform between the frames is fitted over the covered grid
+    (the whole grid without a hull) at the boards' depths ``depths_mm`` (their nearest, median and farthest
+    distance; ``depth_mm`` alone if not given), as mrcal's projection-diff fits it at finite distances;
+    (c) is the error over the grid at those depths (the heatmap at ``depth_mm``), (e) the error at
+    DISTANCE_FACTORS times ``depth_mm`` with the same transform."""
     grid = grid_px(bs.scene.camera.resolution_px, step)
     covered = np.ones(len(grid), bool)
     if covered_hull is not None and len(covered_hull) >= 3:
         hull = covered_hull.astype(np.float32).reshape(-1, 1, 2)
         covered = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0 for x, y in grid])
-    points = exact_points_at_depth(bs, grid, depth_mm)
-    rvec = fit_rotation(cal, points[covered], grid[covered])
-    err = np.linalg.norm(project(cal.camera_matrix, cal.dist, points, rvec)[0] - grid, axis=1)
+    depths = tuple(depths_mm) if depths_mm else (depth_mm,)
+    at = [exact_points_at_depth(bs, grid, d) for d in depths]
+    rvec, tvec = fit_transform(cal, np.concatenate([p[covered] for p in at]), np.concatenate([grid[covered]] * len(at)))
+
+    def errors(points):
+        return np.linalg.norm(project(cal.camera_matrix, cal.dist, points, rvec, tvec)[0] - grid, axis=1)
+
+    err = errors(exact_points_at_depth(bs, grid, depth_mm))
+    every = np.concatenate([errors(p) for p in at])
+    every_covered = np.concatenate([errors(p)[covered] for p in at])
     rows = []
     for factor in DISTANCE_FACTORS:
-        pts = exact_points_at_depth(bs, grid, depth_mm * factor)
-        e = np.linalg.norm(project(cal.camera_matrix, cal.dist, pts[covered], rvec)[0] - grid[covered], axis=1)
+        e = errors(exact_points_at_depth(bs, grid, depth_mm * factor))[covered]
         rows.append((depth_mm * factor, float(np.sqrt(np.mean(e ** 2))), float(e.max())))
-    ec = err[covered]
-    return TrueError(depth_mm, rvec, float(np.sqrt(np.mean(err ** 2))), float(err.max()),
-                     float(np.sqrt(np.mean(ec ** 2))), float(ec.max()), err, grid, covered, tuple(rows))
+    return TrueError(depth_mm, rvec, tvec, float(np.sqrt(np.mean(every ** 2))), float(every.max()),
+                     float(np.sqrt(np.mean(every_covered ** 2))), float(every_covered.max()), err, grid, covered,
+                     tuple(rows))
+
+
+def board_depths_mm(bs: BoardScene, truth_points=None) -> tuple[float, float, float]:
+    """The nearest, median and farthest distance (OpenCV z, mm) of the boards' features over the captures."""
+    z = np.concatenate([(bs.board.object_points() @ p.rotation().T + np.asarray(p.tvec_mm))[:, 2] for p in bs.poses])
+    return (float(z.min()), float(np.median(z)), float(z.max()))
 
 
 # --------------------------------------------------------------------------- the whole run
@@ -361,10 +379,10 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
     size = tuple(bs.scene.camera.resolution_px)
     object_points = board.object_points()
     cals = tuple(calibrate(m, object_points, detections, size) for m in models)
-    depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
+    depths = board_depths_mm(bs)
     found = [d for d in detections if d is not None]
     hull = cv2.convexHull(np.concatenate(found).astype(np.float32)).reshape(-1, 2) if found else None
-    true_errors = tuple(true_error(bs, c, depth, hull) for c in cals)
+    true_errors = tuple(true_error(bs, c, depths[1], hull, depths_mm=depths) for c in cals)
     predicted: list[dict] = []
     for c in cals:
         if bs.scene.prism is None:
@@ -405,7 +423,7 @@ def calibration_dict(run: CalibrationRun) -> dict:
             "tvecs_mm": [t.tolist() for t in cal.tvecs],
             "true_error": {
                 "depth_mm": te.depth_mm, "rotation_rvec": te.rvec.tolist(),
-                "rotation_deg": float(np.degrees(np.linalg.norm(te.rvec))),
+                "rotation_deg": float(np.degrees(np.linalg.norm(te.rvec))), "translation_mm": te.tvec_mm.tolist(),
                 "grid_step_px": GRID_STEP_PX, "grid_points": int(len(te.grid_px)),
                 "rms_px": te.rms_px, "worst_px": te.worst_px,
                 "covered_points": int(te.covered.sum()),
@@ -465,7 +483,8 @@ def calibration_table(run: CalibrationRun) -> Table:
                if det["rms_px"] is not None else "(a) no capture detected.",
                "(b) reprojection RMS: what cv2.calibrateCamera reports (the model against its own detections).",
                "(c) true error: the recovered model against the exact trace over a grid every "
-               f"{GRID_STEP_PX} px at the boards' median distance, after the fitted rotation between the frames; "
+               f"{GRID_STEP_PX} px at the boards' nearest, median and farthest distance, after the transform "
+               "between the frames fitted there; "
                "covered = inside the hull of the detections.",
                f"Pixels: {PIXEL_CONVENTION}."),
     )
@@ -500,7 +519,7 @@ def distance_table(run: CalibrationRun) -> Table:
         for d, r, w in te.by_distance:
             rows.append((cal.model, d, r, w))
     return Table(("model", "depth (mm)", "true RMS (px)", "true worst (px)"), tuple(rows),
-                 title="(e) true error against distance (rotation fitted at the boards' median distance; covered grid)",
+                 title="(e) true error against distance (the transform of (c); covered grid)",
                  places=4, digits={"depth (mm)": 1})
 
 
@@ -657,7 +676,7 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
 
 def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
     """``--import-model``: a ``.cameramodel`` (mrcal's, or any in its format) scored against the captures' truth
-    like (c): the rotation fitted over the grid the boards cover, at their median distance."""
+    like (c): the transform fitted over the grid the boards cover, at their distances."""
     bs, record = read_captures(folder)
     lens, k, dist, size = read_cameramodel(Path(model_path))
     if tuple(size) != tuple(bs.scene.camera.resolution_px):
@@ -665,5 +684,5 @@ def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
     truth = [read_truth(Path(folder) / str(item.get("truth", "")))[2] for item in record["captures"]]
     hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
     cal = Calibration(lens, float("nan"), k, dist, (), (), np.full(18, np.nan), np.zeros(0), ())
-    depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
-    return lens, true_error(bs, cal, depth, hull)
+    depths = board_depths_mm(bs)
+    return lens, true_error(bs, cal, depths[1], hull, depths_mm=depths)

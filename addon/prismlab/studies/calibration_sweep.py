@@ -51,10 +51,10 @@ def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
         bs = with_power(base, power)
         truth = [px for _, px, _ in capture_truth(bs)]
         size = tuple(bs.scene.camera.resolution_px)
-        depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
+        depths = calibrate.board_depths_mm(bs)
         hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
         cals = [calibrate.calibrate(m, bs.board.object_points(), truth, size) for m in models]
-        for cal, te in ((c, calibrate.true_error(bs, c, depth, hull)) for c in cals):
+        for cal, te in ((c, calibrate.true_error(bs, c, depths[1], hull, depths_mm=depths)) for c in cals):
             near, far = te.by_distance[0], te.by_distance[-1]
             rows.append((power, cal.model, cal.rms_px, te.covered_rms_px, te.covered_worst_px, te.rms_px,
                          near[1], far[1]))
