@@ -11,6 +11,7 @@ from prismlab.report import paper_values
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.optics import washer as w
+from prismlab.analysis import aerial_quantities
 from prismlab.report import aerial
 from prismlab.report import model_tables as mt
 from prismlab.report.photos import measure
@@ -105,4 +106,4 @@ def test_curve_scenes_tip_the_camera_toward_the_apex():
 def test_f_eps_T_fit_is_eq3_halved():
     f, eps_T = 150.0, 0.162 / 150.0
     rows = [(b, w.D_T1(f, eps_T, math.radians(b)), w.D_T2(f, eps_T, math.radians(b))) for b in (15.0, 30.0, 45.0)]
-    assert aerial.f_eps_T_fit(rows) == pytest.approx(0.162, rel=1e-12)
+    assert aerial_quantities.f_eps_T_fit(rows) == pytest.approx(0.162, rel=1e-12)

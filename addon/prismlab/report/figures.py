@@ -12,34 +12,14 @@ lies along III-IV.
 """
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from ..analysis import distortion
 from ..analysis.measure import Analysis
+from .plots import png_bytes, pyplot
 
 ARROW_COLOUR = "#c0392b"
 CIRCLE_COLOUR = "#1f5fa8"
-DPI = 150
-
-
-def _pyplot():
-    """matplotlib's pyplot on the Agg backend, imported when a figure is drawn (seconds on a loaded machine:
-    not paid by a command that refuses its input first)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    _pyplot().close(fig)
-    return buf.getvalue()
 
 
 def _equal_radii_px(analysis: Analysis) -> list[float]:
@@ -63,7 +43,7 @@ def double_exposure_png(analysis: Analysis, mark: str = "") -> bytes:
     pts = np.array(list(b.values()) + list(a.values()))
     pad = 0.06 * float(np.ptp(pts, axis=0).max()) + 10.0
     (x0, y0), (x1, y1) = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 8))
     ax.imshow(negative, cmap="gray", vmin=0.0, vmax=1.0, interpolation="antialiased",
               extent=(-0.5, before.shape[1] - 0.5, before.shape[0] - 0.5, -0.5))
@@ -87,7 +67,7 @@ def double_exposure_png(analysis: Analysis, mark: str = "") -> bytes:
     title = f"Double exposure: {analysis.scene.title or analysis.folder.scene_file}"
     ax.set_title(f"{title}\n{mark}" if mark else title, fontsize=9, color="#b3261e" if mark else "black")
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def _signed_beta(t) -> float:
@@ -106,7 +86,7 @@ def distortion_png(analysis: Analysis, mark: str = "", others: tuple = ()) -> by
     (label, model_curves of another scene) drawn dash-dotted (the exact trace of another prism); ``mark``: a note
     (the --quick mark) under the title."""
     curves = distortion.model_curves(analysis.scene)
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
     panels = (
         ("Fig. 7: D_r along III-IV, D_t along I-II", (("III", "IV"), "D_r", "x"), (("I", "II"), "D_t", "o")),
@@ -136,4 +116,4 @@ def distortion_png(analysis: Analysis, mark: str = "", others: tuple = ()) -> by
     title = analysis.scene.title or analysis.folder.scene_file
     fig.suptitle(f"{title}\n{mark}" if mark else title, fontsize=9, color="#b3261e" if mark else "black")
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)

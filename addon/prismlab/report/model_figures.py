@@ -8,18 +8,13 @@ diameter and, beside them, the central image of each curve.
 """
 from __future__ import annotations
 
-import io
 from typing import Sequence
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from ..outputs.tables import Table
+from . import model_tables
+from .plots import png_bytes, pyplot
 
-from ..outputs.tables import Table  # noqa: E402
-from . import model_tables  # noqa: E402
-
-DPI = 150
 COLOURS = ("#c0392b", "#1f5fa8", "#2e8b57", "#8e44ad", "#d68910")
 
 Points = tuple[str, Sequence[float], Sequence[float], str, int]
@@ -30,13 +25,6 @@ def _points(ax, points: Sequence[Points]) -> None:
     for label, xs, ys, marker, colour in points:
         ax.plot(list(xs), list(ys), marker, color=COLOURS[colour % len(COLOURS)], ms=6, mfc="none", mew=1.2,
                 label=label)
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _curves(ax, table: Table, x: str, series: tuple[tuple[str, str, str | None], ...]) -> None:
@@ -66,11 +54,12 @@ def _finish(fig, ax, table: Table, xlabel: str, ylabel: str, mark: str = "") -> 
     ax.set_ylabel(ylabel)
     ax.set_title(title(table.title, mark), fontsize=8, color="#b3261e" if mark else "black")
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def fig1_png(table: Table, points: Sequence[Points] = (), mark: str = "") -> bytes:
     """Fig. 1: eps_P (Eq. 7) and the neutralizing tipping eps_T against beta, minutes of arc."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("eps_P_arcmin", "ε_P", "eps_P_exact_arcmin"), ("eps_T_arcmin", "ε_T", None)))
@@ -79,6 +68,7 @@ def fig1_png(table: Table, points: Sequence[Points] = (), mark: str = "") -> byt
 
 def fig2_png(table: Table, points: Sequence[Points] = (), mark: str = "") -> bytes:
     """Fig. 2: the principal point (f eps_0) and the point of symmetry (f eps_T) against beta, mm."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("f_eps0_mm", "f ε₀ (principal point)", None),
@@ -89,6 +79,7 @@ def fig2_png(table: Table, points: Sequence[Points] = (), mark: str = "") -> byt
 
 def fig3_png(table: Table, points: Sequence[Points] = (), mark: str = "") -> bytes:
     """Fig. 3: D_P, D_T and D_T - D_P over the diameter (beta > 0 toward the apex side IV), mm."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     _points(ax, points)
     _curves(ax, table, "beta_deg", (("D_P_mm", "D_P", "D_P_exact_mm"), ("D_T_mm", "D_T", "D_T_exact_mm"),
@@ -101,6 +92,7 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
              measured_bars: Sequence[float] | None = None, mark: str = "") -> bytes:
     """Fig. 4: curves 1-5 over the diameter, and each curve's central image (model and exact) as bars;
     ``points`` and ``measured_bars`` (one per curve) drawn from the photographs."""
+    plt = pyplot()
     fig, (ax, bars) = plt.subplots(1, 2, figsize=(10.5, 4.6), gridspec_kw={"width_ratios": (2.2, 1)})
     _points(ax, points)
     series = tuple((f"D_curve{k}_mm", f"{k}: {name}", f"D_curve{k}_exact_mm")
@@ -124,12 +116,13 @@ def fig4_png(table: Table, central_images: tuple[tuple[str, float, float], ...],
     bars.set_xlabel("central image from the principal point of\nautocollimation, toward the base (mm)")
     bars.legend(fontsize=7)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: dict[str, Sequence[float]],
              measured: dict[str, Sequence[float]], text: str, mark: str = "") -> bytes:
     """Fig. 8: eps_r/eps_0 (x) and eps_t/eps_0 (o) against beta, Washer solid, exact dashed, measured points."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for colour, (key, label, marker) in zip(COLOURS, (("eps_r", "ε_r/ε₀", "x"), ("eps_t", "ε_t/ε₀", "o"))):
         ax.plot(list(betas), list(model[key]), "-", color=colour, lw=1.2, label=f"{label}: Washer (Eqs. 7, 8)")
@@ -141,7 +134,7 @@ def fig8_png(betas: Sequence[float], model: dict[str, Sequence[float]], exact: d
     ax.set_title(title(text, mark), fontsize=8, color="#b3261e" if mark else "black")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def model_figures() -> dict[str, bytes]:

@@ -20,7 +20,7 @@ import sys
 import time
 import uuid
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,16 +36,11 @@ from ..scene.frames import PIXEL_CONVENTION
 from .items import (ITEM_FORMAT, ITEM_JSON, ITEM_SCENE, TRUTH_CSV, damaged_file, files_record, read_truth_csv,
                     truth_csv)
 from .sweep_file import Item, Sweep, load_sweep
+from .sweep_folder import ITEMS_DIR, LOCK_FILE, MANIFEST, STAGING_DIR, SWEEP_FORMAT, SWEEP_JSON
 
 __all__ = ["ITEM_JSON", "ITEMS_DIR", "MANIFEST", "SWEEP_JSON", "TRUTH_CSV", "check_out", "done_items", "load_sweep",
            "manifest_csv", "read_truth_csv", "render_item", "run_sweep", "truth_csv"]
 
-SWEEP_FORMAT = "prismlab-sweep/1"
-SWEEP_JSON = "sweep.json"
-MANIFEST = "manifest.csv"
-ITEMS_DIR = "items"
-STAGING_DIR = ".staging"
-LOCK_FILE = ".lock"  # the lock of sweeps before the writer's lock beside the folder (outputs.commit.locked)
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 SCHEDULER_TIMEOUT_S = 3.0
 
