@@ -6,8 +6,9 @@ by default refined by ``board_corners.refine_corners``), from the truth (``--det
 the ideal detector, isolating the model's own error) or from the user's file (``--detections``).  The
 truth is read only to score: (a) detection error against the exact corner images; (b) the reprojection
 RMS OpenCV reports; (c) the true projection error of the recovered model over a dense grid of the frame,
-at the boards' distance, after fitting the rotation between the calibrated and the true camera frames
-(as mrcal's projection-diff does: without it the prism's deviation would count as error); (d) the
+at the boards' distances, after fitting the transform between the calibrated and the true camera frames
+(rotation and translation, as mrcal's projection-diff fits them at finite distances: without it the
+prism's deviation would count as error); (d) the
 recovered p1, p2, s1..s4 beside Washer's first-order thin prism (``optics.opencv_prism``); (e) the true
 error against distance: a prism before the lens makes the camera non-central.  docs/calibration.md.
 """
@@ -23,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict
+from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict, capture_truth
 from ..optics.opencv_prism import fitted_coefficients, predicted_coefficients
 from ..outputs import commit as folders
 from ..outputs.atomic import write_bytes, write_text
@@ -41,8 +42,10 @@ CALIBRATION_FORMAT = "prismlab-calibration/1"
 CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD = "calibration.json", "calibration.yml", "calibration.md"
 DETECTIONS_CSV = "detections.csv"
 HEATMAP_PNG = "true_error.png"
-CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG, CORNERS_VNL,
-                   MRCAL_COMMAND)
+DETECTIONS_PNG = "detections.png"
+COEFFICIENTS_PNG = "coefficients.png"
+CALIBRATE_FILES = (CALIBRATION_JSON, CALIBRATION_YML, CALIBRATION_MD, DETECTIONS_CSV, HEATMAP_PNG, DETECTIONS_PNG,
+                   COEFFICIENTS_PNG, CORNERS_VNL, MRCAL_COMMAND)
 DETECTORS = ("edges", "opencv", "truth")
 DETECTION_COLUMNS = ("capture", "id", "x_px", "y_px")
 
@@ -102,6 +105,43 @@ def detect_chessboard(image: np.ndarray, board) -> np.ndarray | None:
     if 0 <= x < w and 0 <= y < h and gray[y, x] > 127:
         c = c[::-1, ::-1]
     return c.reshape(-1, 2)
+
+
+def detect_circles(image: np.ndarray, board) -> np.ndarray | None:
+    """``cv2.findCirclesGrid`` (CALIB_CB_ASYMMETRIC_GRID) on one capture, white discs made dark as its blob
+    detector wants them: the centres (N, 2) in its order, or None when the grid is not found."""
+    gray = 255 - to_8bit(image)
+    found, centres = cv2.findCirclesGrid(gray, board.pattern_size, flags=cv2.CALIB_CB_ASYMMETRIC_GRID)
+    if not found or centres is None or len(centres) != board.cols * board.rows:
+        return None
+    return centres.reshape(-1, 2).astype(np.float64)
+
+
+def refine_centroids(image: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Each disc's area centroid from the pixels: the intensity-weighted mean position of the pixels within
+    half the distance to the nearest other centre (the background is 0, a disc's pixels its coverage)."""
+    d = np.sqrt(((centres[:, None] - centres[None]) ** 2).sum(-1))
+    np.fill_diagonal(d, np.inf)
+    radius = 0.5 * d.min(axis=1)
+    h, w = image.shape
+    out = centres.copy()
+    for k, ((cx, cy), r) in enumerate(zip(centres, radius)):
+        x0, x1 = max(int(cx - r) - 1, 0), min(int(cx + r) + 2, w)
+        y0, y1 = max(int(cy - r) - 1, 0), min(int(cy + r) + 2, h)
+        gx, gy = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
+        v = image[y0:y1, x0:x1] * ((gx - cx) ** 2 + (gy - cy) ** 2 <= r * r)
+        if v.sum() > 0:
+            out[k] = ((v * gx).sum() / v.sum(), (v * gy).sum() / v.sum())
+    return out
+
+
+def detect(image: np.ndarray, board, refine: bool) -> np.ndarray | None:
+    """The board's features from the pixels: chessboard corners or circle centres, refined if asked."""
+    if board.kind == "circles":
+        found = detect_circles(image, board)
+        return refine_centroids(image, found) if found is not None and refine else found
+    found = detect_chessboard(image, board)
+    return refine_corners(image, found, board.cols, board.rows) if found is not None and refine else found
 
 
 def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | None]:
@@ -199,26 +239,28 @@ def project(cal_k: np.ndarray, dist: np.ndarray, points: np.ndarray, rvec: np.nd
     return img.reshape(-1, 2), jac
 
 
-def fit_rotation(cal: Calibration, points: np.ndarray, px: np.ndarray) -> np.ndarray:
-    """The rotation (rvec) of the true camera frame into the calibrated one that best maps the exact points
-    (N, 3) onto their pixels (N, 2) through the calibrated model: Gauss-Newton on projectPoints' Jacobian."""
-    rvec = np.zeros(3)
+def fit_transform(cal: Calibration, points: np.ndarray, px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid transform (rvec, tvec mm) of the true camera frame into the calibrated one that best maps the
+    exact points (N, 3) onto their pixels (N, 2) through the calibrated model, as mrcal's projection-diff
+    fits it at a finite distance: Gauss-Newton on projectPoints' Jacobian (rvec, tvec columns; least norm
+    where a plane of points leaves a direction undetermined)."""
+    rvec, tvec = np.zeros(3), np.zeros(3)
     for _ in range(50):
-        img, jac = project(cal.camera_matrix, cal.dist, points, rvec)
-        a = jac[:, :3]
-        step = np.linalg.lstsq(a, (px - img).reshape(-1), rcond=None)[0]
-        rvec = rvec + step
+        img, jac = project(cal.camera_matrix, cal.dist, points, rvec, tvec)
+        step = np.linalg.lstsq(jac[:, :6], (px - img).reshape(-1), rcond=1e-12)[0]
+        rvec, tvec = rvec + step[:3], tvec + step[3:]
         if np.max(np.abs(step)) < 1e-13:
             break
-    return rvec
+    return rvec, tvec
 
 
 @dataclass(frozen=True)
 class TrueError:
-    """(c): the recovered model against the exact trace over the grid, after the fitted rotation."""
+    """(c): the recovered model against the exact trace over the grid, after the fitted transform."""
 
     depth_mm: float
     rvec: np.ndarray
+    tvec_mm: np.ndarray
     rms_px: float
     worst_px: float
     covered_rms_px: float
@@ -230,25 +272,40 @@ class TrueError:
 
 
 def true_error(bs: BoardScene, cal: Calibration, depth_mm: float, covered_hull: np.ndarray | None,
-               step: int = GRID_STEP_PX) -> TrueError:
-    """(c) and (e) for one calibration: the rotation fitted at ``depth_mm`` (the boards' median distance)
-    over the covered grid (the whole grid without a hull), the error everywhere, then at other depths."""
+               step: int = GRID_STEP_PX, depths_mm: tuple[float, ...] | None = None) -> TrueError:
+    """(c) and (e) for one calibration.  The transform between the frames is fitted over the covered grid
+    (the whole grid without a hull) at the boards' depths ``depths_mm`` (their nearest, median and farthest
+    distance; ``depth_mm`` alone if not given), as mrcal's projection-diff fits it at finite distances;
+    (c) is the error over the grid at those depths (the heatmap at ``depth_mm``), (e) the error at
+    DISTANCE_FACTORS times ``depth_mm`` with the same transform."""
     grid = grid_px(bs.scene.camera.resolution_px, step)
     covered = np.ones(len(grid), bool)
     if covered_hull is not None and len(covered_hull) >= 3:
         hull = covered_hull.astype(np.float32).reshape(-1, 1, 2)
         covered = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0 for x, y in grid])
-    points = exact_points_at_depth(bs, grid, depth_mm)
-    rvec = fit_rotation(cal, points[covered], grid[covered])
-    err = np.linalg.norm(project(cal.camera_matrix, cal.dist, points, rvec)[0] - grid, axis=1)
+    depths = tuple(depths_mm) if depths_mm else (depth_mm,)
+    at = [exact_points_at_depth(bs, grid, d) for d in depths]
+    rvec, tvec = fit_transform(cal, np.concatenate([p[covered] for p in at]), np.concatenate([grid[covered]] * len(at)))
+
+    def errors(points):
+        return np.linalg.norm(project(cal.camera_matrix, cal.dist, points, rvec, tvec)[0] - grid, axis=1)
+
+    err = errors(exact_points_at_depth(bs, grid, depth_mm))
+    every = np.concatenate([errors(p) for p in at])
+    every_covered = np.concatenate([errors(p)[covered] for p in at])
     rows = []
     for factor in DISTANCE_FACTORS:
-        pts = exact_points_at_depth(bs, grid, depth_mm * factor)
-        e = np.linalg.norm(project(cal.camera_matrix, cal.dist, pts[covered], rvec)[0] - grid[covered], axis=1)
+        e = errors(exact_points_at_depth(bs, grid, depth_mm * factor))[covered]
         rows.append((depth_mm * factor, float(np.sqrt(np.mean(e ** 2))), float(e.max())))
-    ec = err[covered]
-    return TrueError(depth_mm, rvec, float(np.sqrt(np.mean(err ** 2))), float(err.max()),
-                     float(np.sqrt(np.mean(ec ** 2))), float(ec.max()), err, grid, covered, tuple(rows))
+    return TrueError(depth_mm, rvec, tvec, float(np.sqrt(np.mean(every ** 2))), float(every.max()),
+                     float(np.sqrt(np.mean(every_covered ** 2))), float(every_covered.max()), err, grid, covered,
+                     tuple(rows))
+
+
+def board_depths_mm(bs: BoardScene, truth_points=None) -> tuple[float, float, float]:
+    """The nearest, median and farthest distance (OpenCV z, mm) of the boards' features over the captures."""
+    z = np.concatenate([(bs.board.object_points() @ p.rotation().T + np.asarray(p.tvec_mm))[:, 2] for p in bs.poses])
+    return (float(z.min()), float(np.median(z)), float(z.max()))
 
 
 # --------------------------------------------------------------------------- the whole run
@@ -307,10 +364,7 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
     elif detector in ("opencv", "edges"):
         for item in record["captures"]:
             image = read_exposure(Path(folder) / str(item.get("image", "")), "capture").image
-            found = detect_chessboard(image, board)
-            if found is not None and detector == "edges":
-                found = refine_corners(image, found, board.cols, board.rows)
-            detections.append(found)
+            detections.append(detect(image, board, detector == "edges"))
     else:
         raise InputError(f"--detector: must be one of {', '.join(DETECTORS)}, got {detector!r}")
     errors = []
@@ -319,16 +373,16 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
             errors.append(None)
             continue
         e = np.linalg.norm(d - t, axis=1)
-        if (board.cols + board.rows) % 2 == 0:  # a board turned half round looks the same: either order
+        if board.kind == "circles" or (board.cols + board.rows) % 2 == 0:  # either order: half round alike
             e = min(e, np.linalg.norm(d[::-1] - t, axis=1), key=lambda v: float(np.sum(v ** 2)))
         errors.append(e)
     size = tuple(bs.scene.camera.resolution_px)
     object_points = board.object_points()
     cals = tuple(calibrate(m, object_points, detections, size) for m in models)
-    depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
+    depths = board_depths_mm(bs)
     found = [d for d in detections if d is not None]
     hull = cv2.convexHull(np.concatenate(found).astype(np.float32)).reshape(-1, 2) if found else None
-    true_errors = tuple(true_error(bs, c, depth, hull) for c in cals)
+    true_errors = tuple(true_error(bs, c, depths[1], hull, depths_mm=depths) for c in cals)
     predicted: list[dict] = []
     for c in cals:
         if bs.scene.prism is None:
@@ -369,7 +423,7 @@ def calibration_dict(run: CalibrationRun) -> dict:
             "tvecs_mm": [t.tolist() for t in cal.tvecs],
             "true_error": {
                 "depth_mm": te.depth_mm, "rotation_rvec": te.rvec.tolist(),
-                "rotation_deg": float(np.degrees(np.linalg.norm(te.rvec))),
+                "rotation_deg": float(np.degrees(np.linalg.norm(te.rvec))), "translation_mm": te.tvec_mm.tolist(),
                 "grid_step_px": GRID_STEP_PX, "grid_points": int(len(te.grid_px)),
                 "rms_px": te.rms_px, "worst_px": te.worst_px,
                 "covered_points": int(te.covered.sum()),
@@ -384,7 +438,7 @@ def calibration_dict(run: CalibrationRun) -> dict:
         "folder": str(run.folder),
         "detector": run.detector,
         "board": {"kind": run.board.kind, "pattern_size": list(run.board.pattern_size),
-                  "square_mm": run.board.square_mm},
+                  "spacing_mm": getattr(run.board, "square_mm", getattr(run.board, "spacing_mm", None))},
         "image_size": list(run.image_size),
         "coefficient_order": list(COEFFICIENTS),
         "detection": detection_summary(run),
@@ -429,7 +483,8 @@ def calibration_table(run: CalibrationRun) -> Table:
                if det["rms_px"] is not None else "(a) no capture detected.",
                "(b) reprojection RMS: what cv2.calibrateCamera reports (the model against its own detections).",
                "(c) true error: the recovered model against the exact trace over a grid every "
-               f"{GRID_STEP_PX} px at the boards' median distance, after the fitted rotation between the frames; "
+               f"{GRID_STEP_PX} px at the boards' nearest, median and farthest distance, after the transform "
+               "between the frames fitted there; "
                "covered = inside the hull of the detections.",
                f"Pixels: {PIXEL_CONVENTION}."),
     )
@@ -464,7 +519,7 @@ def distance_table(run: CalibrationRun) -> Table:
         for d, r, w in te.by_distance:
             rows.append((cal.model, d, r, w))
     return Table(("model", "depth (mm)", "true RMS (px)", "true worst (px)"), tuple(rows),
-                 title="(e) true error against distance (rotation fitted at the boards' median distance; covered grid)",
+                 title="(e) true error against distance (the transform of (c); covered grid)",
                  places=4, digits={"depth (mm)": 1})
 
 
@@ -492,10 +547,66 @@ def heatmap_png(run: CalibrationRun) -> bytes:
         ax.set_ylim(h - 0.5, -0.5)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
+    return _png(fig)
+
+
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
+
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
     return buf.getvalue()
+
+
+def detections_png(run: CalibrationRun) -> bytes:
+    """Every detection's error against the exact image, as arrows magnified 1000 x over the frame."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    w, h = run.image_size
+    for d, t in zip(run.detections, run.truth):
+        if d is None:
+            continue
+        e = d - t
+        ax.quiver(t[:, 0], t[:, 1], e[:, 0], e[:, 1], angles="xy", scale_units="xy", scale=1e-3, width=0.002)
+        ax.plot(t[:, 0], t[:, 1], ".", ms=1.5, color="grey")
+    det = detection_summary(run)
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_aspect("equal")
+    rms = det["rms_px"] if det["rms_px"] is not None else float("nan")
+    ax.set_title(f"detector {run.detector}: error against the exact images x 1000\n"
+                 f"{det['corners_found']} of {det['corners_expected']} found, RMS {rms:.4f} px", fontsize=9)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def coefficients_png(run: CalibrationRun) -> bytes:
+    """(d) as bars: each thin-prism model's p1, p2, s1..s4 and the gauge-free sums beside the predictions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = coefficient_table(run)
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    if table.rows:
+        labels = [f"{m}\n{c}" if len({r[0] for r in table.rows}) > 1 else c
+                  for m, c in zip(table.column("model"), table.column("coefficient"))]
+        x = np.arange(len(labels))
+        for k, (name, col) in enumerate((("recovered", "recovered"), ("series", "predicted: series"),
+                                         ("fitted over the field", "predicted: fitted over the field"))):
+            ax.bar(x + (k - 1) * 0.27, table.column(col), 0.27, label=name)
+        ax.set_xticks(x, labels, fontsize=6)
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.legend(fontsize=7)
+    ax.set_title("(d) OpenCV's coefficients against Washer's prism to first order", fontsize=9)
+    fig.tight_layout()
+    return _png(fig)
 
 
 def detections_csv(run: CalibrationRun) -> str:
@@ -509,6 +620,18 @@ def detections_csv(run: CalibrationRun) -> str:
     return buf.getvalue()
 
 
+def captures_truth_table(bs: BoardScene) -> Table:
+    """``prismlab truth`` of a board scene: every feature's exact image in every capture, and its forward check."""
+    rows = []
+    for k, (points, px, miss) in enumerate(capture_truth(bs)):
+        for i, (p, q, m) in enumerate(zip(points, px, miss)):
+            rows.append((k, i, float(p[0]), float(p[1]), float(q[0]), float(q[1]), float(m)))
+    return Table(("capture", "id", "X_mm", "Y_mm", "x_px", "y_px", "forward_check_px"), tuple(rows),
+                 title=f"Exact images of the {bs.board.kind} board's features in {len(bs.poses)} captures",
+                 digits={"X_mm": 3, "Y_mm": 3, "x_px": 6, "y_px": 6}, places=3,
+                 notes=(f"Pixels: {PIXEL_CONVENTION}.",))
+
+
 def resolve_calibration_models(name: str) -> tuple[str, ...]:
     if name == "all":
         return tuple(MODEL_FLAGS)
@@ -519,8 +642,9 @@ def resolve_calibration_models(name: str) -> tuple[str, ...]:
 
 def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edges",
                   detections_file: Path | None = None, figures: bool = True) -> CalibrationRun:
-    """``prismlab calibrate``: run and write calibration.json, calibration.yml, calibration.md, detections.csv
-    and true_error.png into the captures folder (all or nothing)."""
+    """``prismlab calibrate``: run and write ``CALIBRATE_FILES`` into the captures folder (all or nothing):
+    calibration.json, .yml, .md (with the figures), detections.csv, true_error.png, detections.png,
+    coefficients.png, and for a chessboard mrcal's corners.vnl with its command."""
     models = resolve_calibration_models(model)
     if detector not in DETECTORS:
         raise InputError(f"--detector: must be one of {', '.join(DETECTORS)}, got {detector!r}")
@@ -534,21 +658,25 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
             write_bytes(stage / CALIBRATION_YML, calibration_yml(run, folders.scratch(stage) / "c.yml"))
             md = "\n".join(t.to_markdown() for t in (calibration_table(run), coefficient_table(run),
                                                       distance_table(run)))
-            write_text(stage / CALIBRATION_MD, md)
             write_text(stage / DETECTIONS_CSV, detections_csv(run))
             if figures:
                 write_bytes(stage / HEATMAP_PNG, heatmap_png(run))
-            write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
-            model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")
-            focal = float(run.calibrations[0].camera_matrix[0, 0])
-            write_text(stage / MRCAL_COMMAND, "#!/bin/sh\n# fits corners.vnl with mrcal (run in this folder)\n"
-                       + mrcal_command(model, run.board, run.image_size, focal) + "\n")
+                write_bytes(stage / DETECTIONS_PNG, detections_png(run))
+                write_bytes(stage / COEFFICIENTS_PNG, coefficients_png(run))
+                md += "".join(f"\n![{name}]({name})\n" for name in (DETECTIONS_PNG, HEATMAP_PNG, COEFFICIENTS_PNG))
+            write_text(stage / CALIBRATION_MD, md)
+            if run.board.kind == "chessboard":  # mrcal-calibrate-cameras takes chessboards only
+                write_text(stage / CORNERS_VNL, corners_vnl(run.detections, len(run.truth)))
+                model = next((c.model for c in run.calibrations if c.model in LENSMODELS), "thin_prism")
+                focal = float(run.calibrations[0].camera_matrix[0, 0])
+                write_text(stage / MRCAL_COMMAND, "#!/bin/sh\n# fits corners.vnl with mrcal (run in this folder)\n"
+                           + mrcal_command(model, run.board, run.image_size, focal) + "\n")
     return run
 
 
 def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
     """``--import-model``: a ``.cameramodel`` (mrcal's, or any in its format) scored against the captures' truth
-    like (c): the rotation fitted over the grid the boards cover, at their median distance."""
+    like (c): the transform fitted over the grid the boards cover, at their distances."""
     bs, record = read_captures(folder)
     lens, k, dist, size = read_cameramodel(Path(model_path))
     if tuple(size) != tuple(bs.scene.camera.resolution_px):
@@ -556,5 +684,5 @@ def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
     truth = [read_truth(Path(folder) / str(item.get("truth", "")))[2] for item in record["captures"]]
     hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
     cal = Calibration(lens, float("nan"), k, dist, (), (), np.full(18, np.nan), np.zeros(0), ())
-    depth = float(np.median([p.tvec_mm[2] for p in bs.poses]))
-    return lens, true_error(bs, cal, depth, hull)
+    depths = board_depths_mm(bs)
+    return lens, true_error(bs, cal, depths[1], hull, depths_mm=depths)

@@ -8,27 +8,14 @@ Pixel coordinates follow OpenCV.
 """
 from __future__ import annotations
 
-import io
+import numpy as np
 
-import matplotlib
+from ..analysis import synthetic
+from .plots import png_bytes, pyplot
+from .analysis_report import AnalysisResult
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..analysis import synthetic  # noqa: E402
-from .analysis_report import AnalysisResult  # noqa: E402
-
-DPI = 150
 ARROW = "#c0392b"
 LABEL = "#1f5fa8"
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _negative(image: np.ndarray, level: float) -> np.ndarray:
@@ -78,6 +65,7 @@ def _title(ax, text: str, mark: str) -> None:
 
 def fig5_png(result: AnalysisResult, mark: str = "") -> bytes:
     """Fig. 5: the target pattern before the prism, the before exposure's pixels as a negative."""
+    plt = pyplot()
     a = result.analysis
     before = a.folder.before.image
     b = a.before_positions()
@@ -88,11 +76,12 @@ def fig5_png(result: AnalysisResult, mark: str = "") -> bytes:
     _title(ax, "Fig. 5: the plate's holes before the prism\n(the before exposure's pixels as a negative; "
                "semi-diagonals I-IV, hole numbers)", mark)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def negative_png(result: AnalysisResult, title: str, mark: str = "") -> bytes:
     """Figs. 6/9: both exposures' pixels on one negative, arrows, and an enlarged inset of an outer pair."""
+    plt = pyplot()
     a = result.analysis
     before, after = a.folder.before.image, a.folder.after.image
     level = max(a.blobs_before.backlight, a.blobs_after.backlight)
@@ -126,4 +115,4 @@ def negative_png(result: AnalysisResult, title: str, mark: str = "") -> bytes:
         ax.indicate_inset_zoom(inset, edgecolor="0.4")
     _title(ax, title, mark)
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)

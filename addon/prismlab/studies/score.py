@@ -18,15 +18,14 @@ import numpy as np
 
 from ..outputs import commit
 from ..outputs.atomic import write_bytes
-from ..render_folder import EXPOSURE_FILES
+from ..render_folder import EXPOSURE_FILES, EXPOSURES
 from ..scene import reader
 from ..scene.errors import InputError, shorten
 from ..scene.frames import PIXEL_CONVENTION
-from .items import ITEM_JSON, TRUTH_CSV, damaged_file, read_truth_csv
-from .sweep import ITEMS_DIR, SWEEP_JSON
+from .items import TRUTH_CSV, read_truth_csv
+from .sweep_folder import complete_items
 
 SCORE_FORMAT = "prismlab-score/1"
-EXPOSURES = tuple(EXPOSURE_FILES)
 MIN_MATCH_RADIUS_PX = 1.0
 SCORE_FILES = ("score.json", "score.md", "score.png")
 
@@ -206,38 +205,6 @@ class ScoreResult:
     lines: list[str]
 
 
-def _load_sweep_dir(folder: Path, reads_images: bool) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``sweep.json`` and its complete items; a complete item whose files differ from its ``item.json``'s record
-    (the truth table, and the images and scene.json when ``reads_images``) is refused, naming the file."""
-    path = folder / SWEEP_JSON
-    if not path.is_file():
-        raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)")
-    record = reader.load_json(path, reader.SWEEP_RECORD)
-    sweep = record.get("sweep") if isinstance(record, dict) else None
-    entries = sweep.get("items") if isinstance(sweep, dict) else None
-    if not isinstance(entries, list) or not all(isinstance(e, dict) and isinstance(e.get("id"), str)
-                                                and e["id"].isdigit() for e in entries):
-        raise InputError(f"{path}: not a sweep record (no list of items with their ids)")
-    items = []
-    for entry in entries:
-        item_dir = folder / ITEMS_DIR / entry["id"]
-        try:
-            info = reader.load_json(item_dir / ITEM_JSON, reader.ITEM_RECORD)
-        except InputError:
-            continue  # not rendered (yet)
-        if not isinstance(info, dict) or info.get("digest") != entry.get("digest"):
-            continue
-        names = None if reads_images else (TRUTH_CSV,)
-        bad = damaged_file(item_dir, info, names, digests=tuple(info.get("files", {})) if reads_images else (TRUTH_CSV,))
-        if bad is not None:
-            raise InputError(f"{bad}: damaged (it differs from {ITEM_JSON}'s record); prismlab sweep on this folder "
-                             "renders the item again")
-        items.append({**entry, "dir": item_dir})
-    if not items:
-        raise InputError(f"{folder}: no complete items to score")
-    return record, items
-
-
 def _truth_points(item_dir: Path) -> dict[str, np.ndarray]:
     rows = read_truth_csv(item_dir / TRUTH_CSV)
     return {e: np.array([(r[f"x_centroid_{e}"], r[f"y_centroid_{e}"]) for r in rows]) for e in EXPOSURES}
@@ -251,7 +218,7 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     if baseline not in (None, "opencv"):
         raise InputError(f"--baseline: must be opencv, got {baseline!r}")
     folder = Path(folder)
-    record, items = _load_sweep_dir(folder, reads_images=detections is None or baseline is not None)
+    record, items = complete_items(folder, reads_images=detections is None or baseline is not None)
     keys = list(record["sweep"].get("varied_keys", []))
     given = read_detections(detections, {i["id"] for i in items}) if detections is not None else None
     pipelines = [detections.stem if detections is not None else "prismlab"]
@@ -381,13 +348,9 @@ def score_markdown(data: dict[str, Any]) -> str:
 
 def score_png(data: dict[str, Any]) -> bytes:
     """RMS and worst error against each varied key, one panel per key, every pipeline."""
-    import io
+    from ..report.plots import png_bytes, pyplot  # matplotlib only when drawing
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     keys = data["varied_keys"] or ["item"]
     fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
     for ax, k in zip(axes[0], keys):
@@ -415,7 +378,4 @@ def score_png(data: dict[str, Any]) -> bytes:
         ax.grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=100)

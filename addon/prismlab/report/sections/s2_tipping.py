@@ -9,6 +9,7 @@ from ...outputs.tables import Table
 from .. import aerial
 from .. import model_figures as mf
 from .. import model_tables as mt
+from ...analysis import aerial_quantities as aq
 from ..document import Section, accuracy, claim, figure, number
 from ..people import Col, view
 from .common import Context, by, records, worst_of
@@ -25,7 +26,7 @@ TIP_GOAL_UM = 0.5
 
 def _deviations(result):
     """beta -> (eps_r, eps_t) rad measured and exact (the definitions of Table 3) of a collimator photograph."""
-    return aerial.measured_deviations(result), mt.table3_deviations(result.analysis.scene)
+    return aq.measured_deviations(result.analysis), mt.table3_deviations(result.analysis.scene)
 
 
 def _fig1(ctx: Context) -> tuple[Table, list[str], dict[str, bytes]]:
@@ -194,8 +195,8 @@ def _tangential_not_compensated(ctx: Context) -> tuple[str, list]:
     for k in range(1, 6):
         res = ctx.result("aerial_150mm" if k == 1 else f"curve{k}")
         m, e = res.analysis.measured, res.analysis.exact
-        half = [(0.5 * (aerial.diameter_D(q, 45.0) - aerial.diameter_D(q, -45.0))) for q in (m, e)]
-        dt = [aerial.D_t_across(q, 45.0) for q in (m, e)]
+        half = [(0.5 * (aq.diameter_D(q, 45.0) - aq.diameter_D(q, -45.0))) for q in (m, e)]
+        dt = [aq.D_t_across(q, 45.0) for q in (m, e)]
         rows.append((k, mt.F_MM * mt.fig4_eps_T()[k - 1], half[1], half[0], dt[1], dt[0], (dt[0] - dt[1]) * UM))
     table = Table(("curve", "f_eps_T_mm", "asym_exact_mm", "asym_measured_mm", "D_t_exact_mm", "D_t_measured_mm",
                    "D_t_error_um"), tuple(rows))
@@ -243,7 +244,7 @@ def section(ctx: Context) -> Section:
     f1 = by(fig1_table, "beta_deg")
     eps0_m, eps0_e = f1[0.0]["eps_P_measured_arcmin"], f1[0.0]["eps_P_exact_arcmin"]
     c1 = ctx.result("aerial_150mm")
-    fe0 = [aerial.central_toward_apex_mm(c1, s) for s in ("measured", "exact")]
+    fe0 = [aq.central_toward_apex_mm(c1.analysis, s) for s in ("measured", "exact")]
     f12 = by(t["fig12"], "beta_deg")
     central = by(t["central_images"], "curve")
     wc = worst_of(comp_errs)

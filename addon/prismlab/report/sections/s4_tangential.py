@@ -13,8 +13,9 @@ from ...analysis import distortion
 from ...optics import trace
 from ...optics import washer as w
 from ...outputs.tables import Table
-from .. import aerial, conclusions, photographs, figures
+from .. import conclusions, photographs, figures
 from .. import model_tables as mt
+from ...analysis import aerial_quantities as aq
 from ..analysis_report import _row_order
 from ..document import Row, Section, accuracy, claim, figure, not_recreated, number
 from ..people import Col, plain, view
@@ -494,7 +495,7 @@ def _ratios(ctx: Context) -> tuple[str, list, dict]:
     """Table 4's ratio columns from the photograph: D_r/D_t, D_r/f tan eps_0, D_t/f tan eps_0."""
     t = ctx.aerial.tables["table4"]
     c1 = ctx.result("aerial_150mm")
-    fe = {s: aerial.central_toward_apex_mm(c1, s) for s in ("measured", "exact")}
+    fe = {s: aq.central_toward_apex_mm(c1.analysis, s) for s in ("measured", "exact")}
     model = by(mt.table4(), "beta_deg")
     rows = []
     for r in records(t):
@@ -591,7 +592,7 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
     for k, centre in ((2, "the principal point"), (5, "the point of symmetry")):
         res = ctx.result(f"curve{k}")
         for s, q in (("measured", res.analysis.measured), ("exact", res.analysis.exact)):
-            vals = [(b, 0.5 * (aerial.diameter_D(q, b) - aerial.diameter_D(q, -b)) * scale[s])
+            vals = [(b, 0.5 * (aq.diameter_D(q, b) - aq.diameter_D(q, -b)) * scale[s])
                     for b in sorted({t.beta_deg for t in res.analysis.scene.targets() if t.beta_deg > 0})]
             worst[(k, s)] = worst_of(vals)
         bound_rows.append((centre, f"curve {k}", number(worst[(k, 'exact')][1], 5), number(worst[(k, 'measured')][1], 5),
