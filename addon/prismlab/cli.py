@@ -41,6 +41,13 @@ def _cmd_model(args: argparse.Namespace) -> int:
 def _cmd_truth(args: argparse.Namespace) -> int:
     from . import api
 
+    path = scene_path(args.scene)
+    if _is_board_file(path):
+        from .analysis.calibrate import captures_truth_table
+        from .optics.captures import load_board_scene
+
+        sys.stdout.write(captures_truth_table(load_board_scene(path)).format(args.format))
+        return 0
     sys.stdout.write(api.truth_table(api.load_scene(args.scene)).format(args.format))
     return 0
 
@@ -114,7 +121,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     if args.import_model:
         lens, te = import_model(Path(args.dir), Path(args.import_model))
         print(f"{args.import_model}: {lens} against the exact truth at {te.depth_mm:.1f} mm, after a fitted rotation "
-              f"of {math.degrees(math.sqrt(sum(float(v) ** 2 for v in te.rvec))):.4f} deg")
+              f"of {math.degrees(math.sqrt(sum(float(v) ** 2 for v in te.rvec))):.4f} deg and translation of "
+              f"{math.sqrt(sum(float(v) ** 2 for v in te.tvec_mm)):.3f} mm")
         print(f"true error, covered: RMS {te.covered_rms_px:.4f} px, worst {te.covered_worst_px:.4f} px "
               f"({int(te.covered.sum())} grid points)")
         print(f"true error, whole frame: RMS {te.rms_px:.4f} px, worst {te.worst_px:.4f} px")
