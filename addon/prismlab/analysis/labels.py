@@ -129,19 +129,9 @@ def _find_centre(points: np.ndarray, scene: Scene, tol: float) -> tuple[int, lis
     return best[1], best[2]
 
 
-def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, int], float, tuple[int, ...]]:
-    """Labels of the before exposure's blobs: ({label: blob index}, scale S in px, extra blob indices)."""
-    points = blobs.positions()
-    targets = scene.targets()
-    centre_target = _central_target(scene)
-    need = max(3, math.ceil(MIN_FOUND_FRACTION * len(targets)))
-    if len(points) < need:
-        raise InputError(f"{source}: too few hole images: found {len(points)}, the scene has {len(targets)}")
-    tol = LINE_TOLERANCE * _spacing(points)
-    c, lines = _find_centre(points, scene, tol)
-    centre = points[c]
-
-    # Split each row at the centre into its two semi-diagonals and name them.
+def _semidiagonal_rays(points: np.ndarray, centre: np.ndarray, lines: list[np.ndarray]) -> dict[str, list[int]]:
+    """Each row split at the centre into its two semi-diagonals, named after the nominal directions
+    (within ROW_ANGLE_DEG; the first row to claim a name keeps it): {semi-diagonal: blob indices}."""
     rays: dict[str, list[int]] = {}
     cos_limit = math.cos(math.radians(ROW_ANGLE_DEG))
     for members in lines:
@@ -158,8 +148,13 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
             if float(pixel_direction(name) @ direction) < cos_limit or name in rays:
                 continue
             rays[name] = list(ray)
+    return rays
 
-    # One scale S for the whole image: distance from the centre = S tan(beta).
+
+def _name_by_scale(scene: Scene, targets: Sequence[Target], points: np.ndarray, centre: np.ndarray,
+                   rays: dict[str, list[int]], source: str) -> tuple[dict[str, int], float]:
+    """One scale S for the whole image, distance from the centre = S tan(beta): the row blobs named after
+    the open targets nearest their distance / S, ({label: blob index}, S)."""
     by_semi = {s: [t for t in targets if t.semidiagonal == s] for s in SEMIDIAGONAL_UNIT}
     rho = {s: np.hypot(*(points[idx] - centre).T) for s, idx in rays.items()}
     # The two innermost blobs of each semi-diagonal, each taken as every target of it in turn.
@@ -168,9 +163,7 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
     ]
     if not candidates:
         raise InputError(f"{source}: no rows of hole images through a central image were found")
-
     step = _grid_step(scene)
-
     tan_betas_of = {s: np.array([_tan_beta(t) for t in by_semi[s]]) for s in rays if by_semi[s]}
 
     def assign(scale: float) -> tuple[dict[str, int], float]:
@@ -199,7 +192,21 @@ def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, i
     # Least-squares scale over the named blobs, then name again with it.
     pairs = [(float(np.hypot(*(points[j] - centre))), _tan_beta(t)) for t in targets if (j := found.get(t.label)) is not None]
     scale = sum(r * q for r, q in pairs) / sum(q * q for _, q in pairs)
-    found, _ = assign(scale)
+    return assign(scale)[0], scale
+
+
+def label_before(blobs: BlobSet, scene: Scene, source: str) -> tuple[dict[str, int], float, tuple[int, ...]]:
+    """Labels of the before exposure's blobs: ({label: blob index}, scale S in px, extra blob indices)."""
+    points = blobs.positions()
+    targets = scene.targets()
+    centre_target = _central_target(scene)
+    need = max(3, math.ceil(MIN_FOUND_FRACTION * len(targets)))
+    if len(points) < need:
+        raise InputError(f"{source}: too few hole images: found {len(points)}, the scene has {len(targets)}")
+    tol = LINE_TOLERANCE * _spacing(points)
+    c, lines = _find_centre(points, scene, tol)
+    rays = _semidiagonal_rays(points, points[c], lines)
+    found, scale = _name_by_scale(scene, targets, points, points[c], rays, source)
     found[centre_target.label] = int(c)
 
     nominal = scene.focal_length_px
