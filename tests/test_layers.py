@@ -30,7 +30,8 @@ print(json.dumps({"failed": failed, "blender_modules": loaded,
 def test_every_module_outside_blender_imports_without_bpy():
     done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300, check=True)
     result = json.loads(done.stdout)
-    assert {"prismlab.optics.geometry", "prismlab.optics.checks", "prismlab.render_folder",
+    assert {"prismlab.optics.render_plan", "prismlab.optics.wedge", "prismlab.optics.hole_plate",
+            "prismlab.optics.collimators", "prismlab.scene.parts", "prismlab.optics.checks", "prismlab.render_folder",
             "prismlab.cli", "prismlab.analysis.inputs", "prismlab.studies.sweep", "prismlab.report.paper",
             "prismlab.studies.bench", "prismlab.studies.peers", "prismlab.studies.soak"} <= set(result["modules"])
     assert result["failed"] == {}  # the entries that render import prismlab.blender only inside their functions

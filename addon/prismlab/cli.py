@@ -37,7 +37,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_truth(args: argparse.Namespace) -> int:
-    from .optics.trace import load_scene
+    from .optics.checks import load_scene
     from .analysis.truth import truth_table
 
     sys.stdout.write(truth_table(load_scene(scene_path(args.scene))).format(args.format))

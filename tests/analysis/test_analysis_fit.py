@@ -16,7 +16,7 @@ from prismlab import cli
 from prismlab.analysis import fit, synthetic
 from prismlab.analysis.blobs import find_blobs
 from prismlab.analysis.measure import analyze_folder
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.scene import model, reader
 
 FIG6_RADIUS_PX = 3.175 / 2 * (90.9 * (1 + 1 / 1.97)) / (90.9 * 2.97) / 0.12
@@ -197,7 +197,7 @@ def test_fit_measures_the_centroid_truth_of_exact_outline_images(tmp_path, name,
 
 
 def test_analyze_method_fit_end_to_end_on_fig6(tmp_path, capsys):
-    scene = trace.load_scene(SCENES / "fig6.toml")
+    scene = checks.load_scene(SCENES / "fig6.toml")
     folder = synthetic.write_outline_render_folder(tmp_path / "fig6", scene, scene_file="scenes/fig6.toml")
     # --no-figures: the figures are drawn from the analysis whatever its method (seconds each, not needed here)
     assert cli.main(["analyze", str(folder), "--method", "fit", "--strict", "--threshold", "0.0005", "--no-figures"]) == 0

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
-from prismlab.scene import model
+from prismlab.optics import wedge
 from prismlab.analysis.blobs import Blob, BlobSet
 from prismlab.analysis.labels import label_exposures
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.scene.errors import InputError
 
 
@@ -24,11 +24,11 @@ def _blobs(points) -> BlobSet:
 
 
 def _scene(name, **prism):
-    scene = trace.load_scene(SCENES / f"{name}.toml")
+    scene = checks.load_scene(SCENES / f"{name}.toml")
     if prism:
         power = prism["power_prism_dioptres"]
-        apex = math.degrees(model.apex_from_power(power, scene.prism.refractive_index))
-        scene = dataclasses.replace(scene, prism=dataclasses.replace(scene.prism, apex_deg=apex, **prism))
+        apex = math.degrees(wedge.apex_from_power(power, scene.prism.refractive_index))
+        scene = dataclasses.replace(scene, optics=(dataclasses.replace(scene.prism, apex_deg=apex, **prism),))
     return scene
 
 

@@ -18,7 +18,7 @@ from conftest import SCENES
 from prismlab import cli
 from prismlab.report import paper_values
 from prismlab.analysis import synthetic
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.report import analysis_report
 
 OUTPUTS = ("measurements.csv", "distortion.csv", "table1.md", "table1.csv", "table2.md", "table2.csv",
@@ -27,7 +27,7 @@ PX_MM = 0.12  # pixel pitch of the presets
 
 
 def _render(tmp_path_factory, name: str, drop_after=(), extra_after=()):
-    scene = trace.load_scene(SCENES / f"{name}.toml")
+    scene = checks.load_scene(SCENES / f"{name}.toml")
     truth = trace.truth(scene)
     folder = tmp_path_factory.mktemp(name)
     after = [t.centroid_after for t in truth if t.target.label not in drop_after] + list(extra_after)

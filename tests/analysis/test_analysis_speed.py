@@ -13,13 +13,13 @@ import pytest
 from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import blobs, synthetic
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.scene import reader
 
 
 def test_truth_of_all_targets_at_once_equals_the_truth_target_by_target():
     for name in ("fig6", "fig9", "bench"):
-        scene = trace.load_scene(SCENES / f"{name}.toml")
+        scene = checks.load_scene(SCENES / f"{name}.toml")
         together = trace.truth(scene, outline_points=64)
         for t in together[::7]:
             for exposure in trace.EXPOSURES:
@@ -35,7 +35,7 @@ def test_image_points_of_many_targets_at_once_equal_them_one_by_one():
     from prismlab.analysis import distortion
 
     for name in ("fig6", "tipping", "aerial_150mm"):
-        scene = trace.load_scene(SCENES / f"{name}.toml")
+        scene = checks.load_scene(SCENES / f"{name}.toml")
         probes = distortion._probe_targets(scene, 40)[::3]
         for exposure in trace.EXPOSURES:
             together = trace.image_points_px(scene, probes, exposure)
@@ -79,7 +79,7 @@ def test_no_figures_writes_the_same_tables_and_no_pngs(tmp_path):
     data = reader.load(SCENES / "fig6.toml").to_dict()
     data["camera"]["resolution_px"] = [600, 600]  # the preset's 2000 px would only make the test slower
     scene = reader.from_dict(data, source="fig6-600")
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     truth = trace.truth(scene)
     folders = []
     for name, flags in (("with", []), ("without", ["--no-figures"])):

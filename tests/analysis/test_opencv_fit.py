@@ -10,7 +10,7 @@ import pytest
 from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import opencv_fit, synthetic
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.scene.errors import InputError
 
 FX, FY, CX, CY = 1142.0, 1150.0, 999.5, 999.5
@@ -48,7 +48,7 @@ def test_fit_recovers_known_coefficients(model):
 
 @pytest.fixture(scope="module")
 def fig6(tmp_path_factory):
-    scene = trace.load_scene(SCENES / "fig6.toml")
+    scene = checks.load_scene(SCENES / "fig6.toml")
     truth = trace.truth(scene)
     folder = tmp_path_factory.mktemp("fig6")
     synthetic.write_render_folder(folder, scene, [t.centroid_before for t in truth],

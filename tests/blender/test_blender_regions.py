@@ -20,10 +20,9 @@ pytest.importorskip("bpy")  # prismlab.blender.render imports it; collected with
 from conftest import SCENES
 import small_scenes
 from prismlab import cli
-from prismlab.optics import geometry
 from prismlab.blender import render
 from prismlab.optics import trace
-from prismlab.optics import checks
+from prismlab.optics import checks, render_plan
 from prismlab.scene import errors, reader
 
 pytestmark = pytest.mark.blender
@@ -62,7 +61,7 @@ def _read(path: Path) -> tuple[np.ndarray, dict]:
 def _window_mask(scene, exposure) -> np.ndarray:
     w, h = scene.camera.resolution_px
     mask = np.zeros((h, w), bool)
-    for x0, y0, x1, y1 in geometry.target_windows(scene, exposure):
+    for x0, y0, x1, y1 in render_plan.plan_render(scene).exposures[exposure].windows:
         mask[y0:y1 + 1, x0:x1 + 1] = True
     return mask
 
@@ -117,7 +116,7 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
     scene = reader.from_dict(tomllib.loads(PLATE))
     w, h = scene.camera.resolution_px
     for exposure in EXPOSURES:
-        windows = geometry.target_windows(scene, exposure)
+        windows = render_plan.plan_render(scene).exposures[exposure].windows
         count = np.zeros((h, w), int)
         for x0, y0, x1, y1 in windows:
             assert 0 <= x0 <= x1 < w and 0 <= y0 <= y1 < h
@@ -129,11 +128,11 @@ def test_windows_cover_each_target_image_and_merge_only_when_cheaper():
             for b in windows[i + 1:]:
                 if a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]:
                     box = (min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]))
-                    assert geometry._area(box) > geometry._area(a) + geometry._area(b), (exposure, a, b)
+                    assert render_plan._area(box) > render_plan._area(a) + render_plan._area(b), (exposure, a, b)
         for target in scene.targets():
             poly = trace.image_outline_px(scene, target, exposure)
-            lo = np.floor(poly.min(axis=0) - geometry.REGION_TOLERANCE_PX + 0.5).astype(int)
-            hi = np.floor(poly.max(axis=0) + geometry.REGION_TOLERANCE_PX + 0.5).astype(int)
+            lo = np.floor(poly.min(axis=0) - render_plan.REGION_TOLERANCE_PX + 0.5).astype(int)
+            hi = np.floor(poly.max(axis=0) + render_plan.REGION_TOLERANCE_PX + 0.5).astype(int)
             inside = [x0 <= lo[0] and y0 <= lo[1] and hi[0] <= x1 and hi[1] <= y1 for x0, y0, x1, y1 in windows]
             assert sum(inside) == 1, (exposure, target.label)
 
@@ -143,16 +142,16 @@ def test_windows_of_a_dense_plate_stay_small():
     into its bounding box made one window over 54 % of the frame."""
     scene = checks.resolve_scene(SCENES / "fig6.toml", resolution=(400, 400))
     for exposure in EXPOSURES:
-        windows = geometry.target_windows(scene, exposure)
+        windows = render_plan.plan_render(scene).exposures[exposure].windows
         assert len(windows) == len(scene.targets()) == 49, exposure
-        assert sum(geometry._area(box) for box in windows) < 0.04 * 400 * 400, exposure
+        assert sum(render_plan._area(box) for box in windows) < 0.04 * 400 * 400, exposure
 
 
 def test_region_render_keeps_the_exr_contract_and_records_the_windows(plate_pair):
     scene, full, regions = plate_pair
     record = json.loads((regions / "scene.json").read_text())
     full_record = json.loads((full / "scene.json").read_text())
-    windows = {e: len(geometry.target_windows(scene, e)) for e in EXPOSURES}
+    windows = {e: len(render_plan.plan_render(scene).exposures[e].windows) for e in EXPOSURES}
     assert record["render"]["regions"] is True and record["render"]["windows"] == windows
     assert full_record["render"]["regions"] is False and full_record["render"]["windows"] is None
     assert record["scene"]["render"]["regions"] is True and full_record["scene"]["render"]["regions"] is False
@@ -192,7 +191,7 @@ def test_collimator_region_render_equals_the_full_render(tmp_path):
         a, _ = _read(full / f"{exposure}.exr")
         b, _ = _read(regions / f"{exposure}.exr")
         assert np.count_nonzero(a) > 0 and np.array_equal(a, b), exposure
-        assert len(geometry.target_windows(scene, exposure)) == len(scene.targets()) == 5
+        assert len(render_plan.plan_render(scene).exposures[exposure].windows) == len(scene.targets()) == 5
 
 
 @pytest.mark.parametrize("value", [1, "yes", 0.0])

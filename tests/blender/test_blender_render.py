@@ -20,7 +20,7 @@ pytest.importorskip("bpy")  # prismlab.blender.render imports it; collected with
 
 import small_scenes
 from prismlab import __version__, cli
-from prismlab.optics import geometry, polygons
+from prismlab.optics import checks, polygons, render_plan
 from prismlab.blender import render
 from prismlab.optics import trace
 from prismlab.scene import errors, reader
@@ -119,12 +119,12 @@ def plate_render(tmp_path_factory):
 
 def test_plate_exposures_match_the_trace(plate_render):
     path, out = plate_render
-    _assert_matches_truth(trace.load_scene(path), out, 0.75)
+    _assert_matches_truth(checks.load_scene(path), out, 0.75)
 
 
 def test_outside_the_holes_the_frame_is_black(plate_render):
     path, out = plate_render
-    scene = trace.load_scene(path)
+    scene = checks.load_scene(path)
     for exposure in ("before", "after"):
         image, _ = _read(out / f"{exposure}.exr")
         # only pixels a hole image touches are lit (a convex shape of area A and perimeter P
@@ -142,7 +142,7 @@ def test_render_folder_files_and_record(plate_render):
     path, out = plate_render
     assert sorted(p.name for p in out.iterdir()) == ["after.exr", "before.exr", "scene.json"]
     data = json.loads((out / "scene.json").read_text())
-    scene = trace.load_scene(path)
+    scene = checks.load_scene(path)
     assert data["format"] == "prismlab-scene/1"
     assert data["pixel_convention"].startswith("OpenCV: pixel centres at integers")
     assert data["scene_file"] == str(path)
@@ -150,7 +150,7 @@ def test_render_folder_files_and_record(plate_render):
     as_rendered["render"]["regions"] = scene.render_regions  # the mode made explicit: regions wherever exact
     assert reader.from_dict(data["scene"]).to_dict() == as_rendered
     assert data["render"]["regions"] is True
-    assert data["render"]["windows"] == {e: len(geometry.target_windows(scene, e)) for e in ("before", "after")}
+    assert data["render"]["windows"] == render_plan.plan_render(scene).window_counts
     d = data["derived"]
     assert d["object_distance_mm"] == scene.object_distance_mm
     assert d["image_distance_mm"] == scene.image_distance_mm
@@ -196,19 +196,19 @@ def test_exr_layout_and_header(plate_render):
 def test_collimators_tipped_behind_a_prism_match_the_trace(tmp_path):
     path = _write(tmp_path, "col", COLLIMATORS)
     out = render.render_exposures(path, out_dir=tmp_path / "out")
-    _assert_matches_truth(trace.load_scene(path), out, 1.0)
+    _assert_matches_truth(checks.load_scene(path), out, 1.0)
 
 
 def test_thick_plate_matches_the_overlap_truth(tmp_path):
     path = _write(tmp_path, "thick", PLATE, plate__thickness_mm=0.6, render__samples=32)
     out = render.render_exposures(path, out_dir=tmp_path / "out")
-    _assert_matches_truth(trace.load_scene(path), out, 0.75, rms=0.02, worst=0.04, noise=0.25)
+    _assert_matches_truth(checks.load_scene(path), out, 0.75, rms=0.02, worst=0.04, noise=0.25)
 
 
 def test_fresnel_prism_transmits_less(tmp_path):
     path = _write(tmp_path, "glass", PLATE, prism__fresnel=True, render__samples=32)
     out = render.render_exposures(path, out_dir=tmp_path / "out")
-    scene = trace.load_scene(path)
+    scene = checks.load_scene(path)
     image, _ = _read(out / "after.exr")
     inner = []
     for target in scene.targets():

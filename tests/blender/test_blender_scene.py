@@ -14,7 +14,7 @@ from mathutils import Vector  # noqa: E402
 import small_scenes
 from prismlab.blender import settings
 from prismlab.scene import frames
-from prismlab.optics import geometry
+from prismlab.optics import checks, hole_plate
 from prismlab.blender import compat
 from prismlab.blender import scene as builder
 from prismlab.optics import trace
@@ -43,7 +43,7 @@ def _scene(text: str) -> model.Scene:
     import tomllib
 
     scene = reader.from_dict(tomllib.loads(text), "test")
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     return scene
 
 
@@ -104,7 +104,7 @@ def test_plate_holes_are_circles_at_the_spec_positions(fresh_blender, plate_scen
     # the polygon departs from the circle by less than 0.001 px in the image (largest stretch at the edge)
     beta = max(math.radians(t.beta_deg) for t in targets)
     r_px = r * plate_scene.image_distance_mm / (plate_scene.object_distance_mm * plate_scene.camera.pixel_pitch_mm)
-    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= geometry.HOLE_OUTLINE_TOLERANCE_PX
+    assert r_px / math.cos(beta) ** 2 * math.tan(math.pi / (2 * n)) ** 2 <= hole_plate.HOLE_OUTLINE_TOLERANCE_PX
 
 
 def test_plate_faces_the_camera_and_covers_the_frame(fresh_blender, plate_scene):
@@ -112,13 +112,13 @@ def test_plate_faces_the_camera_and_covers_the_frame(fresh_blender, plate_scene)
     mesh = built.plate.data
     normals = np.array([tuple(p.normal) for p in mesh.polygons])
     assert np.all(normals[:, 2] > 0.999999)
-    half = geometry.plate_half_size_mm(plate_scene)
+    half = hole_plate.plate_half_size_mm(plate_scene)
     w, h = plate_scene.camera.resolution_px
     # the frame's corner rays in the tipped, prism-deviated exposure land well inside the plate
     for x, y in ((-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5)):
         xs, ys = frames.px_to_sensor_mm(plate_scene, x, y)
         origin, d = trace._forward(plate_scene, "after", np.array([[xs, ys]]))
-        hit = trace._object_points_of_rays(origin, d, -plate_scene.object_distance_mm)[0]
+        hit = trace.PlaneZ(-plate_scene.object_distance_mm).land(origin, d)[0]
         assert max(abs(hit)) < 0.8 * half
     light = built.backlight.matrix_world @ built.backlight.data.vertices[0].co
     assert light.z < -plate_scene.object_distance_mm * MM
@@ -154,7 +154,7 @@ def test_prism_apex_azimuth_and_faces_from_the_mesh(fresh_blender, plate_scene):
     assert z_front == pytest.approx(-prism.distance_mm, abs=1e-5)
     xy = np.array([tuple(mesh.vertices[i].co)[:2] for i in back.vertices]) / MM
     z_back = np.array([mesh.vertices[i].co.z for i in back.vertices]) / MM
-    assert z_back == pytest.approx(trace.prism_second_face_z(prism, xy[:, 0], xy[:, 1]), abs=1e-5)
+    assert z_back == pytest.approx(prism.second_face_z(xy[:, 0], xy[:, 1]), abs=1e-5)
     assert np.hypot(*xy.T) == pytest.approx(trace.prism_aperture_radius_mm(plate_scene), rel=1e-6)
     middle = (np.array(front.center) + np.array(back.center)) / 2
     for p in mesh.polygons:  # every normal outward: away from the prism's middle

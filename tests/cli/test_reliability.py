@@ -17,7 +17,7 @@ import small_scenes
 import toml_text
 from prismlab import cli
 from prismlab.outputs import commit
-from prismlab.optics import polygons
+from prismlab.optics import checks, polygons
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
 from prismlab.scene import model, reader
@@ -68,7 +68,7 @@ def test_1_a_thick_plate_that_still_shows_every_hole_traces(tmp_path, capfd):
     data = tomllib.loads(FIG6)
     data["plate"]["thickness_mm"] = 3.0
     scene = reader.from_dict(data, "fig6-thick")
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     # The lit image is the overlap of both rims: smaller than the thin plate's, never empty.
     thin = reader.from_dict(tomllib.loads(FIG6), "fig6")
     outer = next(t for t in scene.targets() if t.label == "I-18")

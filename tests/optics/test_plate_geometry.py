@@ -1,4 +1,4 @@
-"""The plate's front sheet (``geometry.plate_geometry``, no Blender): a crack-free mesh with exactly its
+"""The plate's front sheet (``hole_plate.plate_geometry``, no Blender): a crack-free mesh with exactly its
 holes cut out, built in seconds even for hundreds of targets."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 import small_scenes
 from conftest import SCENES
-from prismlab.optics import geometry, polygons
+from prismlab.optics import hole_plate, polygons
 from prismlab.scene import reader
 
 
@@ -38,12 +38,12 @@ def _dense(n: int, pitch_mm: float, hole_mm: float):
     _dense(100, 2.286, 0.8),  # 401 targets
 ], ids=["small", "fig6", "401_targets"])
 def test_plate_sheet_is_the_square_less_its_holes_without_cracks(scene):
-    xy, faces, rings = geometry.plate_geometry(scene)
+    xy, faces, rings = hole_plate.plate_geometry(scene)
     assert len(rings) == len(scene.targets())
     by_length = {n: np.array([f for f in faces if len(f) == n]) for n in {len(f) for f in faces}}
     areas = np.concatenate([_shoelace(xy[f]) for f in by_length.values()])
     assert np.all(areas > 0)  # every face wound counter-clockwise seen from the camera
-    big = geometry.plate_half_size_mm(scene)
+    big = hole_plate.plate_half_size_mm(scene)
     holes = sum(polygons.polygon_area(xy[r]) for r in rings)
     assert areas.sum() == pytest.approx((2 * big) ** 2 - holes, rel=1e-12)
     # every edge is shared by two faces but the plate's outline (8 edges) and the holes' rims (each once):

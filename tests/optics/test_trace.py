@@ -13,14 +13,14 @@ from conftest import SCENES
 from prismlab import cli
 from prismlab.report import paper_values
 from prismlab.optics import polygons
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.analysis.truth import TRUTH_COLUMNS
 from prismlab.scene import reader
 
 
 @pytest.fixture(scope="module")
 def fig6():
-    return trace.load_scene(SCENES / "fig6.toml")
+    return checks.load_scene(SCENES / "fig6.toml")
 
 
 def _target(scene, label):
@@ -47,7 +47,8 @@ def _rays_through_prism(scene, n=200, seed=1):
     rng = np.random.default_rng(seed)
     d = np.column_stack([rng.uniform(-0.7, 0.7, n), rng.uniform(-0.7, 0.7, n), -np.ones(n)])
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return d, trace._through_prism(scene.prism, d)
+    (p1, d1), (p2, d2) = scene.prism.surfaces(np.zeros_like(d), d)
+    return d, (p1, p2, p2, d2)
 
 
 def _check_snell(d_in, d_out, normal, n1, n2):
@@ -65,10 +66,10 @@ def test_trace_obeys_snells_law_at_both_faces(fig6):
     inside = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1, keepdims=True)
     n = prism.refractive_index
     _check_snell(d, inside, np.array([0.0, 0.0, 1.0]), 1.0, n)
-    _check_snell(inside, d2, trace._second_face_normal(prism), n, 1.0)
+    _check_snell(inside, d2, prism.second_face_normal(), n, 1.0)
     # the hit points lie on the faces
     assert np.allclose(p1[:, 2], -prism.distance_mm, atol=1e-12)
-    assert np.allclose(p2[:, 2], trace.prism_second_face_z(prism, p2[:, 0], p2[:, 1]), atol=1e-12)
+    assert np.allclose(p2[:, 2], prism.second_face_z(p2[:, 0], p2[:, 1]), atol=1e-12)
 
 
 def test_trace_is_reversible(fig6):
@@ -79,7 +80,7 @@ def test_trace_is_reversible(fig6):
     far = p2 + 250.0 * d2
     back = -d2
     # back through the second face (from far to p2), then the first face
-    inside = trace.refract(back, trace._second_face_normal(prism), 1.0, n)
+    inside = trace.refract(back, prism.second_face_normal(), 1.0, n)
     s = (-prism.distance_mm - p2[:, 2:3]) / inside[:, 2:3]
     q1 = p2 + s * inside
     assert np.allclose(q1, p1, atol=1e-10)
@@ -91,8 +92,9 @@ def test_trace_is_reversible(fig6):
 def test_newton_inversion_converges_to_1e_9_px(fig6):
     labels = [t.label for t in fig6.targets()]
     object_xy = np.array([t.position_mm[:2] for t in fig6.targets()])
-    s = trace._solve(fig6, "after", object_xy, -fig6.object_distance_mm)
-    landed = trace._object_points_of_rays(*trace._forward(fig6, "after", s), -fig6.object_distance_mm)
+    plate = trace.PlaneZ(-fig6.object_distance_mm)
+    s = trace._solve(fig6, "after", object_xy, plate)
+    landed = plate.land(*trace._forward(fig6, "after", s))
     # a residual on the plate, mapped back to the image by the magnification v/u, in px
     residual_px = np.abs(landed - object_xy).max() * fig6.image_distance_mm / fig6.object_distance_mm
     residual_px /= fig6.camera.pixel_pitch_mm
@@ -119,7 +121,7 @@ def test_prism_deviates_the_central_image_toward_the_apex(fig6):
 
 
 def test_thick_plate_vignettes_off_axis_holes_toward_the_centre(fig6):
-    thick = dataclasses.replace(fig6, plate=dataclasses.replace(fig6.plate, thickness_mm=1.0))
+    thick = dataclasses.replace(fig6, target=dataclasses.replace(fig6.plate, thickness_mm=1.0))
     t = _target(thick, "IV-18")
     thin_poly = trace.image_outline_px(fig6, t, "before")
     thick_poly = trace.image_outline_px(thick, t, "before")
@@ -134,7 +136,7 @@ def test_thick_plate_vignettes_off_axis_holes_toward_the_centre(fig6):
 
 def test_camera_tipping_matches_exact_tipping_formula():
     """r = f[tan(beta - eps) + tan eps] on the side toward which the axis tilts (Eq. 1, exact form)."""
-    scene = trace.load_scene(SCENES / "tipping.toml")
+    scene = checks.load_scene(SCENES / "tipping.toml")
     f = scene.image_distance_mm
     eps = math.radians(scene.camera.tip_deg)
     c = trace.image_point_mm(scene, _target(scene, "0"), "after")
@@ -149,7 +151,7 @@ def test_camera_tipping_matches_exact_tipping_formula():
 
 
 def test_collimator_image_is_at_f_tan_beta_without_prism():
-    scene = trace.load_scene(SCENES / "aerial_150mm.toml")
+    scene = checks.load_scene(SCENES / "aerial_150mm.toml")
     for t in scene.targets():
         x, y = trace.image_point_mm(scene, t, "before")
         assert math.hypot(x, y) == pytest.approx(150.0 * math.tan(math.radians(t.beta_deg)), abs=1e-9)

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import SCENES
 from prismlab.report import paper_values
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.optics import washer as w
 from prismlab.report import model_tables as mt
 from prismlab.scene import model, reader
@@ -119,7 +119,7 @@ PAPER_TABLE3 = {beta: (row[1], row[3]) for beta, row in paper_values.TABLE3.item
 @pytest.fixture(scope="module")
 def bench():
     """Table 3's arrangement: collimators every 5 deg through the 5.00 prism-dioptre prism, base toward III."""
-    scene = trace.load_scene(SCENES / "bench.toml")
+    scene = checks.load_scene(SCENES / "bench.toml")
     assert scene.prism.base_azimuth_deg == 225.0 and scene.prism.power_prism_dioptres == 5.0
     out = mt.table3_deviations(scene)
     assert sorted(out) == sorted(PAPER_TABLE3)

@@ -11,7 +11,7 @@ from prismlab import cli
 from prismlab.report import paper_values
 from prismlab.analysis import synthetic
 from prismlab.analysis.measure import analyze_folder
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.scene.presets import PRESETS_DIR
 from prismlab.report import analysis_report
 from prismlab.studies.sweep import load_sweep
@@ -68,7 +68,7 @@ def test_a_collimator_scene_cannot_be_a_photograph_of_the_plate(tmp_path):
 def _analysis(tmp_path, name: str, text: str):
     scene_path = tmp_path / f"{name}.toml"
     scene_path.write_text(text, encoding="utf-8")
-    scene = trace.load_scene(scene_path)
+    scene = checks.load_scene(scene_path)
     truth = trace.truth(scene)
     folder = tmp_path / name
     synthetic.write_render_folder(folder, scene, [t.centroid_before for t in truth],

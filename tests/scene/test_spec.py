@@ -9,6 +9,7 @@ import pytest
 from conftest import SCENES
 from prismlab import cli
 from prismlab.report import paper_values
+from prismlab.optics import checks, wedge
 from prismlab.scene import model, reader
 
 PRESETS = ("fig6", "fig9", "aerial_150mm", "tipping", "bench")
@@ -39,7 +40,7 @@ axial_thickness_mm = 4.0
 def test_presets_load_check_and_round_trip(name):
     from prismlab.optics import trace
 
-    scene = trace.load_scene(SCENES / f"{name}.toml")
+    scene = checks.load_scene(SCENES / f"{name}.toml")
     again = reader.from_dict(tomllib.loads(reader.dumps_toml(scene)), scene.source)
     assert again == scene
     assert reader.from_dict(scene.to_dict(), scene.source) == scene
@@ -74,9 +75,9 @@ def test_collimator_labels_and_directions():
 
 
 def test_apex_from_power_solves_the_deviation_equation():
-    a = model.apex_from_power(5.0, 1.5)
+    a = wedge.apex_from_power(5.0, 1.5)
     assert math.asin(1.5 * math.sin(a)) - a == pytest.approx(math.atan(0.05), abs=1e-14)
-    assert model.apex_from_power(500.0, 1.5) is None
+    assert wedge.apex_from_power(500.0, 1.5) is None
 
 
 def _edit(text: str, old: str, new: str) -> str:

@@ -69,10 +69,7 @@ def pixel_direction(semidiagonal: str) -> np.ndarray:
 
 def _grid(scene: Scene) -> np.ndarray:
     """tan(beta) of every place a target could be on a semi-diagonal (blanked or not), with 0."""
-    if scene.plate is not None:
-        k = np.arange(scene.plate.holes_per_semidiagonal + 1)
-        return k * scene.plate.pitch_mm / scene.object_distance_mm
-    return np.tan(np.radians(np.union1d([0.0], scene.collimators.angles_deg)))
+    return scene.target.tan_beta_places(scene)
 
 
 def _grid_step(scene: Scene) -> float:

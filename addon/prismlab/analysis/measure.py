@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..optics import trace
+from ..optics import checks, trace
 from ..scene.errors import InputError
 from ..scene.model import Scene, Target
 from . import distortion
@@ -113,7 +113,7 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
         folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method, first)
     labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
     try:
-        trace.check_scene(scene)
+        checks.check_scene(scene)
         truth = {t.target.label: t for t in trace.truth(scene)}
     except trace.TraceError as exc:
         raise InputError(f"{scene.source}: the scene cannot be traced: {exc}") from None

@@ -94,12 +94,9 @@ def write_exr(path: Path, image: np.ndarray, header: Mapping[str, str] | None = 
 
 
 def hole_image_radius_px(scene: Scene) -> float:
-    """Radius of a hole's pinhole image: (d/2)(v/u)/p, or the collimator cone's v tan(rho)/p."""
-    p = scene.camera.pixel_pitch_mm
-    if scene.plate is not None:
-        return scene.plate.hole_diameter_mm / 2.0 * scene.image_distance_mm / scene.object_distance_mm / p
-    rho = math.radians(scene.collimators.diameter_arcmin / 60.0) / 2.0
-    return scene.image_distance_mm * math.tan(rho) / p
+    """Radius of a target's pinhole image on the axis (``TargetPart.image_radius_px``): a hole's (d/2)(v/u)/p,
+    or the collimator cone's v tan(rho)/p."""
+    return scene.target.image_radius_px(scene)
 
 
 def scene_record(scene: Scene, scene_file: str = "") -> dict:

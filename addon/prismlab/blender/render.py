@@ -22,7 +22,6 @@ rendered again with all samples ("exact", ``_render_windows``; docs/rendering.md
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import re
 import sys
@@ -34,35 +33,26 @@ import bpy
 import numpy as np
 
 from .. import __version__
+from ..optics import checks, trace
 from ..outputs import commit
-from .settings import render_settings
 from ..outputs.atomic import quiet_fd, write_text
-from ..scene.frames import blender_border, blender_rows
-from ..optics.geometry import edge_pixels, pixel_windows, seam_pixels, target_windows
-from ..optics import trace
-from ..render_folder import header_strings, scene_record
-from ..outputs.commit import check_out_dir, default_out_dir
 from ..outputs.clock import process_cpu_seconds
-from ..optics.checks import resolve_scene
+from ..outputs.commit import check_out_dir, default_out_dir
+from ..scene.frames import blender_rows
+from ..optics.render_plan import WINDOW_SAMPLING  # noqa: F401  (the choices of window_sampling)
+from ..optics.render_plan import ExposurePlan, RenderPlan, pixel_windows, plan_render
+from ..render_folder import header_strings, scene_record
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
-from ..scene.errors import InputError
 from ..scene.model import Scene
 from . import compat, exr
-from .scene import MM, build
+from .scene import build, seams_mm
+from .settings import render_settings
 
 # Adaptive sampling inside the windows: a pixel stops only when its noise estimate is ~0, i.e. when its
 # samples agree.
 ADAPTIVE_THRESHOLD = 1e-7
 ADAPTIVE_MIN_SAMPLES = 4
 ADAPTIVE_WINDOWS = "windows: noise threshold 1e-7, min samples 4 (checked every 16)"  # as recorded in scene.json
-# How the windows of a region render are sampled (``window_sampling``):
-#   exact: adaptive sampling, then every edge pixel that stopped early re-rendered with all samples
-#          (bit-identical to "plain" and to the full frame; the default for a plate -- collimators get
-#          "plain": behind a prism, Cycles' adaptive sampling changes some of their pixels that took all
-#          samples, measured on aerial_150mm);
-#   plain: every pixel of every window with all samples;
-#   adaptive: adaptive sampling only (not bit-identical: docs/rendering.md).
-WINDOW_SAMPLING = ("exact", "plain", "adaptive")
 # What one more re-render window costs (a Cycles border render's fixed part), in pixel-samples: fig6 at
 # 384 samples, 0.007 CPU s per window against 0.6-1.7 us per pixel-sample (docs/bench.md).
 WINDOW_COST_PIXEL_SAMPLES = 6000
@@ -86,21 +76,13 @@ def render_exposures(
     default; "plain" for collimator targets), "plain" or "adaptive" (not
     bit-identical to the full frame, see ``_render_windows``);
     ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
-    scene = resolve_scene(scene_path, samples, resolution, seed, regions)
-    if adaptive_windows:
-        window_sampling = "adaptive"
-    if window_sampling not in WINDOW_SAMPLING:
-        raise ValueError(f"window_sampling {window_sampling!r}: expected one of {WINDOW_SAMPLING}")
-    if window_sampling == "exact" and scene.plate is None:
-        window_sampling = "plain"
-    if window_sampling == "adaptive" and not scene.render_regions:
-        raise InputError("--adaptive-windows: needs region rendering (not --full-frame, [render] regions = false "
-                         "or a Fresnel prism)")
+    scene = checks.resolve_scene(scene_path, samples, resolution, seed, regions)
+    plan = plan_render(scene, "adaptive" if adaptive_windows else window_sampling)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling)
+    return _render(plan, out, str(scene_path), bpy.context.scene, verbose)
 
 
 def render_scene(
@@ -112,36 +94,32 @@ def render_scene(
     verbose: bool = False,
 ) -> Path:
     """Render a validated scene in the current Blender session (the add-on's operator)."""
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     out = Path(out_dir)
     check_out_dir(out, force)
-    return _render(scene, out, scene_file, bpy_scene or bpy.context.scene, verbose,
-                   "exact" if scene.plate is not None else "plain")
+    return _render(plan_render(scene), out, scene_file, bpy_scene or bpy.context.scene, verbose)
 
 
-def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            window_sampling: str = "exact") -> Path:
-    # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
-    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
+def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+    """Render the plan's exposures into ``out`` (committed whole); returns it."""
+    scene, sampling = plan.scene, plan.window_sampling
     record = scene_record(scene, scene_file, trace.derived_quantities(scene), None,
                           {"prismlab": __version__, "blender": bpy.app.version_string}, {})
     with commit.writing(out, commit.render_drop(out), "render") as stage:
         tmp = commit.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
-        windows = {exposure: target_windows(scene, exposure) for exposure in EXPOSURE_FILES} if scene.render.regions else None
         for exposure, name in EXPOSURE_FILES.items():
             built = build(scene, exposure, bpy_scene)
-            record["render"] = render_settings(
-                scene, built.hole_segments, {e: len(w) for e, w in windows.items()} if windows else None)
+            record["render"] = render_settings(scene, built.hole_segments, plan.window_counts)
             bpy_scene.render.filepath = str(raw[exposure])
             # how the windows were sampled (WINDOW_SAMPLING; null for a full-frame render); adaptive_sampling
             # stays false for "exact", whose pixels are those of a render without it
-            record["render"]["window_sampling"] = window_sampling if windows else None
-            if windows and window_sampling == "adaptive":
+            record["render"]["window_sampling"] = sampling
+            if sampling == "adaptive":
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
-            if windows:
-                seconds, cpu, rerendered = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp),
-                                                           verbose, window_sampling, scene, built.prism)
+            if sampling is not None:
+                seconds, cpu, rerendered = _render_windows(plan.exposures[exposure], sampling, bpy_scene, Path(tmp),
+                                                           verbose, lambda built=built: seams_mm(scene, built))
             else:
                 (seconds, cpu), rerendered = _render_still(exposure, verbose), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
@@ -208,11 +186,10 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
         bpy.app.handlers.render_stats.remove(progress)
 
 
-def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
-                    scratch: Path, verbose: bool, sampling: str = "plain", scene: Scene | None = None,
-                    prism: bpy.types.Object | None = None) -> tuple[float, float, dict[str, int] | None]:
-    """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
-    zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
+def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scene, scratch: Path, verbose: bool,
+                    seams=dict) -> tuple[float, float, dict[str, int] | None]:
+    """Render the plan's windows of the current scene, one cropped border render each, pasted into a frame
+    of zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
     rendered again, in ``windows`` of ``window_pixels`` in all; None otherwise).
 
@@ -224,29 +201,49 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     differ from the full frame (fig6 at 384 samples: about 60 of 2500 partial
     pixels per exposure, by <= 0.006 of the backlight; docs/bench.md).
     "exact": adaptive, with each window's per-pixel sample count (Cycles'
-    debug pass, from a multilayer EXR), then every edge pixel of ``scene``
-    that stopped early rendered again without adaptive sampling, grouped into
-    few small windows (``geometry.pixel_windows``): the pixels an exact outline
-    comes near (``geometry.edge_pixels``) and those whose rays cross a seam
-    between the triangles of the Blender ``prism``'s faces (``_seams_mm``,
-    ``geometry.seam_pixels``).  The other pixels see one radiance in every
-    sample (the backlight or the black plate); ``_stopped_early`` says which of
-    those that stopped early are kept.  Bit-identical to "plain".
+    debug pass, from a multilayer EXR), then every edge pixel that stopped
+    early rendered again without adaptive sampling, grouped into few small
+    windows (``render_plan.pixel_windows``): the pixels an exact outline comes
+    near (``ExposurePlan.edge_pixels``) and those whose rays cross a seam
+    between the triangles of an optic's faces (``seams()``: the seams of the
+    built optics, ``ExposurePlan.seam_pixels``).  The other pixels see one
+    radiance in every sample (the backlight or the black plate);
+    ``_stopped_early`` says which of those that stopped early are kept.
+    Bit-identical to "plain".
 
-    Each window's border: ``frames.blender_border`` (fractions of the frame, y up).
+    Each window's border: ``ExposurePlan.border`` (fractions of the frame, y up).
     """
     r = bpy_scene.render
-    w, h = r.resolution_x, r.resolution_y
+    w, h = plan.size_px
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
-    progress = _Progress(exposure, verbose, len(windows))
+    windows = list(plan.windows)
+    progress = _Progress(plan.exposure, verbose, len(windows))
+    samples = bpy_scene.cycles.samples
+    exact = sampling == "exact"
+    rerendered = None
+    with _window_settings(bpy_scene, sampling) as (layer, image_format):
+        counts = _render_all(plan, windows, frame, bpy_scene, scratch / f"{plan.exposure}-window.exr", progress,
+                             verbose, layer, samples if exact else None)
+        if exact:
+            rerendered = _render_again(plan, frame, counts, bpy_scene, scratch / f"{plan.exposure}-again.exr",
+                                       progress, verbose, layer, samples, seams)
+        compat.set_image_format(r.image_settings, image_format)
+        _save_frame(frame, path, bpy_scene, verbose)
+    return (*progress.finish(), rerendered)
+
+
+@contextlib.contextmanager
+def _window_settings(bpy_scene: bpy.types.Scene, sampling: str):
+    """Border renders into uncompressed multilayer EXRs (the sample count pass on for "exact"), Cycles'
+    session kept between windows, adaptive sampling unless "plain"; yields the view layer's name and the
+    exposure's own image format, and restores every setting (and ``render.filepath``) after."""
+    r, c = bpy_scene.render, bpy_scene.cycles
+    path = r.filepath
     r.use_border = r.use_crop_to_border = True
     # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
     r.use_persistent_data = True
-    c = bpy_scene.cycles
-    samples = c.samples
-    exact = sampling == "exact"
     if sampling != "plain":
         c.use_adaptive_sampling = True
         c.adaptive_threshold, c.adaptive_min_samples = ADAPTIVE_THRESHOLD, ADAPTIVE_MIN_SAMPLES
@@ -256,70 +253,81 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     image_format = compat.image_format(r.image_settings)
     layer = next(v for v in bpy_scene.view_layers if v.use)
     compat.multilayer_exr(r.image_settings)
-    if exact:
+    if sampling == "exact":
         layer.cycles.pass_debug_sample_count = True
-        counts = np.zeros((h, w), np.int64)
-    rerendered = None
     try:
-        for k, window in enumerate(windows):
-            progress.part = k
-            pixels, n = _render_window(window, r, w, h, scratch / f"{exposure}-window.exr", progress, verbose,
-                                       layer.name, samples if exact else None)
-            x0, y0, x1, y1 = window
-            if exact:
-                counts[y0:y1 + 1, x0:x1 + 1] = n
-            frame[y0:y1 + 1, x0:x1 + 1] = pixels
-        if exact:
-            # only windows where some pixel stopped early can need their seams (none at <= 16 samples)
-            stopped = [(x0, y0, x1, y1) for x0, y0, x1, y1 in windows
-                       if (counts[y0:y1 + 1, x0:x1 + 1] < samples).any()]
-            edges = edge_pixels(scene, exposure) if stopped else np.zeros(counts.shape, bool)
-            seams_mm = _seams_mm(prism) if stopped else None
-            if seams_mm is not None and len(seams_mm):
-                edges |= seam_pixels(scene, seams_mm, stopped)
-            redo = _stopped_early(frame, counts, edges, windows, samples)
-            again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
-            c.use_adaptive_sampling = False
-            progress.parts = len(windows) + len(again)
-            for k, window in enumerate(again):
-                progress.part = len(windows) + k
-                pixels, n = _render_window(window, r, w, h, scratch / f"{exposure}-again.exr", progress, verbose,
-                                           layer.name, samples)
-                if not (n == samples).all():
-                    raise RuntimeError(f"{exposure}: a re-rendered window {window} has pixels of fewer than "
-                                       f"{samples} samples")
-                x0, y0, x1, y1 = window
-                frame[y0:y1 + 1, x0:x1 + 1] = pixels
-            inside = np.zeros(counts.shape, bool)
-            for x0, y0, x1, y1 in windows:
-                inside[y0:y1 + 1, x0:x1 + 1] = True
-            rerendered = {"stopped_early": int((inside & (counts < samples)).sum()),
-                          "pixels": int(redo.sum()), "windows": len(again),
-                          "window_pixels": sum((x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in again)}
-        compat.set_image_format(r.image_settings, image_format)
-        image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
-        try:
-            image.pixels.foreach_set(blender_rows(frame).ravel())
-            with _quiet_stdout(not verbose):
-                image.save_render(path, scene=bpy_scene)
-        finally:
-            bpy.data.images.remove(image)
+        yield layer.name, image_format
     finally:
         r.use_border = r.use_crop_to_border = r.use_persistent_data = c.use_adaptive_sampling = False
-        if exact:
+        if sampling == "exact":
             layer.cycles.pass_debug_sample_count = False
         compat.set_image_format(r.image_settings, image_format)
         r.filepath = path
-    return (*progress.finish(), rerendered)
 
 
-def _render_window(window: tuple[int, int, int, int], r: bpy.types.RenderSettings, w: int, h: int, scratch: Path,
-                   progress: _Progress, verbose: bool, layer: str, samples: int | None):
+def _render_all(plan: ExposurePlan, windows: list, frame: np.ndarray, bpy_scene: bpy.types.Scene, scratch: Path,
+                progress: _Progress, verbose: bool, layer: str, samples: int | None) -> np.ndarray | None:
+    """Render ``windows`` one by one into ``frame``; with ``samples``, each pixel's samples (H, W)."""
+    counts = np.zeros(frame.shape[:2], np.int64) if samples is not None else None
+    for k, window in enumerate(windows):
+        progress.part = k
+        pixels, n = _render_window(plan, window, bpy_scene.render, scratch, progress, verbose, layer, samples)
+        x0, y0, x1, y1 = window
+        if counts is not None:
+            counts[y0:y1 + 1, x0:x1 + 1] = n
+        frame[y0:y1 + 1, x0:x1 + 1] = pixels
+    return counts
+
+
+def _render_again(plan: ExposurePlan, frame: np.ndarray, counts: np.ndarray, bpy_scene: bpy.types.Scene,
+                  scratch: Path, progress: _Progress, verbose: bool, layer: str, samples: int,
+                  seams) -> dict[str, int]:
+    """"exact": render again, with all samples, the pixels of an adaptive render that must be
+    (``_stopped_early``); what was re-rendered."""
+    windows = list(plan.windows)
+    # only windows where some pixel stopped early can need their seams (none at <= 16 samples)
+    stopped = [(x0, y0, x1, y1) for x0, y0, x1, y1 in windows if (counts[y0:y1 + 1, x0:x1 + 1] < samples).any()]
+    edges = plan.edge_pixels.copy() if stopped else np.zeros(counts.shape, bool)
+    if stopped:
+        edges |= plan.seam_pixels(seams(), stopped)
+    redo = _stopped_early(frame, counts, edges, windows, samples)
+    again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
+    bpy_scene.cycles.use_adaptive_sampling = False
+    progress.parts = len(windows) + len(again)
+    for k, window in enumerate(again):
+        progress.part = len(windows) + k
+        pixels, n = _render_window(plan, window, bpy_scene.render, scratch, progress, verbose, layer, samples)
+        if not (n == samples).all():
+            raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
+                               f"{samples} samples")
+        x0, y0, x1, y1 = window
+        frame[y0:y1 + 1, x0:x1 + 1] = pixels
+    inside = np.zeros(counts.shape, bool)
+    for x0, y0, x1, y1 in windows:
+        inside[y0:y1 + 1, x0:x1 + 1] = True
+    return {"stopped_early": int((inside & (counts < samples)).sum()), "pixels": int(redo.sum()),
+            "windows": len(again), "window_pixels": sum((x1 - x0 + 1) * (y1 - y0 + 1) for x0, y0, x1, y1 in again)}
+
+
+def _save_frame(frame: np.ndarray, path: str, bpy_scene: bpy.types.Scene, verbose: bool) -> None:
+    """Save ``frame`` (H, W, 4), OpenCV rows, to ``path`` in the scene's image format."""
+    h, w = frame.shape[:2]
+    image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
+    try:
+        image.pixels.foreach_set(blender_rows(frame).ravel())
+        with _quiet_stdout(not verbose):
+            image.save_render(path, scene=bpy_scene)
+    finally:
+        bpy.data.images.remove(image)
+
+
+def _render_window(plan: ExposurePlan, window: tuple[int, int, int, int], r: bpy.types.RenderSettings,
+                   scratch: Path, progress: _Progress, verbose: bool, layer: str, samples: int | None):
     """One border render of ``window`` (inclusive, OpenCV) to ``scratch``, an uncompressed multilayer EXR of
     view layer ``layer``: its RGBA pixels (height, width, 4), row 0 at the top, and with ``samples`` (the
     sample count pass on) each pixel's samples (height, width), else None."""
     x0, y0, x1, y1 = window
-    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = blender_border(window, w, h)
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = plan.border(window)
     r.filepath = str(scratch)
     _cycles(progress, verbose)
     return _load_window(r.filepath, layer, x1 - x0 + 1, y1 - y0 + 1, samples)
@@ -340,24 +348,6 @@ def _load_window(path: str, layer: str, width: int, height: int,
     if np.abs(counts - fraction * samples).max() > 1e-3 or counts.min() < 1 or counts.max() > samples:
         raise RuntimeError(f"{path}: the sample count pass is not a sample count over {samples}")
     return rgba, counts
-
-
-def _seams_mm(prism: bpy.types.Object | None) -> np.ndarray | None:
-    """The edges between the triangles Cycles renders of the prism's glass faces (S, 2, 3), in its
-    (the camera's) frame, mm; None without a prism."""
-    if prism is None:
-        return None
-    mesh = prism.data
-    mesh.calc_loop_triangles()
-    glass = {p.index for p in mesh.polygons if p.material_index == 0}
-    outline = {tuple(sorted(e.vertices)) for e in mesh.edges}
-    seams = set()
-    for tri in mesh.loop_triangles:
-        if tri.polygon_index in glass:
-            v = list(tri.vertices)
-            seams |= {tuple(sorted((v[i], v[(i + 1) % 3]))) for i in range(3)} - outline
-    co = np.array([vertex.co for vertex in mesh.vertices], float) / MM
-    return np.array([[co[a], co[b]] for a, b in sorted(seams)]).reshape(-1, 2, 3)
 
 
 def _stopped_early(frame: np.ndarray, counts: np.ndarray, edges: np.ndarray,

@@ -33,9 +33,10 @@ _BAND_ROWS = 32            # output rows of the area warp traced at a time (boun
 _INTERPOLATION = {"linear": cv2.INTER_LINEAR, "lanczos4": cv2.INTER_LANCZOS4}
 
 
-def _plane_z(scene: Scene) -> float | None:
-    """Z of the plane the warp maps through: the plate's front face, or None (targets at infinity)."""
-    return None if scene.plate is None else -scene.object_distance_mm
+def _surface(scene: Scene):
+    """Where the warp maps through: the central feature's object surface (the plate's front face, or
+    infinity for collimators); ``trace.PlaneZ`` or ``trace.AT_INFINITY``."""
+    return scene.target.object_point(scene, scene.targets()[0])[1]
 
 
 def after_to_before_px(scene: Scene, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -49,10 +50,10 @@ def after_to_before_px(scene: Scene, x: np.ndarray, y: np.ndarray) -> tuple[np.n
     shape = np.shape(x)
     sx, sy = frames.px_to_sensor_mm(scene, np.ravel(x), np.ravel(y))
     origin, d = trace._forward(scene, "after", np.column_stack([sx, sy]))
-    plane_z = _plane_z(scene)
-    object_xy = trace._object_points_of_rays(origin, d, plane_z)
+    surface = _surface(scene)
+    object_xy = surface.land(origin, d)
     v = scene.image_distance_mm
-    scale = v if plane_z is None else v / -plane_z
+    scale = v / -surface.z if isinstance(surface, trace.PlaneZ) else v
     bx, by = frames.sensor_mm_to_px(scene, scale * object_xy[:, 0], scale * object_xy[:, 1])
     return np.reshape(bx, shape), np.reshape(by, shape)
 

@@ -1,12 +1,111 @@
-"""The checks of a scene before any render: the scene with the command line's overrides, checked."""
+"""The checks of a scene before any render: geometry its file alone cannot tell, checked against the exact
+trace (``check_scene``), and the scene with the command line's overrides, checked (``resolve_scene``)."""
 from __future__ import annotations
 
+import math
+import warnings
 from pathlib import Path
 
-from ..scene.errors import InputError
-from ..scene.model import Scene
+import numpy as np
+
+from ..scene.errors import InputError, SpecError
+from ..scene.frames import frame_extent_px
+from ..scene.model import Scene, Target
 from ..scene.reader import from_dict, load
 from . import trace
+from .polygons import polygon_area
+from .trace import EXPOSURES, TraceError, VignettedError
+
+# Margin kept between a target's image and the edge of the frame, px.
+FRAME_MARGIN_PX = 2.0
+# Smallest image of a target check_scene accepts: the diameter of a disc of its lit area, px.
+MIN_IMAGE_DIAMETER_PX = 0.01
+# Widest field check_scene accepts: the frame's full diagonal angle, degrees.
+MAX_FIELD_DEG = 160.0
+
+
+def check_scene(scene: Scene) -> None:
+    """Geometry the scene file alone cannot tell: raise ``SpecError`` naming the key to change.
+
+    Each optic checks itself against its clear aperture (the prism: in front of the plate, a positive
+    thickness across its aperture); every target must be traceable in both exposures (a ray to it that
+    reflects totally inside an optic names that optic) and lie in the frame.
+    """
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            _check_scene(scene)
+        except (ArithmeticError, OverflowError) as exc:
+            raise SpecError(scene.source, "camera", f"the scene cannot be traced ({exc})") from None
+
+
+def _check_scene(scene: Scene) -> None:
+    src = scene.source
+    w, h = scene.camera.resolution_px
+    field = 2.0 * math.degrees(math.atan(0.5 * math.hypot(w, h) * scene.camera.pixel_pitch_mm / scene.image_distance_mm))
+    if not field <= MAX_FIELD_DEG:
+        raise SpecError(src, "camera.sensor_mm",
+                        f"the frame spans {field:.4g} degrees across its diagonal; at most {MAX_FIELD_DEG:g} are imaged")
+    for i, optic in enumerate(scene.optics):
+        optic.check(scene, i, trace.clear_aperture_radius_mm(scene, i))
+    scene.target.check(scene)
+    targets = scene.targets()
+    try:  # all targets traced together; one by one only to name the target that cannot be traced
+        outlines = {exposure: trace.image_outlines_px(scene, targets, exposure, 64) for exposure in EXPOSURES}
+    except TraceError:
+        outlines = None
+    for k, target in enumerate(targets):
+        for exposure in EXPOSURES:
+            _check_target(scene, target, exposure, outlines[exposure][k] if outlines else None, outlines is None)
+
+
+def _check_target(scene: Scene, target: Target, exposure: str, poly, trace_again: bool) -> None:
+    """One target's image in one exposure: traceable, not vignetted, large enough, inside the frame."""
+    src = scene.source
+    try:
+        if trace_again:
+            poly = trace.image_outline_px(scene, target, exposure, 64)
+    except VignettedError as exc:
+        raise scene.target.vignetted(scene, target, exposure, exc) from None
+    except TraceError as exc:
+        key = "camera"
+        if scene.optics and exposure == "after":  # before has no optics
+            key = scene.optic_key(0) if len(scene.optics) == 1 else "optics"
+        raise SpecError(src, key, f"target {target.label} cannot be imaged in the {exposure} exposure: {exc}") from None
+    if poly is None:  # a feature without area: its point must lie in the frame
+        poly = np.array([trace.image_point_px(scene, target, exposure)])
+    else:
+        check_image_size(scene, target, exposure, poly)
+    w, h = scene.camera.resolution_px
+    (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(w, h)
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    m = FRAME_MARGIN_PX
+    if lo[0] < x_lo + m or lo[1] < y_lo + m or hi[0] > x_hi - m or hi[1] > y_hi - m:
+        raise SpecError(
+            src, "camera.sensor_mm",
+            f"target {target.label} falls outside the frame in the {exposure} exposure "
+            f"(its image spans x {lo[0]:.1f}..{hi[0]:.1f}, y {lo[1]:.1f}..{hi[1]:.1f} px of {w}x{h}); "
+            "enlarge the sensor or remove the target",
+        )
+
+
+def check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarray) -> None:
+    """Refuse an image of ``target`` smaller than MIN_IMAGE_DIAMETER_PX, naming the target's ``SIZE_KEY``."""
+    size = math.sqrt(4.0 * abs(polygon_area(poly)) / math.pi)
+    if not size >= MIN_IMAGE_DIAMETER_PX:
+        raise SpecError(scene.source, scene.target.SIZE_KEY,
+                        f"target {target.label}'s image in the {exposure} exposure is {size:.3g} px across; "
+                        f"at least {MIN_IMAGE_DIAMETER_PX:g} px are needed (a larger target, a finer pixel "
+                        "or a smaller reduction)")
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read, validate and check a scene file; raises ``SpecError`` naming the file and key."""
+    scene = load(path)
+    check_scene(scene)
+    return scene
+
+
 
 
 def resolve_scene(
@@ -42,5 +141,5 @@ def resolve_scene(
     if regions is not None:
         data["render"]["regions"] = bool(regions)
     scene = from_dict(data, scene.source)
-    trace.check_scene(scene)
+    check_scene(scene)
     return scene

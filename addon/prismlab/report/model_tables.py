@@ -23,7 +23,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from . import paper_values
-from ..optics import trace
+from ..optics import checks, trace
 from ..optics import washer as w
 from ..scene.presets import PRESETS_DIR
 from ..scene.errors import InputError
@@ -103,7 +103,7 @@ def _scene(angles_deg: Iterable[float], semidiagonals: tuple[str, ...], prism: b
         data["prism"] = {"apex_deg": math.degrees(ALPHA), "refractive_index": N,
                          "base_azimuth_deg": BASE_AZIMUTH_DEG, "distance_mm": 20.0, "axial_thickness_mm": 4.0}
     scene = reader.from_dict(data, source="prismlab.report.model_tables")
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     return scene
 
 
@@ -280,7 +280,7 @@ def deviations_from_images(points: dict[str, tuple[float, float]], v: float,
 
 def table3() -> Table:
     """Table 3: eps_t/eps_0, eps_r/eps_0, eps_r/eps_t, sec beta and Delta of the 5.00 prism-dioptre prism, traced."""
-    deviations = table3_deviations(trace.load_scene(TABLE3_SCENE))
+    deviations = table3_deviations(checks.load_scene(TABLE3_SCENE))
     eps_0 = deviations[0.0][1]
     columns = ("beta_deg", "eps_t_arcmin", "eps_t_over_eps0", "eps_r_over_eps0", "eps_r_over_eps_t", "sec_beta",
                "Delta", "eps_t_paper_arcmin", "eps_t_over_eps0_paper", "eps_r_over_eps0_paper",

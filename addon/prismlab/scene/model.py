@@ -3,10 +3,12 @@
 Units in files are mm and degrees; the contract is documented in
 ``docs/scene-format.md``.  Frame: the lens centre (front nodal point) is the
 origin, the optical axis toward the targets is -Z, +X is right and +Y is up in
-the rendered image.  ``prismlab.scene.reader`` checks everything that follows from the file
-alone; checks that need the exact ray trace (targets in the frame, prism
-covering the field, total reflection off axis) live in
-``prismlab.optics.trace.check_scene`` and raise the same ``SpecError``.
+the rendered image.  A scene is a camera, one target and the optics from the lens
+outward: parts, whose kinds (``prismlab.scene.parts``) live in ``prismlab.optics``.
+``prismlab.scene.reader`` checks everything that follows from the file alone;
+checks that need the exact ray trace (targets in the frame, prism covering the
+field, total reflection off axis) live in ``prismlab.optics.checks`` and raise
+the same ``SpecError``.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from . import frames
+from .parts import KIND_KEY, OPTICS_SECTION, TARGET_SECTION, OpticPart, TargetPart
 
 SEMIDIAGONALS = ("I", "II", "III", "IV")
 
@@ -40,6 +43,7 @@ MAX_SAMPLES = 1 << 24  # Cycles' largest sample count (it clamps silently above)
 MAX_SEED = (1 << 31) - 1  # Cycles' seed is a C int
 MAX_THREADS = 1024  # Blender's largest thread count
 MAX_HOLES_PER_SEMIDIAGONAL = 200
+MAX_OPTICS = 16  # [[optics]] tables of a scene
 MAX_COLLIMATOR_ANGLES = 100
 MAX_HOLE_SEGMENTS = 4096
 MAX_LENGTH_MM = 1e6  # every length: focal length, sensor, pitch, distances, thicknesses
@@ -75,59 +79,6 @@ class Camera:
 
 
 @dataclass(frozen=True)
-class Plate:
-    """Backlit plate with holes along its two diagonals."""
-
-    pitch_mm: float
-    holes_per_semidiagonal: int
-    hole_diameter_mm: float
-    thickness_mm: float = 0.0
-    keep_every: tuple[tuple[str, int], ...] = ()
-
-    def is_open(self, semidiagonal: str, index: int) -> bool:
-        """True if hole ``index`` of ``semidiagonal`` is not blanked."""
-        every = dict(self.keep_every).get(semidiagonal, 1)
-        return index % every == 0
-
-
-@dataclass(frozen=True)
-class Collimators:
-    """Targets at infinity, as in a multi-collimator camera calibrator."""
-
-    angles_deg: tuple[float, ...]
-    diameter_arcmin: float
-    semidiagonals: tuple[str, ...] = SEMIDIAGONALS
-
-
-@dataclass(frozen=True)
-class Prism:
-    """Thin refracting prism in front of the lens, in the camera frame."""
-
-    refractive_index: float
-    base_azimuth_deg: float
-    distance_mm: float
-    axial_thickness_mm: float
-    apex_deg: float
-    power_prism_dioptres: float | None = None
-    fresnel: bool = False
-
-    @property
-    def apex_rad(self) -> float:
-        return math.radians(self.apex_deg)
-
-    @property
-    def axial_deviation_rad(self) -> float:
-        """Deviation of a ray along the axis: asin(n sin a) - a (first face normal to the axis)."""
-        return math.asin(self.refractive_index * math.sin(self.apex_rad)) - self.apex_rad
-
-    @property
-    def base_direction(self) -> tuple[float, float, float]:
-        """b = (cos phi, sin phi, 0): from the axis toward the base."""
-        phi = math.radians(self.base_azimuth_deg)
-        return (math.cos(phi), math.sin(phi), 0.0)
-
-
-@dataclass(frozen=True)
 class Render:
     """Cycles settings of the exposures; every key is optional in the file."""
 
@@ -136,19 +87,21 @@ class Render:
     threads: int = 0
     backlight_strength: float = 1.0
     hole_segments: int = 0
-    # render only a window about each target (prismlab.optics.geometry.target_windows); None: wherever
-    # exact, i.e. unless the prism has Fresnel reflections (Scene.render_regions)
+    # render only a window about each target (prismlab.optics.render_plan.target_windows); None: wherever
+    # exact, i.e. unless a part casts light outside them, such as a prism's Fresnel ghosts (Scene.render_regions)
     regions: bool | None = None
 
 
 @dataclass(frozen=True)
 class Target:
-    """One target: a hole of the plate or a collimator.
+    """One feature of the target (``TargetPart.features``): a hole of the plate, a collimator.
 
-    ``position_mm`` is the hole centre (X, Y, Z) on the plate in world
-    coordinates; ``direction`` is the unit world direction of a collimator.
-    Exactly one of the two is set.  ``index`` is the hole number k, or the
-    position of the collimator angle in ``angles_deg``.
+    ``position_mm`` is the feature's centre (X, Y, Z) in world coordinates (a
+    hole's on the plate); ``direction`` is the unit world direction of a
+    feature at infinity (a collimator).  Exactly one of the two is set.
+    ``index`` is the hole number k, or the position of the collimator angle in
+    ``angles_deg``; ``semidiagonal`` and ``beta_deg`` name it in the paper's
+    terms (its semi-diagonal and field angle).
     """
 
     label: str
@@ -161,29 +114,44 @@ class Target:
 
 @dataclass(frozen=True)
 class Scene:
-    """A validated scene file."""
+    """A validated scene file: a camera, one target, the optics from the lens outward (``scene.parts``)."""
 
     camera: Camera
-    plate: Plate | None = None
-    collimators: Collimators | None = None
-    prism: Prism | None = None
+    target: TargetPart
+    optics: tuple[OpticPart, ...] = ()
     render: Render = field(default_factory=Render)
     title: str = ""
     source: str = ""
     # ``[paper] figure``: the paper's figure this scene re-creates ("fig6", "fig9"), or "" for any other scene
     paper_figure: str = ""
 
+    def part(self, kind: str):
+        """The target if of ``kind``, else the first optic of ``kind``; None without one."""
+        if self.target.KIND == kind:
+            return self.target
+        return next((o for o in self.optics if o.KIND == kind), None)
+
+    # The paper's parts by name, for Washer's analysis (None where the scene has none).
+    plate = property(lambda self: self.part("plate"), doc="The hole plate, or None.")
+    collimators = property(lambda self: self.part("collimators"), doc="The collimators, or None.")
+    prism = property(lambda self: self.part("prism"), doc="The thin prism, or None.")
+
+    def optic_key(self, index: int) -> str:
+        """The file section of ``optics[index]`` as messages name it: its own ("prism") or ``optics[i]``."""
+        optic = self.optics[index]
+        return optic.SECTION if len(self.optics) == 1 and optic.SECTION else f"{OPTICS_SECTION}[{index}]"
+
     @property
     def object_distance_mm(self) -> float | None:
-        """u = f (1 + reduction): lens centre to the plate; None with collimators."""
-        if self.plate is None:
+        """u = f (1 + reduction): lens centre to the plate; None for targets at infinity."""
+        if self.target.AT_INFINITY:
             return None
         return self.camera.focal_length_mm * (1.0 + self.camera.reduction)
 
     @property
     def image_distance_mm(self) -> float:
-        """v = f (1 + 1/reduction), the pinhole's focal length; v = f with collimators."""
-        if self.plate is None:
+        """v = f (1 + 1/reduction), the pinhole's focal length; v = f for targets at infinity."""
+        if self.target.AT_INFINITY:
             return self.camera.focal_length_mm
         return self.camera.focal_length_mm * (1.0 + 1.0 / self.camera.reduction)
 
@@ -208,10 +176,8 @@ class Scene:
         return ((fpx, 0.0, cx), (0.0, fpx, cy), (0.0, 0.0, 1.0))
 
     def targets(self) -> tuple[Target, ...]:
-        """Every open target: the centre '0' first, then I..IV outward."""
-        if self.plate is not None:
-            return _plate_targets(self.plate, self.object_distance_mm)
-        return _collimator_targets(self.collimators)
+        """Every feature of the target: the centre '0' first (``TargetPart.features``)."""
+        return self.target.features(self)
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved scene file (every default filled in), TOML/JSON-ready."""
@@ -223,22 +189,7 @@ class Scene:
         if self.camera.reduction is None:
             del cam["reduction"]
         out["camera"] = cam
-        if self.plate is not None:
-            plate = asdict(self.plate)
-            plate["keep_every"] = dict(self.plate.keep_every)
-            out["plate"] = plate
-        if self.collimators is not None:
-            col = asdict(self.collimators)
-            col["angles_deg"] = list(self.collimators.angles_deg)
-            col["semidiagonals"] = list(self.collimators.semidiagonals)
-            out["collimators"] = col
-        if self.prism is not None:
-            prism = asdict(self.prism)
-            if self.prism.power_prism_dioptres is None:
-                del prism["power_prism_dioptres"]
-            else:
-                del prism["apex_deg"]
-            out["prism"] = prism
+        out.update(_part_sections(self.target, self.optics))
         out["render"] = asdict(self.render)
         if self.render.regions is None:
             del out["render"]["regions"]
@@ -252,74 +203,19 @@ class Scene:
         region rendering is exact (no prism with Fresnel reflections, whose ghosts fall outside the windows)."""
         if self.render.regions is not None:
             return self.render.regions
-        return self.prism is None or not self.prism.fresnel
+        return all(part.regions_exact for part in (self.target, *self.optics))
 
 
-def _plate_targets(plate: Plate, u: float) -> tuple[Target, ...]:
-    targets = [Target("0", "0", 0, 0.0, position_mm=(0.0, 0.0, -u))]
-    for s in SEMIDIAGONALS:
-        sx, sy = SEMIDIAGONAL_UNIT[s]
-        for k in range(1, plate.holes_per_semidiagonal + 1):
-            if not plate.is_open(s, k):
-                continue
-            r = k * plate.pitch_mm
-            targets.append(
-                Target(f"{s}-{k}", s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
-            )
-    return tuple(targets)
-
-
-def _collimator_targets(col: Collimators) -> tuple[Target, ...]:
-    targets = []
-    if 0.0 in col.angles_deg:
-        targets.append(Target("0", "0", col.angles_deg.index(0.0), 0.0, direction=(0.0, 0.0, -1.0)))
-    for s in col.semidiagonals:
-        sx, sy = SEMIDIAGONAL_UNIT[s]
-        for i, beta in enumerate(col.angles_deg):
-            if beta == 0.0:
-                continue
-            b = math.radians(beta)
-            targets.append(
-                Target(
-                    f"{s}-{beta:g}",
-                    s,
-                    i,
-                    beta,
-                    direction=(math.sin(b) * sx, math.sin(b) * sy, -math.cos(b)),
-                )
-            )
-    return tuple(targets)
-
-def _closest_collimators(col: Collimators) -> tuple[float, str, str] | None:
-    """(angle in degrees, label, label) of the two collimator targets nearest each other; None for one target."""
-    targets = _collimator_targets(col)
-    best = None
-    for i, a in enumerate(targets):
-        for b in targets[i + 1:]:
-            (ax, ay, az), (bx, by, bz) = a.direction, b.direction
-            cross = math.hypot(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
-            gap = math.degrees(math.atan2(cross, ax * bx + ay * by + az * bz))
-            if best is None or gap < best[0]:
-                best = (gap, a.label, b.label)
-    return best
-
-
-def apex_from_power(power_prism_dioptres: float, n: float) -> float:
-    """Apex angle (rad) of the prism whose axial ray is deviated by atan(P/100).
-
-    Solves asin(n sin a) - a = atan(P/100) (first face normal to the axis) by
-    bisection; the deviation grows monotonically with a up to n sin a = 1.
-    Returns None when no apex gives that deviation.
-    """
-    target = math.atan(power_prism_dioptres / 100.0)
-    hi = math.asin(1.0 / n)
-    if math.asin(min(1.0, n * math.sin(hi))) - hi <= target:
-        return None
-    lo = 0.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if math.asin(n * math.sin(mid)) - mid < target:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+def _part_sections(target: TargetPart, optics: tuple[OpticPart, ...]) -> dict[str, Any]:
+    """The parts' file sections: each in its own section where it has one (a single optic), else
+    ``[target]`` and ``[[optics]]`` tables naming their ``kind``."""
+    out: dict[str, Any] = {}
+    if target.SECTION:
+        out[target.SECTION] = target.to_section()
+    else:
+        out[TARGET_SECTION] = {KIND_KEY: target.KIND, **target.to_section()}
+    if len(optics) == 1 and optics[0].SECTION:
+        out[optics[0].SECTION] = optics[0].to_section()
+    elif optics:
+        out[OPTICS_SECTION] = [{KIND_KEY: optic.KIND, **optic.to_section()} for optic in optics]
+    return out

@@ -11,7 +11,10 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from .errors import SpecError, shorten
-from .model import BACKLIGHT_RANGE, MAX_COLLIMATOR_ANGLES, MAX_DIAMETER_ARCMIN, MAX_HOLE_SEGMENTS, MAX_HOLES_PER_SEMIDIAGONAL, MAX_LENGTH_MM, MAX_PIXELS, MAX_REDUCTION, MAX_REFRACTIVE_INDEX, MAX_RESOLUTION_PX, MAX_SAMPLES, MAX_SEED, MAX_THREADS, PAPER_FIGURES, SEMIDIAGONALS, Camera, Collimators, Plate, Prism, Render, Scene, _closest_collimators, apex_from_power
+from . import parts
+from .model import (BACKLIGHT_RANGE, MAX_HOLE_SEGMENTS, MAX_LENGTH_MM, MAX_OPTICS, MAX_PIXELS, MAX_REDUCTION,
+                    MAX_RESOLUTION_PX, MAX_SAMPLES, MAX_SEED, MAX_THREADS, PAPER_FIGURES, Camera, Render, Scene)
+from .parts import KIND_KEY, OPTICS_SECTION, TARGET_SECTION, OpticPart
 
 MAX_SCENE_FILE_BYTES = 1 << 20
 
@@ -24,9 +27,10 @@ def _is_whole_number(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-class _SectionReader:
+class SectionReader:
     """Reads one section (TOML table) of a scene file: typed values, ``section.key`` named on error, unknown keys
-    refused by ``finish`` (not ``tables.Table``, which holds an output table)."""
+    refused by ``finish`` (not ``tables.Table``, which holds an output table).  Every part kind's
+    ``from_section`` reads its section with one (``prismlab.scene.parts``)."""
 
     def __init__(self, source: str, name: str, data: Any):
         self.source = source
@@ -94,23 +98,23 @@ class _SectionReader:
             raise self.error(unknown[0], "unknown key")
 
 
-def _positive(t: _SectionReader, key: str, value: float | None) -> None:
+def positive(t: SectionReader, key: str, value: float | None) -> None:
     if value is not None and not value > 0:
         raise t.error(key, f"must be > 0, got {value:g}")
 
 
-def _at_most(t: _SectionReader, key: str, value: float | None, limit: float, unit: str = "") -> None:
+def at_most(t: SectionReader, key: str, value: float | None, limit: float, unit: str = "") -> None:
     if value is not None and value > limit:
         shown = str(value) if isinstance(value, int) else f"{value:g}"
         bound = str(limit) if isinstance(limit, int) else f"{limit:g}"
         raise t.error(key, f"must be <= {bound}{unit}, got {shown}")
 
 
-def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
+def _parse_camera(t: SectionReader, with_plate: bool, at_infinity: str = "") -> Camera:
     f = t.number("focal_length_mm", required=True)
-    _positive(t, "focal_length_mm", f)
+    positive(t, "focal_length_mm", f)
     sensor = t.number("sensor_mm", required=True)
-    _positive(t, "sensor_mm", sensor)
+    positive(t, "sensor_mm", sensor)
     res = t.raw("resolution_px", required=True)
     if (
         not isinstance(res, list)
@@ -121,16 +125,16 @@ def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
     if max(res) > MAX_RESOLUTION_PX or res[0] * res[1] > MAX_PIXELS:
         raise t.error("resolution_px", f"must be at most {MAX_RESOLUTION_PX} px a side and {MAX_PIXELS} px "
                       f"in all, got {res!r}")
-    _at_most(t, "focal_length_mm", f, MAX_LENGTH_MM, " mm")
-    _at_most(t, "sensor_mm", sensor, MAX_LENGTH_MM, " mm")
+    at_most(t, "focal_length_mm", f, MAX_LENGTH_MM, " mm")
+    at_most(t, "sensor_mm", sensor, MAX_LENGTH_MM, " mm")
     if with_plate:
         reduction = t.number("reduction", required=True)
-        _positive(t, "reduction", reduction)
-        _at_most(t, "reduction", reduction, MAX_REDUCTION)
+        positive(t, "reduction", reduction)
+        at_most(t, "reduction", reduction, MAX_REDUCTION)
     else:
         if t.has("reduction"):
             t.used.add("reduction")
-            raise t.error("reduction", "must be absent with [collimators] (targets at infinity)")
+            raise t.error("reduction", f"must be absent with [{at_infinity}] (targets at infinity)")
         reduction = None
     tip = t.number("tip_deg", 0.0)
     if not 0.0 <= tip < 45.0:
@@ -140,142 +144,35 @@ def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
     return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0)
 
 
-def _parse_plate(t: _SectionReader) -> Plate:
-    pitch = t.number("pitch_mm", required=True)
-    _positive(t, "pitch_mm", pitch)
-    n = t.integer("holes_per_semidiagonal", required=True)
-    if n < 1:
-        raise t.error("holes_per_semidiagonal", f"must be >= 1, got {n}")
-    _at_most(t, "holes_per_semidiagonal", n, MAX_HOLES_PER_SEMIDIAGONAL)
-    _at_most(t, "pitch_mm", pitch, MAX_LENGTH_MM, " mm")
-    d = t.number("hole_diameter_mm", required=True)
-    _positive(t, "hole_diameter_mm", d)
-    if d >= pitch:
-        raise t.error("hole_diameter_mm", f"holes overlap: diameter {d:g} mm >= pitch {pitch:g} mm")
-    thickness = t.number("thickness_mm", 0.0)
-    if thickness < 0:
-        raise t.error("thickness_mm", f"must be >= 0, got {thickness:g}")
-    _at_most(t, "thickness_mm", thickness, MAX_LENGTH_MM, " mm")
-    keep = t.raw("keep_every", {})
-    if not isinstance(keep, dict):
-        raise t.error("keep_every", "must be a table such as { III = 3, IV = 3 }")
-    pairs = []
-    for s, every in keep.items():
-        if s not in SEMIDIAGONALS:
-            raise t.error(f"keep_every.{s}", f"unknown semi-diagonal; use one of {', '.join(SEMIDIAGONALS)}")
-        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-            raise t.error(f"keep_every.{s}", f"must be a whole number >= 1, got {every!r}")
-        pairs.append((s, every))
-    t.finish()
-    return Plate(pitch, n, d, thickness, tuple(sorted(pairs, key=lambda p: SEMIDIAGONALS.index(p[0]))))
-
-
-def _parse_collimators(t: _SectionReader) -> Collimators:
-    angles = t.raw("angles_deg", required=True)
-    if (
-        not isinstance(angles, list)
-        or not angles
-        or any(isinstance(a, bool) or not isinstance(a, (int, float)) for a in angles)
-    ):
-        raise t.error("angles_deg", f"must be a non-empty list of numbers, got {angles!r}")
-    if len(angles) > MAX_COLLIMATOR_ANGLES:
-        raise t.error("angles_deg", f"must have at most {MAX_COLLIMATOR_ANGLES} angles, got {len(angles)}")
-    if any(abs(a) > 1e300 for a in angles):
-        raise t.error("angles_deg", "every angle must be in [0, 80) degrees")
-    angles = [float(a) for a in angles]
-    if any(not 0.0 <= a < 80.0 for a in angles):
-        raise t.error("angles_deg", "every angle must be in [0, 80) degrees")
-    if len(set(angles)) != len(angles):
-        raise t.error("angles_deg", "angles must not repeat")
-    diameter = t.number("diameter_arcmin", required=True)
-    _positive(t, "diameter_arcmin", diameter)
-    _at_most(t, "diameter_arcmin", diameter, MAX_DIAMETER_ARCMIN, "'")
-    semis = t.raw("semidiagonals", list(SEMIDIAGONALS))
-    if not isinstance(semis, list) or not semis or any(s not in SEMIDIAGONALS for s in semis):
-        raise t.error("semidiagonals", f"must be a non-empty list of {', '.join(SEMIDIAGONALS)}, got {semis!r}")
-    if len(set(semis)) != len(semis):
-        raise t.error("semidiagonals", "semi-diagonals must not repeat")
-    t.finish()
-    col = Collimators(tuple(sorted(angles)), diameter, tuple(semis))
-    closest = _closest_collimators(col)
-    if closest is not None and closest[0] <= diameter / 60.0:
-        gap, a, b = closest
-        raise t.error(
-            "diameter_arcmin",
-            f"targets overlap: {a} and {b} are {60.0 * gap:g}' apart, not more than their diameter {diameter:g}'",
-        )
-    return col
-
-
-
-def _parse_prism(t: _SectionReader) -> Prism:
-    n = t.number("refractive_index", required=True)
-    if not n > 1.0:
-        raise t.error("refractive_index", f"must be > 1, got {n:g}")
-    _at_most(t, "refractive_index", n, MAX_REFRACTIVE_INDEX)
-    has_power, has_apex = t.has("power_prism_dioptres"), t.has("apex_deg")
-    if has_power == has_apex:
-        raise SpecError(t.source, t.name, "give exactly one of power_prism_dioptres and apex_deg")
-    power = None
-    if has_power:
-        power = t.number("power_prism_dioptres")
-        _positive(t, "power_prism_dioptres", power)
-        apex = apex_from_power(power, n)
-        if apex is None:
-            raise t.error(
-                "power_prism_dioptres",
-                f"no prism of index {n:g} deviates the axial ray by {power:g} prism dioptres "
-                "(it would reflect totally)",
-            )
-        apex_deg = math.degrees(apex)
-    else:
-        apex_deg = t.number("apex_deg")
-        _positive(t, "apex_deg", apex_deg)
-        if not apex_deg < 90.0:
-            raise t.error("apex_deg", f"must be in (0, 90) degrees, got {apex_deg:g}")
-        if n * math.sin(math.radians(apex_deg)) >= 1.0:
-            raise t.error("apex_deg", "the axial ray reflects totally at the second face (n sin a >= 1)")
-    azimuth = t.number("base_azimuth_deg", required=True)
-    distance = t.number("distance_mm", required=True)
-    _positive(t, "distance_mm", distance)
-    _at_most(t, "distance_mm", distance, MAX_LENGTH_MM, " mm")
-    thickness = t.number("axial_thickness_mm", required=True)
-    _positive(t, "axial_thickness_mm", thickness)
-    _at_most(t, "axial_thickness_mm", thickness, MAX_LENGTH_MM, " mm")
-    fresnel = t.boolean("fresnel", False)
-    t.finish()
-    return Prism(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
-
-
-def _parse_render(t: _SectionReader) -> Render:
+def _parse_render(t: SectionReader) -> Render:
     d = Render()
     samples = t.integer("samples", d.samples)
     if samples < 1:
         raise t.error("samples", f"must be >= 1, got {samples}")
-    _at_most(t, "samples", samples, MAX_SAMPLES)
+    at_most(t, "samples", samples, MAX_SAMPLES)
     seed = t.integer("seed", d.seed)
     if seed < 0:
         raise t.error("seed", f"must be >= 0, got {seed}")
-    _at_most(t, "seed", seed, MAX_SEED)
+    at_most(t, "seed", seed, MAX_SEED)
     threads = t.integer("threads", d.threads)
     if threads < 0:
         raise t.error("threads", f"must be >= 0 (0 = all cores), got {threads}")
-    _at_most(t, "threads", threads, MAX_THREADS)
+    at_most(t, "threads", threads, MAX_THREADS)
     strength = t.number("backlight_strength", d.backlight_strength)
-    _positive(t, "backlight_strength", strength)
+    positive(t, "backlight_strength", strength)
     if not BACKLIGHT_RANGE[0] <= strength <= BACKLIGHT_RANGE[1]:
         raise t.error("backlight_strength", f"must be in [{BACKLIGHT_RANGE[0]:g}, {BACKLIGHT_RANGE[1]:g}], "
                       f"got {strength:g}")
     segments = t.integer("hole_segments", d.hole_segments)
     if segments != 0 and (segments < 16 or segments % 4):
         raise t.error("hole_segments", f"must be 0 (automatic) or a multiple of 4 >= 16, got {segments}")
-    _at_most(t, "hole_segments", segments, MAX_HOLE_SEGMENTS)
+    at_most(t, "hole_segments", segments, MAX_HOLE_SEGMENTS)
     regions = t.boolean("regions", d.regions)  # type: ignore[arg-type]  (None: automatic)
     t.finish()
     return Render(samples, seed, threads, strength, segments, regions)
 
 
-def _parse_paper(t: _SectionReader, has_plate: bool) -> str:
+def _parse_paper(t: SectionReader, has_plate: bool, target_section: str) -> str:
     figure = t.string("figure", "")
     t.finish()
     if not t.has("figure"):
@@ -283,25 +180,76 @@ def _parse_paper(t: _SectionReader, has_plate: bool) -> str:
     if figure not in PAPER_FIGURES:
         raise t.error("figure", f"must be one of {', '.join(map(repr, PAPER_FIGURES))}, got {shorten(repr(figure))}")
     if not has_plate:
-        raise t.error("figure", f"the paper's {figure} photographs the plate; this scene has [collimators]")
+        raise t.error("figure", f"the paper's {figure} photographs the plate; this scene has [{target_section}]")
     return figure
 
 
+def _target_section(top: SectionReader, source: str) -> tuple[SectionReader, type]:
+    """The one target's section and kind: a kind's own section ([plate]) or [target] with its ``kind``."""
+    names = (*parts.own_sections(parts.TARGET), TARGET_SECTION)
+    given = [name for name in names if top.has(name)]
+    if len(given) != 1:
+        shown = [f"[{name}]" for name in names]
+        raise SpecError(source, given[1] if len(given) > 1 else TARGET_SECTION,
+                        f"give exactly one of {', '.join(shown[:-1])} and {shown[-1]}")
+    t = SectionReader(source, given[0], top.raw(given[0]))
+    if given[0] != TARGET_SECTION:
+        return t, parts.section_kind(given[0])
+    return t, _kind_of(t, parts.TARGET)
+
+
+def _kind_of(t: SectionReader, role: str) -> type:
+    """The registered kind a ``[target]`` or ``[[optics]]`` table names with its ``kind`` key."""
+    name = t.raw(KIND_KEY, required=True)
+    cls = parts.kind(role, name) if isinstance(name, str) else None
+    if cls is None:
+        known = ", ".join(map(repr, parts.kinds(role)))
+        raise t.error(KIND_KEY, f"unknown {role} kind {shorten(repr(name))}; the registered kinds are {known}")
+    return cls
+
+
+def _optics(top: SectionReader, source: str) -> tuple[OpticPart, ...]:
+    """The optics from the lens outward: one in its own section ([prism]), or the [[optics]] tables in order."""
+    own = [name for name in parts.own_sections(parts.OPTIC) if top.has(name)]
+    listed = top.raw(OPTICS_SECTION, [])
+    if len(own) > 1 or (own and top.has(OPTICS_SECTION)):
+        raise SpecError(source, own[-1] if len(own) > 1 else OPTICS_SECTION,
+                        f"give the optics either as one section of its own ([{own[0]}]) or as [[optics]] tables, "
+                        "each with its kind, in order from the lens")
+    if own:
+        return (parts.section_kind(own[0]).from_section(SectionReader(source, own[0], top.raw(own[0]))),)
+    if not isinstance(listed, list) or not all(isinstance(item, dict) for item in listed):
+        raise SpecError(source, OPTICS_SECTION, "must be [[optics]] tables, one per optic, each with its kind")
+    if len(listed) > MAX_OPTICS:
+        raise SpecError(source, OPTICS_SECTION, f"must have at most {MAX_OPTICS} optics, got {len(listed)}")
+    optics = []
+    for i, item in enumerate(listed):
+        t = SectionReader(source, f"{OPTICS_SECTION}[{i}]", item)
+        optics.append(_kind_of(t, parts.OPTIC).from_section(t))
+    return tuple(optics)
+
+
 def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
-    """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``."""
-    top = _SectionReader(source, "", dict(data))
+    """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``: its camera, its target and
+    optics (each kind's ``from_section``, ``prismlab.scene.parts``), its render settings."""
+    top = SectionReader(source, "", dict(data))
     title = top.string("title", "")
-    has_plate, has_col = top.has("plate"), top.has("collimators")
-    if has_plate == has_col:
-        raise SpecError(source, "plate", "give exactly one of [plate] and [collimators]")
-    camera = _parse_camera(_SectionReader(source, "camera", top.raw("camera", required=True)), has_plate)
-    plate = _parse_plate(_SectionReader(source, "plate", top.raw("plate"))) if has_plate else None
-    col = _parse_collimators(_SectionReader(source, "collimators", top.raw("collimators"))) if has_col else None
-    prism = _parse_prism(_SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
-    render = _parse_render(_SectionReader(source, "render", top.raw("render", {})))
-    paper = _parse_paper(_SectionReader(source, "paper", top.raw("paper")), has_plate) if top.has("paper") else ""
+    target_t, target_kind = _target_section(top, source)
+    at_infinity = target_t.name if target_kind.AT_INFINITY else ""
+    camera = _parse_camera(SectionReader(source, "camera", top.raw("camera", required=True)),
+                           not target_kind.AT_INFINITY, at_infinity)
+    target = target_kind.from_section(target_t)
+    optics = _optics(top, source)
+    render = _parse_render(SectionReader(source, "render", top.raw("render", {})))
+    paper = (_parse_paper(SectionReader(source, "paper", top.raw("paper")), target.KIND == "plate", target_t.name)
+             if top.has("paper") else "")
     top.finish()
-    return Scene(camera, plate, col, prism, render, title, source, paper)
+    return Scene(camera, target, optics, render, title, source, paper)
+
+
+def loads(text: str, source: str = "") -> Scene:
+    """A scene from TOML text (``load`` without the file; the same checks after the parse)."""
+    return from_dict(_parse_toml(text, source), source)
 
 
 def load(path: str | Path) -> Scene:
@@ -312,15 +260,19 @@ def load(path: str | Path) -> Scene:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SpecError(str(path), "", f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    return from_dict(_parse_toml(text, str(path)), str(path))
+
+
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    """``tomllib.loads``, every failure a ``SpecError`` naming ``source``."""
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(str(path), "", f"not valid TOML ({exc})") from None
+        raise SpecError(source, "", f"not valid TOML ({exc})") from None
     except RecursionError:
-        raise SpecError(str(path), "", "not a usable TOML file (nested too deeply)") from None
+        raise SpecError(source, "", "not a usable TOML file (nested too deeply)") from None
     except (ValueError, MemoryError) as exc:  # e.g. an integer literal beyond Python's digit limit
-        raise SpecError(str(path), "", f"not a usable TOML file ({exc})") from None
-    return from_dict(data, str(path))
+        raise SpecError(source, "", f"not a usable TOML file ({exc})") from None
 
 
 def read_regular_file(path: str | Path, max_bytes: int, what: str) -> bytes:
@@ -358,10 +310,11 @@ def dumps_toml(scene: Scene) -> str:
         lines.append(f"title = {_toml_value(data.pop('title'))}")
         lines.append("")
     for table, values in data.items():
-        lines.append(f"[{table}]")
-        for key, value in values.items():
-            lines.append(f"{key} = {_toml_value(value)}")
-        lines.append("")
+        for one in values if isinstance(values, list) else [values]:  # a list: an array of tables ([[optics]])
+            lines.append(f"[[{table}]]" if isinstance(values, list) else f"[{table}]")
+            for key, value in one.items():
+                lines.append(f"{key} = {_toml_value(value)}")
+            lines.append("")
     return "\n".join(lines)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from .. import __version__
 from ..analysis.truth import truth_table
 from ..outputs.atomic import write_bytes, write_text
-from ..optics import trace
+from ..optics import checks
 from ..scene.presets import preset_path
 from ..imaging.sensor import Sensor, parse_sensor
 from ..scene.frames import PIXEL_CONVENTION
@@ -266,7 +266,7 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
     w, h = scene.camera.resolution_px
     if w * h > MAX_PIXELS:
         raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     sensor = None
     if sensor_table is not None:
         sensor = parse_sensor(sensor_values, f"{where}: ").to_dict()

@@ -10,7 +10,7 @@ from pathlib import Path
 import bpy
 from bpy.props import EnumProperty, StringProperty
 
-from ...optics import trace
+from ...optics import checks
 from ...outputs.atomic import write_text
 from ...outputs.commit import default_out_dir
 from ...scene import presets
@@ -124,7 +124,7 @@ class PRISMLAB_OT_build_scene(_Reporting, bpy.types.Operator):
 
     def act(self, context) -> str:
         scene = scene_from_props(context.scene.prismlab)
-        trace.check_scene(scene)
+        checks.check_scene(scene)
         builder.build(scene, self.exposure, context.scene)
         return f"Built the {self.exposure} exposure"
 
