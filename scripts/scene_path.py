@@ -13,14 +13,15 @@ and the path walked depth first:
   orchestrates: it asks a lower layer, gets the value back, and asks again);
 * *modules* are the distinct modules visited, ``render`` included.
 
-Properties of the scene and its parts (``scene.image_distance_mm``) are attributes, not stops.
+Plain properties (``scene.image_distance_mm``) are attributes, not stops; cached ones are computations.
 
-Prints the three numbers (and with ``--show`` the path).
+and the number of calls into ``optics.trace`` from the render's side (``blender``, and the module that
+prepares its windows and meshes: ``optics.render_plan``, before it ``optics.geometry``): how often the
+render asks the truth.  Prints the numbers (and with ``--show`` the path).
 """
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 import tempfile
 from pathlib import Path
@@ -47,6 +48,8 @@ def main(argv=None) -> int:
     package = Path(prismlab.__file__).parent
     edges: dict[tuple[str, str], None] = {}
     stack: list[str] = []
+    calls: list[str] = []  # every prismlab function on the call stack
+    entries = {"trace": 0}  # calls into optics.trace from the render's side
 
     def qualname(frame) -> str | None:
         path = Path(frame.f_code.co_filename)
@@ -57,8 +60,7 @@ def main(argv=None) -> int:
 
     def on_scene(frame) -> bool:
         owner = frame.f_locals.get("self")
-        if owner is not None and isinstance(getattr(type(owner), frame.f_code.co_name, None),
-                                            (property, functools.cached_property)):
+        if owner is not None and _is_attribute(type(owner), frame.f_code):
             return False  # an attribute of the scene or a part, not a step of the path
         values = list(frame.f_locals.values())[: frame.f_code.co_argcount + frame.f_code.co_kwonlyargcount]
         return any(_scene_like(v, kinds) for v in values)
@@ -68,6 +70,10 @@ def main(argv=None) -> int:
             name = qualname(frame)
             if name is None:
                 return
+            if (name.startswith("optics.trace:") and calls and calls[-1].split(":")[0] in RENDER_SIDE
+                    or calls and calls[-1].startswith("blender.") and name.startswith("optics.trace:")):
+                entries["trace"] += 1
+            calls.append(name)
             if on_scene(frame) or name.endswith(":render_exposures"):
                 caller = stack[-1] if stack else "<start>"
                 edges.setdefault((caller, name), None)
@@ -78,7 +84,8 @@ def main(argv=None) -> int:
             name = qualname(frame)
             if name is None or not stack:
                 return
-            if _scene_like(arg, kinds) and not on_scene(frame):  # made the scene (a loader)
+            calls.pop()
+            if isinstance(arg, kinds[0]) and not on_scene(frame):  # made the scene (a loader)
                 caller = stack[-2] if len(stack) > 1 else "<start>"
                 edges.setdefault((caller, name), None)
             stack.pop()
@@ -94,17 +101,28 @@ def main(argv=None) -> int:
     stops, climbs, modules, walk = _walk(edges)
     if args.show:
         print("\n".join(walk))
-    print(f"{stops} stops in {len(modules)} modules, {climbs} climbs back up")
+    print(f"{stops} stops in {len(modules)} modules, {climbs} climbs back up; "
+          f"the render's side called the trace {entries['trace']} times")
     return 0
+
+
+RENDER_SIDE = ("optics.render_plan", "optics.geometry", "geometry")
+
+
+def _is_attribute(cls: type, code) -> bool:
+    """Whether ``code`` is the getter of a plain property of ``cls`` (an attribute such as
+    ``scene.image_distance_mm``; a cached property is a computation, and a step)."""
+    return any(isinstance(value, property) and value.fget.__code__ is code
+               for klass in cls.__mro__ for value in vars(klass).values())
 
 
 def _scene_classes() -> tuple[type, ...]:
     """The scene's classes: the scene, its camera and render settings, its parts, the render plan."""
     import importlib
 
-    found = []
-    for module, names in (("prismlab.spec", ("Scene", "Camera", "Render", "Plate", "Collimators", "Prism")),
-                          ("prismlab.scene.model", ("Scene", "Camera", "Render")),
+    found = []  # the scene's class first
+    for module, names in (("prismlab.scene.model", ("Scene", "Camera", "Render")),
+                          ("prismlab.spec", ("Scene", "Camera", "Render", "Plate", "Collimators", "Prism")),
                           ("prismlab.scene.parts", ("Part",)),
                           ("prismlab.optics.render_plan", ("RenderPlan", "ExposurePlan"))):
         try:

@@ -22,7 +22,7 @@ class FlatPlateBuilder(Builder):
 
     def objects(self, part, scene, ctx, index=None):
         glass = material("toy_glass", "refraction", IOR=part.refractive_index)
-        verts, faces, materials = part.mesh(trace.clear_aperture_radius_mm(scene, index))
+        verts, faces, materials = part.mesh(ctx.plan.apertures_mm[index])
         obj = mesh_object(ctx.collection, "toy_flat_plate", verts, faces, [glass, ctx.black], materials)
         obj.parent = ctx.camera
         ctx.objects[f"optic.{index}"] = obj

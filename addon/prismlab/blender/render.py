@@ -33,7 +33,7 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from ..optics import checks, trace
+from ..optics import checks
 from ..outputs import commit
 from ..outputs.atomic import quiet_fd, write_text
 from ..outputs.clock import process_cpu_seconds
@@ -103,13 +103,13 @@ def render_scene(
 def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
     """Render the plan's exposures into ``out`` (committed whole); returns it."""
     scene, sampling = plan.scene, plan.window_sampling
-    record = scene_record(scene, scene_file, trace.derived_quantities(scene), None,
+    record = scene_record(scene, scene_file, plan.derived, None,
                           {"prismlab": __version__, "blender": bpy.app.version_string}, {})
     with commit.writing(out, commit.render_drop(out), "render") as stage:
         tmp = commit.scratch(stage)
         raw = {exposure: Path(tmp) / name for exposure, name in EXPOSURE_FILES.items()}
         for exposure, name in EXPOSURE_FILES.items():
-            built = build(scene, exposure, bpy_scene)
+            built = build(scene, exposure, bpy_scene, plan)
             record["render"] = render_settings(scene, built.hole_segments, plan.window_counts)
             bpy_scene.render.filepath = str(raw[exposure])
             # how the windows were sampled (WINDOW_SAMPLING; null for a full-frame render); adaptive_sampling

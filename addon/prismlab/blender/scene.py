@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import bpy
 from mathutils import Matrix, Vector
 
-from ..optics import trace
-from ..optics.render_plan import camera_clip_m
+from ..optics.render_plan import RenderPlan, plan_render
+from ..render_folder import EXPOSURES
 from ..scene.frames import blender_sensor_mm
 from ..scene.model import Scene
 from . import builders, compat
@@ -35,9 +35,17 @@ class BuiltExposure:
     world: bpy.types.World
     facts: dict
 
-    plate = property(lambda self: self.objects.get("plate"))
-    backlight = property(lambda self: self.objects.get("backlight"))
-    prism = property(lambda self: self.objects.get("prism"))
+    @property
+    def plate(self) -> bpy.types.Object | None:
+        return self.objects.get("plate")
+
+    @property
+    def backlight(self) -> bpy.types.Object | None:
+        return self.objects.get("backlight")
+
+    @property
+    def prism(self) -> bpy.types.Object | None:
+        return self.objects.get("prism")
 
     @property
     def hole_segments(self) -> int:
@@ -73,7 +81,7 @@ def _clear_collection(bpy_scene: bpy.types.Scene) -> bpy.types.Collection:
     return coll
 
 
-def _camera(coll, scene: Scene, exposure: str) -> bpy.types.Object:
+def _camera(coll, scene: Scene, exposure: str, clip_m: tuple[float, float]) -> bpy.types.Object:
     cam = bpy.data.cameras.new(f"{COLLECTION}.camera")
     cam.type = "PERSP"
     cam.lens_unit = "MILLIMETERS"
@@ -82,7 +90,7 @@ def _camera(coll, scene: Scene, exposure: str) -> bpy.types.Object:
     cam.sensor_width, cam.sensor_height = blender_sensor_mm(scene)
     cam.shift_x = cam.shift_y = 0.0
     cam.dof.use_dof = False
-    cam.clip_start, cam.clip_end = camera_clip_m(scene)
+    cam.clip_start, cam.clip_end = clip_m
     obj = bpy.data.objects.new(f"{COLLECTION}.camera", cam)
     coll.objects.link(obj)
     tip = math.radians(scene.camera.tip_deg) if exposure == "after" else 0.0
@@ -133,14 +141,19 @@ def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
     c.seed = scene.render.seed
 
 
-def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None) -> BuiltExposure:
-    """Build ``exposure`` ('before': no optics, no tipping; 'after': as written) of a checked scene."""
-    optics = trace.optics_of(scene, exposure)
+def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None,
+          plan: RenderPlan | None = None) -> BuiltExposure:
+    """Build ``exposure`` ('before': no optics, no tipping; 'after': as written) of a checked scene, with its
+    render plan (made here when not given)."""
+    if exposure not in EXPOSURES:
+        raise ValueError(f"exposure must be one of {EXPOSURES}, got {exposure!r}")
+    plan = plan or plan_render(scene)
+    optics = plan.exposures[exposure].optics
     bpy_scene = bpy_scene or bpy.context.scene
     coll = _clear_collection(bpy_scene)
-    camera = _camera(coll, scene, exposure)
+    camera = _camera(coll, scene, exposure, plan.clip_m)
     bpy_scene.camera = camera
-    ctx = BuildContext(coll, camera, exposure, black())
+    ctx = BuildContext(coll, camera, exposure, plan, black())
     builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
     for index, optic in enumerate(optics):
         builders.builder(optic.KIND).objects(optic, scene, ctx, index)

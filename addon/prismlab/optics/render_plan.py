@@ -1,11 +1,13 @@
 """Everything a render takes from the truth, computed once per exposure into one value: ``RenderPlan``.
 
 ``plan_render(scene, window_sampling)`` decides the render's mode (region windows or the full frame; how
-the windows are sampled) and, per exposure, the pixel frame, every target's exact image outline
-(``trace.image_outlines_px``, 256 points), the region windows (``target_windows``), and on demand the
-edge pixels (``ExposurePlan.edge_pixels``) and the pixels whose rays cross a seam of an optic's mesh
-(``ExposurePlan.seam_pixels``, given the seams Blender triangulated).  ``prismlab.blender.render``
-consumes the plan; it never traces.  Pixel coordinates follow OpenCV (``prismlab.scene.frames``).
+the windows are sampled); the plan holds what the camera and the optics' meshes take from the trace
+(clip range, clear apertures, ``scene.json``'s derived quantities) and, per exposure, the pixel frame,
+every target's exact image outline (``trace.image_outlines_px``, 256 points), the region windows
+(``target_windows``), the edge pixels (``ExposurePlan.edge_pixels``) and the pixels whose rays cross a
+seam of an optic's mesh (``ExposurePlan.seam_pixels``, given the seams Blender triangulated).  Each is
+computed once, when first asked for (a full-frame render asks for no outline).
+``prismlab.blender`` consumes the plan; it never traces.  Pixel coordinates follow OpenCV (``prismlab.scene.frames``).
 """
 from __future__ import annotations
 
@@ -42,16 +44,32 @@ WINDOW_SAMPLING = ("exact", "plain", "adaptive")
 
 @dataclass(frozen=True)
 class ExposurePlan:
-    """One exposure's render: its frame, its targets' exact outlines and its windows (None: the full frame)."""
+    """One exposure's render: its frame, its targets' exact outlines and its windows; each field computed
+    once, when first asked for."""
 
     scene: Scene
     exposure: str
-    outlines_px: tuple[np.ndarray, ...]
-    windows: tuple[Window, ...] | None
 
     @property
     def size_px(self) -> tuple[int, int]:
         return self.scene.camera.resolution_px
+
+    @functools.cached_property
+    def optics(self) -> tuple:
+        """The optics the exposure photographs through (``trace.optics_of``: none before, all after)."""
+        return trace.optics_of(self.scene, self.exposure)
+
+    @functools.cached_property
+    def outlines_px(self) -> tuple[np.ndarray, ...]:
+        """Every target's exact image outline (OUTLINE_POINTS points, OpenCV px; ``trace.image_outlines_px``)."""
+        return tuple(trace.image_outlines_px(self.scene, self.scene.targets(), self.exposure, OUTLINE_POINTS))
+
+    @functools.cached_property
+    def windows(self) -> tuple[Window, ...] | None:
+        """The region windows (``target_windows``); None for a full-frame render."""
+        if not self.scene.render_regions:
+            return None
+        return tuple(target_windows(self.size_px, self.outlines_px))
 
     def border(self, window: Window) -> tuple[float, float, float, float]:
         """Blender's render border of ``window`` (``frames.blender_border``)."""
@@ -69,11 +87,27 @@ class ExposurePlan:
 
 @dataclass(frozen=True)
 class RenderPlan:
-    """A render of ``scene`` (its region mode made explicit): how it is sampled and each exposure's plan."""
+    """A render of ``scene`` (its region mode made explicit): how it is sampled, what the camera and the
+    optics' meshes take from the trace, and each exposure's plan."""
 
     scene: Scene
     window_sampling: str | None  # WINDOW_SAMPLING of a region render; None for the full frame
     exposures: Mapping[str, ExposurePlan]
+
+    @functools.cached_property
+    def apertures_mm(self) -> tuple[float, ...]:
+        """Each optic's clear aperture radius (``trace.clear_aperture_radius_mm``), mm."""
+        return tuple(trace.clear_aperture_radius_mm(self.scene, i) for i in range(len(self.scene.optics)))
+
+    @functools.cached_property
+    def derived(self) -> dict:
+        """``scene.json``'s ``derived`` (``trace.derived_quantities``)."""
+        return trace.derived_quantities(self.scene)
+
+    @property
+    def clip_m(self) -> tuple[float, float]:
+        """The camera's clip range (``camera_clip_m``), m."""
+        return camera_clip_m(self.scene)
 
     @property
     def window_counts(self) -> dict[str, int] | None:
@@ -95,14 +129,7 @@ def plan_render(scene: Scene, window_sampling: str = "exact") -> RenderPlan:
                          "or a Fresnel prism)")
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
-    plans = {}
-    for exposure in trace.EXPOSURES:
-        if scene.render.regions:
-            outlines = tuple(trace.image_outlines_px(scene, scene.targets(), exposure, OUTLINE_POINTS))
-            windows = tuple(target_windows(scene.camera.resolution_px, outlines))
-        else:
-            outlines, windows = (), None
-        plans[exposure] = ExposurePlan(scene, exposure, outlines, windows)
+    plans = {exposure: ExposurePlan(scene, exposure) for exposure in trace.EXPOSURES}
     return RenderPlan(scene, window_sampling if scene.render.regions else None, plans)
 
 

@@ -132,9 +132,20 @@ class Scene:
         return next((o for o in self.optics if o.KIND == kind), None)
 
     # The paper's parts by name, for Washer's analysis (None where the scene has none).
-    plate = property(lambda self: self.part("plate"), doc="The hole plate, or None.")
-    collimators = property(lambda self: self.part("collimators"), doc="The collimators, or None.")
-    prism = property(lambda self: self.part("prism"), doc="The thin prism, or None.")
+    @property
+    def plate(self):
+        """The hole plate (``optics.hole_plate.Plate``), or None."""
+        return self.part("plate")
+
+    @property
+    def collimators(self):
+        """The collimator bank (``optics.collimators.Collimators``), or None."""
+        return self.part("collimators")
+
+    @property
+    def prism(self):
+        """The thin prism (``optics.wedge.Prism``), or None."""
+        return self.part("prism")
 
     def optic_key(self, index: int) -> str:
         """The file section of ``optics[index]`` as messages name it: its own ("prism") or ``optics[i]``."""

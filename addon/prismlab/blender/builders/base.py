@@ -19,11 +19,13 @@ MM = 1e-3  # Blender units (m) per scene mm
 
 @dataclass
 class BuildContext:
-    """One exposure being built: its collection, camera, the shared black material and what was built."""
+    """One exposure being built: its collection, camera, the render plan (``plan.apertures_mm``: the optics'
+    clear apertures), the shared black material and what was built."""
 
     collection: bpy.types.Collection
     camera: bpy.types.Object
     exposure: str
+    plan: Any  # prismlab.optics.render_plan.RenderPlan
     black: bpy.types.Material
     objects: dict[str, bpy.types.Object] = field(default_factory=dict)
     facts: dict[str, Any] = field(default_factory=dict)  # what the render records (``hole_segments``)

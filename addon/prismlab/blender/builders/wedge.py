@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from mathutils import Matrix
 
-from ...optics import trace
 from .base import Builder, BuildContext, material, mesh_object, triangle_seams_mm
 
 
@@ -13,7 +12,7 @@ class PrismBuilder(Builder):
     def objects(self, part, scene, ctx: BuildContext, index: int | None = None) -> None:
         kind = "glass" if part.fresnel else "refraction"
         glass = material("prism_glass", kind, IOR=part.refractive_index)
-        verts, faces, materials = part.mesh(trace.clear_aperture_radius_mm(scene, index))
+        verts, faces, materials = part.mesh(ctx.plan.apertures_mm[index])
         obj = mesh_object(ctx.collection, "prism", verts, faces, [glass, ctx.black], materials)
         obj.parent = ctx.camera
         obj.matrix_parent_inverse = Matrix.Identity(4)
