@@ -21,7 +21,7 @@ import numpy as np
 from ..scene.errors import SpecError
 from ..scene.model import MAX_LENGTH_MM, MAX_REFRACTIVE_INDEX
 from ..scene.parts import OpticPart, register
-from ..scene.reader import at_most, positive
+from ..scene.reader import at_most, azimuth, positive
 from .trace import refract
 
 MESH_SEGMENTS = 256  # segments of each face's disc
@@ -109,7 +109,7 @@ class Prism(OpticPart):
                 raise t.error("apex_deg", f"must be in (0, 90) degrees, got {apex_deg:g}")
             if n * math.sin(math.radians(apex_deg)) >= 1.0:
                 raise t.error("apex_deg", "the axial ray reflects totally at the second face (n sin a >= 1)")
-        azimuth = t.number("base_azimuth_deg", required=True)
+        base_azimuth = azimuth(t, "base_azimuth_deg", None)
         distance = t.number("distance_mm", required=True)
         positive(t, "distance_mm", distance)
         at_most(t, "distance_mm", distance, MAX_LENGTH_MM, " mm")
@@ -118,7 +118,7 @@ class Prism(OpticPart):
         at_most(t, "axial_thickness_mm", thickness, MAX_LENGTH_MM, " mm")
         fresnel = t.boolean("fresnel", False)
         t.finish()
-        return cls(n, azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
+        return cls(n, base_azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
 
     def to_section(self) -> dict[str, Any]:
         out = {"refractive_index": self.refractive_index, "base_azimuth_deg": self.base_azimuth_deg,
