@@ -9,12 +9,13 @@ import numpy as np
 import OpenEXR
 import pytest
 
-import toy_parts
-from prismlab.blender import builders, render
-from prismlab.blender.builders.base import Builder, material, mesh_object, triangle_seams_mm
-from prismlab.optics import trace
-
 pytestmark = pytest.mark.blender
+bpy = pytest.importorskip("bpy")
+
+import toy_parts  # noqa: E402  (after bpy: the builders import it)
+from prismlab.blender import builders, render  # noqa: E402
+from prismlab.blender.builders.base import Builder, material, mesh_object, triangle_seams_mm  # noqa: E402
+from prismlab.optics import trace  # noqa: E402
 
 
 class FlatPlateBuilder(Builder):

@@ -155,9 +155,9 @@ def kind(role: str, name: str) -> type | None:
 
 
 def kinds(role: str) -> tuple[str, ...]:
-    """The registered kinds of ``role``, in registration order."""
+    """The registered kinds of ``role``, sorted (messages list them whichever module registered first)."""
     _loaded()
-    return tuple(_KINDS[role])
+    return tuple(sorted(_KINDS[role]))
 
 
 def section_kind(section: str) -> type | None:
@@ -167,6 +167,6 @@ def section_kind(section: str) -> type | None:
 
 
 def own_sections(role: str) -> tuple[str, ...]:
-    """The sections of their own of ``role``'s kinds ("plate", "collimators")."""
+    """The sections of their own of ``role``'s kinds, sorted ("collimators", "plate")."""
     _loaded()
-    return tuple(s for s, cls in _SECTIONS.items() if cls.ROLE == role)
+    return tuple(sorted(s for s, cls in _SECTIONS.items() if cls.ROLE == role))

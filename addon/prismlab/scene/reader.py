@@ -209,7 +209,7 @@ def _parse_paper(t: SectionReader, has_plate: bool, target_section: str) -> str:
 def _target_section(top: SectionReader, source: str) -> tuple[SectionReader, type]:
     """The one target's section and kind: a kind's own section ([plate]) or [target] with its ``kind``."""
     names = (*parts.own_sections(parts.TARGET), TARGET_SECTION)
-    given = [name for name in names if top.has(name)]
+    given = [name for name in top.data if name in names]  # in the file's order: the second one is named
     if len(given) != 1:
         shown = [f"[{name}]" for name in names]
         raise SpecError(source, given[1] if len(given) > 1 else TARGET_SECTION,
