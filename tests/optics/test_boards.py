@@ -75,7 +75,7 @@ def test_the_first_order_thin_prism_is_exact_to_second_order_in_the_apex():
     errors = []
     for apex_deg in (1.0, 0.25):
         prism = dataclasses.replace(bs.scene.prism, apex_deg=apex_deg)
-        scene = dataclasses.replace(bs.scene, prism=prism)
+        scene = dataclasses.replace(bs.scene, optics=(prism,))
         v = scene.image_distance_mm
         _, d = trace._forward(scene, "after", np.column_stack([w_img[:, 0] * v, -w_img[:, 1] * v]))
         d = d * [1.0, -1.0, -1.0]

@@ -7,7 +7,7 @@ Cycles' metrology settings) with the board's mesh (``optics.boards``: white squa
 vertices R p + t turned into the scene (Blender camera) frame by (x, -y, -z).  With ``regions``
 (the default) only the pixels where the result depends on the samples are rendered: those an edge of the
 board's exact image comes near (``optics.captures.edge_pixels``) and those whose rays cross a seam between
-the prism's triangles (``geometry.seam_pixels``), in few windows (``geometry.pixel_windows``); every other
+the prism's triangles (``render_plan.seam_pixels``), in few windows (``render_plan.pixel_windows``); every other
 pixel sees one radiance in every sample and is filled with it: 0 off the board and on black squares, and
 on white squares the value Cycles gives a white pixel, read from a window rendered wholly inside a white
 square.  Bit-identical to the full frame (``tests/test_blender_captures.py``).  The truth comes from the exact trace, never
@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__
 from ..optics.boards import board_to_camera, opencv_to_scene
 from ..optics.captures import BoardScene, capture_truth, edge_pixels, load_board_scene, white_pixels
-from ..optics.geometry import pixel_windows, seam_pixels
+from ..optics.render_plan import pixel_windows, plan_render, seam_pixels
 from ..outputs import commit as folders
 from ..outputs.atomic import write_text
 from ..outputs.commit import check_out_dir, default_out_dir
@@ -33,8 +33,9 @@ from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_cs
 from ..scene.frames import blender_rows
 from .settings import render_settings
 from . import compat, exr
-from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _seams_mm
-from .scene import COLLECTION, _material, _mesh_object, build
+from .builders.base import material as _material, mesh_object as _mesh_object
+from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window
+from .scene import COLLECTION, build, seams_mm as _seams_mm
 
 CAPTURE_FILES = (CAPTURES_FILE, "captures")
 
@@ -73,9 +74,8 @@ def render_captures(scene_path, out_dir: Path | None = None, force: bool = False
         settings["regions"] = regions
         settings["window_sampling"] = "plain, the rest filled with its one radiance" if regions else None
         w, h = scene.camera.resolution_px
-        seams_mm = _seams_mm(built.prism) if regions else None
-        seams = (seam_pixels(scene, seams_mm, [(0, 0, w - 1, h - 1)]) if seams_mm is not None and len(seams_mm)
-                 else np.zeros((h, w), bool))  # the camera and prism stay: one mask for every capture
+        seams_mm = _seams_mm(scene, built) if regions else {}
+        seams = seam_pixels(scene, seams_mm, [(0, 0, w - 1, h - 1)])  # the camera and prism stay: one mask for all
         settings["targets"] = (f"{bs.board.kind} board: white squares emitting, black ones not"
                                f"{', region-rendered' if regions else ', full frame'}")
         per_capture = []
@@ -118,6 +118,7 @@ def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, s
     samples = bpy_scene.cycles.samples
     windows = pixel_windows(edges, WINDOW_COST_PIXEL_SAMPLES / samples)
     probe = _white_probe(white)
+    frame_plan = plan_render(scene).exposures["after"]  # the frame's borders (a board scene has no windows of its own)
     r = bpy_scene.render
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
@@ -131,7 +132,7 @@ def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, s
     try:
         for k, window in enumerate([probe, *windows] if probe else windows):
             progress.part = k
-            pixels, _ = _render_window(window, r, w, h, scratch / "window.exr", progress, verbose, layer.name, None)
+            pixels, _ = _render_window(frame_plan, window, r, scratch / "window.exr", progress, verbose, layer.name, None)
             x0, y0, x1, y1 = window
             if k == 0 and probe:
                 level = pixels[..., :3]

@@ -110,7 +110,8 @@ def _world(scene: Scene) -> bpy.types.World:
     background.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     tree.links.new(background.outputs[0], out.inputs["Surface"])
     background.inputs["Strength"].default_value = 0.0
-    builders.builder(scene.target.KIND).world(scene.target, scene, tree, background)
+    if scene.target is not None:  # a board scene (blender.captures) adds its board itself
+        builders.builder(scene.target.KIND).world(scene.target, scene, tree, background)
     return world
 
 
@@ -154,7 +155,8 @@ def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None,
     camera = _camera(coll, scene, exposure, plan.clip_m)
     bpy_scene.camera = camera
     ctx = BuildContext(coll, camera, exposure, plan, black())
-    builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
+    if scene.target is not None:
+        builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
     for index, optic in enumerate(optics):
         builders.builder(optic.KIND).objects(optic, scene, ctx, index)
     world = _world(scene)

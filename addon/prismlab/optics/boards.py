@@ -128,7 +128,7 @@ BOARD_KINDS = ("chessboard",)
 
 
 def parse_board(t) -> Chessboard:
-    """``[board]`` of a scene file (a ``spec._SectionReader``): ``kind`` and the kind's keys, bounded."""
+    """``[board]`` of a scene file (a ``spec.SectionReader``): ``kind`` and the kind's keys, bounded."""
     kind = t.string("kind", "")
     if kind not in BOARD_KINDS:
         raise t.error("kind", f"must be one of {', '.join(map(repr, BOARD_KINDS))}, got {kind!r}")

@@ -21,6 +21,7 @@ from ..scene.model import Scene
 from ..scene import reader as spec
 from . import trace
 from .boards import board_rotation, opencv_to_scene
+from .wedge import Prism
 
 MAX_CAPTURES = 200
 MAX_CAPTURE_PIXELS = 1 << 29  # count x W x H of one render: 200 captures of 2.7 Mpx
@@ -270,7 +271,7 @@ def _vector(t, key: str, value) -> tuple[float, float, float]:
 
 
 def parse_captures(t) -> Captures:
-    """``[captures]`` (a ``spec._SectionReader``): a count, a seed and ranges, or ``poses`` (a list of
+    """``[captures]`` (a ``spec.SectionReader``): a count, a seed and ranges, or ``poses`` (a list of
     ``{ rvec = [..], tvec_mm = [..] }``), bounded."""
     poses_raw = t.raw("poses", None)
     in_frame_ = t.boolean("in_frame", True)
@@ -310,25 +311,25 @@ def board_scene_from_dict(data, source: str = "") -> BoardScene:
     pinhole's distance is the focal length), ``[board]``, ``[captures]``, optional ``[prism]``, ``[render]``."""
     from .boards import parse_board
 
-    top = spec._SectionReader(source, "", dict(data))
+    top = spec.SectionReader(source, "", dict(data))
     title = top.string("title", "")
     for other in ("plate", "collimators", "paper"):
         if top.has(other):
             top.used.add(other)
             raise top.error(other, "a scene with [board] photographs the board; remove this section")
-    camera = spec._parse_camera(spec._SectionReader(source, "camera", top.raw("camera", required=True)), False)
+    camera = spec._parse_camera(spec.SectionReader(source, "camera", top.raw("camera", required=True)), False, "board")
     if camera.tip_deg:
         raise SpecError(source, "camera.tip_deg", "must be 0 with [board]: the poses are in the camera's frame")
-    board = parse_board(spec._SectionReader(source, "board", top.raw("board", required=True)))
-    captures = parse_captures(spec._SectionReader(source, "captures", top.raw("captures", required=True)))
-    prism = spec._parse_prism(spec._SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
-    render = spec._parse_render(spec._SectionReader(source, "render", top.raw("render", {})))
+    board = parse_board(spec.SectionReader(source, "board", top.raw("board", required=True)))
+    captures = parse_captures(spec.SectionReader(source, "captures", top.raw("captures", required=True)))
+    prism = Prism.from_section(spec.SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
+    render = spec._parse_render(spec.SectionReader(source, "render", top.raw("render", {})))
     top.finish()
     w, h = camera.resolution_px
     if captures.count * w * h > MAX_CAPTURE_PIXELS:
         raise SpecError(source, "captures.count", f"{captures.count} captures of {w}x{h} px are "
                         f"{captures.count * w * h} px; at most {MAX_CAPTURE_PIXELS} are rendered")
-    scene = Scene(camera, None, None, prism, render, title, source)
+    scene = Scene(camera, None, (prism,) if prism is not None else (), render, title, source)
     if prism is not None:
         aperture = trace.prism_aperture_radius_mm(scene)
         if prism.axial_thickness_mm - aperture * math.tan(prism.apex_rad) <= 0:

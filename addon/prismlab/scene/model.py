@@ -128,7 +128,7 @@ class Scene:
 
     def part(self, kind: str):
         """The target if of ``kind``, else the first optic of ``kind``; None without one."""
-        if self.target.KIND == kind:
+        if self.target is not None and self.target.KIND == kind:
             return self.target
         return next((o for o in self.optics if o.KIND == kind), None)
 
@@ -156,16 +156,21 @@ class Scene:
     @property
     def object_distance_mm(self) -> float | None:
         """u = f (1 + reduction): lens centre to the plate; None for targets at infinity."""
-        if self.target.AT_INFINITY:
+        if self._focused_at_infinity:
             return None
         return self.camera.focal_length_mm * (1.0 + self.camera.reduction)
 
     @property
     def image_distance_mm(self) -> float:
         """v = f (1 + 1/reduction), the pinhole's focal length; v = f for targets at infinity."""
-        if self.target.AT_INFINITY:
+        if self._focused_at_infinity:
             return self.camera.focal_length_mm
         return self.camera.focal_length_mm * (1.0 + 1.0 / self.camera.reduction)
+
+    @property
+    def _focused_at_infinity(self) -> bool:
+        """v = f: a target at infinity, or none (a board scene, ``optics.captures``, whose board moves)."""
+        return self.target is None or self.target.AT_INFINITY
 
     @property
     def focal_length_px(self) -> float:
@@ -215,14 +220,16 @@ class Scene:
         region rendering is exact (no prism with Fresnel reflections, whose ghosts fall outside the windows)."""
         if self.render.regions is not None:
             return self.render.regions
-        return all(part.regions_exact for part in (self.target, *self.optics))
+        return all(part.regions_exact for part in (self.target, *self.optics) if part is not None)
 
 
 def _part_sections(target: TargetPart, optics: tuple[OpticPart, ...]) -> dict[str, Any]:
     """The parts' file sections: each in its own section where it has one (a single optic), else
     ``[target]`` and ``[[optics]]`` tables naming their ``kind``."""
     out: dict[str, Any] = {}
-    if target.SECTION:
+    if target is None:  # a board scene (optics.captures) writes its [board] itself
+        pass
+    elif target.SECTION:
         out[target.SECTION] = target.to_section()
     else:
         out[TARGET_SECTION] = {KIND_KEY: target.KIND, **target.to_section()}

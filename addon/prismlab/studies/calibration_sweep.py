@@ -17,7 +17,7 @@ from ..analysis.synthetic_captures import write_captures_folder
 from ..optics.captures import BoardScene, load_board_scene, sample_poses
 from ..optics import trace
 from ..outputs.tables import Table
-from ..scene.model import apex_from_power
+from ..optics.wedge import apex_from_power
 
 POWERS = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0)
 MODELS = ("pinhole", "radial", "radial_tangential", "thin_prism", "rational", "tilted")
@@ -29,16 +29,16 @@ def with_power(bs: BoardScene, power: float) -> BoardScene:
     import math
 
     if power == 0.0:
-        scene = dataclasses.replace(bs.scene, prism=None)
+        scene = dataclasses.replace(bs.scene, optics=())
     else:
         prism = bs.scene.prism
         apex = math.degrees(apex_from_power(power, prism.refractive_index))
         prism = dataclasses.replace(prism, apex_deg=apex, power_prism_dioptres=power)
-        scene = dataclasses.replace(bs.scene, prism=prism)
+        scene = dataclasses.replace(bs.scene, optics=(prism,))
         # the glass as thin as the preset's, or just thick enough to cover the field at its apex edge
         edge = trace.prism_aperture_radius_mm(scene) * math.tan(math.radians(apex))
-        scene = dataclasses.replace(scene, prism=dataclasses.replace(
-            prism, axial_thickness_mm=max(prism.axial_thickness_mm, edge + 0.5)))
+        scene = dataclasses.replace(scene, optics=(dataclasses.replace(
+            prism, axial_thickness_mm=max(prism.axial_thickness_mm, edge + 0.5)),))
     return dataclasses.replace(bs, scene=scene, poses=sample_poses(scene, bs.board, bs.captures))
 
 
