@@ -118,7 +118,7 @@ def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, s
     samples = bpy_scene.cycles.samples
     windows = pixel_windows(edges, WINDOW_COST_PIXEL_SAMPLES / samples)
     probe = _white_probe(white)
-    frame_plan = plan_render(scene).exposures["after"]  # the frame's borders (a board scene has no windows of its own)
+    frame_plan = plan_render(scene, "plain").exposures["after"]  # the frame's borders (a board scene has no windows of its own)
     r = bpy_scene.render
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)

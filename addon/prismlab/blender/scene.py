@@ -148,7 +148,7 @@ def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None,
     render plan (made here when not given)."""
     if exposure not in EXPOSURES:
         raise ValueError(f"exposure must be one of {EXPOSURES}, got {exposure!r}")
-    plan = plan or plan_render(scene)
+    plan = plan or plan_render(scene, "plain")  # its meshes and camera only: any sampling
     optics = plan.exposures[exposure].optics
     bpy_scene = bpy_scene or bpy.context.scene
     coll = _clear_collection(bpy_scene)
