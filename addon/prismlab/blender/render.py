@@ -69,8 +69,12 @@ def render_exposures(
     regions: bool | None = None,
     adaptive_windows: bool = False,
     window_sampling: str = "exact",
+    progress_lines: bool = True,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+
+    ``progress_lines``: one progress line per exposure on stderr (False: none, for callers that report their
+    own progress, such as ``prismlab report``).
 
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
@@ -82,7 +86,7 @@ def render_exposures(
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(plan, out, str(scene_path), bpy.context.scene, verbose)
+    return _render(plan, out, str(scene_path), bpy.context.scene, verbose, progress_lines)
 
 
 def render_scene(
@@ -100,7 +104,8 @@ def render_scene(
     return _render(plan_render(scene), out, scene_file, bpy_scene or bpy.context.scene, verbose)
 
 
-def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool) -> Path:
+def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
+            lines: bool = True) -> Path:
     """Render the plan's exposures into ``out`` (committed whole); returns it."""
     scene, sampling = plan.scene, plan.window_sampling
     record = scene_record(scene, scene_file, plan.derived, None,
@@ -119,9 +124,9 @@ def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.S
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if sampling is not None:
                 seconds, cpu, rerendered = _render_windows(plan.exposures[exposure], sampling, bpy_scene, Path(tmp),
-                                                           verbose, lambda built=built: seams_mm(scene, built))
+                                                           verbose, lambda built=built: seams_mm(scene, built), lines)
             else:
-                (seconds, cpu), rerendered = _render_still(exposure, verbose), None
+                (seconds, cpu), rerendered = _render_still(exposure, verbose, lines), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
             if rerendered is not None:
                 record["exposures"][exposure]["rerendered"] = rerendered
@@ -136,15 +141,16 @@ class _Progress:
 
     _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
-    def __init__(self, name: str, verbose: bool, parts: int = 1):
+    def __init__(self, name: str, verbose: bool, parts: int = 1, lines: bool = True):
         self.name = name
+        self.lines = lines  # False: nothing written (the caller reports progress itself)
         self.verbose = verbose
         self.parts = parts  # Cycles renders making up the exposure (windows of a region render)
         self.part = 0
         self.start = time.perf_counter()
         self.cpu_start = process_cpu_seconds()
         self.fraction = 0.0
-        self.live = sys.stderr.isatty()
+        self.live = lines and sys.stderr.isatty()
 
     def __call__(self, stats: str, *_: Any) -> None:
         if self.verbose:
@@ -164,14 +170,15 @@ class _Progress:
         seconds = time.perf_counter() - self.start
         cpu = process_cpu_seconds() - self.cpu_start
         self.fraction = 1.0
-        sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
-        sys.stderr.flush()
+        if self.lines:
+            sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
+            sys.stderr.flush()
         return seconds, cpu
 
 
-def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:
+def _render_still(exposure: str, verbose: bool, lines: bool = True) -> tuple[float, float]:
     """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
-    progress = _Progress(exposure, verbose)
+    progress = _Progress(exposure, verbose, lines=lines)
     _cycles(progress, verbose)
     return progress.finish()
 
@@ -187,7 +194,7 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 
 def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scene, scratch: Path, verbose: bool,
-                    seams=dict) -> tuple[float, float, dict[str, int] | None]:
+                    seams=dict, lines: bool = True) -> tuple[float, float, dict[str, int] | None]:
     """Render the plan's windows of the current scene, one cropped border render each, pasted into a frame
     of zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
@@ -219,7 +226,7 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
     windows = list(plan.windows)
-    progress = _Progress(plan.exposure, verbose, len(windows))
+    progress = _Progress(plan.exposure, verbose, len(windows), lines)
     samples = bpy_scene.cycles.samples
     exact = sampling == "exact"
     rerendered = None
