@@ -11,7 +11,7 @@ import numpy as np
 from ..scene.errors import InputError, SpecError
 from ..scene.frames import frame_extent_px
 from ..scene.model import Scene, Target
-from ..scene.reader import from_dict, load
+from ..scene.reader import load, with_changes
 from . import trace
 from .polygons import polygon_area
 from .trace import EXPOSURES, TraceError, VignettedError
@@ -130,16 +130,15 @@ def resolve_scene(
         len(resolution) != 2 or any(isinstance(v, bool) or not isinstance(v, int) or v < 8 for v in resolution)
     ):
         raise InputError(f"--resolution: must be two whole numbers W H, each >= 8, got {list(resolution)!r}")
-    scene = load(scene_path)
-    data = scene.to_dict()
+    changes: dict[str, object] = {}
     if resolution is not None:
-        data["camera"]["resolution_px"] = list(resolution)
+        changes["camera.resolution_px"] = list(resolution)
     if samples is not None:
-        data["render"]["samples"] = samples
+        changes["render.samples"] = samples
     if seed is not None:
-        data["render"]["seed"] = seed
+        changes["render.seed"] = seed
     if regions is not None:
-        data["render"]["regions"] = bool(regions)
-    scene = from_dict(data, scene.source)
+        changes["render.regions"] = bool(regions)
+    scene = with_changes(load(scene_path), changes)
     check_scene(scene)
     return scene

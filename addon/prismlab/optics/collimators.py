@@ -13,7 +13,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..scene.model import MAX_COLLIMATOR_ANGLES, MAX_DIAMETER_ARCMIN, SEMIDIAGONAL_UNIT, SEMIDIAGONALS, Target
+from ..scene.model import (MAX_COLLIMATOR_ANGLES, MAX_DIAMETER_ARCMIN, SEMIDIAGONAL_UNIT, SEMIDIAGONALS, Target,
+                           target_label)
 from ..scene.parts import TargetPart, register
 from ..scene.reader import at_most, positive
 from .trace import AT_INFINITY
@@ -95,7 +96,7 @@ class Collimators(TargetPart):
                     continue
                 b = math.radians(beta)
                 targets.append(
-                    Target(f"{s}-{beta:g}", s, i, beta, direction=(math.sin(b) * sx, math.sin(b) * sy, -math.cos(b)))
+                    Target(target_label(s, beta), s, i, beta, direction=(math.sin(b) * sx, math.sin(b) * sy, -math.cos(b)))
                 )
         return tuple(targets)
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from .polygons import minimax_segments, minimax_vertex_radius, polygon_area
 from ..scene.errors import SpecError
-from ..scene.model import MAX_HOLES_PER_SEMIDIAGONAL, MAX_LENGTH_MM, SEMIDIAGONAL_UNIT, SEMIDIAGONALS, Target
+from ..scene.model import (MAX_HOLES_PER_SEMIDIAGONAL, MAX_LENGTH_MM, SEMIDIAGONAL_UNIT, SEMIDIAGONALS, Target,
+                           target_label)
 from ..scene.parts import TargetPart, register
 from ..scene.reader import at_most, positive
 from .checks import check_image_size
@@ -99,7 +100,7 @@ class Plate(TargetPart):
                     continue
                 r = k * self.pitch_mm
                 targets.append(
-                    Target(f"{s}-{k}", s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
+                    Target(target_label(s, k), s, k, math.degrees(math.atan2(r, u)), position_mm=(r * sx, r * sy, -u))
                 )
         return tuple(targets)
 

@@ -223,6 +223,11 @@ class Scene:
         return all(part.regions_exact for part in (self.target, *self.optics) if part is not None)
 
 
+def target_label(semidiagonal: str, position: int | float) -> str:
+    """A target's label: its semi-diagonal and its hole number or collimator angle (``"I-3"``, ``"IV-22.5"``)."""
+    return f"{semidiagonal}-{position:g}" if isinstance(position, float) else f"{semidiagonal}-{position}"
+
+
 def _part_sections(target: TargetPart, optics: tuple[OpticPart, ...]) -> dict[str, Any]:
     """The parts' file sections: each in its own section where it has one (a single optic), else
     ``[target]`` and ``[[optics]]`` tables naming their ``kind``."""
