@@ -21,8 +21,8 @@ import numpy as np
 
 from .analysis.measure import DEFAULT_METHOD, Analysis, analyze_folder
 from .analysis.truth import truth_table
-from .optics import trace
-from .optics.trace import load_scene as _load_checked
+from .optics import checks, trace
+from .optics.checks import load_scene as _load_checked
 from .render_folder import EXPOSURES
 from .scene import reader
 from .scene.errors import InputError, SpecError
@@ -46,7 +46,7 @@ def with_changes(scene: Scene, changes: Mapping[str, Any] | None = None, /, **ke
     ``with_changes(scene, **{"render.samples": 64})``; a value of None removes a key or a table
     (``"prism": None``).  The scene given is unchanged (scenes are frozen)."""
     changed = reader.with_changes(scene, {**(changes or {}), **keys})
-    trace.check_scene(changed)
+    checks.check_scene(changed)
     return changed
 
 

@@ -225,7 +225,7 @@ def _length(t, key: str, default: float | None = None) -> float:
 
 
 def parse_board(t):
-    """``[board]`` of a scene file (a ``scene.reader._SectionReader``): ``kind`` and the kind's keys, bounded."""
+    """``[board]`` of a scene file (a ``scene.reader.SectionReader``): ``kind`` and the kind's keys, bounded."""
     kind = t.string("kind", "")
     if kind not in BOARD_KINDS:
         raise t.error("kind", f"must be one of {', '.join(map(repr, BOARD_KINDS))}, got {kind!r}")
