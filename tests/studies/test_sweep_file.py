@@ -7,6 +7,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from prismlab import cli
@@ -86,6 +87,21 @@ def test_a_bad_sweep_file_is_refused_naming_the_item_and_key(tmp_path, capsys, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("prismlab: error: ")
     assert not out.exists()  # nothing written
+
+
+def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_path, monkeypatch):
+    """The cheap checks (file, parts) run on every item first: the last of 40 distinct geometries, its prism
+    beyond the plate, is refused with no target's image traced; a sweep of good items traces each geometry once."""
+    traced = []
+    outlines = trace.image_outlines_px
+    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: traced.append(1) or outlines(*a, **k))
+    distances = ", ".join(f"{10 + i / 10:.1f}" for i in range(39))
+    path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"prism.distance_mm" = [{distances}, 900.0]\n')
+    with pytest.raises(InputError, match=r"item 0039: prism\.distance_mm: the prism reaches"):
+        load_sweep(path)
+    assert traced == []
+    path.write_text(f'base = "small.toml"\n[grid]\n"prism.distance_mm" = [10.0, 11.0]\n"sensor.read_noise_e" = [2, 8]\n')
+    assert len(load_sweep(path).items) == 4 and len(traced) == 2 * 2  # two geometries, both exposures each
 
 
 def test_preset_base_and_too_many_items(tmp_path):
@@ -177,6 +193,39 @@ def test_bad_detections_are_refused(fake_sweep, tmp_path, capsys):
         assert cli.main(["score", str(out), "--detections", str(bad)]) == 2
         assert message in capsys.readouterr().err
     assert not (out / "score.json").exists()
+
+
+def test_plain_detections_read_as_the_csv_module_reads_them(tmp_path, monkeypatch):
+    """A plain file (its columns checked whole) and the same rows quoted (read by ``csv``, row by row) give the
+    same detections, keys and order; across chunks (of 64 KiB here) a bad row is named by its line, the first
+    one first."""
+    from prismlab.scene import bounded
+    from prismlab.studies.score import read_detections
+
+    monkeypatch.setattr(bounded, "CSV_CHUNK_BYTES", 64 << 10)
+    rng = np.random.default_rng(3)
+    ids = [f"{k:04d}" for k in range(7)]
+    rows = [(f"{' ' * int(rng.integers(0, 2))}{ids[rng.integers(0, 7)]}", ("before", "after ")[rng.integers(0, 2)],
+             f"{rng.uniform(-5, 4000):.6f}", f"{rng.uniform(-5, 4000):.9g}") for _ in range(6000)]
+    plain, quoted = tmp_path / "plain.csv", tmp_path / "quoted.csv"
+    plain.write_text("x,item,y,exposure,note\n" + "".join(f"{x},{i},{y},{e},-\n" for i, e, x, y in rows))
+    quoted.write_text('x,item,y,exposure,note\n' + "".join(f'"{x}",{i},{y},{e},"-"\n' for i, e, x, y in rows))
+    a, b = read_detections(plain, set(ids)), read_detections(quoted, set(ids))
+    assert list(a) == list(b) == sorted(a, key="\t".join) and len(a) == 14
+    assert all(np.array_equal(a[k], b[k]) for k in a) and sum(map(len, a.values())) == len(rows)
+    first = next(k for k, r in enumerate(rows) if r[0].strip() == ids[2] and r[1] == "before")
+    assert a[(ids[2], "before")][0].tolist() == [float(rows[first][2]), float(rows[first][3])]  # file order
+    lines = plain.read_text().splitlines(keepends=True)
+    for bad, message in (({5001: "1,0001,2,before,-,extra\n"}, None),  # a longer row is a row
+                         ({5001: "1,0001,before,-\n", 5900: "1,0001,2,during,-\n"}, "row 5002: expected item"),
+                         ({5900: "1,0001,2,during,-\n", 5001: "1,0001,1e999,before,-\n"}, "row 5002: x and y must"),
+                         ({3: "1,0001,2,before,-\n", 5001: "1,9999,2,before,-\n"}, "row 5002: item '9999'")):
+        plain.write_text("".join(bad.get(k, line) for k, line in enumerate(lines)))
+        if message is None:
+            assert sum(map(len, read_detections(plain, set(ids)).values())) == len(rows)
+        else:
+            with pytest.raises(InputError, match=message):
+                read_detections(plain, set(ids))
 
 
 def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, tmp_path):

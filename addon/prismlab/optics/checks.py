@@ -2,9 +2,11 @@
 trace (``check_scene``), and the scene with the command line's overrides, checked (``resolve_scene``)."""
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -31,24 +33,41 @@ def check_scene(scene: Scene) -> None:
     thickness across its aperture); every target must be traceable in both exposures (a ray to it that
     reflects totally inside an optic names that optic) and lie in the frame.
     """
+    with _tracing(scene):
+        _check_scene(scene)
+
+
+def check_parts(scene: Scene) -> None:
+    """The checks of ``check_scene`` that trace no target's image: the frame's field, each optic against its
+    clear aperture, the target itself.  Cheap: a sweep makes them on every item before it traces any."""
+    with _tracing(scene):
+        _check_parts(scene)
+
+
+@contextlib.contextmanager
+def _tracing(scene: Scene) -> Iterator[None]:
+    """Numpy's warnings off; an arithmetic failure of the trace refused naming the camera."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            _check_scene(scene)
+            yield
         except (ArithmeticError, OverflowError) as exc:
             raise SpecError(scene.source, "camera", f"the scene cannot be traced ({exc})") from None
 
 
-def _check_scene(scene: Scene) -> None:
-    src = scene.source
+def _check_parts(scene: Scene) -> None:
     w, h = scene.camera.resolution_px
     field = 2.0 * math.degrees(math.atan(0.5 * math.hypot(w, h) * scene.camera.pixel_pitch_mm / scene.image_distance_mm))
     if not field <= MAX_FIELD_DEG:
-        raise SpecError(src, "camera.sensor_mm",
+        raise SpecError(scene.source, "camera.sensor_mm",
                         f"the frame spans {field:.4g} degrees across its diagonal; at most {MAX_FIELD_DEG:g} are imaged")
     for i, optic in enumerate(scene.optics):
         optic.check(scene, i, trace.clear_aperture_radius_mm(scene, i))
     scene.target.check(scene)
+
+
+def _check_scene(scene: Scene) -> None:
+    _check_parts(scene)
     targets = scene.targets()
     try:  # all targets traced together; one by one only to name the target that cannot be traced
         outlines = {exposure: trace.image_outlines_px(scene, targets, exposure, 64) for exposure in EXPOSURES}

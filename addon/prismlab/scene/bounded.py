@@ -11,6 +11,7 @@ string.  Every refusal is one ``SpecError`` naming the file (and the key), one t
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import os
 import re
@@ -215,10 +216,10 @@ def load_json(path: str | Path, bounds: Bounds) -> Any:
 CSV_CHUNK_BYTES = 1 << 20
 
 
-def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[tuple[list[int], list[list[str]]]]:
-    """(line numbers, rows) of a CSV file, about 1 MiB of lines at a time, blank lines and ``#`` comments
-    left out: each chunk is bounded (lines, their length, UTF-8, NUL) before it is parsed, in C-speed passes,
-    so memory stays small and time linear whatever the file."""
+def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[CsvChunk]:
+    """A CSV file about 1 MiB of whole lines at a time (``CsvChunk``): each chunk is bounded (lines, their
+    length, UTF-8, NUL) before it is parsed, in C-speed passes, so memory stays small and time linear
+    whatever the file."""
     fd = _open_regular(path, bounds)
     with os.fdopen(fd, "rb") as fh:
         number, rest, first = 0, b"", True
@@ -239,17 +240,70 @@ def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[tuple[list[int], li
             if first:
                 piece, first = piece.removeprefix(b"\xef\xbb\xbf"), False  # a byte-order mark is not text
             lines = _csv_lines(piece, number, path, bounds)
-            yield _csv_parse(lines, number, path)
+            yield CsvChunk(lines, number, path)
             number += len(lines)
 
 
+class CsvChunk:
+    """Whole lines of a CSV file that start after line ``number``: its ``rows`` (blank lines and ``#`` comments
+    left out) with their line ``numbers``; and, when the chunk is *plain* (no quote, comment, blank line or CR:
+    the rows are the lines split at commas, as ``csv`` would split them), its ``columns`` without a list per
+    row, for a reader that checks each column whole."""
+
+    def __init__(self, lines: list[str], number: int, path: Any):
+        self.lines, self.number, self.path = lines, number, path
+        self._joined = joined = "\n".join(lines)
+        self.plain = ('"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined
+                      and bool(not lines or lines[0] and lines[-1]) and not joined.isspace())
+        self._parsed: tuple[list[int], list[list[str]]] | None = None
+
+    def _parse(self) -> tuple[list[int], list[list[str]]]:
+        if self._parsed is None:
+            if self.plain:
+                self._parsed = (list(range(self.number + 1, self.number + len(self.lines) + 1)),
+                                [line.split(",") for line in self.lines])
+            else:
+                self._parsed = _csv_parse(self.lines, self.number, self.path)
+        return self._parsed
+
+    @property
+    def numbers(self) -> list[int]:
+        return self._parse()[0]
+
+    @property
+    def rows(self) -> list[list[str]]:
+        return self._parse()[1]
+
+    def first_row(self) -> tuple[int, list[str]] | None:
+        """(line number, cells) of the chunk's first row, if it has one."""
+        if self.plain:
+            return (self.number + 1, self.lines[0].split(",")) if self.lines else None
+        return (self.numbers[0], self.rows[0]) if self.rows else None
+
+    def columns(self, skip: int = 0) -> list[list[str]] | None:
+        """The cells of the rows after the first ``skip`` as columns, if the chunk is plain and each of those
+        rows has as many cells as the first (one regular-expression pass and one split); else None (read
+        ``rows``)."""
+        if not self.plain or len(self.lines) <= skip:
+            return None
+        text = self._joined[sum(len(line) + 1 for line in self.lines[:skip]):]
+        fields = self.lines[skip].count(",") + 1
+        if not _rows_of(fields).fullmatch(text):
+            return None
+        flat = text.replace("\n", ",").split(",")
+        return [flat[k::fields] for k in range(fields)]
+
+
+@functools.lru_cache(maxsize=8)
+def _rows_of(fields: int) -> re.Pattern[str]:
+    """Lines of exactly ``fields`` comma-separated cells (possessive: linear time)."""
+    line = f"[^,\n]*+(?:,[^,\n]*+){{{fields - 1}}}+"
+    return re.compile(f"{line}(?:\n{line})*+")
+
+
 def _csv_parse(lines: list[str], number: int, path: Any) -> tuple[list[int], list[list[str]]]:
-    """(line numbers, rows) of a chunk's lines, blank lines and comments left out; without quotes and comments
-    (the common case) the rows are the lines split at commas, as ``csv`` would split them, only faster."""
-    joined = "\n".join(lines)
-    if '"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined \
-            and (not lines or lines[0] and lines[-1]) and not joined.isspace():
-        return list(range(number + 1, number + len(lines) + 1)), [line.split(",") for line in lines]
+    """(line numbers, rows) of a chunk's lines that is not plain (``CsvChunk``): blank lines and comments left
+    out, quoted fields read by ``csv``."""
     keep = [k for k, line in enumerate(lines) if line and not line.startswith("#") and not line.isspace()]
     try:
         rows = list(csv.reader([lines[k] for k in keep], strict=True))
@@ -284,5 +338,5 @@ def _csv_lines(piece: bytes, number: int, path: Any, bounds: Bounds) -> list[str
 
 def csv_rows(path: str | Path, bounds: Bounds) -> Iterator[tuple[int, list[str]]]:
     """(line number, cells) of every row of a CSV file that is not blank or a ``#`` comment (``csv_chunks``)."""
-    for numbers, rows in csv_chunks(path, bounds):
-        yield from zip(numbers, rows)
+    for chunk in csv_chunks(path, bounds):
+        yield from zip(chunk.numbers, chunk.rows)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -101,24 +100,44 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
     """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
     one bounded reader (``scene.reader.DETECTIONS``) a chunk of rows at a time, each column checked whole."""
-    chunks = reader.csv_chunks(path, reader.DETECTIONS)
-    numbers, rows = next(((n, r) for n, r in chunks if r), ([1], [[]]))  # the first chunk with a row
-    header = [h.strip() for h in rows[0]]
+    header: list[str] | None = None
+    parts: dict[tuple[str, str], list[np.ndarray]] = {}
+    for chunk in reader.csv_chunks(path, reader.DETECTIONS):
+        skip = 0
+        if header is None:
+            first = chunk.first_row()
+            if first is None:
+                continue
+            header, skip = [h.strip() for h in first[1]], 1
+            col = _columns_of(path, header)
+        for key, xy in _detection_rows(path, chunk, skip, col, items).items():
+            parts.setdefault(key, []).append(xy)
+    if header is None:
+        _columns_of(path, [])
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def _columns_of(path: Path, header: list[str]) -> list[int]:
+    """Where the header has ``item``, ``exposure``, ``x``, ``y``."""
     need = ("item", "exposure", "x", "y")
     missing = [c for c in need if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected a header item,exposure,x,y")
-    col = [header.index(c) for c in need]
-    parts: dict[tuple[str, str], list[np.ndarray]] = {}
-    for numbers, rows in itertools.chain([(numbers[1:], rows[1:])], chunks):
-        for key, xy in _detection_rows(path, numbers, rows, col, items).items():
-            parts.setdefault(key, []).append(xy)
-    return {k: np.concatenate(v) for k, v in parts.items()}
+    return [header.index(c) for c in need]
 
 
-def _detection_rows(path: Path, numbers: list[int], rows: list[list[str]], col: list[int],
+def _detection_rows(path: Path, chunk: reader.CsvChunk, skip: int, col: list[int],
                     items: set[str]) -> dict[tuple[str, str], np.ndarray]:
-    """One chunk's detections by (item, exposure); the first bad row refused naming its line."""
+    """One chunk's detections (its rows after the first ``skip``) by (item, exposure): a plain chunk's columns
+    checked whole (``_plain_detections``); any other chunk, or one with a bad row, row by row, the first bad
+    row refused naming its line."""
+    columns = chunk.columns(skip)
+    if columns is not None and len(columns) > max(col):
+        found = _plain_detections([columns[c] for c in col], items)
+        if found is not None:
+            return found
+    numbers, rows = chunk.numbers[skip:], chunk.rows[skip:]
+
     def refuse(k: int, what: str) -> InputError:
         return InputError(f"{path}: row {numbers[k]}: {what}")
 
@@ -144,6 +163,36 @@ def _detection_rows(path: Path, numbers: list[int], rows: list[list[str]], col: 
     order = np.argsort(which, kind="stable")  # each (item, exposure)'s rows together, in file order
     bounds = np.searchsorted(which[order], np.arange(len(names) + 1))
     return {tuple(str(name).split("\t")): xy[order[a:b]] for name, a, b in zip(names, bounds[:-1], bounds[1:])}
+
+
+def _plain_detections(columns: list[list[str]], items: set[str]) -> dict[tuple[str, str], np.ndarray] | None:
+    """The detections of the columns item, exposure, x, y of a plain chunk, as ``_detection_rows`` gives them
+    (keys in the same order, each key's rows in file order), checked whole: the numbers converted in one call,
+    the items and exposures as their distinct values; None if any row is bad (the rows then name it)."""
+    item, exposure, x, y = columns
+    try:
+        xy = np.array([x, y], dtype=float).T
+    except ValueError:
+        return None
+    if not np.isfinite(xy).all():
+        return None
+    codes, names = [], []
+    for values, known in ((item, items), (exposure, set(EXPOSURES))):
+        stripped = {raw: raw.strip() for raw in set(values)}
+        distinct = sorted(set(stripped.values()))
+        if not set(distinct) <= known:
+            return None
+        index = {name: k for k, name in enumerate(distinct)}
+        code = {raw: index[name] for raw, name in stripped.items()}
+        codes.append(np.fromiter(map(code.__getitem__, values), np.intp, len(values)))
+        names.append(distinct)
+    which = codes[0] * len(names[1]) + codes[1]
+    order = np.argsort(which, kind="stable")  # each (item, exposure)'s rows together, in file order
+    present, starts = np.unique(which[order], return_index=True)
+    ends = [*starts[1:], len(order)]
+    found = {(names[0][w // len(names[1])], names[1][w % len(names[1])]): xy[order[a:b]]
+             for w, a, b in zip(present.tolist(), starts.tolist(), ends)}
+    return dict(sorted(found.items(), key=lambda kv: f"{kv[0][0]}\t{kv[0][1]}"))
 
 
 def _numbers(*texts: str) -> bool:

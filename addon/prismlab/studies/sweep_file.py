@@ -187,7 +187,9 @@ def _check_contradictions(path: Path, overrides: dict[str, Any], grid: dict[str,
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read a sweep file and resolve and validate every item (scene file checks and the exact trace's
-    geometry checks); raises ``InputError`` naming the file, the item and the key."""
+    geometry checks: first each item's file and parts, then each distinct geometry's traced images, so an
+    item refused by the cheap checks is refused before any is traced); raises ``InputError`` naming the file,
+    the item and the key."""
     path = Path(path)
     data = reader.load_toml(path, reader.SWEEP_FILE)
     seed, title, overrides = _top(path, data)
@@ -217,14 +219,16 @@ def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, 
     width = max(4, len(str(total - 1)))
     draws = np.random.default_rng([seed, 0x5EED])
     items: list[Item] = []
-    checked: set[str] = set()  # geometries already traced (items differing only in render or sensor keys)
+    geometries: dict[str, model.Scene] = {}  # one scene per geometry (items differing only in render or sensor keys)
     for point in itertools.product(*grid.values()):
         for _ in range(count):
             index = len(items)
             varied = dict(zip(grid, point))
             for key, (lo, hi) in rand.items():
                 varied[key] = float(lo + (hi - lo) * draws.random())
-            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied, checked))
+            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied, geometries))
+    for scene in geometries.values():  # the targets' images traced only once every item passed the cheap checks
+        checks.check_scene(scene)
     return tuple(items)
 
 
@@ -234,7 +238,7 @@ def render_seed(seed: int, index: int) -> int:
 
 
 def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
-                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], checked: set[str]) -> Item:
+                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], geometries: dict[str, model.Scene]) -> Item:
     where = f"{path}: item {item_id}"
     data = copy.deepcopy(base)
     data["render"]["seed"] = render_seed(seed, index)
@@ -257,9 +261,9 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
         raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
     resolved = scene.to_dict()
     geometry = digest({k: v for k, v in resolved.items() if k not in ("render", "title")})
-    if geometry not in checked:
-        checks.check_scene(scene)
-        checked.add(geometry)
+    if geometry not in geometries:
+        checks.check_parts(scene)
+        geometries[geometry] = scene
     sensor = None if sensor_table is None else parse_sensor(sensor_values, f"{where}: ").to_dict()
     for key, value in varied.items():  # what the item is labelled with is what it is rendered with
         table, name = key.split(".")
