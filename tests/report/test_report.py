@@ -4,6 +4,7 @@ half's CSVs with machine names, summary.csv, and one progress line per step."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import re
 from pathlib import Path
@@ -351,3 +352,16 @@ def test_sec_4_3_separations_match_the_paper():
             for r in conclusions.tolerance_separations().rows}
     assert rows[0.015]["point_of_symmetry_from_principal_point_mm"] == pytest.approx(0.030, abs=5e-4)
     assert math.isclose(rows[0.030]["D_r_45deg_mm"], 0.100, abs_tol=1e-3)
+
+
+def test_recorded_paths_are_relative_to_the_report_folder(report):
+    """The report is built in a staging folder and committed whole (test_report_commit.py): the paths its
+    photographs record name the report's folder's entries, never the staging folder."""
+    out = report.parent
+    curve3 = json.loads((out / "curve3" / "scene.json").read_text(encoding="utf-8"))
+    assert curve3["scene_file"] == "scenes/curve3.toml"
+    assert curve3["exposures"]["before"]["reused_from"] == "curve2"
+    assert json.loads((out / "curve3" / "summary.json").read_text(encoding="utf-8"))["folder"] == "curve3"
+    leaked = [str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and b".prismlab-new." in p.read_bytes()]
+    assert leaked == []
+    assert [p.name for p in out.parent.iterdir() if ".prismlab" in p.name] == []

@@ -179,15 +179,24 @@ def _libc():
 
 
 def _carry_over(old: Path, new: Path, drop: Callable[[str], bool]) -> None:
-    """Hard-link (or copy) every entry of ``old`` not dropped and not already staged into ``new``."""
+    """Hard-link (or copy) every entry of ``old`` not dropped and not already staged into ``new``; into a
+    folder staged anew (a report's photograph) the old one's entries are carried the same way."""
     for entry in old.iterdir():
         name = entry.name
-        if drop(name) or os.path.lexists(new / name):
+        if drop(name):
+            continue
+        if os.path.lexists(new / name):
+            if _real_dir(entry) and _real_dir(new / name):
+                _carry_over(entry, new / name, drop)
             continue
         if entry.is_dir() and not entry.is_symlink():
             shutil.copytree(entry, new / name, symlinks=True, copy_function=_link_or_copy)
         else:
             _link_or_copy(entry, new / name)
+
+
+def _real_dir(path: Path) -> bool:
+    return path.is_dir() and not path.is_symlink()
 
 
 def _link_or_copy(src, dst) -> None:

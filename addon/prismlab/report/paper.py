@@ -6,11 +6,17 @@ the paper is built from both (``sections.SECTIONS``) and brings its own rows of
 the summary table, its tables and its figures.  ``report.md`` and the
 self-contained ``report.html`` are written last (``report.html`` first).  A
 ``Step`` is reported after every step (``progress``); only ``cli`` prints.  The
-output folder is refused when it is not empty unless ``force``; every file is
-written atomically.  Pixel coordinates follow OpenCV (``docs/report.md``).
+output folder is refused when it is not empty unless ``force``.  The report is
+committed as one set (``outputs.commit.writing``): built in a staging folder
+beside the output folder, with the working directory inside it, so that every
+path the photographs record (``scene_file``, ``folder``, ``reused_from``) is
+relative to the report's folder and stays true after the commit; a failure or a
+kill before the commit leaves the previous report whole, and the user's own
+files in it are kept.  Pixel coordinates follow OpenCV (``docs/report.md``).
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 import os
@@ -18,10 +24,11 @@ import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from .. import __version__
 from ..outputs.atomic import write_bytes, write_text
+from ..outputs import commit
 from ..outputs.commit import check_out_dir
 from ..outputs.tables import Table
 from ..scene.frames import PIXEL_CONVENTION
@@ -129,8 +136,23 @@ def build_report(out_dir: Path | None = None, force: bool = False, samples: int 
     report = progress or (lambda step: None)
     total = _steps_total()
     start, cpu = time.perf_counter(), time.process_time()
-    run = photograph_all(out, force, quick, samples, resolution, report, total)
-    return write_report(run, report, total, start, cpu)
+    with commit.writing(out, commit.render_drop(out), "report") as stage, _inside(stage):
+        run = photograph_all(Path("."), force, quick, samples, resolution, report, total)
+        path = write_report(run, report, total, start, cpu)
+    return out / path
+
+
+@contextlib.contextmanager
+def _inside(folder: Path) -> Iterator[None]:
+    """The working directory in ``folder`` while the body runs, then back where it was (by descriptor: the
+    same folder even if it was renamed)."""
+    back = os.open(".", os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.chdir(folder)
+        yield
+    finally:
+        os.fchdir(back)
+        os.close(back)
 
 
 def write_report(run: Run, report: Progress, total: int, start: float, cpu: float) -> Path:
