@@ -1,0 +1,239 @@
+"""The lens element's exact trace against the paraxial thick-lens formulas and Prentice's rule; its mesh."""
+import math
+
+import numpy as np
+import pytest
+
+from prismlab.optics import lens as L
+from prismlab.optics.trace import refract
+
+SHAPES = [  # (R1, R2, t, n): biconvex, plano-convex both ways, positive and negative meniscus, biconcave
+    (500.0, -500.0, 5.0, 1.5), (300.0, 0.0, 4.0, 1.6), (0.0, -300.0, 4.0, 1.6),
+    (200.0, 400.0, 6.0, 1.52), (400.0, 200.0, 3.0, 1.7), (-400.0, 400.0, 2.0, 1.5),
+]
+
+
+def _element(r1, r2, t, n, **kw):
+    return L.Lens(r1, r2, t, n, 60.0, 20.0, **kw)
+
+
+def _collimated(lens, h):
+    """A ray parallel to the axis at height h from the camera side, traced outward: (exit point, direction)."""
+    _, o, d = L.trace_element(lens, np.array([[h, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), refract)
+    return o[0], d[0]
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_paraxial_focal_length_and_focal_distance(shape):
+    r1, r2, t, n = shape
+    lens = _element(r1, r2, t, n)
+    c1, c2 = lens.curvatures
+    f = 1.0 / ((n - 1) * (c1 - c2) + (n - 1) ** 2 * t * c1 * c2 / n)
+    assert lens.focal_length_mm == pytest.approx(f, rel=1e-12)
+    h = 1e-3
+    o, d = _collimated(lens, h)
+    slope = d[0] / -d[2]
+    assert -h / slope == pytest.approx(f, rel=1e-6)
+    # the focus beyond the front vertex (light reversed: it enters at the back surface, c_in = -c2)
+    z_focus = o[2] + (0.0 - o[0]) / slope * -1.0  # where the exit ray meets the axis (z decreasing outward)
+    front_vertex_z = -(lens.distance_mm + t)
+    ffd = front_vertex_z - z_focus
+    assert ffd == pytest.approx(f * (1.0 - (n - 1.0) * t * (-c2) / n), rel=1e-5)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("azimuth_deg", [0.0, 135.0, 225.0, 300.0])
+def test_prentice_rule(shape, azimuth_deg):
+    """A ray along the camera's axis through the decentred element is deviated by P = c F (c in cm, F in D),
+    base toward the optical centre of a positive element."""
+    c = 0.25
+    a = math.radians(azimuth_deg)
+    lens = _element(*shape, decentre_x_mm=c * math.cos(a), decentre_y_mm=c * math.sin(a))
+    _, _, d = L.trace_element(lens, np.zeros((1, 3)), np.array([[0.0, 0.0, -1.0]]), refract)
+    d = d[0]
+    deviation = math.atan2(math.hypot(d[0], d[1]), -d[2])
+    assert 100.0 * math.tan(deviation) == pytest.approx(lens.prentice_prism_dioptres, rel=2e-3)
+    toward = math.degrees(math.atan2(d[1], d[0])) % 360.0
+    assert abs((toward - lens.prentice_base_azimuth_deg + 180.0) % 360.0 - 180.0) < 1e-6
+
+
+def test_tilt_is_a_rotation_about_the_centre():
+    """Turning the element by +a toward psi equals turning it by -a toward psi + 180; rotating the whole element
+    about the axis rotates the traced rays."""
+    shape = SHAPES[3]
+    d = np.array([[0.2, 0.1, -1.0], [-0.3, 0.25, -1.0]])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o = np.zeros_like(d)
+    one = L.trace_element(_element(*shape, tilt_deg=0.6, tilt_azimuth_deg=30.0), o, d, refract)[2]
+    other = L.trace_element(_element(*shape, tilt_deg=-0.6, tilt_azimuth_deg=210.0), o, d, refract)[2]
+    np.testing.assert_allclose(one, other, atol=1e-14)
+    turn = L.tilt_rotation(0.0, 0.0)
+    np.testing.assert_allclose(turn, np.eye(3))
+    q = math.radians(70.0)
+    rz = np.array([[math.cos(q), -math.sin(q), 0.0], [math.sin(q), math.cos(q), 0.0], [0.0, 0.0, 1.0]])
+    base = _element(*shape, decentre_x_mm=0.4, tilt_deg=0.6, tilt_azimuth_deg=10.0)
+    turned = _element(*shape, decentre_x_mm=0.4 * math.cos(q), decentre_y_mm=0.4 * math.sin(q), tilt_deg=0.6,
+                      tilt_azimuth_deg=80.0)
+    np.testing.assert_allclose(L.trace_element(turned, o, d @ rz.T, refract)[2],
+                               L.trace_element(base, o, d, refract)[2] @ rz.T, atol=1e-13)
+
+
+def test_rays_outside_the_clear_aperture_are_lost():
+    lens = _element(*SHAPES[0])
+    d = np.array([[0.0, 0.0, -1.0], [math.sin(1.0), 0.0, -math.cos(1.0)]])
+    _, _, out = L.trace_element(lens, np.zeros((2, 3)), d, refract)
+    assert np.isfinite(out[0]).all() and np.isnan(out[1]).all()
+
+
+def test_sag_and_edge_thickness():
+    lens = _element(500.0, -500.0, 5.0, 1.5)
+    a = lens.clear_aperture_mm / 2
+    assert L.sag(1 / 500.0, a) == pytest.approx(500.0 - math.sqrt(500.0 ** 2 - a ** 2), rel=1e-12)
+    assert lens.edge_thickness_mm() == pytest.approx(5.0 - 2 * (500.0 - math.sqrt(500.0 ** 2 - a ** 2)), rel=1e-12)
+
+
+@pytest.mark.parametrize("curvature", [1 / 500.0, -1 / 250.0])
+def test_ring_placement_makes_the_angle_weighted_normals_exact(curvature):
+    """Blender's corner-angle-weighted vertex normals on the placed rings are the sphere's normals (to 1e-10 rad
+    inside the rim); on evenly spaced rings they tilt by about (spacing x 2 pi/N)/4."""
+    lens = L.Lens(1 / curvature, -500.0, 6.0, 1.5, 60.0, 20.0)
+    density = L.MeshDensity(40, 180)
+    verts, tris = L.cap_grid(lens, 1, density)
+    zv, c = lens.surfaces()[1]
+    got = L.vertex_normals(verts, tris)
+    exact = L.sphere_normal(verts - np.array([0.0, 0.0, zv]), c)
+    exact *= np.sign(np.sum(exact * got, axis=1))[:, None]
+    inner = slice(0, 1 + (density.rings - 1) * density.segments)
+    error = np.linalg.norm(np.cross(got, exact), axis=1)  # sin of the angle
+    assert error[inner].max() < 1e-10
+    even = verts.copy()
+    rho = 30.0 * np.repeat(np.arange(1, 41) / 40, 180)
+    phi = np.tile(2 * np.pi * np.arange(180) / 180, 40)
+    even[1:, 0], even[1:, 1] = rho * np.cos(phi), rho * np.sin(phi)
+    even[1:, 2] = zv + L.sag(c, rho)
+    tilt = np.linalg.norm(np.cross(L.vertex_normals(even, tris), L.sphere_normal(even - [0, 0, zv], c)), axis=1)
+    assert np.median(tilt[inner]) > 0.3 * (30.0 / 40 * abs(c)) * (2 * np.pi / 180) / 4
+
+
+def test_mesh_is_closed_and_outward():
+    lens = _element(500.0, -500.0, 5.0, 1.5)
+    verts, tris, material = L.lens_mesh(lens, L.MeshDensity(8, 24))
+    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert (counts == 2).all()
+    p = verts[tris]
+    volume = np.sum(np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2]))) / 6.0
+    a = lens.clear_aperture_mm / 2
+    s = L.sag(1 / 500.0, a)
+    caps = 2 * math.pi * s ** 2 * (3 * 500.0 - s) / 3  # two spherical caps on a cylinder of the edge thickness
+    assert volume == pytest.approx(math.pi * a ** 2 * lens.edge_thickness_mm() + caps, rel=0.02)
+    assert set(material) == {0, 1}
+
+
+def test_mesh_model_error_falls_with_density():
+    """The mesh as Cycles shades it deviates rays by less than 0.001 px (0.05 mm pixels at f = 150 mm) at
+    100 x 720 on this strong element (R = 500 mm, 80 mm aperture), and the error of exact-arithmetic meshes falls about as the square of the spacing."""
+    lens = L.Lens(500.0, -500.0, 5.0, 1.5, 80.0, 20.0)
+    rng = np.random.default_rng(0)
+    th, ph = rng.uniform(0, math.radians(45), 800), rng.uniform(0, 2 * np.pi, 800)
+    d = np.column_stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), -np.cos(th)])
+    o = np.zeros_like(d)
+    exact = L.trace_element(lens, o, d, refract)[2]
+    px_per_rad = 150.0 / 0.05
+
+    def worst(density, float32=True):
+        model = L.MeshModel(lens, density, float32)
+        got = L.trace_element(lens, o, d, refract, model.step)[2]
+        return float(np.max(np.linalg.norm(got - exact, axis=1))) * px_per_rad
+
+    assert worst(L.DENSITY_LADDER[0]) < 0.002
+    assert worst(L.DENSITY_LADDER[1]) < 0.001
+    coarse, fine = worst(L.MeshDensity(25, 180), False), worst(L.MeshDensity(50, 360), False)
+    assert 2.5 < coarse / fine < 6.0
+
+
+SECTION = {"front_radius_mm": 1000.0, "back_radius_mm": -1000.0, "thickness_mm": 5.0, "refractive_index": 1.5,
+           "clear_aperture_mm": 50.0, "distance_mm": 5.0}
+
+
+def _parse(**changes):
+    from prismlab.scene.reader import _SectionReader
+
+    data = {**SECTION, **changes}
+    return L.parse_section(_SectionReader("s.toml", "lens", {k: v for k, v in data.items() if v is not None}))
+
+
+def test_section_parses_and_round_trips():
+    lens = _parse(decentre_x_mm=-0.3, tilt_deg=-0.6, tilt_azimuth_deg=405.0)
+    assert lens.mesh is None and lens.tilt_azimuth_deg == 45.0 and lens.decentre_x_mm == -0.3
+    assert _parse(**lens.to_section()) == lens
+    assert _parse(mesh_rings=30, mesh_segments=120).mesh == L.MeshDensity(30, 120)
+
+
+@pytest.mark.parametrize("changes, key, words", [
+    ({"colour": 1}, "lens.colour", "unknown key"),
+    ({"thickness_mm": None}, "lens.thickness_mm", "is missing"),
+    ({"refractive_index": 1.0}, "lens.refractive_index", "must be in (1, 5]"),
+    ({"front_radius_mm": 20.0}, "lens.front_radius_mm", "must exceed the clear aperture's radius"),
+    ({"thickness_mm": 0.6}, "lens.thickness_mm", "the surfaces meet inside the clear aperture"),
+    ({"tilt_deg": 45.0}, "lens.tilt_deg", "must be in (-45, 45)"),
+    ({"mesh_rings": 30}, "lens.mesh_segments", "give both"),
+    ({"mesh_rings": 1, "mesh_segments": 100}, "lens.mesh_rings", "must be 0 (automatic)"),
+    ({"distance_mm": 2e6}, "lens.distance_mm", "must be within"),
+])
+def test_section_refusals_name_the_key(changes, key, words):
+    from prismlab.scene.errors import SpecError
+
+    with pytest.raises(SpecError) as err:
+        _parse(**changes)
+    assert err.value.key == key and words in err.value.message
+
+
+def test_choose_density_meets_its_tolerance():
+    lens = L.Lens(1000.0, -1000.0, 5.0, 1.5, 50.0, 5.0, -0.3, -0.3)
+    th = np.radians(np.linspace(0, 45, 12))
+    d = np.column_stack([np.sin(th) / math.sqrt(2), np.sin(th) / math.sqrt(2), -np.cos(th)])
+    density, worst = L.choose_density(lens, d, 3000.0, refract)
+    assert density == L.DENSITY_LADDER[0] and worst <= L.MESH_TOLERANCE_PX
+    ladder = (L.MeshDensity(4, 32), L.MeshDensity(12, 96), L.MeshDensity(50, 360))
+    density, worst = L.choose_density(lens, d, 3000.0, refract, ladder)  # 4 x 32 moves images by 0.025 px
+    assert density == ladder[2] and worst <= L.MESH_TOLERANCE_PX
+
+
+def test_the_presets_trace_through_the_element():
+    """decentered_lens: the central image moves by Prentice's prism (f' tan eps_0 = 0.0659 mm toward IV, the apex
+    side of Table 4's prism); lens_tipping: read and checked; the scene round-trips through its file."""
+    from prismlab.optics import trace
+    from prismlab.optics.checks import resolve_scene
+    from prismlab.scene.presets import preset_path
+    from prismlab.scene.reader import dumps_toml, from_dict, load
+
+    scene = resolve_scene(preset_path("decentered_lens"))
+    centre = [t for t in scene.targets() if t.label == "0"]
+    before = np.array(trace.image_point_mm(scene, centre[0], "before"))
+    after = np.array(trace.image_point_mm(scene, centre[0], "after"))
+    shift = after - before
+    # f' tan eps_0 with the camera's f' = 151.006 mm behind the element (the thin-prism fit's, docs/model.md)
+    assert math.hypot(*shift) == pytest.approx(151.006 * scene.lens.prentice_prism_dioptres / 100.0, rel=5e-4)
+    assert math.degrees(math.atan2(shift[1], shift[0])) == pytest.approx(45.0, abs=1e-6)
+    assert load(preset_path("lens_tipping")).lens.tilt_deg == 0.6
+    assert from_dict(__import__("tomllib").loads(dumps_toml(scene)), "x").lens == scene.lens
+
+
+def test_scene_refusals_of_the_element(tmp_path):
+    from prismlab.optics.checks import resolve_scene
+    from prismlab.scene.errors import SpecError
+    from prismlab.scene.presets import preset_path
+
+    text = preset_path("decentered_lens").read_text()
+    cases = {
+        "lens.clear_aperture_mm": text.replace("clear_aperture_mm = 50.0", "clear_aperture_mm = 16.0"),
+        "lens": text + "\n[prism]\napex_deg = 0.05\nrefractive_index = 1.5\nbase_azimuth_deg = 225.0\n"
+                       "distance_mm = 20.0\naxial_thickness_mm = 4.0\n",
+    }
+    for key, body in cases.items():
+        path = tmp_path / "s.toml"
+        path.write_text(body)
+        with pytest.raises(SpecError) as err:
+            resolve_scene(path)
+        assert err.value.key == key
