@@ -46,6 +46,7 @@ class Shot:
     method: str = "centroid"
     pngs: bool = False
     overridable: bool = False
+    before_from: str | None = None   # a shot rendered earlier whose before exposure is this one's (same settings)
 
     def scene_path(self, out: Path) -> Path:
         return self.scene if isinstance(self.scene, Path) else self.scene(out)
@@ -75,17 +76,21 @@ def _curve_scene(curve: int) -> Callable[[Path], Path]:
     return write
 
 
-# Table 4's 1-160 um effects to +-0.3 um: 0.05 mm pixels (4800 px over 240 mm), 512 samples (at 2400 px and 256
-# samples the centroider is off by up to 0.01 px, 1 um: tipping.toml gave f eps_T 0.67 um off).  The bench's ratios
-# need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.  Collimator images are measured by the fit of their exact
-# pixel coverage, which has no centroid bias (docs/analysis.md).
+# Table 4 at the samples where U (k = 2) reaches about 0.05 um: 0.05 mm pixels (4800 px over 240 mm), 2048 samples
+# (U 0.049-0.051 um, 0.105-0.109 at 512; docs/report.md).  Curves 2-5 and tipping keep 512 samples (curves' U 0.12 um;
+# tipping's f eps_T needs +-0.5 um) on one before exposure (curve 2's: tipping changes the after exposure only), so
+# the report stays near 5 minutes.  The bench's ratios need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
+# Collimator images are measured by the fit of their exact pixel coverage, which has no centroid bias (docs/analysis.md).
+TABLE4 = Settings((4800, 4800), 2048)
 AERIAL = Settings((4800, 4800), 512)
 AERIAL_QUICK = Settings((1200, 1200), 16)
 PHOTOGRAPH_QUICK = Settings((800, 800), 8)
 SHOTS: tuple[Shot, ...] = (
-    Shot("aerial_150mm", "Table 4, Figs. 1-3", PRESETS_DIR / "aerial_150mm.toml", AERIAL, AERIAL_QUICK, "fit"),
-    *(Shot(f"curve{k}", f"Fig. 4 curve {k}", _curve_scene(k), AERIAL, AERIAL_QUICK, "fit") for k in range(2, 6)),
-    Shot("tipping", "Eqs. (1)-(3), Fig. 3", PRESETS_DIR / "tipping.toml", AERIAL, AERIAL_QUICK, "fit"),
+    Shot("aerial_150mm", "Table 4, Figs. 1-3", PRESETS_DIR / "aerial_150mm.toml", TABLE4, AERIAL_QUICK, "fit"),
+    *(Shot(f"curve{k}", f"Fig. 4 curve {k}", _curve_scene(k), AERIAL, AERIAL_QUICK, "fit",
+           before_from=None if k == 2 else "curve2") for k in range(2, 6)),
+    Shot("tipping", "Eqs. (1)-(3), Fig. 3", PRESETS_DIR / "tipping.toml", AERIAL, AERIAL_QUICK, "fit",
+         before_from="curve2"),
     Shot("bench", "Table 3, Fig. 8", PRESETS_DIR / "bench.toml", Settings((3200, 3200), 64),
          Settings((1600, 1600), 16), "fit"),
     Shot("fig6", "Tables 1-2, Figs. 5-7", PRESETS_DIR / "fig6.toml", Settings(None, None), PHOTOGRAPH_QUICK,
@@ -127,8 +132,10 @@ def photograph_all(out: Path, force: bool, quick: bool, samples: int | None, res
     for k, shot in enumerate(shots, start=1):
         start = time.perf_counter()
         s = settings_of(shot, quick, samples, resolution)
+        shared = shot.before_from if shot.before_from in results and settings[shot.before_from] == s else None
         results[shot.name] = photograph(shot.scene_path(out), out / shot.name, force, s.samples, s.resolution,
-                                        pngs=shot.pngs, method=shot.method)
+                                        pngs=shot.pngs, method=shot.method,
+                                        before_from=None if shared is None else results[shared].folder)
         settings[shot.name] = s
         seconds[shot.name] = time.perf_counter() - start
         scene = results[shot.name].analysis.scene

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..imaging.sensor import parse_sensor
-from ..optics import trace
+from ..optics import checks
 from ..scene import model, reader
 from ..scene.errors import InputError, shorten
 from ..scene.presets import preset_path
@@ -258,7 +258,7 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
     resolved = scene.to_dict()
     geometry = digest({k: v for k, v in resolved.items() if k not in ("render", "title")})
     if geometry not in checked:
-        trace.check_scene(scene)
+        checks.check_scene(scene)
         checked.add(geometry)
     sensor = None if sensor_table is None else parse_sensor(sensor_values, f"{where}: ").to_dict()
     for key, value in varied.items():  # what the item is labelled with is what it is rendered with
