@@ -99,7 +99,7 @@ def test_ring_placement_makes_the_angle_weighted_normals_exact(curvature):
     lens = L.Lens(1 / curvature, -500.0, 6.0, 1.5, 60.0, 20.0)
     density = L.MeshDensity(40, 180)
     verts, tris = L.cap_grid(lens, 1, density)
-    zv, c = lens.surfaces()[1]
+    zv, c = lens.vertices()[1]
     got = L.vertex_normals(verts, tris)
     exact = L.sphere_normal(verts - np.array([0.0, 0.0, zv]), c)
     exact *= np.sign(np.sum(exact * got, axis=1))[:, None]
@@ -157,29 +157,29 @@ SECTION = {"front_radius_mm": 1000.0, "back_radius_mm": -1000.0, "thickness_mm":
 
 
 def _parse(**changes):
-    from prismlab.scene.reader import _SectionReader
+    from prismlab.scene.reader import SectionReader
 
     data = {**SECTION, **changes}
-    return L.parse_section(_SectionReader("s.toml", "lens", {k: v for k, v in data.items() if v is not None}))
+    return L.Lens.from_section(SectionReader("s.toml", "optics[0]", {k: v for k, v in data.items() if v is not None}))
 
 
 def test_section_parses_and_round_trips():
-    lens = _parse(decentre_x_mm=-0.3, tilt_deg=-0.6, tilt_azimuth_deg=405.0)
+    lens = _parse(decentre_x_mm=-0.3, tilt_deg=-0.6, tilt_azimuth_deg=-315.0)
     assert lens.mesh is None and lens.tilt_azimuth_deg == 45.0 and lens.decentre_x_mm == -0.3
     assert _parse(**lens.to_section()) == lens
     assert _parse(mesh_rings=30, mesh_segments=120).mesh == L.MeshDensity(30, 120)
 
 
 @pytest.mark.parametrize("changes, key, words", [
-    ({"colour": 1}, "lens.colour", "unknown key"),
-    ({"thickness_mm": None}, "lens.thickness_mm", "is missing"),
-    ({"refractive_index": 1.0}, "lens.refractive_index", "must be in (1, 5]"),
-    ({"front_radius_mm": 20.0}, "lens.front_radius_mm", "must exceed the clear aperture's radius"),
-    ({"thickness_mm": 0.6}, "lens.thickness_mm", "the surfaces meet inside the clear aperture"),
-    ({"tilt_deg": 45.0}, "lens.tilt_deg", "must be in (-45, 45)"),
-    ({"mesh_rings": 30}, "lens.mesh_segments", "give both"),
-    ({"mesh_rings": 1, "mesh_segments": 100}, "lens.mesh_rings", "must be 0 (automatic)"),
-    ({"distance_mm": 2e6}, "lens.distance_mm", "must be within"),
+    ({"colour": 1}, "optics[0].colour", "unknown key"),
+    ({"thickness_mm": None}, "optics[0].thickness_mm", "is missing"),
+    ({"refractive_index": 1.0}, "optics[0].refractive_index", "must be > 1"),
+    ({"front_radius_mm": 20.0}, "optics[0].front_radius_mm", "must exceed the clear aperture's radius"),
+    ({"thickness_mm": 0.6}, "optics[0].thickness_mm", "the surfaces meet inside the clear aperture"),
+    ({"tilt_deg": 45.0}, "optics[0].tilt_deg", "must be in (-45, 45)"),
+    ({"mesh_rings": 30}, "optics[0].mesh_segments", "give both"),
+    ({"mesh_rings": 1, "mesh_segments": 100}, "optics[0].mesh_rings", "must be 0 (automatic)"),
+    ({"distance_mm": 2e6}, "optics[0].distance_mm", "must be within"),
 ])
 def test_section_refusals_name_the_key(changes, key, words):
     from prismlab.scene.errors import SpecError
@@ -200,40 +200,82 @@ def test_choose_density_meets_its_tolerance():
     assert density == ladder[2] and worst <= L.MESH_TOLERANCE_PX
 
 
-def test_the_presets_trace_through_the_element():
-    """decentered_lens: the central image moves by Prentice's prism (f' tan eps_0 = 0.0659 mm toward IV, the apex
-    side of Table 4's prism); lens_tipping: read and checked; the scene round-trips through its file."""
-    from prismlab.optics import trace
-    from prismlab.optics.checks import resolve_scene
-    from prismlab.scene.presets import preset_path
-    from prismlab.scene.reader import dumps_toml, from_dict, load
+# --------------------------------------------------------------------------- the element as a scene's optic
 
-    scene = resolve_scene(preset_path("decentered_lens"))
-    centre = [t for t in scene.targets() if t.label == "0"]
-    before = np.array(trace.image_point_mm(scene, centre[0], "before"))
-    after = np.array(trace.image_point_mm(scene, centre[0], "after"))
-    shift = after - before
-    # f' tan eps_0 with the camera's f' = 151.006 mm behind the element (the thin-prism fit's, docs/model.md)
-    assert math.hypot(*shift) == pytest.approx(151.006 * scene.lens.prentice_prism_dioptres / 100.0, rel=5e-4)
-    assert math.degrees(math.atan2(shift[1], shift[0])) == pytest.approx(45.0, abs=1e-6)
-    assert load(preset_path("lens_tipping")).lens.tilt_deg == 0.6
-    assert from_dict(__import__("tomllib").loads(dumps_toml(scene)), "x").lens == scene.lens
+BANK = """
+title = "f = 150 mm behind a 1 D element decentred toward III"
+[camera]
+focal_length_mm = 150.0
+sensor_mm = 240.0
+resolution_px = [600, 600]
+[collimators]
+angles_deg = [0, 15, 30, 45]
+diameter_arcmin = 20.0
+[[optics]]
+kind = "lens"
+front_radius_mm = 1000.0
+back_radius_mm = -1000.0
+thickness_mm = 5.0
+refractive_index = 1.5
+clear_aperture_mm = 50.0
+distance_mm = 5.0
+decentre_x_mm = -0.30879
+decentre_y_mm = -0.30879
+"""
 
 
-def test_scene_refusals_of_the_element(tmp_path):
-    from prismlab.optics.checks import resolve_scene
+def test_a_scene_file_names_the_element_and_the_trace_refracts_through_it():
+    """[[optics]] kind = "lens" is read, checked and round-trips; the central collimator's image moves by
+    Prentice's prism P = c F times the camera's f (0.0654 mm), away from the equivalent prism's base (toward
+    the optical centre at 225 deg): toward 45 deg, IV, as behind Table 4's prism."""
+    from prismlab.optics import checks, trace
+    from prismlab.scene.reader import dumps_toml, loads
+
+    scene = loads(BANK, "bank.toml")
+    checks.check_scene(scene)
+    (lens,) = scene.optics
+    assert isinstance(lens, L.Lens) and lens.decentre_x_mm == -0.30879
+    assert loads(dumps_toml(scene), "bank.toml") == scene
+    centre = scene.targets()[0]
+    shift = np.subtract(trace.image_point_mm(scene, centre, "after"), trace.image_point_mm(scene, centre, "before"))
+    # the deviation is Prentice's to 0.2 % (test_prentice_rule); the shift is f tan(eps) to 1 %
+    assert math.hypot(*shift) == pytest.approx(150.0 * lens.prentice_prism_dioptres / 100.0, rel=0.01)
+    assert math.degrees(math.atan2(shift[1], shift[0])) % 360.0 == pytest.approx(45.0, abs=1e-6)
+    derived = trace.derived_quantities(scene)["optics"][0]
+    assert derived["kind"] == "lens" and derived["mesh_worst_px"] <= L.MESH_TOLERANCE_PX
+    assert derived["prentice_prism_dioptres"] == pytest.approx(0.04363, rel=1e-3)
+
+
+def test_the_clear_aperture_must_pass_the_frame_and_the_element_lies_before_the_plate():
+    from prismlab.optics import checks
     from prismlab.scene.errors import SpecError
-    from prismlab.scene.presets import preset_path
+    from prismlab.scene.reader import loads
 
-    text = preset_path("decentered_lens").read_text()
-    cases = {
-        "lens.clear_aperture_mm": text.replace("clear_aperture_mm = 50.0", "clear_aperture_mm = 16.0"),
-        "lens": text + "\n[prism]\napex_deg = 0.05\nrefractive_index = 1.5\nbase_azimuth_deg = 225.0\n"
-                       "distance_mm = 20.0\naxial_thickness_mm = 4.0\n",
-    }
-    for key, body in cases.items():
-        path = tmp_path / "s.toml"
-        path.write_text(body)
-        with pytest.raises(SpecError) as err:
-            resolve_scene(path)
-        assert err.value.key == key
+    with pytest.raises(SpecError) as err:
+        checks.check_scene(loads(BANK.replace("clear_aperture_mm = 50.0", "clear_aperture_mm = 16.0"), "s"))
+    assert err.value.key == "optics[0].clear_aperture_mm" and "make the clear aperture at least" in err.value.message
+    plate = BANK.replace("[collimators]\nangles_deg = [0, 15, 30, 45]\ndiameter_arcmin = 20.0",
+                         "[plate]\npitch_mm = 2.0\nholes_per_semidiagonal = 3\nhole_diameter_mm = 0.8")
+    plate = plate.replace("focal_length_mm = 150.0", "focal_length_mm = 10.0\nreduction = 2.0").replace("240.0", "12.0")
+    with pytest.raises(SpecError) as err:
+        checks.check_scene(loads(plate, "s"))
+    assert err.value.key == "optics[0].distance_mm" and "beyond the plate" in err.value.message
+
+
+def test_surfaces_in_the_camera_frame_and_their_normals():
+    """The part's trace step gives camera-frame hits on each sphere (|q - centre of curvature| = |R|), the
+    sphere's normal there, and the same exit rays as ``trace_element``."""
+    lens = L.Lens(400.0, -250.0, 6.0, 1.6, 60.0, 12.0, 0.5, -0.3, 0.6, 45.0)
+    th = np.radians(np.linspace(0.0, 30.0, 7))
+    d = np.column_stack([np.sin(th) * 0.6, np.sin(th) * 0.8, -np.cos(th)])
+    steps = lens.surfaces(np.zeros_like(d), d)
+    _, _, out = L.trace_element(lens, np.zeros_like(d), d, refract)
+    np.testing.assert_allclose(steps[-1][1], out, atol=1e-15)
+    for k, (points, _) in enumerate(steps):
+        zv, c = lens.vertices()[k]
+        centre = lens.centre_mm + lens.rotation @ np.array([0.0, 0.0, zv + 1.0 / c])
+        np.testing.assert_allclose(np.linalg.norm(points - centre, axis=1), abs(1.0 / c), rtol=1e-12)
+        normal = lens.surface_normal(k, points)
+        radial = (points - centre) / abs(1.0 / c)
+        np.testing.assert_allclose(np.abs(np.sum(normal * radial, axis=1)), 1.0, atol=1e-12)
+    assert 0 < lens.front_mm < lens.distance_mm and lens.deviation_bound_rad > 0

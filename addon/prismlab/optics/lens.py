@@ -1,6 +1,7 @@
-"""A real spherical lens element in front of the camera's entrance pupil: its data, its exact trace, its mesh.
+"""The lens element (kind "lens", ``[[optics]] kind = "lens"``): a real spherical singlet in front of the
+camera's entrance pupil; its data, its exact trace, its mesh.
 
-Frame: the scene (camera) frame of ``prismlab.frames`` (pinhole at the origin,
+Frame: the scene (camera) frame of ``prismlab.scene.frames`` (pinhole at the origin,
 -Z toward the targets, mm).  Light travels from the targets toward the camera
 (+Z); the element's *front* surface (radius R1) is the one the light meets
 first, the *back* surface (R2) faces the camera.  Radii are signed as in lens
@@ -20,6 +21,7 @@ z' = z - z_vertex and c = 1/R, cut by the cylinder x^2 + y^2 <= (clear_aperture/
 The rays are traced from the pinhole outward (Snell's law is reversible): the
 root of the ray-sphere quadratic nearer the vertex (the one that becomes the
 plane's as c -> 0), the normal (c x, c y, c z' - 1), Snell in vector form.
+Rays outside the clear aperture are lost (NaN); ``check`` refuses a scene whose frame they leave.
 """
 from __future__ import annotations
 
@@ -27,11 +29,23 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from ..scene.errors import SpecError
+from ..scene.frames import px_to_sensor_mm
+from ..scene.model import MAX_LENGTH_MM, MAX_REFRACTIVE_INDEX
+from ..scene.parts import OpticPart, register
+from ..scene.reader import at_most, azimuth, positive
+from . import trace
+from .trace import refract
+
 # Smallest edge thickness accepted, mm (the two spheres must not meet inside the clear aperture).
 MIN_EDGE_THICKNESS_MM = 0.05
+MAX_TILT_DEG = 45.0
+MAX_MESH_RINGS = 2000
+MAX_MESH_SEGMENTS = 16384
 
 
 @dataclass(frozen=True)
@@ -52,9 +66,13 @@ class MeshDensity:
 
 
 
+
+@register
 @dataclass(frozen=True)
-class Lens:
+class Lens(OpticPart):
     """One spherical element (a singlet) in front of the lens centre, in the camera frame."""
+
+    KIND: ClassVar[str] = "lens"
 
     front_radius_mm: float
     back_radius_mm: float
@@ -74,8 +92,57 @@ class Lens:
         """The mesh density the file asks for; None: automatic."""
         return MeshDensity(self.mesh_rings, self.mesh_segments) if self.mesh_rings else None
 
-    def to_section(self) -> dict:
-        """The ``[lens]`` section (every key; mesh 0 = automatic), TOML/JSON-ready."""
+    # ------------------------------------------------------------------ the file section
+
+    @classmethod
+    def from_section(cls, t) -> "Lens":
+        """Every key bounded, the geometry checked (``SpecError`` naming ``optics[i].key``)."""
+        def length(key: str, default: float | None = None, sign_free: bool = False) -> float:
+            value = t.number(key, default, required=default is None)
+            if not sign_free:
+                positive(t, key, value)
+            if abs(value) > MAX_LENGTH_MM:
+                raise t.error(key, f"must be within +-{MAX_LENGTH_MM:g} mm, got {value:g}")
+            return value
+
+        r1 = length("front_radius_mm", sign_free=True)
+        r2 = length("back_radius_mm", sign_free=True)
+        thickness = length("thickness_mm")
+        n = t.number("refractive_index", required=True)
+        if not n > 1.0:
+            raise t.error("refractive_index", f"must be > 1, got {n:g}")
+        at_most(t, "refractive_index", n, MAX_REFRACTIVE_INDEX)
+        aperture = length("clear_aperture_mm")
+        distance = length("distance_mm")
+        dx = length("decentre_x_mm", 0.0, sign_free=True)
+        dy = length("decentre_y_mm", 0.0, sign_free=True)
+        tilt = t.number("tilt_deg", 0.0)
+        if not -MAX_TILT_DEG < tilt < MAX_TILT_DEG:
+            raise t.error("tilt_deg", f"must be in (-{MAX_TILT_DEG:g}, {MAX_TILT_DEG:g}) degrees, got {tilt:g}")
+        tilt_azimuth = azimuth(t, "tilt_azimuth_deg", 0.0)
+        rings = t.integer("mesh_rings", 0)
+        segments = t.integer("mesh_segments", 0)
+        if (rings == 0) != (segments == 0):
+            raise t.error("mesh_rings" if rings == 0 else "mesh_segments",
+                          "give both mesh_rings and mesh_segments, or neither (0: automatic)")
+        if rings and not 2 <= rings <= MAX_MESH_RINGS:
+            raise t.error("mesh_rings", f"must be 0 (automatic) or in [2, {MAX_MESH_RINGS}], got {rings}")
+        if segments and not 16 <= segments <= MAX_MESH_SEGMENTS:
+            raise t.error("mesh_segments",
+                          f"must be 0 (automatic) or in [16, {MAX_MESH_SEGMENTS}], got {segments}")
+        t.finish()
+        lens = cls(r1, r2, thickness, n, aperture, distance, dx, dy, tilt, tilt_azimuth % 360.0, rings, segments)
+        a = aperture / 2.0
+        for key, r in (("front_radius_mm", r1), ("back_radius_mm", r2)):
+            if r != 0 and abs(r) <= a:
+                raise t.error(key, f"|R| = {abs(r):g} mm must exceed the clear aperture's radius {a:g} mm")
+        if not lens.edge_thickness_mm() >= MIN_EDGE_THICKNESS_MM:
+            raise t.error("thickness_mm", f"the surfaces meet inside the clear aperture (edge thickness "
+                          f"{lens.edge_thickness_mm():.3g} mm); at least {MIN_EDGE_THICKNESS_MM:g} mm is needed")
+        return lens
+
+    def to_section(self) -> dict[str, Any]:
+        """Every key (mesh 0 = automatic)."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
     # ------------------------------------------------------------------ paraxial optics (thick lens)
@@ -133,7 +200,7 @@ class Lens:
         """Element -> camera rotation: tilt_deg about (sin psi, -cos psi, 0), right-handed."""
         return tilt_rotation(math.radians(self.tilt_deg), math.radians(self.tilt_azimuth_deg))
 
-    def surfaces(self) -> tuple[tuple[float, float], tuple[float, float]]:
+    def vertices(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """(vertex z, curvature) of the surfaces in the order the outward trace meets them: back, then front."""
         c1, c2 = self.curvatures
         return ((+self.thickness_mm / 2.0, c2), (-self.thickness_mm / 2.0, c1))
@@ -141,66 +208,60 @@ class Lens:
     def edge_thickness_mm(self) -> float:
         """Axial distance between the two surfaces at the rim of the clear aperture (element frame)."""
         a = self.clear_aperture_mm / 2.0
-        (zb, cb), (zf, cf) = self.surfaces()
+        (zb, cb), (zf, cf) = self.vertices()
         return (zb + sag(cb, a)) - (zf + sag(cf, a))
 
+    # ------------------------------------------------------------------ the trace step (parts.OpticPart)
 
-# --------------------------------------------------------------------------- the file section [lens]
+    def surfaces(self, origin: np.ndarray, d: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """[(hits, directions)] in the camera frame at the back surface, then the front (NaN: lost)."""
+        return trace_element(self, origin, d, refract, camera_frame=True)[0]
 
-SECTION = "lens"
-MAX_LENGTH_MM = 1e6
-MAX_REFRACTIVE_INDEX = 5.0
-MAX_TILT_DEG = 45.0
-MAX_MESH_RINGS = 2000
-MAX_MESH_SEGMENTS = 16384
+    def surface_normal(self, k: int, points: np.ndarray) -> np.ndarray:
+        zv, c = self.vertices()[k]
+        q = (np.asarray(points, float) - self.centre_mm) @ self.rotation - np.array([0.0, 0.0, zv])
+        return sphere_normal(q, c) @ self.rotation.T
 
+    @property
+    def front_mm(self) -> float:
+        """The element's nearest depth from the lens centre: the back vertex, less a concave back cap's sag
+        and what the tilt brings the rim forward (at least a tenth of ``distance_mm``)."""
+        a = self.clear_aperture_mm / 2.0
+        zb, cb = self.vertices()[0]
+        bulge = max(0.0, float(sag(cb, a))) + a * abs(math.sin(math.radians(self.tilt_deg)))
+        return max(self.distance_mm / 10.0, self.distance_mm - bulge)
 
-def parse_section(t) -> Lens:
-    """The ``[lens]`` section read through a section reader (``number``, ``integer``, ``error``, ``finish``):
-    the element; every key bounded, the geometry checked (``SpecError`` naming the key)."""
-    def length(key: str, default: float | None = None, positive: bool = True) -> float:
-        value = t.number(key, default, required=default is None)
-        if positive and not value > 0:
-            raise t.error(key, f"must be > 0, got {value:g}")
-        if abs(value) > MAX_LENGTH_MM:
-            raise t.error(key, f"must be within +-{MAX_LENGTH_MM:g} mm, got {value:g}")
-        return value
+    @property
+    def deviation_bound_rad(self) -> float:
+        """A ray meeting the element h from its axis turns by about h |F| (h <= the aperture's radius);
+        twice that, and the tilt."""
+        a = self.clear_aperture_mm / 2.0
+        return 2.0 * a * abs(self.power_per_mm) + abs(math.radians(self.tilt_deg))
 
-    r1 = length("front_radius_mm", positive=False)
-    r2 = length("back_radius_mm", positive=False)
-    thickness = length("thickness_mm")
-    n = t.number("refractive_index", required=True)
-    if not 1.0 < n <= MAX_REFRACTIVE_INDEX:
-        raise t.error("refractive_index", f"must be in (1, {MAX_REFRACTIVE_INDEX:g}], got {n:g}")
-    aperture = length("clear_aperture_mm")
-    distance = length("distance_mm")
-    dx = length("decentre_x_mm", 0.0, positive=False)
-    dy = length("decentre_y_mm", 0.0, positive=False)
-    tilt = t.number("tilt_deg", 0.0)
-    if not -MAX_TILT_DEG < tilt < MAX_TILT_DEG:
-        raise t.error("tilt_deg", f"must be in (-{MAX_TILT_DEG:g}, {MAX_TILT_DEG:g}), got {tilt:g}")
-    azimuth = t.number("tilt_azimuth_deg", 0.0)
-    if abs(azimuth) > 1e6:
-        raise t.error("tilt_azimuth_deg", f"must be within +-1e6 degrees, got {azimuth:g}")
-    rings = t.integer("mesh_rings", 0)
-    segments = t.integer("mesh_segments", 0)
-    if (rings == 0) != (segments == 0):
-        raise t.error("mesh_rings" if rings == 0 else "mesh_segments",
-                      "give both mesh_rings and mesh_segments, or neither (0: automatic)")
-    if rings and not 2 <= rings <= MAX_MESH_RINGS:
-        raise t.error("mesh_rings", f"must be 0 (automatic) or in [2, {MAX_MESH_RINGS}], got {rings}")
-    if segments and not 16 <= segments <= MAX_MESH_SEGMENTS:
-        raise t.error("mesh_segments", f"must be 0 (automatic) or in [16, {MAX_MESH_SEGMENTS}], got {segments}")
-    t.finish()
-    lens = Lens(r1, r2, thickness, n, aperture, distance, dx, dy, tilt, azimuth % 360.0, rings, segments)
-    a = aperture / 2.0
-    for key, r in (("front_radius_mm", r1), ("back_radius_mm", r2)):
-        if r != 0 and abs(r) <= a:
-            raise t.error(key, f"|R| = {abs(r):g} mm must exceed the clear aperture's radius {a:g} mm")
-    if lens.edge_thickness_mm() < MIN_EDGE_THICKNESS_MM:
-        raise t.error("thickness_mm", f"the surfaces meet inside the clear aperture (edge thickness "
-                      f"{lens.edge_thickness_mm():.3g} mm); at least {MIN_EDGE_THICKNESS_MM:g} mm is needed")
-    return lens
+    def check(self, scene, index: int, aperture_mm: float) -> None:
+        """The frame's rays pass within the clear aperture (so no target is seen around the element), and the
+        element lies before the plate."""
+        key = scene.optic_key(index)
+        origin, d, _ = trace.through_optics(scene.optics[:index], trace.frame_rays(scene))
+        reach = reach_mm(self, d, origin)
+        if not reach <= self.clear_aperture_mm / 2.0:
+            raise SpecError(scene.source, f"{key}.clear_aperture_mm",
+                            f"the frame's rays meet the element up to {reach:.2f} mm from its axis; make the "
+                            f"clear aperture at least {2 * reach:.2f} mm")
+        far = self.distance_mm + self.thickness_mm + self.decentre_mm + self.clear_aperture_mm
+        if scene.object_distance_mm is not None and far >= scene.object_distance_mm:
+            raise SpecError(scene.source, f"{key}.distance_mm",
+                            f"the element may reach {far:.1f} mm from the lens, beyond the plate at "
+                            f"{scene.object_distance_mm:.1f} mm")
+
+    def derived(self, scene, index: int) -> dict[str, Any]:
+        """What ``scene.json`` records of the element: its power, Prentice's prism, its mesh."""
+        density, worst = mesh_density(scene, index)
+        return {"kind": self.KIND, "power_dioptres": self.power_dioptres, "focal_length_mm": self.focal_length_mm,
+                "prentice_prism_dioptres": self.prentice_prism_dioptres,
+                "prentice_base_azimuth_deg": self.prentice_base_azimuth_deg,
+                "mesh_rings": density.rings, "mesh_segments": density.segments,
+                "mesh_triangles": 2 * density.triangles_per_cap, "mesh_worst_px": worst}
 
 
 def tilt_rotation(angle_rad: float, azimuth_rad: float) -> np.ndarray:
@@ -236,36 +297,49 @@ def sphere_normal(q: np.ndarray, c: float) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def trace_element(lens: Lens, origin: np.ndarray, d: np.ndarray, refract, surface_step=None):
-    """Trace rays (camera frame, origin (N, 3), unit d (N, 3)) outward through the element.
-
-    Returns (hits, origin out, direction out): ``hits`` the points on the back
-    and front surfaces in the element frame; NaN rows for rays outside the
-    clear aperture, missing a sphere or reflecting totally.  ``refract`` is
-    ``trace.refract``; ``surface_step(k, q, d) -> (q_hit, normal)`` replaces the
-    exact sphere of surface k (0 back, 1 front) in vertex-relative coordinates
-    (the mesh model of ``MeshModel.step``).
-    """
+def _steps(lens: Lens, origin: np.ndarray, d: np.ndarray, refract, surface_step=None) -> list:
+    """[(points, directions)] in the element frame after the back surface, then the front; NaN rows for rays
+    outside the clear aperture, missing a sphere or reflecting totally."""
     rot = lens.rotation
-    centre = lens.centre_mm
-    p = (origin - centre) @ rot  # rows: R^T (o - C)
+    p = (origin - lens.centre_mm) @ rot  # rows: R^T (o - C)
     u = d @ rot
     n = lens.refractive_index
     a = lens.clear_aperture_mm / 2.0
-    hits = []
-    for k, ((zv, c), (n1, n2)) in enumerate(zip(lens.surfaces(), ((1.0, n), (n, 1.0)))):
+    out = []
+    for k, ((zv, c), (n1, n2)) in enumerate(zip(lens.vertices(), ((1.0, n), (n, 1.0)))):
         q = p - np.array([0.0, 0.0, zv])
         if surface_step is None:
             q = q + sphere_hit(q, u, c) * u
             normal = sphere_normal(q, c)
         else:
             q, normal = surface_step(k, q, u)
-        outside = np.hypot(q[:, 0], q[:, 1]) > a
-        q[outside] = np.nan
-        p = q + np.array([0.0, 0.0, zv])
         u = refract(u, normal, n1, n2)
-        hits.append(p)
-    return hits, p @ rot.T + centre, u @ rot.T
+        lost = ~(np.hypot(q[:, 0], q[:, 1]) <= a)
+        q[lost] = np.nan
+        u = np.where(lost[:, None], np.nan, u)
+        p = q + np.array([0.0, 0.0, zv])
+        out.append((p, u))
+    return out
+
+
+def trace_element(lens: Lens, origin: np.ndarray, d: np.ndarray, refract=refract, surface_step=None,
+                  camera_frame: bool = False):
+    """Trace rays (camera frame, origin (N, 3), unit d (N, 3)) outward through the element.
+
+    Returns (hits, origin out, direction out): ``hits`` the points on the back
+    and front surfaces in the element frame (``camera_frame``: [(points,
+    directions)] per surface in the camera frame, ``OpticPart.surfaces``); NaN
+    rows for rays outside the clear aperture, missing a sphere or reflecting
+    totally.  ``surface_step(k, q, d) -> (q_hit, normal)`` replaces the exact
+    sphere of surface k (0 back, 1 front) in vertex-relative coordinates (the
+    mesh model of ``MeshModel.step``).
+    """
+    steps = _steps(lens, origin, d, refract, surface_step)
+    rot, centre = lens.rotation, lens.centre_mm
+    p, u = steps[-1]
+    if camera_frame:
+        return [(q @ rot.T + centre, v @ rot.T) for q, v in steps], p @ rot.T + centre, u @ rot.T
+    return [q for q, _ in steps], p @ rot.T + centre, u @ rot.T
 
 
 # --------------------------------------------------------------------------- the mesh
@@ -355,7 +429,7 @@ def cap_grid(lens: Lens, surface: int, density: MeshDensity) -> tuple[np.ndarray
     between rings j and j + 1 each planar quad (j, k) is split along the diagonal
     from (j, k) to (j + 1, k + 1).
     """
-    zv, c = lens.surfaces()[surface]
+    zv, c = lens.vertices()[surface]
     m, n = density.rings, density.segments
     rho = np.array(ring_radii(c, lens.clear_aperture_mm / 2.0, m, n))
     phi = 2.0 * np.pi * np.arange(n) / n
@@ -424,12 +498,12 @@ class MeshModel:
         for surface in (0, 1):
             verts, tris = cap_grid(lens, surface, density)
             if float32:
-                local = verts - np.array([0.0, 0.0, lens.surfaces()[surface][0]])
+                local = verts - np.array([0.0, 0.0, lens.vertices()[surface][0]])
                 verts = (local * 1e-3).astype(np.float32).astype(float) * 1e3 + (verts - local)
             self.caps.append((verts, tris, vertex_normals(verts, tris)))
 
     def step(self, k: int, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        zv, c = self.lens.surfaces()[k]
+        zv, c = self.lens.vertices()[k]
         verts, tris, normals = self.caps[k]
         # the triangle holding the exact hit (its polar cell), then the ray's hit on its plane
         exact = q + sphere_hit(q, u, c) * u
@@ -465,10 +539,11 @@ class MeshModel:
         return best_q, best_n
 
 
-def mesh_error_rad(lens: Lens, density: MeshDensity, d: np.ndarray, refract) -> np.ndarray:
-    """The angle (rad) by which the mesh (``MeshModel``) turns each outward ray ``d`` (N, 3) from the pinhole,
-    against the exact spheres; times the focal length in px it is the image's error."""
-    o = np.zeros_like(d)
+def mesh_error_rad(lens: Lens, density: MeshDensity, d: np.ndarray, refract=refract,
+                   origin: np.ndarray | None = None) -> np.ndarray:
+    """The angle (rad) by which the mesh (``MeshModel``) turns each outward ray ``d`` (N, 3; from ``origin``,
+    the pinhole by default) against the exact spheres; times the focal length in px it is the image's error."""
+    o = np.zeros_like(d) if origin is None else origin
     exact = trace_element(lens, o, d, refract)[2]
     meshed = trace_element(lens, o, d, refract, MeshModel(lens, density).step)[2]
     return np.linalg.norm(np.cross(exact, meshed), axis=1)
@@ -480,29 +555,42 @@ DENSITY_LADDER = (MeshDensity(50, 360), MeshDensity(100, 720), MeshDensity(200, 
 MESH_TOLERANCE_PX = 0.0005
 
 
-def choose_density(lens: Lens, d: np.ndarray, focal_px: float, refract,
-                   ladder: tuple[MeshDensity, ...] = DENSITY_LADDER) -> tuple[MeshDensity, float]:
+def choose_density(lens: Lens, d: np.ndarray, focal_px: float, refract=refract,
+                   ladder: tuple[MeshDensity, ...] = DENSITY_LADDER,
+                   origin: np.ndarray | None = None) -> tuple[MeshDensity, float]:
     """The first of ``ladder`` whose mesh turns none of the rays ``d`` (N, 3; the targets' image rays from
-    the pinhole) by more than MESH_TOLERANCE_PX; (density, its largest error in px).  The last if none does."""
+    ``origin``, the pinhole by default) by more than MESH_TOLERANCE_PX; (density, its largest error in px).
+    The last if none does."""
     for density in ladder:
-        worst = float(np.max(mesh_error_rad(lens, density, d, refract))) * focal_px
+        worst = float(np.nanmax(mesh_error_rad(lens, density, d, refract, origin))) * focal_px
         if worst <= MESH_TOLERANCE_PX:
             break
     return density, worst
 
 
-def reach_mm(lens: Lens, d: np.ndarray, refract) -> float:
-    """The largest distance from the element's axis at which rays ``d`` (N, 3) from the pinhole meet either
-    surface, the clear aperture ignored (to check that it passes them all)."""
+def reach_mm(lens: Lens, d: np.ndarray, origin: np.ndarray | None = None) -> float:
+    """The largest distance from the element's axis at which rays ``d`` (N, 3; from ``origin``, the pinhole
+    by default) meet either surface, the clear aperture ignored (to check that it passes them all)."""
     wide = dataclasses.replace(lens, clear_aperture_mm=1e9)
-    hits = trace_element(wide, np.zeros_like(d), d, refract)[0]
+    o = np.zeros_like(d) if origin is None else origin
+    hits = trace_element(wide, o, d)[0]
     return float(np.nanmax([np.nanmax(np.hypot(h[:, 0], h[:, 1])) for h in hits]))
 
 
-def _register() -> None:
-    from ..scene import reader
-
-    reader.PART_SECTIONS["lens"] = parse_section
-
-
-_register()
+@functools.lru_cache(maxsize=8)
+def mesh_density(scene, index: int) -> tuple[MeshDensity, float]:
+    """The mesh Blender builds of ``scene.optics[index]`` and its largest image error (px) by ``MeshModel`` on
+    every target's after-image rays (its chief ray and 32 outline points): the file's ``mesh_rings`` x
+    ``mesh_segments``, or the first of ``DENSITY_LADDER`` within ``MESH_TOLERANCE_PX``."""
+    lens = scene.optics[index]
+    targets = scene.targets()
+    outlines = [p for p in trace.image_outlines_px(scene, targets, "after", 32) if p is not None]
+    px = np.vstack([np.array(trace.image_points_px(scene, targets, "after"))] + outlines)
+    sx, sy = px_to_sensor_mm(scene, px[:, 0], px[:, 1])
+    d = np.column_stack([sx, sy, np.full(len(sx), -scene.image_distance_mm)])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    origin, d, _ = trace.through_optics(scene.optics[:index], d)
+    if lens.mesh is not None:
+        worst = float(np.nanmax(mesh_error_rad(lens, lens.mesh, d, refract, origin))) * scene.focal_length_px
+        return lens.mesh, worst
+    return choose_density(lens, d, scene.focal_length_px, refract, origin=origin)

@@ -363,8 +363,8 @@ def prism_aperture_radius_mm(scene: Scene) -> float | None:
 
 def derived_quantities(scene: Scene) -> dict[str, Any]:
     """What follows from a scene: u, v, the apex angle, the pixel pitch, OpenCV's K and image size, the
-    prism's aperture (``scene.json``'s ``derived``)."""
-    return {
+    prism's aperture, and what an optic records of itself (``OpticPart.derived``) (``scene.json``'s ``derived``)."""
+    out = {
         "object_distance_mm": scene.object_distance_mm,
         "image_distance_mm": scene.image_distance_mm,
         "apex_deg": scene.prism.apex_deg if scene.prism is not None else None,
@@ -373,3 +373,7 @@ def derived_quantities(scene: Scene) -> dict[str, Any]:
         "image_size": list(scene.camera.resolution_px),
         "prism_aperture_radius_mm": prism_aperture_radius_mm(scene),
     }
+    optics = [optic.derived(scene, i) for i, optic in enumerate(scene.optics)]
+    if any(record is not None for record in optics):
+        out["optics"] = optics
+    return out

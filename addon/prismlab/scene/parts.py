@@ -84,6 +84,11 @@ class OpticPart(Part):
     def check(self, scene, index: int, aperture_mm: float) -> None:
         """Geometry the section alone cannot tell (``SpecError`` naming its key); ``index`` in ``scene.optics``."""
 
+    def derived(self, scene, index: int) -> dict[str, Any] | None:
+        """What ``scene.json``'s ``derived`` records of it beyond the scene's own quantities (``optics``: one
+        entry per optic, written when some optic has one), or None."""
+        return None
+
 
 class TargetPart(Part):
     """The one target: its features (``prismlab.scene.model.Target``), their object points and outlines.

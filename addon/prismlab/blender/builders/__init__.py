@@ -8,12 +8,14 @@ from __future__ import annotations
 from .base import Builder
 from .collimators import CollimatorsBuilder
 from .hole_plate import PlateBuilder
+from .lens import LensBuilder
 from .wedge import PrismBuilder
 
 BUILDERS: dict[str, Builder] = {
     "plate": PlateBuilder(),
     "collimators": CollimatorsBuilder(),
     "prism": PrismBuilder(),
+    "lens": LensBuilder(),
 }
 
 

@@ -1,11 +1,17 @@
-"""The lens element in Blender: two smooth-shaded glass caps and a black rim, parented to the camera.
+"""The lens element in Blender (kind "lens", ``prismlab.optics.lens``): two smooth-shaded glass caps and a
+black rim, parented to the camera, so it tips with it.
 
 Each cap is its own object whose origin is the cap's vertex, so that its
 float32 vertices stay small along the axis (rounded in the element's frame
 instead, z tilts the normals by up to 0.001 px at 0.05 mm pixels behind
 f = 150 mm); the mesh is ``optics.lens.cap_grid``'s polar grid, whose rings
 make Blender's angle-weighted vertex normals the sphere's own, and Cycles
-interpolates them over each flat triangle (``optics.lens.MeshModel``).
+interpolates them over each flat triangle (``optics.lens.MeshModel``).  Its
+density is ``optics.lens.mesh_density`` (the scene's, or the first of the
+ladder that moves no image by more than ``MESH_TOLERANCE_PX``).  The smooth caps
+have no seams for the exact window sampling (``seams_mm`` is empty): every edge
+is one, and a region render's leak check (``blender.render._stopped_early``)
+re-renders any window whose lit pixels disagree.
 """
 from __future__ import annotations
 
@@ -16,8 +22,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ...optics import lens as optics_lens
-
-MM = 1e-3  # Blender units (m) per scene mm
+from .base import MM, Builder, BuildContext, material
 
 
 def _mesh(name: str, verts_mm: np.ndarray, tris: np.ndarray, smooth: bool) -> bpy.types.Mesh:
@@ -59,14 +64,14 @@ def build_lens(coll, lens: optics_lens.Lens, camera: bpy.types.Object, glass: bp
     objects = []
     for surface, name in ((0, "back"), (1, "front")):
         verts, tris = optics_lens.cap_grid(lens, surface, density)
-        zv = lens.surfaces()[surface][0]
+        zv = lens.vertices()[surface][0]
         if surface == 1:
             tris = tris[:, ::-1]  # the front cap's normals point out of the glass, toward -z
         mesh = _mesh(f"{prefix}.{name}", verts - np.array([0.0, 0.0, zv]), tris, smooth=True)
         mesh.materials.append(glass)
         objects.append((f"{prefix}.{name}", mesh, zv))
-    verts, tris, material = optics_lens.lens_mesh(lens, density)
-    rim = tris[material == 1]
+    verts, tris, kind = optics_lens.lens_mesh(lens, density)
+    rim = tris[kind == 1]
     used = np.unique(rim)
     index = np.full(len(verts), -1)
     index[used] = np.arange(len(used))
@@ -82,3 +87,16 @@ def build_lens(coll, lens: optics_lens.Lens, camera: bpy.types.Object, glass: bp
         obj.matrix_basis = _placement(lens, zv)
         out.append(obj)
     return out, time.perf_counter() - start
+
+
+class LensBuilder(Builder):
+    def objects(self, part, scene, ctx: BuildContext, index: int | None = None) -> None:
+        density, worst = optics_lens.mesh_density(scene, index)
+        glass = material(f"lens_glass.{index}", "refraction", IOR=part.refractive_index)
+        objects, seconds = build_lens(ctx.collection, part, ctx.camera, glass, ctx.black, density,
+                                      prefix=f"prismlab.lens.{index}")
+        for name, obj in zip(("back", "front", "rim"), objects):
+            ctx.objects[f"optic.{index}.{name}"] = obj
+        ctx.objects[f"optic.{index}"] = objects[0]
+        ctx.facts[f"optic.{index}.mesh"] = {"rings": density.rings, "segments": density.segments,
+                                            "worst_px": worst, "build_seconds": seconds}

@@ -141,6 +141,8 @@ def scene_dict(props: PRISMLAB_PG_scene) -> dict[str, Any]:
                          "fresnel": props.fresnel}
         given = "power_prism_dioptres" if props.prism_by == "POWER" else "apex_deg"
         data["prism"][given] = number("prism", given)
+    if "optics" in loaded and not props.use_prism:  # [[optics]] the panel has no properties for: kept as loaded
+        data["optics"] = loaded["optics"]
     data["render"] = {"samples": props.samples, "seed": props.seed, "threads": props.threads,
                       "backlight_strength": number("render", "backlight_strength"),
                       "hole_segments": props.hole_segments}
