@@ -38,7 +38,8 @@ def test_two_prisms_are_written_as_optics_tables_in_order():
     (lambda t: t.replace("[plate]", '[target]\nkind = "hole_board"'), "target.kind",
      r"unknown target kind 'hole_board'; the registered kinds are 'collimators', 'plate'"),
     (lambda t: t + '\n[[optics]]\nkind = "prism"\n', "optics", r"either as one section of its own \(\[prism\]\)"),
-    (lambda t: t.replace("[prism]\n", '[[optics]]\nkind = "lens"\n'), "optics[0].kind", r"unknown optic kind 'lens'"),
+    (lambda t: t.replace("[prism]\n", '[[optics]]\nkind = "doublet"\n'), "optics[0].kind",
+     r"unknown optic kind 'doublet'; the registered kinds are 'lens', 'prism'"),
     (lambda t: t.replace("[prism]\n", "[[optics]]\n"), "optics[0].kind", "is missing"),
     (lambda t: t.replace("[prism]\n", '[[optics]]\nkind = "prism"\ncolour = 1\n'), "optics[0].colour", "unknown key"),
 ])
