@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import tomllib
 
+from prismlab.optics.checks import check_scene
+from prismlab.scene.reader import from_dict
+
 SMALL = """
 title = "a small chessboard through a prism"
 [camera]
@@ -45,3 +48,10 @@ def small_circles(**captures) -> dict:
     data = small(**captures)
     data["board"] = {"kind": "circles", "cols": 4, "rows": 11, "spacing_mm": 15.0, "diameter_mm": 10.0}
     return data
+
+
+def board_scene(data: dict, source: str = ""):
+    """A parsed board scene file read and checked as ``prismlab.api.load_scene`` does (the poses drawn)."""
+    scene = from_dict(data, source)
+    check_scene(scene)
+    return scene

@@ -23,6 +23,7 @@ from .analysis.measure import DEFAULT_METHOD, Analysis, analyze_folder
 from .analysis.truth import truth_table
 from .optics import checks, trace
 from .optics.checks import load_scene as _load_checked
+from .outputs.commit import default_out_dir
 from .render_folder import EXPOSURES
 from .scene import reader
 from .scene.errors import InputError, SpecError
@@ -77,20 +78,29 @@ def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: b
            samples: int | None = None, resolution: tuple[int, int] | None = None, seed: int | None = None,
            regions: bool | None = None, adaptive_windows: bool = False, verbose: bool = False) -> Path:
     """Render both exposures of ``scene`` (a Scene, a scene file or a preset's name) with Cycles into the
-    render folder ``out`` (a file's default: ``renders/<stem>/``); returns the folder.  The keyword
+    render folder ``out`` (a file's default: ``renders/<stem>/``) -- a board scene's captures into its captures
+    folder (docs/calibration.md); returns the folder.  The keyword
     arguments override the scene's ``[render]`` and ``[camera] resolution_px``.  Needs ``bpy``."""
     if isinstance(scene, Scene) and out is None:
         raise InputError("render: a Scene needs an output folder (out)")
+    if not isinstance(scene, Scene):
+        path = scene_path(scene)
+        scene = checks.resolve_scene(path, samples, resolution, seed, regions)
+        out, scene_file = Path(out) if out is not None else default_out_dir(path), str(path)
+    else:
+        changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
+                   "render.regions": regions}
+        scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})
+        out, scene_file = Path(out), scene.source
+    if scene.target.MOVES:  # a board: photographed from its captures' poses, each an image of its own
+        if adaptive_windows:
+            raise InputError("--adaptive-windows: not for a board's captures")
+        from .blender.captures import render_captures  # bpy only when rendering
+
+        return render_captures(scene, out, force, scene_file, verbose)
     from .blender import render as blender_render  # bpy only when rendering
 
-    if not isinstance(scene, Scene):
-        return blender_render.render_exposures(scene_path(scene), out_dir=Path(out) if out is not None else None,
-                                               force=force, samples=samples, resolution=resolution, seed=seed,
-                                               verbose=verbose, regions=regions, adaptive_windows=adaptive_windows)
-    changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
-               "render.regions": regions}
-    scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})
-    return blender_render.render_fresh(scene, Path(out), force, scene.source, verbose, adaptive_windows)
+    return blender_render.render_fresh(scene, out, force, scene_file, verbose, adaptive_windows)
 
 
 def analyze(folder: str | Path, *, method: str = DEFAULT_METHOD, images: str = "exr") -> Analysis:

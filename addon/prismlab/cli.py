@@ -41,39 +41,12 @@ def _cmd_model(args: argparse.Namespace) -> int:
 def _cmd_truth(args: argparse.Namespace) -> int:
     from . import api
 
-    path = scene_path(args.scene)
-    if _is_board_file(path):
-        from .analysis.calibrate import captures_truth_table
-        from .optics.captures import load_board_scene
-
-        sys.stdout.write(captures_truth_table(load_board_scene(path)).format(args.format))
-        return 0
     sys.stdout.write(api.truth_table(api.load_scene(args.scene)).format(args.format))
     return 0
 
 
-def _is_board_file(path: Path) -> bool:
-    """True for a readable scene file with a ``[board]`` (rendered as captures); anything else goes the
-    plate and collimator way, which names what is wrong with it."""
-    from .optics.captures import is_board_scene, read_board_scene_data
-
-    try:
-        return path.is_file() and is_board_scene(read_board_scene_data(path))
-    except InputError:
-        return False
-
-
 def _cmd_render(args: argparse.Namespace) -> int:
     path = scene_path(args.scene)
-    if _is_board_file(path):
-        from .blender.captures import render_captures
-
-        if args.adaptive_windows:
-            raise InputError("--adaptive-windows: not for a board's captures")
-        print(render_captures(path, out_dir=Path(args.out) if args.out else None, force=args.force,
-                              samples=args.samples, resolution=tuple(args.resolution) if args.resolution else None,
-                              seed=args.seed, verbose=args.verbose, regions=not args.full_frame))
-        return 0
     from . import api
 
     out = api.render(

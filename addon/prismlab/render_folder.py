@@ -12,7 +12,6 @@ import csv
 import io
 import json
 import os
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -113,13 +112,13 @@ def truth_name(k: int) -> str:
     return f"{CAPTURES_DIR}/{k:03d}.csv"
 
 
-def scene_dict(bs) -> dict[str, Any]:
-    """The resolved board scene file, every default filled in, the captures as explicit poses: re-read by
-    ``board_scene_from_dict`` it gives the same scene and poses."""
-    out = bs.scene.to_dict()
-    out["board"] = {k: v for k, v in asdict(bs.board).items()}
-    out["captures"] = {"in_frame": bs.captures.in_frame, "margin_px": bs.captures.margin_px,
-                       "poses": [{"rvec": list(p.rvec), "tvec_mm": list(p.tvec_mm)} for p in bs.poses]}
+def scene_dict(scene, poses) -> dict[str, Any]:
+    """The resolved board scene file, every default filled in, the captures as explicit ``poses``: re-read by
+    the scene reader it gives the same scene and poses."""
+    out = scene.to_dict()
+    captures = scene.target.captures
+    out["captures"] = {"in_frame": captures.in_frame, "margin_px": captures.margin_px,
+                       "poses": [{"rvec": list(p.rvec), "tvec_mm": list(p.tvec_mm)} for p in poses]}
     return out
 
 
@@ -134,17 +133,17 @@ def truth_csv(labels: list[str], points, px) -> str:
     return buf.getvalue()
 
 
-def captures_record(bs, scene_file: str, render: dict[str, Any] | None, versions: dict[str, str],
+def captures_record(scene, poses, scene_file: str, render: dict[str, Any] | None, versions: dict[str, str],
                     per_capture: list[dict[str, Any]], worst_miss_px: float) -> dict[str, Any]:
-    """The ``captures.json`` of a render of ``bs``."""
+    """The ``captures.json`` of a render of a board ``scene`` in its ``poses``."""
     return {
         "format": CAPTURES_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,
         "scene_file": scene_file,
-        "camera_matrix": [list(row) for row in bs.scene.camera_matrix],
-        "resolution_px": list(bs.scene.camera.resolution_px),
-        "board": {"kind": bs.board.kind, "object_points": "(col * square_mm, row * square_mm, 0), row-major"},
-        "scene": scene_dict(bs),
+        "camera_matrix": [list(row) for row in scene.camera_matrix],
+        "resolution_px": list(scene.camera.resolution_px),
+        "board": {"kind": scene.target.KIND, "object_points": "(col * square_mm, row * square_mm, 0), row-major"},
+        "scene": scene_dict(scene, poses),
         "truth": {"method": "Newton on the exact forward trace to 1e-9 px",
                   "forward_check_worst_px": worst_miss_px},
         "render": render,

@@ -9,21 +9,20 @@ import cv2
 import numpy as np
 import pytest
 
-from board_scenes import small
+from board_scenes import board_scene, small
 from prismlab import cli
 from prismlab.analysis import calibrate
 from prismlab.analysis.synthetic_captures import write_captures_folder
-from prismlab.optics.captures import board_scene_from_dict
 
 
 @pytest.fixture(scope="module")
 def prism_folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("prism"), board_scene_from_dict(small()))
+    return write_captures_folder(tmp_path_factory.mktemp("prism"), board_scene(small()))
 
 
 @pytest.fixture(scope="module")
 def pinhole_folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("pinhole"), board_scene_from_dict(small(prism=False)))
+    return write_captures_folder(tmp_path_factory.mktemp("pinhole"), board_scene(small(prism=False)))
 
 
 def test_opencv_finds_every_corner_and_the_edges_refine_them_to_the_exact(prism_folder):
@@ -85,9 +84,9 @@ def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder
 
 
 def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
-    from board_scenes import small_circles
+    from board_scenes import board_scene, small_circles
 
-    folder = write_captures_folder(tmp_path / "circles", board_scene_from_dict(small_circles(count=4)))
+    folder = write_captures_folder(tmp_path / "circles", board_scene(small_circles(count=4)))
     opencv = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "opencv"))
     refined = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "edges"))
     assert opencv["detected"] == refined["detected"] == 4
@@ -98,7 +97,7 @@ def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
 def test_truth_of_a_board_scene_lists_every_feature_of_every_capture(tmp_path, capsys):
     import tomllib
 
-    from board_scenes import SMALL
+    from board_scenes import board_scene, SMALL
 
     scene = tmp_path / "board.toml"
     scene.write_text(SMALL.replace("count = 8", "count = 2"))

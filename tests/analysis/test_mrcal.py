@@ -7,12 +7,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from board_scenes import small
+from board_scenes import board_scene, small
 from prismlab import cli
 from prismlab.analysis import calibrate, mrcal_io
 from prismlab.analysis.synthetic_captures import write_captures_folder
-from prismlab.optics.boards import Chessboard
-from prismlab.optics.captures import board_scene_from_dict
+from prismlab.optics.chessboard import Chessboard
 from prismlab.scene.errors import InputError
 
 MODEL = """# a model as mrcal writes it
@@ -32,7 +31,7 @@ MODEL = """# a model as mrcal writes it
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("mrcal"), board_scene_from_dict(small()))
+    return write_captures_folder(tmp_path_factory.mktemp("mrcal"), board_scene(small()))
 
 
 def test_corners_vnl_is_mrcals_corners_cache_with_weights():

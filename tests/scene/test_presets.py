@@ -14,14 +14,13 @@ import pytest
 from conftest import ROOT
 import prismlab
 from prismlab import cli
-from prismlab.optics.captures import load_board_scene
 from prismlab.scene import presets
 from prismlab.scene.presets import PRESETS_DIR, scene_path
 from prismlab.scene.errors import InputError
 from prismlab.scene import reader
 
 NAMES = ["aerial_150mm", "bench", "calib_chessboard", "calib_circles", "fig6", "fig9", "tipping"]
-BOARDS = ["calib_chessboard", "calib_circles"]  # rendered as captures (optics.captures), not by reader.load
+BOARDS = ["calib_chessboard", "calib_circles"]  # their target moves: rendered as captures (optics.captures)
 
 
 def test_the_presets_are_the_package_data_and_the_repo_links_there():
@@ -29,8 +28,8 @@ def test_the_presets_are_the_package_data_and_the_repo_links_there():
     assert presets.preset_names(boards=True) == BOARDS
     assert presets.preset_names(boards=False) == [n for n in NAMES if n not in BOARDS]
     assert (ROOT / "scenes").resolve() == PRESETS_DIR
-    assert all(reader.load(presets.preset_path(n)).title == presets.preset_title(n) for n in NAMES if n not in BOARDS)
-    assert all(load_board_scene(presets.preset_path(n)).scene.title == presets.preset_title(n) for n in BOARDS)
+    assert all(reader.load(presets.preset_path(n)).title == presets.preset_title(n) for n in NAMES)
+    assert [n for n in NAMES if reader.load(presets.preset_path(n)).target.MOVES] == BOARDS
 
 
 def test_scene_path_takes_a_file_or_a_preset_name(tmp_path, monkeypatch):

@@ -24,7 +24,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..optics.captures import BoardScene, _rays_opencv, board_scene_from_dict, capture_truth
+from ..optics.captures import _rays_opencv, poses
+from ..optics.checks import check_scene
 from ..optics.opencv_prism import fitted_coefficients, predicted_coefficients
 from ..outputs import commit as folders
 from ..outputs.atomic import write_bytes, write_text
@@ -32,7 +33,8 @@ from ..outputs.tables import Table
 from ..render_folder import read_captures_record, read_truth
 from ..scene.errors import InputError
 from ..scene.frames import PIXEL_CONVENTION, px_to_sensor_mm
-from ..scene.reader import DETECTIONS, csv_rows
+from ..scene.model import Scene
+from ..scene.reader import DETECTIONS, csv_rows, from_dict
 from .board_corners import refine_corners
 from .inputs import read_exposure
 from .mrcal_io import CORNERS_VNL, LENSMODELS, MRCAL_COMMAND, corners_vnl, mrcal_command, read_cameramodel
@@ -222,11 +224,11 @@ def grid_px(image_size: tuple[int, int], step: int = GRID_STEP_PX) -> np.ndarray
     return np.column_stack([gx.ravel(), gy.ravel()])
 
 
-def exact_points_at_depth(bs: BoardScene, px: np.ndarray, depth_mm: float) -> np.ndarray:
+def exact_points_at_depth(scene: Scene, px: np.ndarray, depth_mm: float) -> np.ndarray:
     """For pixels (N, 2): the points (N, 3), OpenCV camera frame, where their exact rays (leaving the camera
     through the prism) reach the depth z = ``depth_mm``."""
-    sx, sy = px_to_sensor_mm(bs.scene, px[:, 0], px[:, 1])
-    o, d = _rays_opencv(bs.scene, np.column_stack([sx, sy]))
+    sx, sy = px_to_sensor_mm(scene, px[:, 0], px[:, 1])
+    o, d = _rays_opencv(scene, np.column_stack([sx, sy]))
     lam = (depth_mm - o[:, 2:3]) / d[:, 2:3]
     return o + lam * d
 
@@ -271,40 +273,40 @@ class TrueError:
     by_distance: tuple[tuple[float, float, float], ...] = field(default=())  # (e): (depth, rms, worst)
 
 
-def true_error(bs: BoardScene, cal: Calibration, depth_mm: float, covered_hull: np.ndarray | None,
+def true_error(scene: Scene, cal: Calibration, depth_mm: float, covered_hull: np.ndarray | None,
                step: int = GRID_STEP_PX, depths_mm: tuple[float, ...] | None = None) -> TrueError:
     """(c) and (e) for one calibration.  The transform between the frames is fitted over the covered grid
     (the whole grid without a hull) at the boards' depths ``depths_mm`` (their nearest, median and farthest
     distance; ``depth_mm`` alone if not given), as mrcal's projection-diff fits it at finite distances;
     (c) is the error over the grid at those depths (the heatmap at ``depth_mm``), (e) the error at
     DISTANCE_FACTORS times ``depth_mm`` with the same transform."""
-    grid = grid_px(bs.scene.camera.resolution_px, step)
+    grid = grid_px(scene.camera.resolution_px, step)
     covered = np.ones(len(grid), bool)
     if covered_hull is not None and len(covered_hull) >= 3:
         hull = covered_hull.astype(np.float32).reshape(-1, 1, 2)
         covered = np.array([cv2.pointPolygonTest(hull, (float(x), float(y)), False) >= 0 for x, y in grid])
     depths = tuple(depths_mm) if depths_mm else (depth_mm,)
-    at = [exact_points_at_depth(bs, grid, d) for d in depths]
+    at = [exact_points_at_depth(scene, grid, d) for d in depths]
     rvec, tvec = fit_transform(cal, np.concatenate([p[covered] for p in at]), np.concatenate([grid[covered]] * len(at)))
 
     def errors(points):
         return np.linalg.norm(project(cal.camera_matrix, cal.dist, points, rvec, tvec)[0] - grid, axis=1)
 
-    err = errors(exact_points_at_depth(bs, grid, depth_mm))
+    err = errors(exact_points_at_depth(scene, grid, depth_mm))
     every = np.concatenate([errors(p) for p in at])
     every_covered = np.concatenate([errors(p)[covered] for p in at])
     rows = []
     for factor in DISTANCE_FACTORS:
-        e = errors(exact_points_at_depth(bs, grid, depth_mm * factor))[covered]
+        e = errors(exact_points_at_depth(scene, grid, depth_mm * factor))[covered]
         rows.append((depth_mm * factor, float(np.sqrt(np.mean(e ** 2))), float(e.max())))
     return TrueError(depth_mm, rvec, tvec, float(np.sqrt(np.mean(every ** 2))), float(every.max()),
                      float(np.sqrt(np.mean(every_covered ** 2))), float(every_covered.max()), err, grid, covered,
                      tuple(rows))
 
 
-def board_depths_mm(bs: BoardScene, truth_points=None) -> tuple[float, float, float]:
+def board_depths_mm(scene: Scene, truth_points=None) -> tuple[float, float, float]:
     """The nearest, median and farthest distance (OpenCV z, mm) of the boards' features over the captures."""
-    z = np.concatenate([(bs.board.object_points() @ p.rotation().T + np.asarray(p.tvec_mm))[:, 2] for p in bs.poses])
+    z = np.concatenate([(scene.target.object_points() @ p.rotation().T + np.asarray(p.tvec_mm))[:, 2] for p in poses(scene)])
     return (float(z.min()), float(np.median(z)), float(z.max()))
 
 
@@ -333,32 +335,33 @@ def detection_summary(run: CalibrationRun) -> dict:
             "rms_px": float(np.sqrt(np.mean(e ** 2))) if e is not None else None,
             "worst_px": float(e.max()) if e is not None else None} for k, e in enumerate(run.detection_errors)]
     return {"captures": len(run.detections), "detected": len(errs),
-            "corners_found": int(every.size), "corners_expected": len(run.detections) * run.board.cols * run.board.rows,
+            "corners_found": int(every.size), "corners_expected": len(run.detections) * len(run.board.object_points()),
             "rms_px": float(np.sqrt(np.mean(every ** 2))) if every.size else None,
             "worst_px": float(every.max()) if every.size else None, "per_capture": per}
 
 
-def read_captures(folder: Path) -> tuple[BoardScene, dict]:
-    """``captures.json`` of ``folder`` and its board scene rebuilt (the poses as recorded)."""
+def read_captures(folder: Path) -> tuple[Scene, dict]:
+    """``captures.json`` of ``folder`` and its board scene rebuilt and checked (the poses as recorded)."""
     data = read_captures_record(folder)
-    bs = board_scene_from_dict(data["scene"], source=str(Path(folder) / "captures.json"))
-    if len(data["captures"]) != len(bs.poses):
-        raise InputError(f"{folder}: captures.json lists {len(data['captures'])} captures and {len(bs.poses)} poses")
-    return bs, data
+    scene = from_dict(data["scene"], source=str(Path(folder) / "captures.json"))
+    check_scene(scene)
+    if len(data["captures"]) != len(poses(scene)):
+        raise InputError(f"{folder}: captures.json lists {len(data['captures'])} captures and {len(poses(scene))} poses")
+    return scene, data
 
 
 def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edges",
                     detections_file: Path | None = None) -> CalibrationRun:
     """Detect, calibrate each model, and score against the truth (nothing written)."""
-    bs, record = read_captures(folder)
-    board = bs.board
+    scene, record = read_captures(folder)
+    board = scene.target
     truth, detections = [], []
     for k, item in enumerate(record["captures"]):
         _, _, px = read_truth(Path(folder) / str(item.get("truth", "")))
         truth.append(px)
     if detections_file is not None:
         detector = "file"
-        detections = read_detections(Path(detections_file), len(truth), board.cols * board.rows)
+        detections = read_detections(Path(detections_file), len(truth), len(board.object_points()))
     elif detector == "truth":
         detections = [t.copy() for t in truth]
     elif detector in ("opencv", "edges"):
@@ -376,22 +379,22 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
         if board.kind == "circles" or (board.cols + board.rows) % 2 == 0:  # either order: half round alike
             e = min(e, np.linalg.norm(d[::-1] - t, axis=1), key=lambda v: float(np.sum(v ** 2)))
         errors.append(e)
-    size = tuple(bs.scene.camera.resolution_px)
+    size = tuple(scene.camera.resolution_px)
     object_points = board.object_points()
     cals = tuple(calibrate(m, object_points, detections, size) for m in models)
-    depths = board_depths_mm(bs)
+    depths = board_depths_mm(scene)
     found = [d for d in detections if d is not None]
     hull = cv2.convexHull(np.concatenate(found).astype(np.float32)).reshape(-1, 2) if found else None
-    true_errors = tuple(true_error(bs, c, depths[1], hull, depths_mm=depths) for c in cals)
+    true_errors = tuple(true_error(scene, c, depths[1], hull, depths_mm=depths) for c in cals)
     predicted: list[dict] = []
     for c in cals:
-        if bs.scene.prism is None:
+        if scene.prism is None:
             predicted.append({})
             continue
-        (fx0, _, cx0), (_, fy0, cy0), _ = bs.scene.camera_matrix
+        (fx0, _, cx0), (_, fy0, cy0), _ = scene.camera_matrix
         k = c.camera_matrix
         offset = ((k[0, 2] - cx0) / k[0, 0], (k[1, 2] - cy0) / k[1, 1])
-        p = bs.scene.prism
+        p = scene.prism
         te = true_errors[len(predicted)]
         g = te.grid_px[te.covered]
         w = np.column_stack([(g[:, 0] - cx0) / fx0, (g[:, 1] - cy0) / fy0])
@@ -620,18 +623,6 @@ def detections_csv(run: CalibrationRun) -> str:
     return buf.getvalue()
 
 
-def captures_truth_table(bs: BoardScene) -> Table:
-    """``prismlab truth`` of a board scene: every feature's exact image in every capture, and its forward check."""
-    rows = []
-    for k, (points, px, miss) in enumerate(capture_truth(bs)):
-        for i, (p, q, m) in enumerate(zip(points, px, miss)):
-            rows.append((k, i, float(p[0]), float(p[1]), float(q[0]), float(q[1]), float(m)))
-    return Table(("capture", "id", "X_mm", "Y_mm", "x_px", "y_px", "forward_check_px"), tuple(rows),
-                 title=f"Exact images of the {bs.board.kind} board's features in {len(bs.poses)} captures",
-                 digits={"X_mm": 3, "Y_mm": 3, "x_px": 6, "y_px": 6}, places=3,
-                 notes=(f"Pixels: {PIXEL_CONVENTION}.",))
-
-
 def resolve_calibration_models(name: str) -> tuple[str, ...]:
     if name == "all":
         return tuple(MODEL_FLAGS)
@@ -677,12 +668,12 @@ def calibrate_dir(folder: Path, model: str = "thin_prism", detector: str = "edge
 def import_model(folder: Path, model_path: Path) -> tuple[str, TrueError]:
     """``--import-model``: a ``.cameramodel`` (mrcal's, or any in its format) scored against the captures' truth
     like (c): the transform fitted over the grid the boards cover, at their distances."""
-    bs, record = read_captures(folder)
+    scene, record = read_captures(folder)
     lens, k, dist, size = read_cameramodel(Path(model_path))
-    if tuple(size) != tuple(bs.scene.camera.resolution_px):
-        raise InputError(f"{model_path}: imagersize {list(size)} is not the captures' {list(bs.scene.camera.resolution_px)}")
+    if tuple(size) != tuple(scene.camera.resolution_px):
+        raise InputError(f"{model_path}: imagersize {list(size)} is not the captures' {list(scene.camera.resolution_px)}")
     truth = [read_truth(Path(folder) / str(item.get("truth", "")))[2] for item in record["captures"]]
     hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
     cal = Calibration(lens, float("nan"), k, dist, (), (), np.full(18, np.nan), np.zeros(0), ())
-    depths = board_depths_mm(bs)
-    return lens, true_error(bs, cal, depths[1], hull, depths_mm=depths)
+    depths = board_depths_mm(scene)
+    return lens, true_error(scene, cal, depths[1], hull, depths_mm=depths)

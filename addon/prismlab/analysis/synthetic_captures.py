@@ -9,43 +9,44 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..optics.captures import BoardScene, board_points_px, capture_truth, white_regions_px
+from ..optics.captures import board_points_px, capture_truth, poses, white_regions_px
 from ..outputs.atomic import write_text
+from ..scene.model import Scene
 from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
 from .synthetic import paint_polygon, write_exr
 
 EDGE_POINTS = 16  # traced points along each edge of a square's outline
 
 
-def paint_capture(bs: BoardScene, pose, level: float = 1.0) -> np.ndarray:
+def paint_capture(scene: Scene, pose, level: float = 1.0) -> np.ndarray:
     """One capture (H, W): the board (margin included) white at ``level``, its black squares 0."""
-    w, h = bs.scene.camera.resolution_px
+    w, h = scene.camera.resolution_px
     image = np.zeros((h, w))
-    outlines = bs.board.feature_outlines_mm()
+    outlines = scene.target.feature_outlines_mm()
     if outlines is not None:  # white discs on black
         for ring in outlines:
-            paint_polygon(image, board_points_px(bs.scene, ring, pose), level)
+            paint_polygon(image, board_points_px(scene, ring, pose), level)
         return np.clip(image, 0.0, level)
-    outline, black = white_regions_px(bs.scene, bs.board, pose, EDGE_POINTS)
+    outline, black = white_regions_px(scene, scene.target, pose, EDGE_POINTS)
     paint_polygon(image, outline, level)
     for square in black:
         paint_polygon(image, square, -level)
     return np.clip(image, 0.0, level)
 
 
-def write_captures_folder(folder: Path, bs: BoardScene, scene_file: str = "") -> Path:
+def write_captures_folder(folder: Path, scene: Scene, scene_file: str = "") -> Path:
     """Write ``captures/NNN.exr`` (painted), ``captures/NNN.csv`` and ``captures.json`` into ``folder``."""
     folder = Path(folder)
     (folder / "captures").mkdir(parents=True, exist_ok=True)
-    truth = capture_truth(bs)
-    labels = bs.board.labels()
+    truth = capture_truth(scene)
+    labels = scene.target.labels()
     per = []
-    for k, (pose, (points, px, miss)) in enumerate(zip(bs.poses, truth)):
-        write_exr(folder / image_name(k), paint_capture(bs, pose).astype(np.float32))
+    for k, (pose, (points, px, miss)) in enumerate(zip(poses(scene), truth)):
+        write_exr(folder / image_name(k), paint_capture(scene, pose).astype(np.float32))
         write_text(folder / truth_name(k), truth_csv(labels, points, px))
         per.append({"image": image_name(k), "truth": truth_name(k), "rvec": list(pose.rvec),
                     "tvec_mm": list(pose.tvec_mm), "forward_check_worst_px": float(miss.max())})
-    record = captures_record(bs, scene_file, {"synthetic": "exact area coverage of the traced outlines"},
+    record = captures_record(scene, poses(scene), scene_file, {"synthetic": "exact area coverage of the traced outlines"},
                              {"prismlab": __version__, "blender": ""}, per,
                              max(float(m.max()) for _, _, m in truth))
     write_text(folder / CAPTURES_FILE, json.dumps(record, indent=2) + "\n")

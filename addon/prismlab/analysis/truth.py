@@ -1,7 +1,9 @@
-"""The exact trace's truth of every target as a table: ``prismlab truth SCENE`` and a sweep item's ``truth.csv``."""
+"""The exact trace's truth of every target as a table: ``prismlab truth SCENE`` and a sweep item's ``truth.csv``;
+of a board scene (its target moves), every feature's exact image in every capture."""
 from __future__ import annotations
 
-from ..scene.frames import PIXEL_CENTRES
+from ..optics.captures import capture_truth, poses
+from ..scene.frames import PIXEL_CENTRES, PIXEL_CONVENTION
 from ..optics.trace import truth
 from ..scene.model import Scene
 from ..outputs.tables import Table
@@ -14,7 +16,10 @@ TRUTH_COLUMNS = (
 
 
 def truth_table(scene: Scene) -> Table:
-    """One row per target: point and centroid truth of both exposures (OpenCV pixels)."""
+    """One row per target: point and centroid truth of both exposures (OpenCV pixels); a board scene's
+    ``captures_truth_table``."""
+    if scene.target.MOVES:
+        return captures_truth_table(scene)
     rows = []
     for t in truth(scene):
         rows.append(
@@ -31,3 +36,15 @@ def truth_table(scene: Scene) -> Table:
         notes=(f"Pixels: OpenCV convention ({PIXEL_CENTRES}).",
                "point = chief ray to the target's centre; centroid = area centroid of the exact image of its outline."),
     )
+
+
+def captures_truth_table(scene: Scene) -> Table:
+    """``prismlab truth`` of a board scene: every feature's exact image in every capture, and its forward check."""
+    rows = []
+    for k, (points, px, miss) in enumerate(capture_truth(scene)):
+        for i, (p, q, m) in enumerate(zip(points, px, miss)):
+            rows.append((k, i, float(p[0]), float(p[1]), float(q[0]), float(q[1]), float(m)))
+    return Table(("capture", "id", "X_mm", "Y_mm", "x_px", "y_px", "forward_check_px"), tuple(rows),
+                 title=f"Exact images of the {scene.target.KIND} board's features in {len(poses(scene))} captures",
+                 digits={"X_mm": 3, "Y_mm": 3, "x_px": 6, "y_px": 6}, places=3,
+                 notes=(f"Pixels: {PIXEL_CONVENTION}.",))

@@ -1,21 +1,19 @@
-"""Render the captures of a board scene: ``captures/NNN.exr``, the exact truth ``captures/NNN.csv`` and
-``captures.json`` (``prismlab.capture_folder``), the folder committed whole.
+"""Render the captures of a board scene (its target moves: ``TargetPart.MOVES``): ``captures/NNN.exr``, the
+exact truth ``captures/NNN.csv`` and ``captures.json`` (``prismlab.render_folder``), the folder committed whole.
 
-Each capture is the ``after`` exposure of the scene's camera and prism (``scene.build``: black world,
-Cycles' metrology settings) with the board's mesh (``optics.boards``: white squares emitting
-``backlight_strength``, black ones emitting 0) placed at the capture's pose: OpenCV camera-frame
-vertices R p + t turned into the scene (Blender camera) frame by (x, -y, -z).  With ``regions``
-(the default) only the pixels where the result depends on the samples are rendered: those an edge of the
-board's exact image comes near (``optics.captures.edge_pixels``) and those whose rays cross a seam between
-the prism's triangles (``render_plan.seam_pixels``), in few windows (``render_plan.pixel_windows``); every other
-pixel sees one radiance in every sample and is filled with it: 0 off the board and on black squares, and
-on white squares the value Cycles gives a white pixel, read from a window rendered wholly inside a white
-square.  Bit-identical to the full frame (``tests/test_blender_captures.py``).  The truth comes from the exact trace, never
-from Blender.
+Each capture is the ``after`` exposure of the scene's camera and optics (``scene.build``: black world,
+Cycles' metrology settings) with the board placed at the capture's pose by its kind's builder
+(``scene.place_target``, ``builders.board``: white faces emitting ``backlight_strength``, black ones 0).
+With region rendering (the default wherever exact, ``Scene.render_regions``) only the pixels where the
+result depends on the samples are rendered: those an edge of the board's exact image comes near
+(``optics.captures.edge_pixels``) and those whose rays cross a seam between the optics' triangles
+(``render_plan.seam_pixels``), in few windows (``render_plan.pixel_windows``); every other pixel sees one
+radiance in every sample and is filled with it: 0 off the board and on black, and on white the value
+Cycles gives a white pixel, read from a window rendered wholly inside white.  Bit-identical to the full
+frame (``tests/blender/test_blender_captures.py``).  The truth comes from the exact trace, never from Blender.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -23,79 +21,62 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from ..optics.boards import board_to_camera, opencv_to_scene
-from ..optics.captures import BoardScene, capture_truth, edge_pixels, load_board_scene, white_pixels
+from ..optics.captures import capture_truth, edge_pixels, poses, white_pixels
 from ..optics.render_plan import pixel_windows, plan_render, seam_pixels
 from ..outputs import commit as folders
 from ..outputs.atomic import write_text
-from ..outputs.commit import check_out_dir, default_out_dir
+from ..outputs.commit import check_out_dir
 from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
-from ..scene.frames import blender_rows
+from ..scene.model import Scene
 from .settings import render_settings
 from . import compat, exr
-from .builders.base import material as _material, mesh_object as _mesh_object
-from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window
-from .scene import COLLECTION, build, seams_mm as _seams_mm
+from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _save_frame
+from .scene import build, place_target, seams_mm as _seams_mm
 
 CAPTURE_FILES = (CAPTURES_FILE, "captures")
 
 
-def _board_object(coll, bs: BoardScene, pose, white, black):
-    verts, faces, material = bs.board.mesh()
-    cam = board_to_camera(verts, pose.rvec, pose.tvec_mm)
-    faces = faces.tolist() if hasattr(faces, "tolist") else faces
-    return _mesh_object(coll, "board", opencv_to_scene(cam), faces, [white, black], material.tolist())
-
-
-def render_captures(scene_path, out_dir: Path | None = None, force: bool = False, samples: int | None = None,
-                    resolution: tuple[int, int] | None = None, seed: int | None = None,
-                    verbose: bool = False, regions: bool = True) -> Path:
-    """``prismlab render`` of a scene with ``[board]``: every capture, its truth and ``captures.json``."""
-    bs = load_board_scene(scene_path, samples, resolution, seed)
-    out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
+def render_captures(scene: Scene, out: Path, force: bool = False, scene_file: str = "",
+                    verbose: bool = False) -> Path:
+    """``prismlab render`` of a checked scene whose target moves (a board): every capture, its truth and
+    ``captures.json``, into ``out``; region-rendered where ``scene.render_regions``."""
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy_scene = bpy.context.scene
-    truth = capture_truth(bs)
+    board, shots, regions = scene.target, poses(scene), scene.render_regions
+    truth = capture_truth(scene)
     worst = max(float(miss.max()) for _, _, miss in truth)
-    labels = bs.board.labels()
-    scene = dataclasses.replace(bs.scene, render=dataclasses.replace(bs.scene.render, regions=False))
+    labels = board.labels()
     drop = folders.render_drop(out)
     with folders.writing(out, lambda name: drop(name) or name in CAPTURE_FILES, "render") as stage:
         tmp = folders.scratch(stage)
         (stage / "captures").mkdir()
-        built = build(scene, "after", bpy_scene)
-        far_m = max(float(np.abs(p.tvec_mm[2])) for p in bs.poses) * 1e-3
+        plan = plan_render(scene, "plain")
+        built = build(scene, "after", bpy_scene, plan)
+        far_m = max(float(np.abs(p.tvec_mm[2])) for p in shots) * 1e-3
         built.camera.data.clip_end = max(built.camera.data.clip_end, 4.0 * far_m)
-        white = _material("board_white", "emission", Color=(1.0, 1.0, 1.0, 1.0),
-                          Strength=scene.render.backlight_strength)
-        black = _material("board_black", "emission", Color=(0.0, 0.0, 0.0, 1.0), Strength=0.0)
         settings = render_settings(scene, 0, None)
         settings["regions"] = regions
         settings["window_sampling"] = "plain, the rest filled with its one radiance" if regions else None
         w, h = scene.camera.resolution_px
         seams_mm = _seams_mm(scene, built) if regions else {}
-        seams = seam_pixels(scene, seams_mm, [(0, 0, w - 1, h - 1)])  # the camera and prism stay: one mask for all
-        settings["targets"] = (f"{bs.board.kind} board: white squares emitting, black ones not"
+        seams = seam_pixels(scene, seams_mm, [(0, 0, w - 1, h - 1)])  # the camera and optics stay: one mask for all
+        settings["targets"] = (f"{board.kind} board: white squares emitting, black ones not"
                                f"{', region-rendered' if regions else ', full frame'}")
         per_capture = []
-        coll = bpy.data.collections[COLLECTION]
-        for k, pose in enumerate(bs.poses):
-            board = _board_object(coll, bs, pose, white, black)
+        for k, pose in enumerate(shots):
+            place_target(scene, built, pose)
             raw = Path(tmp) / f"{k:03d}.exr"
             bpy_scene.render.filepath = str(raw)
-            name = f"capture {k + 1}/{len(bs.poses)}"
+            name = f"capture {k + 1}/{len(shots)}"
             if regions:
-                seconds, cpu, windows = _render_regions(name, bs, pose, bpy_scene, Path(tmp), seams, verbose)
+                seconds, cpu, windows = _render_regions(name, scene, plan, pose, bpy_scene, Path(tmp), seams, verbose)
             else:
                 (seconds, cpu), windows = _render_still(name, verbose), None
-            mesh = board.data
-            bpy.data.objects.remove(board)
-            bpy.data.meshes.remove(mesh)
             exr.stamp(raw, stage / image_name(k), {"prismlab:format": "prismlab-captures/1",
                                                   "prismlab:capture": str(k),
-                                                  "prismlab:scene_file": str(scene_path),
+                                                  "prismlab:scene_file": scene_file,
                                                   "prismlab:version": __version__})
             points, px, miss = truth[k]
             write_text(stage / truth_name(k), truth_csv(labels, points, px))
@@ -103,23 +84,22 @@ def render_captures(scene_path, out_dir: Path | None = None, force: bool = False
                                 "tvec_mm": list(pose.tvec_mm), "forward_check_worst_px": float(miss.max()),
                                 "windows": windows,
                                 "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)})
-        record = captures_record(bs, str(scene_path), settings,
+        record = captures_record(scene, shots, scene_file, settings,
                                  {"prismlab": __version__, "blender": bpy.app.version_string}, per_capture, worst)
         write_text(stage / CAPTURES_FILE, json.dumps(record, indent=2) + "\n")
     return out
 
 
-def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, seams: np.ndarray, verbose: bool):
+def _render_regions(name: str, scene: Scene, plan, pose, bpy_scene, scratch: Path, seams: np.ndarray, verbose: bool):
     """Render one capture's edge and ``seams`` pixels in windows, fill the rest; save the frame to
     ``render.filepath``.  (wall s, CPU s, {"windows", "window_pixels", "edge_pixels"})."""
-    scene = bs.scene
     w, h = scene.camera.resolution_px
-    edges = edge_pixels(scene, bs.board, pose) | seams
-    white = white_pixels(scene, bs.board, pose) & ~edges
+    edges = edge_pixels(scene, scene.target, pose) | seams
+    white = white_pixels(scene, scene.target, pose) & ~edges
     samples = bpy_scene.cycles.samples
     windows = pixel_windows(edges, WINDOW_COST_PIXEL_SAMPLES / samples)
     probe = _white_probe(white)
-    frame_plan = plan_render(scene, "plain").exposures["after"]  # the frame's borders (a board scene has no windows of its own)
+    frame_plan = plan.exposures["after"]  # the frame's borders (a board scene has no windows of its own)
     r = bpy_scene.render
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
@@ -144,13 +124,7 @@ def _render_regions(name: str, bs: BoardScene, pose, bpy_scene, scratch: Path, s
                 frame[y0:y1 + 1, x0:x1 + 1] = np.where(edges[y0:y1 + 1, x0:x1 + 1, None], pixels,
                                                        frame[y0:y1 + 1, x0:x1 + 1])
         compat.set_image_format(r.image_settings, image_format)
-        image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
-        try:
-            image.pixels.foreach_set(blender_rows(frame).ravel())
-            with _quiet_stdout(not verbose):
-                image.save_render(path, scene=bpy_scene)
-        finally:
-            bpy.data.images.remove(image)
+        _save_frame(frame, path, bpy_scene, verbose)
     finally:
         r.use_border = r.use_crop_to_border = r.use_persistent_data = False
         compat.set_image_format(r.image_settings, image_format)

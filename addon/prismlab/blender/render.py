@@ -43,6 +43,7 @@ from ..optics.render_plan import WINDOW_SAMPLING  # noqa: F401  (the choices of 
 from ..optics.render_plan import ExposurePlan, RenderPlan, pixel_windows, plan_render
 from ..render_folder import header_strings, scene_record
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
+from ..scene.errors import InputError
 from ..scene.model import Scene
 from . import compat, exr
 from .scene import build, seams_mm
@@ -94,6 +95,9 @@ def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: s
                  before_from: Path | None = None) -> Path:
     """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
     scene); ``scene_file`` is what scene.json records as its file."""
+    if scene.target.MOVES:
+        raise InputError(f"{scene_file or scene.source}: its {scene.target.KIND} moves; its captures are rendered "
+                         "by prismlab render (prismlab.api.render), not as before and after exposures")
     plan = plan_render(scene, "adaptive" if adaptive_windows else window_sampling)
     out = Path(out_dir)
     check_out_dir(out, force)

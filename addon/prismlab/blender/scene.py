@@ -34,6 +34,7 @@ class BuiltExposure:
     objects: dict
     world: bpy.types.World
     facts: dict
+    context: BuildContext | None = None  # what the builders built it with (``place_target``)
 
     @property
     def plate(self) -> bpy.types.Object | None:
@@ -110,8 +111,7 @@ def _world(scene: Scene) -> bpy.types.World:
     background.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     tree.links.new(background.outputs[0], out.inputs["Surface"])
     background.inputs["Strength"].default_value = 0.0
-    if scene.target is not None:  # a board scene (blender.captures) adds its board itself
-        builders.builder(scene.target.KIND).world(scene.target, scene, tree, background)
+    builders.builder(scene.target.KIND).world(scene.target, scene, tree, background)
     return world
 
 
@@ -155,14 +155,30 @@ def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None,
     camera = _camera(coll, scene, exposure, plan.clip_m)
     bpy_scene.camera = camera
     ctx = BuildContext(coll, camera, exposure, plan, black())
-    if scene.target is not None:
-        builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
+    builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
     for index, optic in enumerate(optics):
         builders.builder(optic.KIND).objects(optic, scene, ctx, index)
     world = _world(scene)
     bpy_scene.world = world
     configure_cycles(bpy_scene, scene)
-    return BuiltExposure(camera, ctx.objects, world, ctx.facts)
+    return BuiltExposure(camera, ctx.objects, world, ctx.facts, ctx)
+
+
+def place_target(scene: Scene, built: BuiltExposure, pose) -> list[bpy.types.Object]:
+    """A moving target (a board, ``TargetPart.MOVES``) at one capture's ``pose`` in a built exposure, by its
+    kind's builder; the objects of the pose before are removed first.  Returns the target's objects."""
+    ctx = built.context
+    for name in ctx.posed:
+        obj = ctx.objects.pop(name)
+        data = obj.data
+        bpy.data.objects.remove(obj)
+        if isinstance(data, bpy.types.Mesh) and data.users == 0:
+            bpy.data.meshes.remove(data)
+    ctx.pose = pose
+    before = set(ctx.objects)
+    builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
+    ctx.posed = [name for name in ctx.objects if name not in before]
+    return [ctx.objects[name] for name in ctx.posed]
 
 
 def seams_mm(scene: Scene, built: BuiltExposure) -> dict[tuple[int, int], object]:

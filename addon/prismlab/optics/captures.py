@@ -1,6 +1,8 @@
 """Captures of a calibration board: the board's poses before the camera, and the exact image of every
 corner through the prism (the truth a calibration is judged by).
 
+The captures are the ``[captures]`` section a board part (``prismlab.optics.boards``) reads beside its
+own; ``poses(scene)`` draws them (once per scene).
 A pose is OpenCV's: ``rvec``, ``tvec_mm`` take board-frame points (``prismlab.optics.boards``) into the
 OpenCV camera frame (x right, y down, z forward), P_cam = R P_board + t.  The prism (and the camera) stay
 fixed; only the board moves.  The image of a board point is the sensor point whose ray -- from the lens
@@ -10,18 +12,18 @@ Newton's method on the forward trace, converged to 1e-9 px; ``forward_miss_px`` 
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..scene.errors import SpecError
 from ..scene.frames import frame_extent_px, px_to_sensor_mm, sensor_mm_to_px
 from ..scene.model import Scene
-from ..scene import reader as spec
 from . import trace
-from .boards import board_rotation, opencv_to_scene
-from .wedge import Prism
+from .render_plan import mark_pixels
 
 MAX_CAPTURES = 200
 MAX_CAPTURE_PIXELS = 1 << 29  # count x W x H of one render: 200 captures of 2.7 Mpx
@@ -60,6 +62,24 @@ class Captures:
     in_frame: bool = True
     margin_px: float = 8.0
     poses: tuple[Pose, ...] = ()
+
+
+def opencv_to_scene(points: np.ndarray) -> np.ndarray:
+    """OpenCV camera frame (x right, y down, z forward) -> prismlab's scene frame (x right, y up, -z forward)."""
+    return np.asarray(points, float) * np.array([1.0, -1.0, -1.0])
+
+
+def board_rotation(tilt_deg: float, tilt_azimuth_deg: float, roll_deg: float) -> np.ndarray:
+    """Board -> camera rotation: roll about the board's normal, then a tilt of the normal by ``tilt_deg``
+    about the in-plane axis at ``tilt_azimuth_deg`` from the camera's x axis (OpenCV frame)."""
+    roll = math.radians(roll_deg)
+    cr, sr = math.cos(roll), math.sin(roll)
+    rz = np.array([[cr, -sr, 0.0], [sr, cr, 0.0], [0.0, 0.0, 1.0]])
+    az, tilt = math.radians(tilt_azimuth_deg), math.radians(tilt_deg)
+    k = np.array([math.cos(az), math.sin(az), 0.0])
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    rt = np.eye(3) + math.sin(tilt) * kx + (1.0 - math.cos(tilt)) * (kx @ kx)
+    return rt @ rz
 
 
 # --------------------------------------------------------------------------- the exact image of board points
@@ -229,26 +249,17 @@ def sample_poses(scene: Scene, board, captures: Captures, source: str = "") -> t
     return tuple(poses)
 
 
-__all__ = ["Captures", "MAX_CAPTURES", "MAX_CAPTURE_PIXELS", "Pose", "board_points_px", "check_pose",
-           "forward_miss_px", "in_frame", "opencv_to_scene", "pinhole_points_px", "sample_poses"]
+@functools.lru_cache(maxsize=16)
+def poses(scene: Scene) -> tuple[Pose, ...]:
+    """The poses of a board scene's captures (``scene.target``: a board with its ``captures``), drawn once per
+    scene (``sample_poses``); ``SpecError`` naming ``captures`` when they cannot be."""
+    try:
+        return sample_poses(scene, scene.target, scene.target.captures, scene.source)
+    except trace.TraceError as exc:
+        raise SpecError(scene.source, "captures", f"a capture cannot be traced ({exc})") from None
 
 
-# --------------------------------------------------------------------------- the board scene file
-
-
-@dataclass(frozen=True)
-class BoardScene:
-    """A scene file with ``[board]`` and ``[captures]``: the camera, the prism and the render settings as a
-    ``Scene`` (no plate, no collimators), the board, the captures and their poses."""
-
-    scene: Scene
-    board: object
-    captures: Captures
-    poses: tuple[Pose, ...]
-
-    @property
-    def source(self) -> str:
-        return self.scene.source
+# --------------------------------------------------------------------------- the [captures] section
 
 
 def _range(t, key: str, default: tuple[float, float], lo: float, hi: float) -> tuple[float, float]:
@@ -306,65 +317,17 @@ def parse_captures(t) -> Captures:
     return Captures(count, seed, distance, tilt, roll, in_frame_, margin)
 
 
-def board_scene_from_dict(data, source: str = "") -> BoardScene:
-    """Validate a parsed board scene file: ``title``, ``[camera]`` (no ``reduction``: the board moves, the
-    pinhole's distance is the focal length), ``[board]``, ``[captures]``, optional ``[prism]``, ``[render]``."""
-    from .boards import parse_board
-
-    top = spec.SectionReader(source, "", dict(data))
-    title = top.string("title", "")
-    for other in ("plate", "collimators", "paper"):
-        if top.has(other):
-            top.used.add(other)
-            raise top.error(other, "a scene with [board] photographs the board; remove this section")
-    camera = spec._parse_camera(spec.SectionReader(source, "camera", top.raw("camera", required=True)), False, "board")
-    if camera.tip_deg:
-        raise SpecError(source, "camera.tip_deg", "must be 0 with [board]: the poses are in the camera's frame")
-    board = parse_board(spec.SectionReader(source, "board", top.raw("board", required=True)))
-    captures = parse_captures(spec.SectionReader(source, "captures", top.raw("captures", required=True)))
-    prism = Prism.from_section(spec.SectionReader(source, "prism", top.raw("prism"))) if top.has("prism") else None
-    render = spec._parse_render(spec.SectionReader(source, "render", top.raw("render", {})))
-    top.finish()
-    w, h = camera.resolution_px
-    if captures.count * w * h > MAX_CAPTURE_PIXELS:
-        raise SpecError(source, "captures.count", f"{captures.count} captures of {w}x{h} px are "
-                        f"{captures.count * w * h} px; at most {MAX_CAPTURE_PIXELS} are rendered")
-    scene = Scene(camera, None, (prism,) if prism is not None else (), render, title, source)
-    if prism is not None:
-        aperture = trace.prism_aperture_radius_mm(scene)
-        if prism.axial_thickness_mm - aperture * math.tan(prism.apex_rad) <= 0:
-            raise SpecError(source, "prism.axial_thickness_mm", "the prism does not cover the field: make it "
-                            f"thicker than {aperture * math.tan(prism.apex_rad):.2f} mm")
-    try:
-        poses = sample_poses(scene, board, captures, source)
-    except trace.TraceError as exc:
-        raise SpecError(source, "captures", f"a capture cannot be traced ({exc})") from None
-    return BoardScene(scene, board, captures, poses)
-
-
-def is_board_scene(data) -> bool:
-    """True for a parsed scene file with a ``[board]`` section."""
-    return isinstance(data, dict) and "board" in data
-
-
-def read_board_scene_data(path) -> dict:
-    """The parsed TOML of a board scene file (the bounded reader, as every scene file)."""
-    return spec.load_toml(path, spec.SCENE_FILE)
-
-
-def load_board_scene(path, samples: int | None = None, resolution: tuple[int, int] | None = None,
-                     seed: int | None = None) -> BoardScene:
-    """Read and validate a board scene file, with the command line's overrides of ``render.samples``,
-    ``render.seed`` and ``camera.resolution_px`` (the sensor keeps its width; the poses are drawn for it)."""
-    data = read_board_scene_data(path)
-    sections = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
-    if samples is not None or seed is not None:
-        render = sections.setdefault("render", {})
-        if isinstance(render, dict):
-            render.update({k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None})
-    if resolution is not None and isinstance(sections.get("camera"), dict):
-        sections["camera"]["resolution_px"] = list(resolution)
-    return board_scene_from_dict(sections, str(path))
+def captures_section(captures: Captures, explicit: tuple[Pose, ...] | None = None) -> dict[str, Any]:
+    """``[captures]`` resolved, every default filled in (``parse_captures`` reads it back); with ``explicit``:
+    those poses instead of the count and the ranges."""
+    if explicit is None and captures.poses:
+        explicit = captures.poses
+    if explicit is not None:
+        return {"in_frame": captures.in_frame, "margin_px": captures.margin_px,
+                "poses": [{"rvec": list(p.rvec), "tvec_mm": list(p.tvec_mm)} for p in explicit]}
+    return {"count": captures.count, "seed": captures.seed, "distance_mm": list(captures.distance_mm),
+            "tilt_deg": list(captures.tilt_deg), "roll_deg": list(captures.roll_deg),
+            "in_frame": captures.in_frame, "margin_px": captures.margin_px}
 
 
 # --------------------------------------------------------------------------- region rendering of a capture
@@ -397,11 +360,7 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
         step = np.r_[np.repeat(poly[1:] - poly[:-1], pieces, axis=0), np.zeros((1, 2))]
         t[-1] = 0.0
         points = start + step * t[:, None]
-        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
-            x = np.floor(points[:, 0] + sx * margin + 0.5).astype(int)
-            y = np.floor(points[:, 1] + sy * margin + 0.5).astype(int)
-            keep = (x >= 0) & (x < w) & (y >= 0) & (y < h)
-            mask[y[keep], x[keep]] = True
+        mark_pixels(mask, points, margin)
     return mask
 
 
@@ -419,9 +378,7 @@ def rectangle_outline_px(scene: Scene, pose: Pose, x0: float, y0: float, x1: flo
 
 def white_regions_px(scene: Scene, board, pose: Pose, points_per_edge: int = 16) -> tuple[np.ndarray, list[np.ndarray]]:
     """The exact images of the board's outline (margin included) and of each of its black squares."""
-    s = board.square_mm
-    black = [rectangle_outline_px(scene, pose, (i - 1) * s, (j - 1) * s, i * s, j * s, points_per_edge)
-             for j in range(board.rows + 1) for i in range(board.cols + 1) if (i + j) % 2 == 0]
+    black = [rectangle_outline_px(scene, pose, *square, points_per_edge) for square in board.black_squares_mm()]
     return rectangle_outline_px(scene, pose, *board.extent_mm(), points_per_edge), black
 
 
@@ -453,7 +410,8 @@ def feature_truth_px(scene: Scene, board, pose: Pose) -> tuple[np.ndarray, np.nd
     return np.array([polygon_centroid(traced[k * n:(k + 1) * n]) for k in range(len(outlines))]), miss
 
 
-def capture_truth(bs: BoardScene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Per capture: (object points (N, 3) mm, exact image (N, 2) px, forward-trace miss (N,) px)."""
-    points = bs.board.object_points()
-    return [(points, *feature_truth_px(bs.scene, bs.board, pose)) for pose in bs.poses]
+def capture_truth(scene: Scene) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per capture of a board scene: (object points (N, 3) mm, exact image (N, 2) px, forward-trace miss (N,) px)."""
+    board = scene.target
+    points = board.object_points()
+    return [(points, *feature_truth_px(scene, board, pose)) for pose in poses(scene)]

@@ -200,13 +200,19 @@ def edge_pixels(size_px: tuple[int, int], outlines_px) -> np.ndarray:
         t = np.concatenate([np.arange(k) / k for k in pieces])
         start = np.repeat(a, pieces, axis=0)
         points = start + (np.repeat(b, pieces, axis=0) - start) * t[:, None]
-        for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
-            # the pixels holding x - margin and x + margin (pixel i covers [i - 0.5, i + 0.5]): margin < 0.5
-            x = np.floor(points[:, 0] + sx * margin + 0.5).astype(int)
-            y = np.floor(points[:, 1] + sy * margin + 0.5).astype(int)
-            keep = (x >= 0) & (x < w) & (y >= 0) & (y < h)
-            mask[y[keep], x[keep]] = True
+        mark_pixels(mask, points, margin)
     return mask
+
+
+def mark_pixels(mask: np.ndarray, points: np.ndarray, margin: float) -> None:
+    """Set the pixels of ``mask`` (H, W) holding each point (N, 2) px moved by +-``margin`` in each axis (pixel
+    i covers [i - 0.5, i + 0.5]; margin < 0.5), points off the frame left out."""
+    h, w = mask.shape
+    for sx, sy in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+        x = np.floor(points[:, 0] + sx * margin + 0.5).astype(int)
+        y = np.floor(points[:, 1] + sy * margin + 0.5).astype(int)
+        keep = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+        mask[y[keep], x[keep]] = True
 
 
 def pixel_windows(mask: np.ndarray, window_cost_px: float) -> list[Window]:

@@ -128,7 +128,7 @@ class Scene:
 
     def part(self, kind: str):
         """The target if of ``kind``, else the first optic of ``kind``; None without one."""
-        if self.target is not None and self.target.KIND == kind:
+        if self.target.KIND == kind:
             return self.target
         return next((o for o in self.optics if o.KIND == kind), None)
 
@@ -169,8 +169,8 @@ class Scene:
 
     @property
     def _focused_at_infinity(self) -> bool:
-        """v = f: a target at infinity, or none (a board scene, ``optics.captures``, whose board moves)."""
-        return self.target is None or self.target.AT_INFINITY
+        """v = f: a target at infinity, or a board (``TargetPart.AT_INFINITY``: no ``[camera] reduction``)."""
+        return self.target.AT_INFINITY
 
     @property
     def focal_length_px(self) -> float:
@@ -220,7 +220,7 @@ class Scene:
         region rendering is exact (no prism with Fresnel reflections, whose ghosts fall outside the windows)."""
         if self.render.regions is not None:
             return self.render.regions
-        return all(part.regions_exact for part in (self.target, *self.optics) if part is not None)
+        return all(part.regions_exact for part in (self.target, *self.optics))
 
 
 def target_label(semidiagonal: str, position: int | float) -> str:
@@ -232,12 +232,12 @@ def _part_sections(target: TargetPart, optics: tuple[OpticPart, ...]) -> dict[st
     """The parts' file sections: each in its own section where it has one (a single optic), else
     ``[target]`` and ``[[optics]]`` tables naming their ``kind``."""
     out: dict[str, Any] = {}
-    if target is None:  # a board scene (optics.captures) writes its [board] itself
-        pass
-    elif target.SECTION:
-        out[target.SECTION] = target.to_section()
+    if target.SECTION:
+        own = target.to_section()
+        out[target.SECTION] = {KIND_KEY: target.KIND, **own} if target.SHARED_SECTION else own
     else:
         out[TARGET_SECTION] = {KIND_KEY: target.KIND, **target.to_section()}
+    out.update(target.companion_sections())
     if len(optics) == 1 and optics[0].SECTION:
         out[optics[0].SECTION] = optics[0].to_section()
     elif optics:

@@ -7,8 +7,9 @@ step, its checks.  The scene reader (``prismlab.scene.model.from_dict``) finds a
 never names one.  In the Blender layer each kind has one builder (``prismlab.blender.builders``).
 
 File sections: a kind with a ``SECTION`` of its own (the paper's ``[plate]``, ``[collimators]``,
-``[prism]``) may be written there; every kind may be written as ``[target] kind = "..."`` (the one target)
-or as one ``[[optics]] kind = "..."`` table per optic, in order from the lens outward.
+``[prism]``) may be written there, kinds sharing a section (the boards' ``[board]``) with their ``kind``;
+every kind may be written as ``[target] kind = "..."`` (the one target) or as one ``[[optics]] kind = "..."``
+table per optic, in order from the lens outward.
 
 This module imports nothing of prismlab's above the scene layer.  The built-in kinds live in
 ``prismlab.optics``: ``prismlab/__init__.py`` (the package root, above every layer) hands ``provide`` a loader
@@ -26,6 +27,7 @@ KIND_KEY = "kind"
 
 _KINDS: dict[str, dict[str, type]] = {OPTIC: {}, TARGET: {}}
 _SECTIONS: dict[str, type] = {}
+_SHARED: dict[str, set[type]] = {}  # the shared sections and their kinds
 _LOADERS: list[Callable[[], Any]] = []
 
 
@@ -35,6 +37,11 @@ class Part:
     KIND: ClassVar[str]  # its name in files and in the builders' table: "prism", "plate", "lens"
     ROLE: ClassVar[str]  # OPTIC or TARGET
     SECTION: ClassVar[str | None] = None  # a file section of its own ("prism"), or None
+    # True: several kinds share SECTION, each table naming its ``kind`` (``[board] kind = "charuco"``)
+    SHARED_SECTION: ClassVar[bool] = False
+    # top-level sections the kind reads beside its own (a board's ``[captures]``): ``from_section(t, **{name:
+    # SectionReader})``, each required; ``companion_sections()`` writes them back
+    COMPANIONS: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def from_section(cls, t) -> "Part":
@@ -45,6 +52,10 @@ class Part:
     def to_section(self) -> dict[str, Any]:
         """The resolved section (every default filled in, without ``kind``), TOML/JSON-ready."""
         raise NotImplementedError
+
+    def companion_sections(self) -> dict[str, Any]:
+        """The resolved ``COMPANIONS`` sections by name."""
+        return {}
 
     @property
     def regions_exact(self) -> bool:
@@ -96,8 +107,13 @@ class TargetPart(Part):
     """
 
     ROLE: ClassVar[str] = TARGET
-    AT_INFINITY: ClassVar[bool] = False  # True: no [camera] reduction (collimators)
+    # True: the camera is focused at infinity, v = f, no [camera] reduction: collimators, and boards (whose
+    # distance is each pose's)
+    AT_INFINITY: ClassVar[bool] = False
     SIZE_KEY: ClassVar[str] = ""  # the key named when a feature's image is too small ("plate.hole_diameter_mm")
+    # True: photographed from many poses (``[captures]``: a board), each capture an image of its own, rather
+    # than in the before and after exposures; its features are then each capture's (``optics.captures``)
+    MOVES: ClassVar[bool] = False
     WINDOW_SAMPLING: ClassVar[str] = "plain"  # how a region render samples its windows by default
 
     def features(self, scene) -> tuple:
@@ -114,7 +130,7 @@ class TargetPart(Part):
 
 
 def register(cls: type) -> type:
-    """Class decorator: add a part kind (unique ``KIND`` within its role, unique ``SECTION``)."""
+    """Class decorator: add a part kind (unique ``KIND`` within its role, unique ``SECTION`` unless shared)."""
     role = getattr(cls, "ROLE", None)
     kind = getattr(cls, "KIND", None)
     if role not in ROLES or not isinstance(kind, str) or not kind:
@@ -122,12 +138,15 @@ def register(cls: type) -> type:
     if kind in _KINDS[role] and _KINDS[role][kind] is not cls:
         raise ValueError(f"{cls.__name__}: a {role} kind {kind!r} is registered already")
     section = cls.SECTION
-    if section is not None and (section in (OPTICS_SECTION, TARGET_SECTION)
-                                or _SECTIONS.get(section, cls) is not cls):
+    owner = _SECTIONS.get(section)
+    if section is not None and (section in (OPTICS_SECTION, TARGET_SECTION) or (
+            owner not in (None, cls) and not (cls.SHARED_SECTION and section in _SHARED and owner.ROLE == role))):
         raise ValueError(f"{cls.__name__}: the section [{section}] is taken")
     _KINDS[role][kind] = cls
     if section is not None:
-        _SECTIONS[section] = cls
+        _SECTIONS.setdefault(section, cls)
+        if cls.SHARED_SECTION:
+            _SHARED.setdefault(section, set()).add(cls)
     return cls
 
 
@@ -135,7 +154,13 @@ def unregister(cls: type) -> None:
     """Remove a kind added by ``register`` (tests' toy parts)."""
     _KINDS[cls.ROLE].pop(cls.KIND, None)
     if cls.SECTION is not None:
-        _SECTIONS.pop(cls.SECTION, None)
+        _SHARED.get(cls.SECTION, set()).discard(cls)
+        if _SECTIONS.get(cls.SECTION) is cls:
+            _SECTIONS.pop(cls.SECTION)
+            if _SHARED.get(cls.SECTION):
+                _SECTIONS[cls.SECTION] = next(iter(_SHARED[cls.SECTION]))
+        if not _SHARED.get(cls.SECTION):
+            _SHARED.pop(cls.SECTION, None)
 
 
 def provide(loader: Callable[[], Any]) -> None:
@@ -154,16 +179,24 @@ def kind(role: str, name: str) -> type | None:
     return _KINDS[role].get(name)
 
 
-def kinds(role: str) -> tuple[str, ...]:
-    """The registered kinds of ``role``, sorted (messages list them whichever module registered first)."""
+def kinds(role: str, section: str | None = None) -> tuple[str, ...]:
+    """The registered kinds of ``role`` (with ``section``: those written in that shared section), sorted
+    (messages list them whichever module registered first)."""
     _loaded()
-    return tuple(sorted(_KINDS[role]))
+    return tuple(sorted(k for k, cls in _KINDS[role].items() if section is None or cls.SECTION == section))
 
 
 def section_kind(section: str) -> type | None:
-    """The kind whose own section is ``[section]``, or None."""
+    """The kind whose own section is ``[section]``, or None (None too for a shared section: its table names
+    its kind, ``shared_section``)."""
     _loaded()
-    return _SECTIONS.get(section)
+    return None if section in _SHARED else _SECTIONS.get(section)
+
+
+def shared_section(section: str) -> bool:
+    """Whether several kinds share ``[section]``, each table naming its ``kind`` (``[board]``)."""
+    _loaded()
+    return section in _SHARED
 
 
 def own_sections(role: str) -> tuple[str, ...]:

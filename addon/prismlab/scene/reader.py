@@ -214,18 +214,20 @@ def _target_section(top: SectionReader, source: str) -> tuple[SectionReader, typ
         raise SpecError(source, given[1] if len(given) > 1 else TARGET_SECTION,
                         f"give exactly one of {', '.join(shown[:-1])} and {shown[-1]}")
     t = SectionReader(source, given[0], top.raw(given[0]))
-    if given[0] != TARGET_SECTION:
+    if given[0] != TARGET_SECTION and not parts.shared_section(given[0]):
         return t, parts.section_kind(given[0])
-    return t, _kind_of(t, parts.TARGET)
+    return t, _kind_of(t, parts.TARGET, given[0] if given[0] != TARGET_SECTION else None)
 
 
-def _kind_of(t: SectionReader, role: str) -> type:
-    """The registered kind a ``[target]`` or ``[[optics]]`` table names with its ``kind`` key."""
+def _kind_of(t: SectionReader, role: str, shared: str | None = None) -> type:
+    """The registered kind a ``[target]`` or ``[[optics]]`` table (or a ``shared`` section, ``[board]``) names
+    with its ``kind`` key."""
     name = t.raw(KIND_KEY, required=True)
     cls = parts.kind(role, name) if isinstance(name, str) else None
-    if cls is None:
-        known = ", ".join(map(repr, parts.kinds(role)))
-        raise t.error(KIND_KEY, f"unknown {role} kind {shorten(repr(name))}; the registered kinds are {known}")
+    if cls is None or (shared is not None and cls.SECTION != shared):
+        known = ", ".join(map(repr, parts.kinds(role, shared)))
+        raise t.error(KIND_KEY, f"unknown {role} kind {shorten(repr(name))}; the registered kinds"
+                      f"{f' of [{shared}]' if shared else ''} are {known}")
     return cls
 
 
@@ -259,7 +261,8 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     at_infinity = target_t.name if target_kind.AT_INFINITY else ""
     camera = _parse_camera(SectionReader(source, "camera", top.raw("camera", required=True)),
                            not target_kind.AT_INFINITY, at_infinity)
-    target = target_kind.from_section(target_t)
+    target = target_kind.from_section(target_t, **{name: SectionReader(source, name, top.raw(name, required=True))
+                                                   for name in target_kind.COMPANIONS})
     optics = _optics(top, source)
     render = _parse_render(SectionReader(source, "render", top.raw("render", {})))
     paper = (_parse_paper(SectionReader(source, "paper", top.raw("paper")), target.KIND == "plate", target_t.name)

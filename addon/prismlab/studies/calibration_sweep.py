@@ -12,8 +12,10 @@ import io
 from pathlib import Path
 
 from ..analysis import calibrate
-from ..optics.captures import BoardScene, capture_truth, load_board_scene, sample_poses
+from ..optics.captures import capture_truth
+from ..optics.checks import load_scene
 from ..optics import trace
+from ..scene.model import Scene
 from ..outputs.tables import Table
 from ..optics.wedge import apex_from_power
 
@@ -21,23 +23,23 @@ POWERS = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0)
 MODELS = ("pinhole", "radial", "radial_tangential", "thin_prism", "rational", "tilted")
 
 
-def with_power(bs: BoardScene, power: float) -> BoardScene:
-    """The same camera, board and capture ranges through a prism of ``power`` prism dioptres (none at 0); the
-    poses drawn again so that the board stays in the frame."""
+def with_power(base: Scene, power: float) -> Scene:
+    """The same camera, board and capture ranges through a prism of ``power`` prism dioptres (none at 0); its
+    poses (``captures.poses``) are drawn again so that the board stays in the frame."""
     import math
 
     if power == 0.0:
-        scene = dataclasses.replace(bs.scene, optics=())
+        scene = dataclasses.replace(base, optics=())
     else:
-        prism = bs.scene.prism
+        prism = base.prism
         apex = math.degrees(apex_from_power(power, prism.refractive_index))
         prism = dataclasses.replace(prism, apex_deg=apex, power_prism_dioptres=power)
-        scene = dataclasses.replace(bs.scene, optics=(prism,))
+        scene = dataclasses.replace(base, optics=(prism,))
         # the glass as thin as the preset's, or just thick enough to cover the field at its apex edge
         edge = trace.prism_aperture_radius_mm(scene) * math.tan(math.radians(apex))
         scene = dataclasses.replace(scene, optics=(dataclasses.replace(
             prism, axial_thickness_mm=max(prism.axial_thickness_mm, edge + 0.5)),))
-    return dataclasses.replace(bs, scene=scene, poses=sample_poses(scene, bs.board, bs.captures))
+    return scene
 
 
 def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
@@ -45,16 +47,16 @@ def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
     import cv2
     import numpy as np
 
-    base = load_board_scene(scene_file)
+    base = load_scene(scene_file)
     rows = []
     for power in powers:
-        bs = with_power(base, power)
-        truth = [px for _, px, _ in capture_truth(bs)]
-        size = tuple(bs.scene.camera.resolution_px)
-        depths = calibrate.board_depths_mm(bs)
+        scene = with_power(base, power)
+        truth = [px for _, px, _ in capture_truth(scene)]
+        size = tuple(scene.camera.resolution_px)
+        depths = calibrate.board_depths_mm(scene)
         hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
-        cals = [calibrate.calibrate(m, bs.board.object_points(), truth, size) for m in models]
-        for cal, te in ((c, calibrate.true_error(bs, c, depths[1], hull, depths_mm=depths)) for c in cals):
+        cals = [calibrate.calibrate(m, scene.target.object_points(), truth, size) for m in models]
+        for cal, te in ((c, calibrate.true_error(scene, c, depths[1], hull, depths_mm=depths)) for c in cals):
             near, far = te.by_distance[0], te.by_distance[-1]
             rows.append((power, cal.model, cal.rms_px, te.covered_rms_px, te.covered_worst_px, te.rms_px,
                          near[1], far[1]))

@@ -6,6 +6,7 @@ is a new module here and one line in the table (or ``register`` from outside, as
 from __future__ import annotations
 
 from .base import Builder
+from .board import BoardBuilder
 from .collimators import CollimatorsBuilder
 from .hole_plate import PlateBuilder
 from .wedge import PrismBuilder
@@ -14,6 +15,8 @@ BUILDERS: dict[str, Builder] = {
     "plate": PlateBuilder(),
     "collimators": CollimatorsBuilder(),
     "prism": PrismBuilder(),
+    "chessboard": BoardBuilder(),
+    "circles": BoardBuilder(),
 }
 
 

@@ -20,7 +20,8 @@ MM = 1e-3  # Blender units (m) per scene mm
 @dataclass
 class BuildContext:
     """One exposure being built: its collection, camera, the render plan (``plan.apertures_mm``: the optics'
-    clear apertures), the shared black material and what was built."""
+    clear apertures), the shared black material and what was built; for a moving target (a board) the
+    capture's ``pose`` and the materials kept from one pose to the next."""
 
     collection: bpy.types.Collection
     camera: bpy.types.Object
@@ -29,6 +30,9 @@ class BuildContext:
     black: bpy.types.Material
     objects: dict[str, bpy.types.Object] = field(default_factory=dict)
     facts: dict[str, Any] = field(default_factory=dict)  # what the render records (``hole_segments``)
+    pose: Any = None  # prismlab.optics.captures.Pose of a moving target's capture
+    materials: dict[str, bpy.types.Material] = field(default_factory=dict)
+    posed: list[str] = field(default_factory=list)  # the objects' names of the pose built last
 
 
 class Builder:
