@@ -9,12 +9,14 @@ from .base import Builder
 from .board import BoardBuilder
 from .collimators import CollimatorsBuilder
 from .hole_plate import PlateBuilder
+from .lens import LensBuilder
 from .wedge import PrismBuilder
 
 BUILDERS: dict[str, Builder] = {
     "plate": PlateBuilder(),
     "collimators": CollimatorsBuilder(),
     "prism": PrismBuilder(),
+    "lens": LensBuilder(),
     "chessboard": BoardBuilder(),
     "circles": BoardBuilder(),
 }
