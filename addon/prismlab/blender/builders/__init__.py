@@ -6,6 +6,7 @@ is a new module here and one line in the table (or ``register`` from outside, as
 from __future__ import annotations
 
 from .base import Builder
+from .board import BoardBuilder
 from .collimators import CollimatorsBuilder
 from .hole_plate import PlateBuilder
 from .lens import LensBuilder
@@ -16,6 +17,8 @@ BUILDERS: dict[str, Builder] = {
     "collimators": CollimatorsBuilder(),
     "prism": PrismBuilder(),
     "lens": LensBuilder(),
+    "chessboard": BoardBuilder(),
+    "circles": BoardBuilder(),
 }
 
 
