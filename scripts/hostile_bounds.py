@@ -79,6 +79,9 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("sweep: 100 items of distinct geometry, the last one's prism beyond the plate",
          ["sweep", scene("last_bad.toml", f'base = "{sweep_base}"\n[grid]\n"prism.distance_mm" = ['
                          + ", ".join(f"{10 + i / 100:.2f}" for i in range(99)) + ", 900.0]\n"), "--out", out]),
+        ("sweep: 100 items of distinct geometry, the last one's targets outside the frame (a traced check)",
+         ["sweep", scene("last_outside.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_deg" = ['
+                         + ", ".join(f"{i / 100:.2f}" for i in range(99)) + ", 40.0]\n"), "--out", out]),
         ("sweep: a grid of 10^30 items",
          ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
              f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'

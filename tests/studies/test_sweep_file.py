@@ -210,7 +210,20 @@ def test_plain_detections_read_as_the_csv_module_reads_them(tmp_path, monkeypatc
     plain, quoted = tmp_path / "plain.csv", tmp_path / "quoted.csv"
     plain.write_text("x,item,y,exposure,note\n" + "".join(f"{x},{i},{y},{e},-\n" for i, e, x, y in rows))
     quoted.write_text('x,item,y,exposure,note\n' + "".join(f'"{x}",{i},{y},{e},"-"\n' for i, e, x, y in rows))
-    a, b = read_detections(plain, set(ids)), read_detections(quoted, set(ids))
+    text = plain.read_text().splitlines(keepends=True)
+    x = rows[3999][2]
+    text[100], text[4000] = text[100].replace(",-\n", ",é\n"), "0" * (70 - len(x)) + text[4000]
+    rows[3999] = (*rows[3999][:2], "0" * (70 - len(x)) + x, rows[3999][3])
+    plain.write_text("".join(text))  # a chunk not ASCII and one with a 70-character number: read by their rows
+    quoted.write_text('x,item,y,exposure,note\n' + "".join(f'"{x}",{i},{y},{e},"-"\n' for i, e, x, y in rows))
+    from prismlab.studies import score
+
+    checked_whole = []
+    whole = score._plain_detections
+    monkeypatch.setattr(score, "_plain_detections", lambda *args: checked_whole.append(whole(*args)) or checked_whole[-1])
+    a = read_detections(plain, set(ids))
+    assert [found is None for found in checked_whole].count(True) == 1 and len(checked_whole) >= 3
+    b = read_detections(quoted, set(ids))
     assert list(a) == list(b) == sorted(a, key="\t".join) and len(a) == 14
     assert all(np.array_equal(a[k], b[k]) for k in a) and sum(map(len, a.values())) == len(rows)
     first = next(k for k, r in enumerate(rows) if r[0].strip() == ids[2] and r[1] == "before")

@@ -11,7 +11,6 @@ string.  Every refusal is one ``SpecError`` naming the file (and the key), one t
 from __future__ import annotations
 
 import csv
-import functools
 import json
 import os
 import re
@@ -247,7 +246,7 @@ def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[CsvChunk]:
 class CsvChunk:
     """Whole lines of a CSV file that start after line ``number``: its ``rows`` (blank lines and ``#`` comments
     left out) with their line ``numbers``; and, when the chunk is *plain* (no quote, comment, blank line or CR:
-    the rows are the lines split at commas, as ``csv`` would split them), its ``columns`` without a list per
+    the rows are the lines split at commas, as ``csv`` would split them), its ``cells`` without a list per
     row, for a reader that checks each column whole."""
 
     def __init__(self, lines: list[str], number: int, path: Any):
@@ -280,25 +279,58 @@ class CsvChunk:
             return (self.number + 1, self.lines[0].split(",")) if self.lines else None
         return (self.numbers[0], self.rows[0]) if self.rows else None
 
-    def columns(self, skip: int = 0) -> list[list[str]] | None:
-        """The cells of the rows after the first ``skip`` as columns, if the chunk is plain and each of those
-        rows has as many cells as the first (one regular-expression pass and one split); else None (read
-        ``rows``)."""
+    def cells(self, skip: int = 0) -> PlainCells | None:
+        """The cells of the rows after the first ``skip`` (``PlainCells``), if the chunk is plain ASCII and each
+        of those rows has as many cells as the first; else None (read ``rows``)."""
         if not self.plain or len(self.lines) <= skip:
             return None
-        text = self._joined[sum(len(line) + 1 for line in self.lines[:skip]):]
-        fields = self.lines[skip].count(",") + 1
-        if not _rows_of(fields).fullmatch(text):
+        return PlainCells.of(self._joined[sum(len(line) + 1 for line in self.lines[:skip]):])
+
+
+class PlainCells:
+    """The cells of plain ASCII rows of as many cells each, as byte ranges of their text (``start``, ``end``:
+    rows x cells), found in whole-array passes: for a reader that checks each column whole."""
+
+    MAX_CELL = 64  # wider cells are left to the rows
+
+    def __init__(self, data: Any, start: Any, end: Any):
+        self.data, self.start, self.end = data, start, end
+
+    @classmethod
+    def of(cls, text: str) -> PlainCells | None:
+        import numpy as np
+
+        if not text.isascii():
             return None
-        flat = text.replace("\n", ",").split(",")
-        return [flat[k::fields] for k in range(fields)]
+        raw = text.encode("ascii") + b"\n"
+        data = np.frombuffer(raw, np.uint8)
+        sep = np.flatnonzero((data == ord(",")) | (data == ord("\n")))
+        rows = raw.count(b"\n")
+        if len(sep) % rows:
+            return None
+        kinds = data[sep].reshape(rows, -1)
+        if not ((kinds[:, :-1] == ord(",")).all() and (kinds[:, -1] == ord("\n")).all()):
+            return None
+        start = np.concatenate(([0], sep[:-1] + 1))
+        return cls(data, start.reshape(kinds.shape), sep.reshape(kinds.shape))
 
+    @property
+    def fields(self) -> int:
+        return self.start.shape[1]
 
-@functools.lru_cache(maxsize=8)
-def _rows_of(fields: int) -> re.Pattern[str]:
-    """Lines of exactly ``fields`` comma-separated cells (possessive: linear time)."""
-    line = f"[^,\n]*+(?:,[^,\n]*+){{{fields - 1}}}+"
-    return re.compile(f"{line}(?:\n{line})*+")
+    def texts(self, c: int) -> Any:
+        """Column ``c`` as fixed-width bytes (numpy ``S``: ``astype(float)`` reads each as ``float`` reads the
+        cell), None if a cell is wider than ``MAX_CELL``."""
+        import numpy as np
+
+        start, end = self.start[:, c], self.end[:, c]
+        width = max(int((end - start).max(initial=0)), 1)
+        if width > self.MAX_CELL:
+            return None
+        index = start[:, None] + np.arange(width)
+        inside = index < end[:, None]
+        cells = np.where(inside, self.data[np.minimum(index, len(self.data) - 1)], 0).astype(np.uint8)
+        return cells.view(f"S{width}").ravel()
 
 
 def _csv_parse(lines: list[str], number: int, path: Any) -> tuple[list[int], list[list[str]]]:

@@ -131,9 +131,9 @@ def _detection_rows(path: Path, chunk: reader.CsvChunk, skip: int, col: list[int
     """One chunk's detections (its rows after the first ``skip``) by (item, exposure): a plain chunk's columns
     checked whole (``_plain_detections``); any other chunk, or one with a bad row, row by row, the first bad
     row refused naming its line."""
-    columns = chunk.columns(skip)
-    if columns is not None and len(columns) > max(col):
-        found = _plain_detections([columns[c] for c in col], items)
+    cells = chunk.cells(skip)
+    if cells is not None and cells.fields > max(col):
+        found = _plain_detections([cells.texts(c) for c in col], items)
         if found is not None:
             return found
     numbers, rows = chunk.numbers[skip:], chunk.rows[skip:]
@@ -165,26 +165,29 @@ def _detection_rows(path: Path, chunk: reader.CsvChunk, skip: int, col: list[int
     return {tuple(str(name).split("\t")): xy[order[a:b]] for name, a, b in zip(names, bounds[:-1], bounds[1:])}
 
 
-def _plain_detections(columns: list[list[str]], items: set[str]) -> dict[tuple[str, str], np.ndarray] | None:
-    """The detections of the columns item, exposure, x, y of a plain chunk, as ``_detection_rows`` gives them
-    (keys in the same order, each key's rows in file order), checked whole: the numbers converted in one call,
-    the items and exposures as their distinct values; None if any row is bad (the rows then name it)."""
+def _plain_detections(columns: list[np.ndarray | None], items: set[str]) -> dict[tuple[str, str], np.ndarray] | None:
+    """The detections of the columns item, exposure, x, y of a plain chunk (fixed-width bytes, ``PlainCells``)
+    as ``_detection_rows`` gives them (keys in the same order, each key's rows in file order), checked whole:
+    the numbers converted in one call each (as ``float`` reads them), the items and exposures as their
+    distinct values; None if a cell is too wide or any row is bad (the rows then name it)."""
+    if any(column is None for column in columns):
+        return None
     item, exposure, x, y = columns
     try:
-        xy = np.array([x, y], dtype=float).T
+        xy = np.stack([x.astype(float), y.astype(float)], axis=1)
     except ValueError:
         return None
     if not np.isfinite(xy).all():
         return None
     codes, names = [], []
     for values, known in ((item, items), (exposure, set(EXPOSURES))):
-        stripped = {raw: raw.strip() for raw in set(values)}
-        distinct = sorted(set(stripped.values()))
+        raw, inverse = np.unique(values, return_inverse=True)
+        stripped = [name.decode("ascii").strip() for name in raw.tolist()]
+        distinct = sorted(set(stripped))
         if not set(distinct) <= known:
             return None
         index = {name: k for k, name in enumerate(distinct)}
-        code = {raw: index[name] for raw, name in stripped.items()}
-        codes.append(np.fromiter(map(code.__getitem__, values), np.intp, len(values)))
+        codes.append(np.array([index[name] for name in stripped], np.intp)[inverse.ravel()])
         names.append(distinct)
     which = codes[0] * len(names[1]) + codes[1]
     order = np.argsort(which, kind="stable")  # each (item, exposure)'s rows together, in file order
