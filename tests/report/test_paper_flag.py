@@ -29,7 +29,8 @@ def _without_flag(text: str) -> str:
 
 def test_the_presets_declare_their_figure():
     figures = {n: reader.load(PRESETS_DIR / f"{n}.toml").paper_figure for n in presets.preset_names(boards=False)}
-    assert figures == {"aerial_150mm": "", "bench": "", "fig6": "fig6", "fig9": "fig9", "tipping": ""}
+    assert figures == {"aerial_150mm": "", "bench": "", "fig6": "fig6", "fig9": "fig9", "tipping": "",
+                       "decentered_lens": "", "lens_tipping": ""}
     scene = reader.load(PRESETS_DIR / "fig6.toml")
     assert scene.to_dict()["paper"] == {"figure": "fig6"}
     assert reader.from_dict(scene.to_dict(), "again").paper_figure == "fig6"

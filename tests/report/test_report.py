@@ -89,10 +89,10 @@ def test_sections_in_the_papers_order(report):
 def test_summary_table_rows(report):
     rows = _summary(report)
     # every table, figure and claim of the paper has its row; the five claims the issue names among them
-    for key in ("tipping_f_eps_T", "fig1_eps_P_45", "fig2_f_eps0", "fig3_gap", "fig4_curves", "fig4_bar5", "sec3",
+    for key in ("tipping_f_eps_T", "fig1_eps_P_45", "fig2_f_eps0", "fig3_gap", "fig4_curves", "fig4_bar5", "sec3_ratio",
                 "fig5_found", "fig6_separation", "table1_f_tan_eps0", "table2_D_t_18", "fig7_ratio", "table3_worst",
                 "fig8_eps_r_45", "eq14", "eq15", "table4_worst", "table5", "table6", "table7_015_45",
-                "sec43_count_015", "sec5", "claim_tangential_not_compensated", "claim_azimuth", "claim_0030",
+                "sec43_count_015", "sec5_residual", "fn1_prism", "fn1_render_rms", "claim_tangential_not_compensated", "claim_azimuth", "claim_0030",
                 "claim_eq8", "claim_table4_ratios"):
         assert key in rows, key
     for key, r in rows.items():
@@ -104,7 +104,11 @@ def test_summary_table_rows(report):
         if r["measured"]:
             assert np.sign(float(r["error"])) == np.sign(round(float(r["measured"]) - float(r["exact"]), 12)) \
                 or float(r["error"]) == 0.0, r
-    assert sum(r["goal"] == "not re-created" for r in rows.values()) == 3  # Table 5 (data), Sec. 3, Sec. 5
+    assert sum(r["goal"] == "not re-created" for r in rows.values()) == 1  # Table 5 (data)
+    # footnote 1, Sec. 3 and Sec. 5 photographed through the lens element (issue 21), quick: exact values only
+    assert float(rows["fn1_prism"]["exact"]) == pytest.approx(float(rows["fn1_prism"]["paper"]), rel=1e-3)
+    assert float(rows["sec3_ratio"]["exact"]) == pytest.approx(0.0483, abs=5e-4)
+    assert float(rows["sec5_residual"]["exact"]) < 0.002
     text = report.read_text(encoding="utf-8")
     summary = _table(_tables(text), "Every item of the paper")
     assert [r["Item"] for r in summary] == [r["item"].replace("|", "∣") for r in paper.summary_rows(report.parent)]

@@ -20,7 +20,8 @@ from prismlab.scene.presets import PRESETS_DIR, scene_path
 from prismlab.scene.errors import InputError
 from prismlab.scene import reader
 
-NAMES = ["aerial_150mm", "bench", "calib_chessboard", "calib_circles", "fig6", "fig9", "tipping"]
+NAMES = ["aerial_150mm", "bench", "calib_chessboard", "calib_circles", "decentered_lens", "fig6", "fig9",
+         "lens_tipping", "tipping"]
 BOARDS = ["calib_chessboard", "calib_circles"]  # rendered as captures (optics.captures), not by reader.load
 
 

@@ -43,6 +43,7 @@ from ..optics.render_plan import WINDOW_SAMPLING  # noqa: F401  (the choices of 
 from ..optics.render_plan import ExposurePlan, RenderPlan, pixel_windows, plan_render
 from ..render_folder import header_strings, scene_record
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
+from ..scene import parts
 from ..scene.model import Scene
 from . import compat, exr
 from .scene import build, seams_mm
@@ -103,11 +104,11 @@ def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: s
 
 
 def _before_defining(scene_dict: dict) -> dict:
-    """What a scene's before exposure depends on: all but its title, prism and camera tipping."""
+    """What a scene's before exposure depends on: all but its title, its optics (``[prism]``, ``[[optics]]``: the
+    before exposure photographs none) and camera tipping."""
     data = json.loads(json.dumps(scene_dict))
-    data.pop("title", None)
-    data.pop("prism", None)
-    data.pop("paper", None)
+    for key in ("title", "paper", parts.OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
+        data.pop(key, None)
     for key in ("tip_deg", "tip_azimuth_deg"):
         data.get("camera", {}).pop(key, None)
     return data

@@ -1,5 +1,5 @@
 """The paper's conclusions computed: Tables 5-7 and Sec. 4.3 (tolerances on D_t), Eqs. (14)-(15) from the fig6 and
-fig9 photographs, and what the pinhole model says about Sec. 3 (lens tipping).
+fig9 photographs (Sec. 3, lens tipping, is photographed through a real element: ``report.lens``).
 
 Sec. 4.3 reads Table 5 through Table 7: a tolerance on D_t at the camera's
 half-field beta is a limit on f tan eps_0 (Eq. (13) inverted); the cameras
@@ -146,15 +146,3 @@ def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
                         "lhs - rhs in mm: first order, the vector resolution is exact only for a thin prism.",
                         "*_exact: the same definitions on the exact trace's image centroids."))
 
-
-LENS_TIPPING = (
-    "**Sec. 3, lens tipping, in the pinhole model.** prismlab's camera is a pinhole at the lens's rear nodal "
-    "point and a flat sensor at the image distance; it has no optical axis of its own, no distortion and no "
-    "depth of focus. Tipping the lens against the focal plane therefore changes nothing in the model: a pinhole "
-    "turned about itself sends every ray where it went before, so every image stays where it was. Zero "
-    "asymmetric distortion is Washer's finding (negligible, less than 1/20 of a camera tip of the same angle) "
-    "reached by construction, not demonstrated. What the model cannot show is what a real lens does when "
-    "tipped: the loss of definition Washer saw (the pinhole's images are sharp everywhere), and any change of "
-    "distortion that comes from the lens's own radial distortion turning with its axis. Tipping the whole "
-    "camera (pinhole and sensor together, `[camera] tip_deg`) is modelled exactly: Eqs. (1)-(3), measured "
-    "above from `scenes/tipping.toml`.")

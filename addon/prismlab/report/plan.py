@@ -76,6 +76,37 @@ def _curve_scene(curve: int) -> Callable[[Path], Path]:
     return write
 
 
+def _negative_scene(name: str, kind: str, angle_deg: float) -> Callable[[Path], Path]:
+    def write(out: Path) -> Path:
+        from . import lens
+
+        path = out / "scenes" / f"{name}.toml"
+        write_text(path, reader.dumps_toml(lens.negative_scene(kind, angle_deg)))
+        return path
+    return write
+
+
+# The lens element's photographs (footnote 1, Secs. 3 and 5), within about 30 s of the report: the decentred element
+# at 2400 px and 64 samples (its equivalent prism, 65 um of image shift, to about 0.1 %); Sec. 3's five negatives at
+# 1200 px and 64 samples on one before exposure (the before has no optic and no tip: the same for all five), their
+# asymmetric distortions (0.4-1800 um) to about 1 um.
+LENS = Settings((2400, 2400), 64)
+LENS_QUICK = Settings((1200, 1200), 16)
+NEGATIVE = Settings((1200, 1200), 64)
+NEGATIVE_QUICK = Settings((800, 800), 16)
+
+
+def _lens_shots() -> tuple[Shot, ...]:
+    from .lens import NEGATIVES
+
+    first = NEGATIVES[0][0]
+    return (Shot("decentered_lens", "footnote 1, Sec. 5", PRESETS_DIR / "decentered_lens.toml", LENS, LENS_QUICK,
+                 "fit"),
+            *(Shot(name, f"Sec. 3: the {kind} turned {angle:+g}°", _negative_scene(name, kind, angle), NEGATIVE,
+                   NEGATIVE_QUICK, "fit", before_from=None if name == first else first)
+              for name, kind, angle in NEGATIVES))
+
+
 # Table 4 at the samples where U (k = 2) reaches about 0.05 um: 0.05 mm pixels (4800 px over 240 mm), 2048 samples
 # (U 0.049-0.051 um, 0.105-0.109 at 512; docs/report.md).  Curves 2-5 and tipping keep 512 samples (curves' U 0.12 um;
 # tipping's f eps_T needs +-0.5 um) on one before exposure (curve 2's: tipping changes the after exposure only), so
@@ -97,6 +128,7 @@ SHOTS: tuple[Shot, ...] = (
          overridable=True),
     Shot("fig9", "Fig. 9, Eqs. (14)-(15)", PRESETS_DIR / "fig9.toml", Settings(None, None), PHOTOGRAPH_QUICK,
          overridable=True),
+    *_lens_shots(),
 )
 
 

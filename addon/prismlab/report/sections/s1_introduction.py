@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from ..document import Section
-from ..people import plain
+from ..people import plain, view
 from .common import Context
 
 
@@ -31,4 +31,44 @@ def section(ctx: Context) -> Section:
         "is the measurement's error and *paper − exact* what the paper's set-up, rounding or slips contribute. "
         "The summary above lists every table, figure and claim; each section below opens with what Washer did and "
         "how it was re-created.",
-        (shots,), ())
+        (shots, *_footnote1_blocks(ctx)), _footnote1_rows(ctx))
+
+
+PRENTICE_GOAL = 0.01
+"""Footnote 1: the decentred element's equivalent prism within 1 % of Prentice's P = c F."""
+ELEMENT_SHARE_GOAL_PX = 0.001
+"""The element's own share of the render's error: the after exposure (through it) within 0.001 px RMS of the
+before (no element), the centroider's floor at the report's settings.  Against the exact trace alone it is held
+to 0.003 px at 4800² px and 512 samples and on the 49-target plate (docs/model.md, the mesh study)."""
+
+
+def _footnote1_blocks(ctx: Context) -> tuple[str, ...]:
+    from .. import lens
+
+    table, _ = lens.footnote1(ctx.result("decentered_lens"))
+    return ("### Footnote 1: a decentred lens is a lens plus a prism\n\n"
+            "“The fact that a decentered lens can be treated as a combination of a lens plus a prism is discussed in "
+            "texts dealing with spectacle lenses” — Prentice's rule, P = c F. `decentered_lens` "
+            f"({ctx.describe('decentered_lens')}, the fit method) puts a real equiconvex element (two exact spheres, "
+            "traced by vector Snell, rendered as a smooth mesh whose triangulation moves no image by more than "
+            "0.0005 px) before the aerial camera, decentred so that c F is Table 4's 3′ prism; its photographs are "
+            "fitted by Washer's thin prism and by Brown–Conrady's decentering.\n",
+            view(table, table.columns))
+
+
+def _footnote1_rows(ctx: Context):
+    from .. import lens
+    from ..document import claim
+
+    result = ctx.result("decentered_lens")
+    _, s = lens.footnote1(result)
+    p, m, e = s["prentice_prism_dioptres"], s["prism_dioptres_measured"], s["prism_dioptres_exact"]
+    after, before = result.analysis.error("after").rms_px, result.analysis.error("before").rms_px
+    return (claim("Footnote 1: the decentred element's equivalent prism (thin-prism fit) against Prentice's P = c F",
+                  "1", p, m, e, abs(m / p - 1.0) < PRENTICE_GOAL, "within 1 % of c F", unit="Δ", digits=5,
+                  error_digits=5, versus=f"exact {100 * (e / p - 1):+.3f} % from c F: the rule holds", key="fn1_prism"),
+            claim("Footnote 1: `decentered_lens` rendered through the element, RMS against the exact trace", "1",
+                  "— (a rendering goal)", after, 0.0, after - before <= ELEMENT_SHARE_GOAL_PX,
+                  f"≤ the before's RMS + {ELEMENT_SHARE_GOAL_PX:g} px", unit="px", digits=4,
+                  versus=f"before (no element) {before:.4f} px: the element adds {after - before:+.4f} px; "
+                         "docs/model.md: 0.0008 px at 4800² px", key="fn1_render_rms"))
