@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,7 @@ from typing import Any
 from . import __version__
 from .frames import PIXEL_CENTRES
 from .presets import scene_path
+from .progress import Step
 from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
@@ -23,9 +25,72 @@ PEER_SAMPLES = 384
 MODEL_TABLES = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
 
 
-def _progress(line: str) -> None:
-    """A long command's progress: one line to stderr as it happens."""
-    print(line, file=sys.stderr, flush=True)
+class _Progress:
+    """What the library calls back (``progress.Step``s and lines), shown on stderr: a tqdm bar per task on a
+    terminal, elsewhere (a log, CI) a line per 10 % of each task; nothing with ``--quiet``."""
+
+    def __init__(self, quiet: bool = False, stream: Any = None):
+        self.stream = stream or sys.stderr
+        self.quiet = quiet
+        self.live = self._tqdm() is not None and self.stream.isatty()
+        self.bars: dict[str, Any] = {}
+        self.tenths: dict[str, int] = {}
+        self.started: dict[str, float] = {}
+        self.finished: set[str] = set()  # tasks whose last step was all done: a repeat of it is not shown
+
+    @staticmethod
+    def _tqdm() -> Any:
+        try:  # not in a Blender binary's own Python (scripts/render.py): lines instead
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        return tqdm
+
+    def __call__(self, event: Step | str) -> None:
+        if self.quiet:
+            return
+        if not isinstance(event, Step):
+            if self.bars:
+                self._tqdm().write(str(event), file=self.stream)
+            else:
+                print(event, file=self.stream, flush=True)
+            return
+        if event.fraction >= 1.0 and event.task in self.finished:
+            return
+        self.finished.discard(event.task)
+        self.started.setdefault(event.task, time.perf_counter())
+        (self._bar if self.live else self._line)(event)
+        if event.fraction >= 1.0:
+            self.started.pop(event.task, None)
+            self.tenths.pop(event.task, None)
+            self.finished.add(event.task)
+
+    def _bar(self, step: Step) -> None:
+        bar = self.bars.get(step.task)
+        if bar is None:
+            bar = self.bars[step.task] = self._tqdm()(total=step.total, desc=step.task, unit=step.unit or "it",
+                                                      file=self.stream, dynamic_ncols=True, leave=True)
+        bar.total = step.total
+        bar.n = step.done
+        bar.set_postfix_str(step.note, refresh=False)
+        bar.refresh()
+        if step.fraction >= 1.0:
+            bar.close()
+            del self.bars[step.task]
+
+    def _line(self, step: Step) -> None:
+        tenth = int(10 * step.fraction + 1e-9)
+        if tenth <= self.tenths.get(step.task, 0):
+            return
+        self.tenths[step.task] = tenth
+        seconds = time.perf_counter() - self.started[step.task]
+        print(f"{step.task}: {10 * tenth:3d}% ({step.done:g}/{step.total:g}{' ' + step.unit if step.unit else ''}, "
+              f"{seconds:.1f} s){', ' + step.note if step.note else ''}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+        self.bars.clear()
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
@@ -56,6 +121,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         verbose=args.verbose,
         regions=True if args.regions else False if args.full_frame else None,
         adaptive_windows=args.adaptive_windows,
+        progress=args.progress,
     )
     print(out)
     return 0
@@ -87,7 +153,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .report.bench import run_bench
 
-    samples = args.samples or ([PEER_SAMPLES] if args.peers else [16, 32, 64])
+    samples = args.samples or ([PEER_SAMPLES] if args.peers else _bench_samples(args.scene))
     sys.stdout.write(run_bench(
         [str(scene_path(s)) for s in args.scene],
         samples=samples,
@@ -97,7 +163,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         force=args.force,
         regions=args.regions,
         peers=args.peers,
-        progress=_progress,
+        progress=args.progress,
     ))
     return 0
 
@@ -116,12 +182,53 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_samples(scenes: list[str]) -> list[int]:
+    """bench's sample counts by default: 16, 32, 64 and each scene's own ``[render] samples``."""
+    from .spec import load
+
+    return sorted({16, 32, 64, *(load(scene_path(s)).render.samples for s in scenes)})
+
+
+def _cmd_docs(args: argparse.Namespace) -> int:
+    from .shipped import doc_path, doc_title, doc_topics
+
+    if args.topic:
+        sys.stdout.write(doc_path(args.topic).read_text(encoding="utf-8"))
+        return 0
+    topics = doc_topics()
+    width = max(map(len, topics))
+    for topic in topics:
+        print(f"{topic:<{width}}  {doc_title(topic)}")
+    return 0
+
+
+def _cmd_sweeps(args: argparse.Namespace) -> int:
+    from .shipped import copy_sweeps, sweep_names, sweep_title
+
+    if args.copy:
+        for path in copy_sweeps(Path(args.copy), force=args.force):
+            print(path)
+        return 0
+    names = sweep_names()
+    width = max(map(len, names))
+    for name in names:
+        print(f"{name:<{width}}  {sweep_title(name)}")
+    return 0
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from .schema import schema_text
+
+    sys.stdout.write(schema_text(args.file))
+    return 0
+
+
 def _cmd_soak(args: argparse.Namespace) -> int:
     from .report.soak import run_soak
 
     sys.stdout.write(run_soak(str(scene_path(args.scene)), args.renders, args.samples,
                               tuple(args.resolution) if args.resolution else None, Path(args.out), args.force,
-                              progress=_progress))
+                              progress=args.progress))
     return 0
 
 
@@ -129,7 +236,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                    progress=_progress)
+                    progress=args.progress)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
           f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {len(run.failed)} failed); "
           f"manifest: {run.out / 'manifest.csv'}")
@@ -157,6 +264,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         quick=args.quick,
+        progress=args.progress,
     ))
     return 0
 
@@ -178,11 +286,15 @@ def _force_option(p: argparse.ArgumentParser) -> None:
     _flag(p, "--force", "write into a non-empty output folder")
 
 
+def _quiet_option(p: argparse.ArgumentParser) -> None:
+    _flag(p, "--quiet", "no progress on stderr (a bar per task on a terminal, else a line per 10 %%)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",
         description="Synthetic photographs of Washer's 1957 prism-effect experiment, and their measurement. "
-        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}.",
+        f"Pixel coordinates everywhere follow OpenCV: {PIXEL_CENTRES}. The documentation: prismlab docs.",
     )
     parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -209,8 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
           "the default wherever it is exact, i.e. unless the prism has Fresnel reflections")
     _flag(mode, "--full-frame", "render the whole frame (sets [render] regions = false)")
     _flag(p, "--adaptive-windows", "with region rendering: adaptive sampling inside the windows (pixels whose "
-          "samples agree stop after 16; faster, not bit-identical to the full frame; docs/bench.md)")
+          "samples agree stop after 16; faster, not bit-identical to the full frame; prismlab docs bench)")
     _flag(p, "--verbose", "show Cycles' own log")
+    _quiet_option(p)
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("analyze", help="measure the exposures in a render folder and derive Washer's quantities")
@@ -224,17 +337,22 @@ def build_parser() -> argparse.ArgumentParser:
     _flag(p, "--no-figures", "write the tables and summary.json only, not double_exposure.png and distortion.png")
     p.add_argument("--method", choices=("centroid", "fit"), default="centroid",
                    help="centroid: background-subtracted intensity centroid; fit: least-squares fit of an exactly "
-                   "pixelised ellipse (docs/analysis.md) (default: centroid)")
+                   "pixelised ellipse (prismlab docs analysis) (default: centroid)")
     p.set_defaults(func=_cmd_analyze)
 
-    p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (docs/sweeps.md)")
-    p.add_argument("sweep", help="sweep file (TOML)")
+    p = sub.add_parser("sweep", help="render a parameter sweep with the truth of every item, on Dask (prismlab docs sweeps)",
+                       description="Render a parameter sweep with the truth of every item, on Dask. The Dask "
+                       "dashboard's address is printed as the sweep starts. The format, watching a sweep and "
+                       "clusters of many machines: prismlab docs sweeps; examples: prismlab sweeps.")
+    p.add_argument("sweep", help="sweep file (TOML; prismlab sweeps --copy DIR writes the examples)")
     p.add_argument("--out", required=True, help="output folder: items/<id>/, manifest.csv, sweep.json; "
                    "rerunning renders only what is missing")
     p.add_argument("--workers", type=_positive_int, metavar="N", help="local cluster of N worker processes (default: 1)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786) "
-                   "whose workers have prismlab installed and see --out")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786: "
+                   "dask scheduler, or a dask-jobqueue / dask-kubernetes cluster's) whose workers have prismlab "
+                   "installed and see --out")
     _flag(p, "--force", "replace the items of another sweep in --out")
+    _quiet_option(p)
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("score", help="score a pipeline's detections against the truth of every item of a sweep")
@@ -257,7 +375,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="accuracy per CPU-second: render, measure and time scenes at several sample counts")
     p.add_argument("scene", nargs="*", default=["fig6"], help="scene files (TOML) or preset names (default: fig6)")
     p.add_argument("--samples", type=_positive_int, nargs="+", metavar="N",
-                   help=f"sample counts to render (default: 16 32 64; with --peers one, default {PEER_SAMPLES})")
+                   help="sample counts to render (default: 16 32 64 and each scene's own [render] samples; with --peers "
+                   f"one, default {PEER_SAMPLES})")
     _resolution_option(p)
     p.add_argument("--repeats", type=_positive_int, default=1, metavar="R",
                    help="renders per scene and sample count, seeds [render] seed + 0 .. R-1; medians reported (default: 1)")
@@ -266,6 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
           "post-warps of the before exposure (linear, Lanczos4, area); 'peers' in bench.json")
     p.add_argument("--out", default="renders/bench", help="output folder for bench.json and bench.md (default: renders/bench/)")
     _force_option(p)
+    _quiet_option(p)
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("scenes", help="list the preset scenes (a preset's name works wherever a scene file does)")
@@ -280,6 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     _resolution_option(p, "image size in pixels (default: 200 200)", default=[200, 200])
     p.add_argument("--out", default="renders/soak", help="output folder for soak.json and soak.md (default: renders/soak/)")
     _force_option(p)
+    _quiet_option(p)
     p.set_defaults(func=_cmd_soak)
 
     p = sub.add_parser("report", help="regenerate the paper's tables and figures into one report.md with its PNGs")
@@ -288,7 +409,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=_positive_int, help="samples per pixel of the photographs (overrides [render] samples)")
     _resolution_option(p, "image size of the photographs in pixels (overrides [camera] resolution_px)")
     _flag(p, "--quick", "small renders everywhere (same code paths, seconds instead of minutes; goals not met)")
+    _quiet_option(p)
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("sweeps", help="list the example sweep files (prismlab sweep takes them; prismlab docs sweeps)")
+    p.add_argument("--copy", metavar="DIR", help="write every example sweep file into DIR, for editing")
+    _flag(p, "--force", "with --copy: overwrite files of the same names")
+    p.set_defaults(func=_cmd_sweeps)
+
+    p = sub.add_parser("docs", help="print a documentation page shipped with prismlab (without TOPIC: the list)")
+    p.add_argument("topic", nargs="?", metavar="TOPIC", help="a page's name, e.g. sweeps, scene-format, analysis")
+    p.set_defaults(func=_cmd_docs)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the scene file or the sweep file, for editors "
+                       "(prismlab docs scene-format)")
+    p.add_argument("file", choices=("scene", "sweep"), help="which file's schema")
+    p.set_defaults(func=_cmd_schema)
     return parser
 
 
@@ -315,8 +451,12 @@ def _non_negative_int(text: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow chatter: bad values are refused instead
+    args.progress = _Progress(quiet=getattr(args, "quiet", False))
     try:
         return args.func(args)
     except InputError as exc:
+        args.progress.close()
         print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
         return 2
+    finally:
+        args.progress.close()

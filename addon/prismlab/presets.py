@@ -8,7 +8,6 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .files import write_text
 from .spec import InputError
 
 PRESETS_DIR = Path(__file__).resolve().parent / "scenes"
@@ -50,13 +49,6 @@ def scene_path(name_or_file: str | Path) -> Path:
 def copy_presets(out_dir: Path, force: bool = False) -> list[Path]:
     """Write every preset into ``out_dir`` (for editing); refuses, writing nothing, when one of the
     files exists and not ``force``.  The paths written."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"{out_dir}: the output path exists and is not a folder")
-    targets = [(preset_path(name), out_dir / f"{name}.toml") for name in preset_names()]
-    existing = [str(dst) for _, dst in targets if dst.exists()]
-    if existing and not force:
-        raise InputError(f"{existing[0]}: the file exists; use --force to overwrite the presets in {out_dir}")
-    for src, dst in targets:
-        write_text(dst, src.read_text(encoding="utf-8"))
-    return [dst for _, dst in targets]
+    from .shipped import copy_files
+
+    return copy_files([preset_path(name) for name in preset_names()], out_dir, force, "presets")

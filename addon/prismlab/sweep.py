@@ -25,7 +25,7 @@ import tomllib
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -36,6 +36,7 @@ from .optics import trace
 from .presets import preset_path
 from .sensor import Sensor, parse_sensor
 from .frames import PIXEL_CONVENTION
+from .progress import Callback, Step, silent
 from .spec import InputError
 
 SWEEP_FORMAT = "prismlab-sweep/1"
@@ -370,12 +371,13 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
 
 
 def truth_csv(scene: spec.Scene) -> str:
-    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
+    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures; a plain
+    CSV (its header first: pandas and spreadsheets read it as it is), OpenCV px as ``sweep.json`` states."""
+    return truth_table(scene).to_csv()
 
 
 def read_truth_csv(path: Path) -> list[dict[str, Any]]:
-    """Rows of a ``truth.csv``, numbers as floats."""
+    """Rows of a ``truth.csv``, numbers as floats (a ``#`` line of an older sweep's file skipped)."""
     lines = [line for line in path.read_text(encoding="utf-8").splitlines() if not line.startswith("#")]
     rows = []
     for row in csv.DictReader(lines):
@@ -492,6 +494,8 @@ def check_out(out: Path, sweep: Sweep, force: bool) -> None:
         raise InputError(f"{out}: the output folder is not empty and holds no sweep; use --force to write into it")
 
 
+DASHBOARD_ADDRESS = "127.0.0.1:8787"
+
 MANIFEST_TAIL = ("render_seed", "rms_before_px", "rms_after_px", "worst_px",
                  "png_rms_before_px", "png_rms_after_px", "png_worst_px", "error")
 
@@ -537,15 +541,27 @@ def _client(workers: int | None, scheduler: str | None):
             return Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler: cannot reach {scheduler} ({exc})") from None
+    # the dashboard on this machine only (port 8787, or a free one when that is taken); it needs bokeh
     cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=DASHBOARD_ADDRESS, silence_logs=logging.ERROR)
     return Client(cluster)
+
+
+def dashboard_link(client) -> str | None:
+    """The address of the Dask dashboard of ``client``'s scheduler; None when it serves none (no bokeh there)."""
+    try:
+        return client.dashboard_link or None
+    except (KeyError, AttributeError):
+        return None
 
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
-              progress: Callable[[str], None] | None = None) -> SweepRun:
-    """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster."""
+              progress: Callback = silent) -> SweepRun:
+    """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.
+
+    ``progress`` is called back with lines (the items to render, the dashboard's address) and a ``Step``
+    of ``sweep`` per item finished."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
@@ -573,7 +589,7 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
         todo = [item for item in sweep.items if item.id not in done]
         rendered: list[str] = []
         start = time.perf_counter()
-        say = progress or (lambda line: None)
+        say = progress
         say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
         if todo:
             _render_all(out, sweep, todo, workers, scheduler, done, rendered, failed, start, say)
@@ -584,11 +600,13 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
 
 def _render_all(out: Path, sweep: Sweep, todo: list[Item], workers: int | None, scheduler: str | None,
                 done: set[str], rendered: list[str], failed: dict[str, str], start: float,
-                say: Callable[[str], None]) -> None:
+                say: Callback) -> None:
     from distributed import as_completed
 
     client = _client(workers, scheduler)
     try:
+        link = dashboard_link(client)
+        say(f"dashboard: {link}" if link else "dashboard: none (the scheduler serves none: bokeh is not installed there)")
         per_host: dict[str, int] = {}
         for info in client.scheduler_info()["workers"].values():
             per_host[info["host"]] = per_host.get(info["host"], 0) + 1
@@ -612,7 +630,7 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], workers: int | None, 
             write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
             hours = (time.perf_counter() - start) / 3600.0
             rate = len(rendered) / hours if hours > 0 else 0.0
-            say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(failed)} failed, {rate:.1f} items/h")
+            say(Step("sweep", len(done), len(sweep.items), "done", f"{len(failed)} failed, {rate:.1f} items/h"))
     finally:
         cluster = getattr(client, "cluster", None)
         client.close()

@@ -25,7 +25,6 @@ import contextlib
 import dataclasses
 import json
 import re
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ from ..files import quiet_fd, write_text
 from ..frames import blender_border, blender_rows
 from ..geometry import edge_pixels, pixel_windows, seam_pixels, target_windows
 from ..optics import trace
+from ..progress import Callback, Step, silent
 from ..render_folder import header_strings, scene_record
 from ..run import check_out_dir, default_out_dir, process_cpu_seconds, resolve_scene
 from ..spec import EXPOSURE_FILES, SCENE_FILE, InputError, Scene
@@ -75,8 +75,10 @@ def render_exposures(
     regions: bool | None = None,
     adaptive_windows: bool = False,
     window_sampling: str = "exact",
+    progress: Callback = silent,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+    ``progress`` is called back with a ``Step`` per Cycles sample report (``render before``, ``render after``).
 
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
@@ -96,7 +98,7 @@ def render_exposures(
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling)
+    return _render(scene, out, str(scene_path), bpy.context.scene, verbose, window_sampling, progress)
 
 
 def render_scene(
@@ -116,7 +118,7 @@ def render_scene(
 
 
 def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            window_sampling: str = "exact") -> Path:
+            window_sampling: str = "exact", progress: Callback = silent) -> Path:
     # the mode made explicit ([render] regions unset: regions wherever exact), so scene.json records it
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, regions=scene.render_regions))
     record = scene_record(scene, scene_file, None, {"prismlab": __version__, "blender": bpy.app.version_string}, {})
@@ -136,9 +138,10 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if windows:
                 seconds, cpu, rerendered = _render_windows(exposure, windows[exposure], bpy_scene, Path(tmp),
-                                                           verbose, window_sampling, scene, built.prism)
+                                                           verbose, window_sampling, scene, built.prism,
+                                                           progress)
             else:
-                (seconds, cpu), rerendered = _render_still(exposure, verbose), None
+                (seconds, cpu), rerendered = _render_still(exposure, verbose, progress), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
             if rerendered is not None:
                 record["exposures"][exposure]["rerendered"] = rerendered
@@ -149,48 +152,48 @@ def _render(scene: Scene, out: Path, scene_file: str, bpy_scene: bpy.types.Scene
 
 
 class _Progress:
-    """One progress line on stderr (percent of samples, elapsed seconds), redrawn in place on a terminal."""
+    """Cycles' render reports (its ``render_stats`` handler) as ``Step``s of ``render <exposure>`` to
+    ``callback``: samples of a full frame, windows (fractions of one as its samples go) of a region render."""
 
     _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
-    def __init__(self, name: str, verbose: bool, parts: int = 1):
-        self.name = name
+    def __init__(self, name: str, verbose: bool, parts: int = 0, callback: Callback = silent):
+        self.name = f"render {name}"
         self.verbose = verbose
-        self.parts = parts  # Cycles renders making up the exposure (windows of a region render)
+        self.parts = parts  # Cycles renders making up the exposure (windows of a region render); 0: one frame
         self.part = 0
+        self.callback = callback
+        self.samples = 1  # of a full frame, as Cycles last reported them
         self.start = time.perf_counter()
         self.cpu_start = process_cpu_seconds()
-        self.fraction = 0.0
-        self.live = sys.stderr.isatty()
+        callback(Step(self.name, 0, parts or 1, "windows" if parts else "samples"))  # started
 
     def __call__(self, stats: str, *_: Any) -> None:
         if self.verbose:
-            print(stats, file=sys.stderr)
+            self.callback(str(stats))
         match = self._SAMPLE.search(stats)
         if match and int(match.group(2)):
-            self.fraction = (self.part + int(match.group(1)) / int(match.group(2))) / self.parts
-            if self.live and not self.verbose:
-                sys.stderr.write(f"\r{self.line()}")
-                sys.stderr.flush()
-
-    def line(self) -> str:
-        return f"{self.name}: {100 * self.fraction:3.0f}% {time.perf_counter() - self.start:7.1f} s"
+            done, total = int(match.group(1)), int(match.group(2))
+            if self.parts:
+                self.callback(Step(self.name, round(self.part + done / total, 2), self.parts, "windows"))
+            else:
+                self.samples = total
+                self.callback(Step(self.name, done, total, "samples"))
 
     def finish(self) -> tuple[float, float]:
-        """(wall seconds, CPU seconds) since the start."""
+        """(wall seconds, CPU seconds) since the start; the last ``Step`` (all done)."""
         seconds = time.perf_counter() - self.start
         cpu = process_cpu_seconds() - self.cpu_start
-        self.fraction = 1.0
-        sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
-        sys.stderr.flush()
+        total = self.parts or self.samples
+        self.callback(Step(self.name, total, total, "windows" if self.parts else "samples"))
         return seconds, cpu
 
 
-def _render_still(exposure: str, verbose: bool) -> tuple[float, float]:
+def _render_still(exposure: str, verbose: bool, progress: Callback = silent) -> tuple[float, float]:
     """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
-    progress = _Progress(exposure, verbose)
-    _cycles(progress, verbose)
-    return progress.finish()
+    meter = _Progress(exposure, verbose, 0, progress)
+    _cycles(meter, verbose)
+    return meter.finish()
 
 
 def _cycles(progress: _Progress, verbose: bool) -> None:
@@ -205,7 +208,8 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy_scene: bpy.types.Scene,
                     scratch: Path, verbose: bool, sampling: str = "plain", scene: Scene | None = None,
-                    prism: bpy.types.Object | None = None) -> tuple[float, float, dict[str, int] | None]:
+                    prism: bpy.types.Object | None = None,
+                    callback: Callback = silent) -> tuple[float, float, dict[str, int] | None]:
     """Render ``windows`` of the current scene, one cropped border render each, pasted into a frame of
     zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
@@ -235,7 +239,7 @@ def _render_windows(exposure: str, windows: list[tuple[int, int, int, int]], bpy
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
-    progress = _Progress(exposure, verbose, len(windows))
+    progress = _Progress(exposure, verbose, len(windows), callback)
     r.use_border = r.use_crop_to_border = True
     # Keep Cycles' session and scene (BVH) from one window to the next: the scene does not change.
     r.use_persistent_data = True

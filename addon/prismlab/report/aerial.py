@@ -26,7 +26,7 @@ from ..presets import PRESETS_DIR
 from ..tables import Table
 from . import model_tables as mt
 from .analysis_report import AnalysisResult
-from .photos import photograph
+from .photos import Shots, photograph
 
 AERIAL_SCENE = PRESETS_DIR / "aerial_150mm.toml"
 TIPPING_SCENE = PRESETS_DIR / "tipping.toml"
@@ -83,13 +83,18 @@ def curve_scene(curve: int) -> spec.Scene:
     return spec.from_dict(data, f"curve{curve}.toml")
 
 
-def photograph_all(out: Path, force: bool, quick: bool) -> AerialPhotos:
+PHOTOGRAPH_COUNT = 7
+"""Photographs ``photograph_all`` takes: aerial_150mm, curve2-curve5, tipping, bench."""
+
+
+def photograph_all(out: Path, force: bool, quick: bool, shots: Shots | None = None) -> AerialPhotos:
     """Render and measure every aerial scene into ``out`` (curve scene files into ``out/scenes/``)."""
     settings = QUICK_SETTINGS if quick else SETTINGS
 
     def shoot(scene_path: Path, name: str, kind: str) -> AnalysisResult:
         s = settings[kind]
-        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD)
+        return photograph(scene_path, out / name, force, s.samples, s.resolution, pngs=False, method=METHOD,
+                          shots=shots)
 
     curves = [shoot(AERIAL_SCENE, "aerial_150mm", "aerial")]
     for k in range(2, 6):

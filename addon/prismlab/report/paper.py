@@ -26,7 +26,8 @@ from . import aerial, conclusions, photographs
 from .analysis_report import AnalysisResult, table1, table2
 from .html import markdown_to_html
 from .model_tables import SCENES_DIR, model_table
-from .photos import photograph
+from ..progress import Callback, silent
+from .photos import Shots, photograph
 
 DEFAULT_OUT = Path("renders/report")
 PHOTOGRAPHS = ("fig6", "fig9")
@@ -58,9 +59,9 @@ def _model_part() -> list[str]:
 
 
 def _photograph(out: Path, stem: str, force: bool, samples: int | None,
-                resolution: tuple[int, int] | None) -> AnalysisResult:
+                resolution: tuple[int, int] | None, shots: Shots | None = None) -> AnalysisResult:
     """Render ``scenes/<stem>.toml`` with region rendering into ``out/<stem>`` and measure it."""
-    return photograph(SCENES_DIR / f"{stem}.toml", out / stem, force, samples, resolution)
+    return photograph(SCENES_DIR / f"{stem}.toml", out / stem, force, samples, resolution, shots=shots)
 
 
 def _error_line(stem: str, data: dict[str, Any]) -> str:
@@ -80,9 +81,9 @@ COPIES = {"fig7.png": "fig6/distortion.png"}
 """Top-level figure files copied from the photographs' analysis folders."""
 
 
-def _photographs_part(out: Path, force: bool, samples: int | None,
-                      resolution: tuple[int, int] | None) -> tuple[list[str], dict[str, AnalysisResult]]:
-    results = {stem: _photograph(out, stem, force, samples, resolution) for stem in PHOTOGRAPHS}
+def _photographs_part(out: Path, force: bool, samples: int | None, resolution: tuple[int, int] | None,
+                      shots: Shots | None = None) -> tuple[list[str], dict[str, AnalysisResult]]:
+    results = {stem: _photograph(out, stem, force, samples, resolution, shots) for stem in PHOTOGRAPHS}
     for name, source in COPIES.items():
         write_bytes(out / name, (out / source).read_bytes())
     write_bytes(out / "fig5.png", photographs.fig5_png(results["fig6"]))
@@ -118,17 +119,20 @@ def _photographs_part(out: Path, force: bool, samples: int | None,
 
 
 def build_report(out_dir: Path | None = None, force: bool = False, samples: int | None = None,
-                 resolution: tuple[int, int] | None = None, quick: bool = False) -> Path:
+                 resolution: tuple[int, int] | None = None, quick: bool = False,
+                 progress: Callback = silent) -> Path:
     """Write ``report.md``, ``report.html``, the figures and CSVs into ``out_dir`` (default ``renders/report/``);
-    returns report.md's path.  ``quick``: small renders everywhere (the same code paths)."""
+    returns report.md's path.  ``quick``: small renders everywhere (the same code paths).  ``progress``: a
+    ``Step`` of ``report`` per photograph taken, and each render's steps."""
     out = Path(out_dir) if out_dir is not None else DEFAULT_OUT
     check_out_dir(out, force)
     start, cpu = time.perf_counter(), time.process_time()
     if quick:
         samples = samples or QUICK_PHOTOGRAPH[0]
         resolution = resolution or QUICK_PHOTOGRAPH[1]
-    part = aerial.measure_all(aerial.photograph_all(out, force, quick))
-    photo_lines, _ = _photographs_part(out, force, samples, resolution)
+    shots = Shots(aerial.PHOTOGRAPH_COUNT + len(PHOTOGRAPHS), progress)
+    part = aerial.measure_all(aerial.photograph_all(out, force, quick, shots))
+    photo_lines, _ = _photographs_part(out, force, samples, resolution, shots)
     for name, text in part.csvs.items():
         write_text(out / name, text)
     for name, png in part.pngs.items():

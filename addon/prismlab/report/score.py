@@ -253,6 +253,7 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
                     f"(at least {MIN_MATCH_RADIUS_PX} px)",
         "folder": str(folder),
         "sweep_file": record["sweep"].get("sweep_file"),
+        "title": record["sweep"].get("title", ""),
         "items_scored": len(items),
         "items_in_sweep": len(record["sweep"].get("items", [])),
         "varied_keys": keys,
@@ -344,7 +345,8 @@ def score_markdown(data: dict[str, Any]) -> str:
 
 
 def score_png(data: dict[str, Any]) -> bytes:
-    """RMS and worst error against each varied key, one panel per key, every pipeline."""
+    """RMS and worst error against each varied key, one panel per key, every pipeline; titled, with one
+    legend below the panels (never over a point)."""
     import io
 
     import matplotlib
@@ -353,31 +355,37 @@ def score_png(data: dict[str, Any]) -> bytes:
     import matplotlib.pyplot as plt
 
     keys = data["varied_keys"] or ["item"]
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.5 * len(keys), 3.6), squeeze=False)
-    for ax, k in zip(axes[0], keys):
-        for n, (p, pdata) in enumerate(data["pipelines"].items()):
-            colour = f"C{n}"
-            items = list(pdata["items"].items())
-            if k == "item":
-                xs = list(range(len(items)))
-            else:
-                xs = [s["varied"].get(k) for _, s in items]
-            numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs)
-            if not numeric:
-                xs = [str(x) for x in xs]
-            ax.scatter(xs, [s["rms_px"] for _, s in items], s=12, color=colour, alpha=0.6, label=f"{p} RMS (item)")
-            ax.scatter(xs, [s["worst_px"] for _, s in items], s=12, color=colour, marker="x", alpha=0.6,
-                       label=f"{p} worst (item)")
-            if k != "item" and numeric and len({*xs}) < len(xs):
-                rows = pdata["by_key"][k]
-                ax.plot([r["value"] for r in rows], [r["rms_px"] for r in rows], color=colour, label=f"{p} RMS")
-        ax.set_xlabel(k)
-        ax.set_ylabel("error vs centroid truth, px")
-        ax.set_yscale("log")
-        ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
+    with plt.rc_context({"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10}):
+        fig, axes = plt.subplots(1, len(keys), figsize=(max(6.4, 5.2 * len(keys)), 4.8), squeeze=False,
+                                 layout="constrained")
+        for ax, k in zip(axes[0], keys):
+            for n, (p, pdata) in enumerate(data["pipelines"].items()):
+                colour = f"C{n}"
+                items = list(pdata["items"].items())
+                if k == "item":
+                    xs = list(range(len(items)))
+                else:
+                    xs = [s["varied"].get(k) for _, s in items]
+                numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs)
+                if not numeric:
+                    xs = [str(x) for x in xs]
+                ax.scatter(xs, [s["rms_px"] for _, s in items], s=22, color=colour, alpha=0.7,
+                           label=f"{p}: RMS of an item")
+                ax.scatter(xs, [s["worst_px"] for _, s in items], s=26, color=colour, marker="x", alpha=0.7,
+                           label=f"{p}: worst of an item")
+                if k != "item" and numeric and len({*xs}) < len(xs):
+                    rows = pdata["by_key"][k]
+                    ax.plot([r["value"] for r in rows], [r["rms_px"] for r in rows], color=colour,
+                            label=f"{p}: RMS per value")
+            ax.set_xlabel(k)
+            ax.set_ylabel("error against the centroid truth (px)")
+            ax.set_yscale("log")
+            ax.grid(True, alpha=0.3)
+        title = data.get("title") or Path(str(data.get("sweep_file") or data["folder"])).stem
+        fig.suptitle(f"{title}: detections against the exact truth ({data['items_scored']} items)")
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3), frameon=False)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=120)
+        plt.close(fig)
     return buf.getvalue()
