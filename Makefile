@@ -1,5 +1,5 @@
-# Two commands for a fresh machine: `make demo` and `make test`; `make compat` runs the Blender tests
-# on the older supported Blenders too (bpy wheels pinned exactly, one venv each).
+# Two commands for a fresh machine: `make demo` and `make test`; `make compat` installs the wheel the way a
+# user would (the lowest and the newest supported sets) and runs the Blender tests on the older Blenders.
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -18,26 +18,29 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
-# fig6 region-rendered (the default: exact, no Fresnel prism) at 256 samples: <= 0.003 px RMS on both exposures.
+# fig6 at its defaults: region-rendered (exact, no Fresnel prism), 256 samples: <= 0.003 px RMS on both exposures.
 demo: $(STAMP)
-	$(BIN)/prismlab render fig6 --out renders/fig6 --force --samples 256
+	$(BIN)/prismlab render fig6 --out renders/fig6 --force
 	$(BIN)/prismlab analyze renders/fig6
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# The project's dependencies with bpy==$(BPY_<nn>), constraints.txt less its bpy pin, then the project.
-.venv-bpy%/.installed: pyproject.toml constraints.txt scripts/compat_requirements.py
+# The Blender tests on the older Blenders: .venv's exact pins (constraints.txt) but bpy==$(BPY_<nn>).
+.venv-bpy%/.installed: pyproject.toml constraints.txt
 	test -x .venv-bpy$*/bin/python || $(PYTHON) -m venv .venv-bpy$*
 	grep -v '^bpy==' constraints.txt > .venv-bpy$*/constraints.txt
-	$(PYTHON) scripts/compat_requirements.py $(BPY_$*) > .venv-bpy$*/requirements.txt
-	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -c .venv-bpy$*/constraints.txt -r .venv-bpy$*/requirements.txt
-	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -c .venv-bpy$*/constraints.txt -e '.[test]' bpy==$(BPY_$*)
 	touch $@
 
-# The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
-# the binary's own checks (tests/test_blender_binary.py: the refusal below 4.2, exit statuses).
+# 1. The wheel as a user installs it (scripts/compat_wheel.py): built from the checkout, installed in fresh
+#    venvs in a temporary folder outside it with no constraints -- `pip install <wheel> bpy==$(BPY_42)`
+#    (the lowest Blender; pip takes the newest numpy it allows, 2.x) and `pip install <wheel>` (the newest
+#    of everything pyproject's ranges allow) -- then fig6 rendered and analyzed at its defaults there.
+# 2. The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
+#    the binary's own checks (tests/test_blender_binary.py: the refusal below 4.2, exit statuses).
 compat: $(STAMP) .venv-bpy42/.installed .venv-bpy45/.installed
+	$(BIN)/python scripts/compat_wheel.py "bpy==$(BPY_42)" ""
 	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
 	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
 	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_blender_binary.py; \

@@ -1,0 +1,113 @@
+"""The JSON Schemas of the scene and sweep files: generated from the dataclasses, shipped as generated,
+valid draft-07, accepting every preset and example sweep, and refusing wrong types and unknown keys the
+way the readers do."""
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from conftest import ROOT, SCENES
+from prismlab import cli, schema, spec
+from prismlab.shipped import SWEEPS_DIR
+
+PRESETS = sorted(SCENES.glob("*.toml"))
+SWEEPS = sorted(SWEEPS_DIR.glob("*.toml"))
+
+
+def _validator(name: str) -> jsonschema.Draft7Validator:
+    return jsonschema.Draft7Validator(json.loads(schema.shipped_schema_path(name).read_text(encoding="utf-8")))
+
+
+def _errors(name: str, data: dict) -> list[str]:
+    return [f"{'.'.join(map(str, e.absolute_path))}: {e.message}" for e in _validator(name).iter_errors(data)]
+
+
+@pytest.mark.parametrize("name", sorted(schema.SCHEMAS))
+def test_the_shipped_schema_is_the_generated_one_and_valid_draft_7(name, capsys):
+    shipped = schema.shipped_schema_path(name).read_text(encoding="utf-8")
+    assert shipped == schema.schema_text(name), f"regenerate {schema.shipped_schema_path(name).name}"
+    jsonschema.Draft7Validator.check_schema(json.loads(shipped))
+    assert cli.main(["schema", name]) == 0
+    assert capsys.readouterr().out == shipped
+
+
+def test_the_scene_schema_follows_the_dataclasses():
+    props = schema.scene_schema()["properties"]
+    for section, cls in (("camera", spec.Camera), ("plate", spec.Plate), ("collimators", spec.Collimators),
+                         ("prism", spec.Prism), ("render", spec.Render)):
+        assert set(props[section]["properties"]) == set(cls.__dataclass_fields__), section
+        assert props[section]["additionalProperties"] is False
+    assert props["render"]["properties"]["samples"] == {"type": "integer"}
+    assert props["camera"]["properties"]["tip_deg"] == {"type": "number"}
+    assert props["prism"]["properties"]["fresnel"] == {"type": "boolean"}
+
+
+@pytest.mark.parametrize("path", PRESETS, ids=lambda p: p.stem)
+def test_every_preset_is_valid(path):
+    assert _errors("scene", tomllib.loads(path.read_text(encoding="utf-8"))) == []
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=lambda p: p.stem)
+def test_every_example_sweep_is_valid(path):
+    assert _errors("sweep", tomllib.loads(path.read_text(encoding="utf-8"))) == []
+
+
+FIG6 = tomllib.loads((SCENES / "fig6.toml").read_text(encoding="utf-8"))
+
+
+def _planted(changes: dict) -> dict:
+    data = copy.deepcopy(FIG6)
+    for key, value in changes.items():
+        table, _, name = key.rpartition(".")
+        where = data[table] if table else data
+        if value is None:
+            del where[name]
+        else:
+            where[name] = value
+    return data
+
+
+@pytest.mark.parametrize("changes, where", [
+    ({"camera.focal_length_mm": "90.9"}, "camera.focal_length_mm"),        # a string for a number
+    ({"render.samples": 25.6}, "render.samples"),                          # a float for a whole number
+    ({"render.regions": "yes"}, "render.regions"),                         # a string for a boolean
+    ({"camera.resolution_px": [2000]}, "camera.resolution_px"),            # one side
+    ({"plate.keep_every": {"V": 3}}, "plate.keep_every"),                  # no such semi-diagonal
+    ({"prism.colour": "green"}, "prism"),                                  # an unknown key
+    ({"prism.apex_deg": 5.7}, "prism"),                                    # both apex and power
+    ({"camera.sensor_mm": None}, "camera"),                                # a required key missing
+    ({"paper.figure": "fig7"}, "paper.figure"),                            # not one of the paper's photographs
+])
+def test_planted_mistakes_are_refused_by_the_schema_and_by_the_reader(changes, where, tmp_path):
+    data = _planted(changes)
+    errors = _errors("scene", data)
+    assert any(e.startswith(f"{where}:") for e in errors), errors
+    with pytest.raises(spec.SpecError):  # the schema is not stricter than the reader on these
+        spec.from_dict(data, "planted.toml")
+
+
+def test_the_sweep_schema_refuses_a_wrong_type_and_an_unknown_varied_key():
+    data = tomllib.loads((SWEEPS_DIR / "noise_blur.toml").read_text(encoding="utf-8"))
+    assert _errors("sweep", data) == []
+    wrong = copy.deepcopy(data)
+    wrong["grid"]["sensor.read_noise_e"] = ["2", 20.0]
+    assert any(e.startswith("grid.sensor.read_noise_e.0:") for e in _errors("sweep", wrong))
+    unknown = copy.deepcopy(data)
+    unknown["grid"]["camera.colour"] = [1, 2]
+    assert _errors("sweep", unknown)
+    psf = copy.deepcopy(data)
+    psf["sensor"]["psf"] = "box"
+    assert any(e.startswith("sensor.psf:") for e in _errors("sweep", psf))
+
+
+def test_the_wheel_ships_the_schemas():
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    assert "schemas/*.json" in pyproject["tool"]["setuptools"]["package-data"]["prismlab"]
+    assert sorted(p.name for p in schema.SCHEMAS_DIR.glob("*.json")) == [
+        f"{name}.schema.json" for name in sorted(schema.SCHEMAS)]
+    assert Path(schema.SCHEMAS_DIR).parent.name == "prismlab"
