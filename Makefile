@@ -38,12 +38,12 @@ test: $(STAMP)
 #    (the lowest Blender; pip takes the newest numpy it allows, 2.x) and `pip install <wheel>` (the newest
 #    of everything pyproject's ranges allow) -- then fig6 rendered and analyzed at its defaults there.
 # 2. The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
-#    the binary's own checks (tests/test_blender_binary.py: the refusal below 4.2, exit statuses).
+#    the binary's own checks (tests/blender/test_blender_binary.py: the refusal below 4.2, exit statuses).
 compat: $(STAMP) .venv-bpy42/.installed .venv-bpy45/.installed
 	$(BIN)/python scripts/compat_wheel.py "bpy==$(BPY_42)" ""
-	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
-	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/test_blender_binary.py
-	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_blender_binary.py; \
+	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
+	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
+	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/blender/test_blender_binary.py; \
 	else echo "compat: no blender binary on the PATH; its checks skipped"; fi
 
 clean:

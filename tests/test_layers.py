@@ -30,9 +30,9 @@ print(json.dumps({"failed": failed, "blender_modules": loaded,
 def test_every_module_outside_blender_imports_without_bpy():
     done = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300, check=True)
     result = json.loads(done.stdout)
-    assert {"prismlab.geometry", "prismlab.run", "prismlab.render_folder", "prismlab.cycles_settings",
-            "prismlab.cli", "prismlab.analysis.inputs", "prismlab.sweep", "prismlab.report.paper",
-            "prismlab.report.bench", "prismlab.report.peers", "prismlab.report.soak"} <= set(result["modules"])
+    assert {"prismlab.optics.geometry", "prismlab.optics.checks", "prismlab.render_folder",
+            "prismlab.cli", "prismlab.analysis.inputs", "prismlab.studies.sweep", "prismlab.report.paper",
+            "prismlab.studies.bench", "prismlab.studies.peers", "prismlab.studies.soak"} <= set(result["modules"])
     assert result["failed"] == {}  # the entries that render import prismlab.blender only inside their functions
     assert result["blender_modules"] == []
 
@@ -50,8 +50,8 @@ def _writes_to_the_terminal(node: ast.AST) -> bool:
 
 
 def test_only_cli_prints():
-    """Results are values: the package's functions return them and ``cli`` prints them. The one exception is the
-    render's progress line on stderr (``blender/render.py``'s ``_Progress``), redrawn while Cycles renders."""
+    """Results are values: the package's functions return them and ``cli`` prints them; progress too is called
+    back (``outputs.progress``: the render's, the sweep's, the report's) and shown by ``cli``."""
     package = Path(prismlab.__file__).parent
     printing = {}
     for path in sorted(package.rglob("*.py")):
@@ -60,5 +60,4 @@ def test_only_cli_prints():
         if lines:
             printing[path.relative_to(package).as_posix()] = lines
     assert printing.pop("cli.py")
-    assert printing.pop("blender/render.py")
     assert printing == {}

@@ -13,10 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .frames import PIXEL_CENTRES
-from .presets import scene_path
-from .progress import Step
-from .spec import MAX_SAMPLES, MAX_SEED, InputError, shorten
+from .scene.frames import PIXEL_CENTRES
+from .scene.presets import scene_path
+from .scene.model import MAX_SAMPLES, MAX_SEED
+from .scene.errors import InputError, shorten
+from .outputs.progress import Step
 
 SCENE_HELP = "scene file (TOML) or preset name (prismlab scenes lists them)"
 RESOLUTION_HELP = "image size in pixels (overrides [camera] resolution_px; the sensor keeps its width)"
@@ -151,7 +152,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .report.bench import run_bench
+    from .studies.bench import run_bench
 
     samples = args.samples or ([PEER_SAMPLES] if args.peers else _bench_samples(args.scene))
     sys.stdout.write(run_bench(
@@ -169,7 +170,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
-    from .presets import copy_presets, preset_names, preset_title
+    from .scene.presets import copy_presets, preset_names, preset_title
 
     if args.copy:
         for path in copy_presets(Path(args.copy), force=args.force):
@@ -184,13 +185,13 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
 
 def _bench_samples(scenes: list[str]) -> list[int]:
     """bench's sample counts by default: 16, 32, 64 and each scene's own ``[render] samples``."""
-    from .spec import load
+    from .scene.reader import load
 
     return sorted({16, 32, 64, *(load(scene_path(s)).render.samples for s in scenes)})
 
 
 def _cmd_docs(args: argparse.Namespace) -> int:
-    from .shipped import doc_path, doc_title, doc_topics
+    from .scene.shipped import doc_path, doc_title, doc_topics
 
     if args.topic:
         sys.stdout.write(doc_path(args.topic).read_text(encoding="utf-8"))
@@ -203,7 +204,7 @@ def _cmd_docs(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweeps(args: argparse.Namespace) -> int:
-    from .shipped import copy_sweeps, sweep_names, sweep_title
+    from .scene.shipped import copy_sweeps, sweep_names, sweep_title
 
     if args.copy:
         for path in copy_sweeps(Path(args.copy), force=args.force):
@@ -217,14 +218,14 @@ def _cmd_sweeps(args: argparse.Namespace) -> int:
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    from .schema import schema_text
+    from .studies.schemas import schema_text
 
     sys.stdout.write(schema_text(args.file))
     return 0
 
 
 def _cmd_soak(args: argparse.Namespace) -> int:
-    from .report.soak import run_soak
+    from .studies.soak import run_soak
 
     sys.stdout.write(run_soak(str(scene_path(args.scene)), args.renders, args.samples,
                               tuple(args.resolution) if args.resolution else None, Path(args.out), args.force,
@@ -233,7 +234,7 @@ def _cmd_soak(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .studies.sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
                     progress=args.progress)
@@ -246,7 +247,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_score(args: argparse.Namespace) -> int:
-    from .report.score import score_dir
+    from .studies.score import score_dir
 
     result = score_dir(Path(args.dir), detections=Path(args.detections) if args.detections else None,
                        baseline=args.baseline, images=args.images)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..progress import Callback, Step, silent
+from ..outputs.progress import Callback, Step, silent
 from .analysis_report import AnalysisResult, analyze_results
 
 
