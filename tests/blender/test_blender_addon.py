@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -143,7 +144,7 @@ def test_errors_reach_the_user_as_reports_and_write_nothing(addon, tmp_path):
 
 
 def test_region_setting_round_trips_through_the_panel(addon, tmp_path):
-    text = (SCENES / "fig6.toml").read_text() + "\n[render]\nregions = true\nsamples = 8\n"
+    text = re.sub(r"\nsamples = \d+", "\nregions = true\nsamples = 8", (SCENES / "fig6.toml").read_text())
     source = tmp_path / "regions.toml"
     source.write_text(text)
     assert bpy.ops.prismlab.load_scene(filepath=str(source)) == {"FINISHED"}

@@ -231,9 +231,9 @@ def test_5_a_prism_that_reflects_totally_is_refused(tmp_path, capfd):
 
 def test_6_long_numbers_and_huge_key_names_are_shortened(tmp_path, capfd):
     path = tmp_path / "scene.toml"
-    path.write_text(FIG6 + "\n[render]\nseed = " + "9" * 300 + "\n")
+    path.write_text(FIG6.replace("[render]\n", "[render]\nseed = " + "9" * 300 + "\n"))
     err = _refused(capfd, path, r"render\.seed: must be <= 2147483647, got 999999999999\.\.\.\(300 digits\)")
-    path.write_text(FIG6 + "\n[render]\n" + "k" * 100000 + " = 1\n")
+    path.write_text(FIG6.replace("[render]\n", "[render]\n" + "k" * 100000 + " = 1\n"))
     err = _refused(capfd, path, r"render\.kkkk.*\.\.\.: unknown key")
 
 
