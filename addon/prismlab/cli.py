@@ -85,7 +85,8 @@ class _Progress:
             return
         self.tenths[step.task] = tenth
         seconds = time.perf_counter() - self.started[step.task]
-        print(f"{step.task}: {10 * tenth:3d}% ({step.done:g}/{step.total:g}{' ' + step.unit if step.unit else ''}, "
+        done = f"{step.done:g}" if float(step.done).is_integer() else str(int(step.done))  # whole windows done
+        print(f"{step.task}: {10 * tenth:3d}% ({done}/{step.total:g}{' ' + step.unit if step.unit else ''}, "
               f"{seconds:.1f} s){', ' + step.note if step.note else ''}", file=self.stream, flush=True)
 
     def close(self) -> None:

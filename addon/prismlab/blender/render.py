@@ -43,7 +43,7 @@ from ..outputs.progress import Callback, Step, silent
 from ..render_folder import header_strings, scene_record
 from ..outputs.commit import check_out_dir, default_out_dir
 from ..outputs.clock import process_cpu_seconds
-from ..optics.checks import resolve_scene
+from ..optics.checks import outside_note, resolve_scene
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
 from ..scene.errors import InputError
 from ..scene.model import Scene
@@ -89,6 +89,9 @@ def render_exposures(
     bit-identical to the full frame, see ``_render_windows``);
     ``adaptive_windows=True`` is "adaptive"; scene.json records which."""
     scene = resolve_scene(scene_path, samples, resolution, seed, regions)
+    note = outside_note(scene)
+    if note:
+        progress(note)
     if adaptive_windows:
         window_sampling = "adaptive"
     if window_sampling not in WINDOW_SAMPLING:

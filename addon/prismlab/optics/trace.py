@@ -407,15 +407,28 @@ def check_scene(scene: Scene) -> None:
     ray to it that reflects totally inside the prism names ``prism``) and lie
     in the frame.
     """
+    _checked(scene, None)
+
+
+def targets_outside_frame(scene: Scene) -> tuple[str, ...]:
+    """Labels of the targets whose image, in either exposure, is not wholly inside the frame (with
+    ``FRAME_MARGIN_PX``); every other check of ``check_scene`` is made and refuses as there."""
+    outside: list[str] = []
+    _checked(scene, outside)
+    return tuple(outside)
+
+
+def _checked(scene: Scene, outside: list[str] | None) -> None:
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            _check_scene(scene)
+            _check_scene(scene, outside)
         except (ArithmeticError, OverflowError) as exc:
             raise SpecError(scene.source, "camera", f"the scene cannot be traced ({exc})") from None
 
 
-def _check_scene(scene: Scene) -> None:
+def _check_scene(scene: Scene, outside: list[str] | None = None) -> None:
+    """``check_scene``; with ``outside`` a target outside the frame is appended to it instead of refused."""
     src = scene.source
     prism = scene.prism
     w, h = scene.camera.resolution_px
@@ -461,6 +474,9 @@ def _check_scene(scene: Scene) -> None:
             lo, hi = poly.min(axis=0), poly.max(axis=0)
             m = FRAME_MARGIN_PX
             if lo[0] < x_lo + m or lo[1] < y_lo + m or hi[0] > x_hi - m or hi[1] > y_hi - m:
+                if outside is not None:
+                    outside.append(target.label)
+                    break
                 raise SpecError(
                     src, "camera.sensor_mm",
                     f"target {target.label} falls outside the frame in the {exposure} exposure "

@@ -204,6 +204,7 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
             "matched_after": len(labels.after),
             "missing_before": list(labels.missing_before),
             "missing_after": list(labels.missing_after),
+            "outside_frame": list(scene.camera.outside_frame),  # not photographed: outside the frame
         },
         "extra_blobs_px": extra,
         "blobs_at_frame_edge_px": {name: [list(p) for p in points[name].at_edge] for name in points},

@@ -59,6 +59,9 @@ class Camera:
     reduction: float | None = None
     tip_deg: float = 0.0
     tip_azimuth_deg: float = 0.0
+    # labels of targets not photographed because their images fall outside this frame (set by
+    # optics.checks.fit_frame for a frame the user typed; their holes are not cut, nothing expects them)
+    outside_frame: tuple[str, ...] = ()
 
     @property
     def width_px(self) -> int:
@@ -208,7 +211,12 @@ class Scene:
         return ((fpx, 0.0, cx), (0.0, fpx, cy), (0.0, 0.0, 1.0))
 
     def targets(self) -> tuple[Target, ...]:
-        """Every open target: the centre '0' first, then I..IV outward."""
+        """Every target photographed: the layout's (``layout_targets``) less those outside the frame."""
+        outside = self.camera.outside_frame
+        return tuple(t for t in self.layout_targets() if t.label not in outside) if outside else self.layout_targets()
+
+    def layout_targets(self) -> tuple[Target, ...]:
+        """Every open target of the layout: the centre '0' first, then I..IV outward."""
         if self.plate is not None:
             return _plate_targets(self.plate, self.object_distance_mm)
         return _collimator_targets(self.collimators)
@@ -222,6 +230,10 @@ class Scene:
         cam["resolution_px"] = list(self.camera.resolution_px)
         if self.camera.reduction is None:
             del cam["reduction"]
+        if self.camera.outside_frame:
+            cam["outside_frame"] = list(self.camera.outside_frame)
+        else:
+            del cam["outside_frame"]
         out["camera"] = cam
         if self.plate is not None:
             plate = asdict(self.plate)

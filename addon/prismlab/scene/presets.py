@@ -30,6 +30,17 @@ def preset_title(name: str) -> str:
     return str(data.get("title", ""))
 
 
+def source_name(path: str | Path) -> str:
+    """How messages name a scene file: a preset by its name (``preset fig6``), any other file by its path."""
+    path = Path(path)
+    try:
+        if path.suffix == ".toml" and path.resolve().parent == PRESETS_DIR.resolve():
+            return f"preset {path.stem}"
+    except OSError:
+        pass
+    return str(path)
+
+
 def scene_path(name_or_file: str | Path) -> Path:
     """The scene file a command argument names: an existing file as given, else a preset's name
     (``fig6``, no folder, no ``.toml``) as its preset, else the path as given (reading it then fails

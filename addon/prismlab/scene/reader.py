@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from .errors import SpecError, shorten
+from .presets import source_name
 from .model import BACKLIGHT_RANGE, MAX_COLLIMATOR_ANGLES, MAX_DIAMETER_ARCMIN, MAX_HOLE_SEGMENTS, MAX_HOLES_PER_SEMIDIAGONAL, MAX_LENGTH_MM, MAX_PIXELS, MAX_REDUCTION, MAX_REFRACTIVE_INDEX, MAX_RESOLUTION_PX, MAX_SAMPLES, MAX_SEED, MAX_THREADS, PAPER_FIGURES, SEMIDIAGONALS, Camera, Collimators, Plate, Prism, Render, Scene, _closest_collimators, apex_from_power
 
 MAX_SCENE_FILE_BYTES = 1 << 20
@@ -136,8 +137,11 @@ def _parse_camera(t: _SectionReader, with_plate: bool) -> Camera:
     if not 0.0 <= tip < 45.0:
         raise t.error("tip_deg", f"must be in [0, 45), got {tip:g}")
     azimuth = t.number("tip_azimuth_deg", 0.0)
+    outside = t.raw("outside_frame", [])
+    if not isinstance(outside, list) or any(not isinstance(v, str) for v in outside) or len(set(outside)) != len(outside):
+        raise t.error("outside_frame", f"must be a list of target labels, each once, got {shorten(repr(outside))}")
     t.finish()
-    return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0)
+    return Camera(f, sensor, (res[0], res[1]), reduction, tip, azimuth % 360.0, tuple(outside))
 
 
 def _parse_plate(t: _SectionReader) -> Plate:
@@ -301,7 +305,13 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     render = _parse_render(_SectionReader(source, "render", top.raw("render", {})))
     paper = _parse_paper(_SectionReader(source, "paper", top.raw("paper")), has_plate) if top.has("paper") else ""
     top.finish()
-    return Scene(camera, plate, col, prism, render, title, source, paper)
+    scene = Scene(camera, plate, col, prism, render, title, source, paper)
+    if camera.outside_frame:
+        labels = {t.label for t in scene.layout_targets()}
+        unknown = [label for label in camera.outside_frame if label not in labels]
+        if unknown:
+            raise SpecError(source, "camera.outside_frame", f"no open target {shorten(repr(unknown[0]))} in the layout")
+    return scene
 
 
 def load(path: str | Path) -> Scene:
@@ -320,7 +330,7 @@ def load(path: str | Path) -> Scene:
         raise SpecError(str(path), "", "not a usable TOML file (nested too deeply)") from None
     except (ValueError, MemoryError) as exc:  # e.g. an integer literal beyond Python's digit limit
         raise SpecError(str(path), "", f"not a usable TOML file ({exc})") from None
-    return from_dict(data, str(path))
+    return from_dict(data, source_name(path))
 
 
 def read_regular_file(path: str | Path, max_bytes: int, what: str) -> bytes:

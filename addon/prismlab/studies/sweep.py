@@ -33,6 +33,7 @@ from .. import __version__
 from ..analysis.truth import truth_table
 from ..outputs.atomic import write_bytes, write_text
 from ..optics import trace
+from ..optics.checks import fit_frame
 from ..scene.presets import preset_path
 from ..imaging.sensor import Sensor, parse_sensor
 from ..scene.frames import PIXEL_CONVENTION
@@ -231,7 +232,8 @@ def load_sweep(path: str | Path) -> Sweep:
             varied = dict(zip(grid, point))
             for key, (lo, hi) in rand.items():
                 varied[key] = float(lo + (hi - lo) * draws.random())
-            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base_dict, sensor_table, varied))
+            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base_dict, sensor_table, varied,
+                                       base_scene.camera.resolution_px))
     sweep = Sweep(path, base, base_path, seed, overrides, dict(grid), count, rand,
                   None if sensor_table is None else dict(sensor_table), tuple(items), title)
     digest = _digest({"base": sweep.base, "seed": seed, "items": [(i.id, i.digest) for i in items]})
@@ -244,7 +246,10 @@ def render_seed(seed: int, index: int) -> int:
 
 
 def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
-                  sensor_table: dict[str, Any] | None, varied: dict[str, Any]) -> Item:
+                  sensor_table: dict[str, Any] | None, varied: dict[str, Any],
+                  base_frame: tuple[int, int] | None = None) -> Item:
+    """One item, validated; in a frame other than the base scene's (``base_frame``) the targets that fall
+    outside it are not photographed (``optics.checks.fit_frame``)."""
     where = f"{path}: item {item_id}"
     data = copy.deepcopy(base)
     data["render"]["seed"] = render_seed(seed, index)
@@ -267,6 +272,8 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
     w, h = scene.camera.resolution_px
     if w * h > MAX_PIXELS:
         raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
+    if base_frame is not None and list(scene.camera.resolution_px) != list(base_frame):  # a frame the sweep chose: what falls outside is left out
+        scene = fit_frame(scene, "resolution_px")
     trace.check_scene(scene)
     sensor = None
     if sensor_table is not None:
