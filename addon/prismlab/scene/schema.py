@@ -1,5 +1,8 @@
 """JSON Schema (draft-07) of the scene file, generated from the dataclasses of its sections.
 
+Only keywords that draft 4 reads the same way are used, so that every editor's TOML support (taplo, which
+Even Better TOML runs, reads draft 4) checks a file as ``jsonschema`` does.
+
 ``type_schema`` and ``section_schema`` turn a frozen dataclass into a TOML table's schema; ``scene_schema``
 composes the scene file's (``studies.schemas`` adds the sweep file's and ships both: ``prismlab schema``).
 The schema knows types, required keys, choices and unknown keys; ranges and the geometry stay the
@@ -79,14 +82,15 @@ def scene_sections() -> dict[str, dict[str, Any]]:
         "camera": section_schema(model.Camera, {
             "resolution_px": {"type": "array", "items": {"type": "integer", "minimum": 8}, "minItems": 2,
                               "maxItems": 2, "description": "[W, H]"},
-            "reduction": {"type": "number", "exclusiveMinimum": 0,
+            "reduction": {"type": "number",
                           "description": "object distance / image distance; required with [plate], absent with "
                                          "[collimators]"},
         }),
         "plate": section_schema(model.Plate, {
             "keep_every": {"type": "object", "description": "on these semi-diagonals only holes whose number is "
-                           "a multiple stay open", "propertyNames": semis,
-                           "additionalProperties": {"type": "integer", "minimum": 1}},
+                           "a multiple stay open",
+                           "properties": {s: {"type": "integer", "minimum": 1} for s in model.SEMIDIAGONALS},
+                           "additionalProperties": False},
         }),
         "collimators": section_schema(model.Collimators, {
             "angles_deg": {"type": "array", "items": {"type": "number"}, "minItems": 1},
