@@ -6,6 +6,7 @@ or key and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 import warnings
@@ -69,10 +70,12 @@ class _Progress:
     def _bar(self, step: Step) -> None:
         bar = self.bars.get(step.task)
         if bar is None:
+            width = shutil.get_terminal_size((100, 24)).columns  # 0 on a pseudo-terminal of no size
             bar = self.bars[step.task] = self._tqdm()(total=step.total, desc=step.task, unit=step.unit or "it",
-                                                      file=self.stream, dynamic_ncols=True, leave=True)
+                                                      file=self.stream, ncols=width if width >= 40 else 100,
+                                                      leave=True)
         bar.total = step.total
-        bar.n = step.done
+        bar.n = int(step.done) if float(step.total).is_integer() else step.done  # whole windows, items
         bar.set_postfix_str(step.note, refresh=False)
         bar.refresh()
         if step.fraction >= 1.0:

@@ -78,7 +78,7 @@ def test_measurements_agree_with_centroid_truth(fig6):
     summary = json.loads((fig6 / "summary.json").read_text())
     assert summary["error_vs_centroid_truth_px"]["after"]["rms_px"] <= 0.0015
     assert summary["targets"] == {"in_layout": 49, "found_before": 49, "matched_after": 49,
-                                  "missing_before": [], "missing_after": []}
+                                  "missing_before": [], "missing_after": [], "outside_frame": []}
 
 
 def test_distortion_measured_equals_exact(fig6):
