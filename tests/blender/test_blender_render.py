@@ -245,8 +245,11 @@ def test_same_seed_is_bit_identical_other_seed_changes_only_the_noise(plate_rend
 
 def test_verbose_shows_cycles_log(plate_render, tmp_path, capfd):
     path, _ = plate_render
-    render.render_exposures(path, out_dir=tmp_path / "v", samples=1, resolution=(60, 50), verbose=True)
-    assert "Sample 1/1" in capfd.readouterr().err
+    lines = []
+    render.render_exposures(path, out_dir=tmp_path / "v", samples=1, resolution=(60, 50), verbose=True,
+                            progress=lines.append)
+    assert any("Sample 1/1" in line for line in lines if isinstance(line, str))  # Cycles' stats, called back
+    assert "render" in capfd.readouterr().out  # Blender's own log on stdout
 
 
 # --------------------------------------------------------------------------- bad input
@@ -348,10 +351,10 @@ def test_a_render_interrupted_in_the_after_exposure_leaves_the_folder_as_it_was(
     old = {p.name: p.read_bytes() for p in out.iterdir()}
     real = render._render_still
 
-    def interrupted(exposure, verbose):
+    def interrupted(exposure, verbose, *rest):
         if exposure == "after":
             raise KeyboardInterrupt
-        return real(exposure, verbose)
+        return real(exposure, verbose, *rest)
 
     monkeypatch.setattr(render, "_render_still", interrupted)
     with pytest.raises(KeyboardInterrupt):
