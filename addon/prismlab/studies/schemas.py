@@ -12,7 +12,7 @@ from typing import Any, Callable
 
 from ..imaging.sensor import PSFS, Sensor
 from ..scene.schema import DRAFT, scene_schema, scene_sections, section_schema
-from . import sweep
+from . import sweep_file as sweep
 
 SCHEMAS_DIR = Path(__file__).resolve().parents[1] / "schemas"
 """The shipped schemas, package data (``scene.schema.json``, ``sweep.schema.json``)."""
@@ -20,9 +20,11 @@ SCHEMAS_DIR = Path(__file__).resolve().parents[1] / "schemas"
 
 def _varied_keys(sections: dict[str, dict[str, Any]], form: Callable[[dict[str, Any]], dict[str, Any]]
                  ) -> dict[str, Any]:
-    """``"table.key"`` of every key a sweep may vary, each with ``form(the key's schema)``."""
+    """``"table.key"`` of every key a sweep may vary, each with ``form(the key's schema)``: not those a worker
+    sets (``sweep_file.SET_BY_WORKER``) nor the frame's own record of what it leaves out."""
+    fixed = {*sweep.SET_BY_WORKER, "camera.outside_frame"}
     return {f"{table}.{key}": form(prop) for table, section in sections.items()
-            for key, prop in section["properties"].items()}
+            for key, prop in section["properties"].items() if f"{table}.{key}" not in fixed}
 
 
 def sweep_schema() -> dict[str, Any]:

@@ -7,25 +7,28 @@ bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``sco
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..outputs.atomic import write_bytes, write_text
-from ..scene.frames import PIXEL_CONVENTION
+from ..outputs import commit
+from ..outputs.atomic import write_bytes
 from ..render_folder import EXPOSURE_FILES
-from ..scene.errors import InputError
-from .sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, read_truth_csv
+from ..scene import reader
+from ..scene.errors import InputError, shorten
+from ..scene.frames import PIXEL_CONVENTION
+from .items import ITEM_JSON, TRUTH_CSV, damaged_file, read_truth_csv
+from .sweep import ITEMS_DIR, SWEEP_JSON
 
 SCORE_FORMAT = "prismlab-score/1"
 EXPOSURES = tuple(EXPOSURE_FILES)
-MAX_DETECTIONS_BYTES = 256 * 2**20
 MIN_MATCH_RADIUS_PX = 1.0
+SCORE_FILES = ("score.json", "score.md", "score.png")
 
 
 @dataclass
@@ -97,37 +100,31 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 
 
 def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
-    """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection."""
-    try:
-        if path.stat().st_size > MAX_DETECTIONS_BYTES:
-            raise InputError(f"{path}: larger than {MAX_DETECTIONS_BYTES >> 20} MiB")
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read the detections file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    reader = csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))
-    header = [h.strip() for h in next(reader, [])]
+    """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
+    one bounded reader (``reader.DETECTIONS``), row by row, the points kept as doubles."""
+    rows = reader.csv_rows(path, reader.DETECTIONS)
+    number, cells = next(rows, (1, []))
+    header = [h.strip() for h in cells]
     need = ("item", "exposure", "x", "y")
     missing = [c for c in need if c not in header]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected a header item,exposure,x,y")
-    col = {c: header.index(c) for c in need}
-    points: dict[tuple[str, str], list[tuple[float, float]]] = {}
-    for number, row in enumerate(reader, start=2):
+    col = [header.index(c) for c in need]
+    points: dict[tuple[str, str], array] = {}
+    for number, row in rows:
         try:
-            item, exposure = row[col["item"]].strip(), row[col["exposure"]].strip()
-            x, y = float(row[col["x"]]), float(row[col["y"]])
+            item, exposure, x, y = (row[c].strip() for c in col)
+            x, y = float(x), float(y)
         except (IndexError, ValueError):
             raise InputError(f"{path}: row {number}: expected item, exposure and two numbers x, y") from None
         if item not in items:
-            raise InputError(f"{path}: row {number}: item {item!r} is not an item of the sweep")
+            raise InputError(f"{path}: row {number}: item {shorten(repr(item), 40)} is not an item of the sweep")
         if exposure not in EXPOSURES:
-            raise InputError(f"{path}: row {number}: exposure must be before or after, got {exposure!r}")
+            raise InputError(f"{path}: row {number}: exposure must be before or after, got {shorten(repr(exposure), 40)}")
         if not (math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{path}: row {number}: x and y must be finite")
-        points.setdefault((item, exposure), []).append((x, y))
-    return {k: np.array(v) for k, v in points.items()}
+        points.setdefault((item, exposure), array("d")).extend((x, y))
+    return {k: np.frombuffer(v, dtype=float).reshape(-1, 2) for k, v in points.items()}
 
 
 def _images_of(folder: Path, images: str) -> str:
@@ -181,23 +178,32 @@ class ScoreResult:
     lines: list[str]
 
 
-def _load_sweep_dir(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def _load_sweep_dir(folder: Path, reads_images: bool) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``sweep.json`` and its complete items; a complete item whose files differ from its ``item.json``'s record
+    (the truth table, and the images and scene.json when ``reads_images``) is refused, naming the file."""
     path = folder / SWEEP_JSON
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except OSError:
-        raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    if not path.is_file():
+        raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)")
+    record = reader.load_json(path, reader.SWEEP_RECORD)
+    sweep = record.get("sweep") if isinstance(record, dict) else None
+    entries = sweep.get("items") if isinstance(sweep, dict) else None
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and isinstance(e.get("id"), str)
+                                                and e["id"].isdigit() for e in entries):
+        raise InputError(f"{path}: not a sweep record (no list of items with their ids)")
     items = []
-    for entry in record.get("sweep", {}).get("items", []):
+    for entry in entries:
         item_dir = folder / ITEMS_DIR / entry["id"]
         try:
-            info = json.loads((item_dir / ITEM_JSON).read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+            info = reader.load_json(item_dir / ITEM_JSON, reader.ITEM_RECORD)
+        except InputError:
             continue  # not rendered (yet)
-        if info.get("digest") != entry.get("digest"):
+        if not isinstance(info, dict) or info.get("digest") != entry.get("digest"):
             continue
+        names = None if reads_images else (TRUTH_CSV,)
+        bad = damaged_file(item_dir, info, names, digests=tuple(info.get("files", {})) if reads_images else (TRUTH_CSV,))
+        if bad is not None:
+            raise InputError(f"{bad}: damaged (it differs from {ITEM_JSON}'s record); prismlab sweep on this folder "
+                             "renders the item again")
         items.append({**entry, "dir": item_dir})
     if not items:
         raise InputError(f"{folder}: no complete items to score")
@@ -217,7 +223,7 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     if baseline not in (None, "opencv"):
         raise InputError(f"--baseline: must be opencv, got {baseline!r}")
     folder = Path(folder)
-    record, items = _load_sweep_dir(folder)
+    record, items = _load_sweep_dir(folder, reads_images=detections is None or baseline is not None)
     keys = list(record["sweep"].get("varied_keys", []))
     given = read_detections(detections, {i["id"] for i in items}) if detections is not None else None
     pipelines = [detections.stem if detections is not None else "prismlab"]
@@ -268,9 +274,10 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
             for p in pipelines
         },
     }
-    write_text(folder / "score.json", _json(data))
-    write_text(folder / "score.md", score_markdown(data))
-    write_bytes(folder / "score.png", score_png(data))
+    files = {"score.json": _json(data).encode(), "score.md": score_markdown(data).encode(), "score.png": score_png(data)}
+    with commit.writing(folder, SCORE_FILES, "score") as stage:  # the three files, one set: old or new
+        for name, content in files.items():
+            write_bytes(stage / name, content)
     lines = [f"scored {len(items)} item(s) of {folder}"]
     for p in pipelines:
         o = data["pipelines"][p]["overall"]
@@ -380,7 +387,9 @@ def score_png(data: dict[str, Any]) -> bytes:
                             label=f"{p}: RMS per value")
             ax.set_xlabel(k)
             ax.set_ylabel("error against the centroid truth (px)")
-            ax.set_yscale("log")
+            if any(y > 0 for _, pdata in data["pipelines"].items() for s in pdata["items"].values()
+                   for y in (s["rms_px"], s["worst_px"]) if math.isfinite(y)):
+                ax.set_yscale("log")  # else nothing to draw on a log axis (none matched, or exact): linear
             ax.grid(True, alpha=0.3)
         title = data.get("title") or Path(str(data.get("sweep_file") or data["folder"])).stem
         fig.suptitle(f"{title}: detections against the exact truth ({data['items_scored']} items)")

@@ -1,0 +1,197 @@
+"""Peak memory and wall time of prismlab refusing hostile inputs at and beyond its bounds (issue 18).
+
+Each case runs ``python -m prismlab ...`` in a fresh process; its peak resident set (``ru_maxrss`` from
+``os.wait4``, the interpreter and its imports included) and wall time are printed as one Markdown row, with
+the exit status and whether stderr was one line.  The goal: every refusal <= 200 MB and <= 2 s.
+
+    .venv/bin/python scripts/hostile_bounds.py            # every case
+    .venv/bin/python scripts/hostile_bounds.py dotted     # the cases whose name contains "dotted"
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "addon"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+KIB = 1 << 10
+
+
+def _fig6() -> str:
+    from prismlab.scene.presets import preset_path
+
+    return preset_path("fig6").read_text()
+
+
+def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
+    """(name, argv after ``prismlab``, the load of the case); files are written into ``tmp``."""
+    fig6 = _fig6()
+    sweep_base = tmp / "small.toml"
+    import small_scenes
+
+    sweep_base.write_text('title = "small"\n' + small_scenes.PLATE + "[render]\nsamples = 4\n")
+
+    def scene(name: str, text: str | bytes) -> str:
+        path = tmp / name
+        path.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8", "surrogatepass"))
+        return str(path)
+
+    out = str(tmp / "out")
+    closed = ["--scheduler", "tcp://127.0.0.1:9"]  # nothing listens on the discard port
+    cases = [
+        ("scene: dotted key of 50 000 parts (100 kB; was 64 s, 14.7 GB)",
+         ["truth", scene("dotted50k.toml", fig6 + "[render]\n" + "a." * 50_000 + "b = 1\n")]),
+        ("scene: dotted key of 200 000 parts (400 kB; was > 120 s)",
+         ["truth", scene("dotted200k.toml", fig6 + "[render]\n" + "a." * 200_000 + "b = 1\n")]),
+        ("scene: table header of 100 000 quoted parts",
+         ["truth", scene("header.toml", fig6 + "[" + ".".join(['"k"'] * 100_000) + "]\n")]),
+        ("scene: 256 KiB of nested empty arrays, then an unknown key (the parser's worst case)",
+         ["truth", scene("pairs.toml", fig6 + "x = [" + "[[]]," * (250 * KIB // 5) + "]\n")]),
+        ("scene: 256 KiB of inline tables under an unknown key",
+         ["truth", scene("inline.toml", fig6 + "x = [" + "{a=1}," * (250 * KIB // 6) + "]\n")]),
+        ("scene: 256 KiB array of floats as an angle list",
+         ["truth", scene("floats.toml", fig6 + "x = [" + "1.5, " * (250 * KIB // 5) + "]\n")]),
+        ("scene: 20 000 keys, each a line", ["truth", scene("keys.toml", fig6 + "".join(
+            f"k{i} = {i}\n" for i in range(19_900)))]),
+        ("scene: 100 000-deep array", ["truth", scene("deep.toml", "a = " + "[" * 100_000 + "]" * 100_000)]),
+        ("scene: 4301-digit integer", ["truth", scene("digits.toml", "a = " + "9" * 4301)]),
+        ("scene: 1 GiB sparse file", ["truth", _sparse(tmp / "sparse.toml", 1 << 30)]),
+        ("scene: a FIFO", ["truth", _fifo(tmp / "fifo.toml")]),
+        ("scene: NUL and ESC in a title",
+         ["truth", scene("nul.toml", 'title = "a\\u0000\\u001b[2J"\n' + fig6.split("\n", 1)[1])]),
+        ("sweep: 50 MB file (was accepted)", ["sweep", _sparse(tmp / "big_sweep.toml", 50_000_000), "--out", out]),
+        ("sweep: nested 500 deep (was a RecursionError)",
+         ["sweep", scene("deep_sweep.toml", 'base = "fig6"\nseed = ' + "[" * 500 + "]" * 500), "--out", out]),
+        ("sweep: a FIFO (was a hang)", ["sweep", _fifo(tmp / "fifo_sweep.toml"), "--out", out]),
+        ("sweep: a grid of 10^30 items",
+         ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
+             f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'
+             for k in ("distance_mm", "axial_thickness_mm", "refractive_index")) + '"camera.tip_deg" = ['
+             + ", ".join(str(i / 1000) for i in range(1000)) + "]\n"), "--out", out]),
+        ("sweep: apex and power in one grid",
+         ["sweep", scene("apex_power.toml", f'base = "{sweep_base}"\n[grid]\n"prism.apex_deg" = [1, 2]\n'
+                         '"prism.power_prism_dioptres" = [3, 5]\n'), "--out", out]),
+        ("sweep: --scheduler where nothing listens (was 33 s, files written)",
+         ["sweep", scene("ok_sweep.toml", f'base = "{sweep_base}"\n[grid]\n"prism.base_azimuth_deg" = [0, 90]\n'),
+          "--out", out, *closed]),
+        ("sweep: --scheduler file:///etc/passwd (was a traceback)",
+         ["sweep", str(tmp / "ok_sweep.toml"), "--out", out, "--scheduler", "file:///etc/passwd"]),
+    ]
+    cases += _score_cases(tmp)
+    cases += _render_folder_cases(tmp)
+    return cases
+
+
+def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
+    from prismlab.scene import reader as spec
+    from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, load_sweep, truth_csv
+
+    (tmp / "score_sweep.toml").write_text(f'base = "{tmp / "small.toml"}"\n[grid]\n"prism.base_azimuth_deg" = [0, 90]\n')
+    sweep = load_sweep(tmp / "score_sweep.toml")
+    folder = tmp / "sweep_out"
+    for item in sweep.items:
+        item_dir = folder / ITEMS_DIR / item.id
+        item_dir.mkdir(parents=True)
+        (item_dir / TRUTH_CSV).write_text(truth_csv(spec.from_dict(item.scene)))
+        (item_dir / ITEM_JSON).write_text(json.dumps({"digest": item.digest, "varied": item.varied}))
+    (folder / SWEEP_JSON).write_text(json.dumps({"sweep": sweep.to_dict()}))
+    first = sweep.items[0].id
+    from prismlab.scene import reader
+
+    rows = reader.DETECTIONS.max_bytes // 24
+    big = tmp / "big.csv"
+    with big.open("w") as fh:
+        fh.write("item,exposure,x,y\n")
+        line = f"{first},before,100.25,80.5\n"
+        fh.write(line * (min(rows, reader.DETECTIONS.max_bytes // len(line)) - 2))
+        fh.write(f"{first},during,1,2\n")
+    field = tmp / "field.csv"
+    field.write_text(f"item,exposure,x,y\n{first},before,1.0,{'9' * 200_000}\n")
+    return [
+        (f"score: detections of {big.stat().st_size >> 20} MiB, bad last row", ["score", str(folder), "--detections", str(big)]),
+        ("score: a 200 000-character field (was a _csv.Error traceback)",
+         ["score", str(folder), "--detections", str(field)]),
+        ("score: 1 GiB sparse detections file", ["score", str(folder), "--detections", _sparse(tmp / "sparse.csv", 1 << 30)]),
+        ("score: a FIFO as --detections (was a hang)", ["score", str(folder), "--detections", _fifo(tmp / "fifo.csv")]),
+    ]
+
+
+def _render_folder_cases(tmp: Path) -> list[tuple[str, list[str]]]:
+    import tomllib
+
+    import small_scenes
+    from prismlab.scene import reader as spec
+    from prismlab.analysis import synthetic
+    from prismlab.optics import trace
+
+    scene = spec.from_dict(tomllib.loads(small_scenes.PLATE + "[render]\nsamples = 4\n"), source="small")
+    truth = trace.truth(scene)
+    cases = []
+    for name, mutate in (("scene.json 100 000 deep", lambda f: (f / "scene.json").write_text("[" * 100_000 + "]" * 100_000)),
+                         ("scene.json of 8 MiB + 1", lambda f: (f / "scene.json").write_text(" " * ((8 << 20) + 1))),
+                         ("EXR header prismlab:scene 100 000 deep (was a RecursionError)",
+                          lambda f: synthetic.write_exr(f / "after.exr", synthetic.paint_discs(
+                              (200, 240), [t.centroid_after for t in truth], 4.0),
+                              {"prismlab:exposure": "after", "prismlab:scene": "[" * 100_000 + "]" * 100_000}))):
+        folder = tmp / f"render_{len(cases)}"
+        synthetic.write_render_folder(folder, scene, [t.centroid_before for t in truth],
+                                      [t.centroid_after for t in truth], scene_file="small.toml")
+        mutate(folder)
+        cases += [(f"analyze: {name}", ["analyze", str(folder)]), (f"fit: {name}", ["fit", str(folder)])]
+    return cases
+
+
+def _sparse(path: Path, size: int) -> str:
+    with path.open("wb") as fh:
+        fh.truncate(size)
+    return str(path)
+
+
+def _fifo(path: Path) -> str:
+    os.mkfifo(path)
+    return str(path)
+
+
+def measure(argv: list[str]) -> tuple[int, float, float, str]:
+    """(exit status, wall s, peak RSS MB, stderr) of ``python -m prismlab argv`` (killed after 120 s)."""
+    start = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "prismlab", *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT / "addon")})
+    timer = threading.Timer(120, proc.kill)
+    timer.start()
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    timer.cancel()
+    wall = time.perf_counter() - start
+    return os.waitstatus_to_exitcode(status), wall, usage.ru_maxrss / 1024, err.decode("utf-8", "replace")
+
+
+def main(argv: list[str]) -> int:
+    pattern = argv[0] if argv else ""
+    print(f"load before: {os.getloadavg()[0]:.2f} (1-min average, {os.cpu_count()} cores)")
+    print("| input | exit | stderr lines | wall s | peak RSS MB |")
+    print("|---|---:|---:|---:|---:|")
+    worst = (0.0, 0.0)
+    with tempfile.TemporaryDirectory(prefix="prismlab-hostile-") as tmp:
+        for name, args in _cases(Path(tmp)):
+            if pattern not in name:
+                continue
+            rc, wall, rss, err = measure(args)
+            worst = (max(worst[0], wall), max(worst[1], rss))
+            print(f"| {name} | {rc} | {err.count(chr(10))} | {wall:.2f} | {rss:.0f} |", flush=True)
+            if rc != 2 or err.count("\n") != 1:
+                print(f"  ^ {err.strip()[:300]!r}", flush=True)
+    print(f"worst: {worst[0]:.2f} s, {worst[1]:.0f} MB; load after: {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
