@@ -233,10 +233,7 @@ def test_6_long_numbers_and_huge_key_names_are_shortened(tmp_path, capfd):
     path = tmp_path / "scene.toml"
     path.write_text(FIG6.replace("[render]\n", "[render]\nseed = " + "9" * 300 + "\n"))
     err = _refused(capfd, path, r"render\.seed: must be <= 2147483647, got 999999999999\.\.\.\(300 digits\)")
-    path.write_text(FIG6.replace("[render]
-", "[render]
-" + "k" * 50000 + " = 1
-"))
+    path.write_text(FIG6.replace("[render]\n", "[render]\n" + "k" * 50000 + " = 1\n"))
     err = _refused(capfd, path, r"render\.kkkk.*\.\.\.: unknown key")
 
 
