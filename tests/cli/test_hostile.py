@@ -98,7 +98,7 @@ def alarm():
 
 def test_1_a_dotted_key_of_thousands_of_parts_is_refused_before_parsing(tmp_path, capfd):
     path = tmp_path / "scene.toml"
-    path.write_text(FIG6 + "\n[render]\n" + "a." * 4000 + "b = 1\n")
+    path.write_text(FIG6.replace("[render]\n", "[render]\n" + "a." * 4000 + "b = 1\n"))  # fig6 has [render]
     rc, out, err = _run(capfd, ["truth", path])
     _one_line(rc, err, str(path), "4001 parts")  # the bound, not the parser's "render.a: unknown key"
     assert out == ""
@@ -365,7 +365,7 @@ def test_7_an_azimuth_beyond_its_bound_is_refused(tmp_path, capfd, table, key, v
 
 def test_8_control_characters_in_key_names_are_shown_escaped(tmp_path, capfd):
     path = tmp_path / "scene.toml"
-    path.write_text(FIG6 + '\n[render]\n"\\u001b[2Jx" = 1\n')
+    path.write_text(FIG6.replace("[render]\n", '[render]\n"\\u001b[2Jx" = 1\n'))
     rc, out, err = _run(capfd, ["truth", path])
     _one_line(rc, err, "\\x1b[2Jx")
     assert "\x1b" not in err
