@@ -114,3 +114,23 @@ def test_the_wheel_ships_the_schemas():
     assert sorted(p.name for p in schema.SCHEMAS_DIR.glob("*.json")) == [
         f"{name}.schema.json" for name in sorted(schema.SCHEMAS)]
     assert Path(schema.SCHEMAS_DIR).parent.name == "prismlab"
+
+
+def test_a_board_scene_is_checked_as_well():
+    from prismlab.optics.boards import Chessboard
+    from prismlab.optics.captures import Captures
+
+    props = schema.scene_schema()["properties"]
+    assert set(props["board"]["properties"]) == set(Chessboard.__dataclass_fields__)
+    assert set(props["captures"]["properties"]) == set(Captures.__dataclass_fields__)
+    data = tomllib.loads((SCENES / "calib_chessboard.toml").read_text(encoding="utf-8"))
+    assert _errors("scene", data) == []
+    wrong = copy.deepcopy(data)
+    wrong["board"]["cols"] = "9"
+    assert any(e.startswith("board.cols:") for e in _errors("scene", wrong))
+    both = copy.deepcopy(data)
+    both["plate"] = FIG6["plate"]  # a board and a plate: one kind of target per scene
+    assert _errors("scene", both)
+    poses = copy.deepcopy(data)
+    poses["captures"] = {"poses": [{"rvec": [0, 0, 0], "tvec_mm": [0, 0]}]}
+    assert any(e.startswith("captures.poses.0.tvec_mm:") for e in _errors("scene", poses))

@@ -108,12 +108,20 @@ def scene_sections() -> dict[str, dict[str, Any]]:
     }
 
 
-def scene_schema() -> dict[str, Any]:
-    """The scene file's JSON Schema."""
-    sections = scene_sections()
+def scene_schema(more: dict[str, dict[str, Any]] | None = None, kinds: tuple[tuple[str, ...], ...] = ()
+                 ) -> dict[str, Any]:
+    """The scene file's JSON Schema: ``scene_sections`` and ``more`` (sections parsed by higher layers: a
+    board's); exactly one kind of target, ``[plate]``, ``[collimators]`` or the sections of one of ``kinds``."""
+    sections = {**scene_sections(), **(more or {})}
     prism = sections["prism"]
     prism["oneOf"] = [{"required": ["power_prism_dioptres"], "not": {"required": ["apex_deg"]}},
                       {"required": ["apex_deg"], "not": {"required": ["power_prism_dioptres"]}}]
+    targets = (("plate",), ("collimators",), *kinds)
+    firsts = [kind[0] for kind in targets]
+
+    def only(kind: tuple[str, ...]) -> dict[str, Any]:
+        return {"required": list(kind), "not": {"anyOf": [{"required": [f]} for f in firsts if f != kind[0]]}}
+
     return {
         "$schema": DRAFT,
         "title": "prismlab scene file",
@@ -121,7 +129,6 @@ def scene_schema() -> dict[str, Any]:
         "type": "object",
         "properties": {"title": {"type": "string"}, **sections},
         "required": ["camera"],
-        "oneOf": [{"required": ["plate"], "not": {"required": ["collimators"]}},
-                  {"required": ["collimators"], "not": {"required": ["plate"]}}],
+        "oneOf": [only(kind) for kind in targets],
         "additionalProperties": False,
     }

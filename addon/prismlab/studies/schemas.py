@@ -11,7 +11,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..imaging.sensor import PSFS, Sensor
-from ..scene.schema import DRAFT, scene_schema, scene_sections, section_schema
+from ..optics.boards import BOARD_KINDS, Chessboard
+from ..optics.captures import Captures
+from ..scene import schema as base
+from ..scene.schema import DRAFT, scene_sections, section_schema
 from . import sweep_file as sweep
 
 SCHEMAS_DIR = Path(__file__).resolve().parents[1] / "schemas"
@@ -59,6 +62,26 @@ def sweep_schema() -> dict[str, Any]:
         "required": ["base"],
         "additionalProperties": False,
     }
+
+
+def board_sections() -> dict[str, dict[str, Any]]:
+    """``[board]`` and ``[captures]`` of a board scene file (docs/calibration.md), from their dataclasses."""
+    vector = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+    pose = {"type": "object", "properties": {"rvec": vector, "tvec_mm": vector}, "required": ["rvec", "tvec_mm"],
+            "additionalProperties": False}
+    pair = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[lo, hi]"}
+    return {
+        "board": section_schema(Chessboard, {"kind": {"type": "string", "enum": list(BOARD_KINDS)}},
+                                required=("kind", "cols", "rows", "square_mm")),
+        "captures": section_schema(Captures, {"distance_mm": pair, "tilt_deg": pair, "roll_deg": pair,
+                                              "poses": {"type": "array", "items": pose, "minItems": 1}},
+                                   required=()),
+    }
+
+
+def scene_schema() -> dict[str, Any]:
+    """The scene file's JSON Schema: a plate's, collimators' or a board's captures (``scene.schema``)."""
+    return base.scene_schema(board_sections(), kinds=(("board", "captures"),))
 
 
 SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {"scene": scene_schema, "sweep": sweep_schema}
