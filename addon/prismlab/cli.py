@@ -79,13 +79,19 @@ class _Progress:
                                                       leave=True)
         bar.total = step.total
         bar.n = int(step.done) if float(step.total).is_integer() else step.done  # whole windows, items
-        bar.set_postfix_str(step.note, refresh=False)
+        if step.each:  # each step's own line above the bar
+            bar.write(printable(step.note, keep="\t"), file=self.stream)
+        else:
+            bar.set_postfix_str(step.note, refresh=False)
         bar.refresh()
         if step.fraction >= 1.0:
             bar.close()
             del self.bars[step.task]
 
     def _line(self, step: Step) -> None:
+        if step.each:
+            print(printable(step.note, keep="\t"), file=self.stream, flush=True)
+            return
         tenth = int(10 * step.fraction + 1e-9)
         if tenth <= self.tenths.get(step.task, 0):
             return
@@ -309,6 +315,11 @@ def _cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report_step(step: Any) -> Step:
+    """A finished step of ``prismlab report`` (``report.plan.Step``) as a step of the task ``report``."""
+    return Step("report", step.index, step.total, "steps", step.line(), each=True)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report.paper import build_report
 
@@ -318,7 +329,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         samples=args.samples,
         resolution=tuple(args.resolution) if args.resolution else None,
         quick=args.quick,
-        progress=args.progress,
+        progress=lambda step: args.progress(_report_step(step)),
     ))
     return 0
 

@@ -108,3 +108,16 @@ def test_on_a_terminal_a_bar_and_with_quiet_nothing():
 def test_a_step_reads_as_a_line():
     assert str(Step("sweep", 4, 4, "done", "0 failed, 12.0 items/h")) == "sweep: 4/4 done, 0 failed, 12.0 items/h"
     assert Step("x", 5, 0).fraction == 1.0 and Step("x", 1, 4).fraction == 0.25
+
+
+def test_a_step_of_its_own_gets_its_line_as_it_is():
+    stream = _Stream(tty=False)
+    reporter = cli._Progress(stream=stream)
+    for k in range(1, 4):
+        reporter(Step("report", k, 3, "steps", f"[{k}/3] Tables: step {k} … 2 s", each=True))
+    assert stream.getvalue().splitlines() == [f"[{k}/3] Tables: step {k} … 2 s" for k in range(1, 4)]
+    stream = _Stream(tty=True)
+    reporter = cli._Progress(stream=stream)
+    for k in range(1, 4):
+        reporter(Step("report", k, 3, "steps", f"[{k}/3] Tables: step {k} … 2 s", each=True))
+    assert "[2/3] Tables: step 2 … 2 s" in stream.getvalue() and "report: 100%" in stream.getvalue()

@@ -84,6 +84,8 @@ def render_exposures(
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
     ``progress`` is called back with a ``Step`` per Cycles sample report (``render before``, ``render after``).
 
+    (It prints nothing itself: ``prismlab report``, which reports its own steps, passes no callback.)
+
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
     bit-identical to the full frame, see ``_render_windows``);

@@ -13,13 +13,15 @@ from typing import Callable, Union
 
 @dataclass(frozen=True)
 class Step:
-    """``done`` of ``total`` ``unit`` of ``task``; ``note``: what else to show (failures, a rate)."""
+    """``done`` of ``total`` ``unit`` of ``task``; ``note``: what else to show (failures, a rate).  ``each``:
+    every step is worth a line of its own off a terminal (steps of minutes, as the report's), ``note`` that line."""
 
     task: str
     done: float
     total: float
     unit: str = ""
     note: str = ""
+    each: bool = False
 
     @property
     def fraction(self) -> float:
