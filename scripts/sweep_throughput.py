@@ -17,7 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, run_sweep
+from prismlab.studies.sweep import run_sweep
+from prismlab.studies.items import ITEM_JSON
+from prismlab.studies.sweep_folder import ITEMS_DIR
 
 
 def measure(sweep: Path, out: Path, workers: int) -> dict:

@@ -20,7 +20,7 @@ import sys
 import time
 import uuid
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,16 +37,11 @@ from ..scene.frames import PIXEL_CONVENTION
 from .items import (ITEM_FORMAT, ITEM_JSON, ITEM_SCENE, TRUTH_CSV, damaged_file, files_record, read_truth_csv,
                     truth_csv)
 from .sweep_file import Item, Sweep, load_sweep
+from .sweep_folder import ITEMS_DIR, LOCK_FILE, MANIFEST, STAGING_DIR, SWEEP_FORMAT, SWEEP_JSON
 
 __all__ = ["ITEM_JSON", "ITEMS_DIR", "MANIFEST", "SWEEP_JSON", "TRUTH_CSV", "check_out", "done_items", "load_sweep",
            "manifest_csv", "read_truth_csv", "render_item", "run_sweep", "truth_csv"]
 
-SWEEP_FORMAT = "prismlab-sweep/1"
-SWEEP_JSON = "sweep.json"
-MANIFEST = "manifest.csv"
-ITEMS_DIR = "items"
-STAGING_DIR = ".staging"
-LOCK_FILE = ".lock"  # the lock of sweeps before the writer's lock beside the folder (outputs.commit.locked)
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 SCHEDULER_TIMEOUT_S = 3.0
 
@@ -434,8 +429,8 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     item, or damaged) and write ``sweep.json``."""
     shutil.rmtree(out / STAGING_DIR, ignore_errors=True)  # items in flight when a run was killed
     if (out / ITEMS_DIR).is_dir():  # items of another sweep (--force), of another resolved item, or damaged
-        for folder in (out / ITEMS_DIR).iterdir():
-            if folder.name not in done:
+        for folder in (out / ITEMS_DIR).iterdir():  # an item's name is its number: anything else is not ours
+            if folder.name not in done and folder.name.isdigit() and folder.is_dir() and not folder.is_symlink():
                 trash = out / STAGING_DIR / f"old-{folder.name}-{uuid.uuid4().hex[:8]}"
                 trash.parent.mkdir(parents=True, exist_ok=True)
                 os.rename(folder, trash)
