@@ -22,6 +22,8 @@ import numpy as np
 from .analysis.measure import DEFAULT_METHOD, Analysis, analyze_folder
 from .analysis.truth import truth_table
 from .optics import trace
+from .optics.checks import fit_frame
+from .outputs.progress import Callback, silent
 from .optics.trace import load_scene as _load_checked
 from .render_folder import EXPOSURES
 from .scene import reader
@@ -75,10 +77,12 @@ def truth(scene: Scene) -> Truth:
 
 def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: bool = False,
            samples: int | None = None, resolution: tuple[int, int] | None = None, seed: int | None = None,
-           regions: bool | None = None, adaptive_windows: bool = False, verbose: bool = False) -> Path:
+           regions: bool | None = None, adaptive_windows: bool = False, verbose: bool = False,
+           progress: Callback = silent) -> Path:
     """Render both exposures of ``scene`` (a Scene, a scene file or a preset's name) with Cycles into the
     render folder ``out`` (a file's default: ``renders/<stem>/``); returns the folder.  The keyword
-    arguments override the scene's ``[render]`` and ``[camera] resolution_px``.  Needs ``bpy``."""
+    arguments override the scene's ``[render]`` and ``[camera] resolution_px``; ``progress`` is called back with
+    the render's steps (``outputs.progress``).  Needs ``bpy``."""
     if isinstance(scene, Scene) and out is None:
         raise InputError("render: a Scene needs an output folder (out)")
     from .blender import render as blender_render  # bpy only when rendering
@@ -86,11 +90,15 @@ def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: b
     if not isinstance(scene, Scene):
         return blender_render.render_exposures(scene_path(scene), out_dir=Path(out) if out is not None else None,
                                                force=force, samples=samples, resolution=resolution, seed=seed,
-                                               verbose=verbose, regions=regions, adaptive_windows=adaptive_windows)
+                                               verbose=verbose, regions=regions, adaptive_windows=adaptive_windows,
+                                               progress=progress)
     changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
                "render.regions": regions}
     scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})
-    return blender_render.render_fresh(scene, Path(out), force, scene.source, verbose, adaptive_windows)
+    if resolution is not None:
+        scene = fit_frame(scene, "resolution")
+    return blender_render.render_fresh(scene, Path(out), force, scene.source, verbose, adaptive_windows,
+                                       progress=progress)
 
 
 def analyze(folder: str | Path, *, method: str = DEFAULT_METHOD, images: str = "exr") -> Analysis:
