@@ -115,5 +115,5 @@ def test_the_reports_aerial_csvs(tmp_path):
     folder = synthetic.write_render_folder(tmp_path / "aerial", scene, [t.centroid_before for t in truth],
                                            [t.centroid_after for t in truth], scene_file="aerial_150mm.toml")
     result = measure(folder, pngs=False)
-    for name, text in aerial.aerial_csvs({"table4": aerial.table4(result), "fig1_fig2": aerial.fig12(result)}).items():
-        _check(text, name)
+    for name, table in {"table4.csv": aerial.table4(result), "fig1_fig2.csv": aerial.fig12(result)}.items():
+        _check(table.to_csv(), name)  # as the report writes them (Table.to_csv)
