@@ -352,10 +352,7 @@ def score_png(data: dict[str, Any]) -> bytes:
     legend below the panels (never over a point)."""
     import io
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..report.plots import pyplot  # matplotlib only when drawing
 
     plt = pyplot()
     keys = data["varied_keys"] or ["item"]
