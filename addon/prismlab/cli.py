@@ -541,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"prismlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help, options, run in COMMANDS:
-        p = sub.add_parser(name, help=help)
+        p = sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".")
         options(p)
         p.set_defaults(func=run)
     return parser
