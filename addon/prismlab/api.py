@@ -21,10 +21,10 @@ import numpy as np
 
 from .analysis.measure import DEFAULT_METHOD, Analysis, analyze_folder
 from .analysis.truth import truth_table
-from .optics import trace
+from .optics import checks, trace
 from .optics.checks import fit_frame
+from .optics.checks import load_scene as _load_checked
 from .outputs.progress import Callback, silent
-from .optics.trace import load_scene as _load_checked
 from .render_folder import EXPOSURES
 from .scene import reader
 from .scene.errors import InputError, SpecError
@@ -48,7 +48,7 @@ def with_changes(scene: Scene, changes: Mapping[str, Any] | None = None, /, **ke
     ``with_changes(scene, **{"render.samples": 64})``; a value of None removes a key or a table
     (``"prism": None``).  The scene given is unchanged (scenes are frozen)."""
     changed = reader.with_changes(scene, {**(changes or {}), **keys})
-    trace.check_scene(changed)
+    checks.check_scene(changed)
     return changed
 
 
@@ -94,9 +94,11 @@ def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: b
                                                progress=progress)
     changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
                "render.regions": regions}
-    scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})
+    scene = reader.with_changes(scene, {k: v for k, v in changes.items() if v is not None})
     if resolution is not None:
-        scene = fit_frame(scene, "resolution")
+        scene = fit_frame(scene, "resolution")  # checked there: targets outside the typed frame not photographed
+    else:
+        checks.check_scene(scene)
     return blender_render.render_fresh(scene, Path(out), force, scene.source, verbose, adaptive_windows,
                                        progress=progress)
 

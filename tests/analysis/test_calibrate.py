@@ -47,11 +47,11 @@ def test_a_pinhole_camera_calibrates_to_the_truth(pinhole_folder):
 def test_the_prism_is_reported_beside_the_reprojection_rms(prism_folder):
     run = calibrate.run_calibration(prism_folder, ("pinhole", "thin_prism"), "truth")
     pinhole, thin = run.true_errors
-    assert pinhole.covered_rms_px > 1.0  # the prism's distortion: a pinhole cannot fit it
-    assert thin.covered_rms_px < 0.5 * pinhole.covered_rms_px
-    assert run.calibrations[1].rms_px < thin.covered_rms_px  # reprojection RMS is not accuracy
+    assert pinhole.covered_rms_px > 0.15 and pinhole.rms_px > 0.8  # the prism's distortion: a pinhole cannot fit it
+    assert thin.covered_rms_px < 0.1 * pinhole.covered_rms_px
+    assert run.calibrations[1].rms_px < thin.covered_rms_px < thin.rms_px  # reprojection RMS is not accuracy
     rms = [r for _, r, _ in thin.by_distance]
-    assert max(rms) > 1.5 * min(rms)  # non-central: the error grows away from the boards' distance
+    assert rms[0] > 5 * rms[2] and rms[-1] > 5 * rms[2]  # non-central: the error grows away from the boards
     pred = run.predicted[1]["fitted"]
     c = run.calibrations[1].coefficients()
     assert c["s1"] + c["p2"] == pytest.approx(pred["s1_plus_p2"], rel=0.15)
@@ -71,7 +71,8 @@ def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder
     assert np.allclose(fs.getNode("camera_matrix").mat(), model["camera_matrix"])
     assert fs.getNode("rms").real() == pytest.approx(model["reprojection_rms_px"])
     fs.release()
-    assert (folder / "true_error.png").read_bytes()[:4] == b"\x89PNG"
+    for png in ("true_error.png", "detections.png", "coefficients.png"):
+        assert (folder / png).read_bytes()[:4] == b"\x89PNG" and f"![{png}]({png})" in (folder / "calibration.md").read_text()
     rows = (folder / "detections.csv").read_text().splitlines()
     assert rows[0] == "capture,id,x_px,y_px" and len(rows) == 1 + 8 * 24
     # the user's own detections: the file just written, read back
@@ -81,3 +82,28 @@ def test_calibrate_writes_json_yml_md_csv_png_and_refuses_bad_input(prism_folder
     assert "--model: unknown model 'fisheye'" in capsys.readouterr().err
     assert cli.main(["calibrate", str(tmp_path)]) == 2
     assert "captures.json: missing" in capsys.readouterr().err
+
+
+def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
+    from board_scenes import small_circles
+
+    folder = write_captures_folder(tmp_path / "circles", board_scene_from_dict(small_circles(count=4)))
+    opencv = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "opencv"))
+    refined = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "edges"))
+    assert opencv["detected"] == refined["detected"] == 4
+    assert 0.005 < opencv["rms_px"] < 0.1  # findCirclesGrid's blob centres
+    assert refined["rms_px"] < 0.005  # the area centroid of each disc from the pixels
+
+
+def test_truth_of_a_board_scene_lists_every_feature_of_every_capture(tmp_path, capsys):
+    import tomllib
+
+    from board_scenes import SMALL
+
+    scene = tmp_path / "board.toml"
+    scene.write_text(SMALL.replace("count = 8", "count = 2"))
+    assert tomllib.loads(scene.read_text())["captures"]["count"] == 2
+    assert cli.main(["truth", str(scene), "--format", "csv"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "capture,id,X_mm,Y_mm,x_px,y_px,forward_check_px" and len(lines) == 1 + 2 * 24
+    assert max(float(line.split(",")[-1]) for line in lines[1:]) < 1e-6

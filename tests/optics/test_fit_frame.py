@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENES
-from prismlab.optics import trace
+from prismlab.optics import checks, trace
 from prismlab.optics.checks import fit_frame, outside_note, resolve_scene
 from prismlab.scene import frames, reader
 from prismlab.scene.errors import SpecError
@@ -19,7 +19,7 @@ from prismlab.scene.presets import PRESETS_DIR, preset_path
 def _inside(scene, target, exposure) -> bool:
     (x_lo, x_hi), (y_lo, y_hi) = frames.frame_extent_px(*scene.camera.resolution_px)
     poly = trace.image_outline_px(scene, target, exposure, 64)
-    m = trace.FRAME_MARGIN_PX
+    m = checks.FRAME_MARGIN_PX
     return bool(poly[:, 0].min() >= x_lo + m and poly[:, 1].min() >= y_lo + m
                 and poly[:, 0].max() <= x_hi - m and poly[:, 1].max() <= y_hi - m)
 
@@ -36,7 +36,7 @@ def test_a_4_3_frame_of_fig6_leaves_out_only_what_falls_outside(resolution):
     for target in layout.values():  # exactly those outside in some exposure are left out
         inside = all(_inside(scene, target, e) for e in ("before", "after"))
         assert inside == (target.label not in scene.camera.outside_frame), target.label
-    trace.check_scene(scene)
+    checks.check_scene(scene)
     assert outside_note(scene) == (f"note: 2 targets fall outside the {w} x {h} px frame and are not photographed: "
                                    "I-18, IV-18")
 
@@ -92,7 +92,7 @@ def test_a_scene_file_as_written_still_demands_its_targets(tmp_path):
     with pytest.raises(SpecError, match=r"cut.toml: camera.sensor_mm: target I-18 falls outside the frame"):
         resolve_scene(path)
     with pytest.raises(SpecError, match=r"^preset fig6: "):  # a preset is named by its name
-        trace.check_scene(reader.from_dict(data, reader.load(SCENES / "fig6.toml").source))
+        checks.check_scene(reader.from_dict(data, reader.load(SCENES / "fig6.toml").source))
 
 
 def test_a_sweeps_frame_leaves_out_what_falls_outside(tmp_path):

@@ -4,6 +4,7 @@ way the readers do."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -13,7 +14,8 @@ import pytest
 
 from conftest import ROOT, SCENES
 from prismlab import cli
-from prismlab.scene import model, reader
+import toy_parts
+from prismlab.scene import model, parts, reader
 from prismlab.scene.errors import SpecError
 from prismlab.scene.shipped import SWEEPS_DIR
 from prismlab.studies import schemas as schema
@@ -39,15 +41,56 @@ def test_the_shipped_schema_is_the_generated_one_and_valid_draft_7(name, capsys)
     assert capsys.readouterr().out == shipped
 
 
-def test_the_scene_schema_follows_the_dataclasses():
+def test_the_scene_schema_follows_the_dataclasses_of_every_registered_kind():
     props = schema.scene_schema()["properties"]
-    for section, cls in (("camera", model.Camera), ("plate", model.Plate), ("collimators", model.Collimators),
-                         ("prism", model.Prism), ("render", model.Render)):
+    for section, cls in (("camera", model.Camera), ("render", model.Render)):
         assert set(props[section]["properties"]) == set(cls.__dataclass_fields__), section
         assert props[section]["additionalProperties"] is False
+    for role in parts.ROLES:
+        assert parts.kinds(role), role
+        named = {item["properties"]["kind"]["enum"][0]: item for item in (
+            props["target"]["oneOf"] if role == parts.TARGET else props["optics"]["items"]["oneOf"])}
+        assert sorted(named) == sorted(parts.kinds(role))
+        for kind in parts.kinds(role):
+            cls = parts.kind(role, kind)
+            fields = {f.name for f in dataclasses.fields(cls)}
+            assert set(named[kind]["properties"]) == {"kind", *fields}, kind
+            assert named[kind]["required"][0] == "kind" and named[kind]["additionalProperties"] is False
+            if cls.SECTION is not None:  # its own section: the same keys, without kind
+                assert set(props[cls.SECTION]["properties"]) == fields, kind
     assert props["render"]["properties"]["samples"] == {"type": "integer"}
     assert props["camera"]["properties"]["tip_deg"] == {"type": "number"}
     assert props["prism"]["properties"]["fresnel"] == {"type": "boolean"}
+
+
+def test_a_kind_registered_later_appears_in_the_schema_and_is_checked():
+    with toy_parts.registered():
+        validator = jsonschema.Draft7Validator(schema.scene_schema())
+        data = tomllib.loads(toy_parts.SCENE)
+        assert list(validator.iter_errors(data)) == []
+        reader.from_dict(data, "toy.toml")  # the reader takes it too
+        data["optics"][0]["thickness_mm"] = "8"
+        assert [list(e.absolute_path) for e in validator.iter_errors(data)] == [["optics", 0]]
+    assert "toy_flat_plate" not in schema.schema_text("scene")  # gone with the kind
+
+
+def test_a_target_section_and_the_optics_tables_are_checked():
+    data = _planted({"prism": None})
+    data["optics"] = [{"kind": "prism", **FIG6["prism"]}]
+    data["target"] = {"kind": "plate", **data.pop("plate")}
+    assert _errors("scene", data) == []
+    reader.from_dict(data, "tables.toml")
+    for wrong, where in (({"kind": "lentil"}, "optics.0"), ({**data["optics"][0], "distance_mm": "14"}, "optics.0")):
+        planted = copy.deepcopy(data)
+        planted["optics"] = [wrong]
+        assert any(e.startswith(f"{where}:") for e in _errors("scene", planted))
+        with pytest.raises(SpecError):
+            reader.from_dict(planted, "planted.toml")
+    both = copy.deepcopy(data)
+    both["prism"] = FIG6["prism"]  # [prism] and [[optics]] together
+    assert _errors("scene", both)
+    with pytest.raises(SpecError):
+        reader.from_dict(both, "planted.toml")
 
 
 @pytest.mark.parametrize("path", PRESETS, ids=lambda p: p.stem)
@@ -117,17 +160,20 @@ def test_the_wheel_ships_the_schemas():
 
 
 def test_a_board_scene_is_checked_as_well():
-    from prismlab.optics.boards import Chessboard
+    from prismlab.optics.boards import BOARD_KINDS, Chessboard, Circles
     from prismlab.optics.captures import Captures
 
     props = schema.scene_schema()["properties"]
-    assert set(props["board"]["properties"]) == set(Chessboard.__dataclass_fields__)
+    boards = {b["properties"]["kind"]["enum"][0]: b for b in props["board"]["oneOf"]}
+    assert sorted(boards) == sorted(BOARD_KINDS)
+    assert set(boards["chessboard"]["properties"]) == set(Chessboard.__dataclass_fields__)
+    assert set(boards["circles"]["properties"]) == set(Circles.__dataclass_fields__)
     assert set(props["captures"]["properties"]) == set(Captures.__dataclass_fields__)
     data = tomllib.loads((SCENES / "calib_chessboard.toml").read_text(encoding="utf-8"))
     assert _errors("scene", data) == []
     wrong = copy.deepcopy(data)
     wrong["board"]["cols"] = "9"
-    assert any(e.startswith("board.cols:") for e in _errors("scene", wrong))
+    assert any(e.startswith("board:") for e in _errors("scene", wrong))
     both = copy.deepcopy(data)
     both["plate"] = FIG6["plate"]  # a board and a plate: one kind of target per scene
     assert _errors("scene", both)

@@ -55,6 +55,7 @@ class Col:
     digits: int | None = None
     scale: float = 1.0
     signed: bool | None = None
+    u: str | None = None    # the column of its standard uncertainty: the cell reads "value ± U", U = 2u (k = 2)
 
     def title(self) -> str:
         if self.heading is not None:
@@ -98,7 +99,16 @@ def view(table: Table, cols: Sequence[Col | str], title: str | None = None,
     title = table.title if title is None else title
     if title:
         lines += [f"**{title}**", ""]
-    cells = [[_safe(c.text(table, row[i])) for c, i in zip(cols, index)] for row in chosen]
+    def cell(c: Col, i: int, row) -> str:
+        text = c.text(table, row[i])
+        if c.u is not None and text and isinstance(row[i], float):
+            u = row[table.columns.index(c.u)]
+            if isinstance(u, float):
+                text += " ± " + number(2.0 * u * c.scale, c.digits if c.digits is not None
+                                       else table.digits.get(c.name, table.places))
+        return text
+
+    cells = [[_safe(cell(c, i, row)) for c, i in zip(cols, index)] for row in chosen]
     lines.append("| " + " | ".join(_safe(c.title()) for c in cols) + " |")
     lines.append(_aligns(cells, len(cols)))
     lines += ["| " + " | ".join(r) + " |" for r in cells]

@@ -10,13 +10,14 @@ reader's (``scene.reader``) and the trace's (``optics.checks``) to check.
 """
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import json
 import types
 import typing
 from typing import Any
 
-from . import model
+from . import model, parts
 
 DRAFT = "http://json-schema.org/draft-07/schema#"
 
@@ -24,11 +25,18 @@ _SIMPLE = {float: {"type": "number"}, int: {"type": "integer"}, bool: {"type": "
 
 
 def type_schema(tp: Any) -> dict[str, Any]:
-    """The JSON Schema of a field's annotation: numbers, whole numbers, booleans, strings, fixed and
-    open tuples as arrays; ``X | None`` as X (TOML has no null: None is a key left out)."""
+    """The JSON Schema of a field's annotation: numbers, whole numbers, booleans, strings, choices
+    (``Literal``), fixed and open tuples as arrays, mappings and dataclasses as tables; ``X | None`` as X
+    (TOML has no null: None is a key left out)."""
     if tp in _SIMPLE:
         return dict(_SIMPLE[tp])
+    if dataclasses.is_dataclass(tp):
+        return section_schema(tp)
     origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Literal:
+        return {"enum": list(args)}
+    if origin in (dict, collections.abc.Mapping) or tp is dict:
+        return {"type": "object", **({"additionalProperties": type_schema(args[1])} if args else {})}
     if origin in (typing.Union, types.UnionType):
         kept = [a for a in args if a is not type(None)]
         if len(kept) == 1:
@@ -75,32 +83,47 @@ def section_schema(cls: type, forms: dict[str, dict[str, Any] | None] | None = N
 # --------------------------------------------------------------------------- the scene file
 
 
+def part_sections(role: str) -> dict[str, dict[str, Any]]:
+    """Each registered kind of ``role`` (``scene.parts``) by its name: its section's schema
+    (``kind_schema``), so a kind registered later appears without a change here."""
+    return {name: kind_schema(parts.kind(role, name)) for name in parts.kinds(role)}
+
+
+def kind_schema(cls: type) -> dict[str, Any]:
+    """A part kind's section: its own ``section_schema()`` if it defines one, else one key per field."""
+    own = getattr(cls, "section_schema", None)
+    return own() if own is not None else section_schema(cls)
+
+
+def _named(kind: str, section: dict[str, Any]) -> dict[str, Any]:
+    """A ``[target]`` or ``[[optics]]`` table: ``section`` with its ``kind`` key first and required."""
+    out = dict(section)
+    out["properties"] = {parts.KIND_KEY: {"type": "string", "enum": [kind]}, **section["properties"]}
+    out["required"] = [parts.KIND_KEY, *section.get("required", [])]
+    return out
+
+
 def scene_sections() -> dict[str, dict[str, Any]]:
-    """Each table of a scene file as it is written (``docs/scene-format.md``)."""
-    semis = {"type": "string", "enum": list(model.SEMIDIAGONALS)}
+    """Each table of a scene file as it is written (``docs/scene-format.md``): the camera, every registered
+    kind's own section (``[plate]``, ``[collimators]``, ``[prism]``), ``[target]`` naming any target kind,
+    ``[[optics]]`` naming optic kinds, the render settings and the paper's figure."""
+    kinds = {role: part_sections(role) for role in parts.ROLES}
+    own = {section: kind_schema(parts.section_kind(section))
+           for role in (parts.TARGET, parts.OPTIC) for section in parts.own_sections(role)}
     return {
         "camera": section_schema(model.Camera, {
             "resolution_px": {"type": "array", "items": {"type": "integer", "minimum": 8}, "minItems": 2,
                               "maxItems": 2, "description": "[W, H]"},
             "reduction": {"type": "number",
-                          "description": "object distance / image distance; required with [plate], absent with "
-                                         "[collimators]"},
+                          "description": "object distance / image distance; required unless the target lies at "
+                                         "infinity (collimators)"},
         }),
-        "plate": section_schema(model.Plate, {
-            "keep_every": {"type": "object", "description": "on these semi-diagonals only holes whose number is "
-                           "a multiple stay open",
-                           "properties": {s: {"type": "integer", "minimum": 1} for s in model.SEMIDIAGONALS},
-                           "additionalProperties": False},
-        }),
-        "collimators": section_schema(model.Collimators, {
-            "angles_deg": {"type": "array", "items": {"type": "number"}, "minItems": 1},
-            "semidiagonals": {"type": "array", "items": semis, "minItems": 1, "uniqueItems": True},
-        }),
-        "prism": section_schema(model.Prism, {
-            "apex_deg": {"type": "number", "description": "or power_prism_dioptres: exactly one of the two"},
-            "power_prism_dioptres": {"type": "number", "description": "100 tan(deviation) of the axial ray; "
-                                     "or apex_deg: exactly one of the two"},
-        }, required=("refractive_index", "base_azimuth_deg", "distance_mm", "axial_thickness_mm")),
+        **own,
+        parts.TARGET_SECTION: {"description": "the one target, of any registered kind",
+                               "oneOf": [_named(k, v) for k, v in kinds[parts.TARGET].items()]},
+        parts.OPTICS_SECTION: {"type": "array", "description": "the optics, from the lens outward",
+                               "items": {"oneOf": [_named(k, v) for k, v in kinds[parts.OPTIC].items()]},
+                               "maxItems": model.MAX_OPTICS},
         "render": section_schema(model.Render),
         "paper": {"type": "object", "description": "the paper's figure this scene re-creates",
                   "properties": {"figure": {"type": "string", "enum": list(model.PAPER_FIGURES)}},
@@ -111,13 +134,13 @@ def scene_sections() -> dict[str, dict[str, Any]]:
 def scene_schema(more: dict[str, dict[str, Any]] | None = None, kinds: tuple[tuple[str, ...], ...] = ()
                  ) -> dict[str, Any]:
     """The scene file's JSON Schema: ``scene_sections`` and ``more`` (sections parsed by higher layers: a
-    board's); exactly one kind of target, ``[plate]``, ``[collimators]`` or the sections of one of ``kinds``."""
+    board's); exactly one target (a kind's own section, ``[target]`` or the sections of one of ``kinds``),
+    the optics in one section of their own or as ``[[optics]]``, not both."""
     sections = {**scene_sections(), **(more or {})}
-    prism = sections["prism"]
-    prism["oneOf"] = [{"required": ["power_prism_dioptres"], "not": {"required": ["apex_deg"]}},
-                      {"required": ["apex_deg"], "not": {"required": ["power_prism_dioptres"]}}]
-    targets = (("plate",), ("collimators",), *kinds)
+    targets = tuple((section,) for section in (*parts.own_sections(parts.TARGET), parts.TARGET_SECTION)) + kinds
     firsts = [kind[0] for kind in targets]
+    optics = (*parts.own_sections(parts.OPTIC), parts.OPTICS_SECTION)
+    both = [{"required": [a, b]} for i, a in enumerate(optics) for b in optics[i + 1:]]
 
     def only(kind: tuple[str, ...]) -> dict[str, Any]:
         return {"required": list(kind), "not": {"anyOf": [{"required": [f]} for f in firsts if f != kind[0]]}}
@@ -130,5 +153,6 @@ def scene_schema(more: dict[str, dict[str, Any]] | None = None, kinds: tuple[tup
         "properties": {"title": {"type": "string"}, **sections},
         "required": ["camera"],
         "oneOf": [only(kind) for kind in targets],
+        **({"not": {"anyOf": both}} if both else {}),
         "additionalProperties": False,
     }

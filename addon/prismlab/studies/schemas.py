@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..imaging.sensor import PSFS, Sensor
-from ..optics.boards import BOARD_KINDS, Chessboard
+from ..optics.boards import Chessboard, Circles
 from ..optics.captures import Captures
 from ..scene import schema as base
 from ..scene.schema import DRAFT, scene_sections, section_schema
@@ -64,6 +64,14 @@ def sweep_schema() -> dict[str, Any]:
     }
 
 
+def _board(cls: type) -> dict[str, Any]:
+    """``[board]`` of one board kind (its dataclass; ``kind`` its name and required)."""
+    kind = cls.__dataclass_fields__["kind"].default
+    out = section_schema(cls, {"kind": {"type": "string", "enum": [kind]}})
+    out["required"] = ["kind", *out.get("required", [])]
+    return out
+
+
 def board_sections() -> dict[str, dict[str, Any]]:
     """``[board]`` and ``[captures]`` of a board scene file (docs/calibration.md), from their dataclasses."""
     vector = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
@@ -71,8 +79,8 @@ def board_sections() -> dict[str, dict[str, Any]]:
             "additionalProperties": False}
     pair = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[lo, hi]"}
     return {
-        "board": section_schema(Chessboard, {"kind": {"type": "string", "enum": list(BOARD_KINDS)}},
-                                required=("kind", "cols", "rows", "square_mm")),
+        "board": {"description": "the board's kind and its keys",
+                  "oneOf": [_board(cls) for cls in (Chessboard, Circles)]},
         "captures": section_schema(Captures, {"distance_mm": pair, "tilt_deg": pair, "roll_deg": pair,
                                               "poses": {"type": "array", "items": pose, "minItems": 1}},
                                    required=()),

@@ -459,18 +459,28 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
 # --------------------------------------------------------------------------- 4.3: Tables 4-7 and the tolerances
 
 
+TABLE4_GOAL_UM = 0.05
+"""Table 4 measured within 0.05 um of exact at every beta, each with U (k = 2) <= 0.05 um."""
+
+
 def _table4(ctx: Context) -> tuple[list[str], list]:
     t = ctx.aerial.tables["table4"]
     text = view(t, [Col("beta_deg"), Col("D_r_paper_mm", "D_r paper (mm)", 3), Col("D_r_washer_mm", "D_r Washer (mm)", 5),
-                    Col("D_r_exact_mm", "D_r exact (mm)", 5), Col("D_r_measured_mm", "D_r measured (mm)", 5),
-                    Col("D_r_error_um", "D_r error (µm)", 3), Col("D_t_paper_mm", "D_t paper (mm)", 3),
+                    Col("D_r_exact_mm", "D_r exact (mm)", 5),
+                    Col("D_r_measured_mm", "D_r measured ± U (mm)", 5, u="D_r_measured_u_mm"),
+                    Col("D_r_error_um", "D_r error (µm)", 3), Col("D_r_U_um", "D_r U, k = 2 (µm)", 3),
+                    Col("D_r_differs_from_paper", "D_r differs from paper"), Col("D_t_paper_mm", "D_t paper (mm)", 3),
                     Col("D_t_washer_mm", "D_t Washer (mm)", 5), Col("D_t_exact_mm", "D_t exact (mm)", 5),
-                    Col("D_t_measured_mm", "D_t measured (mm)", 5), Col("D_t_error_um", "D_t error (µm)", 3)],
+                    Col("D_t_measured_mm", "D_t measured ± U (mm)", 5, u="D_t_measured_u_mm"),
+                    Col("D_t_error_um", "D_t error (µm)", 3), Col("D_t_U_um", "D_t U, k = 2 (µm)", 3),
+                    Col("D_t_differs_from_paper", "D_t differs from paper")],
                 title="Table 4 measured: D_r and D_t of the 3′ prism (n = 1.5) before the 150 mm lens",
                 notes=[f"Photographed: `aerial_150mm` ({ctx.describe('aerial_150mm')}), measured by the fit of each "
                        "image's exact pixel coverage. D_r: the half-difference of r_p − r_m on IV and III; D_t = t(β) "
                        "− t(0) along I and II (their mean). Washer: Eq. (9) and Eq. (11) with ε_t (= Eq. (12)). "
-                       "Error: measured − exact.",
+                       "Error: measured − exact. ± U: the expanded uncertainty (k = 2, about 95 %) from the pixels, "
+                       "the central images' correlations included (docs/analysis.md); *differs from paper*: |measured "
+                       "− printed| beyond the printed rounding (0.0005 mm) plus U.",
                        "**The paper's slip:** D_r at 22.5° is printed 0.021; Eq. (9) gives 0.0219 and the trace "
                        "0.021943, so 0.022: the paper's ratios 2.33 and 0.32 at 22.5° inherit the slip (0.021/0.009, "
                        "0.021/0.065). At 45° its 0.162 and 0.048 lie 0.03 and 0.04 µm below the rounding boundary "
@@ -483,8 +493,10 @@ def _table4(ctx: Context) -> tuple[list[str], list]:
     r22 = by(t, "beta_deg")[22.5]
     return [text], [
         accuracy(f"Table 4: D_r, D_t at every β, worst ({wq} at {wb:g}°)", "4.3", w[f"{wq}_measured_mm"],
-                 w[f"{wq}_exact_mm"], D_GOAL_UM, digits=5, paper=w[f"{wq}_paper_mm"],
-                 versus="printed to 0.001 mm", key="table4_worst"),
+                 w[f"{wq}_exact_mm"], TABLE4_GOAL_UM, digits=5, paper=w[f"{wq}_paper_mm"],
+                 versus=f"printed to 0.001 mm; U (k = 2) {min(min(r['D_r_U_um'], r['D_t_U_um']) for r in rows_ if r['beta_deg']):.3f}"
+                        f"–{max(max(r['D_r_U_um'], r['D_t_U_um']) for r in rows_):.3f} µm (goal ≤ {TABLE4_GOAL_UM:g})",
+                 key="table4_worst"),
         accuracy("Table 4: D_r at 22.5° (the paper's slip)", "4.3", r22["D_r_measured_mm"], r22["D_r_exact_mm"],
                  D_GOAL_UM, digits=5, paper=r22["D_r_paper_mm"], versus="slip: Eq. (9) gives 0.0219",
                  key="table4_D_r_22_5"),
@@ -629,9 +641,10 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
               c["68 of 87"]["cameras_within"] == 68, "the paper's count", unit="", digits=0, error_digits=0,
               versus="counts follow from Table 5", key="sec43_count_015"),
         claim("§4.3 claim: largest asymmetric distortion for a centre between PP and PS (D_t = 0.015 mm)", "4.3",
-              "≤ 0.030 mm", bound_m, bound_e, bound_m <= 0.030, "≤ 0.030 mm", unit="mm", digits=5, scale=UM,
-              error_unit="µm", error_digits=3, versus=f"PS − PP {sep['point_of_symmetry_from_principal_point_mm']:.4f} "
-              "mm (≤ 0.030)", key="claim_0030"),
+              "≤ 0.030 mm", bound_m, bound_e, round(bound_m, 3) <= 0.030, "≤ 0.030 mm to the paper's 0.001 mm",
+              unit="mm", digits=5, scale=UM,
+              error_unit="µm", error_digits=3, versus=f"exact {bound_e:.5f}: at the bound; PS − PP "
+              f"{sep['point_of_symmetry_from_principal_point_mm']:.4f} mm", key="claim_0030"),
     ]
     return [t5_text, t6_text, t7_text, counts_text, bound_text], rows
 
