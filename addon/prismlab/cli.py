@@ -210,8 +210,13 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
     run = calibrate_dir(Path(args.dir), args.model, args.detector,
                         Path(args.detections) if args.detections else None, figures=not args.no_figures)
-    for table in (calibration_table(run), coefficient_table(run), distance_table(run)):
-        sys.stdout.write(table.format(args.format))
+    tables = {"models": calibration_table, "coefficients": coefficient_table, "distance": distance_table}
+    if args.format == "csv":  # one table, as pandas.read_csv and spreadsheets read a CSV
+        sys.stdout.write(tables[args.table or "models"](run).format("csv"))
+        return 0
+    for name, table in tables.items():
+        if args.table in (None, name):
+            sys.stdout.write(table(run).format(args.format))
     return 0
 
 
@@ -448,6 +453,9 @@ def _calibrate_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--import-model", metavar="FILE.cameramodel", help="score a camera model in mrcal's .cameramodel "
                    "format (OpenCV lens models; mrcal need not be installed) against the captures' truth; writes nothing")
     _format_option(p)
+    p.add_argument("--table", choices=("models", "coefficients", "distance"),
+                   help="print only this table: each model's errors, its coefficients against Washer's, or the true "
+                   "error by distance (default: all three; with --format csv, models: one table per CSV)")
 
 
 def _bench_options(p: argparse.ArgumentParser) -> None:

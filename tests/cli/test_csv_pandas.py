@@ -1,7 +1,8 @@
 """Every CSV prismlab writes is read by ``pandas.read_csv`` with its default arguments: the header is the
 first line (no comment before it), every row has the header's columns, and a column of numbers comes
 back as numbers. The analyzer's, the sweep's (truth.csv, manifest.csv), the model's, the truth's, the
-OpenCV fit's and the report's aerial tables, written by the code that writes them."""
+OpenCV fit's, the report's aerial tables and summary, a board scene's captures and the calibration's
+detections, written by the code that writes them."""
 from __future__ import annotations
 
 import csv
@@ -12,8 +13,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from board_scenes import small
 from conftest import SCENES
 from prismlab import cli
+from prismlab.analysis import calibrate
+from prismlab.analysis.synthetic_captures import write_captures_folder
+from prismlab.optics.captures import board_scene_from_dict
+from prismlab.report import document
 from prismlab.scene import reader
 from prismlab.analysis import synthetic
 from prismlab.optics import trace
@@ -117,3 +123,29 @@ def test_the_reports_aerial_csvs(tmp_path):
     result = measure(folder, pngs=False)
     for name, table in {"table4.csv": aerial.table4(result), "fig1_fig2.csv": aerial.fig12(result)}.items():
         _check(table.to_csv(), name)  # as the report writes them (Table.to_csv)
+
+
+def test_a_board_scenes_captures_csvs_and_the_calibrations_detections(tmp_path, capsys):
+    folder = write_captures_folder(tmp_path / "caps", board_scene_from_dict(small(count=3)))
+    captures = sorted((folder / "captures").glob("*.csv"))
+    assert captures
+    for path in captures:  # each capture's exact features, as prismlab render writes them
+        frame = _check(path.read_text(encoding="utf-8"), path.name)
+        assert frame.select_dtypes("number").shape[1] >= 2
+    run = calibrate.calibrate_dir(folder, "thin_prism", "truth", None, figures=False)  # as prismlab calibrate
+    frame = _check((folder / "detections.csv").read_text(encoding="utf-8"), "detections.csv")
+    assert list(frame.columns) == ["capture", "id", "x_px", "y_px"] and frame["x_px"].dtype.kind == "f"
+    for table in (calibrate.calibration_table, calibrate.coefficient_table, calibrate.distance_table):
+        _check(table(run).format("csv"), table.__name__)
+    # the command prints one table per CSV (all three one after another as Markdown)
+    assert cli.main(["calibrate", str(folder), "--model", "radial", "--detector", "truth", "--no-figures",
+                     "--format", "csv"]) == 0
+    assert list(_check(capsys.readouterr().out, "prismlab calibrate --format csv").columns)[0] == "model"
+
+
+def test_the_reports_summary_csv():
+    rows = [document.accuracy("Table 4: D_r at 45°", "4.3", 0.16255, 0.16253, 0.3, digits=5, paper=0.162, key="t4"),
+            document.claim("Eq. (8)", "4.1", "≤ 0.2 %", 0.199, 0.195, True, "≤ 0.2 %", unit="%", digits=3),
+            document.not_recreated("§3", "3", "negligible", "needs a lens")]
+    frame = _check(document.summary_csv(rows), "summary.csv")
+    assert list(frame["key"].fillna("")) == ["t4", "", ""] and frame["measured"].dtype.kind == "f"
