@@ -53,10 +53,15 @@ def test_the_scene_schema_follows_the_dataclasses_of_every_registered_kind():
         assert sorted(named) == sorted(parts.kinds(role))
         for kind in parts.kinds(role):
             cls = parts.kind(role, kind)
-            fields = {f.name for f in dataclasses.fields(cls)}
+            fields = {f.name for f in dataclasses.fields(cls)} - set(cls.COMPANIONS)
             assert set(named[kind]["properties"]) == {"kind", *fields}, kind
             assert named[kind]["required"][0] == "kind" and named[kind]["additionalProperties"] is False
-            if cls.SECTION is not None:  # its own section: the same keys, without kind
+            for companion in cls.COMPANIONS:  # a section read beside its own ([captures])
+                assert props[companion]["additionalProperties"] is False, (kind, companion)
+            if cls.SECTION is not None and cls.SHARED_SECTION:  # a shared section: the kind names itself
+                shared = {b["properties"]["kind"]["enum"][0]: b for b in props[cls.SECTION]["oneOf"]}
+                assert shared[kind] == named[kind], kind
+            elif cls.SECTION is not None:  # its own section: the same keys, without kind
                 assert set(props[cls.SECTION]["properties"]) == fields, kind
     assert props["render"]["properties"]["samples"] == {"type": "integer"}
     assert props["camera"]["properties"]["tip_deg"] == {"type": "number"}
@@ -160,23 +165,28 @@ def test_the_wheel_ships_the_schemas():
 
 
 def test_a_board_scene_is_checked_as_well():
-    from prismlab.optics.boards import BOARD_KINDS, Chessboard, Circles
     from prismlab.optics.captures import Captures
 
     props = schema.scene_schema()["properties"]
     boards = {b["properties"]["kind"]["enum"][0]: b for b in props["board"]["oneOf"]}
-    assert sorted(boards) == sorted(BOARD_KINDS)
-    assert set(boards["chessboard"]["properties"]) == set(Chessboard.__dataclass_fields__)
-    assert set(boards["circles"]["properties"]) == set(Circles.__dataclass_fields__)
-    assert set(props["captures"]["properties"]) == set(Captures.__dataclass_fields__)
+    assert sorted(boards) == sorted(parts.kinds(parts.TARGET, "board")) and len(boards) >= 2
+    assert set(props["captures"]["properties"]) == {f.name for f in dataclasses.fields(Captures)}
+    for stem in ("calib_chessboard", "calib_circles"):
+        assert _errors("scene", tomllib.loads((SCENES / f"{stem}.toml").read_text(encoding="utf-8"))) == [], stem
     data = tomllib.loads((SCENES / "calib_chessboard.toml").read_text(encoding="utf-8"))
-    assert _errors("scene", data) == []
     wrong = copy.deepcopy(data)
     wrong["board"]["cols"] = "9"
     assert any(e.startswith("board:") for e in _errors("scene", wrong))
+    with pytest.raises(SpecError, match="board.cols"):
+        reader.from_dict(wrong, "planted.toml")
     both = copy.deepcopy(data)
     both["plate"] = FIG6["plate"]  # a board and a plate: one kind of target per scene
     assert _errors("scene", both)
     poses = copy.deepcopy(data)
     poses["captures"] = {"poses": [{"rvec": [0, 0, 0], "tvec_mm": [0, 0]}]}
     assert any(e.startswith("captures.poses.0.tvec_mm:") for e in _errors("scene", poses))
+    mixed = copy.deepcopy(data)
+    mixed["captures"]["poses"] = [{"rvec": [0, 0, 0], "tvec_mm": [0, 0, 400]}]  # poses and count together
+    assert any(e.startswith("captures:") for e in _errors("scene", mixed))
+    with pytest.raises(SpecError, match="captures.poses"):
+        reader.from_dict(mixed, "planted.toml")

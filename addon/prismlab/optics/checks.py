@@ -178,6 +178,9 @@ def fit_frame(scene: Scene, what: str = "the frame") -> Scene:
     (``camera.outside_frame``); refused, naming ``what`` (the option that set the frame), only when the
     centre or all but ``MIN_PHOTOGRAPHED - 1`` targets would be lost.  Every other check of ``check_scene``
     is made and refuses as there."""
+    if scene.target.MOVES:  # a board's captures demand its every feature: checked as the file's own frame
+        check_scene(scene)
+        return scene
     layout = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, outside_frame=()))
     outside = targets_outside_frame(layout)
     kept = len(layout.targets()) - len(outside)

@@ -51,7 +51,7 @@ def type_schema(tp: Any) -> dict[str, Any]:
 
 
 def _first_line(doc: str | None) -> str:
-    return (doc or "").strip().splitlines()[0] if doc and doc.strip() else ""
+    return (doc or "").strip().splitlines()[0].replace("``", "") if doc and doc.strip() else ""
 
 
 def section_schema(cls: type, forms: dict[str, dict[str, Any] | None] | None = None,
@@ -90,25 +90,54 @@ def part_sections(role: str) -> dict[str, dict[str, Any]]:
 
 
 def kind_schema(cls: type) -> dict[str, Any]:
-    """A part kind's section: its own ``section_schema()`` if it defines one, else one key per field."""
+    """A part kind's section: its own ``section_schema()`` if it defines one, else one key per field (less
+    the fields its ``COMPANIONS`` sections hold)."""
     own = getattr(cls, "section_schema", None)
-    return own() if own is not None else section_schema(cls)
+    return own() if own is not None else section_schema(cls, {name: None for name in cls.COMPANIONS})
+
+
+def companion_schemas(cls: type) -> dict[str, dict[str, Any]]:
+    """The sections a kind reads beside its own (``COMPANIONS``: a board's ``[captures]``): its
+    ``companion_schema(name)`` if it defines one, else the schema of its field of that name."""
+    own = getattr(cls, "companion_schema", None)
+    hints = typing.get_type_hints(cls) if own is None else {}
+    return {name: own(name) if own is not None else type_schema(hints[name]) for name in cls.COMPANIONS}
 
 
 def _named(kind: str, section: dict[str, Any]) -> dict[str, Any]:
-    """A ``[target]`` or ``[[optics]]`` table: ``section`` with its ``kind`` key first and required."""
+    """A ``[target]``, ``[[optics]]`` or shared (``[board]``) table: ``section`` with its ``kind`` key first
+    and required."""
     out = dict(section)
     out["properties"] = {parts.KIND_KEY: {"type": "string", "enum": [kind]}, **section["properties"]}
     out["required"] = [parts.KIND_KEY, *section.get("required", [])]
     return out
 
 
+def _own_section(role: str, section: str) -> dict[str, Any]:
+    """A section of its own: its kind's, or for a shared one (``[board]``) any of its kinds naming itself."""
+    if parts.shared_section(section):
+        return {"description": f"[{section}]: its kind and that kind's keys",
+                "oneOf": [_named(k, kind_schema(parts.kind(role, k))) for k in parts.kinds(role, section)]}
+    return kind_schema(parts.section_kind(section))
+
+
+def _companions() -> dict[str, dict[str, Any]]:
+    """Every companion section of the registered kinds (the first kind's form of it where kinds share one)."""
+    out: dict[str, dict[str, Any]] = {}
+    for role in parts.ROLES:
+        for name in parts.kinds(role):
+            for section, form in companion_schemas(parts.kind(role, name)).items():
+                out.setdefault(section, form)
+    return out
+
+
 def scene_sections() -> dict[str, dict[str, Any]]:
     """Each table of a scene file as it is written (``docs/scene-format.md``): the camera, every registered
-    kind's own section (``[plate]``, ``[collimators]``, ``[prism]``), ``[target]`` naming any target kind,
-    ``[[optics]]`` naming optic kinds, the render settings and the paper's figure."""
+    kind's own section (``[plate]``, ``[collimators]``, ``[board]``, ``[prism]``) and those it reads beside it
+    (``[captures]``), ``[target]`` naming any target kind, ``[[optics]]`` naming optic kinds, the render
+    settings and the paper's figure."""
     kinds = {role: part_sections(role) for role in parts.ROLES}
-    own = {section: kind_schema(parts.section_kind(section))
+    own = {section: _own_section(role, section)
            for role in (parts.TARGET, parts.OPTIC) for section in parts.own_sections(role)}
     return {
         "camera": section_schema(model.Camera, {
@@ -116,9 +145,10 @@ def scene_sections() -> dict[str, dict[str, Any]]:
                               "maxItems": 2, "description": "[W, H]"},
             "reduction": {"type": "number",
                           "description": "object distance / image distance; required unless the target lies at "
-                                         "infinity (collimators)"},
+                                         "infinity (collimators, boards)"},
         }),
         **own,
+        **_companions(),
         parts.TARGET_SECTION: {"description": "the one target, of any registered kind",
                                "oneOf": [_named(k, v) for k, v in kinds[parts.TARGET].items()]},
         parts.OPTICS_SECTION: {"type": "array", "description": "the optics, from the lens outward",
@@ -131,19 +161,28 @@ def scene_sections() -> dict[str, dict[str, Any]]:
     }
 
 
-def scene_schema(more: dict[str, dict[str, Any]] | None = None, kinds: tuple[tuple[str, ...], ...] = ()
-                 ) -> dict[str, Any]:
-    """The scene file's JSON Schema: ``scene_sections`` and ``more`` (sections parsed by higher layers: a
-    board's); exactly one target (a kind's own section, ``[target]`` or the sections of one of ``kinds``),
-    the optics in one section of their own or as ``[[optics]]``, not both."""
-    sections = {**scene_sections(), **(more or {})}
-    targets = tuple((section,) for section in (*parts.own_sections(parts.TARGET), parts.TARGET_SECTION)) + kinds
-    firsts = [kind[0] for kind in targets]
+def _target_forms() -> list[tuple[str, ...]]:
+    """The ways a file gives its one target: each own target section with the companions its kinds read
+    (``("board", "captures")``), and ``[target]``."""
+    forms = []
+    for section in parts.own_sections(parts.TARGET):
+        names = parts.kinds(parts.TARGET, section)
+        companions = sorted({c for k in names for c in parts.kind(parts.TARGET, k).COMPANIONS})
+        forms.append((section, *companions))
+    return [*forms, (parts.TARGET_SECTION,)]
+
+
+def scene_schema() -> dict[str, Any]:
+    """The scene file's JSON Schema (``scene_sections``): exactly one target (a kind's own section with its
+    companions, or ``[target]``), the optics in one section of their own or as ``[[optics]]``, not both."""
+    sections = scene_sections()
+    targets = _target_forms()
+    firsts = [form[0] for form in targets]
     optics = (*parts.own_sections(parts.OPTIC), parts.OPTICS_SECTION)
     both = [{"required": [a, b]} for i, a in enumerate(optics) for b in optics[i + 1:]]
 
-    def only(kind: tuple[str, ...]) -> dict[str, Any]:
-        return {"required": list(kind), "not": {"anyOf": [{"required": [f]} for f in firsts if f != kind[0]]}}
+    def only(form: tuple[str, ...]) -> dict[str, Any]:
+        return {"required": list(form), "not": {"anyOf": [{"required": [f]} for f in firsts if f != form[0]]}}
 
     return {
         "$schema": DRAFT,
@@ -152,7 +191,7 @@ def scene_schema(more: dict[str, dict[str, Any]] | None = None, kinds: tuple[tup
         "type": "object",
         "properties": {"title": {"type": "string"}, **sections},
         "required": ["camera"],
-        "oneOf": [only(kind) for kind in targets],
+        "oneOf": [only(form) for form in targets],
         **({"not": {"anyOf": both}} if both else {}),
         "additionalProperties": False,
     }

@@ -11,8 +11,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..imaging.sensor import PSFS, Sensor
-from ..optics.boards import Chessboard, Circles
-from ..optics.captures import Captures
 from ..scene import schema as base
 from ..scene.schema import DRAFT, scene_sections, section_schema
 from . import sweep_file as sweep
@@ -64,32 +62,9 @@ def sweep_schema() -> dict[str, Any]:
     }
 
 
-def _board(cls: type) -> dict[str, Any]:
-    """``[board]`` of one board kind (its dataclass; ``kind`` its name and required)."""
-    kind = cls.__dataclass_fields__["kind"].default
-    out = section_schema(cls, {"kind": {"type": "string", "enum": [kind]}})
-    out["required"] = ["kind", *out.get("required", [])]
-    return out
-
-
-def board_sections() -> dict[str, dict[str, Any]]:
-    """``[board]`` and ``[captures]`` of a board scene file (docs/calibration.md), from their dataclasses."""
-    vector = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
-    pose = {"type": "object", "properties": {"rvec": vector, "tvec_mm": vector}, "required": ["rvec", "tvec_mm"],
-            "additionalProperties": False}
-    pair = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2, "description": "[lo, hi]"}
-    return {
-        "board": {"description": "the board's kind and its keys",
-                  "oneOf": [_board(cls) for cls in (Chessboard, Circles)]},
-        "captures": section_schema(Captures, {"distance_mm": pair, "tilt_deg": pair, "roll_deg": pair,
-                                              "poses": {"type": "array", "items": pose, "minItems": 1}},
-                                   required=()),
-    }
-
-
 def scene_schema() -> dict[str, Any]:
-    """The scene file's JSON Schema: a plate's, collimators' or a board's captures (``scene.schema``)."""
-    return base.scene_schema(board_sections(), kinds=(("board", "captures"),))
+    """The scene file's JSON Schema, from every registered part kind (``scene.schema``)."""
+    return base.scene_schema()
 
 
 SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {"scene": scene_schema, "sweep": sweep_schema}
