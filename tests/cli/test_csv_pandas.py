@@ -13,12 +13,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from board_scenes import small
+from board_scenes import board_scene, small
 from conftest import SCENES
 from prismlab import cli
 from prismlab.analysis import calibrate
 from prismlab.analysis.synthetic_captures import write_captures_folder
-from prismlab.optics.captures import board_scene_from_dict
 from prismlab.report import document
 from prismlab.scene import reader
 from prismlab.analysis import synthetic
@@ -126,7 +125,7 @@ def test_the_reports_aerial_csvs(tmp_path):
 
 
 def test_a_board_scenes_captures_csvs_and_the_calibrations_detections(tmp_path, capsys):
-    folder = write_captures_folder(tmp_path / "caps", board_scene_from_dict(small(count=3)))
+    folder = write_captures_folder(tmp_path / "caps", board_scene(small(count=3)))
     captures = sorted((folder / "captures").glob("*.csv"))
     assert captures
     for path in captures:  # each capture's exact features, as prismlab render writes them
