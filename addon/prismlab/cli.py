@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import shutil
 import sys
 import time
@@ -587,5 +588,19 @@ def main(argv: list[str] | None = None) -> int:
                 progress.close()
                 print(f"prismlab: error: {shorten(str(exc), 400)}", file=sys.stderr)
                 return 2
+            except BrokenPipeError:  # `prismlab docs | head`: the reader left; no traceback, as cat does
+                _stdout_gone()
+                return 1
             finally:
                 progress.close()
+
+
+def _stdout_gone() -> None:
+    """Point stdout at /dev/null so that Python's flush at exit does not raise again (Python's docs, signal)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.__stdout__.fileno())
+    except (OSError, ValueError):
+        pass
+    finally:
+        os.close(devnull)

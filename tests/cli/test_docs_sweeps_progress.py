@@ -4,6 +4,8 @@ per 10 % of a task off a terminal, a tqdm bar on one, nothing with --quiet)."""
 from __future__ import annotations
 
 import io
+import subprocess
+import sys
 import tomllib
 
 import pytest
@@ -121,3 +123,13 @@ def test_a_step_of_its_own_gets_its_line_as_it_is():
     for k in range(1, 4):
         reporter(Step("report", k, 3, "steps", f"[{k}/3] Tables: step {k} … 2 s", each=True))
     assert "[2/3] Tables: step 2 … 2 s" in stream.getvalue() and "report: 100%" in stream.getvalue()
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback():
+    # `prismlab docs sweeps | head -1`: the reader has gone before the command writes; it ends without a traceback
+    proc = subprocess.Popen([sys.executable, "-m", "prismlab", "docs", "sweeps"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # long before the command has imported itself and written its first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert err == "", err
