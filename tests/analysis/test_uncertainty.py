@@ -21,10 +21,12 @@ from prismlab.analysis.fit import measure_targets
 from prismlab.analysis.labels import label_exposures
 from prismlab.analysis.measure import TargetMeasurement, propagate
 from prismlab.optics import trace
+from prismlab.scene.presets import PRESETS_DIR
 
 TRIALS = 16
 SEED = 22
 SCENE = 'title = "uncertainty"\n' + small_scenes.PLATE
+PRESETS_AERIAL = (PRESETS_DIR / "aerial_150mm.toml").read_text()
 
 
 def _noisy(image, rng, noise):
@@ -34,7 +36,8 @@ def _noisy(image, rng, noise):
 
 
 def _trials(scene, method, noise, trials=TRIALS):
-    """Per trial: (positions before, after, covariances before, after) by label."""
+    """Per trial: (positions before, after, covariances before, after, pixelisation errors before, after)
+    by label."""
     rng = np.random.default_rng(SEED)
     clean = {e: synthetic.paint_outlines(scene, e) for e in ("before", "after")}
     h, w = clean["before"].shape
@@ -50,22 +53,22 @@ def _trials(scene, method, noise, trials=TRIALS):
         trial = []
         for e, index in (("before", labels.before), ("after", labels.after)):
             ref = reference[e].positions()
-            pos, cov = {}, {}
+            pos, cov, bias = {}, {}, {}
             for b in measured[e].blobs:
                 x = b.x - k * w
                 if not -0.5 <= x < w - 0.5:
                     continue
                 i = int(np.argmin(np.hypot(ref[:, 0] - x, ref[:, 1] - b.y)))
                 label = next(lab for lab, j in index.items() if j == i)
-                pos[label], cov[label] = (x, b.y), b.cov_px
-            trial.append((pos, cov))
-        out.append((trial[0][0], trial[1][0], trial[0][1], trial[1][1]))
+                pos[label], cov[label], bias[label] = (x, b.y), b.cov_px, b.bias_px
+            trial.append((pos, cov, bias))
+        out.append((trial[0][0], trial[1][0], trial[0][1], trial[1][1], trial[0][2], trial[1][2]))
     return labels, out
 
 
-def _kinds(scene, layout, pb, pa, cb, ca):
-    targets = tuple(TargetMeasurement(t, pb[t.label], pa[t.label], (0.0, 0.0), (0.0, 0.0), cb[t.label], ca[t.label])
-                    for t in layout)
+def _kinds(scene, layout, pb, pa, cb, ca, bb=None, ba=None):
+    targets = tuple(TargetMeasurement(t, pb[t.label], pa[t.label], (0.0, 0.0), (0.0, 0.0), cb[t.label], ca[t.label],
+                                      (bb or {}).get(t.label), (ba or {}).get(t.label)) for t in layout)
     _, (measured_u, pairs_u, _, _) = propagate(scene, layout, targets)
     measured = distortion.quantities(scene, layout, pb, pa)
     d0 = distortion.central_displacement_mm(scene, pb, pa)
@@ -129,7 +132,7 @@ def test_propagation_with_the_central_images_correlations_matches_a_gaussian_mon
     sides' D_r were independent would be 20 % short."""
     scene = reader.from_dict(tomllib.loads(SCENE), source="test")
     labels, trials = _trials(scene, "fit", "sampling", trials=1)
-    pb, pa, cb, ca = trials[0]
+    pb, pa, cb, ca, _, _ = trials[0]
     layout = tuple(t for t in labels.targets if t.label in pb and t.label in pa)
     names = tuple(t.label for t in layout)
     targets = tuple(TargetMeasurement(t, pb[t.label], pa[t.label], (0.0, 0.0), (0.0, 0.0), cb[t.label], ca[t.label])
@@ -198,3 +201,71 @@ def test_the_arrays_give_the_quantities_and_pairs_of_the_dicts(preset):
             assert pairs[e.number]["-".join(row)][0] == pytest.approx(h, abs=1e-12)
         if e.f_tan_eps0_mm is not None:
             assert pairs[e.number]["f_tan_eps0"][0] == pytest.approx(e.f_tan_eps0_mm, abs=1e-10)
+
+
+def _outline_analysis(scene_text, method="centroid"):
+    """An exact-coverage (noise-free) render folder of ``scene_text`` measured: only pixelisation is left."""
+    import tempfile
+    from pathlib import Path
+
+    from prismlab.analysis.measure import analyze_folder
+
+    scene = reader.from_dict(tomllib.loads(scene_text), source="test")
+    with tempfile.TemporaryDirectory() as tmp:
+        return analyze_folder(synthetic.write_outline_render_folder(Path(tmp) / "exact", scene), method=method)
+
+
+def test_the_centroids_pixelisation_error_is_estimated_signed_from_the_pixels():
+    """Noise-free exact-coverage images: every centroid's error against the centroid truth is its estimated
+    pixelisation error (Blob.bias_px, from the fitted ellipse) to 2 % of the error's RMS; so every derived
+    quantity's u equals its |error| within 2 % + 1e-7 mm, the central images' and the sides' errors summed
+    signed (u over 1.5 x smaller than the errors counted per image in quadrature)."""
+    a = _outline_analysis('title = "pixelisation"\n' + small_scenes.PLATE)
+    err, bias = [], []
+    for m in a.targets:
+        for xy, true, b in ((m.before, m.true_before, m.bias_before), (m.after, m.true_after, m.bias_after)):
+            err.append(np.subtract(xy, true))
+            bias.append(b)
+    err, bias = np.array(err), np.array(bias, float)
+    rms = float(np.sqrt(np.mean(err ** 2)))
+    assert rms > 1e-3                      # the 8-px holes' pixelisation: the test can see it
+    assert float(np.max(np.abs(err - bias))) < 0.02 * rms
+    wide = []
+    for label, row in a.measured.items():
+        if label == "0":
+            continue
+        for q in ("r_p", "D_r", "t", "D_t"):
+            e, u = abs(row[q] - a.exact[label][q]), a.measured_u[label][q]
+            assert abs(u - e) <= 0.02 * e + 1e-7, (label, q, e, u)
+    exact = {e.number: e for e in a.exact_pairs}
+    for e in a.pairs:
+        for row, h in e.half_difference_mm.items():
+            d, u = abs(h - exact[e.number].half_difference_mm[row]), a.pairs_u[e.number]["-".join(row)]
+            assert abs(u - d) <= 0.02 * d + 1e-7, (e.number, row, d, u)
+            # the same errors counted per image, independent: sides and both central images in quadrature
+            sides = [m for m in a.targets if m.target.label in (f"{s}-{e.number}" for s in row) or m.target.label == "0"]
+            wide.append(math.sqrt(sum(b[0] ** 2 + b[1] ** 2 for m in sides for b in (m.bias_before, m.bias_after))) / max(u, 1e-12))
+    assert wide and float(np.median(wide)) > 1.5
+
+
+def test_mirror_images_about_the_frame_centre_have_mirror_pixelisation_errors():
+    """The aerial bank without its prism, principal point at the frame centre (a symmetry of the pixel grid):
+    the central image has no pixelisation error and IV-beta's is minus III-beta's, so Table 4's
+    half-difference sees none of them (the prism left out: the after exposure is the before), where the
+    per-image errors reach 0.001 px."""
+    from prismlab.analysis import aerial_quantities as aq
+
+    text = (PRESETS_AERIAL.replace("resolution_px = [2400, 2400]", "resolution_px = [1200, 1200]")
+            .split("[prism]")[0])
+    a = _outline_analysis(text)
+    by = {m.target.label: m for m in a.targets}
+    assert np.hypot(*by["0"].bias_before) < 1e-9
+    sizes, us = [], []
+    for beta in (b for b in aq.betas(a) if b > 0):
+        iv, iii = by[aq.label("IV", beta)].bias_before, by[aq.label("III", beta)].bias_before
+        sizes.append(math.hypot(*iv))
+        assert np.allclose(iv, -np.asarray(iii), atol=1e-9 + 1e-6 * math.hypot(*iv)), (beta, iv, iii)
+        us.append(a.propagation.u(lambda v: aq.D_r_half(v.measured, beta)))
+    assert max(sizes) > 1e-3
+    # what is left is the noise model's floor on noise-free pixels: under 1 % of the largest image error
+    assert max(us) < 0.01 * max(sizes) * a.scene.camera.pixel_pitch_mm, us

@@ -29,12 +29,14 @@ SPIKE_RATIO = 0.1              # a pixel brighter than 10x all its neighbours is
 @dataclass(frozen=True)
 class Blob:
     """One hole image: intensity centroid (OpenCV px), lit area (px, in units of the backlight) and, once
-    measured, the position's covariance (var x, cov xy, var y; px^2)."""
+    measured, the position's covariance (var x, cov xy, var y; px^2) and, for a centroid, its estimated
+    pixelisation error (px), a known bias not corrected: its square is part of the covariance."""
 
     x: float
     y: float
     area_px: float
     cov_px: tuple[float, float, float] | None = field(default=None, compare=False)
+    bias_px: tuple[float, float] | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)

@@ -464,24 +464,20 @@ def _window_variances(noise: NoiseModel, params: np.ndarray, windows, first_samp
     return [(model[i, :h * w].reshape(h, w), var[i, :h * w].reshape(h, w)) for i, (h, w) in enumerate(zip(hs, ws))]
 
 
-PHASES = 5
-"""Sub-pixel phases per axis over which the centroid's pixelisation error is taken as unknown."""
-
-
 def _centroid_pixelisation(params: np.ndarray, windows, first_sample: float) -> np.ndarray:
-    """(n, 3): the mean square of the intensity centroid's pixelisation error (var x, cov xy, var y; px^2)
-    over PHASES x PHASES sub-pixel positions of each blob's fitted ellipse, on its centroid window.
+    """(n, 2): the intensity centroid's pixelisation error (px) of each blob, its centroid window's centroid
+    of the fitted ellipse's expected image (Cycles' first sample included) less the ellipse's centre.
 
-    The centroid of an exactly pixelised image is not its area centroid (docs/analysis.md: 0.001-0.013 px);
-    the error depends on where the image falls within the pixels, which a measurement treats as unknown: a
-    Type B component of the centroid's uncertainty, its RMS over the phases of the image the fit found."""
+    The centroid of an exactly pixelised image is not its area centroid (docs/analysis.md: 0.001-0.013 px).
+    That error is not random: it is fixed by the image's shape and its place within the pixels, which the
+    measurement knows (the fitted ellipse: on exact-coverage images of aerial_150mm this gives each image's
+    error, and so Table 4's, to 1e-6 px).  So it is an uncorrected known bias, propagated signed and shared by every image (``uncertainty.propagation``):
+    mirror images of the pattern about a symmetry of the pixel grid have mirror errors, and a derived
+    quantity sees the sum, not a per-image spread."""
     n = min(len(windows), len(params))
-    out = np.zeros((len(windows), 3))
+    out = np.zeros((len(windows), 2))
     if not n:
         return out
-    offsets = (np.arange(PHASES) + 0.5) / PHASES - 0.5
-    shifts = np.array([(dx, dy) for dy in offsets for dx in offsets])
-    k = len(shifts)
     hs = [w.yb - w.ya for w in windows[:n]]
     ws = [w.xb - w.xa for w in windows[:n]]
     size = max(h * w for h, w in zip(hs, ws))
@@ -491,18 +487,15 @@ def _centroid_pixelisation(params: np.ndarray, windows, first_sample: float) -> 
     for i, w in enumerate(windows[:n]):
         gy, gx = np.mgrid[w.ya:w.yb, w.xa:w.xb].astype(float)
         m = gx.size
-        xs[i, :m], ys[i, :m], valid[i, :m] = gx.ravel(), gy.ravel(), True
-    q = np.repeat(params[:n], k, axis=0)
+        xs[i, :m], ys[i, :m] = gx.ravel(), gy.ravel()
+        valid[i, :m] = True if w.mine is None else w.mine.ravel()
+    q = np.array(params[:n], dtype=float)
     q[:, 0], q[:, 1] = 0.0, 1.0
-    q[:, 2] += np.tile(shifts[:, 0], n)
-    q[:, 3] += np.tile(shifts[:, 1], n)
-    X, Y, V = (np.repeat(a, k, axis=0) for a in (xs, ys, valid))
-    model, _ = _model(X, Y, q, derivatives=False, first_sample=first_sample)
-    wgt = np.clip(model, 0.0, 1.0) * V
+    model, _ = _model(xs, ys, q, derivatives=False, first_sample=first_sample)
+    wgt = np.clip(model, 0.0, 1.0) * valid
     total = np.maximum(wgt.sum(axis=1), 1e-300)
-    bx = ((wgt * X).sum(axis=1) / total - q[:, 2]).reshape(n, k)
-    by = ((wgt * Y).sum(axis=1) / total - q[:, 3]).reshape(n, k)
-    out[:n] = np.stack([np.mean(bx * bx, axis=1), np.mean(bx * by, axis=1), np.mean(by * by, axis=1)], axis=1)
+    out[:n, 0] = (wgt * xs).sum(axis=1) / total - q[:, 2]
+    out[:n, 1] = (wgt * ys).sum(axis=1) / total - q[:, 3]
     return out
 
 
@@ -519,8 +512,9 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     ``first_sample``: the weight of Cycles' pixel-centre sample in the fit's model, ``first_sample_weight``),
     each with its position's covariance (``floor_px``: a Type B standard uncertainty added per coordinate,
     ``RENDER_FLOOR_PX`` for a Cycles render) (``Blob.cov_px``: the fit's by ``position_covariances``, the
-    centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model plus its pixelisation
-    error's mean square over sub-pixel phases, ``_centroid_pixelisation``).
+    centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model plus the square of its
+    pixelisation error, ``_centroid_pixelisation``, which ``Blob.bias_px`` also gives signed, for the
+    propagation to share between images).
 
     Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
     "fit", how many fits converged and which blobs fell back to their centroid (a fit that did not
@@ -543,8 +537,8 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
         if i not in variances:
             return b
         sxx, sxy, syy = centroid_covariance(image, b, blobs.windows[i], blobs.backlight, *variances[i])
-        pxx, pxy, pyy = pixelisation[i]
-        return replace(b, cov_px=(sxx + pxx + floor, sxy + pxy, syy + pyy + floor))
+        bx, by = (float(v) for v in pixelisation[i])
+        return replace(b, cov_px=(sxx + bx * bx + floor, sxy + bx * by, syy + by * by + floor), bias_px=(bx, by))
 
     if method == "centroid":
         measured = tuple(centroid(i, b) for i, b in enumerate(blobs.blobs))

@@ -34,6 +34,8 @@ class TargetMeasurement:
     true_after: tuple[float, float]
     cov_before: tuple[float, float, float] | None = None   # var x, cov xy, var y (px^2), from the pixels
     cov_after: tuple[float, float, float] | None = None
+    bias_before: tuple[float, float] | None = None        # a centroid's known pixelisation error (px), in cov too
+    bias_after: tuple[float, float] | None = None
 
     @property
     def err_before_px(self) -> float | None:
@@ -136,6 +138,9 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     def covariance(blobs: BlobSet, index: int | None):
         return None if index is None else blobs.blobs[index].cov_px
 
+    def bias(blobs: BlobSet, index: int | None):
+        return None if index is None else blobs.blobs[index].bias_px
+
     targets = tuple(
         TargetMeasurement(
             t,
@@ -145,6 +150,8 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
             truth[t.label].centroid_after,
             covariance(blobs_before, labels.before.get(t.label)),
             covariance(blobs_after, labels.after.get(t.label)),
+            bias(blobs_before, labels.before.get(t.label)),
+            bias(blobs_after, labels.after.get(t.label)),
         )
         for t in labels.targets
     )
@@ -190,7 +197,8 @@ def propagate(scene: Scene, layout: tuple[Target, ...], targets: tuple[TargetMea
     prop = uncertainty.propagation(
         labels, {m.target.label: m.before for m in targets if m.before is not None},
         {m.target.label: m.after for m in targets if m.after is not None},
-        {m.target.label: m.cov_before for m in targets}, {m.target.label: m.cov_after for m in targets}, derive)
+        {m.target.label: m.cov_before for m in targets}, {m.target.label: m.cov_after for m in targets}, derive,
+        {m.target.label: m.bias_before for m in targets}, {m.target.label: m.bias_after for m in targets})
     b, a = prop.stacked()
     values = distortion.quantities_array(scene, layout, labels, b, a)
     u_q = prop.u_of(values)

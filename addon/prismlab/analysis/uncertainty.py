@@ -2,16 +2,21 @@
 
 Every image position has a 2 x 2 covariance estimated from its own pixels (``fit.measure_targets``:
 the fit's sandwich through its Jacobian, the centroid's linear propagation, both with the exposure's
-fitted pixel-noise model). Images are independent of one another (disjoint pixels; the two exposures,
-and separate renders, have independent sampling noise), so the noise of one analysis is a set of
-independent standard-normal sources, two per image: position = measured + L z, L L^T its covariance.
+fitted pixel-noise model). The pixels' noise is independent from image to image (disjoint pixels; the two
+exposures, and separate renders, have independent sampling noise), so it is a set of independent
+standard-normal sources, two per image: position = measured + L z, L L^T its noise covariance.  A
+centroid's pixelisation error is no noise: fixed by each image's shape and place within the pixels
+(``fit._centroid_pixelisation``), it is one more source shared by every image of the analysis, each moved
+by its own signed error, so that a quantity takes the errors' sum (mirror images of a symmetric pattern
+cancel theirs) and counts it as an uncorrected bias, in quadrature (RSSu: u^2 + b^2).
 
 Any derived quantity q = g(positions) — r_p, D_r, t, D_t, the half-differences, f tan eps_0, Table 4,
 the curves of Fig. 4, f eps_T, Table 3's ratios — gets its standard uncertainty by first-order
 propagation over every source, u(q)^2 = sum_k (dq/dz_k)^2, the derivatives by central differences
 of g itself at one standard deviation (g is smooth on that scale: 1e-3 px). The central image enters
 every quantity, and the correlations it makes are exact: the sources are shared, not the uncertainties.
-A quantity of several renders (a curve's central image against curve 1's) takes each render's sources.
+A quantity of several renders (a curve's central image against curve 1's) takes each render's sources,
+their pixelisation errors summed signed.
 The propagation never sees the truth. ``docs/analysis.md`` ("Uncertainty") has the proof of honesty.
 """
 from __future__ import annotations
@@ -56,15 +61,17 @@ class Variant:
 
 @dataclass(frozen=True)
 class Propagation:
-    """One analysis' positions (``labels``; NaN where an image is missing) and their independent noise
+    """One analysis' positions (``labels``; NaN where an image is missing) and their independent
     sources: ``moves[k]`` (2 exposures, N, 2) is source k's one-standard-deviation displacement of
-    every position (one image's, along a column of its covariance's factor)."""
+    every position (one image's, along a column of its noise covariance's factor; the last ``shared``
+    sources move every image at once: the centroids' pixelisation errors)."""
 
     labels: tuple[str, ...]
     before: np.ndarray
     after: np.ndarray
     moves: np.ndarray
     derive: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    shared: int = 0
 
     @property
     def sources(self) -> int:
@@ -109,9 +116,13 @@ class Propagation:
 
 def propagation(labels: Sequence[str], before: Mapping[str, Position], after: Mapping[str, Position],
                 cov_before: Mapping[str, Covariance | None], cov_after: Mapping[str, Covariance | None],
-                derive: Callable[[np.ndarray, np.ndarray], Any] | None = None) -> Propagation:
-    """The positions' noise sources (two per image with a finite covariance); ``derive(B, A)`` maps
-    stacked positions (V, N, 2) to V dicts of derived quantities, for ``Propagation.variants``."""
+                derive: Callable[[np.ndarray, np.ndarray], Any] | None = None,
+                bias_before: Mapping[str, Position | None] | None = None,
+                bias_after: Mapping[str, Position | None] | None = None) -> Propagation:
+    """The positions' sources: two per image with a finite covariance, from its noise (the covariance less
+    b b^T, b its known pixelisation error in ``bias_*``), and one shared by all images moving each by its
+    b; ``derive(B, A)`` maps stacked positions (V, N, 2) to V dicts of derived quantities, for
+    ``Propagation.variants``."""
     labels = tuple(labels)
     index = {lab: i for i, lab in enumerate(labels)}
     arrays = []
@@ -122,33 +133,47 @@ def propagation(labels: Sequence[str], before: Mapping[str, Position], after: Ma
                 arr[index[lab]] = xy
         arrays.append(arr)
     moves = []
-    for e, (positions, covs) in enumerate(((before, cov_before), (after, cov_after))):
+    shared = np.zeros((2, len(labels), 2))
+    for e, (positions, covs, biases) in enumerate(((before, cov_before, bias_before or {}),
+                                                   (after, cov_after, bias_after or {}))):
         for lab in positions:
             cov = covs.get(lab)
             if lab not in index or cov is None or not all(math.isfinite(c) for c in cov):
                 continue
+            b = biases.get(lab)
+            if b is not None and all(math.isfinite(v) for v in b):
+                shared[e, index[lab]] = b
+                cov = (cov[0] - b[0] * b[0], cov[1] - b[0] * b[1], cov[2] - b[1] * b[1])
             for column in _factor(cov).T:
                 if np.any(column):
                     m = np.zeros((2, len(labels), 2))
                     m[e, index[lab]] = column
                     moves.append(m)
+    n_shared = int(np.any(shared))
+    if n_shared:
+        moves.append(shared)
     moves_arr = np.array(moves) if moves else np.zeros((0, 2, len(labels), 2))
-    return Propagation(labels, arrays[0], arrays[1], moves_arr, derive)
+    return Propagation(labels, arrays[0], arrays[1], moves_arr, derive, n_shared)
 
 
 def joint_u(fn: Callable[[Sequence[Variant]], Any], props: Sequence[Propagation]) -> Any:
     """The standard uncertainty of a quantity of several analyses, fn(variants, one per analysis in
-    order): each analysis' sources moved in turn, the others at their measured values."""
+    order): each analysis' sources moved in turn, the others at their measured values; the shared
+    sources (pixelisation errors, known biases) summed signed over the analyses before squaring."""
     base = [p.variants[0] for p in props]
     total = np.zeros(np.shape(fn(base)))
+    bias = np.zeros(np.shape(total))
     for i, prop in enumerate(props):
         k = prop.sources
         for j in range(k):
             vp, vm = list(base), list(base)
             vp[i], vm[i] = prop.variants[1 + j], prop.variants[1 + k + j]
             g = (np.asarray(fn(vp), float) - np.asarray(fn(vm), float)) / 2.0
-            total = total + g * g
-    out = np.sqrt(total)
+            if j >= k - prop.shared:
+                bias = bias + g
+            else:
+                total = total + g * g
+    out = np.sqrt(total + bias * bias)
     return float(out) if out.ndim == 0 else out
 
 
