@@ -21,6 +21,7 @@ import numpy as np
 
 from ..scene.errors import SpecError
 from ..scene.parts import TargetPart
+from ..scene.schema import section_schema
 from .captures import MAX_CAPTURE_PIXELS, Captures, captures_section, parse_captures, poses
 
 WHITE, BLACK = 0, 1  # material indices of a board's mesh
@@ -88,6 +89,16 @@ class Board(TargetPart):
             raise SpecError(scene.source, "captures.count", f"{count} captures of {w}x{h} px are "
                             f"{count * w * h} px; at most {MAX_CAPTURE_PIXELS} are rendered")
         poses(scene)
+
+    @classmethod
+    def companion_schema(cls, name: str) -> dict:
+        """``[captures]``'s JSON Schema (``prismlab schema scene``): explicit ``poses`` or ``count`` with its
+        ranges, not both."""
+        out = section_schema(Captures, required=())
+        ranges = ("count", "seed", "distance_mm", "tilt_deg", "roll_deg")
+        out["oneOf"] = [{"required": ["poses"], "not": {"anyOf": [{"required": [k]} for k in ranges]}},
+                        {"required": ["count"], "not": {"required": ["poses"]}}]
+        return out
 
     def companion_sections(self) -> dict:
         return {"captures": captures_section(self.captures)}

@@ -64,6 +64,9 @@ class Camera:
     reduction: float | None = None
     tip_deg: float = 0.0
     tip_azimuth_deg: float = 0.0
+    # labels of targets not photographed because their images fall outside this frame (set by
+    # optics.checks.fit_frame for a frame the user typed; their holes are not cut, nothing expects them)
+    outside_frame: tuple[str, ...] = ()
 
     @property
     def width_px(self) -> int:
@@ -193,7 +196,13 @@ class Scene:
         return ((fpx, 0.0, cx), (0.0, fpx, cy), (0.0, 0.0, 1.0))
 
     def targets(self) -> tuple[Target, ...]:
-        """Every feature of the target: the centre '0' first (``TargetPart.features``)."""
+        """Every feature photographed, the centre "0" first: the target's (``layout_targets``) less those
+        outside the frame (``camera.outside_frame``)."""
+        outside = self.camera.outside_frame
+        return tuple(t for t in self.layout_targets() if t.label not in outside) if outside else self.layout_targets()
+
+    def layout_targets(self) -> tuple[Target, ...]:
+        """Every feature of the target: the centre "0" first (``TargetPart.features``)."""
         return self.target.features(self)
 
     def to_dict(self) -> dict[str, Any]:
@@ -205,6 +214,10 @@ class Scene:
         cam["resolution_px"] = list(self.camera.resolution_px)
         if self.camera.reduction is None:
             del cam["reduction"]
+        if self.camera.outside_frame:
+            cam["outside_frame"] = list(self.camera.outside_frame)
+        else:
+            del cam["outside_frame"]
         out["camera"] = cam
         out.update(_part_sections(self.target, self.optics))
         out["render"] = asdict(self.render)
