@@ -13,9 +13,11 @@ BPY_45 := 4.5.17
 
 setup: $(STAMP)
 
+# Compiled at install (no --no-compile): where PYTHONDONTWRITEBYTECODE is set, as on the 2-core machine, every
+# process would otherwise compile numpy, matplotlib, dask, ... from source at each import (3.6 CPU s a process).
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
 # fig6 region-rendered (the default: exact, no Fresnel prism) at 256 samples: <= 0.003 px RMS on both exposures.
@@ -23,8 +25,12 @@ demo: $(STAMP)
 	$(BIN)/prismlab render fig6 --out renders/fig6 --force --samples 256
 	$(BIN)/prismlab analyze renders/fig6
 
+# The pure tests on both cores (pytest-xdist, whole files per worker: module fixtures are made once), then the
+# Blender tests in one process. prismlab's own modules are compiled first (the editable install is not).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m compileall -q addon/prismlab >/dev/null
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not blender"
+	$(BIN)/python -m pytest -q -m blender
 
 # The project's dependencies with bpy==$(BPY_<nn>), constraints.txt less its bpy pin, then the project.
 .venv-bpy%/.installed: pyproject.toml constraints.txt scripts/compat_requirements.py

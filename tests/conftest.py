@@ -65,3 +65,15 @@ def quick_report(tmp_path_factory) -> Path:
         assert cli.main(["report", "--out", str(base / "report"), "--force", "--quick"]) == 0
     (base / "stderr.txt").write_text(err.getvalue(), encoding="utf-8")
     return base / "report" / "report.md"
+
+
+@pytest.fixture(scope="session")
+def small_captures(tmp_path_factory) -> Path:
+    """The small chessboard scene's eight captures through its prism (``board_scenes.small``), painted with
+    exact area coverage once per session (the calibration and mrcal tests); a test that writes into a captures
+    folder copies this one first."""
+    from board_scenes import small
+    from prismlab.analysis.synthetic_captures import write_captures_folder
+    from prismlab.optics.captures import board_scene_from_dict
+
+    return write_captures_folder(tmp_path_factory.mktemp("small_captures"), board_scene_from_dict(small()))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import math
 import sys
 import warnings
@@ -385,6 +386,7 @@ COMMANDS = (
 """(name, help, options, run) of every command, in the order ``prismlab --help`` lists them."""
 
 
+@functools.cache  # built once per process: argparse looks up every message's translation (~8 ms a build)
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="prismlab",

@@ -78,6 +78,42 @@ def test_polygon_coverage_is_exact():
     assert image.sum() == pytest.approx(2.5 * 0.8, abs=1e-13)
 
 
+def _coverage_point_by_point(poly, xs0, xs1, ys0, ys1):
+    """The reference: Green's theorem at every grid corner, every edge clipped to the quadrant directly."""
+    X, Y = np.meshgrid(np.arange(xs0, xs1 + 1) - 0.5, np.arange(ys0, ys1 + 1) - 0.5)
+    p, q = poly, np.roll(poly, -1, axis=0)
+    F = np.zeros(X.shape)
+    for (px, py), (qx, qy) in zip(p, q):
+        dx, dy = qx - px, qy - py
+        lo, hi = np.zeros(X.shape), np.ones(X.shape)
+        for start, delta, bound in ((px, dx, X), (py, dy, Y)):  # t in [0, 1] with start + t delta < bound
+            if delta == 0:
+                hi = np.where(start >= bound, 0.0, hi)
+            else:
+                cut = (bound - start) / delta
+                lo, hi = (np.maximum(lo, cut), hi) if delta < 0 else (lo, np.minimum(hi, cut))
+        hi = np.maximum(hi, lo)
+        F += dy * ((px - X) * (hi - lo) + dx * (hi * hi - lo * lo) / 2.0)
+    sign = 1.0 if synthetic.polygon_area(poly) > 0 else -1.0
+    return sign * (F[1:, 1:] - F[1:, :-1] - F[:-1, 1:] + F[:-1, :-1])
+
+
+def test_polygon_coverage_equals_greens_theorem_point_by_point():
+    rng = np.random.default_rng(5)
+    for k in range(24):
+        n = int(rng.integers(3, 200))
+        t = np.sort(rng.uniform(0.0, 2.0 * np.pi, n))
+        r = rng.uniform(2.0, 25.0, n) if k % 2 else np.full(n, 18.0)  # star-shaped, or convex
+        poly = np.column_stack([40.3 + r * np.cos(t), 35.6 + r * np.sin(t)])
+        if k % 3 == 0:
+            poly = np.round(poly)  # vertices on pixel corners' lines: vertical and horizontal edges
+        if k % 4 == 0:
+            poly = poly[::-1]
+        got = synthetic.polygon_coverage(poly, 5, 80, 3, 70)
+        assert np.abs(got - _coverage_point_by_point(poly, 5, 80, 3, 70)).max() < 1e-11
+        assert got.sum() == pytest.approx(abs(synthetic.polygon_area(poly)), abs=1e-9)
+
+
 # --------------------------------------------------------------------------- bias over the grid
 
 

@@ -17,8 +17,8 @@ from prismlab.optics.captures import board_scene_from_dict
 
 
 @pytest.fixture(scope="module")
-def prism_folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("prism"), board_scene_from_dict(small()))
+def prism_folder(small_captures):
+    return small_captures
 
 
 @pytest.fixture(scope="module")

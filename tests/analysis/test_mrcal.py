@@ -7,12 +7,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from board_scenes import small
 from prismlab import cli
 from prismlab.analysis import calibrate, mrcal_io
-from prismlab.analysis.synthetic_captures import write_captures_folder
 from prismlab.optics.boards import Chessboard
-from prismlab.optics.captures import board_scene_from_dict
 from prismlab.scene.errors import InputError
 
 MODEL = """# a model as mrcal writes it
@@ -31,8 +28,8 @@ MODEL = """# a model as mrcal writes it
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("mrcal"), board_scene_from_dict(small()))
+def folder(small_captures):
+    return small_captures
 
 
 def test_corners_vnl_is_mrcals_corners_cache_with_weights():
@@ -74,7 +71,9 @@ def test_an_imported_model_scores_as_the_calibration_it_holds(folder, tmp_path, 
     assert lens == "LENSMODEL_OPENCV5" and imported.covered_rms_px > 0.01
     assert imported.covered_rms_px == pytest.approx(te.covered_rms_px, rel=0.05)  # the hull: truth vs detections
     assert imported.rms_px == pytest.approx(te.rms_px, rel=1e-6)
-    assert cli.main(["calibrate", str(folder), "--import-model", str(path)]) == 0
+    work = tmp_path / "caps"  # the command writes its outputs into the folder: a copy of the shared one
+    shutil.copytree(folder, work)
+    assert cli.main(["calibrate", str(work), "--import-model", str(path)]) == 0
     assert "true error, covered: RMS" in capsys.readouterr().out
 
 

@@ -6,21 +6,21 @@ refused with one line naming the folder.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from folder_writer import NEW, OLD, make_old, write_new
 from prismlab import cli
 from prismlab.outputs import commit
 from prismlab.scene.errors import InputError
 
-OLD = {"before.exr": b"old before", "after.exr": b"old after", "scene.json": b"old scene",
-       "summary.json": b"old summary", "table1.md": b"old table", "notes.txt": b"the user's notes"}
-NEW = {"before.exr": b"new before", "after.exr": b"new after", "scene.json": b"new scene",
-       "notes.txt": b"the user's notes"}
+WRITER = str(Path(__file__).with_name("folder_writer.py"))
 
 
 def _contents(folder: Path) -> dict[str, bytes] | None:
@@ -29,43 +29,28 @@ def _contents(folder: Path) -> dict[str, bytes] | None:
     return {p.name: p.read_bytes() for p in folder.iterdir()}
 
 
-def _make_old(folder: Path) -> None:
-    folder.mkdir()
-    for name, data in OLD.items():
-        (folder / name).write_bytes(data)
-
-
-def _write_new(folder: Path) -> None:
-    """A render's commit: the three new files; the old analysis dropped, the user's notes kept."""
-    with commit.writing(folder, commit.render_drop(folder), "render") as stage:
-        scratch = commit.scratch(stage)
-        (scratch / "raw.exr").write_bytes(b"scratch")
-        for name in commit.RENDER_FILES:
-            (stage / name).write_bytes(NEW[name])
-
-
 def _scratch_beside(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}."))
 
 
 def test_a_render_commit_replaces_the_render_and_drops_the_old_analysis(tmp_path):
     folder = tmp_path / "out"
-    _make_old(folder)
-    _write_new(folder)
+    make_old(folder)
+    write_new(folder)
     assert _contents(folder) == NEW
     assert _scratch_beside(folder) == []
     # Into a folder that does not exist yet, and one that is empty.
     render_only = {k: v for k, v in NEW.items() if k in commit.RENDER_FILES}
-    _write_new(tmp_path / "fresh")
+    write_new(tmp_path / "fresh")
     assert _contents(tmp_path / "fresh") == render_only
     (tmp_path / "empty").mkdir()
-    _write_new(tmp_path / "empty")
+    write_new(tmp_path / "empty")
     assert _contents(tmp_path / "empty") == render_only
 
 
 def test_an_exception_in_the_writer_leaves_the_folder_as_it_was(tmp_path):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     with pytest.raises(KeyboardInterrupt):
         with commit.writing(folder, commit.render_drop(folder)) as stage:
             (stage / "before.exr").write_bytes(b"half")
@@ -74,49 +59,24 @@ def test_an_exception_in_the_writer_leaves_the_folder_as_it_was(tmp_path):
     assert _scratch_beside(folder) == []
 
 
-def _kill_at_line(n: int, target, *args) -> int:
-    """Fork; the child runs ``target(*args)`` and SIGKILLs itself at the n-th line executed inside
-    prismlab/commit.py.  Returns the child's wait status."""
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        count = [0]
-
-        def tracer(frame, event, arg):
-            if frame.f_code.co_filename != commit.__file__:
-                return None
-            if event == "line":
-                count[0] += 1
-                if count[0] >= n:
-                    os.kill(os.getpid(), signal.SIGKILL)
-            return tracer
-
-        sys.settrace(tracer)
-        try:
-            target(*args)
-        finally:
-            sys.settrace(None)
-        os._exit(0)
-    _, status = os.waitpid(pid, 0)
-    return status
-
-
 @pytest.mark.parametrize("exchange", ["renameat2", "two renames"])
 def test_a_writer_killed_at_any_line_leaves_the_old_or_the_new_folder(tmp_path, monkeypatch, exchange):
     if exchange == "two renames":
         monkeypatch.setattr(commit, "_exchange", lambda a, b: False)
     elif not commit._exchange(tmp_path, tmp_path):  # swapping a path with itself is a no-op
         pytest.skip("renameat2(RENAME_EXCHANGE) is not available here")
+    # The writers are forked from a small process (folder_writer.py): one folder out<n> per line killed.
+    run = subprocess.run([sys.executable, WRITER, str(tmp_path), exchange], capture_output=True, text=True,
+                         check=True)
+    statuses = json.loads(run.stdout)
     outcomes = {"old": 0, "new": 0, "missing": 0}
-    n = 1
-    while True:
+    for n, status in enumerate(statuses, start=1):
         folder = tmp_path / f"out{n}"
-        _make_old(folder)
-        status = _kill_at_line(n, _write_new, folder)
         got = _contents(folder)
-        if os.WIFEXITED(status):
-            assert os.WEXITSTATUS(status) == 0 and got == NEW
+        if n == len(statuses):
+            assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 and got == NEW
             break
-        assert os.WTERMSIG(status) == signal.SIGKILL
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, (n, status)
         if got is None:
             # Only the two-rename fallback has an instant without the folder; the next writer restores it.
             assert exchange == "two renames", n
@@ -129,7 +89,6 @@ def test_a_writer_killed_at_any_line_leaves_the_old_or_the_new_folder(tmp_path, 
             commit.recover(folder)
         assert _contents(folder) in (OLD, NEW)
         assert _scratch_beside(folder) == []
-        n += 1
     assert outcomes["old"] > 5 and outcomes["new"] >= 1, outcomes
     if exchange == "renameat2":
         assert outcomes["missing"] == 0
@@ -137,22 +96,22 @@ def test_a_writer_killed_at_any_line_leaves_the_old_or_the_new_folder(tmp_path, 
 
 def test_a_second_writer_is_refused_with_one_line_naming_the_folder(tmp_path):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     with commit.locked(folder):
         with pytest.raises(InputError, match=f"{folder}: another prismlab process is writing this folder"):
-            _write_new(folder)
+            write_new(folder)
         with pytest.raises(InputError, match="another prismlab process"):
             with commit.locked(folder):
                 pass
     assert _contents(folder) == OLD
-    _write_new(folder)  # the lock is released with its holder
+    write_new(folder)  # the lock is released with its holder
     assert _contents(folder) == NEW
     assert not commit.lock_path(folder).exists()
 
 
 def test_cli_analyze_and_fit_refuse_a_locked_folder(tmp_path, capsys):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     with commit.locked(folder):
         for command in (["analyze", str(folder)], ["fit", str(folder)]):
             assert cli.main(command) == 2
@@ -163,7 +122,7 @@ def test_cli_analyze_and_fit_refuse_a_locked_folder(tmp_path, capsys):
 
 def test_a_lock_held_by_a_killed_process_is_free(tmp_path):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
 
     def hold_and_die(folder):
         with commit.locked(folder):
@@ -174,13 +133,13 @@ def test_a_lock_held_by_a_killed_process_is_free(tmp_path):
         hold_and_die(folder)
         os._exit(1)
     os.waitpid(pid, 0)
-    _write_new(folder)
+    write_new(folder)
     assert _contents(folder) == NEW
 
 
 def test_analyze_refuses_a_file_in_the_way_and_writes_nothing(tmp_path, capsys):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     (folder / "summary.json").unlink()
     (folder / "summary.json").mkdir()
     (folder / "summary.json" / "mine.txt").write_text("keep")
@@ -198,7 +157,7 @@ def _immutable(path: Path, on: bool) -> bool:
 
 def test_a_read_only_folder_is_refused_in_one_line(tmp_path, capsys):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     if os.geteuid() != 0:
         folder.chmod(0o555)
         undo = lambda: folder.chmod(0o755)  # noqa: E731
@@ -208,7 +167,7 @@ def test_a_read_only_folder_is_refused_in_one_line(tmp_path, capsys):
         pytest.skip("running as root without chattr: no folder is read-only")
     try:
         with pytest.raises(InputError, match=f"{folder}: "):
-            _write_new(folder)
+            write_new(folder)
         assert _contents(folder) == OLD
         assert _scratch_beside(folder) == []
     finally:
@@ -217,16 +176,16 @@ def test_a_read_only_folder_is_refused_in_one_line(tmp_path, capsys):
 
 def test_a_symlinked_folder_is_replaced_at_its_target(tmp_path):
     real = tmp_path / "real"
-    _make_old(real)
+    make_old(real)
     (tmp_path / "link").symlink_to(real)
-    _write_new(tmp_path / "link")
+    write_new(tmp_path / "link")
     assert (tmp_path / "link").is_symlink() and _contents(real) == NEW
 
 
 def test_the_working_folder_itself_can_be_rewritten(tmp_path, monkeypatch):
     folder = tmp_path / "out"
-    _make_old(folder)
+    make_old(folder)
     monkeypatch.chdir(folder)
-    _write_new(Path("."))
+    write_new(Path("."))
     assert _contents(folder) == NEW and _scratch_beside(folder) == []
     assert Path(os.getcwd()) == folder and Path("scene.json").read_bytes() == b"new scene"

@@ -139,30 +139,55 @@ def ellipse_polygon(cx: float, cy: float, a: float, b: float, angle_deg: float =
     return np.column_stack([cx + ca * u - sa * v, cy + sa * u + ca * v])
 
 
-def _quadrant_area(poly: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Area of the polygon inside {x < X, y < Y} for every (X, Y): by Green's theorem the sum over the
-    edges of the integral of (x - X) dy over each edge's part in the quadrant (the form vanishes on
-    the quadrant's own sides x = X and y = Y)."""
-    p, q = poly, np.roll(poly, -1, axis=0)
+def _interval(start, delta, bound):
+    """The t in [0, 1] with start + t * delta < bound, as (lo, hi) before clipping to [0, 1]."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cut = (bound - start) / delta
+    lo = np.where(delta < 0, cut, -np.inf)
+    hi = np.where(delta > 0, cut, np.inf)
+    hi = np.where((delta == 0) & (start >= bound), -np.inf, hi)
+    return lo, hi
+
+
+def _quadrant_area(poly: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """Area of the polygon inside {x < X, y < Y} for every X of ``gx`` (ascending) and Y of ``gy``, as
+    (len(gy), len(gx)): by Green's theorem the sum over the edges of the integral of (x - X) dy over each
+    edge's part in the quadrant (the form vanishes on the quadrant's own sides x = X and y = Y).
+
+    An edge adds nothing where X <= its smallest x; where X > its largest x only y clips it, so it adds
+    a(Y) - X b(Y) there (summed over the edges by a running sum over the columns); only the columns
+    within its x extent are integrated point by point."""
+    origin = np.array([gx[0], gy[0]])
+    p = np.asarray(poly, dtype=float) - origin  # near the grid: no large products cancel
+    gx, gy = gx - origin[0], gy - origin[1]
+    q = np.roll(p, -1, axis=0)
     px, py, dx, dy = p[:, 0], p[:, 1], q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
-    X, Y = X[..., None], Y[..., None]
-
-    def interval(start, delta, bound):
-        # t in [0, 1] with start + t * delta < bound
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cut = (bound - start) / delta
-        lo = np.where(delta < 0, cut, -np.inf)
-        hi = np.where(delta > 0, cut, np.inf)
-        flat = delta == 0
-        hi = np.where(flat & (start >= bound), -np.inf, hi)
-        return lo, hi
-
-    lo_x, hi_x = interval(px, dx, X)
-    lo_y, hi_y = interval(py, dy, Y)
-    lo = np.clip(np.maximum(lo_x, lo_y), 0.0, 1.0)
-    hi = np.clip(np.minimum(hi_x, hi_y), 0.0, 1.0)
+    nx = len(gx)
+    lo_y, hi_y = _interval(py[:, None], dy[:, None], gy[None, :])  # (edges, rows)
+    k0 = np.searchsorted(gx, np.minimum(px, q[:, 0]), side="right")  # first column with X > min x
+    k1 = np.searchsorted(gx, np.maximum(px, q[:, 0]), side="right")  # first column with X > max x
+    # Beyond the edge: the y clip alone.
+    lo, hi = np.clip(lo_y, 0.0, 1.0), np.clip(hi_y, 0.0, 1.0)
     hi = np.maximum(hi, lo)
-    return np.sum(dy * ((px - X) * (hi - lo) + dx * (hi * hi - lo * lo) / 2.0), axis=-1)
+    a = dy[:, None] * (px[:, None] * (hi - lo) + dx[:, None] * (hi * hi - lo * lo) / 2.0)
+    b = dy[:, None] * (hi - lo)
+    sa, sb = np.zeros((nx + 1, len(gy))), np.zeros((nx + 1, len(gy)))
+    np.add.at(sa, k1, a)
+    np.add.at(sb, k1, b)
+    F = np.cumsum(sa, axis=0)[:nx] - gx[:, None] * np.cumsum(sb, axis=0)[:nx]  # (columns, rows)
+    # Within the edge's x extent: both clips, column by column.
+    width = k1 - k0
+    e = np.repeat(np.arange(len(p)), width)
+    if len(e):
+        col = k0[e] + np.arange(len(e)) - np.repeat(np.cumsum(width) - width, width)
+        X = gx[col][:, None]
+        lo_x, hi_x = _interval(px[e][:, None], dx[e][:, None], X)
+        lo = np.clip(np.maximum(lo_x, lo_y[e]), 0.0, 1.0)
+        hi = np.clip(np.minimum(hi_x, hi_y[e]), 0.0, 1.0)
+        hi = np.maximum(hi, lo)
+        np.add.at(F, col, dy[e][:, None] * ((px[e][:, None] - X) * (hi - lo)
+                                           + dx[e][:, None] * (hi * hi - lo * lo) / 2.0))
+    return F.T
 
 
 def polygon_coverage(poly: np.ndarray, xs0: int, xs1: int, ys0: int, ys1: int) -> np.ndarray:
@@ -170,8 +195,7 @@ def polygon_coverage(poly: np.ndarray, xs0: int, xs1: int, ys0: int, ys1: int) -
     poly = np.asarray(poly, dtype=float)
     gx = np.arange(xs0, xs1 + 1) - 0.5
     gy = np.arange(ys0, ys1 + 1) - 0.5
-    X, Y = np.meshgrid(gx, gy)
-    F = _quadrant_area(poly, X, Y)
+    F = _quadrant_area(poly, gx, gy)
     sign = 1.0 if polygon_area(poly) > 0 else -1.0
     return sign * (F[1:, 1:] - F[1:, :-1] - F[:-1, 1:] + F[:-1, :-1])
 
