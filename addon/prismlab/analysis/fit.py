@@ -306,16 +306,12 @@ def _noise_weights(xs, ys, vals, mask, p, first_sample=0.0):
     than a diagonal one; binomial sampling; a sensor's noise on every pixel)."""
     model, jac = _model(xs, ys, p, first_sample=first_sample)
     lev = p[:, 1:2]
-    c = np.clip(jac[..., 1], 0.0, 1.0)
-    gx, gy = jac[..., 2], jac[..., 3]
-    g2 = gx * gx + gy * gy
-    edge = np.sqrt(g2) / np.maximum(np.abs(lev), 1e-30)
-    sin2psi = 2.0 * np.abs(gx * gy) / np.maximum(g2, 1e-300)
+    edge, edge_sin2psi, binomial, _, constant = _noise_terms(jac, p)
     k = mask.astype(bool)
     if not np.any(k):
         return np.ones(mask.shape)
     r2 = ((vals - model) ** 2 / np.maximum(lev**2, 1e-30))[k]
-    terms = (edge, edge * sin2psi, c * (1.0 - c), np.ones(mask.shape))
+    terms = (edge, edge_sin2psi, binomial, constant)
     best = _nonnegative_fit(np.stack([t[k] for t in terms], axis=1), r2)
     if best is None:
         best = np.array([0.0, 0.0, 0.0, 1.0])

@@ -148,10 +148,8 @@ def table1(analysis: Analysis) -> Table:
         "(docs/analysis.md, Uncertainty); U = 2u covers about 95 %.",
         "beta: from the plate's layout, atan(k pitch / u).",
     ]
-    if paper:
-        notes.append("*_paper: Washer (1957), Table 1.")
-    return Table(tuple(cols), tuple(rows), title="Table 1. Distances r_p along radii III and IV from the deviated central image",
-                 digits=digits, notes=tuple(notes))
+    return _paper_table(1, "Distances r_p along radii III and IV from the deviated central image", cols, rows, digits,
+                        notes, paper)
 
 
 def table2(analysis: Analysis) -> Table:
@@ -180,10 +178,15 @@ def table2(analysis: Analysis) -> Table:
         "perpendicular to the row I-II, positive toward IV; D_t = t(beta) - t(0).",
         "*_u_mm: standard uncertainty (k = 1) from the pixels, with the central images' correlations.",
     ]
+    return _paper_table(2, "Transverse displacement t along the diameter I-II", cols, rows, digits, notes, paper)
+
+
+def _paper_table(number: int, title: str, cols: list[str], rows: list[tuple], digits: dict[str, int],
+                 notes: list[str], paper: bool) -> Table:
+    """Table ``number`` of the paper as measured, its columns from the paper noted when they are shown."""
     if paper:
-        notes.append("*_paper: Washer (1957), Table 2.")
-    return Table(tuple(cols), tuple(rows), title="Table 2. Transverse displacement t along the diameter I-II",
-                 digits=digits, notes=tuple(notes))
+        notes = [*notes, f"*_paper: Washer (1957), Table {number}."]
+    return Table(tuple(cols), tuple(rows), title=f"Table {number}. {title}", digits=digits, notes=tuple(notes))
 
 
 # --------------------------------------------------------------------------- summary.json
@@ -197,7 +200,6 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
     pairs = analysis.pairs
     ftan = [e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None]
     mean = sum(ftan) / len(ftan) if ftan else None
-    exact_ftan = [e.f_tan_eps0_mm for e in analysis.exact_pairs if e.f_tan_eps0_mm is not None]
     d0 = analysis.central_displacement_mm
     sep = math.hypot(*d0)
     apex = analysis.apex_azimuth_deg
@@ -241,18 +243,7 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
             "after_sigma_rho_px": list(uncertainty.sigma_rho(_central(analysis).cov_after)),
             "separation_exact_mm": math.hypot(*analysis.exact_central_displacement_mm),
         },
-        "f_tan_eps0_mm": {
-            "equation": "Eq. (6) with tan(eps0) for eps0, eps_P/eps0 from Eq. (7), rows combined by Eq. (15)",
-            "per_target": {e.number: e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None},
-            "mean": mean,
-            "u_per_target": {e.number: (analysis.pairs_u or {}).get(e.number, {}).get("f_tan_eps0")
-                             for e in pairs if e.f_tan_eps0_mm is not None},
-            "mean_u": analysis.f_tan_eps0_mean_u,
-            "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs
-                                       if e.f_tan_eps0_mm is not None},
-            "exact_trace_mean": sum(exact_ftan) / len(exact_ftan) if exact_ftan else None,
-            "washer_computed": v * math.tan(prism.axial_deviation_rad) if prism else None,
-        },
+        "f_tan_eps0_mm": _f_tan_eps0(analysis, mean),
         "principal_section": {
             "apex_azimuth_deg": apex,
             "base_azimuth_deg": (apex + 180.0) % 360.0,
@@ -271,6 +262,24 @@ def summary(analysis: Analysis, strict: bool, threshold_px: float, outputs: list
         "strict": {"threshold_rms_px": threshold_px, "checked": strict, "passed": bool(worst_rms <= threshold_px)},
         "seconds": {"measurement": analysis.seconds},
         "outputs": outputs,
+    }
+
+
+def _f_tan_eps0(analysis: Analysis, mean: float | None) -> dict[str, Any]:
+    """summary.json's f tan eps0 (Eq. (6)): per pair and their mean, measured and by the exact trace."""
+    pairs, prism, v = analysis.pairs, analysis.scene.prism, analysis.scene.image_distance_mm
+    exact_ftan = [e.f_tan_eps0_mm for e in analysis.exact_pairs if e.f_tan_eps0_mm is not None]
+    return {
+        "equation": "Eq. (6) with tan(eps0) for eps0, eps_P/eps0 from Eq. (7), rows combined by Eq. (15)",
+        "per_target": {e.number: e.f_tan_eps0_mm for e in pairs if e.f_tan_eps0_mm is not None},
+        "mean": mean,
+        "u_per_target": {e.number: (analysis.pairs_u or {}).get(e.number, {}).get("f_tan_eps0")
+                         for e in pairs if e.f_tan_eps0_mm is not None},
+        "mean_u": analysis.f_tan_eps0_mean_u,
+        "exact_trace_per_target": {e.number: e.f_tan_eps0_mm for e in analysis.exact_pairs
+                                   if e.f_tan_eps0_mm is not None},
+        "exact_trace_mean": sum(exact_ftan) / len(exact_ftan) if exact_ftan else None,
+        "washer_computed": v * math.tan(prism.axial_deviation_rad) if prism else None,
     }
 
 

@@ -110,7 +110,10 @@ def settings_of(shot: Shot, quick: bool, samples: int | None, resolution: tuple[
 
 @dataclass(frozen=True)
 class Run:
-    """The photographs of one report, measured: results by shot name, the settings used, whether quick."""
+    """The photographs of one report, measured, in ``out/<shot name>``.
+
+    By shot name: ``results`` (the analysis), ``settings`` (as rendered), ``seconds`` (render and measure,
+    wall); ``quick`` for ``report --quick``."""
 
     out: Path
     quick: bool

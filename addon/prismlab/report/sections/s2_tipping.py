@@ -213,8 +213,8 @@ def _tangential_not_compensated(ctx: Context) -> tuple[str, list]:
     return text, rows
 
 
-def section(ctx: Context) -> Section:
-    t = ctx.aerial.tables
+def _tipping_alone(ctx: Context) -> tuple[str, dict]:
+    """Eqs. (1)-(3) measured on the tipped camera alone: the table's text, and f eps_T fitted over every beta."""
     tip_table, recovered = aerial.tipping(ctx.result("tipping"))
     tip_rows = records(tip_table)
     tip = Table(tip_table.columns + ("D_T1_error_um", "D_T2_error_um"),
@@ -236,11 +236,14 @@ def section(ctx: Context) -> Section:
                            f"Fitted over every β (weights tan⁴ β): f ε_T = {recovered['measured_mm']:.5f} mm "
                            f"measured, {recovered['exact_mm']:.5f} mm exact, {recovered['scene_mm']:.5f} mm the "
                            "scene's tip (the paper's 0.162 mm)."])
-    fig1_table, fig1_blocks, fig1_png = _fig1(ctx)
-    fig2_blocks, fig2_png, _ = _fig2(ctx)
-    fig3_blocks, fig3_png, gap_m, gap_e, gap_beta = _fig3(ctx)
-    fig4_blocks, fig4_png, comp_errs = _fig4(ctx)
-    tan_text, tan_rows = _tangential_not_compensated(ctx)
+    return tip_text, recovered
+
+
+def _summary_rows(ctx: Context, recovered: dict, fig1_table: Table, gap: tuple[float, float, float],
+                  comp_errs, tan_rows) -> tuple:
+    """The section's rows of the report's summary table."""
+    t = ctx.aerial.tables
+    gap_m, gap_e, gap_beta = gap
     f1 = by(fig1_table, "beta_deg")
     eps0_m, eps0_e = f1[0.0]["eps_P_measured_arcmin"], f1[0.0]["eps_P_exact_arcmin"]
     c1 = ctx.result("aerial_150mm")
@@ -251,7 +254,7 @@ def section(ctx: Context) -> Section:
     curve5, curve1 = tan_rows[4], tan_rows[0]
     # eps_P/eps_0 of the 3' prism: its images move f eps_0 = 65 um, so Table 4's 0.3 um is this relative goal
     ratio_goal = D_GOAL_UM / (fe0[1] * UM) * 100.0
-    rows = (
+    return (
         accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2", recovered["measured_mm"],
                  recovered["scene_mm"], TIP_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
                  versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½", key="tipping_f_eps_T"),
@@ -288,6 +291,17 @@ def section(ctx: Context) -> Section:
               f"{curve1[5] * UM:.3f} µm", unit="µm", digits=3, error_unit="µm", error_digits=3,
               versus=f"untipped exact {curve1[4] * UM:.3f} µm", key="claim_tangential_not_compensated"),
     )
+
+
+def section(ctx: Context) -> Section:
+    tip_text, recovered = _tipping_alone(ctx)
+    fig1_table, fig1_blocks, fig1_png = _fig1(ctx)
+    fig2_blocks, fig2_png, _ = _fig2(ctx)
+    fig3_blocks, fig3_png, gap_m, gap_e, gap_beta = _fig3(ctx)
+    fig4_blocks, fig4_png, comp_errs = _fig4(ctx)
+    tan_text, tan_rows = _tangential_not_compensated(ctx)
+    rows = _summary_rows(ctx, recovered, fig1_table, (gap_m, gap_e, gap_beta), comp_errs, tan_rows)
+    curve5, curve1 = tan_rows[4], tan_rows[0]
     blocks = (
         "Eqs. (1)–(7) are used as printed except Eq. (3), which lacks a factor ½ (below). In every table of this "
         "section, *Washer* is his equation, *exact* the same definition applied to the exact vector-Snell trace's "
@@ -302,7 +316,7 @@ def section(ctx: Context) -> Section:
         f"{number(curve1[5] * UM, 3)} to {number(curve5[5] * UM, 3)} µm (exact {number(curve1[4] * UM, 3)} and "
         f"{number(curve5[4] * UM, 3)}): as Washer says, the radial part is compensated, the tangential not at all.\n",
     )
-    a = ctx.run.settings["aerial_150mm"].text(c1.analysis.scene)
+    a = ctx.run.settings["aerial_150mm"].text(ctx.result("aerial_150mm").analysis.scene)
     return Section(
         "2", "Compensation of prism effect by camera tipping",
         "Washer compared the radial asymmetric distortion of a prism before the lens (Eqs. (4)–(7)) with that of a "

@@ -266,9 +266,8 @@ def _experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
 # --------------------------------------------------------------------------- 4.1: Table 3, Fig. 8, Eq. (8)
 
 
-def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
-    t3 = ctx.aerial.tables["table3"]
-    rows = records(t3)
+def _table3_extended(rows: list[dict]) -> list[tuple]:
+    """Table 3's rows with the errors against the exact trace and Eq. (8)'s departures Δ from sec β."""
     ext = []
     for r in rows:
         sec = r["sec_beta"]
@@ -282,6 +281,13 @@ def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                     r["sec_beta_paper"], d["paper"], d["exact"], d["measured"],
                     None if d["paper"] is None else d["paper"] / sec * 100, d["exact"] / sec * 100,
                     d["measured"] / sec * 100))
+    return ext
+
+
+def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
+    t3 = ctx.aerial.tables["table3"]
+    rows = records(t3)
+    ext = _table3_extended(rows)
     cols = ("beta_deg", "t0_paper", "t0_exact", "t0_measured", "t0_error", "r0_paper", "r0_washer", "r0_exact",
             "r0_measured", "r0_error", "rt_paper", "rt_exact", "rt_measured", "sec", "sec_paper", "Delta_paper",
             "Delta_exact", "Delta_measured", "dep_paper", "dep_exact", "dep_measured")
@@ -320,8 +326,17 @@ def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     png = aerial_fig8(ctx)
     cap = (f"Fig. 8: ε_r/ε₀ (×) and ε_t/ε₀ (○) measured from {ctx.describe('bench')}, Washer's Eqs. (7)–(8) solid, "
            f"the exact trace dashed; measured / exact − 1: worst {number(worst_ratio[1], 4)} % (at {worst_ratio[0]:g}°).")
+    return [a, b, figure("fig8.png", "Fig. 8: eps_r/eps_0 and eps_t/eps_0 measured", cap),
+            "Eqs. (9)–(13) turn these deviations into distortion. **Misprint:** Eq. (11) is printed with ε_r where "
+            "ε_t belongs, D_t = f tan ε_t / cos β − f tan ε₀: with ε_r it would give 0.096 mm at 45° in Table 4, "
+            "which prints 0.048 mm, the value of Eq. (12). prismlab uses Eq. (11) with ε_t.\n"], {"fig8.png": png}, \
+        _bench_rows(t3, worst_ratio, dep)
+
+
+def _bench_rows(t3: Table, worst_ratio: tuple, dep: dict) -> list:
+    """Section 4.1's rows of the report's summary table."""
     by3 = by(t3, "beta_deg")
-    out_rows = [
+    return [
         accuracy("Table 3: ε_t/ε₀, ε_r/ε₀, ε_r/ε_t measured, worst over β", "4.1",
                  by3[worst_ratio[0]]["eps_r_over_eps_t_measured"], by3[worst_ratio[0]]["eps_r_over_eps_t_exact"],
                  RATIO_GOAL_PERCENT, unit="", digits=4, scale=100.0 / by3[worst_ratio[0]]["eps_r_over_eps_t_exact"],
@@ -344,11 +359,6 @@ def _bench(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
               error_unit="%", error_digits=4, versus="the paper's own data exceed it at 45°",
               key="claim_eq8"),
     ]
-    return [a, b, figure("fig8.png", "Fig. 8: eps_r/eps_0 and eps_t/eps_0 measured", cap),
-            "Eqs. (9)–(13) turn these deviations into distortion. **Misprint:** Eq. (11) is printed with ε_r where "
-            "ε_t belongs, D_t = f tan ε_t / cos β − f tan ε₀: with ε_r it would give 0.096 mm at 45° in Table 4, "
-            "which prints 0.048 mm, the value of Eq. (12). prismlab uses Eq. (11) with ε_t.\n"], {"fig8.png": png}, \
-        out_rows
 
 
 def aerial_fig8(ctx: Context) -> bytes:
@@ -364,6 +374,24 @@ def aerial_fig8(ctx: Context) -> bytes:
 
 
 # --------------------------------------------------------------------------- 4.2: Fig. 9, Eqs. (14)-(15), the azimuth
+
+
+# Machine name and heading of each column of Sec. 4.2's azimuths and of Table 4's ratios.
+AZIMUTH_COLUMNS = (("target", None), ("beta_deg", None), ("D_r1_measured_mm", "D_r1 (I–II) measured (mm)"),
+                   ("D_r1_exact_mm", "D_r1 exact (mm)"), ("D_r2_measured_mm", "D_r2 (III–IV) measured (mm)"),
+                   ("D_r2_exact_mm", "D_r2 exact (mm)"), ("azimuth_measured_deg", "azimuth measured (°)"),
+                   ("azimuth_exact_deg", "azimuth exact (°)"))
+RATIO_COLUMNS = (("beta_deg", None), ("rt_paper", "D_r/D_t paper"), ("rt_exact", "D_r/D_t exact"),
+                 ("rt_measured", "D_r/D_t measured"), ("rf_paper", "D_r/f tan ε₀ paper"),
+                 ("rf_washer", "D_r/f tan ε₀ Washer"), ("rf_exact", "D_r/f tan ε₀ exact"),
+                 ("rf_measured", "D_r/f tan ε₀ measured"), ("tf_paper", "D_t/f tan ε₀ paper"),
+                 ("tf_washer", "D_t/f tan ε₀ Washer"), ("tf_exact", "D_t/f tan ε₀ exact"),
+                 ("tf_measured", "D_t/f tan ε₀ measured"))
+
+
+def _columns(spec) -> tuple[tuple[str, ...], list[Col]]:
+    """A table's machine columns and its people's columns from (name, heading or None) pairs."""
+    return tuple(name for name, _ in spec), [Col(name, head) for name, head in spec]
 
 
 def _azimuths(result, source: str) -> dict[str, tuple[float, float, float, float]]:
@@ -406,8 +434,8 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     apex = (a9.scene.prism.base_azimuth_deg + 180.0 + 180.0) % 360.0 - 180.0
     rows = [(int(k), b, d1, az_e[k][1], d2, az_e[k][2], az, az_e[k][3])
             for k, (b, d1, d2, az) in sorted(az_m.items(), key=lambda kv: int(kv[0])) if k in az_e]
-    az_table = Table(("target", "beta_deg", "D_r1_measured_mm", "D_r1_exact_mm", "D_r2_measured_mm", "D_r2_exact_mm",
-                      "azimuth_measured_deg", "azimuth_exact_deg"), tuple(rows),
+    az_cols, az_heads = _columns(AZIMUTH_COLUMNS)
+    az_table = Table(az_cols, tuple(rows),
                      digits={"target": 0, "beta_deg": 1, "azimuth_measured_deg": 2, "azimuth_exact_deg": 2}, places=3)
     overall_m = distortion.asymmetry_azimuth_deg(a9.pairs)
     overall_e = distortion.asymmetry_azimuth_deg(a9.exact_pairs)
@@ -415,10 +443,7 @@ def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     def wrap(x):
         return None if x is None else (x + 180.0) % 360.0 - 180.0
 
-    az_text = view(az_table, [Col("target"), Col("beta_deg"), Col("D_r1_measured_mm", "D_r1 (I–II) measured (mm)"),
-                              Col("D_r1_exact_mm", "D_r1 exact (mm)"), Col("D_r2_measured_mm", "D_r2 (III–IV) measured (mm)"),
-                              Col("D_r2_exact_mm", "D_r2 exact (mm)"), Col("azimuth_measured_deg", "azimuth measured (°)"),
-                              Col("azimuth_exact_deg", "azimuth exact (°)")],
+    az_text = view(az_table, az_heads,
                    title="Sec. 4.2's claim checked: the azimuth of maximum D_r, “readily determined from D_r1 and D_r2”",
                    notes=[f"The resultant of D_r1 along II and D_r2 along IV, its azimuth from +X toward +Y; the "
                           f"prism's principal section (toward the apex) lies at {apex:.1f}°, 45° from both rows. "
@@ -518,15 +543,9 @@ def _ratios(ctx: Context) -> tuple[str, list, dict]:
         rows.append((b, p[2], q["exact"][0], q["measured"][0], p[3], model[b]["D_r_over_f_tan_eps0_model"],
                      q["exact"][1], q["measured"][1], p[4], model[b]["D_t_over_f_tan_eps0_model"], q["exact"][2],
                      q["measured"][2]))
-    cols = ("beta_deg", "rt_paper", "rt_exact", "rt_measured", "rf_paper", "rf_washer", "rf_exact", "rf_measured",
-            "tf_paper", "tf_washer", "tf_exact", "tf_measured")
+    cols, heads = _columns(RATIO_COLUMNS)
     table = Table(cols, tuple(rows), digits={"beta_deg": 1, "rt_paper": 2, "rf_paper": 2, "tf_paper": 2}, places=4)
-    text = view(table, [Col("beta_deg"), Col("rt_paper", "D_r/D_t paper"), Col("rt_exact", "D_r/D_t exact"),
-                        Col("rt_measured", "D_r/D_t measured"), Col("rf_paper", "D_r/f tan ε₀ paper"),
-                        Col("rf_washer", "D_r/f tan ε₀ Washer"), Col("rf_exact", "D_r/f tan ε₀ exact"),
-                        Col("rf_measured", "D_r/f tan ε₀ measured"), Col("tf_paper", "D_t/f tan ε₀ paper"),
-                        Col("tf_washer", "D_t/f tan ε₀ Washer"), Col("tf_exact", "D_t/f tan ε₀ exact"),
-                        Col("tf_measured", "D_t/f tan ε₀ measured")],
+    text = view(table, heads,
                 title="Table 4's ratio columns from the photograph",
                 notes=[f"f tan ε₀: the deviated central image from the undeviated one, {fe['measured']:.5f} mm "
                        f"measured, {fe['exact']:.5f} mm exact (the paper: 0.065 mm). The paper computed its ratios "
@@ -541,14 +560,8 @@ def _ratios(ctx: Context) -> tuple[str, list, dict]:
                         key="claim_table4_ratios")], {"fe": fe, "rows": by_b}
 
 
-def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
-    """Tables 5-7 and Sec. 4.3: the census, f tan eps_0 per f and eps_0, the limit a tolerance on D_t sets (with the
-    measured ratio D_t / f tan eps_0 from the photograph beside the model's), the counts and the 0.030 mm bound."""
-    t5 = conclusions.table5()
-    t5_text = view(t5, [Col("f_tan_eps0_range_mm", "f tan ε₀ range (mm)"), Col("cameras_f130mm", "cameras, f = 130 mm"),
-                        Col("cameras_f150mm", "cameras, f = 150 mm"), Col("cameras_f210mm", "cameras, f = 210 mm")],
-                   title="Table 5: f tan ε₀ measured on 113 cameras at NBS (the paper's data, as printed)",
-                   notes=["Data of the Bureau's calibrations: nothing to re-create; used below for Sec. 4.3's counts."])
+def _table6() -> tuple[str, list[tuple[float, float]], tuple[float, float]]:
+    """Table 6 as printed beside f tan eps_0: its text, every (printed, model) cell and the worst of them."""
     t6 = mt.table6()
     rows6, cells6 = [], []
     for r in records(t6):
@@ -566,9 +579,15 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
                     notes=["Arithmetic: f tan ε₀, nothing to photograph. Nine printed cells differ by one unit in the "
                            "last place from f tan ε₀ rounded (neither rounding nor truncation reproduces the column; "
                            "its 0.066 at 1.5′, 150 mm disagrees with its own Table 4 caption, 0.065)."])
+    return t6_text, cells6, worst6
+
+
+def _table7(ctx: Context, ratios: dict) -> tuple[str, dict]:
+    """Table 7 printed, by Washer and from the photograph's ratio: its text and each (D_t, beta)'s limit
+    (measured, exact, Washer)."""
     fe_m = ratios["fe"]["measured"]
     t4 = by(ctx.aerial.tables["table4"], "beta_deg")
-    rows7, worst7, lim = [], 0.0, {}
+    rows7, lim = [], {}
     for d_t, printed in paper_values.TABLE7.items():
         cells = [number(d_t, 3)]
         for k, b in enumerate(mt.TABLE7_BETAS_DEG):
@@ -576,7 +595,6 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
             measured = d_t / (t4[b]["D_t_measured_mm"] / fe_m)
             exact = d_t / (t4[b]["D_t_exact_mm"] / ratios["fe"]["exact"])
             lim[(d_t, b)] = (measured, exact, model)
-            worst7 = max(worst7, abs(printed[k] - model))
             cells += [number(printed[k], 3), number(model, 4), number(measured, 4)]
         rows7.append(cells)
     heads7 = ["D_t (mm)"] + sum(([f"{b:g}°: paper (mm)", f"{b:g}°: Washer (mm)", f"{b:g}°: from the photograph (mm)"]
@@ -586,15 +604,13 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
                            "ε₀ of `aerial_150mm` at that β (the 3′ prism; D_t is proportional to f tan ε₀ to first "
                            "order). The paper divided by Table 4's rounded ratios (0.26 at 30°; at 37.5° the "
                            "unrounded 0.456; at 45° 0.75, not its own 0.74)."])
-    counts = conclusions.tolerance_counts()
-    counts_text = view(counts, [Col("focal_length_mm", "f (mm)", 0), Col("half_field_deg", "half field β (°)", 0),
-                                Col("D_t_tolerance_mm", "D_t tolerance (mm)", 3),
-                                Col("f_tan_eps0_limit_mm", "f tan ε₀ limit (mm)", 4),
-                                Col("cameras_within", "cameras within"), Col("cameras_total", "of"),
-                                Col("cameras_outside", "outside"), Col("in_straddling_bin", "in the bin the limit cuts"),
-                                Col("paper", "the paper")],
-                       title="Sec. 4.3's counts: the cameras of Table 5 within a tolerance on D_t",
-                       notes=list(counts.notes))
+    return t7_text, lim
+
+
+def _bound_0030(ctx: Context, ratios: dict, lim: dict) -> tuple[str, dict, dict]:
+    """Sec. 4.3's 0.030 mm bound checked: its text, the largest asymmetric distortion from each centre
+    ((curve, "measured" | "exact") -> (beta, value)), and the separations at D_t = 0.015 mm."""
+    fe_m = ratios["fe"]["measured"]
     # The 0.030 mm bound: the asymmetric distortion (D(+beta) - D(-beta))/2 measured from a centre between the
     # principal point (curve 2) and the point of symmetry (curve 5), scaled from the 3' prism to the prism at the
     # D_t = 0.015 mm limit; it is linear in the centre, so its largest value over the interval is at an end.
@@ -624,6 +640,29 @@ def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
                               f"{sep['point_of_symmetry_from_principal_point_mm']:.4f} mm (the paper: ≤ 0.030); "
                               f"of the point of symmetry from the centre image {sep['point_of_symmetry_from_centre_mm']:.4f} "
                               "mm (≤ 0.050)."])
+    return bound_text, worst, sep
+
+
+def _tolerances(ctx: Context, ratios: dict) -> tuple[list[str], list]:
+    """Tables 5-7 and Sec. 4.3: the census, f tan eps_0 per f and eps_0, the limit a tolerance on D_t sets (with the
+    measured ratio D_t / f tan eps_0 from the photograph beside the model's), the counts and the 0.030 mm bound."""
+    t5 = conclusions.table5()
+    t5_text = view(t5, [Col("f_tan_eps0_range_mm", "f tan ε₀ range (mm)"), Col("cameras_f130mm", "cameras, f = 130 mm"),
+                        Col("cameras_f150mm", "cameras, f = 150 mm"), Col("cameras_f210mm", "cameras, f = 210 mm")],
+                   title="Table 5: f tan ε₀ measured on 113 cameras at NBS (the paper's data, as printed)",
+                   notes=["Data of the Bureau's calibrations: nothing to re-create; used below for Sec. 4.3's counts."])
+    t6_text, cells6, worst6 = _table6()
+    t7_text, lim = _table7(ctx, ratios)
+    counts = conclusions.tolerance_counts()
+    counts_text = view(counts, [Col("focal_length_mm", "f (mm)", 0), Col("half_field_deg", "half field β (°)", 0),
+                                Col("D_t_tolerance_mm", "D_t tolerance (mm)", 3),
+                                Col("f_tan_eps0_limit_mm", "f tan ε₀ limit (mm)", 4),
+                                Col("cameras_within", "cameras within"), Col("cameras_total", "of"),
+                                Col("cameras_outside", "outside"), Col("in_straddling_bin", "in the bin the limit cuts"),
+                                Col("paper", "the paper")],
+                       title="Sec. 4.3's counts: the cameras of Table 5 within a tolerance on D_t",
+                       notes=list(counts.notes))
+    bound_text, worst, sep = _bound_0030(ctx, ratios, lim)
     bound_m = max(abs(worst[(k, "measured")][1]) for k in (2, 5))
     bound_e = max(abs(worst[(k, "exact")][1]) for k in (2, 5))
     c = by(counts, "paper")
