@@ -1,6 +1,7 @@
 """Byte-identity of every command's outputs between two revisions of prismlab (a refactor changes nothing).
 
     python scripts/compare_outputs.py OLD_REV [NEW_REV] [--resolution N] [--samples N] [--no-report]
+        [--presets NAME,...] [--expect-change GLOB=REASON ...]
 
 OLD_REV (and NEW_REV, if given; else this working tree) is checked out into a temporary git worktree; with
 the same Python (this venv, ``PYTHONPATH`` pointed at each tree's ``addon/``) both run, on every preset:
@@ -10,12 +11,18 @@ file written and every command's stdout, stderr and exit status are compared: fi
 EXR pixels bitwise and their headers, JSON and text after setting aside what is not the code's output —
 timings (JSON keys ``seconds``, ``cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``;
 the seconds in the progress lines on stderr, analyze's "in N s:", report.md's "N s wall, N CPU s
-(load average ...)" and "Made: <date>") and paths (each tree's root, its presets folder, its output folder).  Exit 0 when all are
-identical, 1 otherwise, with the differences listed.
+(load average ...)" and "Made: <date>") and paths (each tree's root, its presets folder, its output folder).
+
+A deliberate change is declared, never silently tolerated: ``--expect-change 'report/report.md=Table 3's Δ
+signed'`` (a glob over the compared files' paths, e.g. ``render/*/summary.json``, ``logs/report-quick.*``; repeat
+it for more) lists each file it matches as EXPECTED with its reason instead of as a difference, and names any
+declaration that matched no differing file.  Exit 0 when every file is identical or declared, 1 otherwise, with
+the differences listed.
 """
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import os
 import re
@@ -170,15 +177,41 @@ def compare_file(rel: Path, old: Side, new: Side) -> str | None:
     return None if a.read_bytes() == b.read_bytes() else "bytes differ (cmp)"
 
 
-def compare(old: Side, new: Side) -> tuple[int, list[str]]:
+def compare(old: Side, new: Side) -> tuple[int, list[tuple[str, str]]]:
+    """The number of files on both sides, and every (path, what differs): a file on one side only, or one that
+    ``compare_file`` finds different."""
     files = lambda side: {p.relative_to(side.out) for p in side.out.rglob("*") if p.is_file()}  # noqa: E731
     fa, fb = files(old), files(new)
-    problems = [f"only in {old.name}: {p}" for p in sorted(fa - fb)] + [f"only in {new.name}: {p}" for p in sorted(fb - fa)]
+    problems = [(str(p), f"only in {old.name}") for p in sorted(fa - fb)] + \
+               [(str(p), f"only in {new.name}") for p in sorted(fb - fa)]
     for rel in sorted(fa & fb):
         why = compare_file(rel, old, new)
         if why:
-            problems.append(f"{rel}: {why}")
+            problems.append((str(rel), why))
     return len(fa & fb), problems
+
+
+def expectation(text: str) -> tuple[str, str]:
+    """``GLOB=REASON`` of ``--expect-change``: both parts non-empty."""
+    glob, sep, reason = text.partition("=")
+    if not sep or not glob.strip() or not reason.strip():
+        raise argparse.ArgumentTypeError(f"expected GLOB=REASON, got {text!r}")
+    return glob.strip(), reason.strip()
+
+
+def sort_out(problems: list[tuple[str, str]], expected: list[tuple[str, str]]):
+    """Split the differences into the declared ones ((path, what, reason) of the first glob that matches the path)
+    and the rest; and name the declarations that matched nothing."""
+    declared, unexpected, used = [], [], set()
+    for path, why in problems:
+        match = next(((glob, reason) for glob, reason in expected if fnmatch.fnmatchcase(path, glob)), None)
+        if match is None:
+            unexpected.append((path, why))
+        else:
+            declared.append((path, why, match[1]))
+            used.add(match[0])
+    unused = [glob for glob, _ in expected if glob not in used]
+    return declared, unexpected, unused
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -189,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=8, help="render samples (default: 8)")
     ap.add_argument("--no-report", action="store_true", help="skip report --quick")
     ap.add_argument("--keep", type=Path, help="keep the outputs in this folder")
+    ap.add_argument("--presets", help="compare only these presets (comma-separated; default: every preset)")
+    ap.add_argument("--expect-change", type=expectation, action="append", default=[], metavar="GLOB=REASON",
+                    help="a deliberate change: the files whose paths match GLOB may differ, listed with REASON")
     args = ap.parse_args(argv)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # a killed comparison still removes its worktrees
     work = Path(tempfile.mkdtemp(prefix="prismlab-compare-"))
@@ -209,21 +245,32 @@ def main(argv: list[str] | None = None) -> int:
         presets = [p for p in new_presets if p in old_presets]
         if presets != new_presets or presets != old_presets:
             print(f"presets of one side only (not compared): {sorted(set(old_presets) ^ set(new_presets))}")
+        if args.presets:
+            chosen = [p.strip() for p in args.presets.split(",") if p.strip()]
+            missing = [p for p in chosen if p not in presets]
+            if missing:
+                raise SystemExit(f"--presets: not on both sides: {', '.join(missing)}")
+            presets = chosen
         for side in sides.values():
             start = time.perf_counter()
             side.run_all(commands(presets, args.resolution, args.samples, not args.no_report))
             print(f"{side.name}: commands run in {time.perf_counter() - start:.0f} s")
         count, problems = compare(sides["old"], sides["new"])
+        declared, unexpected, unused = sort_out(problems, args.expect_change)
         runs = len(list((sides["new"].out / "logs").glob("*.status")))
         failed = [p.stem for p in (sides["new"].out / "logs").glob("*.status") if p.read_text().strip() != "0"]
         print(f"{runs} commands on {len(presets)} presets ({', '.join(presets)}); {count} files compared; "
-              f"{len(problems)} differ; commands with a non-zero exit (same on both sides if not listed): "
-              f"{', '.join(sorted(failed)) or 'none'}")
-        for p in problems:
-            print(f"  DIFFERS {p}")
+              f"{len(problems)} differ: {len(declared)} declared (--expect-change), {len(unexpected)} not; "
+              f"commands with a non-zero exit (same on both sides if not listed): {', '.join(sorted(failed)) or 'none'}")
+        for path, why, reason in declared:
+            print(f"  EXPECTED {path}: {why} -- {reason}")
+        for path, why in unexpected:
+            print(f"  DIFFERS {path}: {why}")
+        for glob in unused:
+            print(f"  --expect-change {glob!r} matched no differing file")
         if args.keep:
             shutil.copytree(work, args.keep, dirs_exist_ok=True, ignore=shutil.ignore_patterns("tree-*"))
-        return 1 if problems else 0
+        return 1 if unexpected else 0
     finally:
         for tree in worktrees:
             subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO, capture_output=True)
