@@ -72,8 +72,7 @@ def small_captures(tmp_path_factory) -> Path:
     """The small chessboard scene's eight captures through its prism (``board_scenes.small``), painted with
     exact area coverage once per session (the calibration and mrcal tests); a test that writes into a captures
     folder copies this one first."""
-    from board_scenes import small
+    from board_scenes import board_scene, small
     from prismlab.analysis.synthetic_captures import write_captures_folder
-    from prismlab.optics.captures import board_scene_from_dict
 
-    return write_captures_folder(tmp_path_factory.mktemp("small_captures"), board_scene_from_dict(small()))
+    return write_captures_folder(tmp_path_factory.mktemp("small_captures"), board_scene(small()))

@@ -9,7 +9,7 @@ import pytest
 
 from prismlab import cli
 from prismlab.analysis import calibrate, mrcal_io
-from prismlab.optics.boards import Chessboard
+from prismlab.optics.chessboard import Chessboard
 from prismlab.scene.errors import InputError
 
 MODEL = """# a model as mrcal writes it
