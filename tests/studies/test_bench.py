@@ -114,7 +114,6 @@ def test_one_progress_line_per_render(bench):
     lines = [line for line in bench["stderr"].splitlines() if line.startswith("bench ")]
     assert len(lines) == REPEATS * len(SAMPLES)
     assert lines[-1].startswith(f"bench {len(lines)}/{len(lines)}: ")
-    assert len(re.findall(r"^before: 100%", bench["stderr"], re.M)) == len(lines)
 
 
 def test_seconds_finite_positive_and_split_by_exposure(bench):

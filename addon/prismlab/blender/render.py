@@ -24,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import json
 import re
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from ..outputs import commit
 from ..outputs.atomic import quiet_fd, write_text
 from ..outputs.clock import process_cpu_seconds
 from ..outputs.commit import check_out_dir, default_out_dir
+from ..outputs.progress import Callback, Step, silent
 from ..scene.frames import blender_rows
 from ..optics.render_plan import WINDOW_SAMPLING  # noqa: F401  (the choices of window_sampling)
 from ..optics.render_plan import ExposurePlan, RenderPlan, pixel_windows, plan_render
@@ -71,13 +71,14 @@ def render_exposures(
     regions: bool | None = None,
     adaptive_windows: bool = False,
     window_sampling: str = "exact",
-    progress_lines: bool = True,
+    progress: Callback = silent,
     before_from: Path | None = None,
 ) -> Path:
     """``prismlab render``: render a scene file into a fresh Blender session; returns the output folder.
+    ``progress`` is called back with a ``Step`` per Cycles sample report (``render before``, ``render after``)
+    and the note naming the targets a typed frame leaves out.
 
-    ``progress_lines``: one progress line per exposure on stderr (False: none, for callers that report their
-    own progress, such as ``prismlab report``).
+    (It prints nothing itself: ``prismlab report``, which reports its own steps, passes no callback.)
 
     ``window_sampling`` (region renders only; WINDOW_SAMPLING): "exact" (the
     default; "plain" for collimator targets), "plain" or "adaptive" (not
@@ -86,13 +87,16 @@ def render_exposures(
     whose before exposure is this scene's (``same_before``: the same camera, targets and render settings;
     prism and tipping belong to the after exposure only): its pixels are taken, not rendered again."""
     scene = checks.resolve_scene(scene_path, samples, resolution, seed, regions)
+    note = checks.outside_note(scene)
+    if note:
+        progress(note)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scene_path)
-    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling, progress_lines,
+    return render_fresh(scene, out, force, str(scene_path), verbose, adaptive_windows, window_sampling, progress,
                         before_from)
 
 
 def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: str = "", verbose: bool = False,
-                 adaptive_windows: bool = False, window_sampling: str = "exact", progress_lines: bool = True,
+                 adaptive_windows: bool = False, window_sampling: str = "exact", progress: Callback = silent,
                  before_from: Path | None = None) -> Path:
     """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
     scene); ``scene_file`` is what scene.json records as its file."""
@@ -104,7 +108,7 @@ def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: s
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(plan, out, scene_file, bpy.context.scene, verbose, progress_lines, before_from)
+    return _render(plan, out, scene_file, bpy.context.scene, verbose, progress, before_from)
 
 
 def _before_defining(scene_dict: dict) -> dict:
@@ -147,7 +151,7 @@ def render_scene(
 
 
 def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            lines: bool = True, before_from: Path | None = None) -> Path:
+            progress: Callback = silent, before_from: Path | None = None) -> Path:
     """Render the plan's exposures into ``out`` (committed whole); returns it."""
     scene, sampling = plan.scene, plan.window_sampling
     record = scene_record(scene, scene_file, plan.derived, None,
@@ -173,9 +177,10 @@ def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.S
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
             if sampling is not None:
                 seconds, cpu, rerendered = _render_windows(plan.exposures[exposure], sampling, bpy_scene, Path(tmp),
-                                                           verbose, lambda built=built: seams_mm(scene, built), lines)
+                                                           verbose, lambda built=built: seams_mm(scene, built),
+                                                           progress)
             else:
-                (seconds, cpu), rerendered = _render_still(exposure, verbose, lines), None
+                (seconds, cpu), rerendered = _render_still(exposure, verbose, progress), None
             record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
             if rerendered is not None:
                 record["exposures"][exposure]["rerendered"] = rerendered
@@ -186,50 +191,48 @@ def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.S
 
 
 class _Progress:
-    """One progress line on stderr (percent of samples, elapsed seconds), redrawn in place on a terminal."""
+    """Cycles' render reports (its ``render_stats`` handler) as ``Step``s of ``render <exposure>`` to
+    ``callback``: samples of a full frame, windows (fractions of one as its samples go) of a region render."""
 
     _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
-    def __init__(self, name: str, verbose: bool, parts: int = 1, lines: bool = True):
-        self.name = name
-        self.lines = lines  # False: nothing written (the caller reports progress itself)
+    def __init__(self, name: str, verbose: bool, parts: int = 0, callback: Callback = silent):
+        self.name = f"render {name}"
         self.verbose = verbose
-        self.parts = parts  # Cycles renders making up the exposure (windows of a region render)
+        self.parts = parts  # Cycles renders making up the exposure (windows of a region render); 0: one frame
         self.part = 0
+        self.callback = callback
+        self.samples = 1  # of a full frame, as Cycles last reported them
         self.start = time.perf_counter()
         self.cpu_start = process_cpu_seconds()
-        self.fraction = 0.0
-        self.live = lines and sys.stderr.isatty()
+        callback(Step(self.name, 0, parts or 1, "windows" if parts else "samples"))  # started
 
     def __call__(self, stats: str, *_: Any) -> None:
         if self.verbose:
-            print(stats, file=sys.stderr)
+            self.callback(str(stats))
         match = self._SAMPLE.search(stats)
         if match and int(match.group(2)):
-            self.fraction = (self.part + int(match.group(1)) / int(match.group(2))) / self.parts
-            if self.live and not self.verbose:
-                sys.stderr.write(f"\r{self.line()}")
-                sys.stderr.flush()
-
-    def line(self) -> str:
-        return f"{self.name}: {100 * self.fraction:3.0f}% {time.perf_counter() - self.start:7.1f} s"
+            done, total = int(match.group(1)), int(match.group(2))
+            if self.parts:
+                self.callback(Step(self.name, round(self.part + done / total, 2), self.parts, "windows"))
+            else:
+                self.samples = total
+                self.callback(Step(self.name, done, total, "samples"))
 
     def finish(self) -> tuple[float, float]:
-        """(wall seconds, CPU seconds) since the start."""
+        """(wall seconds, CPU seconds) since the start; the last ``Step`` (all done)."""
         seconds = time.perf_counter() - self.start
         cpu = process_cpu_seconds() - self.cpu_start
-        self.fraction = 1.0
-        if self.lines:
-            sys.stderr.write(("\r" if self.live and not self.verbose else "") + self.line() + "\n")
-            sys.stderr.flush()
+        total = self.parts or self.samples
+        self.callback(Step(self.name, total, total, "windows" if self.parts else "samples"))
         return seconds, cpu
 
 
-def _render_still(exposure: str, verbose: bool, lines: bool = True) -> tuple[float, float]:
+def _render_still(exposure: str, verbose: bool, progress: Callback = silent) -> tuple[float, float]:
     """Render the current scene to its ``render.filepath``; (wall seconds, CPU seconds) taken."""
-    progress = _Progress(exposure, verbose, lines=lines)
-    _cycles(progress, verbose)
-    return progress.finish()
+    meter = _Progress(exposure, verbose, 0, progress)
+    _cycles(meter, verbose)
+    return meter.finish()
 
 
 def _cycles(progress: _Progress, verbose: bool) -> None:
@@ -243,7 +246,7 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
 
 
 def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scene, scratch: Path, verbose: bool,
-                    seams=dict, lines: bool = True) -> tuple[float, float, dict[str, int] | None]:
+                    seams=dict, callback: Callback = silent) -> tuple[float, float, dict[str, int] | None]:
     """Render the plan's windows of the current scene, one cropped border render each, pasted into a frame
     of zeros saved to ``render.filepath``; (wall seconds, CPU seconds) of it all, and for "exact" sampling
     what was re-rendered (``stopped_early``: window pixels that took fewer samples; ``pixels``: those
@@ -275,7 +278,7 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
     windows = list(plan.windows)
-    progress = _Progress(plan.exposure, verbose, len(windows), lines)
+    progress = _Progress(plan.exposure, verbose, len(windows), callback)
     samples = bpy_scene.cycles.samples
     exact = sampling == "exact"
     rerendered = None

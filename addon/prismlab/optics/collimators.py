@@ -17,6 +17,7 @@ from ..scene.model import (MAX_COLLIMATOR_ANGLES, MAX_DIAMETER_ARCMIN, SEMIDIAGO
                            target_label)
 from ..scene.parts import TargetPart, register
 from ..scene.reader import at_most, positive
+from ..scene.schema import section_schema
 from .trace import AT_INFINITY
 
 
@@ -77,6 +78,13 @@ class Collimators(TargetPart):
                 f"targets overlap: {a} and {b} are {60.0 * gap:g}' apart, not more than their diameter {diameter:g}'",
             )
         return col
+
+    @classmethod
+    def section_schema(cls) -> dict[str, Any]:
+        return section_schema(cls, {
+            "angles_deg": {"type": "array", "items": {"type": "number"}, "minItems": 1},
+            "semidiagonals": {"type": "array", "items": {"type": "string", "enum": list(SEMIDIAGONALS)},
+                              "minItems": 1, "uniqueItems": True}})
 
     def to_section(self) -> dict[str, Any]:
         return {"angles_deg": list(self.angles_deg), "diameter_arcmin": self.diameter_arcmin,

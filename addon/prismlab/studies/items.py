@@ -30,8 +30,9 @@ TEXT_COLUMNS = ("label", "semidiagonal")
 
 
 def truth_csv(scene: model.Scene) -> str:
-    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures."""
-    return f"# {PIXEL_CONVENTION}\n" + truth_table(scene).to_csv()
+    """``truth.csv``: the exact trace's point and centroid truth of every target, both exposures; a plain
+    CSV (its header first: pandas and spreadsheets read it as it is), OpenCV px as ``sweep.json`` states."""
+    return truth_table(scene).to_csv()
 
 
 def read_truth_csv(path: Path) -> list[dict[str, Any]]:

@@ -9,6 +9,7 @@ item is labelled with a value it was not rendered with.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -21,6 +22,7 @@ import numpy as np
 
 from ..imaging.sensor import parse_sensor
 from ..optics import checks
+from ..optics.checks import fit_frame
 from ..scene import model, reader
 from ..scene.errors import InputError, shorten
 from ..scene.presets import preset_path
@@ -201,10 +203,11 @@ def load_sweep(path: str | Path) -> Sweep:
         sensor_table = {}
     base_dict = reader.load(base_path).to_dict()
     base_dict.pop("paper", None)  # an item varies the scene: it is not the paper's figure
+    base_frame = tuple(base_dict["camera"]["resolution_px"])  # the base scene's own frame
     for top, value in overrides.items():
         table, name = OVERRIDES[top].split(".")
         base_dict[table][name] = copy.deepcopy(value)
-    items = _items(path, seed, base_dict, sensor_table, grid, count, rand)
+    items = _items(path, seed, base_dict, sensor_table, grid, count, rand, base_frame)
     sweep = Sweep(path, base, base_path, seed, overrides, dict(grid), count, rand,
                   None if sensor_table is None else dict(sensor_table), items, title)
     return Sweep(**{**sweep.__dict__,
@@ -212,19 +215,22 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, Any] | None,
-           grid: dict[str, list[Any]], count: int, rand: dict[str, list[float]]) -> tuple[Item, ...]:
+           grid: dict[str, list[Any]], count: int, rand: dict[str, list[float]],
+           base_frame: tuple[int, int] | None = None) -> tuple[Item, ...]:
     total = math.prod(len(v) for v in grid.values()) * count
     width = max(4, len(str(total - 1)))
     draws = np.random.default_rng([seed, 0x5EED])
     items: list[Item] = []
     checked: set[str] = set()  # geometries already traced (items differing only in render or sensor keys)
+    fitted: dict[str, tuple[str, ...]] = {}  # the targets outside the frame, per geometry
     for point in itertools.product(*grid.values()):
         for _ in range(count):
             index = len(items)
             varied = dict(zip(grid, point))
             for key, (lo, hi) in rand.items():
                 varied[key] = float(lo + (hi - lo) * draws.random())
-            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied, checked))
+            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied, checked,
+                                       base_frame, fitted))
     return tuple(items)
 
 
@@ -234,7 +240,11 @@ def render_seed(seed: int, index: int) -> int:
 
 
 def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
-                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], checked: set[str]) -> Item:
+                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], checked: set[str],
+                  base_frame: tuple[int, int] | None = None, fitted: dict[str, tuple[str, ...]] | None = None
+                  ) -> Item:
+    """One item, validated; in a frame other than the base scene's own (``base_frame``) the targets whose
+    images fall outside it are not photographed (``optics.checks.fit_frame``, as ``render --resolution``)."""
     where = f"{path}: item {item_id}"
     data = copy.deepcopy(base)
     data["render"]["seed"] = render_seed(seed, index)
@@ -255,6 +265,12 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
     w, h = scene.camera.resolution_px
     if w * h > MAX_PIXELS:
         raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
+    if base_frame is not None and tuple(scene.camera.resolution_px) != tuple(base_frame):
+        frame = digest({k: v for k, v in scene.to_dict().items() if k not in ("render", "title")})
+        cache = fitted if fitted is not None else {}
+        if frame not in cache:
+            cache[frame] = fit_frame(scene, "resolution_px").camera.outside_frame
+        scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, outside_frame=cache[frame]))
     resolved = scene.to_dict()
     geometry = digest({k: v for k, v in resolved.items() if k not in ("render", "title")})
     if geometry not in checked:
