@@ -165,6 +165,27 @@ def test_score_recovers_a_known_offset_exactly(fake_sweep, tmp_path):
     assert item0["matched"] == item0["targets"] - 1
     assert "| mine |" in (out / "score.md").read_text()
     assert (out / "score.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _check_score_figure(json.loads((out / "score.json").read_text()))
+
+
+def _check_score_figure(data):
+    """score.png's figure: titled with the sweep, its one legend outside every panel (so over no point)."""
+    from prismlab.studies.score import score_figure
+
+    fig = score_figure(data)
+    fig.canvas.draw()
+    assert "detections against the exact truth" in fig._suptitle.get_text()
+    (legend,) = fig.legends
+    box = legend.get_window_extent()
+    assert legend.get_texts() and all(not box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    for ax in fig.axes:  # every point drawn lies inside its panel
+        inside = ax.get_window_extent()
+        for coll in ax.collections:
+            for x, y in ax.transData.transform(coll.get_offsets()):
+                assert inside.x0 <= x <= inside.x1 and inside.y0 <= y <= inside.y1
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
 
 
 def test_bad_detections_are_refused(fake_sweep, tmp_path, capsys):

@@ -347,16 +347,25 @@ def score_markdown(data: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+_SCORE_RC = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10}
+
+
 def score_png(data: dict[str, Any]) -> bytes:
+    """``score_figure`` as PNG bytes (score.png)."""
+    from ..report.plots import png_bytes, pyplot  # matplotlib only when drawing
+
+    with pyplot().rc_context(_SCORE_RC):
+        return png_bytes(score_figure(data), dpi=120)
+
+
+def score_figure(data: dict[str, Any]):
     """RMS and worst error against each varied key, one panel per key, every pipeline; titled, with one
     legend below the panels (never over a point)."""
-    import io
-
     from ..report.plots import pyplot  # matplotlib only when drawing
 
     plt = pyplot()
     keys = data["varied_keys"] or ["item"]
-    with plt.rc_context({"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "legend.fontsize": 10}):
+    with plt.rc_context(_SCORE_RC):
         fig, axes = plt.subplots(1, len(keys), figsize=(max(6.4, 5.2 * len(keys)), 4.8), squeeze=False,
                                  layout="constrained")
         for ax, k in zip(axes[0], keys):
@@ -388,7 +397,4 @@ def score_png(data: dict[str, Any]) -> bytes:
         fig.suptitle(f"{title}: detections against the exact truth ({data['items_scored']} items)")
         handles, labels = axes[0][0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3), frameon=False)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=120)
-        plt.close(fig)
-    return buf.getvalue()
+    return fig
