@@ -160,7 +160,7 @@ FITS = {"radial": fit_radial, "thin_prism": fit_thin_prism, "brown_conrady": fit
 @dataclass(frozen=True)
 class TurnDistortion:
     """One negative, as Sec. 3 measured it: the equivalent focal length, the symmetric distortion
-    D(beta) = mean r - EFL tan beta over the four semi-diagonals, and the asymmetric (D(IV) - D(III))/2,
+    D(beta) = mean r - EFL tan beta over the bank's semi-diagonals, and the asymmetric (D(IV) - D(III))/2,
     in mm, r from the central image."""
 
     efl_mm: float

@@ -156,10 +156,11 @@ def residual_png(result: AnalysisResult, mark: str = "") -> bytes:
         scale = np.max(np.hypot(*v.T)) or 1.0
         ax.quiver(b[:, 0], b[:, 1], v[:, 0], v[:, 1], angles="xy", scale_units="xy",
                   scale=scale / (0.08 * scene.camera.resolution_px[0]), color="k", width=0.004)
-        ax.set_xlim(-0.5, scene.camera.resolution_px[0] - 0.5)
-        ax.set_ylim(scene.camera.resolution_px[1] - 0.5, -0.5)
+        w, h = scene.camera.resolution_px
+        ax.set_xlim(-0.1 * w, 1.1 * w)  # the frame and room for the corners' arrows
+        ax.set_ylim(1.1 * h, -0.1 * h)
         ax.set_aspect("equal")
-        ax.set_title(f"{title}\nRMS {fit.rms_px * pitch_um:.3f} um, longest arrow {scale:.3f} um", fontsize=9)
+        ax.set_title(f"{title}\nRMS {fit.rms_px * pitch_um:.3f} µm, longest arrow {scale:.3f} µm", fontsize=9)
         ax.set_xlabel("x px (OpenCV)")
     axes[0].set_ylabel("y px (OpenCV)")
     title = "Sec. 5: the decentred element's asymmetric distortion and its residual after the thin-prism fit"
@@ -195,9 +196,10 @@ def sec3(negatives: dict[str, AnalysisResult]) -> tuple[Table, Table, dict]:
                          "negative, measured from the photographs", places=4,
                          digits={"angle_deg": 1, "beta_deg": 1, "D_asymmetric_measured_um": 3,
                                  "D_asymmetric_exact_um": 3, "D_asymmetric_error_um": 3},
-                         notes=("EFL: from the four images at the smallest beta, mean r / tan beta (r from the "
-                                "central image); D_symmetric = mean r over I-IV - EFL tan beta; D_asymmetric = "
-                                "(r(IV) - r(III))/2 over the diameter III-IV, the principal section of the turns.",))
+                         notes=("EFL: mean r / tan beta of the images at the smallest beta (r from the central image); "
+                                "D_symmetric = mean r over the row's semi-diagonals (III, IV) - EFL tan beta; "
+                                "D_asymmetric = (r(IV) - r(III))/2 over the row III-IV, the principal section of "
+                                "the turns.",))
     ratio_rows = []
     worst = {"measured": 0.0, "exact": 0.0}
     for i, beta in enumerate(turns["lens_plus"][0].betas_deg):
