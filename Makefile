@@ -1,5 +1,5 @@
-# Two commands for a fresh machine: `make demo` and `make test`; `make compat` runs the Blender tests
-# on the older supported Blenders too (bpy wheels pinned exactly, one venv each).
+# Two commands for a fresh machine: `make demo` and `make test`; `make compat` installs the wheel the way a
+# user would (bpy 4.2, 4.5 and the newest set) and runs the Blender tests on the older Blenders there.
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -18,28 +18,24 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
-# fig6 region-rendered (the default: exact, no Fresnel prism) at 256 samples: <= 0.003 px RMS on both exposures.
+# fig6 at its defaults: region-rendered (exact, no Fresnel prism), 256 samples: <= 0.003 px RMS on both exposures.
 demo: $(STAMP)
-	$(BIN)/prismlab render fig6 --out renders/fig6 --force --samples 256
+	$(BIN)/prismlab render fig6 --out renders/fig6 --force
 	$(BIN)/prismlab analyze renders/fig6
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# The project's dependencies with bpy==$(BPY_<nn>), constraints.txt less its bpy pin, then the project.
-.venv-bpy%/.installed: pyproject.toml constraints.txt scripts/compat_requirements.py
-	test -x .venv-bpy$*/bin/python || $(PYTHON) -m venv .venv-bpy$*
-	grep -v '^bpy==' constraints.txt > .venv-bpy$*/constraints.txt
-	$(PYTHON) scripts/compat_requirements.py $(BPY_$*) > .venv-bpy$*/requirements.txt
-	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -c .venv-bpy$*/constraints.txt -r .venv-bpy$*/requirements.txt
-	.venv-bpy$*/bin/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
-	touch $@
-
-# The Blender tests on bpy 4.2 and 4.5; with a Blender binary on the PATH (Debian 12's is 3.4.1) also
-# the binary's own checks (tests/blender/test_blender_binary.py: the refusal below 4.2, exit statuses).
-compat: $(STAMP) .venv-bpy42/.installed .venv-bpy45/.installed
-	.venv-bpy42/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
-	.venv-bpy45/bin/python -m pytest -q -p no:cacheprovider -m blender --ignore=tests/blender/test_blender_binary.py
+# The wheel as a user installs it (scripts/compat_wheel.py): built from the checkout once, then in fresh
+# venvs in a temporary folder outside the checkout, with no constraints file (pip's cache is used):
+# `pip install <wheel> bpy==$(BPY_42)` (the lowest Blender; pip takes the newest numpy it allows, 2.x) and
+# `pip install <wheel> bpy==$(BPY_45)`, each then running the Blender tests against the installed wheel,
+# and `pip install <wheel>` (the newest of everything pyproject's ranges allow: bpy 5.0); in each, from a
+# folder outside the checkout, fig6 rendered and analyzed at its defaults (<= 0.003 px RMS, --strict).
+# With a Blender binary on the PATH (Debian 12's is 3.4.1) also the binary's own checks
+# (tests/blender/test_blender_binary.py: the refusal below 4.2, exit statuses).
+compat: $(STAMP)
+	$(BIN)/python scripts/compat_wheel.py --tests "bpy==$(BPY_42)" --tests "bpy==$(BPY_45)" ""
 	if command -v blender >/dev/null; then $(BIN)/python -m pytest -q -p no:cacheprovider tests/blender/test_blender_binary.py; \
 	else echo "compat: no blender binary on the PATH; its checks skipped"; fi
 

@@ -22,7 +22,9 @@ import numpy as np
 from .analysis.measure import DEFAULT_METHOD, Analysis, analyze_folder
 from .analysis.truth import truth_table
 from .optics import checks, trace
+from .optics.checks import fit_frame
 from .optics.checks import load_scene as _load_checked
+from .outputs.progress import Callback, silent
 from .outputs.commit import default_out_dir
 from .render_folder import EXPOSURES
 from .scene import reader
@@ -76,11 +78,13 @@ def truth(scene: Scene) -> Truth:
 
 def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: bool = False,
            samples: int | None = None, resolution: tuple[int, int] | None = None, seed: int | None = None,
-           regions: bool | None = None, adaptive_windows: bool = False, verbose: bool = False) -> Path:
+           regions: bool | None = None, adaptive_windows: bool = False, verbose: bool = False,
+           progress: Callback = silent) -> Path:
     """Render both exposures of ``scene`` (a Scene, a scene file or a preset's name) with Cycles into the
     render folder ``out`` (a file's default: ``renders/<stem>/``) -- a board scene's captures into its captures
-    folder (docs/calibration.md); returns the folder.  The keyword
-    arguments override the scene's ``[render]`` and ``[camera] resolution_px``.  Needs ``bpy``."""
+    folder (docs/calibration.md); returns the folder.  The keyword arguments override the scene's ``[render]``
+    and ``[camera] resolution_px`` (a typed frame: the targets outside it not photographed, ``fit_frame``);
+    ``progress`` is called back with the render's steps and notes (``outputs.progress``).  Needs ``bpy``."""
     if isinstance(scene, Scene) and out is None:
         raise InputError("render: a Scene needs an output folder (out)")
     if not isinstance(scene, Scene):
@@ -90,17 +94,24 @@ def render(scene: Scene | str | Path, out: str | Path | None = None, *, force: b
     else:
         changes = {"camera.resolution_px": resolution, "render.samples": samples, "render.seed": seed,
                    "render.regions": regions}
-        scene = with_changes(scene, {k: v for k, v in changes.items() if v is not None})
+        scene = reader.with_changes(scene, {k: v for k, v in changes.items() if v is not None})
+        if resolution is not None:
+            scene = fit_frame(scene, "resolution")  # checked there: the targets outside the frame not photographed
+        else:
+            checks.check_scene(scene)
         out, scene_file = Path(out), scene.source
+    note = checks.outside_note(scene)
+    if note:
+        progress(note)
     if scene.target.MOVES:  # a board: photographed from its captures' poses, each an image of its own
         if adaptive_windows:
             raise InputError("--adaptive-windows: not for a board's captures")
         from .blender.captures import render_captures  # bpy only when rendering
 
-        return render_captures(scene, out, force, scene_file, verbose)
+        return render_captures(scene, out, force, scene_file, verbose, progress)
     from .blender import render as blender_render  # bpy only when rendering
 
-    return blender_render.render_fresh(scene, out, force, scene_file, verbose, adaptive_windows)
+    return blender_render.render_fresh(scene, out, force, scene_file, verbose, adaptive_windows, progress=progress)
 
 
 def analyze(folder: str | Path, *, method: str = DEFAULT_METHOD, images: str = "exr") -> Analysis:

@@ -42,9 +42,9 @@ def test_render_script_writes_the_folder(tmp_path):
     done = _run("scripts/render.py", str(scene), "--out", str(out), "--samples", "3", "--resolution", "80", "60")
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(out)
-    progress = [line for line in done.stderr.splitlines() if line.strip()]
-    assert [line.split(":")[0] for line in progress] == ["before", "after"]
-    assert all("100%" in line and line.endswith(" s") for line in progress)
+    progress = [line for line in done.stderr.splitlines() if line.strip()]  # a line per 10 % (not a terminal)
+    assert sorted({line.split(":")[0] for line in progress}) == ["render after", "render before"]
+    assert [line.split(":")[0] for line in progress if " 100% " in line] == ["render before", "render after"]
     data = json.loads((out / "scene.json").read_text())
     assert data["scene"]["camera"]["resolution_px"] == [80, 60] and data["render"]["samples"] == 3
     assert sorted(p.name for p in out.iterdir()) == ["after.exr", "before.exr", "scene.json"]

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import cv2
@@ -81,16 +82,29 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
     for item_id in before_kill:  # what looks complete is complete
         assert {p.name for p in (out / ITEMS_DIR / item_id).iterdir()} == ITEM_FILES
 
-    # 2. The same command again renders only what is missing.
-    lines: list[str] = []
-    run = run_sweep(sweep_file, out, workers=2, progress=lines.append)
+    # 2. The same command again renders only what is missing; the dashboard whose address it prints answers
+    #    while the sweep runs (bokeh is a dependency: without it LocalCluster serves none).
+    lines: list = []
+    answers: dict[str, int] = {}
+
+    def progress(event) -> None:
+        lines.append(event)
+        if isinstance(event, str) and event.startswith("dashboard: "):
+            url = event.removeprefix("dashboard: ")
+            assert url.startswith("http://127.0.0.1:") and url.endswith("/status")
+            with urllib.request.urlopen(url, timeout=30) as response:
+                answers[url] = response.status
+                assert b"bokeh" in response.read().lower()
+
+    run = run_sweep(sweep_file, out, workers=2, progress=progress)
+    assert list(answers.values()) == [200]
     assert run.failed == {}
     assert run.already_done == len(before_kill)
     assert sorted(run.rendered) == sorted(set(f"{n:04d}" for n in range(4)) - set(before_kill))
     after = _item_state(out)
     assert sorted(after) == ["0000", "0001", "0002", "0003"]  # none lost
     assert all(after[i] == before_kill[i] for i in before_kill)  # none rendered twice
-    assert lines[-1].startswith("sweep: 4/4 done (") and ", 0 failed" in lines[-1]
+    assert str(lines[-1]).startswith("sweep: 4/4 done, ") and ", 0 failed" in str(lines[-1])
     assert not (out / ".staging").exists() or not any((out / ".staging").iterdir())
 
     # 3. The manifest: every item done, its varied keys, the analyzer's error against the truth.

@@ -20,6 +20,7 @@ from .model import (BACKLIGHT_RANGE, MAX_AZIMUTH_DEG, MAX_HOLE_SEGMENTS, MAX_LEN
                     MAX_REDUCTION, MAX_RESOLUTION_PX, MAX_SAMPLES, MAX_SEED, MAX_THREADS, PAPER_FIGURES, Camera, Render,
                     Scene)
 from .parts import KIND_KEY, OPTICS_SECTION, TARGET_SECTION, OpticPart
+from .presets import source_name
 
 
 def _is_number(value: Any) -> bool:
@@ -151,8 +152,11 @@ def _parse_camera(t: SectionReader, with_plate: bool, at_infinity: str = "") -> 
     if not 0.0 <= tip < 45.0:
         raise t.error("tip_deg", f"must be in [0, 45), got {tip:g}")
     tip_azimuth = azimuth(t, "tip_azimuth_deg", 0.0)
+    outside = t.raw("outside_frame", [])
+    if not isinstance(outside, list) or any(not isinstance(v, str) for v in outside) or len(set(outside)) != len(outside):
+        raise t.error("outside_frame", f"must be a list of target labels, each once, got {shorten(repr(outside))}")
     t.finish()
-    return Camera(f, sensor, (res[0], res[1]), reduction, tip, tip_azimuth % 360.0)
+    return Camera(f, sensor, (res[0], res[1]), reduction, tip, tip_azimuth % 360.0, tuple(outside))
 
 
 def _parse_render(t: SectionReader) -> Render:
@@ -258,7 +262,13 @@ def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
     paper = (_parse_paper(SectionReader(source, "paper", top.raw("paper")), target.KIND == "plate", target_t.name)
              if top.has("paper") else "")
     top.finish()
-    return Scene(camera, target, optics, render, title, source, paper)
+    scene = Scene(camera, target, optics, render, title, source, paper)
+    if camera.outside_frame:
+        labels = {t.label for t in scene.layout_targets()}
+        unknown = [label for label in camera.outside_frame if label not in labels]
+        if unknown:
+            raise SpecError(source, "camera.outside_frame", f"no open target {shorten(repr(unknown[0]))} in the layout")
+    return scene
 
 
 def loads(text: str, source: str = "") -> Scene:
@@ -304,8 +314,8 @@ def _as_toml(value: Any) -> Any:
 
 def load(path: str | Path) -> Scene:
     """Read and validate a scene file (through the bounded reader, ``SCENE_FILE``); raises ``SpecError``
-    naming the file and key."""
-    return from_dict(load_toml(path, SCENE_FILE), str(path))
+    naming the file (a preset by its name: ``presets.source_name``) and key."""
+    return from_dict(load_toml(path, SCENE_FILE), source_name(path))
 
 
 def dumps_toml(scene: Scene) -> str:

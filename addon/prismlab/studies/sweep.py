@@ -22,7 +22,7 @@ import uuid
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from .. import __version__, render_folder
 from ..imaging.sensor import Sensor
 from ..outputs import commit
 from ..outputs.atomic import write_bytes, write_text
+from ..outputs.progress import Callback, Step, silent
 from ..scene import model, reader
 from ..scene.errors import InputError, shorten
 from ..scene.frames import PIXEL_CONVENTION
@@ -361,17 +362,30 @@ def _client(workers: int | None, scheduler: str | None):
             return Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler: cannot reach {scheduler} ({exc})") from None
+    # the dashboard on this machine only (port 8787, or a free one when that is taken); it needs bokeh
     cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=DASHBOARD_ADDRESS, silence_logs=logging.ERROR)
     return Client(cluster)
+
+
+DASHBOARD_ADDRESS = "127.0.0.1:8787"
+
+
+def dashboard_link(client: Any) -> str | None:
+    """The address of the Dask dashboard of ``client``'s scheduler; None when it serves none (no bokeh there)."""
+    try:
+        return client.dashboard_link or None
+    except (KeyError, AttributeError):
+        return None
 
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
-              progress: Callable[[str], None] | None = None) -> SweepRun:
+              progress: Callback = silent) -> SweepRun:
     """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
     (arguments, the sweep file and every item, the output folder, the scheduler's address) comes before
-    anything is written."""
+    anything is written.  ``progress`` is called back with lines (the items to render, the dashboard's
+    address) and a ``Step`` of ``sweep`` per item finished."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
@@ -394,7 +408,7 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
             write_text(out / MANIFEST, manifest_csv(out, sweep, failed))
             rendered: list[str] = []
             start = time.perf_counter()
-            say = progress or (lambda line: None)
+            say = progress
             say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
             if todo:
                 _render_all(out, sweep, todo, client, done, rendered, failed, start, say)
@@ -429,8 +443,11 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
 
 
 def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
-                failed: dict[str, str], start: float, say: Callable[[str], None]) -> None:
+                failed: dict[str, str], start: float, say: Callback) -> None:
     from distributed import as_completed
+
+    link = dashboard_link(client)
+    say(f"dashboard: {link}" if link else "dashboard: none (the scheduler serves none: bokeh is not installed there)")
 
     per_host: dict[str, int] = {}
     for info in client.scheduler_info()["workers"].values():
@@ -456,5 +473,5 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
         write_text(out / MANIFEST, text)
         hours = (time.perf_counter() - start) / 3600.0
         rate = len(rendered) / hours if hours > 0 else 0.0
-        say(f"sweep: {len(done)}/{len(sweep.items)} done ({statuses['warn']} warn), {len(failed)} failed, "
-            f"{rate:.1f} items/h")
+        say(Step("sweep", len(done), len(sweep.items), "done",
+                 f"{statuses['warn']} warn, {len(failed)} failed, {rate:.1f} items/h"))
