@@ -16,8 +16,8 @@ from prismlab.analysis.synthetic_captures import write_captures_folder
 
 
 @pytest.fixture(scope="module")
-def prism_folder(tmp_path_factory):
-    return write_captures_folder(tmp_path_factory.mktemp("prism"), board_scene(small()))
+def prism_folder(small_captures):
+    return small_captures
 
 
 @pytest.fixture(scope="module")
