@@ -187,8 +187,9 @@ def main(argv=None) -> int:
                      f"{100 * r['within_2']:.1f} % | {'yes' if r['honest'] else 'NO'} |")
     lines.append("")
     lines.append(f"{len(measured)} seeds ({', '.join(map(str, measured))}); fig6 at its defaults, "
-                 f"aerial_150mm at 2400 x 2400 px, 256 samples; {record['wall_s']:.0f} s wall, "
-                 f"load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} at the end.")
+                 f"aerial_150mm at 2400 x 2400 px, 256 samples; "
+                 + ("pooled from the seeds' z files" if args.summary_only else f"{record['wall_s']:.0f} s wall")
+                 + f", load average {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} at the end.")
     text = "\n".join(lines) + "\n"
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "coverage.md").write_text(text)

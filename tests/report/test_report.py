@@ -121,6 +121,9 @@ def test_summary_table_rows(report):
     assert float(rows["claim_eq8"]["exact"]) == pytest.approx(0.195, abs=0.01) and "0.27" in rows["claim_eq8"]["paper"]
     assert float(rows["claim_table4_ratios"]["exact"]) == pytest.approx(3.348, abs=0.002)
     assert rows["sec43_count_015"]["ok"] == "yes" and rows["table6"]["ok"] == "yes"
+    # Table 4's goal holds its U too: --quick's 1200² / 16-sample photograph has U of microns, so it is not met
+    t4 = rows["table4_worst"]
+    assert "U ≤ 0.05 µm" in t4["goal"] and float(t4["u"]) > 0.05 and t4["ok"] == "no", t4
 
 
 MACHINE = re.compile(r"\b\w+_(mm|um|deg|arcmin|px|percent)\b|\beps_?0\b|\beps_[A-Za-z]\b|\bbeta\b|_over_")

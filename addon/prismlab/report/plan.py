@@ -107,12 +107,13 @@ def _lens_shots() -> tuple[Shot, ...]:
               for name, kind, angle in NEGATIVES))
 
 
-# Table 4 at the samples where U (k = 2) reaches about 0.05 um: 0.05 mm pixels (4800 px over 240 mm), 2048 samples
-# (U 0.049-0.051 um, 0.105-0.109 at 512; docs/report.md).  Curves 2-5 and tipping keep 512 samples (curves' U 0.12 um;
+# Table 4 at the samples where U (k = 2) <= 0.05 um: 0.05 mm pixels (4800 px over 240 mm), 2560 samples (U 0.049-0.051 um
+# at 2048, 0.105-0.109 at 512; of it 0.035 um is the renders' floor, fit.RENDER_FLOOR_PX, which samples do not lower;
+# docs/report.md).  Curves 2-5 and tipping keep 512 samples (curves' U 0.12 um; what 0.05 um would cost: docs/report.md;
 # tipping's f eps_T needs +-0.5 um) on one before exposure (curve 2's: tipping changes the after exposure only), so
-# the report stays near 5 minutes.  The bench's ratios need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
+# the report stays within 5 minutes.  The bench's ratios need 0.05 %: 0.1 mm pixels and 64 samples give 0.012 %.
 # Collimator images are measured by the fit of their exact pixel coverage, which has no centroid bias (docs/analysis.md).
-TABLE4 = Settings((4800, 4800), 2048)
+TABLE4 = Settings((4800, 4800), 2560)
 AERIAL = Settings((4800, 4800), 512)
 AERIAL_QUICK = Settings((1200, 1200), 16)
 PHOTOGRAPH_QUICK = Settings((800, 800), 8)

@@ -4,6 +4,7 @@ Sec. 4.3's tolerances, every claim checked on the photographs."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -491,12 +492,17 @@ def _table4(ctx: Context) -> tuple[list[str], list]:
     (wb, wq), _ = worst_of(errs)
     w = by(t, "beta_deg")[wb]
     r22 = by(t, "beta_deg")[22.5]
+    u_max = max(max(r["D_r_U_um"], r["D_t_U_um"]) for r in rows_ if r["beta_deg"])
+    worst = accuracy(f"Table 4: D_r, D_t at every β, worst ({wq} at {wb:g}°)", "4.3", w[f"{wq}_measured_mm"],
+                     w[f"{wq}_exact_mm"], TABLE4_GOAL_UM, digits=5, paper=w[f"{wq}_paper_mm"],
+                     versus=f"printed to 0.001 mm; U (k = 2) {min(min(r['D_r_U_um'], r['D_t_U_um']) for r in rows_ if r['beta_deg']):.3f}"
+                            f"–{u_max:.3f} µm (goal ≤ {TABLE4_GOAL_UM:g})",
+                     key="table4_worst")
+    # the goal is both: every error within 0.05 um and every row's U (k = 2) at most 0.05 um
+    worst = replace(worst, u=w[f"{wq}_U_um"], goal=f"{worst.goal}, U ≤ {TABLE4_GOAL_UM:g} µm",
+                    ok=None if worst.ok is None else worst.ok and u_max <= TABLE4_GOAL_UM)
     return [text], [
-        accuracy(f"Table 4: D_r, D_t at every β, worst ({wq} at {wb:g}°)", "4.3", w[f"{wq}_measured_mm"],
-                 w[f"{wq}_exact_mm"], TABLE4_GOAL_UM, digits=5, paper=w[f"{wq}_paper_mm"],
-                 versus=f"printed to 0.001 mm; U (k = 2) {min(min(r['D_r_U_um'], r['D_t_U_um']) for r in rows_ if r['beta_deg']):.3f}"
-                        f"–{max(max(r['D_r_U_um'], r['D_t_U_um']) for r in rows_):.3f} µm (goal ≤ {TABLE4_GOAL_UM:g})",
-                 key="table4_worst"),
+        worst,
         accuracy("Table 4: D_r at 22.5° (the paper's slip)", "4.3", r22["D_r_measured_mm"], r22["D_r_exact_mm"],
                  D_GOAL_UM, digits=5, paper=r22["D_r_paper_mm"], versus="slip: Eq. (9) gives 0.0219",
                  key="table4_D_r_22_5"),
