@@ -235,8 +235,8 @@ def _writes_to_the_terminal(node: ast.AST) -> bool:
 
 
 def test_only_cli_prints():
-    """Results are values: the package's functions return them and ``cli`` prints them. The one exception is the
-    render's progress line on stderr (``blender/render.py``'s ``_Progress``), redrawn while Cycles renders."""
+    """Results are values: the package's functions return them and ``cli`` prints them; progress too is called
+    back (``outputs.progress``: the render's, the sweep's, the report's) and shown by ``cli``."""
     package = Path(prismlab.__file__).parent
     printing = {}
     for path in sorted(package.rglob("*.py")):
@@ -245,7 +245,6 @@ def test_only_cli_prints():
         if lines:
             printing[path.relative_to(package).as_posix()] = lines
     assert printing.pop("cli.py")
-    assert printing.pop("blender/render.py")
     assert printing == {}
 
 

@@ -30,6 +30,7 @@ from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_cs
 from ..scene.model import Scene
 from .settings import render_settings
 from . import compat, exr
+from ..outputs.progress import Callback, silent
 from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _save_frame
 from .scene import build, place_target, seams_mm as _seams_mm
 
@@ -37,9 +38,10 @@ CAPTURE_FILES = (CAPTURES_FILE, "captures")
 
 
 def render_captures(scene: Scene, out: Path, force: bool = False, scene_file: str = "",
-                    verbose: bool = False) -> Path:
+                    verbose: bool = False, progress: Callback = silent) -> Path:
     """``prismlab render`` of a checked scene whose target moves (a board): every capture, its truth and
-    ``captures.json``, into ``out``; region-rendered where ``scene.render_regions``."""
+    ``captures.json``, into ``out``; region-rendered where ``scene.render_regions``; ``progress`` gets each
+    capture's steps (``render capture 3/12``)."""
     check_out_dir(out, force)
     with _quiet_stdout(not verbose):
         bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -71,9 +73,10 @@ def render_captures(scene: Scene, out: Path, force: bool = False, scene_file: st
             bpy_scene.render.filepath = str(raw)
             name = f"capture {k + 1}/{len(shots)}"
             if regions:
-                seconds, cpu, windows = _render_regions(name, scene, plan, pose, bpy_scene, Path(tmp), seams, verbose)
+                seconds, cpu, windows = _render_regions(name, scene, plan, pose, bpy_scene, Path(tmp), seams, verbose,
+                                                        progress)
             else:
-                (seconds, cpu), windows = _render_still(name, verbose), None
+                (seconds, cpu), windows = _render_still(name, verbose, progress), None
             exr.stamp(raw, stage / image_name(k), {"prismlab:format": "prismlab-captures/1",
                                                   "prismlab:capture": str(k),
                                                   "prismlab:scene_file": scene_file,
@@ -90,7 +93,8 @@ def render_captures(scene: Scene, out: Path, force: bool = False, scene_file: st
     return out
 
 
-def _render_regions(name: str, scene: Scene, plan, pose, bpy_scene, scratch: Path, seams: np.ndarray, verbose: bool):
+def _render_regions(name: str, scene: Scene, plan, pose, bpy_scene, scratch: Path, seams: np.ndarray, verbose: bool,
+                    callback: Callback = silent):
     """Render one capture's edge and ``seams`` pixels in windows, fill the rest; save the frame to
     ``render.filepath``.  (wall s, CPU s, {"windows", "window_pixels", "edge_pixels"})."""
     w, h = scene.camera.resolution_px
@@ -104,7 +108,7 @@ def _render_regions(name: str, scene: Scene, plan, pose, bpy_scene, scratch: Pat
     path = r.filepath
     frame = np.zeros((h, w, 4), np.float32)
     frame[..., 3] = 1.0
-    progress = _Progress(name, verbose, len(windows) + 1)
+    progress = _Progress(name, verbose, len(windows) + 1, callback)
     r.use_border = r.use_crop_to_border = True
     r.use_persistent_data = True
     image_format = compat.image_format(r.image_settings)

@@ -22,6 +22,7 @@ from ..scene.model import (MAX_HOLES_PER_SEMIDIAGONAL, MAX_LENGTH_MM, SEMIDIAGON
                            target_label)
 from ..scene.parts import TargetPart, register
 from ..scene.reader import at_most, positive
+from ..scene.schema import section_schema
 from .checks import check_image_size
 from .trace import PlaneZ, field_half_angle_rad, image_outline_px
 
@@ -81,6 +82,13 @@ class Plate(TargetPart):
             pairs.append((s, every))
         t.finish()
         return cls(pitch, n, d, thickness, tuple(sorted(pairs, key=lambda p: SEMIDIAGONALS.index(p[0]))))
+
+    @classmethod
+    def section_schema(cls) -> dict[str, Any]:
+        return section_schema(cls, {"keep_every": {
+            "type": "object", "description": "on these semi-diagonals only holes whose number is a multiple stay open",
+            "properties": {s: {"type": "integer", "minimum": 1} for s in SEMIDIAGONALS},
+            "additionalProperties": False}})
 
     def to_section(self) -> dict[str, Any]:
         return {"pitch_mm": self.pitch_mm, "holes_per_semidiagonal": self.holes_per_semidiagonal,

@@ -22,6 +22,7 @@ from ..scene.errors import SpecError
 from ..scene.model import MAX_LENGTH_MM, MAX_REFRACTIVE_INDEX
 from ..scene.parts import OpticPart, register
 from ..scene.reader import at_most, azimuth, positive
+from ..scene.schema import section_schema
 from .trace import refract
 
 MESH_SEGMENTS = 256  # segments of each face's disc
@@ -119,6 +120,17 @@ class Prism(OpticPart):
         fresnel = t.boolean("fresnel", False)
         t.finish()
         return cls(n, base_azimuth % 360.0, distance, thickness, apex_deg, power, fresnel)
+
+    @classmethod
+    def section_schema(cls) -> dict[str, Any]:
+        out = section_schema(cls, {
+            "apex_deg": {"type": "number", "description": "or power_prism_dioptres: exactly one of the two"},
+            "power_prism_dioptres": {"type": "number", "description": "100 tan(deviation) of the axial ray; "
+                                     "or apex_deg: exactly one of the two"},
+        }, required=("refractive_index", "base_azimuth_deg", "distance_mm", "axial_thickness_mm"))
+        out["oneOf"] = [{"required": ["power_prism_dioptres"], "not": {"required": ["apex_deg"]}},
+                        {"required": ["apex_deg"], "not": {"required": ["power_prism_dioptres"]}}]
+        return out
 
     def to_section(self) -> dict[str, Any]:
         out = {"refractive_index": self.refractive_index, "base_azimuth_deg": self.base_azimuth_deg,

@@ -57,6 +57,10 @@ class Part:
         """The resolved ``COMPANIONS`` sections by name."""
         return {}
 
+    # A kind whose file writes a field otherwise than its annotation says (a table, a choice, one of two
+    # keys) defines ``section_schema()``: its section's JSON Schema without ``kind``; by default
+    # ``prismlab.scene.schema`` makes one key per dataclass field (``prismlab schema scene``).
+
     @property
     def regions_exact(self) -> bool:
         """Whether a render of only the windows about the targets' images equals the full frame there and
