@@ -182,6 +182,12 @@ def test_a_board_scene_is_checked_as_well():
     both = copy.deepcopy(data)
     both["plate"] = FIG6["plate"]  # a board and a plate: one kind of target per scene
     assert _errors("scene", both)
+    for key, value in (("count", "24"), ("in_frame", "yes")):  # [captures]: a wrong type, as the reader refuses it
+        typed = copy.deepcopy(data)
+        typed["captures"][key] = value
+        assert any(e.startswith(f"captures.{key}:") for e in _errors("scene", typed)), key
+        with pytest.raises(SpecError, match=f"captures.{key}"):
+            reader.from_dict(typed, "planted.toml")
     poses = copy.deepcopy(data)
     poses["captures"] = {"poses": [{"rvec": [0, 0, 0], "tvec_mm": [0, 0]}]}
     assert any(e.startswith("captures.poses.0.tvec_mm:") for e in _errors("scene", poses))
