@@ -55,3 +55,11 @@ def board_scene(data: dict, source: str = ""):
     scene = from_dict(data, source)
     check_scene(scene)
     return scene
+
+
+def small_charuco(**captures) -> dict:
+    """The small scene with a 6 x 5 ChArUco board (DICT_4X4_50, 20 inner corners) instead of the chessboard."""
+    data = small(**captures)
+    data["board"] = {"kind": "charuco", "cols": 6, "rows": 5, "square_mm": 25.0, "marker_mm": 18.0,
+                     "dictionary": "DICT_4X4_50", "margin_squares": 0.5}
+    return data

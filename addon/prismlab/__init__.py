@@ -15,7 +15,7 @@ from .scene import parts as _parts
 def _builtin_parts() -> None:
     """The built-in part kinds, each module registering its own (docs/architecture.md, Parts): imported on
     the first look-up of a kind, so that ``import prismlab`` stays free of numpy."""
-    from .optics import chessboard, circle_grid, collimators, hole_plate, lens, wedge  # noqa: F401
+    from .optics import charuco, chessboard, circle_grid, collimators, hole_plate, lens, wedge  # noqa: F401
 
 
 _parts.provide(_builtin_parts)

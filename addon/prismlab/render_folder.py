@@ -142,7 +142,7 @@ def captures_record(scene, poses, scene_file: str, render: dict[str, Any] | None
         "scene_file": scene_file,
         "camera_matrix": [list(row) for row in scene.camera_matrix],
         "resolution_px": list(scene.camera.resolution_px),
-        "board": {"kind": scene.target.KIND, "object_points": "(col * square_mm, row * square_mm, 0), row-major"},
+        "board": {"kind": scene.target.KIND, "object_points": scene.target.OBJECT_POINTS},
         "scene": scene_dict(scene, poses),
         "truth": {"method": "Newton on the exact forward trace to 1e-9 px",
                   "forward_check_worst_px": worst_miss_px},

@@ -74,3 +74,31 @@ def test_a_board_scene_without_a_file_key_is_refused_before_blender(tmp_path, ca
     assert cli.main(["render", str(scene), "--out", str(tmp_path / "out")]) == 2
     assert "board.cols: must be in [2, 100], got 1" in capsys.readouterr().err
     assert not (tmp_path / "out").exists() and data["board"]["cols"] == 6
+
+
+CHARUCO = SMALL.replace("count = 8", "count = 3").replace(
+    'kind = "chessboard"\ncols = 6\nrows = 4\nsquare_mm = 25.0',
+    'kind = "charuco"\ncols = 6\nrows = 5\nsquare_mm = 25.0\nmarker_mm = 18.0\ndictionary = "DICT_4X4_50"\n'
+    'margin_squares = 0.5')
+
+
+def test_charuco_captures_equal_the_full_frame_and_every_corner_is_found_with_its_id(tmp_path, capsys):
+    """The markers' exact geometry region-rendered bit-identically; CharucoDetector finds every corner, each
+    nearest its own id's exact image, and the refined corners lie within 0.02 px of it."""
+    scene = tmp_path / "charuco.toml"
+    scene.write_text(CHARUCO)
+    assert 'kind = "charuco"' in CHARUCO
+    regions, full = tmp_path / "regions", tmp_path / "full"
+    assert cli.main(["render", str(scene), "--out", str(regions)]) == 0
+    assert cli.main(["render", str(scene), "--out", str(full), "--full-frame"]) == 0
+    capsys.readouterr()
+    record = json.loads((regions / "captures.json").read_text())
+    assert record["board"]["kind"] == "charuco" and record["truth"]["forward_check_worst_px"] < 1e-6
+    for item in record["captures"]:
+        assert np.array_equal(_pixels(regions / item["image"]), _pixels(full / item["image"]))
+    run = calibrate.run_calibration(regions, ("radial_tangential",), "opencv")
+    for d, t in zip(run.detections, run.truth):
+        assert d is not None and np.isfinite(d).all()
+        assert np.array_equal(np.linalg.norm(d[:, None] - t[None], axis=2).argmin(axis=1), np.arange(len(t)))
+    det = calibrate.detection_summary(calibrate.run_calibration(regions, ("radial_tangential",), "edges"))
+    assert det["corners_found"] == det["corners_expected"] == 3 * 20 and det["rms_px"] < 0.02

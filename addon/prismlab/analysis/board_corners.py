@@ -20,13 +20,13 @@ HALF_WIDTH = 0.15  # how far across the edge each transect reaches, as a fractio
 
 
 def _edge_points(image: np.ndarray, white: float, corner: np.ndarray, toward: np.ndarray,
-                 near: float = NEAR, far: float = FAR) -> np.ndarray:
+                 near: float = NEAR, far: float = FAR, half_width: float = HALF_WIDTH) -> np.ndarray:
     """Exact points (K, 2) of the edge from ``corner`` toward the neighbouring corner ``toward``, from
-    ``near`` to ``far`` of the way."""
+    ``near`` to ``far`` of the way, each transect reaching ``half_width`` of the way across."""
     h, w = image.shape
     u = toward - corner
     length = float(np.hypot(*u))
-    across = HALF_WIDTH * length
+    across = half_width * length
     horizontal = abs(u[0]) >= abs(u[1])
     a, b = corner + near * u, corner + far * u
     out = []
@@ -54,7 +54,7 @@ def _edge_points(image: np.ndarray, white: float, corner: np.ndarray, toward: np
 DEGREE = 4  # the polynomial fitted to each whole line of the board's image
 
 
-def _line_points(image: np.ndarray, white: float, line: np.ndarray) -> np.ndarray:
+def _line_points(image: np.ndarray, white: float, line: np.ndarray, half_width: float = HALF_WIDTH) -> np.ndarray:
     """Exact edge points (K, 2) along one line of corners (M, 2) of the board, half a spacing beyond its ends,
     away from every corner by NEAR of the spacing."""
     ext = np.vstack([2 * line[0] - line[1], line, 2 * line[-1] - line[-2]])
@@ -62,12 +62,12 @@ def _line_points(image: np.ndarray, white: float, line: np.ndarray) -> np.ndarra
     for k in range(len(ext) - 1):
         a, b = ext[k], ext[k + 1]
         if k == 0:
-            part = _edge_points(image, white, b, a, NEAR, 0.5)
+            part = _edge_points(image, white, b, a, NEAR, 0.5, half_width)
         elif k == len(ext) - 2:
-            part = _edge_points(image, white, a, b, NEAR, 0.5)
+            part = _edge_points(image, white, a, b, NEAR, 0.5, half_width)
         else:
-            part = np.vstack([_edge_points(image, white, a, b, NEAR, 0.5),
-                              _edge_points(image, white, b, a, NEAR, 0.5 - 1e-9)])
+            part = np.vstack([_edge_points(image, white, a, b, NEAR, 0.5, half_width),
+                              _edge_points(image, white, b, a, NEAR, 0.5 - 1e-9, half_width)])
         pts.append(part)
     return np.concatenate(pts)
 
@@ -101,19 +101,20 @@ def _crossing(p: np.ndarray, fits) -> np.ndarray:
 
 
 def refine_corners(image: np.ndarray, corners: np.ndarray, cols: int, rows: int,
-                   white: float | None = None) -> np.ndarray:
+                   white: float | None = None, half_width: float = HALF_WIDTH) -> np.ndarray:
     """Each inner corner (N, 2; row-major, ``cols`` x ``rows``) moved to the crossing of the board's two lines
-    through it, each measured from the pixels along its whole length and fitted with a polynomial."""
+    through it, each measured from the pixels along its whole length and fitted with a polynomial; each
+    transect reaches ``half_width`` of a spacing across its edge (ChArUco: less than its markers' inset)."""
     white = float(np.percentile(image, 99.9)) if white is None else white
     grid = corners.reshape(rows, cols, 2).astype(float)
     row_fits = []
     for j in range(rows):
         line = grid[j]
-        row_fits.append(_fit_curve(_line_points(image, white, line), line.mean(axis=0), line[-1] - line[0]))
+        row_fits.append(_fit_curve(_line_points(image, white, line, half_width), line.mean(axis=0), line[-1] - line[0]))
     col_fits = []
     for i in range(cols):
         line = grid[:, i]
-        col_fits.append(_fit_curve(_line_points(image, white, line), line.mean(axis=0), line[-1] - line[0]))
+        col_fits.append(_fit_curve(_line_points(image, white, line, half_width), line.mean(axis=0), line[-1] - line[0]))
     out = grid.copy()
     for j in range(rows):
         for i in range(cols):

@@ -137,8 +137,51 @@ def refine_centroids(image: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return out
 
 
+MIN_FEATURES = 6  # a capture of a board detected in part (ChArUco) is calibrated from at least this many
+
+
+def detect_charuco(image: np.ndarray, board) -> np.ndarray | None:
+    """``cv2.aruco.CharucoDetector`` on one capture (its markers found, the corners between them interpolated
+    and refined by its own cornerSubPix): (N, 2) in the board's id order, NaN where a corner was not found,
+    or None when fewer than MIN_FEATURES were."""
+    from ..optics.charuco import aruco_dictionary
+
+    cv_board = cv2.aruco.CharucoBoard((board.cols, board.rows), board.square_mm, board.marker_mm,
+                                      aruco_dictionary(board.dictionary))
+    corners, ids, _, _ = cv2.aruco.CharucoDetector(cv_board).detectBoard(to_8bit(image))
+    out = np.full((len(board.object_points()), 2), np.nan)
+    if ids is None or len(ids) < MIN_FEATURES:
+        return None
+    out[ids.ravel()] = corners.reshape(-1, 2)
+    return out
+
+
+def found_rows(d: np.ndarray) -> np.ndarray:
+    """(N,) bool: the features a detection found (a partial one, ChArUco's, holds NaN for the others)."""
+    return np.isfinite(d).all(axis=1)
+
+
+def refine_charuco(image: np.ndarray, found: np.ndarray, board) -> np.ndarray:
+    """ChArUco corners refined from the pixels: each by ``cv2.cornerSubPix`` (a 7 x 7 window; it also removes
+    the +0.5 px bias of CharucoDetector before OpenCV 4.13, opencv#25539), then, with every corner found, by
+    the exact area sums along the board's lines (``refine_corners``, each transect reaching half the white
+    strip between a square's edge and its marker: wider ones meet the markers)."""
+    ok = found_rows(found)
+    out = found.copy()
+    out[ok] = cv2.cornerSubPix(to_8bit(image), found[ok].astype(np.float32).reshape(-1, 1, 2), (3, 3), (-1, -1),
+                               (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-6)).reshape(-1, 2)
+    if ok.all():
+        inset = (board.square_mm - board.marker_mm) / (2.0 * board.square_mm)
+        out = refine_corners(image, out, board.cols - 1, board.rows - 1, half_width=0.5 * inset)
+    return out
+
+
 def detect(image: np.ndarray, board, refine: bool) -> np.ndarray | None:
-    """The board's features from the pixels: chessboard corners or circle centres, refined if asked."""
+    """The board's features from the pixels: chessboard corners, circle centres or ChArUco corners, refined
+    if asked."""
+    if board.kind == "charuco":
+        found = detect_charuco(image, board)
+        return refine_charuco(image, found, board) if found is not None and refine else found
     if board.kind == "circles":
         found = detect_circles(image, board)
         return refine_centroids(image, found) if found is not None and refine else found
@@ -146,9 +189,10 @@ def detect(image: np.ndarray, board, refine: bool) -> np.ndarray | None:
     return refine_corners(image, found, board.cols, board.rows) if found is not None and refine else found
 
 
-def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | None]:
+def read_detections(path: Path, count: int, n_points: int, partial: bool = False) -> list[np.ndarray | None]:
     """The user's detections: CSV ``capture, id, x_px, y_px`` (OpenCV pixels; the bounded reader); a capture
-    without every id is not detected.  ``id`` indexes the board's object points."""
+    without every id is not detected (``partial``, a ChArUco board: without MIN_FEATURES ids; the others
+    NaN).  ``id`` indexes the board's object points."""
     rows = csv_rows(path, DETECTIONS)
     first = next(rows, None)
     if first is None or tuple(c.strip() for c in first[1][:4]) != DETECTION_COLUMNS:
@@ -162,6 +206,9 @@ def read_detections(path: Path, count: int, n_points: int) -> list[np.ndarray | 
         if not (0 <= k < count and 0 <= i < n_points and math.isfinite(x) and math.isfinite(y)):
             raise InputError(f"{path}: line {line}: capture or id out of range, or a coordinate not finite")
         out[k][i] = (x, y)
+    if partial:
+        return [np.array([d.get(i, (np.nan, np.nan)) for i in range(n_points)], float)
+                if len(d) >= MIN_FEATURES else None for d in out]
     return [np.array([d[i] for i in range(n_points)], float) if len(d) == n_points else None for d in out]
 
 
@@ -188,12 +235,14 @@ class Calibration:
 
 def calibrate(model: str, object_points: np.ndarray, detections: list[np.ndarray | None],
               image_size: tuple[int, int]) -> Calibration:
-    """``cv2.calibrateCameraExtended`` with ``model``'s flags over every detected capture."""
+    """``cv2.calibrateCameraExtended`` with ``model``'s flags over every detected capture (of a partial
+    detection, the features it found)."""
     views = tuple(k for k, d in enumerate(detections) if d is not None)
     if len(views) < 3:
         raise InputError(f"calibrate: {len(views)} captures detected; at least 3 are needed")
-    obj = [object_points.astype(np.float32) for _ in views]
-    img = [detections[k].astype(np.float32).reshape(-1, 1, 2) for k in views]
+    found = [found_rows(detections[k]) for k in views]
+    obj = [object_points[ok].astype(np.float32) for ok in found]
+    img = [detections[k][ok].astype(np.float32).reshape(-1, 1, 2) for k, ok in zip(views, found)]
     rms, k, dist, rvecs, tvecs, std_in, _, per_view = cv2.calibrateCameraExtended(
         obj, img, image_size, None, None, flags=MODEL_FLAGS[model], criteria=CRITERIA)
     full = np.zeros(len(COEFFICIENTS))
@@ -329,11 +378,13 @@ class CalibrationRun:
 
 def detection_summary(run: CalibrationRun) -> dict:
     """(a): detection error against the exact corner images."""
-    errs = [e for e in run.detection_errors if e is not None]
+    errs = [e[np.isfinite(e)] for e in run.detection_errors if e is not None]
     every = np.concatenate(errs) if errs else np.zeros(0)
     per = [{"capture": k, "detected": e is not None,
-            "rms_px": float(np.sqrt(np.mean(e ** 2))) if e is not None else None,
-            "worst_px": float(e.max()) if e is not None else None} for k, e in enumerate(run.detection_errors)]
+            "rms_px": float(np.sqrt(np.nanmean(e ** 2))) if e is not None else None,
+            "worst_px": float(np.nanmax(e)) if e is not None else None,
+            **({"found": int(np.isfinite(e).sum())} if run.board.PARTIAL and e is not None else {})}
+           for k, e in enumerate(run.detection_errors)]
     return {"captures": len(run.detections), "detected": len(errs),
             "corners_found": int(every.size), "corners_expected": len(run.detections) * len(run.board.object_points()),
             "rms_px": float(np.sqrt(np.mean(every ** 2))) if every.size else None,
@@ -361,7 +412,7 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
         truth.append(px)
     if detections_file is not None:
         detector = "file"
-        detections = read_detections(Path(detections_file), len(truth), len(board.object_points()))
+        detections = read_detections(Path(detections_file), len(truth), len(board.object_points()), board.PARTIAL)
     elif detector == "truth":
         detections = [t.copy() for t in truth]
     elif detector in ("opencv", "edges"):
@@ -376,14 +427,14 @@ def run_calibration(folder: Path, models: tuple[str, ...], detector: str = "edge
             errors.append(None)
             continue
         e = np.linalg.norm(d - t, axis=1)
-        if board.kind == "circles" or (board.cols + board.rows) % 2 == 0:  # either order: half round alike
+        if board.symmetric:  # either order: half round alike
             e = min(e, np.linalg.norm(d[::-1] - t, axis=1), key=lambda v: float(np.sum(v ** 2)))
         errors.append(e)
     size = tuple(scene.camera.resolution_px)
     object_points = board.object_points()
     cals = tuple(calibrate(m, object_points, detections, size) for m in models)
     depths = board_depths_mm(scene)
-    found = [d for d in detections if d is not None]
+    found = [d[found_rows(d)] for d in detections if d is not None]
     hull = cv2.convexHull(np.concatenate(found).astype(np.float32)).reshape(-1, 2) if found else None
     true_errors = tuple(true_error(scene, c, depths[1], hull, depths_mm=depths) for c in cals)
     predicted: list[dict] = []
@@ -540,7 +591,7 @@ def heatmap_png(run: CalibrationRun) -> bytes:
         xs, ys = np.unique(te.grid_px[:, 0]), np.unique(te.grid_px[:, 1])
         z = te.errors_px.reshape(len(ys), len(xs))
         im = ax.imshow(z, extent=(xs[0], xs[-1], ys[-1], ys[0]), cmap="viridis", aspect="equal")
-        found = [d for d in run.detections if d is not None]
+        found = [d[found_rows(d)] for d in run.detections if d is not None]
         if found:
             pts = np.concatenate(found)
             ax.plot(pts[:, 0], pts[:, 1], ",", color="white", alpha=0.4)
@@ -574,6 +625,8 @@ def detections_png(run: CalibrationRun) -> bytes:
     for d, t in zip(run.detections, run.truth):
         if d is None:
             continue
+        ok = found_rows(d)
+        d, t = d[ok], t[ok]
         e = d - t
         ax.quiver(t[:, 0], t[:, 1], e[:, 0], e[:, 1], angles="xy", scale_units="xy", scale=1e-3, width=0.002)
         ax.plot(t[:, 0], t[:, 1], ".", ms=1.5, color="grey")
@@ -619,7 +672,8 @@ def detections_csv(run: CalibrationRun) -> str:
     for k, d in enumerate(run.detections):
         if d is not None:
             for i, (x, y) in enumerate(d):
-                wr.writerow([k, i, repr(float(x)), repr(float(y))])
+                if math.isfinite(x) and math.isfinite(y):
+                    wr.writerow([k, i, repr(float(x)), repr(float(y))])
     return buf.getvalue()
 
 

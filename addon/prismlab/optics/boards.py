@@ -40,6 +40,8 @@ class Board(TargetPart):
     MOVES: ClassVar[bool] = True
     AT_INFINITY: ClassVar[bool] = True  # v = f: the pinhole's distance is the focal length
     SIZE_KEY: ClassVar[str] = "board"
+    PARTIAL: ClassVar[bool] = False  # True: its detector may give any subset of the features, each with its id
+    OBJECT_POINTS: ClassVar[str] = ""  # how the object points are laid out, as captures.json states it
 
     cols: int
     rows: int
@@ -67,6 +69,12 @@ class Board(TargetPart):
         """The board's centre (3,) in its frame."""
         x0, y0, x1, y1 = self.extent_mm()
         return np.array([(x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0])
+
+    @property
+    def symmetric(self) -> bool:
+        """Whether the board turned half round looks the same, so that a detector cannot tell its first
+        feature from its last (then a detection is scored in the better of the two orders)."""
+        return (self.cols + self.rows) % 2 == 0
 
     def feature_outlines_mm(self, n: int = 256) -> list[np.ndarray] | None:
         """Each feature's outline (n, 2) in the board frame; None for point features (corners)."""

@@ -346,13 +346,16 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     w, h = scene.camera.resolution_px
     mask = np.zeros((h, w), bool)
     margin = EDGE_TOLERANCE_PX + _EDGE_STEP_PX
-    for line in board.edges_mm():
-        if len(line) == 2:  # a straight edge: exact points every _EDGE_SAMPLE_PX along it
-            ends = pinhole_points_px(scene, line, pose)
-            n = max(2, int(np.ceil(np.hypot(*(ends[1] - ends[0])) / _EDGE_SAMPLE_PX)) + 1)
+    lines = board.edges_mm()
+    straight = [k for k, line in enumerate(lines) if len(line) == 2]
+    if straight:  # a straight edge: exact points every _EDGE_SAMPLE_PX along it
+        ends = pinhole_points_px(scene, np.concatenate([lines[k] for k in straight]), pose).reshape(-1, 2, 2)
+        for k, (a, b) in zip(straight, ends):
+            n = max(2, int(np.ceil(np.hypot(*(b - a)) / _EDGE_SAMPLE_PX)) + 1)
             f = np.linspace(0.0, 1.0, n)[:, None]
-            line = line[0] + f * (line[1] - line[0])
-        poly = board_points_px(scene, line, pose)
+            lines[k] = lines[k][0] + f * (lines[k][1] - lines[k][0])
+    traced = board_points_px(scene, np.concatenate(lines), pose)  # every point at once, each its own solve
+    for poly in np.split(traced, np.cumsum([len(line) for line in lines])[:-1]):
         seg = np.hypot(*(poly[1:] - poly[:-1]).T)
         pieces = np.maximum(1, np.ceil(seg / _EDGE_STEP_PX).astype(int))
         t = np.concatenate([np.arange(k) / k for k in pieces] + [np.ones(1)])
@@ -377,8 +380,8 @@ def rectangle_outline_px(scene: Scene, pose: Pose, x0: float, y0: float, x1: flo
 
 
 def white_regions_px(scene: Scene, board, pose: Pose, points_per_edge: int = 16) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The exact images of the board's outline (margin included) and of each of its black squares."""
-    black = [rectangle_outline_px(scene, pose, *square, points_per_edge) for square in board.black_squares_mm()]
+    """The exact images of the board's outline (margin included) and of each of its black rectangles."""
+    black = [rectangle_outline_px(scene, pose, *square, points_per_edge) for square in board.black_rectangles_mm()]
     return rectangle_outline_px(scene, pose, *board.extent_mm(), points_per_edge), black
 
 

@@ -23,6 +23,7 @@ class Chessboard(Board):
     """OpenCV's chessboard: ``cols`` x ``rows`` inner corners, squares of ``square_mm``."""
 
     KIND = "chessboard"
+    OBJECT_POINTS = "(col * square_mm, row * square_mm, 0), row-major"
 
     cols: int
     rows: int
@@ -94,7 +95,7 @@ class Chessboard(Board):
         black = pattern & ((i + j) % 2 == 0)
         return (on & ~black).astype(np.int64)
 
-    def black_squares_mm(self) -> list[tuple[float, float, float, float]]:
+    def black_rectangles_mm(self) -> list[tuple[float, float, float, float]]:
         """Each black square (x0, y0, x1, y1) of the board frame, row by row."""
         s = self.square_mm
         return [((i - 1) * s, (j - 1) * s, i * s, j * s)

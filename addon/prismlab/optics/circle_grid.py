@@ -27,6 +27,7 @@ class Circles(Board):
     """OpenCV's asymmetric circle grid: ``cols`` x ``rows`` discs of ``diameter_mm``, ``spacing_mm`` apart."""
 
     KIND = "circles"
+    OBJECT_POINTS = "((2 col + row mod 2) * spacing_mm, row * spacing_mm, 0), row-major"
 
     cols: int
     rows: int
@@ -46,6 +47,11 @@ class Circles(Board):
         if not 0.0 <= margin <= 1e4:
             raise t.error("margin_mm", f"must be in [0, 10000] mm, got {margin:g}")
         return {"spacing_mm": spacing, "diameter_mm": diameter, "margin_mm": margin}
+
+    @property
+    def symmetric(self) -> bool:
+        """Taken as ambiguous: findCirclesGrid may list an asymmetric grid from either end."""
+        return True
 
     def to_section(self) -> dict:
         return {"cols": self.cols, "rows": self.rows, "spacing_mm": self.spacing_mm,

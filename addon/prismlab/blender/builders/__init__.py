@@ -19,6 +19,7 @@ BUILDERS: dict[str, Builder] = {
     "lens": LensBuilder(),
     "chessboard": BoardBuilder(),
     "circles": BoardBuilder(),
+    "charuco": BoardBuilder(),
 }
 
 
