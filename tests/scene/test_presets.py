@@ -19,8 +19,8 @@ from prismlab.scene.presets import PRESETS_DIR, scene_path
 from prismlab.scene.errors import InputError
 from prismlab.scene import reader
 
-NAMES = ["aerial_150mm", "bench", "calib_chessboard", "calib_circles", "fig6", "fig9", "tipping"]
-BOARDS = ["calib_chessboard", "calib_circles"]  # their target moves: rendered as captures (optics.captures)
+NAMES = ["aerial_150mm", "bench", "calib_charuco", "calib_chessboard", "calib_circles", "fig6", "fig9", "tipping"]
+BOARDS = ["calib_charuco", "calib_chessboard", "calib_circles"]  # their target moves: rendered as captures (optics.captures)
 
 
 def test_the_presets_are_the_package_data_and_the_repo_links_there():
