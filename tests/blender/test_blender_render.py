@@ -223,10 +223,11 @@ def test_fresnel_prism_transmits_less(tmp_path):
 def test_same_seed_is_bit_identical_other_seed_changes_only_the_noise(plate_render, tmp_path, capfd):
     path, _ = plate_render
     small = dict(resolution=(120, 100), samples=16)
-    first = render.render_exposures(path, out_dir=tmp_path / "a", seed=5, **small)
-    err = capfd.readouterr().err
-    assert [line.split(":")[0] for line in err.splitlines() if "%" in line] == ["before", "after"]
-    assert "100%" in err
+    steps = []
+    first = render.render_exposures(path, out_dir=tmp_path / "a", seed=5, progress=steps.append, **small)
+    assert capfd.readouterr().err == ""  # progress is called back, never printed by the renderer
+    done = [s.task for s in steps if s.fraction == 1.0]
+    assert done[0] == "render before" and done[-1] == "render after" and set(done) == {"render before", "render after"}
     again = render.render_exposures(path, out_dir=tmp_path / "b", seed=5, **small)
     other = render.render_exposures(path, out_dir=tmp_path / "c", seed=6, **small)
     scene = reader.from_dict(json.loads((first / "scene.json").read_text())["scene"])
@@ -244,8 +245,11 @@ def test_same_seed_is_bit_identical_other_seed_changes_only_the_noise(plate_rend
 
 def test_verbose_shows_cycles_log(plate_render, tmp_path, capfd):
     path, _ = plate_render
-    render.render_exposures(path, out_dir=tmp_path / "v", samples=1, resolution=(60, 50), verbose=True)
-    assert "Sample 1/1" in capfd.readouterr().err
+    lines = []
+    render.render_exposures(path, out_dir=tmp_path / "v", samples=1, resolution=(60, 50), verbose=True,
+                            progress=lines.append)
+    assert any("Sample 1/1" in line for line in lines if isinstance(line, str))  # Cycles' stats, called back
+    assert "render" in capfd.readouterr().out  # Blender's own log on stdout
 
 
 # --------------------------------------------------------------------------- bad input

@@ -2,6 +2,7 @@
 trace (``check_scene``), and the scene with the command line's overrides, checked (``resolve_scene``)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -31,15 +32,28 @@ def check_scene(scene: Scene) -> None:
     thickness across its aperture); every target must be traceable in both exposures (a ray to it that
     reflects totally inside an optic names that optic) and lie in the frame.
     """
+    _checked(scene, None)
+
+
+def targets_outside_frame(scene: Scene) -> tuple[str, ...]:
+    """Labels of the targets whose image, in either exposure, is not wholly inside the frame (with
+    ``FRAME_MARGIN_PX``); every other check of ``check_scene`` is made and refuses as there."""
+    outside: list[str] = []
+    _checked(scene, outside)
+    return tuple(outside)
+
+
+def _checked(scene: Scene, outside: list[str] | None) -> None:
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            _check_scene(scene)
+            _check_scene(scene, outside)
         except (ArithmeticError, OverflowError) as exc:
             raise SpecError(scene.source, "camera", f"the scene cannot be traced ({exc})") from None
 
 
-def _check_scene(scene: Scene) -> None:
+def _check_scene(scene: Scene, outside: list[str] | None = None) -> None:
+    """``check_scene``; with ``outside`` a target outside the frame is appended to it instead of refused."""
     src = scene.source
     w, h = scene.camera.resolution_px
     field = 2.0 * math.degrees(math.atan(0.5 * math.hypot(w, h) * scene.camera.pixel_pitch_mm / scene.image_distance_mm))
@@ -56,11 +70,16 @@ def _check_scene(scene: Scene) -> None:
         outlines = None
     for k, target in enumerate(targets):
         for exposure in EXPOSURES:
-            _check_target(scene, target, exposure, outlines[exposure][k] if outlines else None, outlines is None)
+            if not _check_target(scene, target, exposure, outlines[exposure][k] if outlines else None,
+                                 outlines is None, outside is not None):
+                outside.append(target.label)
+                break
 
 
-def _check_target(scene: Scene, target: Target, exposure: str, poly, trace_again: bool) -> None:
-    """One target's image in one exposure: traceable, not vignetted, large enough, inside the frame."""
+def _check_target(scene: Scene, target: Target, exposure: str, poly, trace_again: bool,
+                  may_fall_outside: bool = False) -> bool:
+    """One target's image in one exposure: traceable, not vignetted, large enough, inside the frame.
+    False (``may_fall_outside``) where it falls outside the frame, instead of the refusal."""
     src = scene.source
     try:
         if trace_again:
@@ -81,12 +100,15 @@ def _check_target(scene: Scene, target: Target, exposure: str, poly, trace_again
     lo, hi = poly.min(axis=0), poly.max(axis=0)
     m = FRAME_MARGIN_PX
     if lo[0] < x_lo + m or lo[1] < y_lo + m or hi[0] > x_hi - m or hi[1] > y_hi - m:
+        if may_fall_outside:
+            return False
         raise SpecError(
             src, "camera.sensor_mm",
             f"target {target.label} falls outside the frame in the {exposure} exposure "
             f"(its image spans x {lo[0]:.1f}..{hi[0]:.1f}, y {lo[1]:.1f}..{hi[1]:.1f} px of {w}x{h}); "
             "enlarge the sensor or remove the target",
         )
+    return True
 
 
 def check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarray) -> None:
@@ -106,8 +128,6 @@ def load_scene(path: str | Path) -> Scene:
     return scene
 
 
-
-
 def resolve_scene(
     scene_path: str | Path,
     samples: int | None = None,
@@ -118,7 +138,9 @@ def resolve_scene(
     """Load a scene file, apply the command-line overrides and check its geometry.
 
     ``resolution`` replaces ``camera.resolution_px``; the sensor keeps its
-    width, so the pixel pitch becomes sensor_mm / W and pixels stay square.
+    width, so the pixel pitch becomes sensor_mm / W, pixels stay square and the
+    sensor's height follows the aspect ratio (H x the pitch); targets whose images
+    then fall outside the frame are not photographed (``fit_frame``).
     ``regions`` replaces ``render.regions`` (None keeps the file's; unset there: regions
     wherever exact, ``Scene.render_regions``).
     """
@@ -140,5 +162,41 @@ def resolve_scene(
     if regions is not None:
         changes["render.regions"] = bool(regions)
     scene = with_changes(load(scene_path), changes)
+    if resolution is not None:
+        return fit_frame(scene, "--resolution")  # checked there
     check_scene(scene)
     return scene
+
+
+MIN_PHOTOGRAPHED = 3
+"""Targets a frame must hold, the centre among them, for anything to be measured (the analyzer finds the
+pattern from its central image and the rows through it)."""
+
+
+def fit_frame(scene: Scene, what: str = "the frame") -> Scene:
+    """``scene`` with every target whose image falls outside its frame (in either exposure) not photographed
+    (``camera.outside_frame``); refused, naming ``what`` (the option that set the frame), only when the
+    centre or all but ``MIN_PHOTOGRAPHED - 1`` targets would be lost.  Every other check of ``check_scene``
+    is made and refuses as there."""
+    if scene.target.MOVES:  # a board's captures demand its every feature: checked as the file's own frame
+        check_scene(scene)
+        return scene
+    layout = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, outside_frame=()))
+    outside = targets_outside_frame(layout)
+    kept = len(layout.targets()) - len(outside)
+    if "0" in outside or kept < MIN_PHOTOGRAPHED:
+        w, h = scene.camera.resolution_px
+        lost = "the central target falls outside it" if "0" in outside else f"only {kept} of its targets fall inside it"
+        raise SpecError(scene.source, "", f"{what} {w} {h}: nothing measurable remains in a {w} x {h} px frame "
+                        f"({lost}; at least {MIN_PHOTOGRAPHED} and the centre are needed)")
+    return dataclasses.replace(layout, camera=dataclasses.replace(layout.camera, outside_frame=outside))
+
+
+def outside_note(scene: Scene) -> str | None:
+    """The note a command prints once when a frame leaves targets out; None when it leaves none."""
+    labels = scene.camera.outside_frame
+    if not labels:
+        return None
+    w, h = scene.camera.resolution_px
+    return (f"note: {len(labels)} target{'s' if len(labels) != 1 else ''} fall outside the {w} x {h} px frame and "
+            f"{'are' if len(labels) != 1 else 'is'} not photographed: {', '.join(labels)}")
