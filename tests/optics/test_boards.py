@@ -121,7 +121,7 @@ def test_bad_boards_and_oversized_renders_are_refused():
     data = small()
     data["board"]["kind"] = "checkers"
     with pytest.raises(SpecError, match=r"board\.kind: unknown target kind 'checkers'; the registered kinds of "
-                       r"\[board\] are 'chessboard', 'circles'"):
+                       r"\[board\] are 'charuco', 'chessboard', 'circles'"):
         board_scene(data)
     data = small()
     data["camera"]["resolution_px"] = [4096, 4096]

@@ -36,7 +36,7 @@ def test_two_prisms_are_written_as_optics_tables_in_order():
     (lambda t: t + "\n[collimators]\nangles_deg = [0]\ndiameter_arcmin = 2\n", "collimators",
      r"give exactly one of \[board\], \[collimators\], \[plate\] and \[target\]"),
     (lambda t: t.replace("[plate]", '[target]\nkind = "hole_board"'), "target.kind",
-     r"unknown target kind 'hole_board'; the registered kinds are 'chessboard', 'circles', 'collimators', 'plate'"),
+     r"unknown target kind 'hole_board'; the registered kinds are 'charuco', 'chessboard', 'circles', 'collimators', 'plate'"),
     (lambda t: t + '\n[[optics]]\nkind = "prism"\n', "optics", r"either as one section of its own \(\[prism\]\)"),
     (lambda t: t.replace("[prism]\n", '[[optics]]\nkind = "doublet"\n'), "optics[0].kind",
      r"unknown optic kind 'doublet'; the registered kinds are 'lens', 'prism'"),
