@@ -175,13 +175,17 @@ def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.S
             record["render"]["window_sampling"] = sampling
             if sampling == "adaptive":
                 record["render"]["adaptive_sampling"] = ADAPTIVE_WINDOWS
+            cycles_before = cycles_seconds()
             if sampling is not None:
                 seconds, cpu, rerendered = _render_windows(plan.exposures[exposure], sampling, bpy_scene, Path(tmp),
                                                            verbose, lambda built=built: seams_mm(scene, built),
                                                            progress)
             else:
                 (seconds, cpu), rerendered = _render_still(exposure, verbose, progress), None
-            record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3)}
+            cycles = [b - a for a, b in zip(cycles_before, cycles_seconds())]
+            record["exposures"][exposure] = {"file": name, "seconds": round(seconds, 3), "cpu_seconds": round(cpu, 3),
+                                             "cycles_seconds": round(cycles[0], 3),
+                                             "cycles_cpu_seconds": round(cycles[1], 3)}
             if rerendered is not None:
                 record["exposures"][exposure]["rerendered"] = rerendered
         for exposure, name in EXPOSURE_FILES.items():
@@ -235,13 +239,25 @@ def _render_still(exposure: str, verbose: bool, progress: Callback = silent) -> 
     return meter.finish()
 
 
+_CYCLES_CLOCK = [0.0, 0.0]  # wall, CPU seconds this process has spent inside Cycles renders (``_cycles``)
+
+
+def cycles_seconds() -> tuple[float, float]:
+    """(wall, CPU) seconds this process has spent inside Cycles' renders (``bpy.ops.render.render``), so far:
+    what a render's seconds are beside its scene build, windows and saving (scene.json's ``cycles_*``)."""
+    return _CYCLES_CLOCK[0], _CYCLES_CLOCK[1]
+
+
 def _cycles(progress: _Progress, verbose: bool) -> None:
     """One Cycles render of the current scene to its ``render.filepath``, reporting to ``progress``."""
     bpy.app.handlers.render_stats.append(progress)
+    wall, cpu = time.perf_counter(), process_cpu_seconds()
     try:
         with _quiet_stdout(not verbose):
             bpy.ops.render.render(write_still=True)
     finally:
+        _CYCLES_CLOCK[0] += time.perf_counter() - wall
+        _CYCLES_CLOCK[1] += process_cpu_seconds() - cpu
         bpy.app.handlers.render_stats.remove(progress)
 
 

@@ -30,6 +30,7 @@ from .. import __version__, render_folder
 from ..imaging.sensor import Sensor
 from ..outputs import commit
 from ..outputs.atomic import write_bytes, write_text
+from ..outputs.clock import Stages, process_cpu_seconds
 from ..outputs.progress import Callback, Step, silent
 from ..scene import model, reader
 from ..scene.errors import InputError, shorten
@@ -49,12 +50,27 @@ SCHEDULER_TIMEOUT_S = 3.0
 # --------------------------------------------------------------------------- one item, on a worker
 
 
+STAGES = ("scheduler", "setup", "scene_build", "cycles", "windows", "truth", "sensor", "analysis_exr",
+          "analysis_png", "writing")
+"""An item's stages, as ``item.json``'s ``stages`` and the manifest's ``cpu_s_<stage>``, ``wall_s_<stage>`` record
+them (docs/sweeps.md): ``scheduler`` the worker process's CPU between its previous item and this one (Dask's
+own work: receiving the task, heartbeats; for a worker's first item, its start-up), then, in the item's
+task: ``setup`` (importing the renderer, the item's scene file), ``scene_build`` (the render's Blender
+session, scene build, exact render plan, stamping the EXRs), ``cycles`` (inside Cycles' renders),
+``windows`` (a region render's windows read back, the re-render selection, the frame pasted and saved),
+``truth`` (truth.csv), ``sensor`` (the PNGs), ``analysis_exr``, ``analysis_png``, ``writing`` (scene.json,
+item.json, the files' digests, the rename)."""
+_WORKER_CLOCK: dict[str, tuple[float, float] | None] = {"last_end": None}  # (wall, CPU) when its last item ended
+
+
 def render_item(task: dict[str, Any]) -> dict[str, Any]:
     """The Dask task: render one item into a staging folder and rename it into ``items/<id>/``.
 
     Imports the renderer here (a worker process imports bpy once, at its first item).
     """
-    start, cpu0 = time.perf_counter(), time.process_time()
+    clock = Stages()
+    last = _WORKER_CLOCK["last_end"]
+    between = (None if last is None else clock.start_wall - last[0], clock.start_cpu - (last[1] if last else 0.0))
     out = Path(task["out"])
     item_id = task["id"]
     final = out / ITEMS_DIR / item_id
@@ -73,45 +89,34 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         scene_dict["render"]["threads"] = threads
         toml = reader.dumps_toml(reader.from_dict(scene_dict, str(scene_file)))
         write_text(scene_file, toml)
+        clock.lap("setup")
         with contextlib.redirect_stderr(io.StringIO()):
             render_exposures(scene_file, out_dir=staging)
+        clock.lap("scene_build")
+        record = json.loads((staging / render_folder.SCENE_FILE).read_text(encoding="utf-8"))
+        _split_render(clock, record["exposures"].values())
         write_text(staging / ITEM_SCENE, toml)
         scene = reader.from_dict(task["scene"], f"{ITEMS_DIR}/{item_id}/{render_folder.SCENE_FILE}")
+        clock.lap("writing")
         write_text(staging / TRUTH_CSV, truth_csv(scene))
+        clock.lap("truth")
         sensor = Sensor(**{k: v for k, v in task["sensor"].items() if k in Sensor.__dataclass_fields__}) \
             if task["sensor"] else None
         if sensor is not None:
             write_sensor_images(staging, scene, sensor, task["seed"], task["index"])
-        record = json.loads((staging / render_folder.SCENE_FILE).read_text(encoding="utf-8"))
+        clock.lap("sensor")
         record["scene_file"] = f"{ITEMS_DIR}/{item_id}/{ITEM_SCENE}"
         record["sensor"] = task["sensor"]
         record["sweep_item"] = {"id": item_id, "index": task["index"], "varied": task["varied"],
                                 "digest": task["digest"]}
         write_text(staging / render_folder.SCENE_FILE, json.dumps(record, indent=2) + "\n")
+        clock.lap("writing")
         analysis = {"exr": _analysis_errors(staging, "exr")}
+        clock.lap("analysis_exr")
         if sensor is not None:
             analysis["png"] = _analysis_errors(staging, "png")
-        import resource
-        result = {
-            "format": ITEM_FORMAT,
-            "id": item_id,
-            "index": task["index"],
-            "digest": task["digest"],
-            "varied": task["varied"],
-            "render_seed": task["scene"]["render"]["seed"],
-            "sensor": task["sensor"],
-            "status": "done",
-            "seconds": time.perf_counter() - start,
-            "cpu_seconds_worker_process": time.process_time() - cpu0,
-            "render_cpu_seconds": sum(e["cpu_seconds"] for e in record["exposures"].values()),
-            "cycles_threads": threads,
-            "worker_pid": os.getpid(),
-            "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            "blender": record["versions"]["blender"],  # as the renderer recorded it in scene.json
-            "analysis": analysis,
-            "files": files_record(staging),
-        }
-        write_text(staging / ITEM_JSON, json.dumps(result, indent=2) + "\n")
+        clock.lap("analysis_png")
+        result = _item_result(task, record, threads, analysis, staging, clock, between)
         final.parent.mkdir(parents=True, exist_ok=True)
         try:
             os.rename(staging, final)  # the item is complete only now
@@ -123,6 +128,54 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
         scene_file.unlink(missing_ok=True)
+        _WORKER_CLOCK["last_end"] = (time.perf_counter(), process_cpu_seconds())
+
+
+def _split_render(clock: Stages, exposures: Any) -> None:
+    """Of the render's stage (``scene_build``), move what its exposures spent inside Cycles into ``cycles`` and
+    the rest of the exposures' own seconds (windows read back, pasted, the frame saved) into ``windows``."""
+    exposures = list(exposures)
+    cycles = [sum(e.get(f"cycles_{k}", 0.0) for e in exposures) for k in ("seconds", "cpu_seconds")]
+    own = [sum(e[k] for e in exposures) for k in ("seconds", "cpu_seconds")]
+    clock.split("scene_build", "cycles", *cycles)
+    clock.split("scene_build", "windows", own[0] - cycles[0], own[1] - cycles[1])
+
+
+def _item_result(task: dict[str, Any], record: dict[str, Any], threads: int, analysis: dict[str, Any],
+                 staging: Path, clock: Stages, between: tuple[float | None, float]) -> dict[str, Any]:
+    """``item.json``'s record, written last into ``staging``: the seconds by stage (``STAGES``) cover the task
+    from its start to the file digests; ``item.json``'s own write and the rename are not in them."""
+    import resource
+
+    result = {
+        "format": ITEM_FORMAT,
+        "id": task["id"],
+        "index": task["index"],
+        "digest": task["digest"],
+        "varied": task["varied"],
+        "render_seed": task["scene"]["render"]["seed"],
+        "sensor": task["sensor"],
+        "status": "done",
+        "cycles_threads": threads,
+        "worker_pid": os.getpid(),
+        "worker_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "blender": record["versions"]["blender"],  # as the renderer recorded it in scene.json
+        "analysis": analysis,
+        "files": files_record(staging),
+    }
+    clock.lap("writing")
+    laps = clock.as_dict()
+    result.update({
+        "seconds": clock.elapsed()[0],
+        "cpu_seconds_worker_process": clock.elapsed()[1],
+        "render_cpu_seconds": sum(e["cpu_seconds"] for e in record["exposures"].values()),
+        "cycles_cpu_seconds": sum(e.get("cycles_cpu_seconds", 0.0) for e in record["exposures"].values()),
+        "stages": {"scheduler": {"wall_s": None if between[0] is None else round(between[0], 4),
+                                 "cpu_s": round(between[1], 4)},
+                   **{name: laps.get(name, {"wall_s": 0.0, "cpu_s": 0.0}) for name in STAGES[1:]}},
+    })
+    write_text(staging / ITEM_JSON, json.dumps(result, indent=2) + "\n")
+    return result
 
 
 def _blender_scripts_dir(path: str) -> bool:
@@ -271,6 +324,17 @@ MANIFEST_TAIL = ("render_seed", "labelled_rms_before_px", "labelled_rms_after_px
                  "warning", "error")
 """The analyzer's own error: its labelled targets against their centroid truth (``score``'s ``rms_px`` is
 another number: detections matched to the truth nearest first, docs/sweeps.md)."""
+COST_COLUMNS = ("cpu_s", *(f"cpu_s_{s}" for s in STAGES), *(f"wall_s_{s}" for s in STAGES))
+"""The item's CPU seconds in its task (``cpu_s``: every stage but ``scheduler``) and each stage's (``STAGES``)."""
+
+
+def cost_cells(info: dict[str, Any]) -> list[Any]:
+    """The manifest's ``COST_COLUMNS`` of an item's ``item.json`` (None where it records none)."""
+    stages = info.get("stages") or {}
+    cells = [info.get("cpu_seconds_worker_process")]
+    for kind in ("cpu_s", "wall_s"):
+        cells += [(stages.get(name) or {}).get(kind) for name in STAGES]
+    return cells
 
 
 def item_warnings(info: dict[str, Any]) -> list[str]:
@@ -301,7 +365,7 @@ def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Coun
     done, warn (its own analysis warned), failed, pending."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(("id", "status", "seconds", *sweep.varied_keys, *MANIFEST_TAIL))
+    writer.writerow(("id", "status", "seconds", *sweep.varied_keys, *MANIFEST_TAIL, *COST_COLUMNS))
     statuses: Counter = Counter()
 
     def cell(v: Any) -> str:
@@ -320,7 +384,8 @@ def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Coun
                          item.scene["render"]["seed"],
                          cell(exr.get("rms_before_px")), cell(exr.get("rms_after_px")), cell(exr.get("worst_px")),
                          cell(png.get("rms_before_px")), cell(png.get("rms_after_px")), cell(png.get("worst_px")),
-                         shorten(warnings[0]) if warnings else "", shorten(error.splitlines()[0]) if error else ""))
+                         shorten(warnings[0]) if warnings else "", shorten(error.splitlines()[0]) if error else "",
+                         *(cell(None if v is None else round(v, 4)) for v in cost_cells(info))))
     return buf.getvalue(), statuses
 
 
@@ -442,6 +507,13 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
 
 
+def item_task(out: Path, sweep: Sweep, item: Item, workers_per_host: dict[str, int] | None = None) -> dict[str, Any]:
+    """``render_item``'s task for ``item`` of ``sweep`` into the sweep folder ``out``."""
+    return {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
+            "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
+            "workers_per_host": workers_per_host or {}}
+
+
 def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
                 failed: dict[str, str], start: float, say: Callback) -> None:
     from distributed import as_completed
@@ -454,9 +526,7 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
         per_host[info["host"]] = per_host.get(info["host"], 0) + 1
     futures = {}
     for item in todo:
-        task = {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
-                "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
-                "workers_per_host": per_host}
+        task = item_task(out, sweep, item, per_host)
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
                             pure=False)
         futures[fut] = item.id
