@@ -280,7 +280,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .studies.sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                    progress=args.progress)
+                    progress=args.progress, png_analysis=args.png_analysis)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
           f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {run.warned} warn, "
           f"{len(run.failed)} failed); manifest: {run.out / 'manifest.csv'}")
@@ -392,6 +392,8 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
                    "dask scheduler, or a dask-jobqueue / dask-kubernetes cluster's) whose workers have prismlab "
                    "installed and see --out")
     _flag(p, "--force", "replace the items of another sweep in --out")
+    _flag(p, "--png-analysis", "analyze each item's sensor PNGs too, as its EXRs (the manifest's png_* columns); "
+          "by default only the EXRs, the PNGs being measured when asked (prismlab score, analyze --images png)")
     _quiet_option(p)
 
 

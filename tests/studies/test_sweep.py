@@ -68,7 +68,7 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
     # 1. Start the sweep on 2 local workers and SIGKILL it (client, scheduler, nannies, workers) as soon as
     #    the first item is complete.
     proc = subprocess.Popen([sys.executable, "-m", "prismlab", "sweep", str(sweep_file), "--out", str(out),
-                             "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             "--workers", "2", "--png-analysis"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 600
@@ -96,7 +96,7 @@ def test_sweep_killed_and_resumed_on_two_workers(tmp_path):
                 answers[url] = response.status
                 assert b"bokeh" in response.read().lower()
 
-    run = run_sweep(sweep_file, out, workers=2, progress=progress)
+    run = run_sweep(sweep_file, out, workers=2, progress=progress, png_analysis=True)
     assert list(answers.values()) == [200]
     assert run.failed == {}
     assert run.already_done == len(before_kill)

@@ -78,7 +78,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         return {"id": item_id, "status": "done", "skipped": True}
     if "bpy" not in sys.modules:  # a client that imported bpy passed Blender's script folders on in sys.path
         sys.path[:] = [p for p in sys.path if not _blender_scripts_dir(p)]
-    from ..blender.render import render_exposures  # lazy: only workers import bpy
+    from ..blender.render import render_fresh  # lazy: only workers import bpy
 
     threads = _worker_threads(task.get("workers_per_host") or {})
     tag = f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -88,10 +88,12 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         scene_dict = copy.deepcopy(task["scene"])
         scene_dict["render"]["threads"] = threads
         toml = reader.dumps_toml(reader.from_dict(scene_dict, str(scene_file)))
-        write_text(scene_file, toml)
+        # the scene render_exposures would read back from that file; its geometry was checked (check_scene)
+        # before the sweep began (load_sweep), so it is rendered as it is, not traced and checked again
+        run_scene = reader.loads(toml, str(scene_file))
         clock.lap("setup")
         with contextlib.redirect_stderr(io.StringIO()):
-            render_exposures(scene_file, out_dir=staging)
+            render_fresh(run_scene, staging, scene_file=str(scene_file))
         clock.lap("scene_build")
         record = json.loads((staging / render_folder.SCENE_FILE).read_text(encoding="utf-8"))
         _split_render(clock, record["exposures"].values())
@@ -113,7 +115,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         clock.lap("writing")
         analysis = {"exr": _analysis_errors(staging, "exr")}
         clock.lap("analysis_exr")
-        if sensor is not None:
+        if sensor is not None and task.get("png_analysis"):
             analysis["png"] = _analysis_errors(staging, "png")
         clock.lap("analysis_png")
         result = _item_result(task, record, threads, analysis, staging, clock, between)
@@ -446,11 +448,13 @@ def dashboard_link(client: Any) -> str | None:
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
-              progress: Callback = silent) -> SweepRun:
+              progress: Callback = silent, png_analysis: bool = False) -> SweepRun:
     """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
     (arguments, the sweep file and every item, the output folder, the scheduler's address) comes before
     anything is written.  ``progress`` is called back with lines (the items to render, the dashboard's
-    address) and a ``Step`` of ``sweep`` per item finished."""
+    address) and a ``Step`` of ``sweep`` per item finished.  ``png_analysis``: each item's sensor images are
+    analyzed too (the manifest's ``png_*`` columns; otherwise empty: ``prismlab analyze --images png`` or
+    ``prismlab score`` measure them when asked)."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
@@ -476,7 +480,7 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
             say = progress
             say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
             if todo:
-                _render_all(out, sweep, todo, client, done, rendered, failed, start, say)
+                _render_all(out, sweep, todo, client, done, rendered, failed, start, say, png_analysis)
         finally:
             if client is not None:
                 cluster = getattr(client, "cluster", None)
@@ -507,15 +511,17 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
 
 
-def item_task(out: Path, sweep: Sweep, item: Item, workers_per_host: dict[str, int] | None = None) -> dict[str, Any]:
-    """``render_item``'s task for ``item`` of ``sweep`` into the sweep folder ``out``."""
+def item_task(out: Path, sweep: Sweep, item: Item, workers_per_host: dict[str, int] | None = None,
+              png_analysis: bool = False) -> dict[str, Any]:
+    """``render_item``'s task for ``item`` of ``sweep`` into the sweep folder ``out`` (``png_analysis``: the
+    analyzer on the sensor's PNGs too, as on the EXRs)."""
     return {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
             "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
-            "workers_per_host": workers_per_host or {}}
+            "workers_per_host": workers_per_host or {}, "png_analysis": png_analysis}
 
 
 def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
-                failed: dict[str, str], start: float, say: Callback) -> None:
+                failed: dict[str, str], start: float, say: Callback, png_analysis: bool = False) -> None:
     from distributed import as_completed
 
     link = dashboard_link(client)
@@ -526,7 +532,7 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
         per_host[info["host"]] = per_host.get(info["host"], 0) + 1
     futures = {}
     for item in todo:
-        task = item_task(out, sweep, item, per_host)
+        task = item_task(out, sweep, item, per_host, png_analysis)
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
                             pure=False)
         futures[fut] = item.id
