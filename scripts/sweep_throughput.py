@@ -1,47 +1,113 @@
-"""Throughput of ``prismlab sweep`` with 1 and 2 local workers, measured in one run (docs/sweeps.md).
+"""The sweep benchmark: ``prismlab sweep`` with 1 and 2 local workers in one run, its cost by stage (docs/bench.md).
 
-    python scripts/sweep_throughput.py sweeps/noise_blur.toml --out renders/sweeps/throughput
+    python scripts/sweep_throughput.py sweeps/throughput.toml --out renders/sweeps/throughput [--workers 1 2]
 
-Renders the sweep afresh once per worker count (into OUT/workers-N/), then prints a Markdown table:
-items, wall seconds, items per hour, the CPU seconds per item (all of it, and Cycles'), the largest worker's peak
-memory, and the machine's load average before and after.
+Renders the sweep afresh once per worker count (into OUT/workers-N/), then a standalone ``prismlab render`` of
+its first item's scene file (its own process, Blender's start-up included); prints Markdown tables and writes
+OUT/throughput.json:
+
+* per worker count: items, wall seconds, items per hour, CPU seconds per item of the whole process tree
+  (client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
+  Cycles CPU, their ratios (item / Cycles, item / the standalone render), the largest worker's peak memory,
+  the load average before and after;
+* per worker count: the median CPU seconds of each stage (the manifest's ``cpu_s_<stage>``, docs/sweeps.md).
+
+CPU seconds barely move with the machine's load; wall seconds and items per hour do: read them with the load.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-from prismlab.studies.sweep import run_sweep
-from prismlab.studies.items import ITEM_JSON
-from prismlab.studies.sweep_folder import ITEMS_DIR
+import pandas as pd
+
+from prismlab.studies.sweep import STAGES, run_sweep
+from prismlab.studies.items import ITEM_JSON, ITEM_SCENE
+from prismlab.studies.sweep_folder import ITEMS_DIR, MANIFEST
 
 
-def measure(sweep: Path, out: Path, workers: int) -> dict:
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
+def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
+    """One fresh sweep on ``workers`` local workers: its rate and its costs."""
     shutil.rmtree(out, ignore_errors=True)
     load = os.getloadavg()
-    start = time.perf_counter()
-    run = run_sweep(sweep, out, workers=workers, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    start, own, children = time.perf_counter(), _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
+    run = run_sweep(sweep, out, workers=workers, progress=lambda line: print(line, file=sys.stderr, flush=True),
+                    png_analysis=png_analysis)
     wall = time.perf_counter() - start
+    client_cpu = _cpu(resource.RUSAGE_SELF) - own  # the client and the scheduler (LocalCluster runs it here)
+    workers_cpu = _cpu(resource.RUSAGE_CHILDREN) - children  # nannies and workers, reaped when the cluster closed
     items = [json.loads(p.read_text()) for p in sorted((out / ITEMS_DIR).glob(f"*/{ITEM_JSON}"))]
+    frame = pd.read_csv(out / MANIFEST, dtype={"id": str})
+    n = len(run.rendered)
     return {
         "workers": workers,
-        "items": len(run.rendered),
+        "items": n,
         "failed": len(run.failed),
         "wall_s": wall,
-        "items_per_hour": 3600.0 * len(run.rendered) / wall,
-        "median_item_s": statistics.median(i["seconds"] for i in items),
-        "median_render_cpu_s": statistics.median(i["render_cpu_seconds"] for i in items),
-        "median_worker_cpu_s": statistics.median(i["cpu_seconds_worker_process"] for i in items),
+        "items_per_hour": 3600.0 * n / wall,
+        "tree_cpu_s": client_cpu + workers_cpu,
+        "client_scheduler_cpu_s": client_cpu,
+        "workers_cpu_s": workers_cpu,
+        "tree_cpu_s_per_item": (client_cpu + workers_cpu) / n,
+        "median_item_wall_s": statistics.median(i["seconds"] for i in items),
+        "median_item_cpu_s": float(frame["cpu_s"].median()),
+        "median_cycles_cpu_s": float(frame["cpu_s_cycles"].median()),
+        "median_item_over_cycles": float((frame["cpu_s"] / frame["cpu_s_cycles"]).median()),
+        "stages_median_cpu_s": {s: float(frame[f"cpu_s_{s}"].median()) for s in STAGES},
+        "stages_median_wall_s": {s: float(frame[f"wall_s_{s}"].median()) for s in STAGES},
         "max_worker_rss_mb": max(i["worker_max_rss_mb"] for i in items),
+        "cycles_threads": sorted({i["cycles_threads"] for i in items}),
         "load_before": load,
         "load_after": os.getloadavg(),
     }
+
+
+def standalone(scene_toml: Path, out: Path) -> dict:
+    """``prismlab render`` of one item's scene file in a process of its own: its CPU seconds (the whole process,
+    Blender's start-up included) and wall seconds."""
+    load = os.getloadavg()
+    start, children = time.perf_counter(), _cpu(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-m", "prismlab", "render", str(scene_toml), "--out", str(out), "--force"],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return {"scene": str(scene_toml), "cpu_s": _cpu(resource.RUSAGE_CHILDREN) - children,
+            "wall_s": time.perf_counter() - start, "load_before": load, "load_after": os.getloadavg()}
+
+
+def tables(rows: list[dict], alone: dict | None) -> str:
+    lines = ["| workers | items | wall s | items/hour | tree CPU s / item (of it client + scheduler) | "
+             "median item CPU s | median Cycles CPU s | item / Cycles | item / standalone render | "
+             "peak worker RSS MB | load before → after |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        vs = f"{r['median_item_cpu_s'] / alone['cpu_s']:.2f}" if alone else "—"
+        lines.append(f"| {r['workers']} | {r['items']} | {r['wall_s']:.0f} | {r['items_per_hour']:.0f} | "
+                     f"{r['tree_cpu_s_per_item']:.2f} ({r['client_scheduler_cpu_s'] / r['items']:.2f}) | "
+                     f"{r['median_item_cpu_s']:.2f} | {r['median_cycles_cpu_s']:.2f} | "
+                     f"{r['median_item_over_cycles']:.2f} | {vs} | {r['max_worker_rss_mb']:.0f} | "
+                     f"{r['load_before'][0]:.1f} → {r['load_after'][0]:.1f} |")
+    if alone:
+        lines += ["", f"standalone `prismlab render` of item 0000: {alone['cpu_s']:.2f} CPU s, {alone['wall_s']:.1f} s "
+                  f"wall, load {alone['load_before'][0]:.1f} → {alone['load_after'][0]:.1f}"]
+    lines += ["", "| workers | " + " | ".join(STAGES) + " |", "|---:" * (len(STAGES) + 1) + "|"]
+    for r in rows:
+        lines.append(f"| {r['workers']} | " + " | ".join(f"{r['stages_median_cpu_s'][s]:.2f}" for s in STAGES) + " |")
+    if len(rows) == 2 and rows[0]["items_per_hour"]:
+        lines += ["", f"{rows[1]['workers']} workers / {rows[0]['workers']}: "
+                  f"{rows[1]['items_per_hour'] / rows[0]['items_per_hour']:.2f} × the items per hour"]
+    return "\n".join(lines)
 
 
 def main() -> int:
@@ -49,16 +115,16 @@ def main() -> int:
     parser.add_argument("sweep")
     parser.add_argument("--out", default="renders/sweeps/throughput")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--png-analysis", action="store_true", help="as prismlab sweep --png-analysis")
+    parser.add_argument("--no-standalone", action="store_true", help="skip the standalone render")
     args = parser.parse_args()
-    rows = [measure(Path(args.sweep), Path(args.out) / f"workers-{n}", n) for n in args.workers]
-    print(f"{args.sweep} on {os.cpu_count()} cores")
-    print("| workers | items | wall s | items/hour | median item s | median item CPU s (Cycles) | peak worker RSS MB | load before → after |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---|")
-    for r in rows:
-        print(f"| {r['workers']} | {r['items']} | {r['wall_s']:.0f} | {r['items_per_hour']:.0f} | {r['median_item_s']:.1f} | "
-              f"{r['median_worker_cpu_s']:.1f} ({r['median_render_cpu_s']:.1f}) | {r['max_worker_rss_mb']:.0f} | "
-              f"{r['load_before'][0]:.1f} → {r['load_after'][0]:.1f} |")
-    (Path(args.out) / "throughput.json").write_text(json.dumps(rows, indent=2) + "\n")
+    out = Path(args.out)
+    rows = [measure(Path(args.sweep), out / f"workers-{n}", n, args.png_analysis) for n in args.workers]
+    alone = None if args.no_standalone else standalone(
+        out / f"workers-{args.workers[0]}" / ITEMS_DIR / "0000" / ITEM_SCENE, out / "standalone")
+    text = tables(rows, alone)
+    print(f"{args.sweep} on {os.cpu_count()} cores\n\n{text}")
+    (out / "throughput.json").write_text(json.dumps({"rows": rows, "standalone": alone}, indent=2) + "\n")
     return 0
 
 
