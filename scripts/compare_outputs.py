@@ -9,7 +9,7 @@ the same Python (this venv, ``PYTHONPATH`` pointed at each tree's ``addon/``) bo
 methods and ``fit``; and once ``model`` for every table and figure and ``report --quick``.  Then every
 file written and every command's stdout, stderr and exit status are compared: files ``cmp``-identical,
 EXR pixels bitwise and their headers, JSON and text after setting aside what is not the code's output —
-timings (JSON keys ``seconds``, ``cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``;
+timings (JSON keys ``seconds``, ``cpu_seconds``, ``cycles_seconds``, ``cycles_cpu_seconds``, ``timings``; EXR ``prismlab:seconds``/``cpu_seconds``;
 the seconds in the progress lines on stderr, analyze's "in N s:", report.md's "N s wall, N CPU s
 (load average ...)" and "Made: <date>") and paths (each tree's root, its presets folder, its output folder).
 
@@ -39,7 +39,7 @@ import OpenEXR
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = ("table3", "table4", "table6", "table7", "fig1", "fig2", "fig3", "fig4")
-TIMING_KEYS = {"seconds", "cpu_seconds", "timings"}
+TIMING_KEYS = {"seconds", "cpu_seconds", "timings", "cycles_seconds", "cycles_cpu_seconds"}
 EXR_TIMING = {"prismlab:seconds", "prismlab:cpu_seconds"}
 # What reports how long a command took or when it ran (analyze's first line, report.md): set aside.
 TIMING_LINES = re.compile(r"[\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+(?: at the end)?\)|(?<=^analyzed )(.*) in [\d.]+ s:"
