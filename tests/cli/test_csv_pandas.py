@@ -148,3 +148,21 @@ def test_the_reports_summary_csv():
             document.not_recreated("§3", "3", "negligible", "needs a lens")]
     frame = _check(document.summary_csv(rows), "summary.csv")
     assert list(frame["key"].fillna("")) == ["t4", "", ""] and frame["measured"].dtype.kind == "f"
+
+
+class _Float64Like(float):
+    """A float subclass whose repr names its type, as numpy >= 2's np.float64 does ('np.float64(0.1)')."""
+
+    def __repr__(self) -> str:
+        return f"np.float64({float(self)!r})"
+
+
+def test_numpy_2_floats_are_written_as_numbers():
+    from prismlab.outputs.tables import Table
+    from prismlab.report.model_tables import round_half_up
+    from prismlab.scene.reader import _toml_value
+
+    x = _Float64Like(0.1)
+    assert Table(("a",), ((x,),)).to_csv() == "a\n0.1\n"
+    assert _toml_value(x) == "0.1"
+    assert round_half_up(_Float64Like(0.125), 2) == 0.13

@@ -24,7 +24,7 @@ class Table:
             return ""
         if isinstance(value, float):
             if csv_mode:
-                return repr(value)
+                return repr(float(value))  # np.float64 too: numpy >= 2 would write 'np.float64(...)'
             return f"{value:.{self.digits.get(column, self.places)}f}"
         return str(value)
 

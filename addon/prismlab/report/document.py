@@ -119,7 +119,7 @@ def summary_csv(rows: Sequence[Row]) -> str:
     writer = csv.DictWriter(buf, fieldnames=list(Row("", "").record()), lineterminator="\n")
     writer.writeheader()
     for rec in records:
-        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in rec.items()})
+        writer.writerow({k: ("" if v is None else repr(float(v)) if isinstance(v, float) else v) for k, v in rec.items()})
     return buf.getvalue()
 
 

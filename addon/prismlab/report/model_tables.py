@@ -70,7 +70,7 @@ def model_table(name: str) -> Table:
 
 def round_half_up(x: float, digits: int) -> float:
     """Round as printed tables do (halves away from zero), on the decimal value of ``x``."""
-    return float(Decimal(repr(x)).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
+    return float(Decimal(repr(float(x))).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_UP))
 
 
 def paper_ratio(numerator_mm: float, denominator_mm: float | Decimal) -> float:

@@ -337,8 +337,10 @@ def dumps_toml(scene: Scene) -> str:
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
+    if isinstance(value, float):
+        return repr(float(value))  # np.float64 too (numpy >= 2's repr names the type)
+    if isinstance(value, int):
+        return repr(int(value))
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, list):

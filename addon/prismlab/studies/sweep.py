@@ -371,7 +371,7 @@ def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Coun
     statuses: Counter = Counter()
 
     def cell(v: Any) -> str:
-        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+        return "" if v is None else (repr(float(v)) if isinstance(v, float) else str(v))
 
     for item in sweep.items:
         info = _item_info(out, item)
