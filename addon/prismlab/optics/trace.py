@@ -332,12 +332,31 @@ class TargetTruth:
     centroid_after: tuple[float, float]
 
 
+_TRUTHS: dict[tuple[str, int], tuple[TargetTruth, ...]] = {}  # the last few scenes' truth (``truth``)
+TRUTHS_KEPT = 4
+
+
 def truth(scene: Scene, outline_points: int = 256) -> tuple[TargetTruth, ...]:
     """Point and centroid truth of every feature in both exposures.
 
     The same Newton solves as ``image_point_px`` and ``image_centroid_px``
     feature by feature, computed for all features together (``_solve_groups``).
+    Kept for the last ``TRUTHS_KEPT`` scenes, by the scene file's geometry (all but its title and
+    ``[render]``, which the trace never reads): a sweep item's ``truth.csv`` and its analysis trace one scene.
     """
+    import json
+
+    geometry = {k: v for k, v in scene.to_dict().items() if k not in ("title", "render")}
+    key = (json.dumps(geometry, sort_keys=True, default=repr), outline_points)
+    if key not in _TRUTHS:
+        while len(_TRUTHS) >= TRUTHS_KEPT:
+            del _TRUTHS[next(iter(_TRUTHS))]
+        _TRUTHS[key] = _truth(scene, outline_points)
+    return _TRUTHS[key]
+
+
+def _truth(scene: Scene, outline_points: int) -> tuple[TargetTruth, ...]:
+    """``truth``, traced."""
     targets = scene.targets()
     points, centroids = {}, {}
     for exposure in EXPOSURES:

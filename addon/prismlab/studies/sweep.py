@@ -362,9 +362,11 @@ def item_warnings(info: dict[str, Any]) -> list[str]:
     return out
 
 
-def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Counter]:
-    """``manifest.csv`` (one row per item, read from the item folders) and the count of each status:
-    done, warn (its own analysis warned), failed, pending."""
+def manifest(out: Path, sweep: Sweep, failed: dict[str, str],
+             infos: dict[str, dict[str, Any]] | None = None) -> tuple[str, Counter]:
+    """``manifest.csv`` (one row per item, read from the item folders, or from ``infos``: each item's
+    ``_item_info`` as the client last read it) and the count of each status: done, warn (its own analysis
+    warned), failed, pending."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(("id", "status", "seconds", *sweep.varied_keys, *MANIFEST_TAIL, *COST_COLUMNS))
@@ -374,7 +376,7 @@ def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Coun
         return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
 
     for item in sweep.items:
-        info = _item_info(out, item)
+        info = _item_info(out, item) if infos is None else infos.get(item.id, {})
         warnings = item_warnings(info) if info else []
         status = ("warn" if warnings else "done") if info else ("failed" if item.id in failed else "pending")
         statuses[status] += 1
@@ -391,9 +393,10 @@ def manifest(out: Path, sweep: Sweep, failed: dict[str, str]) -> tuple[str, Coun
     return buf.getvalue(), statuses
 
 
-def manifest_csv(out: Path, sweep: Sweep, failed: dict[str, str]) -> str:
+def manifest_csv(out: Path, sweep: Sweep, failed: dict[str, str],
+                 infos: dict[str, dict[str, Any]] | None = None) -> str:
     """``manifest.csv``'s text (``manifest``)."""
-    return manifest(out, sweep, failed)[0]
+    return manifest(out, sweep, failed, infos)[0]
 
 
 def check_scheduler(address: str) -> str:
@@ -436,6 +439,11 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 DASHBOARD_ADDRESS = "127.0.0.1:8787"
+MANIFEST_EVERY_ITEM = 1000
+MANIFEST_INTERVAL_S = 10.0
+"""The manifest is rewritten after every item of a sweep of at most ``MANIFEST_EVERY_ITEM`` items; of a larger
+one at most every ``MANIFEST_INTERVAL_S`` (and after the last): 10 000 rows rewritten after each of 10 000
+items would be 45 GB written."""
 
 
 def dashboard_link(client: Any) -> str | None:
@@ -536,18 +544,26 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
                             pure=False)
         futures[fut] = item.id
-    for fut in as_completed(list(futures)):
+    by_id = {item.id: item for item in sweep.items}
+    infos = {i: _item_info(out, by_id[i]) for i in done}  # each item.json read once, as its item completes
+    warned = sum(bool(item_warnings(info)) for info in infos.values() if info)
+    written = time.perf_counter()
+    for k, fut in enumerate(as_completed(list(futures)), 1):
         item_id = futures[fut]
         try:
             result = fut.result()
             if not result.get("skipped"):
                 rendered.append(item_id)
             done.add(item_id)
+            infos[item_id] = _item_info(out, by_id[item_id])
+            warned += bool(infos[item_id] and item_warnings(infos[item_id]))
         except Exception as exc:  # a failed item is reported, the others go on
             failed[item_id] = f"{type(exc).__name__}: {exc}"
-        text, statuses = manifest(out, sweep, failed)
-        write_text(out / MANIFEST, text)
+        if len(sweep.items) <= MANIFEST_EVERY_ITEM or k == len(futures) or \
+                time.perf_counter() - written >= MANIFEST_INTERVAL_S:
+            write_text(out / MANIFEST, manifest_csv(out, sweep, failed, infos))
+            written = time.perf_counter()
         hours = (time.perf_counter() - start) / 3600.0
         rate = len(rendered) / hours if hours > 0 else 0.0
         say(Step("sweep", len(done), len(sweep.items), "done",
-                 f"{statuses['warn']} warn, {len(failed)} failed, {rate:.1f} items/h"))
+                 f"{warned} warn, {len(failed)} failed, {rate:.1f} items/h"))
