@@ -59,19 +59,29 @@ def _modules(package: Path) -> frozenset[str]:
     return frozenset(module_name(p, package) for p in package.rglob("*.py"))
 
 
-@functools.lru_cache(maxsize=None)
 def _parsed(path: Path) -> ast.Module:
-    return ast.parse(path.read_text(encoding="utf-8"), str(path))
+    return _parsed_text(path.read_text(encoding="utf-8"))
+
+
+@functools.lru_cache(maxsize=None)
+def _parsed_text(text: str) -> ast.Module:
+    """A module's tree, by its text: a copy of the package parses only the files that differ."""
+    return ast.parse(text)
 
 
 def imports_of(path: Path, package: Path = PACKAGE) -> list[tuple[int, str, str]]:
     """(line, imported prismlab module, the statement as written) of every import in ``path``; ``from X import
     y`` counts as an import of ``X.y`` when that is a module, else of ``X``."""
-    me = module_name(path, package)
-    base = me.split(".") if is_package(path) else me.split(".")[:-1]
-    modules = _modules(package)
+    return list(_imports_of(module_name(path, package), is_package(path), _modules(package),
+                            path.read_text(encoding="utf-8")))
+
+
+@functools.lru_cache(maxsize=None)
+def _imports_of(me: str, package_init: bool, modules: frozenset[str], source: str) -> tuple[tuple[int, str, str], ...]:
+    """``imports_of`` from everything it depends on (a copy of the package reads only the files that differ)."""
+    base = me.split(".") if package_init else me.split(".")[:-1]
     found = []
-    for node in ast.walk(_parsed(path)):
+    for node in ast.walk(_parsed_text(source)):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == "prismlab":
@@ -90,7 +100,7 @@ def imports_of(path: Path, package: Path = PACKAGE) -> list[tuple[int, str, str]
                     found.append((node.lineno, sub, text))
                 elif not (target == "prismlab" and alias.name in ROOT_NAMES_FOR_ALL):
                     found.append((node.lineno, target, text))
-    return found
+    return tuple(found)
 
 
 def back_imports(package: Path = PACKAGE) -> list[str]:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from matplotlib.path import Path as PolygonPath
 
 from conftest import SCENES
 from prismlab.render_folder import EXPOSURES
@@ -22,6 +21,8 @@ SCENE = SCENES / "aerial_150mm.toml"
 
 
 def _centres_inside(scene, exposure: str) -> np.ndarray:
+    from matplotlib.path import Path as PolygonPath  # here: the pure run collects this module too
+
     w, h = scene.camera.resolution_px
     inside = np.zeros((h, w), dtype=bool)
     for target in scene.targets():

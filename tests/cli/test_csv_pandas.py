@@ -10,7 +10,6 @@ import io
 import math
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 from board_scenes import board_scene, small
@@ -38,6 +37,8 @@ def _is_number(cell: str) -> bool:
 
 def _check(text: str, name: str) -> pd.DataFrame:
     """``text`` as pandas reads it by default, checked against the csv module's reading of it."""
+    import pandas as pd  # here, not at the top: only the worker running this module pays for it
+
     rows = list(csv.reader(io.StringIO(text)))
     header, body = rows[0], rows[1:]
     assert not header[0].startswith("#"), f"{name}: a comment line before the header"

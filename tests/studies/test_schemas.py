@@ -9,7 +9,6 @@ import json
 import tomllib
 from pathlib import Path
 
-import jsonschema
 import pytest
 
 from conftest import ROOT, SCENES
@@ -24,8 +23,15 @@ PRESETS = sorted(SCENES.glob("*.toml"))
 SWEEPS = sorted(SWEEPS_DIR.glob("*.toml"))
 
 
+def _draft7():
+    """jsonschema's draft-07 validator class, imported here: only the worker running this module pays for it."""
+    import jsonschema
+
+    return jsonschema.Draft7Validator
+
+
 def _validator(name: str) -> jsonschema.Draft7Validator:
-    return jsonschema.Draft7Validator(json.loads(schema.shipped_schema_path(name).read_text(encoding="utf-8")))
+    return _draft7()(json.loads(schema.shipped_schema_path(name).read_text(encoding="utf-8")))
 
 
 def _errors(name: str, data: dict) -> list[str]:
@@ -36,7 +42,7 @@ def _errors(name: str, data: dict) -> list[str]:
 def test_the_shipped_schema_is_the_generated_one_and_valid_draft_7(name, capsys):
     shipped = schema.shipped_schema_path(name).read_text(encoding="utf-8")
     assert shipped == schema.schema_text(name), f"regenerate {schema.shipped_schema_path(name).name}"
-    jsonschema.Draft7Validator.check_schema(json.loads(shipped))
+    _draft7().check_schema(json.loads(shipped))
     assert cli.main(["schema", name]) == 0
     assert capsys.readouterr().out == shipped
 
@@ -70,7 +76,7 @@ def test_the_scene_schema_follows_the_dataclasses_of_every_registered_kind():
 
 def test_a_kind_registered_later_appears_in_the_schema_and_is_checked():
     with toy_parts.registered():
-        validator = jsonschema.Draft7Validator(schema.scene_schema())
+        validator = _draft7()(schema.scene_schema())
         data = tomllib.loads(toy_parts.SCENE)
         assert list(validator.iter_errors(data)) == []
         reader.from_dict(data, "toy.toml")  # the reader takes it too
