@@ -4,6 +4,7 @@ half's CSVs with machine names, summary.csv, and one progress line per step."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import re
 from pathlib import Path
@@ -121,6 +122,9 @@ def test_summary_table_rows(report):
     assert float(rows["claim_eq8"]["exact"]) == pytest.approx(0.195, abs=0.01) and "0.27" in rows["claim_eq8"]["paper"]
     assert float(rows["claim_table4_ratios"]["exact"]) == pytest.approx(3.348, abs=0.002)
     assert rows["sec43_count_015"]["ok"] == "yes" and rows["table6"]["ok"] == "yes"
+    # Table 4's goal holds its U too: --quick's 1200² / 16-sample photograph has U of microns, so it is not met
+    t4 = rows["table4_worst"]
+    assert "U ≤ 0.05 µm" in t4["goal"] and float(t4["u"]) > 0.05 and t4["ok"] == "no", t4
 
 
 MACHINE = re.compile(r"\b\w+_(mm|um|deg|arcmin|px|percent)\b|\beps_?0\b|\beps_[A-Za-z]\b|\bbeta\b|_over_")
@@ -355,3 +359,16 @@ def test_sec_4_3_separations_match_the_paper():
             for r in conclusions.tolerance_separations().rows}
     assert rows[0.015]["point_of_symmetry_from_principal_point_mm"] == pytest.approx(0.030, abs=5e-4)
     assert math.isclose(rows[0.030]["D_r_45deg_mm"], 0.100, abs_tol=1e-3)
+
+
+def test_recorded_paths_are_relative_to_the_report_folder(report):
+    """The report is built in a staging folder and committed whole (test_report_commit.py): the paths its
+    photographs record name the report's folder's entries, never the staging folder."""
+    out = report.parent
+    curve3 = json.loads((out / "curve3" / "scene.json").read_text(encoding="utf-8"))
+    assert curve3["scene_file"] == "scenes/curve3.toml"
+    assert curve3["exposures"]["before"]["reused_from"] == "curve2"
+    assert json.loads((out / "curve3" / "summary.json").read_text(encoding="utf-8"))["folder"] == "curve3"
+    leaked = [str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and b".prismlab-new." in p.read_bytes()]
+    assert leaked == []
+    assert [p.name for p in out.parent.iterdir() if ".prismlab" in p.name] == []
