@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from prismlab.analysis import fit, synthetic
+from prismlab.analysis import coverage, fit, synthetic
 from prismlab.analysis.blobs import find_blobs
 from prismlab.analysis.inputs import load_render_folder
 
@@ -32,7 +32,7 @@ def edge_errors(folder_path: Path, exposure: str):
     p = np.array([(f.background, f.level, f.x, f.y, f.a11, f.a21, f.a22) for f in fits])
     half = np.full(len(fits), int(np.ceil(max(max(f.semi_axes_px) for f in fits))) + 3)
     xs, ys, vals, inside = fit._windows(image, blobs, half)
-    _, jac = fit._model(xs, ys, p)
+    _, jac = coverage.pixel_model(xs, ys, p)
     gx, gy = jac[..., 4], jac[..., 5]
     c = exact[ys.astype(int).clip(0, image.shape[0] - 1), xs.astype(int).clip(0, image.shape[1] - 1)]
     edge = inside & (c > 1e-9) & (c < 1 - 1e-9)

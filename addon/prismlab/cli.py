@@ -215,15 +215,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_scenes(args: argparse.Namespace) -> int:
     from .scene.presets import copy_presets, preset_names, preset_title
 
+    return _shipped_files(args, copy_presets, preset_names, preset_title)
+
+
+def _shipped_files(args: argparse.Namespace, copy, names, title) -> int:
+    """``scenes`` and ``sweeps``: the shipped files' names and titles, or with --copy the files written into a
+    folder (``copy(folder, force=...)`` returns their paths)."""
     if args.copy:
-        for path in copy_presets(Path(args.copy), force=args.force):
+        for path in copy(Path(args.copy), force=args.force):
             print(path)
         return 0
-    names = preset_names()
+    _print_titles(names(), title)
+    return 0
+
+
+def _print_titles(names: list[str], title) -> None:
     width = max(map(len, names))
     for name in names:
-        print(f"{name:<{width}}  {preset_title(name)}")
-    return 0
+        print(f"{name:<{width}}  {title(name)}")
 
 
 def _bench_samples(scenes: list[str]) -> list[int]:
@@ -239,25 +248,14 @@ def _cmd_docs(args: argparse.Namespace) -> int:
     if args.topic:
         sys.stdout.write(doc_path(args.topic).read_text(encoding="utf-8"))
         return 0
-    topics = doc_topics()
-    width = max(map(len, topics))
-    for topic in topics:
-        print(f"{topic:<{width}}  {doc_title(topic)}")
+    _print_titles(doc_topics(), doc_title)
     return 0
 
 
 def _cmd_sweeps(args: argparse.Namespace) -> int:
     from .scene.shipped import copy_sweeps, sweep_names, sweep_title
 
-    if args.copy:
-        for path in copy_sweeps(Path(args.copy), force=args.force):
-            print(path)
-        return 0
-    names = sweep_names()
-    width = max(map(len, names))
-    for name in names:
-        print(f"{name:<{width}}  {sweep_title(name)}")
-    return 0
+    return _shipped_files(args, copy_sweeps, sweep_names, sweep_title)
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:

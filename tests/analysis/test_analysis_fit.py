@@ -14,7 +14,7 @@ from conftest import SCENES
 import small_scenes
 from prismlab.render_folder import EXPOSURES
 from prismlab import cli
-from prismlab.analysis import fit, synthetic
+from prismlab.analysis import coverage, fit, synthetic
 from prismlab.analysis.blobs import find_blobs
 from prismlab.analysis.measure import analyze_folder
 from prismlab.optics import checks, trace
@@ -42,7 +42,7 @@ def test_ellipse_coverage_is_exact():
     # Axis-aligned: against the independent closed form of ``synthetic``.
     ref = np.zeros((40, 40))
     synthetic.paint_ellipse(ref, 19.37, 20.81, 7.3, 4.1)
-    cover = fit.ellipse_coverage(xs, ys, 19.37, 20.81, 7.3, 0.0, 4.1)
+    cover = coverage.ellipse_coverage(xs, ys, 19.37, 20.81, 7.3, 0.0, 4.1)
     assert np.abs(cover - ref).max() < 1e-12
     # Rotated: against exact polygon coverage of a 4000-gon on the ellipse (A = [[a11, 0], [a21, a22]]).
     a11, a21, a22 = 7.2, 1.3, 5.1
@@ -50,7 +50,7 @@ def test_ellipse_coverage_is_exact():
     poly = np.column_stack([14.37 + a11 * np.cos(t), 15.71 + a21 * np.cos(t) + a22 * np.sin(t)])
     ref = np.zeros((40, 40))
     synthetic.paint_polygon(ref, poly)
-    cover = fit.ellipse_coverage(xs, ys, 14.37, 15.71, a11, a21, a22)
+    cover = coverage.ellipse_coverage(xs, ys, 14.37, 15.71, a11, a21, a22)
     assert np.abs(cover - ref).max() < 1e-5
     assert cover.sum() == pytest.approx(math.pi * a11 * a22, rel=1e-13)
     assert cover.min() >= -1e-14 and cover.max() <= 1 + 1e-14
@@ -59,13 +59,13 @@ def test_ellipse_coverage_is_exact():
 def test_coverage_derivatives_match_finite_differences():
     ys, xs = np.mgrid[0:30, 0:30].astype(float)
     p = np.array([14.37, 15.71, 7.2, 1.3, 5.1])
-    _, grad = fit.ellipse_coverage(xs, ys, *p, derivatives=True)
+    _, grad = coverage.ellipse_coverage(xs, ys, *p, derivatives=True)
     for j in range(5):
         h = 1e-6
         up, down = p.copy(), p.copy()
         up[j] += h
         down[j] -= h
-        fd = (fit.ellipse_coverage(xs, ys, *up) - fit.ellipse_coverage(xs, ys, *down)) / (2 * h)
+        fd = (coverage.ellipse_coverage(xs, ys, *up) - coverage.ellipse_coverage(xs, ys, *down)) / (2 * h)
         assert np.abs(fd - grad[..., j]).max() < 1e-7
 
 
@@ -190,7 +190,7 @@ def test_fit_models_cycles_first_sample_through_the_pixel_centre():
             a11, a21, a22 = 7.7, 1.9, 6.1                     # a 13-px hole stretched and skewed
             ux = (xs - c[0]) / a11
             centre_inside = np.hypot(ux, (ys - c[1] - a21 * ux) / a22) < 1.0
-            image += (1 - w) * fit.ellipse_coverage(xs, ys, *c, a11, a21, a22) + w * centre_inside
+            image += (1 - w) * coverage.ellipse_coverage(xs, ys, *c, a11, a21, a22) + w * centre_inside
             centres.append(c)
     centres = np.array(centres)
     found = find_blobs(image, "synthetic")

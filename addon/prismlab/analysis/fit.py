@@ -8,18 +8,21 @@ pixel's parallelogram in the disc's frame), with analytic derivatives
 ellipse's centre, which is its area centroid.  For a Cycles render of N samples the
 model is Cycles' expected pixel, (1 - 1/N) C + (1/N) [pixel centre inside]: its
 first sample goes through the pixel centre (``first_sample_weight``).  One entry
-point, ``measure_targets(image, blobs, method, first_sample)``; equations and
-measured bias: ``docs/analysis.md``.
+point, ``measure_targets(image, blobs, method, first_sample)``; the exact coverage and the pixel
+model in ``coverage``, the noise model and covariances in ``pixel_noise``; equations and measured
+bias: ``docs/analysis.md``.
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .blobs import Blob, BlobSet, centroid_covariance
+from .coverage import centres_inside, pixel_model
+from .pixel_noise import (NOISE_TERMS, NoiseModel, centroid_pixelisation, noise_weights, position_covariances,
+                          window_variances)
 
 METHODS = ("centroid", "fit")
 DEFAULT_METHOD = "centroid"
@@ -57,79 +60,6 @@ class EllipseFit:
     @property
     def area_px(self) -> float:
         return math.pi * self.a11 * self.a22
-
-
-# --------------------------------------------------------------------------- exact coverage
-
-
-def _edge_terms(p: np.ndarray, q: np.ndarray):
-    """For segments p -> q (..., 2) in the unit disc's frame: signed area of disc ∩ triangle(O, p, q)
-    and the five arc integrals (cos, sin, cos^2, cos sin, sin^2 over the arcs the segment's outside
-    parts subtend), which give the area's derivatives."""
-    d = q - p
-    a = np.sum(d * d, axis=-1)
-    b = np.sum(p * d, axis=-1)
-    c = np.sum(p * p, axis=-1) - 1.0
-    disc = b * b - a * c
-    root = np.sqrt(np.maximum(disc, 0.0))
-    safe_a = np.where(a > 0, a, 1.0)
-    t1 = np.where(disc > 0, np.clip((-b - root) / safe_a, 0.0, 1.0), 0.0)
-    t2 = np.where(disc > 0, np.clip((-b + root) / safe_a, 0.0, 1.0), 0.0)
-    m1 = p + t1[..., None] * d
-    m2 = p + t2[..., None] * d
-
-    def cross(u, v):
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-    area = 0.5 * cross(m1, m2)
-    arcs = np.zeros(p.shape[:-1] + (5,))
-    for u, v in ((p, m1), (m2, q)):
-        delta = np.arctan2(cross(u, v), np.sum(u * v, axis=-1))
-        area = area + 0.5 * delta
-        phi0 = np.arctan2(u[..., 1], u[..., 0])
-        phi1 = phi0 + delta
-        s0, c0, s1, c1 = np.sin(phi0), np.cos(phi0), np.sin(phi1), np.cos(phi1)
-        sin2 = 2.0 * (s1 * c1 - s0 * c0)
-        arcs[..., 0] += s1 - s0                       # ∫ cos
-        arcs[..., 1] += c0 - c1                       # ∫ sin
-        arcs[..., 2] += 0.5 * delta + 0.25 * sin2     # ∫ cos²
-        arcs[..., 3] += 0.5 * (s1 * s1 - s0 * s0)     # ∫ cos sin
-        arcs[..., 4] += 0.5 * delta - 0.25 * sin2     # ∫ sin²
-    return area, arcs
-
-
-def ellipse_coverage(xs: np.ndarray, ys: np.ndarray, cx, cy, a11, a21, a22, derivatives: bool = False):
-    """Exact area of the ellipse {c + A u : |u| <= 1}, A = [[a11, 0], [a21, a22]], inside each unit
-    pixel square centred at (xs, ys) (OpenCV px; arrays broadcast).  With ``derivatives`` also
-    d(area)/d(cx, cy, a11, a21, a22), stacked on a last axis of 5."""
-    xs, ys, cx, cy, a11, a21, a22 = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float) for v in (xs, ys, cx, cy, a11, a21, a22)))
-    # Pixel corners counter-clockwise (x right, y down: a rotation-sense convention only) in the disc frame.
-    ox, oy = xs - cx, ys - cy
-    corners = []
-    for dx, dy in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)):
-        ux = (ox + dx) / a11
-        uy = (oy + dy - a21 * ux) / a22
-        corners.append(np.stack([ux, uy], axis=-1))
-    area = np.zeros(xs.shape)
-    arcs = np.zeros(xs.shape + (5,))
-    for k in range(4):
-        ar, ac = _edge_terms(corners[k], corners[(k + 1) % 4])
-        area += ar
-        arcs += ac
-    det = a11 * a22
-    cover = det * area
-    if not derivatives:
-        return cover
-    i_c, i_s, i_cc, i_cs, i_ss = (arcs[..., j] for j in range(5))
-    grad = np.stack([
-        a22 * i_c - a21 * i_s,      # d/d cx
-        a11 * i_s,                  # d/d cy
-        a22 * i_cc - a21 * i_cs,    # d/d a11
-        a11 * i_cs,                 # d/d a21
-        a11 * i_ss,                 # d/d a22
-    ], axis=-1)
-    return cover, grad
 
 
 # --------------------------------------------------------------------------- windows
@@ -209,49 +139,6 @@ def first_sample_weight(render: dict | None) -> float:
     return 1.0 / samples
 
 
-def _centre_inside(xs, ys, p):
-    """1 where a window's pixel centre lies inside its ellipse, else 0."""
-    ux = (xs - p[:, 2:3]) / p[:, 4:5]
-    return (np.hypot(ux, (ys - p[:, 3:4] - p[:, 5:6] * ux) / p[:, 6:7]) < 1.0).astype(float)
-
-
-def _model(xs, ys, p, derivatives=True, first_sample=0.0, centre_inside=None):
-    """background + level * coverage for every window's pixels, and its Jacobian (n, pixels, 7);
-    ``first_sample`` (w): the coverage is (1 - w) C + w [pixel centre inside] (``first_sample_weight``),
-    the step term taken from ``centre_inside`` when given (held fixed while Levenberg-Marquardt iterates,
-    so that the cost it minimises stays smooth), else from ``p``.
-
-    Only pixels that can meet the ellipse's edge are computed in closed form: in the unit disc's
-    frame a pixel lies within 0.71 / (smallest semi-axis) of its centre, so a pixel whose centre is
-    further than that from the unit circle is wholly inside (coverage 1) or outside (0)."""
-    bg, lev = p[:, 0:1], p[:, 1:2]
-    cx, cy, a11, a21, a22 = (p[:, j:j + 1] for j in range(2, 7))
-    ux = (xs - cx) / a11
-    uy = (ys - cy - a21 * ux) / a22
-    rho = np.hypot(ux, uy)
-    smallest = np.linalg.svd(np.stack([np.stack([p[:, 4], np.zeros(len(p))], -1),
-                                       np.stack([p[:, 5], p[:, 6]], -1)], 1), compute_uv=False)[:, -1:]
-    reach = 0.7072 / np.maximum(smallest, 1e-12)
-    band = np.abs(rho - 1.0) <= reach
-    cov = (rho < 1.0).astype(float)
-    grad = np.zeros(xs.shape + (5,))
-    rows = np.nonzero(band)[0]
-    c_b, g_b = ellipse_coverage(xs[band], ys[band], cx[rows, 0], cy[rows, 0], a11[rows, 0], a21[rows, 0],
-                                a22[rows, 0], derivatives=True)
-    if first_sample:
-        step = cov.copy() if centre_inside is None else centre_inside
-        cov[band] = c_b
-        cov = (1.0 - first_sample) * cov + first_sample * step
-    else:
-        cov[band] = c_b
-    grad[band] = (1.0 - first_sample) * g_b
-    model = bg + lev * cov
-    if not derivatives:
-        return model, None
-    jac = np.concatenate([np.ones(cov.shape + (1,)), cov[..., None], lev[..., None] * grad], axis=-1)
-    return model, jac
-
-
 def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
                  first_sample: float = 0.0, with_noise: bool = False):
     """Fit every blob of ``blobs`` in ``image``; the results in the blobs' order (``first_sample``: the
@@ -282,10 +169,10 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
     if weighted:
         # Feasible generalised least squares: the pixels' noise variance modelled as alpha * (edge length
         # in the pixel) + delta * (its orientation term) + gamma * c (1 - c) + beta, fitted to the residuals.
-        weight = mask * _noise_weights(xs, ys, vals, mask & conv[:, None], p, first_sample)
+        weight = mask * noise_weights(xs, ys, vals, mask & conv[:, None], p, first_sample)
         p, iters2, conv = _levenberg_marquardt(xs, ys, vals, weight, p, first_sample)
         iters = iters + iters2
-    model, _ = _model(xs, ys, p, derivatives=False, first_sample=first_sample)
+    model, _ = pixel_model(xs, ys, p, derivatives=False, first_sample=first_sample)
     res = (vals - model) * mask
     npix = mask.sum(axis=1)
     rms = np.sqrt((res**2).sum(axis=1) / np.maximum(npix, 1))
@@ -298,106 +185,11 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
     return (fits, noise, p) if with_noise else fits
 
 
-def _noise_weights(xs, ys, vals, mask, p, first_sample=0.0):
-    """1 / (alpha * l + delta * l sin 2 psi + gamma * c (1 - c) + beta): l = |d C / d centre| (the ellipse's
-    edge length in the pixel), psi the angle of the edge's normal from the nearest pixel axis, c the
-    coverage; alpha, delta, gamma, beta >= 0 least squares on the squared residuals of the whole exposure
-    (a renderer's edge pixels: an Owen-scrambled Sobol net integrates an edge along a pixel axis better
-    than a diagonal one; binomial sampling; a sensor's noise on every pixel)."""
-    model, jac = _model(xs, ys, p, first_sample=first_sample)
-    lev = p[:, 1:2]
-    edge, edge_sin2psi, binomial, _, constant = _noise_terms(jac, p)
-    k = mask.astype(bool)
-    if not np.any(k):
-        return np.ones(mask.shape)
-    r2 = ((vals - model) ** 2 / np.maximum(lev**2, 1e-30))[k]
-    terms = (edge, edge_sin2psi, binomial, constant)
-    best = _nonnegative_fit(np.stack([t[k] for t in terms], axis=1), r2)
-    if best is None:
-        best = np.array([0.0, 0.0, 0.0, 1.0])
-    floor = 1e-3 * max(float(best.max()), 1e-300)
-    var = sum(b * t for b, t in zip(best[:3], terms)) + max(best[3], floor)
-    return 1.0 / var
-
-
-def _nonnegative_fit(basis: np.ndarray, target: np.ndarray) -> np.ndarray | None:
-    """Non-negative least squares of ``target`` on the columns of ``basis`` by trying every subset of
-    columns (the basis is small); None when no subset gives non-negative coefficients."""
-    n = basis.shape[1]
-    best, best_cost = None, math.inf
-    for size in range(n, 0, -1):
-        for active in itertools.combinations(range(n), size):
-            sol = np.linalg.lstsq(basis[:, active], target, rcond=None)[0]
-            if np.any(sol < 0):
-                continue
-            coef = np.zeros(n)
-            coef[list(active)] = sol
-            cost = float(np.sum((basis @ coef - target) ** 2))
-            if cost < best_cost:
-                best, best_cost = coef, cost
-    return best
-
-
-def _noise_terms(jac: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The noise model's terms at every pixel (``NOISE_TERMS``), from the model's Jacobian."""
-    lev = p[:, 1:2]
-    c = np.clip(jac[..., 1], 0.0, 1.0)
-    gx, gy = jac[..., 2], jac[..., 3]
-    g2 = gx * gx + gy * gy
-    edge = np.sqrt(g2) / np.maximum(np.abs(lev), 1e-30)
-    sin2psi = 2.0 * np.abs(gx * gy) / np.maximum(g2, 1e-300)
-    return edge, edge * sin2psi, c * (1.0 - c), c, np.ones(jac.shape[:-1])
-
-
-NOISE_TERMS = ("edge_length", "edge_length_sin2psi", "coverage_binomial", "coverage", "constant")
-"""The uncertainty's pixel-noise model, in units of the level squared: the fit's weighting terms
-(``_noise_weights``) and a term in the coverage c (a sensor's shot noise, proportional to the signal)."""
-
-
-@dataclass(frozen=True)
-class NoiseModel:
-    """An exposure's pixel noise: variance = level^2 * sum(coef_k * term_k) (``NOISE_TERMS``), fitted to the
-    fit's leverage-corrected squared residuals (``position_covariances``)."""
-
-    coef: tuple[float, ...]
-
-    def variance(self, jac: np.ndarray, p: np.ndarray) -> np.ndarray:
-        terms = _noise_terms(jac, p)
-        return p[:, 1:2] ** 2 * sum(c * t for c, t in zip(self.coef, terms))
-
-    def to_dict(self) -> dict:
-        return dict(zip(NOISE_TERMS, self.coef))
-
-
-def position_covariances(xs, ys, vals, weight, mask, p, first_sample=0.0):
-    """Each fitted centre's covariance (n, 2, 2) px^2, and the exposure's ``NoiseModel``.
-
-    The estimate's linear response to the pixels' noise is A = (J^T W J)^-1 J^T W (J the model's
-    Jacobian, W the weights the fit used); its covariance is the sandwich A V A^T, V the pixels'
-    variances from a noise model fitted (non-negative least squares over the exposure) to the squared
-    residuals divided by 1 - h (h the pixel's leverage, w J (J^T W J)^-1 J^T: a fit absorbs part of
-    its pixels' noise).  The sandwich holds for any weights, so the fit's own are kept."""
-    model, jac = _model(xs, ys, p, first_sample=first_sample)
-    jw = jac * weight[..., None]
-    normal = np.einsum("npi,npj->nij", jw, jac)
-    inv = np.linalg.pinv(normal)
-    lev = np.einsum("npi,nij,npj->np", jw, inv, jac)
-    k = mask.astype(bool) & (weight > 0)
-    r2 = ((vals - model) ** 2 / np.maximum(1.0 - lev, 0.05) / np.maximum(p[:, 1:2] ** 2, 1e-30))[k]
-    terms = _noise_terms(jac, p)
-    coef = _nonnegative_fit(np.stack([t[k] for t in terms], axis=1), r2) if np.any(k) else None
-    noise = NoiseModel(tuple(float(c) for c in (coef if coef is not None else np.zeros(len(terms)))))
-    var = noise.variance(jac, p)
-    meat = np.einsum("npi,np,npj->nij", jw, var, jw)
-    cov = inv @ meat @ inv
-    return cov[:, 2:4, 2:4], noise
-
-
 def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
     n = p.shape[0]
     lam = np.full(n, 1e-3)
-    centre = _centre_inside(xs, ys, p) if first_sample else None
-    model, jac = _model(xs, ys, p, first_sample=first_sample, centre_inside=centre)
+    centre = centres_inside(xs, ys, p) if first_sample else None
+    model, jac = pixel_model(xs, ys, p, first_sample=first_sample, centre_inside=centre)
     res = vals - model
     cost = (weight * res**2).sum(axis=1)
     iters = np.zeros(n, dtype=int)
@@ -420,7 +212,7 @@ def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
         trial = p + step
         bad = (trial[:, 4] <= 0.05) | (trial[:, 6] <= 0.05) | ~np.all(np.isfinite(trial), axis=1)
         trial[bad] = p[bad]
-        m_t, j_t = _model(xs, ys, trial, first_sample=first_sample, centre_inside=centre)
+        m_t, j_t = pixel_model(xs, ys, trial, first_sample=first_sample, centre_inside=centre)
         r_t = vals - m_t
         c_t = (weight * r_t**2).sum(axis=1)
         better = (c_t <= cost) & ~bad & ~done
@@ -437,64 +229,6 @@ def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
     return p, iters, converged
 
 
-# --------------------------------------------------------------------------- the entry point
-
-
-def _window_variances(noise: NoiseModel, params: np.ndarray, windows, first_sample: float) -> list[np.ndarray]:
-    """The expected pixel values (the fitted ellipse) and the noise model's pixel variances over every
-    centroid window (``blobs.CentroidWindow``); one padded array pass."""
-    if not windows:
-        return []
-    hs = [w.yb - w.ya for w in windows]
-    ws = [w.xb - w.xa for w in windows]
-    size = max(h * w for h, w in zip(hs, ws))
-    xs = np.zeros((len(windows), size))
-    ys = np.zeros((len(windows), size))
-    for i, w in enumerate(windows):
-        gy, gx = np.mgrid[w.ya:w.yb, w.xa:w.xb].astype(float)
-        n = gx.size
-        xs[i, :n], ys[i, :n] = gx.ravel(), gy.ravel()
-        xs[i, n:], ys[i, n:] = gx.ravel()[0], gy.ravel()[0]
-    model, jac = _model(xs, ys, params[:len(windows)], first_sample=first_sample)
-    var = noise.variance(jac, params[:len(windows)])
-    return [(model[i, :h * w].reshape(h, w), var[i, :h * w].reshape(h, w)) for i, (h, w) in enumerate(zip(hs, ws))]
-
-
-def _centroid_pixelisation(params: np.ndarray, windows, first_sample: float) -> np.ndarray:
-    """(n, 2): the intensity centroid's pixelisation error (px) of each blob, its centroid window's centroid
-    of the fitted ellipse's expected image (Cycles' first sample included) less the ellipse's centre.
-
-    The centroid of an exactly pixelised image is not its area centroid (docs/analysis.md: 0.001-0.013 px).
-    That error is not random: it is fixed by the image's shape and its place within the pixels, which the
-    measurement knows (the fitted ellipse: on exact-coverage images of aerial_150mm this gives each image's
-    error, and so Table 4's, to 1e-6 px).  So it is an uncorrected known bias, propagated signed and shared by every image (``uncertainty.propagation``):
-    mirror images of the pattern about a symmetry of the pixel grid have mirror errors, and a derived
-    quantity sees the sum, not a per-image spread."""
-    n = min(len(windows), len(params))
-    out = np.zeros((len(windows), 2))
-    if not n:
-        return out
-    hs = [w.yb - w.ya for w in windows[:n]]
-    ws = [w.xb - w.xa for w in windows[:n]]
-    size = max(h * w for h, w in zip(hs, ws))
-    xs = np.zeros((n, size))
-    ys = np.zeros((n, size))
-    valid = np.zeros((n, size), bool)
-    for i, w in enumerate(windows[:n]):
-        gy, gx = np.mgrid[w.ya:w.yb, w.xa:w.xb].astype(float)
-        m = gx.size
-        xs[i, :m], ys[i, :m] = gx.ravel(), gy.ravel()
-        valid[i, :m] = True if w.mine is None else w.mine.ravel()
-    q = np.array(params[:n], dtype=float)
-    q[:, 0], q[:, 1] = 0.0, 1.0
-    model, _ = _model(xs, ys, q, derivatives=False, first_sample=first_sample)
-    wgt = np.clip(model, 0.0, 1.0) * valid
-    total = np.maximum(wgt.sum(axis=1), 1e-300)
-    out[:n, 0] = (wgt * xs).sum(axis=1) / total - q[:, 2]
-    out[:n, 1] = (wgt * ys).sum(axis=1) / total - q[:, 3]
-    return out
-
-
 RENDER_FLOOR_PX = 0.0002
 """A Cycles render's position error that no pixel statistic shows (standard uncertainty per coordinate,
 Type B): on aerial_150mm at 4800 x 4800 px and 2048 samples the fit's errors are 0.00030 / 0.00025 px RMS
@@ -509,7 +243,7 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     each with its position's covariance (``floor_px``: a Type B standard uncertainty added per coordinate,
     ``RENDER_FLOOR_PX`` for a Cycles render) (``Blob.cov_px``: the fit's by ``position_covariances``, the
     centroid's by ``blobs.centroid_covariance`` of the same pixel-noise model plus the square of its
-    pixelisation error, ``_centroid_pixelisation``, which ``Blob.bias_px`` also gives signed, for the
+    pixelisation error, ``centroid_pixelisation``, which ``Blob.bias_px`` also gives signed, for the
     propagation to share between images).
 
     Returns the blobs (same order, positions replaced for "fit") and a record of the method: for
@@ -526,8 +260,8 @@ def measure_targets(image: np.ndarray, blobs: BlobSet, method: str = DEFAULT_MET
     # the centroid's covariance only where a centroid is the measurement (all of them, or the fit's fallbacks)
     need = [i for i in range(len(blobs.windows)) if method == "centroid" or not fitted[i]]
     windows = [blobs.windows[i] for i in need]
-    variances = dict(zip(need, _window_variances(noise, params[need], windows, first_sample)))
-    pixelisation = dict(zip(need, _centroid_pixelisation(params[need], windows, first_sample)))
+    variances = dict(zip(need, window_variances(noise, params[need], windows, first_sample)))
+    pixelisation = dict(zip(need, centroid_pixelisation(params[need], windows, first_sample)))
 
     def centroid(i: int, b: Blob) -> Blob:
         if i not in variances:

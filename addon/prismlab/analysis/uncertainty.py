@@ -6,7 +6,7 @@ fitted pixel-noise model). The pixels' noise is independent from image to image 
 exposures, and separate renders, have independent sampling noise), so it is a set of independent
 standard-normal sources, two per image: position = measured + L z, L L^T its noise covariance.  A
 centroid's pixelisation error is no noise: fixed by each image's shape and place within the pixels
-(``fit._centroid_pixelisation``), it is one more source shared by every image of the analysis, each moved
+(``pixel_noise.centroid_pixelisation``), it is one more source shared by every image of the analysis, each moved
 by its own signed error, so that a quantity takes the errors' sum (mirror images of a symmetric pattern
 cancel theirs) and counts it as an uncorrected bias, in quadrature (RSSu: u^2 + b^2).
 
