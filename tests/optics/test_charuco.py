@@ -91,14 +91,22 @@ def test_a_dictionary_too_small_for_the_board_is_refused():
         board_scene(data)
 
 
-def test_painted_captures_are_detected_with_every_corner_and_its_id(tmp_path):
+@pytest.fixture(scope="module")
+def painted(tmp_path_factory):
+    """Four captures of the small ChArUco board through the prism, painted with exact coverage once for the
+    module (the painting is most of these tests' cost; ``run_calibration`` only reads the folder)."""
+    from prismlab.analysis.synthetic_captures import write_captures_folder
+
+    return write_captures_folder(tmp_path_factory.mktemp("painted") / "charuco", board_scene(small_charuco(count=4)))
+
+
+def test_painted_captures_are_detected_with_every_corner_and_its_id(painted):
     """CharucoDetector on exact-coverage paintings through the prism: every corner found, each nearest its
     own id's exact image (within its ~0.5 px bias, opencv#25539); refined from the pixels (``edges``) to the
     exact corners; then calibrated and scored like any board."""
     from prismlab.analysis import calibrate
-    from prismlab.analysis.synthetic_captures import write_captures_folder
 
-    folder = write_captures_folder(tmp_path / "charuco", board_scene(small_charuco(count=4)))
+    folder = painted
     run = calibrate.run_calibration(folder, ("thin_prism",), "opencv")
     for d, t in zip(run.detections, run.truth):
         assert d is not None and np.isfinite(d).all()
@@ -112,13 +120,12 @@ def test_painted_captures_are_detected_with_every_corner_and_its_id(tmp_path):
     assert run.calibrations[0].rms_px < 0.01  # the thin-prism model against the real prism: 0.003 px
 
 
-def test_a_partial_detection_is_calibrated_from_the_corners_it_found(tmp_path):
+def test_a_partial_detection_is_calibrated_from_the_corners_it_found(painted, tmp_path):
     """A detections file naming only some corners of each capture (ChArUco's detector may): the missing ones
     stay out of the calibration and of the scores; a capture with fewer than 6 is not detected."""
     from prismlab.analysis import calibrate
-    from prismlab.analysis.synthetic_captures import write_captures_folder
 
-    folder = write_captures_folder(tmp_path / "charuco", board_scene(small_charuco(count=4)))
+    folder = painted
     run = calibrate.run_calibration(folder, ("radial_tangential",), "truth")
     lines = ["capture,id,x_px,y_px"]
     for k, t in enumerate(run.truth):
