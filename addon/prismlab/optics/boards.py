@@ -15,6 +15,7 @@ infinity, v = f: ``AT_INFINITY``, no ``[camera] reduction``) and the optics stay
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -29,11 +30,12 @@ MAX_BOARD_CORNERS = 2500  # inner corners (or circles) of one board: bounds the 
 MAX_BOARD_SIDE = 100  # squares (or circles) along one side
 
 
+@dataclass(frozen=True)
 class Board(TargetPart):
-    """A calibration board: ``[board] kind = "..."`` and ``[captures]``.  A kind (a frozen dataclass with
-    ``cols``, ``rows``, its lengths and ``captures``) gives ``object_points``, ``extent_mm``, ``mesh``,
-    ``edges_mm`` (its mesh's edges, for the region render), ``colour_at`` (1 on white) and, for features
-    with area, ``feature_outlines_mm``."""
+    """A calibration board: ``[board] kind = "..."`` and ``[captures]``.  A kind (a frozen dataclass adding
+    its lengths ``LENGTHS`` and its margin ``MARGIN`` to ``cols``, ``rows`` and ``captures``) gives
+    ``object_points``, ``extent_mm``, ``mesh``, ``edges_mm`` (its mesh's edges, for the region render),
+    ``colour_at`` (1 on white) and, for features with area, ``feature_outlines_mm``."""
 
     SECTION: ClassVar[str] = "board"
     SHARED_SECTION: ClassVar[bool] = True
@@ -43,10 +45,13 @@ class Board(TargetPart):
     SIZE_KEY: ClassVar[str] = "board"
     PARTIAL: ClassVar[bool] = False  # True: its detector may give any subset of the features, each with its id
     OBJECT_POINTS: ClassVar[str] = ""  # how the object points are laid out, as captures.json states it
+    LENGTHS: ClassVar[tuple[str, ...]] = ()  # its [board] lengths, each in (0, 10000] mm, required
+    # its margin's key, default, upper bound and unit (the lower bound 0), read after its own keys
+    MARGIN: ClassVar[tuple[str, float, float, str]] = ("margin_squares", 1.0, 10.0, "")
 
     cols: int
     rows: int
-    captures: Captures | None
+    captures: Captures | None = field(default=None, kw_only=True)
 
     @property
     def kind(self) -> str:
@@ -126,8 +131,20 @@ class Board(TargetPart):
 
     @classmethod
     def keys(cls, t, cols: int, rows: int) -> dict:
-        """The kind's own keys of its ``[board]`` section, bounded (``SectionReader`` ``t``)."""
-        raise NotImplementedError
+        """The kind's own keys of its ``[board]`` section, bounded (``SectionReader`` ``t``): its ``LENGTHS``,
+        what ``more_keys`` reads and checks, then its ``MARGIN``."""
+        out = {key: cls.length(t, key) for key in cls.LENGTHS}
+        out.update(cls.more_keys(t, out, cols, rows))
+        key, default, top, unit = cls.MARGIN
+        margin = t.number(key, default)
+        if not 0.0 <= margin <= top:
+            raise t.error(key, f"must be in [0, {top:g}]{unit}, got {margin:g}")
+        return {**out, key: margin}
+
+    @classmethod
+    def more_keys(cls, t, lengths: dict, cols: int, rows: int) -> dict:
+        """Keys beyond the lengths and the margin, and the checks between them (none by default)."""
+        return {}
 
     @staticmethod
     def length(t, key: str, default: float | None = None) -> float:
@@ -136,7 +153,6 @@ class Board(TargetPart):
         if not 0.0 < value <= 1e4:
             raise t.error(key, f"must be in (0, 10000] mm, got {value:g}")
         return value
-
 
 def board_to_camera(points_mm: np.ndarray, rvec, tvec_mm) -> np.ndarray:
     """Board-frame points (N, 3) -> OpenCV camera frame (x right, y down, z forward): R p + t."""

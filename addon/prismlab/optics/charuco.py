@@ -24,7 +24,6 @@ import numpy as np
 
 from ..scene import parts
 from .boards import BLACK, WHITE, Board
-from .captures import Captures
 
 
 def aruco_dictionary(name: str):
@@ -61,19 +60,16 @@ class Charuco(Board):
     KIND = "charuco"
     PARTIAL: ClassVar[bool] = True  # its detector gives any subset of the corners, each with its id
     OBJECT_POINTS = "cv2.aruco.CharucoBoard.getChessboardCorners: ((x + 1) * square_mm, (y + 1) * square_mm, 0), id = y (cols - 1) + x"
+    LENGTHS = ("square_mm", "marker_mm")
 
-    cols: int
-    rows: int
     square_mm: float
     marker_mm: float
     dictionary: str = "DICT_4X4_50"
     margin_squares: float = 1.0
-    captures: Captures | None = None
 
     @classmethod
-    def keys(cls, t, cols: int, rows: int) -> dict:
-        square = cls.length(t, "square_mm")
-        marker = cls.length(t, "marker_mm")
+    def more_keys(cls, t, lengths: dict, cols: int, rows: int) -> dict:
+        square, marker = lengths["square_mm"], lengths["marker_mm"]
         if not marker < square:
             raise t.error("marker_mm", f"must be smaller than square_mm ({square:g} mm), got {marker:g}")
         name = t.string("dictionary", "DICT_4X4_50")
@@ -84,10 +80,7 @@ class Charuco(Board):
         if len(d.bytesList) < cols * rows // 2:
             raise t.error("dictionary", f"{name} has {len(d.bytesList)} markers; {cols} x {rows} squares need "
                           f"{cols * rows // 2}")
-        margin = t.number("margin_squares", 1.0)
-        if not 0.0 <= margin <= 10.0:
-            raise t.error("margin_squares", f"must be in [0, 10], got {margin:g}")
-        return {"square_mm": square, "marker_mm": marker, "dictionary": name, "margin_squares": margin}
+        return {"dictionary": name}
 
     def to_section(self) -> dict:
         return {"cols": self.cols, "rows": self.rows, "square_mm": self.square_mm, "marker_mm": self.marker_mm,

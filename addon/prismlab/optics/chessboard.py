@@ -14,7 +14,6 @@ import numpy as np
 
 from ..scene import parts
 from .boards import BLACK, WHITE, Board, grid_lines_mm
-from .captures import Captures
 
 
 @parts.register
@@ -24,20 +23,10 @@ class Chessboard(Board):
 
     KIND = "chessboard"
     OBJECT_POINTS = "(col * square_mm, row * square_mm, 0), row-major"
+    LENGTHS = ("square_mm",)
 
-    cols: int
-    rows: int
     square_mm: float
     margin_squares: float = 1.0
-    captures: Captures | None = None
-
-    @classmethod
-    def keys(cls, t, cols: int, rows: int) -> dict:
-        square = cls.length(t, "square_mm")
-        margin = t.number("margin_squares", 1.0)
-        if not 0.0 <= margin <= 10.0:
-            raise t.error("margin_squares", f"must be in [0, 10], got {margin:g}")
-        return {"square_mm": square, "margin_squares": margin}
 
     def to_section(self) -> dict:
         return {"cols": self.cols, "rows": self.rows, "square_mm": self.square_mm,

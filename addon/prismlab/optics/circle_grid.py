@@ -16,7 +16,6 @@ import numpy as np
 
 from ..scene import parts
 from .boards import WHITE, Board
-from .captures import Captures
 
 CIRCLE_SEGMENTS = 256  # polygon sides of a circle in the mesh (minimax radius): <= r * 3.8e-5 from the circle
 
@@ -28,25 +27,20 @@ class Circles(Board):
 
     KIND = "circles"
     OBJECT_POINTS = "((2 col + row mod 2) * spacing_mm, row * spacing_mm, 0), row-major"
+    LENGTHS = ("spacing_mm", "diameter_mm")
+    MARGIN = ("margin_mm", 0.0, 1e4, " mm")
 
-    cols: int
-    rows: int
     spacing_mm: float
     diameter_mm: float
     margin_mm: float = 0.0
-    captures: Captures | None = None
 
     @classmethod
-    def keys(cls, t, cols: int, rows: int) -> dict:
-        spacing = cls.length(t, "spacing_mm")
-        diameter = cls.length(t, "diameter_mm")
+    def more_keys(cls, t, lengths: dict, cols: int, rows: int) -> dict:
+        spacing, diameter = lengths["spacing_mm"], lengths["diameter_mm"]
         if not diameter < spacing * math.sqrt(2.0):
             raise t.error("diameter_mm", f"circles overlap: diameter {diameter:g} mm >= the nearest centres' "
                           f"distance {spacing * math.sqrt(2.0):g} mm (spacing_mm x sqrt 2)")
-        margin = t.number("margin_mm", 0.0)
-        if not 0.0 <= margin <= 1e4:
-            raise t.error("margin_mm", f"must be in [0, 10000] mm, got {margin:g}")
-        return {"spacing_mm": spacing, "diameter_mm": diameter, "margin_mm": margin}
+        return {}
 
     @property
     def symmetric(self) -> bool:
