@@ -39,8 +39,9 @@ def test_the_mesh_is_the_pattern_with_a_white_margin():
     assert (material == 1).sum() == 35  # black squares of 10 x 7
 
 
-def test_preset_corner_truth_passes_its_forward_check_to_1e_6_px():
-    scene = api.load_scene("calib_chessboard")
+@pytest.mark.parametrize("preset", ["calib_chessboard", "calib_circles"])  # calib_charuco: test_charuco.py
+def test_preset_corner_truth_passes_its_forward_check_to_1e_6_px(preset):
+    scene = api.load_scene(preset)
     assert len(poses(scene)) == 24
     worst = 0.0
     for points, px, miss in capture_truth(scene):
