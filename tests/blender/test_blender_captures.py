@@ -15,6 +15,7 @@ from board_scenes import SMALL
 from prismlab import cli
 from prismlab.analysis import calibrate
 from prismlab.render_folder import read_truth
+from prismlab.scene.presets import preset_path
 
 pytestmark = pytest.mark.blender
 
@@ -65,6 +66,19 @@ def test_region_rendered_captures_equal_the_full_frame_and_carry_their_truth(tmp
     assert det["rms_px"] < 0.08
     run = calibrate.run_calibration(regions, ("radial_tangential",), "edges")
     assert calibrate.detection_summary(run)["rms_px"] < 0.03
+
+
+def test_the_chessboard_preset_at_its_defaults_is_found_whole_and_detected_within_0_02_px(tmp_path, capsys):
+    """calib_chessboard as shipped (960 x 720, 16 samples, region-rendered), its first two poses."""
+    text = preset_path("calib_chessboard").read_text()
+    assert "count = 24" in text
+    scene = tmp_path / "calib_chessboard.toml"
+    scene.write_text(text.replace("count = 24", "count = 2"))
+    assert cli.main(["render", str(scene), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    capsys.readouterr()
+    det = calibrate.detection_summary(calibrate.run_calibration(tmp_path / "r", ("radial_tangential",), "edges"))
+    assert det["corners_found"] == det["corners_expected"] == 2 * 9 * 6
+    assert det["rms_px"] <= 0.02
 
 
 def test_a_board_scene_without_a_file_key_is_refused_before_blender(tmp_path, capsys):
