@@ -69,15 +69,15 @@ def test_region_rendered_captures_equal_the_full_frame_and_carry_their_truth(tmp
 
 
 def test_the_chessboard_preset_at_its_defaults_is_found_whole_and_detected_within_0_02_px(tmp_path, capsys):
-    """calib_chessboard as shipped (960 x 720, 16 samples, region-rendered), its first two poses."""
+    """calib_chessboard as shipped (960 x 720, 16 samples, region-rendered), its first three poses."""
     text = preset_path("calib_chessboard").read_text()
     assert "count = 24" in text
     scene = tmp_path / "calib_chessboard.toml"
-    scene.write_text(text.replace("count = 24", "count = 2"))
+    scene.write_text(text.replace("count = 24", "count = 3"))
     assert cli.main(["render", str(scene), "--out", str(tmp_path / "r"), "--quiet"]) == 0
     capsys.readouterr()
     det = calibrate.detection_summary(calibrate.run_calibration(tmp_path / "r", ("radial_tangential",), "edges"))
-    assert det["corners_found"] == det["corners_expected"] == 2 * 9 * 6
+    assert det["corners_found"] == det["corners_expected"] == 3 * 9 * 6
     assert det["rms_px"] <= 0.02
 
 
