@@ -218,6 +218,30 @@ def test_3_a_200000_character_field_and_a_fifo_are_refused(tmp_path, capfd, alar
     assert not (out / "score.json").exists()
 
 
+def test_3_detections_beyond_100_rows_per_true_image_are_refused_by_their_line_count(tmp_path, capfd, monkeypatch):
+    """A detections file of more rows than ``DETECTIONS_PER_IMAGE`` per true image of the sweep and
+    ``DETECTIONS_SLACK_ROWS`` more is refused naming the count before its numbers are read (a 31 MiB file
+    against a 2-item sweep took 3 CPU s to read to its bad last row); one at the bound is scored."""
+    from prismlab.studies import score
+
+    monkeypatch.setattr(score, "DETECTIONS_SLACK_ROWS", 50)  # the same rule, a smaller file
+    out, sweep = _sweep_dir(tmp_path)
+    good = _detections(out, sweep)
+    images = good.count("\n") - 1
+    limit = score.DETECTIONS_PER_IMAGE * images + 50
+    row = good.splitlines()[1] + "\n"
+    path = tmp_path / "many.csv"
+    path.write_text(good + row * (limit - images))
+    rc, _, err = _run(capfd, ["score", out, "--detections", path])
+    assert rc == 0, err
+    assert json.loads((out / "score.json").read_text())["pipelines"]["many"]["overall"]["false_detections"] > 0
+    before = _listing(out)
+    path.write_text(good + row * (limit - images + 1) + "0000,during,1,2\n")
+    rc, _, err = _run(capfd, ["score", out, "--detections", path])
+    _one_line(rc, err, str(path), f"for {images} true images has more than {limit + 1} lines")
+    assert _listing(out) == before
+
+
 # --------------------------------------------------------------------------- 4. sweep --scheduler
 
 

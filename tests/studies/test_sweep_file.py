@@ -279,3 +279,25 @@ def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, 
     (stray / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match="not empty and holds no sweep"):
         check_out(stray, sweep, force=False)
+
+
+def test_plain_floats_reads_every_cell_as_float_does():
+    """``bounded.plain_floats`` (Clinger's fast path for <= 15 digits, ``astype(float)`` for the rest) gives
+    ``float``'s value bit for bit, signed zeros, 15 and 16 digits, exponents and junk included, and refuses
+    what ``float`` refuses."""
+    from prismlab.scene.bounded import plain_floats
+
+    rng = np.random.default_rng(11)
+    cells = [f"{v:.{int(rng.integers(0, 13))}f}" for v in rng.uniform(-5000, 5000, 20000)]
+    cells += [repr(v) for v in rng.uniform(-1e5, 1e5, 2000)] + [repr(v) for v in 10.0 ** rng.uniform(-30, 30, 2000)]
+    cells += ["-0.0", "+0", "-0", "5.", ".5", "-.5", "+.25", "0007.50", "1e5", "1.5", "inf", "-nan", "1_0",
+              "123456789012345", "1234567890123456", "0.000000000000001", "0.00000000000001", "9007199254740993",
+              "999999999999999.9", "99999999999999.99", "1.", "00000000000000.1", "0.1", "0.3", "2.675", "1e-320"]
+    got = plain_floats(np.array([c.encode() for c in cells]))
+    want = np.array([float(c) for c in cells])
+    assert np.array_equal(got.view(np.int64), want.view(np.int64), equal_nan=False) or (
+        np.array_equal(np.isnan(got), np.isnan(want))
+        and np.array_equal(got[~np.isnan(got)].view(np.int64), want[~np.isnan(want)].view(np.int64)))
+    for bad in ("1.2.3", "-", "+", ".", "1-2", "--1", "1e", "x"):
+        with pytest.raises(ValueError):
+            plain_floats(np.array([b"1.0", bad.encode()]))

@@ -320,17 +320,55 @@ class PlainCells:
 
     def texts(self, c: int) -> Any:
         """Column ``c`` as fixed-width bytes (numpy ``S``: ``astype(float)`` reads each as ``float`` reads the
-        cell), None if a cell is wider than ``MAX_CELL``."""
+        cell), None if a cell is wider than ``MAX_CELL``: each row's cell copied from a sliding window of the
+        text (one byte gather), the bytes past its end zeroed."""
         import numpy as np
 
         start, end = self.start[:, c], self.end[:, c]
         width = max(int((end - start).max(initial=0)), 1)
         if width > self.MAX_CELL:
             return None
-        index = start[:, None] + np.arange(width)
-        inside = index < end[:, None]
-        cells = np.where(inside, self.data[np.minimum(index, len(self.data) - 1)], 0).astype(np.uint8)
+        padded = np.concatenate((self.data, np.zeros(width, np.uint8)))
+        cells = np.lib.stride_tricks.sliding_window_view(padded, width)[start]
+        cells[np.arange(width) >= (end - start)[:, None]] = 0
         return cells.view(f"S{width}").ravel()
+
+
+def plain_floats(texts: Any) -> Any:
+    """``texts.astype(float)`` (fixed-width ASCII cells; ``ValueError`` where ``float`` refuses one), read
+    faster where it is exact: a cell of an optional sign, at most 15 digits and at most one point is the
+    integer of its digits (exact: < 2**53) divided by a power of ten <= 10**15 (exact), one correctly rounded
+    division, which is the correctly rounded value ``float`` gives (Clinger's fast path); every other cell
+    (exponents, spaces, ``inf``, more digits, junk) goes to ``astype(float)``."""
+    import numpy as np
+
+    columns = np.ascontiguousarray(np.frombuffer(texts.tobytes(), np.uint8).reshape(len(texts), -1).T)
+    n = len(texts)
+    fast, ended, seen_point = np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool)
+    digits, after_point = np.zeros(n, np.int16), np.zeros(n, np.int16)
+    mantissa = np.zeros(n)
+    negative = columns[0] == ord("-")
+    for j, byte in enumerate(columns):  # one byte column at a time: whole-array passes of n bytes
+        value = byte - np.uint8(ord("0"))
+        is_digit = value < 10
+        is_point = byte == ord(".")
+        is_end = byte == 0
+        allowed = is_digit | is_point | is_end
+        if j == 0:
+            allowed |= negative | (byte == ord("+"))
+        fast &= allowed & ~(ended & ~is_end) & ~(is_point & seen_point)
+        ended |= is_end
+        seen_point |= is_point
+        digits += is_digit
+        after_point += is_digit & seen_point
+        mantissa = np.where(is_digit, mantissa * 10.0 + value, mantissa)
+    fast &= (digits >= 1) & (digits <= 15)
+    values = mantissa / (10.0 ** np.arange(16))[np.minimum(after_point, 15)]
+    values = np.where(negative, -values, values)
+    slow = np.flatnonzero(~fast)
+    if len(slow):
+        values[slow] = texts[slow].astype(float)
+    return values
 
 
 def _csv_parse(lines: list[str], number: int, path: Any) -> tuple[list[int], list[list[str]]]:

@@ -7,6 +7,7 @@ bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``sco
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -97,12 +98,29 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 # --------------------------------------------------------------------------- detections
 
 
-def read_detections(path: Path, items: set[str]) -> dict[tuple[str, str], np.ndarray]:
+# A pipeline reports each true image once and perhaps some false detections: a detections file with more rows
+# than this per true image of the sweep (and DETECTIONS_SLACK_ROWS more) is no pipeline's output, and is refused
+# by its line count before its numbers are read (a file at DETECTIONS' own bound takes ~3 CPU s to read).
+DETECTIONS_PER_IMAGE = 100
+DETECTIONS_SLACK_ROWS = 10_000
+
+
+def detections_bounds(true_images: int | None) -> reader.Bounds:
+    """The bounds of a detections file for a sweep of ``true_images`` (both exposures of every item; None: any)."""
+    if true_images is None:
+        return reader.DETECTIONS
+    lines = DETECTIONS_PER_IMAGE * true_images + DETECTIONS_SLACK_ROWS + 1  # and the header
+    return dataclasses.replace(reader.DETECTIONS, what=f"detections file for {true_images} true images",
+                               max_lines=min(lines, reader.DETECTIONS.max_lines))
+
+
+def read_detections(path: Path, items: set[str], true_images: int | None = None) -> dict[tuple[str, str], np.ndarray]:
     """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
-    one bounded reader (``scene.reader.DETECTIONS``) a chunk of rows at a time, each column checked whole."""
+    one bounded reader (``scene.reader.DETECTIONS``; at most ``DETECTIONS_PER_IMAGE`` rows per true image and
+    ``DETECTIONS_SLACK_ROWS`` more) a chunk of rows at a time, each column checked whole."""
     header: list[str] | None = None
     parts: dict[tuple[str, str], list[np.ndarray]] = {}
-    for chunk in reader.csv_chunks(path, reader.DETECTIONS):
+    for chunk in reader.csv_chunks(path, detections_bounds(true_images)):
         skip = 0
         if header is None:
             first = chunk.first_row()
@@ -174,14 +192,14 @@ def _plain_detections(columns: list[np.ndarray | None], items: set[str]) -> dict
         return None
     item, exposure, x, y = columns
     try:
-        xy = np.stack([x.astype(float), y.astype(float)], axis=1)
+        xy = np.stack([reader.plain_floats(x), reader.plain_floats(y)], axis=1)
     except ValueError:
         return None
     if not np.isfinite(xy).all():
         return None
     codes, names = [], []
     for values, known in ((item, items), (exposure, set(EXPOSURES))):
-        raw, inverse = np.unique(values, return_inverse=True)
+        raw, inverse = _distinct(values)
         stripped = [name.decode("ascii").strip() for name in raw.tolist()]
         distinct = sorted(set(stripped))
         if not set(distinct) <= known:
@@ -196,6 +214,18 @@ def _plain_detections(columns: list[np.ndarray | None], items: set[str]) -> dict
     found = {(names[0][w // len(names[1])], names[1][w % len(names[1])]): xy[order[a:b]]
              for w, a, b in zip(present.tolist(), starts.tolist(), ends)}
     return dict(sorted(found.items(), key=lambda kv: f"{kv[0][0]}\t{kv[0][1]}"))
+
+
+def _distinct(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(values, return_inverse=True)`` of fixed-width bytes up to 8 wide, in no particular order:
+    each cell read as one 64-bit integer (sorting integers, not strings)."""
+    width = values.dtype.itemsize
+    if width > 8:
+        return np.unique(values, return_inverse=True)
+    words = np.zeros((len(values), 8), np.uint8)
+    words[:, :width] = np.frombuffer(values.tobytes(), np.uint8).reshape(len(values), width)
+    _, first, inverse = np.unique(words.view(np.uint64).ravel(), return_index=True, return_inverse=True)
+    return values[first], inverse
 
 
 def _numbers(*texts: str) -> bool:
@@ -272,7 +302,9 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     folder = Path(folder)
     record, items = complete_items(folder, reads_images=detections is None or baseline is not None)
     keys = list(record["sweep"].get("varied_keys", []))
-    given = read_detections(detections, {i["id"] for i in items}) if detections is not None else None
+    truths = {item["id"]: _truth_points(item["dir"]) for item in items}
+    true_images = sum(len(points) for truth in truths.values() for points in truth.values())
+    given = read_detections(detections, set(truths), true_images) if detections is not None else None
     pipelines = [detections.stem if detections is not None else "prismlab"]
     if baseline:
         pipelines.append("opencv")
@@ -281,7 +313,7 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     pooled: dict[str, dict[str, dict[Any, Stats]]] = {p: {k: {} for k in keys} for p in pipelines}
     overall = {p: Stats() for p in pipelines}
     for item in items:
-        truth = _truth_points(item["dir"])
+        truth = truths[item["id"]]
         for p in pipelines:
             error = ""
             if given is not None and p == pipelines[0]:
