@@ -104,6 +104,27 @@ def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_p
     assert len(load_sweep(path).items) == 4 and len(traced) == 2 * 2  # two geometries, both exposures each
 
 
+def test_an_item_beyond_a_traced_bound_at_a_key_s_extreme_is_traced_first(tmp_path, monkeypatch):
+    """The traced checks take the geometries holding a key's least or greatest value first: the last of 30
+    items, its camera tipped 40 degrees (its targets outside the frame), is refused after two geometries' traces,
+    not thirty; a good sweep still traces every geometry once; the order itself."""
+    from prismlab.studies.sweep_file import extremes_first
+
+    traced = []
+    outlines = trace.image_outlines_px
+    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: traced.append(1) or outlines(*a, **k))
+    tips = ", ".join(f"{i / 100:.2f}" for i in range(29))
+    path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}, 40.0]\n')
+    with pytest.raises(InputError, match=r"item 0029: camera\.sensor_mm: target .* falls outside the frame"):
+        load_sweep(path)
+    assert len(traced) == 2 + 2  # item 0000 (the least tip), both exposures; item 0029, both
+    traced.clear()
+    path.write_text(f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}]\n')
+    assert len(load_sweep(path).items) == 29 and len(traced) == 2 * 29
+    order = extremes_first([{"a": 2, "b": "x"}, {"a": 1, "b": "y"}, {"a": 3, "b": "x"}, {"a": 3, "b": "z"}, {"a": 2}])
+    assert order == [1, 2, 0, 3, 4]  # a's least (1) and greatest (its first: 2); b is not a number
+
+
 def test_preset_base_and_too_many_items(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('base = "fig6"\n[grid]\n"prism.base_azimuth_deg" = [0, 45]\n')

@@ -225,17 +225,37 @@ def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, 
     items: list[Item] = []
     geometries: dict[str, model.Scene] = {}  # one scene per geometry (items differing only in render or sensor keys)
     fitted: dict[str, tuple[str, ...]] = {}  # the targets outside the frame, per geometry
+    varied_of: list[dict[str, Any]] = []  # each geometry's first item's varied values
     for point in itertools.product(*grid.values()):
         for _ in range(count):
             index = len(items)
             varied = dict(zip(grid, point))
             for key, (lo, hi) in rand.items():
                 varied[key] = float(lo + (hi - lo) * draws.random())
+            known = len(geometries)
             items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied,
                                        geometries, base_frame, fitted))
-    for scene in geometries.values():  # the targets' images traced only once every item passed the cheap checks
-        checks.check_scene(scene)
+            if len(geometries) > known:
+                varied_of.append(varied)
+    scenes = list(geometries.values())
+    for k in extremes_first(varied_of):  # the targets' images traced only once every item passed the cheap checks
+        checks.check_scene(scenes[k])
     return tuple(items)
+
+
+def extremes_first(varied_of: list[dict[str, Any]]) -> list[int]:
+    """The order in which the geometries (their varied values ``varied_of``) are traced: first those holding
+    the least or the greatest value of a numeric varied key, where an item beyond a bound lies when the checks
+    grow with that key (tip, power, distance, thickness: a sweep refused at its last item after one trace, not
+    after all of them), then the rest in item order.  Every geometry is traced: only the order changes."""
+    first: list[int] = []
+    for key in dict.fromkeys(k for varied in varied_of for k in varied):
+        values = [(v[key], k) for k, v in enumerate(varied_of)
+                  if isinstance(v.get(key), (int, float)) and not isinstance(v.get(key), bool)]
+        if values:
+            first += [min(values)[1], max(values, key=lambda vk: (vk[0], -vk[1]))[1]]
+    ahead = dict.fromkeys(first)
+    return [*ahead, *(k for k in range(len(varied_of)) if k not in ahead)]
 
 
 def render_seed(seed: int, index: int) -> int:
