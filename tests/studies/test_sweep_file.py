@@ -319,6 +319,7 @@ def test_plain_floats_reads_every_cell_as_float_does():
     assert np.array_equal(got.view(np.int64), want.view(np.int64), equal_nan=False) or (
         np.array_equal(np.isnan(got), np.isnan(want))
         and np.array_equal(got[~np.isnan(got)].view(np.int64), want[~np.isnan(want)].view(np.int64)))
+    assert plain_floats(np.array([], "S4")).shape == (0,)
     for bad in ("1.2.3", "-", "+", ".", "1-2", "--1", "1e", "x"):
         with pytest.raises(ValueError):
             plain_floats(np.array([b"1.0", bad.encode()]))

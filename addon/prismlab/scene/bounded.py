@@ -342,7 +342,7 @@ def plain_floats(texts: Any) -> Any:
     (exponents, spaces, ``inf``, more digits, junk) goes to ``astype(float)``."""
     import numpy as np
 
-    columns = np.ascontiguousarray(np.frombuffer(texts.tobytes(), np.uint8).reshape(len(texts), -1).T)
+    columns = np.ascontiguousarray(np.frombuffer(texts.tobytes(), np.uint8).reshape(len(texts), texts.dtype.itemsize).T)
     n = len(texts)
     fast, ended, seen_point = np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool)
     digits, after_point = np.zeros(n, np.int16), np.zeros(n, np.int16)
