@@ -256,6 +256,38 @@ def test_every_measured_number_has_its_uncertainty(report):
             assert max(values) > 0, (name, u)
 
 
+# the report's tables of measured numbers: every "measured" column reads "value ± U" (U = 2u, k = 2)
+U_TABLES = ("Table 1: distances", "Table 2: the transverse", "Table 4 measured: D_r", "Fig. 2 measured: the principal",
+            "Fig. 3 measured: D_P", "Fig. 4 measured: curves", "Fig. 4's bar graph measured: each",
+            "Sec. 2.3's claim checked", "Eqs. (1)–(3) measured")
+# the summary rows whose measured value has a propagated uncertainty
+U_ROWS = ("table4_worst", "table1_f_tan_eps0", "table1_D_r_15", "table2_D_t_18", "tipping_f_eps_T",
+          "fig2_f_eps_T_45", "fig4_curves", "fig4_bar5")
+
+
+def test_the_reports_measured_numbers_read_with_U(report):
+    """Every measured column of the report's tables of measured numbers shows ± U in every filled cell, and
+    the summary rows of those numbers carry U: in summary.csv (µm) and in the error cell ("error ± U")."""
+    tables = _tables(report.read_text(encoding="utf-8"))
+    for prefix in U_TABLES:
+        rows = _table(tables, prefix)
+        measured = [h for h in rows[0] if "measured" in h and "error" not in h]
+        assert measured, prefix
+        for h in measured:
+            assert "± U" in h, (prefix, h)
+            # the central image's D_r and D_t are 0 by definition: exact, no U
+            cells = [r[h] for r in rows if r[h] and not re.fullmatch(r"0\.0+", r[h])]
+            bad = [c for c in cells if not re.fullmatch(r"[−+]?\d+\.\d+ ± \d+\.\d+", c)]
+            assert cells and not bad, (prefix, h, bad)
+            assert any(float(c.split(" ± ")[1]) > 0 for c in cells), (prefix, h)
+    rows = _summary(report)
+    summary = {r["Item"]: r for r in _table(tables, "Every item of the paper")}
+    for key in U_ROWS:
+        u = float(rows[key]["u"])
+        assert math.isfinite(u) and u > 0, key
+        assert " ± " in summary[rows[key]["item"].replace("|", "∣")]["Error (measured − exact)"], key
+
+
 def _csv(report, name: str) -> list[dict[str, str]]:
     with open(report.parent / name, newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))

@@ -2,7 +2,7 @@
 dicts, the --quick mark of the figures."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ...outputs.tables import Table
@@ -48,3 +48,9 @@ def by(table: Table, key: str) -> dict[Any, dict[str, Any]]:
 def worst_of(items: list[tuple[Any, float]]) -> tuple[Any, float]:
     """The (key, value) of the largest |value|."""
     return max(items, key=lambda kv: abs(kv[1]))
+
+
+def with_u(row, u_mm: float | None):
+    """A summary row with the expanded uncertainty (k = 2) of its measured value, ``u_mm`` its standard
+    uncertainty in mm, in the row's error unit (µm)."""
+    return row if u_mm is None else replace(row, u=2.0 * u_mm * 1000.0)

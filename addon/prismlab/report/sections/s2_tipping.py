@@ -12,7 +12,7 @@ from .. import model_tables as mt
 from ...analysis import aerial_quantities as aq
 from ..document import Section, accuracy, claim, figure, number
 from ..people import Col, view
-from .common import Context, by, records, worst_of
+from .common import Context, by, records, with_u, worst_of
 
 UM = 1000.0
 ARCSEC = w.ARCMIN / 60.0
@@ -77,9 +77,9 @@ def _fig2(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     t = ctx.aerial.tables["fig12"]
     cols = [Col("beta_deg"), Col("f_eps0_washer_mm", "f ε₀ Washer (mm)", 5),
             Col("f_tan_eps0_exact_mm", "f tan ε₀ exact (mm)", 5),
-            Col("f_tan_eps0_measured_mm", "f tan ε₀ measured (mm)", 5),
+            Col("f_tan_eps0_measured_mm", "f tan ε₀ measured ± U (mm)", 5, u="f_tan_eps0_measured_u_mm"),
             Col("f_eps_T_washer_mm", "f ε_T Washer (mm)", 5), Col("f_eps_T_exact_mm", "f ε_T exact (mm)", 5),
-            Col("f_eps_T_measured_mm", "f ε_T measured (mm)", 5)]
+            Col("f_eps_T_measured_mm", "f ε_T measured ± U (mm)", 5, u="f_eps_T_measured_u_mm")]
     rows = records(t)
     f_eps_T_err = [(r["beta_deg"], (r["f_eps_T_measured_mm"] - r["f_eps_T_exact_mm"]) * UM) for r in rows]
     f_eps0_err = [(r["f_tan_eps0_measured_mm"] - r["f_tan_eps0_exact_mm"]) * UM for r in rows]
@@ -90,7 +90,8 @@ def _fig2(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     text = view(table, cols + [Col("f_eps_T_error_um", "f ε_T error (µm)", 2)],
                 title="Fig. 2 measured: the principal point (f ε₀) and the point of symmetry (f ε_T)",
                 notes=["f tan ε₀: Eq. (6) inverted at each β from the measured D_r; f ε_T = D_r / tan² β; both from "
-                       "the principal point of autocollimation (the undeviated central image).",
+                       "the principal point of autocollimation (the undeviated central image). ± U: the expanded "
+                       "uncertainty (k = 2) from the pixels.",
                        "The paper prints f ε₀ = 0.065 mm (Fig. 3's caption) and f ε_T = 0.135, 0.146, 0.162 mm at "
                        "30°, 37.5°, 45° (Sec. 2.3); Washer's exact values are 0.06545 and 0.13507, 0.14598, "
                        "0.16253 mm, printed to 0.001 mm."])
@@ -119,7 +120,7 @@ def _fig3(ctx: Context) -> tuple[list[str], dict[str, bytes], float, float, floa
             Col("D_T_exact_mm", "D_T exact (µm)", 2, UM), Col("D_T_error_um", "D_T error (µm)", 3),
             Col("D_T_minus_D_P_washer_mm", "D_T − D_P Washer (µm)", 2, UM),
             Col("D_T_minus_D_P_exact_mm", "D_T − D_P exact (µm)", 2, UM),
-            Col("D_T_minus_D_P_measured_mm", "D_T − D_P measured (µm)", 2, UM)]
+            Col("D_T_minus_D_P_measured_mm", "D_T − D_P measured ± U (µm)", 2, UM, u="D_T_minus_D_P_measured_u_mm")]
     text = view(table, cols, title="Fig. 3 measured: D_P of the 3′ prism, D_T of the tipped camera, D_T − D_P",
                 notes=[t.notes[0], "Washer: Eqs. (4)/(5) for D_P, Eqs. (1)/(2) for D_T with f ε_T = 0.162 mm "
                        "(Fig. 3's caption; Washer's unrounded 0.16253 puts D_T = D_P at 45°: the printed tip "
@@ -144,11 +145,13 @@ def _fig4(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     cells = {(r["curve"], r["beta_deg"]): r for r in records(comp)}
     columns, digits = ["beta_deg"], {"beta_deg": 1}
     for k in range(1, 6):
-        columns += [f"curve{k}_measured_mm", f"curve{k}_error_um"]
-    rows = [(b, *sum(((cells[(k, b)]["D_measured_mm"], cells[(k, b)]["error_um"]) for k in range(1, 6)), ()))
+        columns += [f"curve{k}_measured_mm", f"curve{k}_error_um", f"curve{k}_measured_u_mm"]
+    rows = [(b, *sum(((cells[(k, b)]["D_measured_mm"], cells[(k, b)]["error_um"], cells[(k, b)]["D_measured_u_mm"])
+                      for k in range(1, 6)), ()))
             for b in betas]
     table = Table(tuple(columns), tuple(rows), digits=digits)
-    cols = [Col("beta_deg")] + sum(([Col(f"curve{k}_measured_mm", f"curve {k} measured (µm)", 2, UM),
+    cols = [Col("beta_deg")] + sum(([Col(f"curve{k}_measured_mm", f"curve {k} measured ± U (µm)", 2, UM,
+                                         u=f"curve{k}_measured_u_mm"),
                                      Col(f"curve{k}_error_um", f"curve {k} error (µm)", 3)] for k in range(1, 6)), [])
     tips = ", ".join(f"{mt.F_MM * e:.4f}" for e in mt.fig4_eps_T())
     text = view(table, cols, title="Fig. 4 measured: curves 1–5, D along III–IV from each photograph's central image",
@@ -157,15 +160,19 @@ def _fig4(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
                        "prints 0.065, 0.135, 0.146, 0.162 mm). β > 0 on IV (apex side).",
                        "Error: measured − exact; the exact value is measured − error, Washer's (Eqs. (4)/(5) plus "
                        "(1)/(2), added as if independent) is in compensation.csv: within 0.9 µm of exact on the "
-                       "tipped curves, where Eqs. (1)–(2) drop terms in ε_T²."])
+                       "tipped curves, where Eqs. (1)–(2) drop terms in ε_T².",
+                       "± U: the expanded uncertainty (k = 2) from the pixels, each curve's central image and "
+                       "curve 1's included (compensation.csv: D_measured_u_mm)."])
     crow = records(central)
-    bars = Table(("curve", "f_eps_T_paper_mm", "f_eps_T_washer_mm", "bar_exact_mm", "bar_measured_mm", "bar_error_um"),
+    bars = Table(("curve", "f_eps_T_paper_mm", "f_eps_T_washer_mm", "bar_exact_mm", "bar_measured_mm", "bar_error_um",
+                  "bar_measured_u_mm"),
                  tuple((r["curve"], r["f_eps_T_paper_mm"], r["f_eps_T_washer_mm"], r["bar_exact_mm"],
-                        r["bar_measured_mm"], (r["bar_measured_mm"] - r["bar_exact_mm"]) * UM) for r in crow))
+                        r["bar_measured_mm"], (r["bar_measured_mm"] - r["bar_exact_mm"]) * UM, r["bar_measured_u_mm"])
+                       for r in crow))
     bar_text = view(bars, [Col("curve"), Col("f_eps_T_paper_mm", "f ε_T paper (mm)", 3),
                            Col("f_eps_T_washer_mm", "f ε_T Washer (mm)", 5),
                            Col("bar_exact_mm", "central image exact (mm)", 5),
-                           Col("bar_measured_mm", "central image measured (mm)", 5),
+                           Col("bar_measured_mm", "central image measured ± U (mm)", 5, u="bar_measured_u_mm"),
                            Col("bar_error_um", "error (µm)", 3)],
                     title="Fig. 4's bar graph measured: each curve's central image from the principal point of "
                           "autocollimation, toward the base",
@@ -197,14 +204,19 @@ def _tangential_not_compensated(ctx: Context) -> tuple[str, list]:
         m, e = res.analysis.measured, res.analysis.exact
         half = [(0.5 * (aq.diameter_D(q, 45.0) - aq.diameter_D(q, -45.0))) for q in (m, e)]
         dt = [aq.D_t_across(q, 45.0) for q in (m, e)]
-        rows.append((k, mt.F_MM * mt.fig4_eps_T()[k - 1], half[1], half[0], dt[1], dt[0], (dt[0] - dt[1]) * UM))
+        prop = res.analysis.propagation
+        u_half = prop.u(lambda v: 0.5 * (aq.diameter_D(v.measured, 45.0) - aq.diameter_D(v.measured, -45.0)))
+        u_dt = prop.u(lambda v: aq.D_t_across(v.measured, 45.0))
+        rows.append((k, mt.F_MM * mt.fig4_eps_T()[k - 1], half[1], half[0], dt[1], dt[0], (dt[0] - dt[1]) * UM,
+                     u_half, u_dt))
     table = Table(("curve", "f_eps_T_mm", "asym_exact_mm", "asym_measured_mm", "D_t_exact_mm", "D_t_measured_mm",
-                   "D_t_error_um"), tuple(rows))
+                   "D_t_error_um", "asym_measured_u_mm", "D_t_measured_u_mm"), tuple(rows))
     text = view(table, [Col("curve"), Col("f_eps_T_mm", "camera tip f ε_T (mm)", 4),
                         Col("asym_exact_mm", "(D_1 − D_2)/2 at 45° exact (µm)", 3, UM),
-                        Col("asym_measured_mm", "(D_1 − D_2)/2 at 45° measured (µm)", 3, UM),
+                        Col("asym_measured_mm", "(D_1 − D_2)/2 at 45° measured ± U (µm)", 3, UM,
+                            u="asym_measured_u_mm"),
                         Col("D_t_exact_mm", "D_t at 45° exact (µm)", 3, UM),
-                        Col("D_t_measured_mm", "D_t at 45° measured (µm)", 3, UM),
+                        Col("D_t_measured_mm", "D_t at 45° measured ± U (µm)", 3, UM, u="D_t_measured_u_mm"),
                         Col("D_t_error_um", "D_t error (µm)", 3)],
                 title="Sec. 2.3's claim checked: tipping compensates the radial asymmetric distortion, not the "
                       "tangential",
@@ -226,7 +238,7 @@ def _tipping_alone(ctx: Context) -> tuple[str, dict]:
                           Col("D_T2_washer_mm", "D_T2 Washer, Eq. (2) (µm)", 2, UM),
                           Col("D_T2_exact_mm", "D_T2 exact (µm)", 2, UM), Col("D_T2_error_um", "D_T2 error (µm)", 3),
                           Col("f_eps_T_exact_mm", "f ε_T exact, Eq. (3) with ½ (mm)", 5),
-                          Col("f_eps_T_measured_mm", "f ε_T measured (mm)", 5)],
+                          Col("f_eps_T_measured_mm", "f ε_T measured ± U (mm)", 5, u="f_eps_T_measured_u_mm")],
                     title=f"Eqs. (1)–(3) measured: the camera tipped alone ({ctx.describe('tipping')})",
                     notes=["D_T1 on IV, the side the camera tips toward (Eq. (1)); D_T2 on III (Eq. (2)); D = r_p − "
                            "r_m from the tipped photograph's central image. Error: measured − exact.",
@@ -254,10 +266,13 @@ def _summary_rows(ctx: Context, recovered: dict, fig1_table: Table, gap: tuple[f
     curve5, curve1 = tan_rows[4], tan_rows[0]
     # eps_P/eps_0 of the 3' prism: its images move f eps_0 = 65 um, so Table 4's 0.3 um is this relative goal
     ratio_goal = D_GOAL_UM / (fe0[1] * UM) * 100.0
+    worst_cell = next(r for r in records(t["compensation"]) if (r["curve"], r["beta_deg"]) == wc[0])
     return (
-        accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2", recovered["measured_mm"],
-                 recovered["scene_mm"], TIP_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
-                 versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½", key="tipping_f_eps_T"),
+        with_u(accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2",
+                         recovered["measured_mm"], recovered["scene_mm"], TIP_GOAL_UM, digits=5,
+                         paper=paper_values.FIG3_F_EPS_T_MM,
+                         versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½",
+                         key="tipping_f_eps_T"), recovered.get("measured_u_mm")),
         claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
               f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
               abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1) * 100
@@ -267,19 +282,18 @@ def _summary_rows(ctx: Context, recovered: dict, fig1_table: Table, gap: tuple[f
         accuracy("Fig. 2: f ε₀, the principal point from the principal point of autocollimation", "2.2", fe0[0],
                  fe0[1], D_GOAL_UM, digits=5, paper=paper_values.F_EPS0_MM,
                  versus="0.06545 printed to 0.001 mm", key="fig2_f_eps0"),
-        accuracy("Fig. 2: f ε_T at 45°, the point of symmetry", "2.2", f12[45.0]["f_eps_T_measured_mm"],
-                 f12[45.0]["f_eps_T_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
-                 versus="0.16253 printed 0.162", key="fig2_f_eps_T_45"),
+        with_u(accuracy("Fig. 2: f ε_T at 45°, the point of symmetry", "2.2", f12[45.0]["f_eps_T_measured_mm"],
+                         f12[45.0]["f_eps_T_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
+                         versus="0.16253 printed 0.162", key="fig2_f_eps_T_45"), f12[45.0]["f_eps_T_measured_u_mm"]),
         accuracy(f"Fig. 3: D_T − D_P, largest (at {gap_beta:g}°)", "2.3", gap_m, gap_e, D_GOAL_UM, digits=5,
                  paper="“not great”", versus="Washer's curve within 0.6 µm of exact", key="fig3_gap"),
-        accuracy(f"Fig. 4: curves 1–5, worst of {len(comp_errs)} points (curve {wc[0][0]}, {wc[0][1]:g}°)", "2.3",
-                 next(r["D_measured_mm"] for r in records(t["compensation"]) if (r["curve"], r["beta_deg"]) == wc[0]),
-                 next(r["D_exact_mm"] for r in records(t["compensation"]) if (r["curve"], r["beta_deg"]) == wc[0]),
-                 D_GOAL_UM, digits=5, paper="curves", versus="Washer's curves within 0.9 µm of exact",
-                 key="fig4_curves"),
-        accuracy("Fig. 4 bar graph: curve 5's central image (f ε_T)", "2.3", central[5]["bar_measured_mm"],
-                 central[5]["bar_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG4_F_EPS_T_MM[5],
-                 versus="0.16253 printed 0.162", key="fig4_bar5"),
+        with_u(accuracy(f"Fig. 4: curves 1–5, worst of {len(comp_errs)} points (curve {wc[0][0]}, {wc[0][1]:g}°)",
+                         "2.3", worst_cell["D_measured_mm"], worst_cell["D_exact_mm"], D_GOAL_UM, digits=5,
+                         paper="curves", versus="Washer's curves within 0.9 µm of exact", key="fig4_curves"),
+                worst_cell["D_measured_u_mm"]),
+        with_u(accuracy("Fig. 4 bar graph: curve 5's central image (f ε_T)", "2.3", central[5]["bar_measured_mm"],
+                         central[5]["bar_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG4_F_EPS_T_MM[5],
+                         versus="0.16253 printed 0.162", key="fig4_bar5"), central[5]["bar_measured_u_mm"]),
         claim("§2.3: curve 5 neutralizes the asymmetric distortion at 45° ((D_1 − D_2)/2)", "2.3", "0 (complete)",
               curve5[3] * UM, curve5[2] * UM, abs(curve5[3]) * UM <= 1.0, "within ±1 µm of 0 (curve 1: 162 µm)",
               unit="µm", digits=3, error_unit="µm", error_digits=3,

@@ -20,7 +20,7 @@ from ...analysis import aerial_quantities as aq
 from ..analysis_report import _row_order
 from ..document import Row, Section, accuracy, claim, figure, not_recreated, number
 from ..people import Col, plain, view
-from .common import Context, by, records, worst_of
+from .common import Context, by, records, with_u, worst_of
 from .s2_tipping import D_GOAL_UM, RATIO_GOAL_PERCENT
 
 UM = 1000.0
@@ -71,6 +71,11 @@ def _accuracy_table(ctx: Context) -> str:
                         f"{ctx.result('fig6').analysis.scene.camera.pixel_pitch_mm * UM:.0f} µm on the sensor."])
 
 
+def _u(a, label: str, quantity: str) -> float | None:
+    """The standard uncertainty (mm) of a measured quantity of one image (``Analysis.measured_u``)."""
+    return ((a.measured_u or {}).get(label) or {}).get(quantity)
+
+
 def _table1(ctx: Context) -> tuple[str, dict]:
     a = ctx.result("fig6").analysis
     pairs, exact_pairs = ({e.number: e for e in p} for p in (a.pairs, a.exact_pairs))
@@ -89,28 +94,34 @@ def _table1(ctx: Context) -> tuple[str, dict]:
 
         beta_p, rp_p, dr_p, ft_p = paper_values.TABLE1.get(t.label, (None,) * 4)
         dr_m, dr_e = half(pairs), half(exact_pairs)
+        pu = (a.pairs_u or {}).get(num, {}) if t.label != "0" else {}
         row = (t.label.replace("-", " "), beta_p, t.beta_deg, rp_p, m and m["r_p"], e and e["r_p"], dr_p, dr_m, dr_e,
-               None if dr_m is None or dr_e is None else (dr_m - dr_e) * UM, ft_p, ftan(pairs), ftan(exact_pairs))
+               None if dr_m is None or dr_e is None else (dr_m - dr_e) * UM, ft_p, ftan(pairs), ftan(exact_pairs),
+               _u(a, t.label, "r_p"), pu.get("III-IV"), pu.get("f_tan_eps0") if ftan(pairs) is not None else None)
         rows.append(row)
         out[t.label] = row
     table = Table(("target", "beta_paper_deg", "beta_deg", "r_p_paper_mm", "r_p_measured_mm", "r_p_exact_mm",
                    "D_r_paper_mm", "D_r_measured_mm", "D_r_exact_mm", "D_r_error_um", "f_tan_eps0_paper_mm",
-                   "f_tan_eps0_measured_mm", "f_tan_eps0_exact_mm"), tuple(rows),
+                   "f_tan_eps0_measured_mm", "f_tan_eps0_exact_mm", "r_p_measured_u_mm", "D_r_measured_u_mm",
+                   "f_tan_eps0_measured_u_mm"), tuple(rows),
                   digits={"beta_paper_deg": 1, "beta_deg": 1, "r_p_paper_mm": 1, "D_r_paper_mm": 1,
                           "f_tan_eps0_paper_mm": 1, "D_r_error_um": 2}, places=3)
     sep = math.hypot(*a.central_displacement_mm)
     text = view(table, [Col("target"), Col("beta_paper_deg", "β paper (°)"), Col("beta_deg", "β (°)"),
-                        Col("r_p_paper_mm"), Col("r_p_measured_mm"), Col("r_p_exact_mm"), Col("D_r_paper_mm"),
-                        Col("D_r_measured_mm"), Col("D_r_exact_mm"), Col("D_r_error_um", "D_r error (µm)"),
+                        Col("r_p_paper_mm"), Col("r_p_measured_mm", "r_p measured ± U (mm)", u="r_p_measured_u_mm"),
+                        Col("r_p_exact_mm"), Col("D_r_paper_mm"),
+                        Col("D_r_measured_mm", "D_r measured ± U (mm)", u="D_r_measured_u_mm"), Col("D_r_exact_mm"),
+                        Col("D_r_error_um", "D_r error (µm)"),
                         Col("f_tan_eps0_paper_mm", "f tan ε₀ paper (mm)"),
-                        Col("f_tan_eps0_measured_mm", "f tan ε₀ measured (mm)"),
+                        Col("f_tan_eps0_measured_mm", "f tan ε₀ measured ± U (mm)", u="f_tan_eps0_measured_u_mm"),
                         Col("f_tan_eps0_exact_mm", "f tan ε₀ exact (mm)")],
                 title="Table 1: distances r_p along radii III and IV from the deviated central image",
                 notes=[f"r_p: from the deviated central image, which lies {sep:.2f} mm from the undeviated one "
                        "(the paper: 6.4 mm). D_r: the half-difference of r_p − r_m on IV and III at one hole "
                        "number, negative on III as the paper prints it. f tan ε₀: Eq. (6) with tan ε₀ for ε₀, once "
-                       "per pair. Error: measured − exact. Holes 1, 2, 4, 5, … of III–IV are blanked out, as in the "
-                       "paper.",
+                       "per pair. Error: measured − exact. ± U: the expanded uncertainty (k = 2) from the pixels, "
+                       "the central images' correlations included. Holes 1, 2, 4, 5, … of III–IV are blanked out, "
+                       "as in the paper.",
                        "**The paper's slips:** f tan ε₀ from its own D_r by Eq. (6) gives 6.63, 6.60, 6.58, 6.70, "
                        "5.48 mm at holes 15, 12, 9, 6, 3; it prints 6.6, 6.6, **6.1**, 6.7, 6.6. The 6.1 does not "
                        "follow from D_r = 2.3 mm, and at hole 3 one significant digit of D_r (0.2) cannot carry "
@@ -132,22 +143,27 @@ def _table2(ctx: Context, thin: dict[str, dict[str, float]]) -> tuple[str, dict]
         beta_p, t_p, dt_p = paper_values.TABLE2.get(t.label, (None,) * 3)
         row = (t.label.replace("-", " "), beta_p, t.beta_deg, t_p, m and m["t"], e and e["t"], dt_p, wash and wash["D_t"],
                thin.get(t.label, {}).get("D_t"), e and e["D_t"], m and m["D_t"],
-               None if not (m and e) else (m["D_t"] - e["D_t"]) * UM)
+               None if not (m and e) else (m["D_t"] - e["D_t"]) * UM, _u(a, t.label, "t"),
+               _u(a, t.label, "D_t") if t.label != "0" else None)
         out[t.label] = row
         if t.label in paper_values.TABLE2:  # the paper's rows: every third hole (the CSVs have them all)
             rows.append(row)
     table = Table(("target", "beta_paper_deg", "beta_deg", "t_paper_mm", "t_measured_mm", "t_exact_mm", "D_t_paper_mm",
-                   "D_t_washer_mm", "D_t_thin_mm", "D_t_exact_mm", "D_t_measured_mm", "D_t_error_um"), tuple(rows),
+                   "D_t_washer_mm", "D_t_thin_mm", "D_t_exact_mm", "D_t_measured_mm", "D_t_error_um", "t_measured_u_mm",
+                   "D_t_measured_u_mm"), tuple(rows),
                   digits={"beta_paper_deg": 1, "beta_deg": 1, "t_paper_mm": 2, "D_t_paper_mm": 2, "D_t_error_um": 2},
                   places=3)
     text = view(table, [Col("target"), Col("beta_paper_deg", "β paper (°)"), Col("beta_deg", "β (°)"),
-                        Col("t_paper_mm"), Col("t_measured_mm"), Col("t_exact_mm"), Col("D_t_paper_mm"),
+                        Col("t_paper_mm"), Col("t_measured_mm", "t measured ± U (mm)", u="t_measured_u_mm"),
+                        Col("t_exact_mm"), Col("D_t_paper_mm"),
                         Col("D_t_washer_mm", "D_t Washer, Eq. (13) (mm)"),
                         Col("D_t_thin_mm", "D_t exact, thin prism at the lens (mm)"), Col("D_t_exact_mm"),
-                        Col("D_t_measured_mm"), Col("D_t_error_um", "D_t error (µm)")],
+                        Col("D_t_measured_mm", "D_t measured ± U (mm)", u="D_t_measured_u_mm"),
+                        Col("D_t_error_um", "D_t error (µm)")],
                 title="Table 2: the transverse displacement t along the diameter I–II",
                 notes=["t: the displacement of each deviated image from its undeviated one, perpendicular to I–II "
-                       "(toward IV); D_t = t(β) − t(0). Error: measured − exact. The paper's rows (every third "
+                       "(toward IV); D_t = t(β) − t(0). Error: measured − exact; ± U (k = 2) from the pixels. The "
+                       "paper's rows (every third "
                        "hole); every hole is in fig6/table2.csv and fig6/distortion.csv.",
                        "**Tuned:** the prism's distance before the lens (14 mm) was chosen so that t(0), the central "
                        "images' separation, is the paper's 6.40 mm; a 5.00 prism-dioptre prism at the lens would give "
@@ -239,17 +255,19 @@ def _experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
         accuracy("Fig. 6: deviated from undeviated central image", "4", sep_m, sep_e, goal_um, digits=3,
                  paper=paper_values.CENTRAL_SEPARATION_MM, error_digits=2,
                  versus="tuned: the prism's distance sets it to 6.40", key="fig6_separation"),
-        accuracy("Table 1: f tan ε₀ by Eq. (6) at hole 15", "4", t1["III-15"][11], t1["III-15"][12],
-                 goal_um / _eq6_gain(a.scene, t1["III-15"][2]), digits=3, paper="6.6 (6.8 computed)", error_digits=1,
-                 versus=f"{number((6.6 / t1['III-15'][12] - 1) * 100, 0, True)} %; his five pairs spread 6.1–6.7",
-                 key="table1_f_tan_eps0"),
-        accuracy("Table 1: D_r at hole 15 (35.1°)", "4", t1["IV-15"][7], t1["IV-15"][8], goal_um, digits=3,
-                 paper=7.1, error_digits=2, versus=f"{number((7.1 / t1['IV-15'][8] - 1) * 100, 0, True)} %: the set-up "
-                 "(pitch, prism distance chosen)", key="table1_D_r_15"),
-        accuracy("Table 2: D_t at hole 18 on I (40.1°)", "4", t2_18[10], t2_18[9], goal_um, digits=3,
-                 paper="3.34 (II: 3.40)", error_digits=2,
-                 versus=f"{number((3.34 / t2_18[9] - 1) * 100, 0, True)} %; Washer's Eq. (13) {t2_18[7]:.2f}: his set-up",
-                 key="table2_D_t_18"),
+        with_u(accuracy("Table 1: f tan ε₀ by Eq. (6) at hole 15", "4", t1["III-15"][11], t1["III-15"][12],
+                         goal_um / _eq6_gain(a.scene, t1["III-15"][2]), digits=3, paper="6.6 (6.8 computed)",
+                         error_digits=1,
+                         versus=f"{number((6.6 / t1['III-15'][12] - 1) * 100, 0, True)} %; his five pairs spread 6.1–6.7",
+                         key="table1_f_tan_eps0"), t1["III-15"][15]),
+        with_u(accuracy("Table 1: D_r at hole 15 (35.1°)", "4", t1["IV-15"][7], t1["IV-15"][8], goal_um, digits=3,
+                         paper=7.1, error_digits=2,
+                         versus=f"{number((7.1 / t1['IV-15'][8] - 1) * 100, 0, True)} %: the set-up "
+                         "(pitch, prism distance chosen)", key="table1_D_r_15"), t1["IV-15"][14]),
+        with_u(accuracy("Table 2: D_t at hole 18 on I (40.1°)", "4", t2_18[10], t2_18[9], goal_um, digits=3,
+                         paper="3.34 (II: 3.40)", error_digits=2,
+                         versus=f"{number((3.34 / t2_18[9] - 1) * 100, 0, True)} %; Washer's Eq. (13) {t2_18[7]:.2f}: "
+                         "his set-up", key="table2_D_t_18"), t2_18[13]),
         claim("Fig. 7: D_r larger than D_t (hole 15: D_r on IV over D_t on I)", "4", "“appreciably larger”",
               t1["IV-15"][7] / t2["I-15"][10], t1["IV-15"][8] / t2["I-15"][9],
               t1["IV-15"][7] / t2["I-15"][10] > 1.0, "ratio > 1", unit="×", digits=2, error_digits=3,
