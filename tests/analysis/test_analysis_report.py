@@ -162,3 +162,32 @@ def test_strict_fails_above_the_threshold_and_still_writes(fig6, tmp_path, capsy
     err = capsys.readouterr().err
     assert "warning: before: RMS error against the centroid truth" in err and "exceeds 0.0001 px" in err
     assert err.splitlines()[-1] == "prismlab: --strict: 2 warnings"
+
+
+def test_every_csv_of_the_analyzer_has_the_uncertainty_columns(fig6):
+    """Every measured number the analyzer writes has its uncertainty beside it: each position its sigma_x,
+    sigma_y and rho_xy (measurements.csv), each derived number its standard uncertainty ``<q>_u_mm``
+    (distortion.csv, table1.csv, table2.csv), finite and non-negative wherever the number is."""
+    checked = 0
+    for name in ("measurements.csv", "distortion.csv", "table1.csv", "table2.csv"):
+        rows = _csv(fig6 / name)
+        columns = list(rows[0])
+        if name == "measurements.csv":
+            pairs = [(f"{c}_{e}", f"sigma_{c}_{e}_px") for e in ("before", "after") for c in "xy"]
+            pairs += [(f"x_{e}", f"rho_xy_{e}") for e in ("before", "after")]
+        else:
+            measured = [c for c in columns if c.endswith("_mm") and not c.endswith(("_u_mm", "_washer_mm", "_exact_mm"))
+                        and "paper" not in c]
+            assert measured, name
+            pairs = [(c, c[:-len("_mm")] + "_u_mm") for c in measured]
+        for value, u in pairs:
+            assert u in columns, (name, u)
+            assert u.startswith("rho") or max(float(r[u]) for r in rows if r[u]) > 0, (name, u)
+            for r in rows:
+                if r[value] not in ("", None):
+                    assert r[u] not in ("", None), (name, u, r)
+                    x = float(r[u])
+                    assert math.isfinite(x) and (x >= 0 or u.startswith("rho")), (name, u, r[u])
+                    assert not u.startswith("rho") or -1.0 <= x <= 1.0, (name, u, x)
+                    checked += 1
+    assert checked > 700
