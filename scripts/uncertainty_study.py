@@ -7,10 +7,16 @@ px and 256 samples for every seed (region rendering, in this one process; a fold
 reused), measures each with both methods (fit, centroid), and pools the normalised errors z of every
 measured quantity against the same definition applied to the exact trace's centroid truth, per scene,
 method and kind of quantity. Honest: the RMS of z within 0.85-1.2 and 93-97 % of |z| <= 2.
+Beside each kind: the share within 2 the model itself predicts (95.4 % without a known bias; more where a
+centroid's uncorrected pixelisation error is counted in u), the 5-95 % range of the RMS and of the share
+over resamplings of the seeds (a seed's z share its central images, so they are fewer independent draws than
+z), and the same z decorrelated by the model's own correlation matrix within a seed (from the first seed's
+propagation): independent N(0, 1) if the model, correlations included, is right.
 Writes ``OUT/coverage.md``, ``OUT/coverage.json`` and ``OUT/z_histogram.png`` (with ``--docs``, also the
 table and the histogram into that folder as ``uncertainty_coverage.md`` and ``uncertainty_z.png``). Each
-seed's z are kept in ``OUT/z/seedNNN.json`` (a seed measured already is skipped): ``--no-summary`` measures
-a range of seeds only, ``--summary-only`` pools them.
+seed's z are kept in ``OUT/z/seedNNN.json`` and every image's error, u and pixelisation error (px) in
+``OUT/images/seedNNN.json`` (a seed measured already is skipped): ``--no-summary`` measures a range of seeds
+only, ``--summary-only`` pools them.
 """
 from __future__ import annotations
 
@@ -47,6 +53,73 @@ def _render(stem: str, seed: int, out: Path) -> Path:
     samples, resolution = SCENES[stem]
     return render_exposures(PRESETS_DIR / f"{stem}.toml", out_dir=folder, force=True, samples=samples,
                             resolution=resolution, seed=seed, regions=True)
+
+
+def _moved(a, sign: float):
+    """The analysis' quantities (and fig6's pairs) with every image moved by ``sign`` times its known
+    pixelisation error (a centroid's; none for the fit): the shared source of ``uncertainty.propagation``."""
+    def moved(xy, b):
+        return xy if b is None else (xy[0] + sign * b[0], xy[1] + sign * b[1])
+
+    before = {m.target.label: moved(m.before, m.bias_before) for m in a.targets if m.before is not None}
+    after = {m.target.label: moved(m.after, m.bias_after) for m in a.targets if m.after is not None}
+    q = distortion.quantities(a.scene, a.labels.targets, before, after)
+    pairs = distortion.pair_estimates(a.scene, a.labels.targets, q,
+                                      distortion.azimuth_deg(distortion.central_displacement_mm(a.scene, before, after)))
+    return q, {e.number: e for e in pairs}
+
+
+def _bias_positions(a) -> list[float]:
+    """Each measured coordinate's known-bias fraction b / u, in ``_z_plate``'s order."""
+    out = []
+    for m in a.targets:
+        for xy, cov, b in ((m.before, m.cov_before, m.bias_before), (m.after, m.cov_after, m.bias_after)):
+            if xy is not None and cov is not None:
+                b = b or (0.0, 0.0)
+                out += [b[0] / math.sqrt(cov[0]), b[1] / math.sqrt(cov[2])]
+    return out
+
+
+def _bias_plate(a) -> dict[str, list[float]]:
+    """fig6: each z of ``_z_plate``'s known-bias part f = (dq/d shared source) / u, in the same order: the
+    model says z = f + sqrt(1 - f^2) n, n standard normal."""
+    out: dict[str, list[float]] = {k: [] for k in ("position", "r_p", "D_r", "t", "D_t", "half_difference",
+                                                   "f_tan_eps0")}
+    (qp, pp), (qm, pm) = _moved(a, 1.0), _moved(a, -1.0)
+    out["position"] = _bias_positions(a)
+    for label, row in a.measured.items():
+        if label == "0":
+            continue
+        for q in ("r_p", "D_r", "t", "D_t"):
+            out[q].append((qp[label][q] - qm[label][q]) / 2.0 / a.measured_u[label][q])
+    for e in a.pairs:
+        for row in e.half_difference_mm:
+            g = (pp[e.number].half_difference_mm[row] - pm[e.number].half_difference_mm[row]) / 2.0
+            out["half_difference"].append(g / a.pairs_u[e.number]["-".join(row)])
+        if e.f_tan_eps0_mm is not None:
+            g = (pp[e.number].f_tan_eps0_mm - pm[e.number].f_tan_eps0_mm) / 2.0
+            out["f_tan_eps0"].append(g / a.pairs_u[e.number]["f_tan_eps0"])
+    return out
+
+
+def _bias_aerial(a) -> dict[str, list[float]]:
+    """The aerial bank: each z of ``_z_aerial``'s known-bias part, in the same order (``_bias_plate``)."""
+    out: dict[str, list[float]] = {k: [] for k in ("position", "table4_D_r", "table4_D_t", "f_tan_eps0", "f_eps_T",
+                                                   "curve_D")}
+    (qp, _), (qm, _) = _moved(a, 1.0), _moved(a, -1.0)
+    out["position"] = _bias_positions(a)
+    prop = a.propagation
+    for beta in sorted({t.beta_deg for t in a.scene.targets() if t.beta_deg > 0}):
+        f_r = (aq.D_r_half(qp, beta) - aq.D_r_half(qm, beta)) / 2.0 / prop.u(lambda v: aq.D_r_half(v.measured, beta))
+        f_t = (aq.D_t_across(qp, beta) - aq.D_t_across(qm, beta)) / 2.0 / prop.u(lambda v: aq.D_t_across(v.measured, beta))
+        out["table4_D_r"].append(f_r)
+        out["table4_D_t"].append(f_t)
+        out["f_tan_eps0"].append(f_r)   # linear in D_r (to first order): the same fraction
+        out["f_eps_T"].append(f_r)
+        for signed in (beta, -beta):
+            g = (aq.diameter_D(qp, signed) - aq.diameter_D(qm, signed)) / 2.0
+            out["curve_D"].append(g / prop.u(lambda v: aq.diameter_D(v.measured, signed)))
+    return out
 
 
 def _z_plate(a) -> dict[str, list[float]]:
@@ -101,9 +174,125 @@ def _z_aerial(a) -> dict[str, list[float]]:
     return out
 
 
-def _stats_row(z: list[float]) -> dict:
+def _images(a) -> dict[str, list]:
+    """Every image's error against the truth, its standard uncertainties and a centroid's known pixelisation
+    error (px; before x, y, after x, y each): what a kind's z outside the bounds is traced back to."""
+    out = {}
+    for m in a.targets:
+        row = []
+        for xy, true, cov, bias in ((m.before, m.true_before, m.cov_before, m.bias_before),
+                                    (m.after, m.true_after, m.cov_after, m.bias_after)):
+            if xy is None or cov is None:
+                row += [None] * 6
+                continue
+            b = bias if bias is not None else (0.0, 0.0)
+            row += [xy[0] - true[0], xy[1] - true[1], math.sqrt(cov[0]), math.sqrt(cov[2]), b[0], b[1]]
+        out[m.target.label] = row
+    return out
+
+
+def _position_values(a) -> list[np.ndarray]:
+    """Every measured coordinate of ``_z_plate``'s "position" list, on each of the propagation's stacked variants."""
+    prop = a.propagation
+    b, af = prop.stacked()
+    index = {lab: i for i, lab in enumerate(prop.labels)}
+    out = []
+    for m in a.targets:
+        for e, (xy, cov) in enumerate(((m.before, m.cov_before), (m.after, m.cov_after))):
+            if xy is not None and cov is not None:
+                arr = (b, af)[e][:, index[m.target.label]]
+                out += [arr[:, 0], arr[:, 1]]
+    return out
+
+
+def _variants_plate(a) -> dict[str, np.ndarray]:
+    """fig6: each z of ``_z_plate`` as its quantity on every stacked variant (n_z, 1 + 2K), in the same order."""
+    prop = a.propagation
+    b, af = prop.stacked()
+    labels = prop.labels
+    values = distortion.quantities_array(a.scene, a.labels.targets, labels, b, af)
+    p = a.scene.camera.pixel_pitch_mm
+    i0 = labels.index("0")
+    central = np.stack([(af[:, i0, 0] - b[:, i0, 0]) * p, (b[:, i0, 1] - af[:, i0, 1]) * p], axis=-1)
+    pairs = distortion.pair_arrays(a.scene, a.labels.targets, labels, values, central)
+    out = {"position": _position_values(a)}
+    for q in ("r_p", "D_r", "t", "D_t"):
+        j = distortion.QUANTITIES.index(q)
+        out[q] = [values[:, labels.index(lab), j] for lab in a.measured if lab != "0"]
+    out["half_difference"] = [pairs[e.number]["-".join(row)] for e in a.pairs for row in e.half_difference_mm]
+    out["f_tan_eps0"] = [pairs[e.number]["f_tan_eps0"] for e in a.pairs if e.f_tan_eps0_mm is not None]
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def _variants_aerial(a) -> dict[str, np.ndarray]:
+    """The aerial bank: each z of ``_z_aerial`` on every stacked variant, in the same order (f tan eps_0 and
+    f eps_T are linear in Table 4's D_r: its variants)."""
+    variants = a.propagation.variants
+    betas = sorted({t.beta_deg for t in a.scene.targets() if t.beta_deg > 0})
+    d_r = [np.array([aq.D_r_half(v.measured, beta) for v in variants]) for beta in betas]
+    return {k: np.array(v) for k, v in {
+        "position": _position_values(a), "table4_D_r": d_r,
+        "table4_D_t": [np.array([aq.D_t_across(v.measured, beta) for v in variants]) for beta in betas],
+        "f_tan_eps0": d_r, "f_eps_T": d_r,
+        "curve_D": [np.array([aq.diameter_D(v.measured, signed) for v in variants])
+                    for beta in betas for signed in (beta, -beta)]}.items()}
+
+
+def _correlations(a, stem: str) -> dict[str, np.ndarray]:
+    """The model's correlation matrix of each kind's z within one analysis: from the propagation's gradients
+    over every source (the shared known bias included, as in u), R = D^-1 G G^T D^-1."""
+    out = {}
+    for kind, values in (_variants_plate(a) if stem == "fig6" else _variants_aerial(a)).items():
+        g = np.array([a.propagation.gradients_of(v) for v in values])
+        cov = g @ g.T
+        d = np.sqrt(np.diag(cov))
+        out[kind] = cov / np.outer(d, d)
+    return out
+
+
+def _whitened(per_seed: list[list[float]], r: np.ndarray | None) -> np.ndarray | None:
+    """Each seed's z vector decorrelated by the model's own correlation matrix R (w = L^-1 z, L L^T = R, over
+    R's non-negligible eigenvalues): independent N(0, 1) draws if the model, correlations included, is right."""
+    if r is None:
+        return None
+    vals, vecs = np.linalg.eigh(r)
+    keep = vals > 1e-9 * vals.max()
+    out = [(vecs[:, keep].T @ np.asarray(z, float)) / np.sqrt(vals[keep]) for z in per_seed if len(z) == len(r)]
+    return np.concatenate(out) if out else None
+
+
+def _model_within_2(f: np.ndarray) -> float:
+    """The share of |z| <= 2 the uncertainty model itself predicts, z = f + sqrt(1 - f^2) n for each z's
+    known-bias fraction f (``_bias_plate``): 95.4 % for f = 0, more for an uncorrected known bias counted
+    in quadrature (RSSu), whose z is then not N(0, 1) though its RMS is 1."""
+    f = np.clip(np.asarray(f, float), -0.999999, 0.999999)
+    s = np.sqrt(1.0 - f * f)
+    phi = np.vectorize(lambda x: 0.5 * (1.0 + math.erf(x / math.sqrt(2.0))))
+    return float(np.mean(phi((2.0 - f) / s) - phi((-2.0 - f) / s)))
+
+
+def _bootstrap(per_seed: list[np.ndarray], draws: int = 2000) -> dict[str, list[float]]:
+    """The 5-95 % range of the RMS of z and of the share within 2 over resamplings of the seeds (a seed's z
+    kept together: the images of one render share their central images and pixels' phases)."""
+    rng = np.random.default_rng(0)
+    rms, within = [], []
+    for _ in range(draws):
+        z = np.concatenate([per_seed[i] for i in rng.integers(0, len(per_seed), len(per_seed))])
+        rms.append(np.sqrt(np.mean(z * z)))
+        within.append(np.mean(np.abs(z) <= 2.0))
+    return {"rms": [float(np.percentile(rms, 5)), float(np.percentile(rms, 95))],
+            "within_2": [float(np.percentile(within, 5)), float(np.percentile(within, 95))]}
+
+
+def _stats_row(per_seed: list[list[float]], f: list[float] | None, r: np.ndarray | None = None) -> dict:
+    z = [v for values in per_seed for v in values]
     s = uncertainty.coverage_stats(z)
     s["honest"] = bool(STD_BOUNDS[0] <= s["std"] <= STD_BOUNDS[1] and WITHIN_BOUNDS[0] <= s["within_2"] <= WITHIN_BOUNDS[1])
+    s["model_within_2"] = _model_within_2(f) if f is not None and len(f) == len(z) else None
+    s["seeds_5_95"] = _bootstrap([np.asarray(v, float) for v in per_seed if len(v)])
+    w = _whitened(per_seed, r)
+    s["whitened"] = None if w is None else {"count": int(w.size), "rms": float(np.sqrt(np.mean(w * w))),
+                                            "within_2": float(np.mean(np.abs(w) <= 2.0))}
     return s
 
 
@@ -138,15 +327,18 @@ def main(argv=None) -> int:
     ap.add_argument("--no-summary", action="store_true", help="measure the seeds only (one of several processes)")
     ap.add_argument("--summary-only", action="store_true", help="pool the seeds measured already")
     ap.add_argument("--reverse", action="store_true", help="the seeds from the last (a helper process)")
+    ap.add_argument("--no-whiten", action="store_true", help="skip the decorrelated z (no analysis in the summary)")
     args = ap.parse_args(argv)
     start, cpu = time.perf_counter(), time.process_time()
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if not args.summary_only:
         for seed in (reversed(seeds) if args.reverse else seeds):
             done = args.out / "z" / f"seed{seed:03d}.json"
-            if done.is_file():
+            images = args.out / "images" / f"seed{seed:03d}.json"
+            known = args.out / "bias" / f"seed{seed:03d}.json"
+            if done.is_file() and images.is_file() and known.is_file():
                 continue
-            per_seed = {}
+            per_seed, per_image, per_bias = {}, {}, {}
             for stem in SCENES:
                 try:
                     folder = _render(stem, seed, args.out)
@@ -156,35 +348,59 @@ def main(argv=None) -> int:
                 for method in METHODS:
                     a = analyze_folder(folder, method=method)
                     per_seed[f"{stem}/{method}"] = _z_plate(a) if stem == "fig6" else _z_aerial(a)
+                    per_image[f"{stem}/{method}"] = _images(a)
+                    per_bias[f"{stem}/{method}"] = _bias_plate(a) if stem == "fig6" else _bias_aerial(a)
             if len(per_seed) < len(SCENES) * len(METHODS):
                 continue
             done.parent.mkdir(parents=True, exist_ok=True)
             done.write_text(json.dumps(per_seed) + "\n")
+            images.parent.mkdir(parents=True, exist_ok=True)
+            images.write_text(json.dumps(per_image) + "\n")
+            known.parent.mkdir(parents=True, exist_ok=True)
+            known.write_text(json.dumps(per_bias) + "\n")
             print(f"seed {seed} done, {time.perf_counter() - start:.0f} s", flush=True)
         if args.no_summary:
             return 0
-    z: dict[tuple[str, str, str], list[float]] = {}
+    z: dict[tuple[str, str, str], list[list[float]]] = {}
+    f: dict[tuple[str, str, str], list[float]] = {}
     pooled: dict[tuple[str, str], list[float]] = {}
     measured = [seed for seed in seeds if (args.out / "z" / f"seed{seed:03d}.json").is_file()]
+    with_bias = all((args.out / "bias" / f"seed{seed:03d}.json").is_file() for seed in measured)
     for seed in measured:
         per_seed = json.loads((args.out / "z" / f"seed{seed:03d}.json").read_text())
+        known = json.loads((args.out / "bias" / f"seed{seed:03d}.json").read_text()) if with_bias else {}
         for key, kinds in per_seed.items():
             stem, method = key.split("/")
             for kind, values in kinds.items():
-                z.setdefault((stem, method, kind), []).extend(values)
+                z.setdefault((stem, method, kind), []).append(values)
                 pooled.setdefault((stem, method), []).extend(values)
-    rows = {f"{s}/{m}/{k}": _stats_row(v) for (s, m, k), v in z.items()}
+                if with_bias:
+                    f.setdefault((stem, method, kind), []).extend(known[key][kind])
+    # the model's correlations within a seed, from the first seed's analyses (they vary little with the seed)
+    corr = {}
+    if measured and not args.no_whiten:
+        for stem in SCENES:
+            for method in METHODS:
+                a = analyze_folder(args.out / stem / f"seed{measured[0]:03d}", method=method)
+                corr.update({(stem, method, k): r for k, r in _correlations(a, stem).items()})
+    rows = {f"{s}/{m}/{k}": _stats_row(v, f.get((s, m, k)), corr.get((s, m, k))) for (s, m, k), v in z.items()}
     load = os.getloadavg()
     record = {"seeds": len(measured), "seed_list": measured, "first_seed": args.first_seed, "scenes": {k: {"samples": v[0], "resolution": v[1]}
                                                                           for k, v in SCENES.items()},
               "bounds": {"std": STD_BOUNDS, "within_2": WITHIN_BOUNDS}, "rows": rows,
               "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu, "load_average": load}
-    lines = [f"| scene | method | quantity | z | RMS of z | mean z | within \\|z\\| <= 2 | honest |",
-             "|---|---|---|---:|---:|---:|---:|---|"]
+    lines = [f"| scene | method | quantity | z | RMS of z | mean z | within \\|z\\| <= 2 | honest | model's within 2 "
+             "| RMS, 5-95 % over seeds | within 2, 5-95 % over seeds | decorrelated: RMS | decorrelated: within 2 |",
+             "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
     for key, r in rows.items():
         s, m, k = key.split("/")
+        b = r["seeds_5_95"]
+        model = "" if r["model_within_2"] is None else f"{100 * r['model_within_2']:.1f} %"
         lines.append(f"| {s} | {m} | {k} | {r['count']} | {r['std']:.3f} | {r['mean']:+.3f} | "
-                     f"{100 * r['within_2']:.1f} % | {'yes' if r['honest'] else 'NO'} |")
+                     f"{100 * r['within_2']:.1f} % | {'yes' if r['honest'] else 'NO'} | {model} | "
+                     f"{b['rms'][0]:.2f}-{b['rms'][1]:.2f} | {100 * b['within_2'][0]:.1f}-{100 * b['within_2'][1]:.1f} % | "
+                     + ("| |" if r["whitened"] is None else
+                        f"{r['whitened']['rms']:.3f} | {100 * r['whitened']['within_2']:.1f} % |"))
     lines.append("")
     lines.append(f"{len(measured)} seeds ({', '.join(map(str, measured))}); fig6 at its defaults, "
                  f"aerial_150mm at 2400 x 2400 px, 256 samples; "
