@@ -333,7 +333,7 @@ def test_photographs_every_target_matched(report):
         # 8 samples at 800 px: a few hundredths of a pixel, far under a tenth
         assert float(r["RMS before (px)"]) < 0.1 and float(r["RMS after (px)"]) < 0.1
     t1 = _by(_table(_tables(text), "Table 1"), "target")
-    assert t1["III 15"]["D_r paper (mm)"] == "−7.1" and _num(t1["IV 15"]["D_r measured (mm)"]) == pytest.approx(7.1, abs=0.5)
+    assert t1["III 15"]["D_r paper (mm)"] == "−7.1" and _num(t1["IV 15"]["D_r measured ± U (mm)"]) == pytest.approx(7.1, abs=0.5)
     assert _num(t1["III 15"]["f tan ε₀ exact (mm)"]) == pytest.approx(6.38, abs=0.05)
     assert (report.parent / "fig6" / "before.exr").is_file() and (report.parent / "fig9" / "summary.json").is_file()
     eqs = _summary(report)
