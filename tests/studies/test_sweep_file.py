@@ -104,6 +104,27 @@ def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_p
     assert len(load_sweep(path).items) == 4 and len(traced) == 2 * 2  # two geometries, both exposures each
 
 
+def test_an_item_beyond_a_traced_bound_at_a_key_s_extreme_is_traced_first(tmp_path, monkeypatch):
+    """The traced checks take the geometries holding a key's least or greatest value first: the last of 30
+    items, its camera tipped 40 degrees (its targets outside the frame), is refused after two geometries' traces,
+    not thirty; a good sweep still traces every geometry once; the order itself."""
+    from prismlab.studies.sweep_file import extremes_first
+
+    traced = []
+    outlines = trace.image_outlines_px
+    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: traced.append(1) or outlines(*a, **k))
+    tips = ", ".join(f"{i / 100:.2f}" for i in range(29))
+    path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}, 40.0]\n')
+    with pytest.raises(InputError, match=r"item 0029: camera\.sensor_mm: target .* falls outside the frame"):
+        load_sweep(path)
+    assert len(traced) == 2 + 2  # item 0000 (the least tip), both exposures; item 0029, both
+    traced.clear()
+    path.write_text(f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}]\n')
+    assert len(load_sweep(path).items) == 29 and len(traced) == 2 * 29
+    order = extremes_first([{"a": 2, "b": "x"}, {"a": 1, "b": "y"}, {"a": 3, "b": "x"}, {"a": 3, "b": "z"}, {"a": 2}])
+    assert order == [1, 2, 0, 3, 4]  # a's least (1) and greatest (its first: 2); b is not a number
+
+
 def test_preset_base_and_too_many_items(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('base = "fig6"\n[grid]\n"prism.base_azimuth_deg" = [0, 45]\n')
@@ -279,3 +300,26 @@ def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, 
     (stray / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match="not empty and holds no sweep"):
         check_out(stray, sweep, force=False)
+
+
+def test_plain_floats_reads_every_cell_as_float_does():
+    """``bounded.plain_floats`` (Clinger's fast path for <= 15 digits, ``astype(float)`` for the rest) gives
+    ``float``'s value bit for bit, signed zeros, 15 and 16 digits, exponents and junk included, and refuses
+    what ``float`` refuses."""
+    from prismlab.scene.bounded import plain_floats
+
+    rng = np.random.default_rng(11)
+    cells = [f"{v:.{int(rng.integers(0, 13))}f}" for v in rng.uniform(-5000, 5000, 20000)]
+    cells += [repr(v) for v in rng.uniform(-1e5, 1e5, 2000)] + [repr(v) for v in 10.0 ** rng.uniform(-30, 30, 2000)]
+    cells += ["-0.0", "+0", "-0", "5.", ".5", "-.5", "+.25", "0007.50", "1e5", "1.5", "inf", "-nan", "1_0",
+              "123456789012345", "1234567890123456", "0.000000000000001", "0.00000000000001", "9007199254740993",
+              "999999999999999.9", "99999999999999.99", "1.", "00000000000000.1", "0.1", "0.3", "2.675", "1e-320"]
+    got = plain_floats(np.array([c.encode() for c in cells]))
+    want = np.array([float(c) for c in cells])
+    assert np.array_equal(got.view(np.int64), want.view(np.int64), equal_nan=False) or (
+        np.array_equal(np.isnan(got), np.isnan(want))
+        and np.array_equal(got[~np.isnan(got)].view(np.int64), want[~np.isnan(want)].view(np.int64)))
+    assert plain_floats(np.array([], "S4")).shape == (0,)
+    for bad in ("1.2.3", "-", "+", ".", "1-2", "--1", "1e", "x"):
+        with pytest.raises(ValueError):
+            plain_floats(np.array([b"1.0", bad.encode()]))
