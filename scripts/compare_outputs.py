@@ -44,6 +44,9 @@ EXR_TIMING = {"prismlab:seconds", "prismlab:cpu_seconds"}
 # What reports how long a command took or when it ran (analyze's first line, report.md): set aside.
 TIMING_LINES = re.compile(r"[\d.]+ s wall, [\d.]+ CPU s \(load average [\d. ]+(?: at the end)?\)|(?<=^analyzed )(.*) in [\d.]+ s:"
                           r"|(?<=Made:)(\*\*|</strong>) \d{4}-\d\d-\d\d \d\d:\d\d UTC", re.M)
+# The "seconds" cell of a row of the report's table of photographs (report.md and report.html): a timing.
+PHOTO_SECONDS = re.compile(r"((?:\| |<td[^>]*>)(?:fit of the exact pixel coverage|centroid)(?: \| |</td><td>))\d+"
+                           r"((?: \|$|</td>))", re.M)
 # The bench preset's small collimator images need more pixels to be found and named than the others.
 RESOLUTION_SCALE = {"bench": 2}
 
@@ -166,6 +169,7 @@ def compare_file(rel: Path, old: Side, new: Side) -> str | None:
     if rel.suffix in TEXT:
         ta, tb = old.normalize(a.read_text()), new.normalize(b.read_text())
         ta, tb = (TIMING_LINES.sub(_timing_aside, t) for t in (ta, tb))
+        ta, tb = (PHOTO_SECONDS.sub(r"\1N\2", t) for t in (ta, tb))
         if rel.suffix == ".stderr":  # the render's progress lines carry its seconds
             ta, tb = (re.sub(r"\s+\d+(\.\d+)? s\b", " N s", t) for t in (ta, tb))
         if ta == tb:

@@ -29,12 +29,14 @@ def _sides(tmp_path, files_old: dict, files_new: dict):
 def test_timings_are_set_aside_and_real_differences_found(tmp_path):
     old, new = _sides(tmp_path, {
         "render/fig6/summary.json": json.dumps({"rms_px": 0.0018, "seconds": {"measurement": 1.5}}),
-        "report/report.md": "Made:** 2026-12-17 09:00 UTC\n12.0 s wall, 11.0 CPU s (load average 1.2)\nTable 3\n",
+        "report/report.md": "Made:** 2026-12-17 09:00 UTC\n12.0 s wall, 11.0 CPU s (load average 1.2)\nTable 3\n"
+                            "| `fig6` | Fig. 6 | 2000 x 2000, 256 | centroid | 3 |\n",
         "logs/truth-fig6-md.stdout": "I-3 1.0\n",
         "logs/old-only.status": "0\n",
     }, {
         "render/fig6/summary.json": json.dumps({"rms_px": 0.0018, "seconds": {"measurement": 9.0}}),
-        "report/report.md": "Made:** 2026-12-18 10:00 UTC\n99.0 s wall, 98.0 CPU s (load average 7.5)\nTable 3\n",
+        "report/report.md": "Made:** 2026-12-18 10:00 UTC\n99.0 s wall, 98.0 CPU s (load average 7.5)\nTable 3\n"
+                            "| `fig6` | Fig. 6 | 2000 x 2000, 256 | centroid | 4 |\n",
         "logs/truth-fig6-md.stdout": "I-3 1.5\n",
     })
     count, problems = compare_outputs.compare(old, new)
