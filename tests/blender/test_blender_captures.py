@@ -29,10 +29,11 @@ CIRCLES = SMALL.replace("count = 8", "count = 3").replace(
     'kind = "circles"\ncols = 4\nrows = 11\nspacing_mm = 15.0\ndiameter_mm = 10.0')
 
 
-def test_circle_grid_captures_equal_the_full_frame_and_are_found(tmp_path, capsys):
-    scene = tmp_path / "circles.toml"
-    scene.write_text(CIRCLES)
-    assert 'kind = "circles"' in CIRCLES
+def _regions_equal_full_frame(tmp_path, text: str, capsys):
+    """The board scene ``text`` rendered twice, region-rendered and ``--full-frame``: every capture's pixels
+    bit-identical. The region-rendered folder and its captures.json."""
+    scene = tmp_path / "board.toml"
+    scene.write_text(text)
     regions, full = tmp_path / "regions", tmp_path / "full"
     assert cli.main(["render", str(scene), "--out", str(regions)]) == 0
     assert cli.main(["render", str(scene), "--out", str(full), "--full-frame"]) == 0
@@ -40,6 +41,12 @@ def test_circle_grid_captures_equal_the_full_frame_and_are_found(tmp_path, capsy
     record = json.loads((regions / "captures.json").read_text())
     for item in record["captures"]:
         assert np.array_equal(_pixels(regions / item["image"]), _pixels(full / item["image"]))
+    return regions, record
+
+
+def test_circle_grid_captures_equal_the_full_frame_and_are_found(tmp_path, capsys):
+    assert 'kind = "circles"' in CIRCLES
+    regions, record = _regions_equal_full_frame(tmp_path, CIRCLES, capsys)
     det = calibrate.detection_summary(calibrate.run_calibration(regions, ("radial_tangential",), "edges"))
     assert det["corners_found"] == det["corners_expected"] == 3 * 44 and det["rms_px"] < 0.02
 
@@ -99,17 +106,9 @@ CHARUCO = SMALL.replace("count = 8", "count = 3").replace(
 def test_charuco_captures_equal_the_full_frame_and_every_corner_is_found_with_its_id(tmp_path, capsys):
     """The markers' exact geometry region-rendered bit-identically; CharucoDetector finds every corner, each
     nearest its own id's exact image, and the refined corners lie within 0.02 px of it."""
-    scene = tmp_path / "charuco.toml"
-    scene.write_text(CHARUCO)
     assert 'kind = "charuco"' in CHARUCO
-    regions, full = tmp_path / "regions", tmp_path / "full"
-    assert cli.main(["render", str(scene), "--out", str(regions)]) == 0
-    assert cli.main(["render", str(scene), "--out", str(full), "--full-frame"]) == 0
-    capsys.readouterr()
-    record = json.loads((regions / "captures.json").read_text())
+    regions, record = _regions_equal_full_frame(tmp_path, CHARUCO, capsys)
     assert record["board"]["kind"] == "charuco" and record["truth"]["forward_check_worst_px"] < 1e-6
-    for item in record["captures"]:
-        assert np.array_equal(_pixels(regions / item["image"]), _pixels(full / item["image"]))
     run = calibrate.run_calibration(regions, ("radial_tangential",), "opencv")
     for d, t in zip(run.detections, run.truth):
         assert d is not None and np.isfinite(d).all()

@@ -89,12 +89,18 @@ def test_a_bad_sweep_file_is_refused_naming_the_item_and_key(tmp_path, capsys, c
     assert not out.exists()  # nothing written
 
 
-def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_path, monkeypatch):
+@pytest.fixture
+def traced(monkeypatch):
+    """One entry per exposure whose target images the sweep's checks traced (``trace.image_outlines_px`` calls)."""
+    calls = []
+    outlines = trace.image_outlines_px
+    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: calls.append(1) or outlines(*a, **k))
+    return calls
+
+
+def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_path, traced):
     """The cheap checks (file, parts) run on every item first: the last of 40 distinct geometries, its prism
     beyond the plate, is refused with no target's image traced; a sweep of good items traces each geometry once."""
-    traced = []
-    outlines = trace.image_outlines_px
-    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: traced.append(1) or outlines(*a, **k))
     distances = ", ".join(f"{10 + i / 10:.1f}" for i in range(39))
     path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"prism.distance_mm" = [{distances}, 900.0]\n')
     with pytest.raises(InputError, match=r"item 0039: prism\.distance_mm: the prism reaches"):
@@ -104,15 +110,12 @@ def test_an_item_refused_by_its_parts_is_refused_before_any_item_is_traced(tmp_p
     assert len(load_sweep(path).items) == 4 and len(traced) == 2 * 2  # two geometries, both exposures each
 
 
-def test_an_item_beyond_a_traced_bound_at_a_key_s_extreme_is_traced_first(tmp_path, monkeypatch):
+def test_an_item_beyond_a_traced_bound_at_a_key_s_extreme_is_traced_first(tmp_path, traced):
     """The traced checks take the geometries holding a key's least or greatest value first: the last of 30
     items, its camera tipped 40 degrees (its targets outside the frame), is refused after two geometries' traces,
     not thirty; a good sweep still traces every geometry once; the order itself."""
     from prismlab.studies.sweep_file import extremes_first
 
-    traced = []
-    outlines = trace.image_outlines_px
-    monkeypatch.setattr(trace, "image_outlines_px", lambda *a, **k: traced.append(1) or outlines(*a, **k))
     tips = ", ".join(f"{i / 100:.2f}" for i in range(29))
     path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}, 40.0]\n')
     with pytest.raises(InputError, match=r"item 0029: camera\.sensor_mm: target .* falls outside the frame"):
