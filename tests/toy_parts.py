@@ -13,6 +13,8 @@ import numpy as np
 from prismlab.optics import trace
 from prismlab.scene import parts
 
+from small_scenes import CAMERA_AND_HOLES
+
 KIND = "toy_flat_plate"
 
 
@@ -86,18 +88,7 @@ def registered():
         parts.unregister(FlatPlate)
 
 
-SCENE = """
-title = "a toy part: a flat glass plate before the lens"
-[camera]
-focal_length_mm = 50.0
-reduction = 2.0
-sensor_mm = 24.0
-resolution_px = [240, 200]
-[plate]
-pitch_mm = 4.0
-holes_per_semidiagonal = 3
-hole_diameter_mm = 1.6
-[[optics]]
+SCENE = '\ntitle = "a toy part: a flat glass plate before the lens"' + CAMERA_AND_HOLES + """[[optics]]
 kind = "toy_flat_plate"
 refractive_index = 1.5
 distance_mm = 10.0

@@ -16,20 +16,11 @@ from prismlab.blender.builders.lens import build_lens  # noqa: E402
 from prismlab.optics import lens as L  # noqa: E402
 from prismlab.optics import trace  # noqa: E402
 
+from small_scenes import CAMERA_AND_HOLES  # noqa: E402
+
 pytestmark = pytest.mark.blender
 
-SCENE = """
-title = "a 5 D element decentred 1 mm before a 50 mm lens"
-[camera]
-focal_length_mm = 50.0
-reduction = 2.0
-sensor_mm = 24.0
-resolution_px = [240, 200]
-[plate]
-pitch_mm = 4.0
-holes_per_semidiagonal = 3
-hole_diameter_mm = 1.6
-[[optics]]
+SCENE = '\ntitle = "a 5 D element decentred 1 mm before a 50 mm lens"' + CAMERA_AND_HOLES + """[[optics]]
 kind = "lens"
 front_radius_mm = 200.0
 back_radius_mm = -200.0
