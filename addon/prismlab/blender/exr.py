@@ -4,11 +4,14 @@ Blender's own header carries render times and host facts that change from run
 to run; ``stamp`` keeps only the attributes the format requires (plus the
 colour-space id), adds ``prismlab:*`` string attributes, and copies the pixel
 data byte for byte, shifting the offset table by the change in header length.
-It refuses anything but R, G, B channels of 32-bit float.
+It refuses anything but R, G, B channels of 32-bit float.  ``write_rgb`` writes such a
+file from numpy (a region render's frame, much faster than Blender's own writer), ``read_uncompressed``
+reads the uncompressed multilayer files of its windows.
 """
 from __future__ import annotations
 
 import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -156,3 +159,74 @@ def read_uncompressed(path: str | Path) -> dict[str, np.ndarray]:
             out[name] = rows[:, start:stop].copy().view(_DTYPES[kind]).reshape(height, width)
             start = stop
     return out
+
+
+ZIP = 3  # OpenEXR's ZIP_COMPRESSION: zlib over 16 scanlines, bytes split in halves and delta-coded
+ZIP_LEVEL = 4  # OpenEXR's default zlib level (as fast as any with the run-length strategy)
+
+
+def _zip_chunk(raw: np.ndarray) -> bytes:
+    """One chunk's pixel data (``raw``: its bytes, uint8) as OpenEXR's ZIP compression stores it (ImfZip.cpp):
+    the even-indexed bytes, then the odd-indexed ones, each replaced by its difference to the byte
+    before + 128 (mod 256), deflated (zlib); the raw bytes themselves where that is no smaller."""
+    half = (raw.size + 1) // 2
+    t = np.empty_like(raw)
+    t[:half], t[half:] = raw[0::2], raw[1::2]
+    d = np.empty_like(t)
+    d[0] = t[0]
+    np.subtract(t[1:], t[:-1], out=d[1:])
+    d[1:] += np.uint8(128)  # uint8 wraps: mod 256
+    # the run-length strategy with the least memory: 1.5 x faster than level 4's default on a frame's
+    # chunks (mostly zeros), files 1.9 x larger (fig6: 150 kB)
+    z = zlib.compressobj(ZIP_LEVEL, zlib.DEFLATED, 15, 1, zlib.Z_RLE)
+    packed = z.compress(d) + z.flush()
+    return packed if len(packed) < raw.size else raw.tobytes()
+
+
+def write_rgb(path: str | Path, rgb: np.ndarray, extra: list[tuple[str, str, bytes]] = ()) -> None:
+    """Write ``rgb`` (H, W, 3) float32 (any strides), row 0 at the top, as a single-part scanline OpenEXR file of channels
+    R, G, B 32-bit float, ZIP-compressed (lossless), with the attributes ``extra`` ((name, type, value
+    bytes), as ``read_header`` gives them) beside the required ones: what Blender's ``Image.save_render``
+    writes for the scene's image format, pixel for pixel.  Only the chunks of 16 scanlines holding a
+    non-zero bit are compressed; one chunk of zeros (most of a region render's frame) is compressed once
+    and repeated."""
+    h, w, channels_ = rgb.shape
+    if channels_ != 3 or rgb.dtype != np.float32:
+        raise ValueError(f"expected (height, width, 3) float32 pixels, got {rgb.shape} {rgb.dtype}")
+    lines = LINES_PER_CHUNK[ZIP]
+    busy = np.zeros((h + lines - 1) // lines, bool)
+    busy[np.flatnonzero(rgb.view(np.uint32).max(axis=(1, 2))) // lines] = True  # by bits: -0.0 too
+    chunks, zero = [], {}
+    for k, y in enumerate(range(0, h, lines)):
+        n = min(lines, h - y)
+        if busy[k]:
+            # each scanline stores its channels one after another, in the channel list's order (B, G, R)
+            planar = np.ascontiguousarray(rgb[y:y + n, :, ::-1].transpose(0, 2, 1), "<f4")
+            data = _zip_chunk(planar.reshape(-1).view(np.uint8))
+        else:
+            if n not in zero:
+                zero[n] = _zip_chunk(np.zeros(12 * w * n, np.uint8))
+            data = zero[n]
+        chunks.append(struct.pack("<ii", y, len(data)) + data)
+    box = struct.pack("<iiii", 0, 0, w - 1, h - 1)
+    chlist = b"".join(c + b"\0" + struct.pack("<iB3xii", FLOAT, 0, 1, 1) for c in (b"B", b"G", b"R")) + b"\0"
+    attrs = {
+        "channels": ("chlist", chlist),
+        "compression": ("compression", bytes([ZIP])),
+        "dataWindow": ("box2i", box),
+        "displayWindow": ("box2i", box),
+        "lineOrder": ("lineOrder", b"\0"),  # increasing y
+        "pixelAspectRatio": ("float", struct.pack("<f", 1.0)),
+        "screenWindowCenter": ("v2f", struct.pack("<ff", 0.0, 0.0)),
+        "screenWindowWidth": ("float", struct.pack("<f", 1.0)),
+    }
+    for name, kind, value in extra:
+        attrs.setdefault(name, (kind, value))
+    header = b"".join(_attribute(n, *attrs[n]) for n in sorted(attrs)) + b"\0"
+    at = 8 + len(header) + 8 * len(chunks)
+    offsets = []
+    for chunk in chunks:
+        offsets.append(at)
+        at += len(chunk)
+    Path(path).write_bytes(struct.pack("<ii", MAGIC, 2) + header + struct.pack(f"<{len(chunks)}Q", *offsets)
+                           + b"".join(chunks))

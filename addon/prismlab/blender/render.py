@@ -38,7 +38,6 @@ from ..outputs.atomic import quiet_fd, write_text
 from ..outputs.clock import process_cpu_seconds
 from ..outputs.commit import check_out_dir, default_out_dir
 from ..outputs.progress import Callback, Step, silent
-from ..scene.frames import blender_rows
 from ..optics.render_plan import WINDOW_SAMPLING  # noqa: F401  (the choices of window_sampling)
 from ..optics.render_plan import ExposurePlan, RenderPlan, pixel_windows, plan_render
 from ..render_folder import header_strings, scene_record
@@ -223,6 +222,11 @@ class _Progress:
                 self.samples = total
                 self.callback(Step(self.name, done, total, "samples"))
 
+    def part_done(self) -> None:
+        """The ``Step`` of a region render's window ``part`` rendered (windows report no samples unless
+        ``verbose``: Cycles calls its handler ~70 times per window, 0.5-1 CPU ms)."""
+        self.callback(Step(self.name, self.part + 1, self.parts, "windows"))
+
     def finish(self) -> tuple[float, float]:
         """(wall seconds, CPU seconds) since the start; the last ``Step`` (all done)."""
         seconds = time.perf_counter() - self.start
@@ -249,8 +253,11 @@ def cycles_seconds() -> tuple[float, float]:
 
 
 def _cycles(progress: _Progress, verbose: bool) -> None:
-    """One Cycles render of the current scene to its ``render.filepath``, reporting to ``progress``."""
-    bpy.app.handlers.render_stats.append(progress)
+    """One Cycles render of the current scene to its ``render.filepath``, reporting to ``progress`` (Cycles'
+    sample reports of a full frame; of a window only when ``verbose``, else ``_Progress.part_done`` after it)."""
+    stats = verbose or not progress.parts
+    if stats:
+        bpy.app.handlers.render_stats.append(progress)
     wall, cpu = time.perf_counter(), process_cpu_seconds()
     try:
         with _quiet_stdout(not verbose):
@@ -258,7 +265,10 @@ def _cycles(progress: _Progress, verbose: bool) -> None:
     finally:
         _CYCLES_CLOCK[0] += time.perf_counter() - wall
         _CYCLES_CLOCK[1] += process_cpu_seconds() - cpu
-        bpy.app.handlers.render_stats.remove(progress)
+        if stats:
+            bpy.app.handlers.render_stats.remove(progress)
+    if progress.parts:
+        progress.part_done()
 
 
 def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scene, scratch: Path, verbose: bool,
@@ -291,8 +301,7 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
     r = bpy_scene.render
     w, h = plan.size_px
     path = r.filepath
-    frame = np.zeros((h, w, 4), np.float32)
-    frame[..., 3] = 1.0
+    frame = np.zeros((h, w, 3), np.float32)  # R, G, B
     windows = list(plan.windows)
     progress = _Progress(plan.exposure, verbose, len(windows), callback)
     samples = bpy_scene.cycles.samples
@@ -350,7 +359,7 @@ def _render_all(plan: ExposurePlan, windows: list, frame: np.ndarray, bpy_scene:
         x0, y0, x1, y1 = window
         if counts is not None:
             counts[y0:y1 + 1, x0:x1 + 1] = n
-        frame[y0:y1 + 1, x0:x1 + 1] = pixels
+        frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
     return counts
 
 
@@ -376,7 +385,7 @@ def _render_again(plan: ExposurePlan, frame: np.ndarray, counts: np.ndarray, bpy
             raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
                                f"{samples} samples")
         x0, y0, x1, y1 = window
-        frame[y0:y1 + 1, x0:x1 + 1] = pixels
+        frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
     inside = np.zeros(counts.shape, bool)
     for x0, y0, x1, y1 in windows:
         inside[y0:y1 + 1, x0:x1 + 1] = True
@@ -385,15 +394,39 @@ def _render_again(plan: ExposurePlan, frame: np.ndarray, counts: np.ndarray, bpy
 
 
 def _save_frame(frame: np.ndarray, path: str, bpy_scene: bpy.types.Scene, verbose: bool) -> None:
-    """Save ``frame`` (H, W, 4), OpenCV rows, to ``path`` in the scene's image format."""
-    h, w = frame.shape[:2]
-    image = bpy.data.images.new("prismlab.frame", w, h, alpha=False, float_buffer=True)
-    try:
-        image.pixels.foreach_set(blender_rows(frame).ravel())
-        with _quiet_stdout(not verbose):
-            image.save_render(path, scene=bpy_scene)
-    finally:
-        bpy.data.images.remove(image)
+    """Save ``frame`` (H, W, 3 or 4: R, G, B and an alpha left out) float32, OpenCV rows, to ``path`` as the
+    scene's image format (single-part scanline EXR, R G B float32, ZIP) has it, with ``exr.write_rgb``:
+    0.03-0.1 CPU s for fig6's 4-MP frame where Blender's ``Image.save_render`` took 0.3-0.55 s and pasting
+    into a Blender image 0.06 s."""
+    exr.write_rgb(path, frame[..., :3], _blender_exr_attributes(bpy_scene, verbose))
+
+
+_EXR_ATTRIBUTES: dict[str, list[tuple[str, str, bytes]]] = {}
+
+
+def _blender_exr_attributes(bpy_scene: bpy.types.Scene, verbose: bool) -> list[tuple[str, str, bytes]]:
+    """The attributes (name, type, value) beyond the required ones that this Blender writes into an image of
+    the scene's format and ``exr.stamp`` keeps (``exr.KEEP``; 5.0: ``colorInteropID``), learnt once per
+    process from a 1 x 1 image saved by ``Image.save_render``, so that a region render's header is the
+    full frame's on every supported Blender."""
+    key = bpy.app.version_string
+    if key not in _EXR_ATTRIBUTES:
+        probe = Path(bpy_scene.render.filepath).with_name("prismlab-probe.exr")
+        image = bpy.data.images.new("prismlab.probe", 1, 1, alpha=False, float_buffer=True)
+        try:
+            with _quiet_stdout(not verbose):
+                image.save_render(str(probe), scene=bpy_scene)
+            _, attrs, _ = exr.read_header(probe.read_bytes())
+        finally:
+            bpy.data.images.remove(image)
+            probe.unlink(missing_ok=True)
+        found = {name: value for name, _, value in attrs}
+        if exr.channels(found["channels"]) != [("B", exr.FLOAT), ("G", exr.FLOAT), ("R", exr.FLOAT)] \
+                or found["compression"] != bytes([exr.ZIP]):
+            raise RuntimeError(f"the scene's image format is not the EXR a region render writes (R, G, B float32, "
+                               f"ZIP): {compat.image_format(bpy_scene.render.image_settings)}")
+        _EXR_ATTRIBUTES[key] = [a for a in attrs if a[0] in exr.KEEP]
+    return _EXR_ATTRIBUTES[key]
 
 
 def _render_window(plan: ExposurePlan, window: tuple[int, int, int, int], r: bpy.types.RenderSettings,
