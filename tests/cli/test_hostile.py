@@ -218,7 +218,7 @@ def test_3_a_200000_character_field_and_a_fifo_are_refused(tmp_path, capfd, alar
     assert not (out / "score.json").exists()
 
 
-def test_3_detections_beyond_100_rows_per_true_image_are_refused_by_their_line_count(tmp_path, capfd, monkeypatch):
+def test_3_detections_beyond_their_rows_per_true_image_are_refused_by_their_line_count(tmp_path, capfd, monkeypatch):
     """A detections file of more rows than ``DETECTIONS_PER_IMAGE`` per true image of the sweep and
     ``DETECTIONS_SLACK_ROWS`` more is refused naming the count before its numbers are read (a 31 MiB file
     against a 2-item sweep took 3 CPU s to read to its bad last row); one at the bound is scored."""
@@ -240,6 +240,52 @@ def test_3_detections_beyond_100_rows_per_true_image_are_refused_by_their_line_c
     rc, _, err = _run(capfd, ["score", out, "--detections", path])
     _one_line(rc, err, str(path), f"for {images} true images has more than {limit + 1} lines")
     assert _listing(out) == before
+
+
+def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path, capfd, monkeypatch):
+    """A detections file with a bad last row is read only as far as 10 rows a true image of the sweep (and the
+    slack) allow: a file of more rows is refused by its line count before a number of the rows beyond is read
+    (at 100 a true image, a 32 MiB file with a bad last row against 204 items of Fig. 6 took 3-3.5 CPU s)."""
+    from prismlab.scene import bounded
+    from prismlab.studies import score
+
+    monkeypatch.setattr(score, "DETECTIONS_SLACK_ROWS", 50)
+    out, sweep = _sweep_dir(tmp_path)
+    good = _detections(out, sweep)
+    images = good.count("\n") - 1
+    row = good.splitlines()[1] + "\n"
+    cells = []
+    monkeypatch.setattr(bounded, "plain_floats", lambda texts, real=bounded.plain_floats:
+                        cells.append(len(texts)) or real(texts))
+    path = tmp_path / "beyond.csv"
+    path.write_text(good + row * (9 * images + 51) + "0000,during,1,2\n")  # 10 a true image + 52 rows
+    rc, _, err = _run(capfd, ["score", out, "--detections", path])
+    _one_line(rc, err, str(path), f"for {images} true images has more than {10 * images + 50 + 1} lines")
+    assert sum(cells) == 0  # refused by the line count of the first chunk, before its numbers
+    assert not (out / "score.json").exists()
+
+
+def test_3_detections_read_from_their_bytes_are_floats_bit_for_bit(tmp_path):
+    """The plain ASCII chunks are split from their bytes and their numbers read in place; every cell equals
+    ``float``'s value bit for bit (Clinger's fast path, 16-17 digits, exponents, signed zeros), in file order."""
+    from prismlab.studies.score import read_detections
+
+    rng = np.random.default_rng(7)
+    values = [f"{v:.{int(rng.integers(0, 13))}f}" for v in rng.uniform(-5000, 5000, 30000)]
+    values += [repr(v) for v in rng.uniform(-1e4, 1e4, 30000)] + [repr(v) for v in 10.0 ** rng.uniform(-30, 30, 3000)]
+    values += ["-0.0", "+0", "5.", ".5", "-.5", "0007.50", "1e5", "1234567890123456", "999999999999999.9", "2.675"]
+    values = [values[k] for k in rng.permutation(len(values))]
+    ids = ["0000", "0001"]
+    rows = [f"{ids[k % 2]},{('before', 'after')[k // 2 % 2]},{values[k]},{values[-1 - k]}" for k in range(len(values))]
+    path = tmp_path / "d.csv"
+    path.write_text("item,exposure,x,y\n" + "\n".join(rows) + "\n")
+    assert path.stat().st_size > 2 * (1 << 20)  # several chunks
+    got = read_detections(path, set(ids))
+    for key, xy in got.items():
+        want = np.array([(float(values[k]), float(values[-1 - k])) for k in range(len(values))
+                         if (ids[k % 2], ("before", "after")[k // 2 % 2]) == key])
+        assert np.array_equal(xy.view(np.int64), want.view(np.int64))
+    assert sum(len(v) for v in got.values()) == len(values)
 
 
 # --------------------------------------------------------------------------- 4. sweep --scheduler
