@@ -124,15 +124,64 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         line = f"{first},before,100.25,80.5\n"
         fh.write(line * (min(rows, reader.DETECTIONS.max_bytes // len(line)) - 2))
         fh.write(f"{first},during,1,2\n")
+    from prismlab.studies import score
+
+    bigger = tmp / "bigger.csv"
+    with bigger.open("w") as fh:  # at the fixed bounds (32 MiB, 2 000 000 lines), every row but the last good
+        fh.write("item,exposure,x,y\n")
+        line = "0000,before,100.25,80.5\n"
+        rows = min(reader.DETECTIONS.max_lines - 2, (reader.DETECTIONS.max_bytes - 64) // len(line))
+        fh.write(line * rows)
+        fh.write("0000,during,1,2\n")
+    # the issue's sweep (>= 19 900 true images: 204 items of Fig. 6), and the smallest whose row bound allows it all
+    sweeps = [_big_sweep_folder(tmp, count) for count in
+              (210, -(-(rows + 2 - score.DETECTIONS_SLACK_ROWS) // (score.DETECTIONS_PER_IMAGE * 98)))]
     field = tmp / "field.csv"
     field.write_text(f"item,exposure,x,y\n{first},before,1.0,{'9' * 200_000}\n")
     return [
         (f"score: detections of {big.stat().st_size >> 20} MiB, bad last row", ["score", str(folder), "--detections", str(big)]),
+        *((f"score: detections of {bigger.stat().st_size / (1 << 20):.1f} MiB ({rows + 2} lines, the fixed bounds), "
+           f"bad last row, against {len(ids)} items of Fig. 6 "
+           f"({score.DETECTIONS_PER_IMAGE * 98 * len(ids) + score.DETECTIONS_SLACK_ROWS} rows allowed)",
+           ["score", str(big_folder), "--detections", str(bigger)]) for big_folder, ids in sweeps),
+        *((f"score: (reference, not a refusal) a good detections file of 2 rows against the {len(ids)} items",
+           ["score", str(big_folder), "--detections", str(_good(tmp, ids))]) for big_folder, ids in sweeps),
         ("score: a 200 000-character field (was a _csv.Error traceback)",
          ["score", str(folder), "--detections", str(field)]),
         ("score: 1 GiB sparse detections file", ["score", str(folder), "--detections", _sparse(tmp / "sparse.csv", 1 << 30)]),
         ("score: a FIFO as --detections (was a hang)", ["score", str(folder), "--detections", _fifo(tmp / "fifo.csv")]),
     ]
+
+
+def _good(tmp: Path, ids: list[str]) -> Path:
+    path = tmp / f"good_{len(ids)}.csv"
+    path.write_text(f"item,exposure,x,y\n{ids[0]},before,100.25,80.5\n{ids[-1]},after,1,2\n")
+    return path
+
+
+def _big_sweep_folder(tmp: Path, count: int) -> tuple[Path, list[str]]:
+    """A sweep folder of ``count`` complete items of Fig. 6 (49 targets: 98 true images each; one truth table
+    traced, copied to every item) for ``score``: enough true images that a detections file at the fixed bounds
+    is within its row bound."""
+    import hashlib
+
+    from prismlab.scene import reader as spec
+    from prismlab.scene.presets import preset_path
+    from prismlab.studies.sweep import ITEM_JSON, ITEMS_DIR, SWEEP_JSON, TRUTH_CSV, truth_csv
+
+    text = truth_csv(spec.load(preset_path("fig6"))).encode()
+    files = {TRUTH_CSV: {"bytes": len(text), "sha256": hashlib.sha256(text).hexdigest()}}
+    folder = tmp / f"big_sweep_{count}"
+    ids = [f"{k:04d}" for k in range(count)]
+    for k, item_id in enumerate(ids):
+        item_dir = folder / ITEMS_DIR / item_id
+        item_dir.mkdir(parents=True)
+        (item_dir / TRUTH_CSV).write_bytes(text)
+        (item_dir / ITEM_JSON).write_text(json.dumps({"digest": f"d{k}", "varied": {"prism.base_azimuth_deg": k},
+                                                      "files": files}))
+    (folder / SWEEP_JSON).write_text(json.dumps({"sweep": {"varied_keys": ["prism.base_azimuth_deg"], "items": [
+        {"id": item_id, "digest": f"d{k}", "varied": {"prism.base_azimuth_deg": k}} for k, item_id in enumerate(ids)]}}))
+    return folder, ids
 
 
 def _render_folder_cases(tmp: Path) -> list[tuple[str, list[str]]]:

@@ -38,7 +38,7 @@ class _Progress:
     def __init__(self, quiet: bool = False, stream: Any = None):
         self.stream = stream or sys.stderr
         self.quiet = quiet
-        self.live = self._tqdm() is not None and self.stream.isatty()
+        self.live = self.stream.isatty() and self._tqdm() is not None  # tqdm imported only for a terminal
         self.bars: dict[str, Any] = {}
         self.tenths: dict[str, int] = {}
         self.started: dict[str, float] = {}

@@ -238,9 +238,33 @@ def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[CsvChunk]:
                 continue
             if first:
                 piece, first = piece.removeprefix(b"\xef\xbb\xbf"), False  # a byte-order mark is not text
-            lines = _csv_lines(piece, number, path, bounds)
-            yield CsvChunk(lines, number, path)
-            number += len(lines)
+            chunk = _ascii_chunk(piece, number, path, bounds)
+            if chunk is None:
+                chunk = CsvChunk(_csv_lines(piece, number, path, bounds), number, path)
+            yield chunk
+            number += chunk.count
+
+
+def _ascii_chunk(piece: bytes, number: int, path: Any, bounds: Bounds) -> CsvChunk | None:
+    """The chunk of an ASCII ``piece`` without NUL or CR, bounded as ``_csv_lines`` bounds it, from its bytes
+    (newlines found in one numpy pass; the text split into lines only if a reader asks for them); None for any
+    other piece (``_csv_lines`` then reads it, and names what is wrong)."""
+    import numpy as np
+
+    if not piece.isascii() or b"\x00" in piece or b"\r" in piece:
+        return None
+    data = np.frombuffer(piece, np.uint8)
+    ends = np.flatnonzero(data == 10)
+    if not piece.endswith(b"\n"):
+        ends = np.append(ends, len(piece))
+    count = len(ends)
+    if number + count > bounds.max_lines:
+        raise _error(path, f"the {bounds.what} has more than {bounds.max_lines} lines")
+    widths = np.diff(ends, prepend=-1) - 1
+    if count and int(widths.max()) > bounds.max_line_chars:
+        k = int(np.argmax(widths > bounds.max_line_chars))
+        raise _error(path, f"line {number + k + 1} is longer than {bounds.max_line_chars} characters")
+    return CsvChunk(None, number, path, piece, count)
 
 
 class CsvChunk:
@@ -249,12 +273,28 @@ class CsvChunk:
     the rows are the lines split at commas, as ``csv`` would split them), its ``cells`` without a list per
     row, for a reader that checks each column whole."""
 
-    def __init__(self, lines: list[str], number: int, path: Any):
-        self.lines, self.number, self.path = lines, number, path
-        self._joined = joined = "\n".join(lines)
-        self.plain = ('"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined
-                      and bool(not lines or lines[0] and lines[-1]) and not joined.isspace())
+    def __init__(self, lines: list[str] | None, number: int, path: Any, data: bytes | None = None,
+                 count: int | None = None):
+        """From its ``lines``, or from the ``data`` of ``count`` ASCII lines (``_ascii_chunk``; the lines then
+        split from it only when asked for)."""
+        self.number, self.path, self._lines = number, path, lines
+        if data is None:
+            joined = "\n".join(lines or [])
+            self.count, self._ascii = len(lines or []), None
+            self.plain = ('"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined
+                          and bool(not lines or lines[0] and lines[-1]) and not joined.isspace())
+        else:
+            body = data.removesuffix(b"\n")
+            self.count, self._ascii = int(count or 0), body
+            self.plain = (b'"' not in body and b"#" not in body and b"\n\n" not in body and b"\r" not in body
+                          and not body.startswith(b"\n") and not body.isspace() and bool(body))
         self._parsed: tuple[list[int], list[list[str]]] | None = None
+
+    @property
+    def lines(self) -> list[str]:
+        if self._lines is None:
+            self._lines = self._ascii.decode("ascii").split("\n") if self.count else []
+        return self._lines
 
     def _parse(self) -> tuple[list[int], list[list[str]]]:
         if self._parsed is None:
@@ -276,15 +316,22 @@ class CsvChunk:
     def first_row(self) -> tuple[int, list[str]] | None:
         """(line number, cells) of the chunk's first row, if it has one."""
         if self.plain:
+            if self._ascii is not None:
+                return (self.number + 1, self._ascii.split(b"\n", 1)[0].decode("ascii").split(","))
             return (self.number + 1, self.lines[0].split(",")) if self.lines else None
         return (self.numbers[0], self.rows[0]) if self.rows else None
 
     def cells(self, skip: int = 0) -> PlainCells | None:
         """The cells of the rows after the first ``skip`` (``PlainCells``), if the chunk is plain ASCII and each
         of those rows has as many cells as the first; else None (read ``rows``)."""
-        if not self.plain or len(self.lines) <= skip:
+        if not self.plain or self.count <= skip:
             return None
-        return PlainCells.of(self._joined[sum(len(line) + 1 for line in self.lines[:skip]):])
+        if self._ascii is not None:
+            body = self._ascii
+            for _ in range(skip):
+                body = body[body.index(b"\n") + 1:]
+            return PlainCells.of(body)
+        return PlainCells.of("\n".join(self.lines[skip:]))
 
 
 class PlainCells:
@@ -297,12 +344,12 @@ class PlainCells:
         self.data, self.start, self.end = data, start, end
 
     @classmethod
-    def of(cls, text: str) -> PlainCells | None:
+    def of(cls, text: str | bytes) -> PlainCells | None:
         import numpy as np
 
         if not text.isascii():
             return None
-        raw = text.encode("ascii") + b"\n"
+        raw = (text.encode("ascii") if isinstance(text, str) else text) + b"\n"
         data = np.frombuffer(raw, np.uint8)
         sep = np.flatnonzero((data == ord(",")) | (data == ord("\n")))
         rows = raw.count(b"\n")
@@ -318,20 +365,39 @@ class PlainCells:
     def fields(self) -> int:
         return self.start.shape[1]
 
-    def texts(self, c: int) -> Any:
-        """Column ``c`` as fixed-width bytes (numpy ``S``: ``astype(float)`` reads each as ``float`` reads the
-        cell), None if a cell is wider than ``MAX_CELL``: each row's cell copied from a sliding window of the
-        text (one byte gather), the bytes past its end zeroed."""
+    def _column(self, c: int) -> tuple[Any, Any, Any, int] | None:
+        """Column ``c``'s (text padded past its end, starts, widths, the widest), None if wider than MAX_CELL."""
         import numpy as np
 
         start, end = self.start[:, c], self.end[:, c]
-        width = max(int((end - start).max(initial=0)), 1)
+        widths = end - start
+        width = max(int(widths.max(initial=0)), 1)
         if width > self.MAX_CELL:
             return None
-        padded = np.concatenate((self.data, np.zeros(width, np.uint8)))
-        cells = np.lib.stride_tricks.sliding_window_view(padded, width)[start]
-        cells[np.arange(width) >= (end - start)[:, None]] = 0
-        return cells.view(f"S{width}").ravel()
+        return np.concatenate((self.data, np.zeros(width, np.uint8))), start, widths, width
+
+    def texts(self, c: int, rows: Any = None) -> Any:
+        """Column ``c`` (its ``rows``: all by default) as fixed-width bytes (numpy ``S``: ``astype(float)``
+        reads each as ``float`` reads the cell), None if a cell is wider than ``MAX_CELL``: gathered a byte
+        column at a time (whole-array passes), the bytes past each cell's end zeroed."""
+        import numpy as np
+
+        column = self._column(c)
+        if column is None:
+            return None
+        padded, start, widths, width = column
+        if rows is not None:
+            start, widths = start[rows], widths[rows]
+        cells = np.zeros((width, len(start)), np.uint8)
+        for j in range(width):
+            np.copyto(cells[j], padded[start + j], where=widths > j)
+        return np.ascontiguousarray(cells.T).view(f"S{width}").ravel()
+
+    def floats(self, c: int) -> Any:
+        """``plain_floats`` of column ``c`` (``float``'s value of every cell bit for bit; ``ValueError`` where
+        ``float`` refuses one), None if a cell is wider than ``MAX_CELL``."""
+        texts = self.texts(c)
+        return None if texts is None else plain_floats(texts)
 
 
 def plain_floats(texts: Any) -> Any:
@@ -343,11 +409,17 @@ def plain_floats(texts: Any) -> Any:
     import numpy as np
 
     columns = np.ascontiguousarray(np.frombuffer(texts.tobytes(), np.uint8).reshape(len(texts), texts.dtype.itemsize).T)
-    n = len(texts)
+    return _clinger(columns, len(texts), lambda rows: texts[rows])
+
+
+def _clinger(columns: Any, n: int, cells_of: Any) -> Any:
+    """``plain_floats`` of ``n`` cells given as their byte ``columns`` (the j-th bytes of every cell, 0 past its
+    end), ``cells_of(rows)`` their fixed-width bytes for the cells not on the fast path."""
+    import numpy as np
+
     fast, ended, seen_point = np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool)
     digits, after_point = np.zeros(n, np.int16), np.zeros(n, np.int16)
-    mantissa = np.zeros(n)
-    negative = columns[0] == ord("-")
+    mantissa, negative = np.zeros(n), np.zeros(n, bool)
     for j, byte in enumerate(columns):  # one byte column at a time: whole-array passes of n bytes
         value = byte - np.uint8(ord("0"))
         is_digit = value < 10
@@ -355,6 +427,7 @@ def plain_floats(texts: Any) -> Any:
         is_end = byte == 0
         allowed = is_digit | is_point | is_end
         if j == 0:
+            negative = byte == ord("-")
             allowed |= negative | (byte == ord("+"))
         fast &= allowed & ~(ended & ~is_end) & ~(is_point & seen_point)
         ended |= is_end
@@ -362,12 +435,16 @@ def plain_floats(texts: Any) -> Any:
         digits += is_digit
         after_point += is_digit & seen_point
         mantissa = np.where(is_digit, mantissa * 10.0 + value, mantissa)
+        if j >= 15:  # a cell of more than 15 digits is read by astype: stop once no cell is still fast
+            fast &= digits <= 15
+            if not fast.any():
+                break
     fast &= (digits >= 1) & (digits <= 15)
     values = mantissa / (10.0 ** np.arange(16))[np.minimum(after_point, 15)]
     values = np.where(negative, -values, values)
     slow = np.flatnonzero(~fast)
     if len(slow):
-        values[slow] = texts[slow].astype(float)
+        values[slow] = cells_of(slow).astype(float)
     return values
 
 

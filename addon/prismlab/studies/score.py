@@ -100,8 +100,10 @@ def score_exposure(truth: np.ndarray, found: np.ndarray) -> Stats:
 
 # A pipeline reports each true image once and perhaps some false detections: a detections file with more rows
 # than this per true image of the sweep (and DETECTIONS_SLACK_ROWS more) is no pipeline's output, and is refused
-# by its line count before its numbers are read (a file at DETECTIONS' own bound takes ~3 CPU s to read).
-DETECTIONS_PER_IMAGE = 100
+# by its line count before the numbers of the rows beyond are read.  A bad last row is found after reading what
+# the sweep allows (~1 CPU s per million rows): 10 a true image keep that within a second for a sweep of up to
+# ~100 000 true images (~1000 items of Fig. 6; was 100: a 32 MiB file against 204 items took 3-3.5 CPU s).
+DETECTIONS_PER_IMAGE = 10
 DETECTIONS_SLACK_ROWS = 10_000
 
 
@@ -151,7 +153,7 @@ def _detection_rows(path: Path, chunk: reader.CsvChunk, skip: int, col: list[int
     row refused naming its line."""
     cells = chunk.cells(skip)
     if cells is not None and cells.fields > max(col):
-        found = _plain_detections([cells.texts(c) for c in col], items)
+        found = _plain_detections(cells, col, items)
         if found is not None:
             return found
     numbers, rows = chunk.numbers[skip:], chunk.rows[skip:]
@@ -183,18 +185,22 @@ def _detection_rows(path: Path, chunk: reader.CsvChunk, skip: int, col: list[int
     return {tuple(str(name).split("\t")): xy[order[a:b]] for name, a, b in zip(names, bounds[:-1], bounds[1:])}
 
 
-def _plain_detections(columns: list[np.ndarray | None], items: set[str]) -> dict[tuple[str, str], np.ndarray] | None:
-    """The detections of the columns item, exposure, x, y of a plain chunk (fixed-width bytes, ``PlainCells``)
-    as ``_detection_rows`` gives them (keys in the same order, each key's rows in file order), checked whole:
-    the numbers converted in one call each (as ``float`` reads them), the items and exposures as their
-    distinct values; None if a cell is too wide or any row is bad (the rows then name it)."""
-    if any(column is None for column in columns):
+def _plain_detections(cells: reader.PlainCells, col: list[int], items: set[str]
+                      ) -> dict[tuple[str, str], np.ndarray] | None:
+    """The detections of the columns ``col`` (item, exposure, x, y) of a plain chunk's ``cells`` as
+    ``_detection_rows`` gives them (keys in the same order, each key's rows in file order), checked whole:
+    the numbers read from the text in place (``PlainCells.floats``: as ``float`` reads them), the items and
+    exposures as their distinct values; None if a cell is too wide or any row is bad (the rows then name it)."""
+    item, exposure = cells.texts(col[0]), cells.texts(col[1])
+    if item is None or exposure is None:
         return None
-    item, exposure, x, y = columns
     try:
-        xy = np.stack([reader.plain_floats(x), reader.plain_floats(y)], axis=1)
+        x, y = cells.floats(col[2]), cells.floats(col[3])
     except ValueError:
         return None
+    if x is None or y is None:
+        return None
+    xy = np.stack([x, y], axis=1)
     if not np.isfinite(xy).all():
         return None
     codes, names = [], []
