@@ -210,6 +210,54 @@ def paint_polygon(image: np.ndarray, poly: np.ndarray, level: float = 1.0) -> No
     image[ya:yb, xa:xb] += level * polygon_coverage(poly, xa, xb, ya, yb)
 
 
+
+def _crossings(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(edge, t) of every point where the edges from ``a`` to ``b`` (E,) cross an integer."""
+    lo, hi = np.floor(np.minimum(a, b)), np.floor(np.maximum(a, b))
+    count = (hi - lo).astype(np.int64)
+    edge = np.repeat(np.arange(len(a)), count)
+    k = lo[edge] + 1 + np.arange(len(edge)) - np.repeat(np.cumsum(count) - count, count)
+    return edge, (k - a[edge]) / (b[edge] - a[edge])
+
+
+def paint_polygons(image: np.ndarray, polys, levels) -> None:
+    """Add the exact area coverage of many simple polygons (OpenCV px, either orientation), each times its
+    level, to ``image``: ``paint_polygon`` of each, summed, to rounding (~1e-13), in one pass.
+
+    Signed-area accumulation (Green's theorem along each pixel row): every edge is cut where it crosses a
+    pixel's side; a piece of height dy inside pixel (r, c) adds dy times the part of the pixel to its right
+    there and dy to every pixel further right (a running sum along the row)."""
+    h, w = image.shape
+    sizes = [len(p) for p in polys]
+    a = np.concatenate(polys).astype(float) + 0.5  # pixel (r, c) = [c, c + 1] x [r, r + 1]
+    b = np.concatenate([np.roll(p, -1, axis=0) for p in polys]).astype(float) + 0.5
+    weight = np.repeat([-level * math.copysign(1.0, polygon_area(p)) for p, level in zip(polys, levels)], sizes)
+    ex, tx = _crossings(a[:, 0], b[:, 0])
+    ey, ty = _crossings(a[:, 1], b[:, 1])
+    n = len(a)
+    edge = np.concatenate([np.arange(n), np.arange(n), ex, ey])
+    t = np.concatenate([np.zeros(n), np.ones(n), tx, ty])
+    order = np.lexsort((t, edge))
+    edge, t = edge[order], t[order]
+    points = a[edge] + t[:, None] * (b[edge] - a[edge])
+    points[t == 1.0] = b[edge[t == 1.0]]
+    same = edge[1:] == edge[:-1]  # consecutive points of one edge bound a piece inside one pixel
+    p, q, e = points[:-1][same], points[1:][same], edge[1:][same]
+    mid = 0.5 * (p + q)
+    col, row = np.floor(mid[:, 0]).astype(np.int64), np.floor(mid[:, 1]).astype(np.int64)
+    dy = weight[e] * (q[:, 1] - p[:, 1])
+    frac = mid[:, 0] - col
+    keep = (row >= 0) & (row < h) & (col < w)
+    left = col < 0  # wholly left of the image: all of dy to every pixel of the row
+    here = np.where(left, 0, col)
+    right_part = np.where(left, dy, dy * (1.0 - frac))
+    idx = np.concatenate([row * (w + 1) + here, row * (w + 1) + here + 1])
+    val = np.concatenate([right_part, np.where(left, 0.0, dy * frac)])
+    kk = np.concatenate([keep, keep])
+    acc = np.bincount(idx[kk], weights=val[kk], minlength=h * (w + 1)).reshape(h, w + 1)
+    image += np.cumsum(acc, axis=1)[:, :w]
+
+
 def paint_outlines(scene: Scene, exposure: str, level: float = 1.0, outline_points: int = 256) -> np.ndarray:
     """An exposure (H, W) with the exact area coverage of every target's exact image outline
     (``trace.image_outline_px``): its pixels' area centroids are the centroid truth exactly."""

@@ -1,5 +1,5 @@
 """A captures folder without Blender: each capture painted with the exact area coverage of the board's exact
-image (``synthetic.paint_polygon`` of every square's traced outline), beside the same truth and
+image (``synthetic.paint_polygons`` of every square's traced outline, all at once), beside the same truth and
 ``captures.json`` a render writes.  For tests, and for trying a detector without rendering."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from ..optics.captures import board_points_px, capture_truth, poses, white_regio
 from ..outputs.atomic import write_text
 from ..scene.model import Scene
 from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name
-from .synthetic import paint_polygon, write_exr
+from .synthetic import paint_polygons, write_exr
 
 EDGE_POINTS = 16  # traced points along each edge of a square's outline
 
@@ -24,13 +24,12 @@ def paint_capture(scene: Scene, pose, level: float = 1.0) -> np.ndarray:
     image = np.zeros((h, w))
     outlines = scene.target.feature_outlines_mm()
     if outlines is not None:  # white discs on black
-        for ring in outlines:
-            paint_polygon(image, board_points_px(scene, ring, pose), level)
+        traced = board_points_px(scene, np.concatenate(outlines), pose)
+        rings = np.split(traced, np.cumsum([len(r) for r in outlines])[:-1])
+        paint_polygons(image, rings, [level] * len(rings))
         return np.clip(image, 0.0, level)
     outline, black = white_regions_px(scene, scene.target, pose, EDGE_POINTS)
-    paint_polygon(image, outline, level)
-    for square in black:
-        paint_polygon(image, square, -level)
+    paint_polygons(image, [outline, *black], [level] + [-level] * len(black))
     return np.clip(image, 0.0, level)
 
 

@@ -367,22 +367,30 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     return mask
 
 
+def _rectangle_points_mm(x0: float, y0: float, x1: float, y1: float, points_per_edge: int) -> np.ndarray:
+    """(4 points_per_edge, 2) board-frame points along the rectangle [x0, x1] x [y0, y1]'s edges, in order."""
+    f = np.arange(points_per_edge) / points_per_edge
+    return np.concatenate([np.column_stack([x0 + f * (x1 - x0), np.full_like(f, y0)]),
+                           np.column_stack([np.full_like(f, x1), y0 + f * (y1 - y0)]),
+                           np.column_stack([x1 - f * (x1 - x0), np.full_like(f, y1)]),
+                           np.column_stack([np.full_like(f, x0), y1 - f * (y1 - y0)])])
+
+
 def rectangle_outline_px(scene: Scene, pose: Pose, x0: float, y0: float, x1: float, y1: float,
                          points_per_edge: int = 16) -> np.ndarray:
     """The exact image (K, 2) px of the board-frame rectangle [x0, x1] x [y0, y1]: ``points_per_edge`` traced
     points along each edge, in order."""
-    f = np.arange(points_per_edge) / points_per_edge
-    sides = [np.column_stack([x0 + f * (x1 - x0), np.full_like(f, y0)]),
-             np.column_stack([np.full_like(f, x1), y0 + f * (y1 - y0)]),
-             np.column_stack([x1 - f * (x1 - x0), np.full_like(f, y1)]),
-             np.column_stack([np.full_like(f, x0), y1 - f * (y1 - y0)])]
-    return board_points_px(scene, np.concatenate(sides), pose)
+    return board_points_px(scene, _rectangle_points_mm(x0, y0, x1, y1, points_per_edge), pose)
 
 
 def white_regions_px(scene: Scene, board, pose: Pose, points_per_edge: int = 16) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The exact images of the board's outline (margin included) and of each of its black rectangles."""
-    black = [rectangle_outline_px(scene, pose, *square, points_per_edge) for square in board.black_rectangles_mm()]
-    return rectangle_outline_px(scene, pose, *board.extent_mm(), points_per_edge), black
+    """The exact images of the board's outline (margin included) and of each of its black rectangles, each as
+    ``rectangle_outline_px``'s: every distinct point traced in one solve (each point its own problem)."""
+    rectangles = [board.extent_mm(), *board.black_rectangles_mm()]
+    points = np.concatenate([_rectangle_points_mm(*r, points_per_edge) for r in rectangles])
+    distinct, back = np.unique(points, axis=0, return_inverse=True)
+    traced = board_points_px(scene, distinct, pose)[back.ravel()].reshape(len(rectangles), -1, 2)
+    return traced[0], list(traced[1:])
 
 
 def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
