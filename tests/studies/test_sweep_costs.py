@@ -43,7 +43,11 @@ def test_stages_add_up_to_the_item(tmp_path):
     sweep = load_sweep(tmp_path / "sweep.toml")
     out = tmp_path / "out"
     (out / STAGING_DIR).mkdir(parents=True)
-    results = [render_item(item_task(out, sweep, item)) for item in sweep.items]
+    results, plates = [], []
+    for item in sweep.items:
+        results.append(render_item(item_task(out, sweep, item)))
+        plates.append(bpy.data.objects["prismlab.plate"].as_pointer())
+    assert plates[0] == plates[1]  # the worker's session kept, and its plate: item 1 changed only the seed
     for result in results:
         info = json.loads((out / ITEMS_DIR / result["id"] / "item.json").read_text())
         stages = info["stages"]
@@ -71,3 +75,26 @@ def test_stages_add_up_to_the_item(tmp_path):
         for name in STAGES:
             assert row[f"cpu_s_{name}"] == pytest.approx(result["stages"][name]["cpu_s"], abs=1e-4)
     assert pd.isna(frame.loc[0, "wall_s_scheduler"]) and frame.loc[1, "wall_s_scheduler"] >= 0
+
+
+def test_a_kept_session_renders_what_a_fresh_one_does(tmp_path):
+    """Item 1 rendered after item 0 in the worker's kept session, and alone in a fresh one: the same pixels."""
+    import numpy as np
+
+    from prismlab.analysis.inputs import read_exposure
+
+    (tmp_path / "small.toml").write_text('title = "small"\n' + PLATE)
+    (tmp_path / "sweep.toml").write_text(SWEEP.replace("[grid]", "[grid]\n\"prism.base_azimuth_deg\" = [0.0, 90.0]"))
+    sweep = load_sweep(tmp_path / "sweep.toml")
+    folders = []
+    for name, items in (("kept", sweep.items[:2]), ("fresh", sweep.items[1:2])):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        out = tmp_path / name
+        (out / STAGING_DIR).mkdir(parents=True)
+        for item in items:
+            render_item(item_task(out, sweep, item))
+        folders.append(out / ITEMS_DIR / sweep.items[1].id)
+    for name in ("before", "after"):
+        a, b = (read_exposure(f / f"{name}.exr", name).image for f in folders)
+        assert a.any() and np.array_equal(a, b)
+        assert (folders[0] / f"{name}.png").read_bytes() == (folders[1] / f"{name}.png").read_bytes()

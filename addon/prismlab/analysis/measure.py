@@ -110,21 +110,21 @@ class Analysis:
         return {m.target.label: m.after for m in self.targets if m.after is not None}
 
 
-def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
-    """Measure a checked render folder; ``method`` is "centroid" or "fit" (``fit.measure_targets``)."""
+def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD, *, uncertainty: bool = True,
+            scene_checked: bool = False) -> Analysis:
+    """Measure a checked render folder; ``method`` is "centroid" or "fit" (``fit.measure_targets``).
+
+    ``uncertainty=False``: the positions and their errors only (what a sweep item records): with the
+    centroid method the blobs as found, without the pixel-noise model, covariances and propagation (the
+    same positions: the centroid method's are the blobs as found); ``method_record``, ``propagation`` and
+    the ``*_u`` fields are None.  ``scene_checked``: the scene was checked (``checks.check_scene``) before."""
     start = time.perf_counter()
     scene = folder.scene
-    # Cycles' pixel-centre first sample, in the fit's model of an EXR pixel (fit.first_sample_weight).
-    first = first_sample_weight(folder.record.get("render")) if folder.before.path.suffix == ".exr" else 0.0
-    # a Cycles render's fixed position error, a Type B component of every position (fit.RENDER_FLOOR_PX)
-    floor = RENDER_FLOOR_PX if (folder.record.get("render") or {}).get("engine") == "CYCLES" else 0.0
-    blobs_before, record_before = measure_targets(
-        folder.before.image, find_blobs(folder.before.image, str(folder.before.path)), method, first, floor)
-    blobs_after, record_after = measure_targets(
-        folder.after.image, find_blobs(folder.after.image, str(folder.after.path)), method, first, floor)
+    (blobs_before, record_before), (blobs_after, record_after) = _measured(folder, method, uncertainty)
     labels = label_exposures(scene, blobs_before, blobs_after, str(folder.before.path), str(folder.after.path))
     try:
-        checks.check_scene(scene)
+        if not scene_checked:
+            checks.check_scene(scene)
         truth = {t.target.label: t for t in trace.truth(scene)}
     except trace.TraceError as exc:
         raise InputError(f"{scene.source}: the scene cannot be traced: {exc}") from None
@@ -163,7 +163,7 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
     exact = distortion.quantities(scene, labels.targets, true_before, true_after)
     d0 = distortion.central_displacement_mm(scene, before, after)
     d0_exact = distortion.central_displacement_mm(scene, true_before, true_after)
-    prop, u = propagate(scene, labels.targets, targets)
+    prop, u = propagate(scene, labels.targets, targets) if uncertainty else (None, (None, None, None, None))
     return Analysis(
         folder,
         blobs_before,
@@ -179,10 +179,23 @@ def analyze(folder: RenderFolder, method: str = DEFAULT_METHOD) -> Analysis:
         d0_exact,
         time.perf_counter() - start,
         method,
-        {"before": record_before, "after": record_after},
+        {"before": record_before, "after": record_after} if record_before is not None else None,
         prop,
         *u,
     )
+
+
+def _measured(folder: RenderFolder, method: str, uncertainty: bool) -> list[tuple[BlobSet, dict | None]]:
+    """Each exposure's blobs measured by ``method`` with the method's record (``fit.measure_targets``); without
+    ``uncertainty`` the centroid method's are the blobs as found, with no record."""
+    # Cycles' pixel-centre first sample, in the fit's model of an EXR pixel (fit.first_sample_weight).
+    first = first_sample_weight(folder.record.get("render")) if folder.before.path.suffix == ".exr" else 0.0
+    # a Cycles render's fixed position error, a Type B component of every position (fit.RENDER_FLOOR_PX)
+    floor = RENDER_FLOOR_PX if (folder.record.get("render") or {}).get("engine") == "CYCLES" else 0.0
+    found = [(e, find_blobs(e.image, str(e.path))) for e in (folder.before, folder.after)]
+    if not uncertainty and method == "centroid":
+        return [(blobs, None) for _, blobs in found]
+    return [measure_targets(e.image, blobs, method, first, floor) for e, blobs in found]
 
 
 def propagate(scene: Scene, layout: tuple[Target, ...], targets: tuple[TargetMeasurement, ...]):

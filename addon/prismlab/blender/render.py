@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
 import time
 from pathlib import Path
@@ -97,18 +98,34 @@ def render_exposures(
 
 def render_fresh(scene: Scene, out_dir: Path, force: bool = False, scene_file: str = "", verbose: bool = False,
                  adaptive_windows: bool = False, window_sampling: str = "exact", progress: Callback = silent,
-                 before_from: Path | None = None) -> Path:
+                 before_from: Path | None = None, reuse_session: bool = False) -> Path:
     """Render a checked scene (``optics.checks``) into a fresh Blender session (factory settings, an empty
-    scene); ``scene_file`` is what scene.json records as its file."""
+    scene); ``scene_file`` is what scene.json records as its file.
+
+    ``reuse_session`` (a sweep's worker, rendering item after item): when the session is the one the last
+    ``render_fresh`` of this process left (``_SESSION``), it is not reset; the build keeps the target's objects
+    where they are the same (``scene.build``'s ``keep``) and replaces the rest, so the render equals a fresh
+    session's, pixel for pixel."""
     if scene.target.MOVES:
         raise InputError(f"{scene_file or scene.source}: its {scene.target.KIND} moves; its captures are rendered "
                          "by prismlab render (prismlab.api.render), not as before and after exposures")
     plan = plan_render(scene, "adaptive" if adaptive_windows else window_sampling)
     out = Path(out_dir)
     check_out_dir(out, force)
-    with _quiet_stdout(not verbose):
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-    return _render(plan, out, scene_file, bpy.context.scene, verbose, progress, before_from)
+    if not (reuse_session and _session_is_ours()):
+        with _quiet_stdout(not verbose):
+            bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.context.scene[_SESSION] = _SESSION_TOKEN
+    return _render(plan, out, scene_file, bpy.context.scene, verbose, progress, before_from, keep=True)
+
+
+_SESSION = "prismlab_session"  # the scene's custom property marking a session ``render_fresh`` made
+_SESSION_TOKEN = f"{os.getpid()}-{time.time_ns()}"  # this process's (a file loaded since has another)
+
+
+def _session_is_ours() -> bool:
+    """Whether Blender's current scene is the session this process's ``render_fresh`` reset last."""
+    return len(bpy.data.scenes) == 1 and bpy.context.scene.get(_SESSION) == _SESSION_TOKEN
 
 
 def _before_defining(scene_dict: dict) -> dict:
@@ -151,8 +168,9 @@ def render_scene(
 
 
 def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.Scene, verbose: bool,
-            progress: Callback = silent, before_from: Path | None = None) -> Path:
-    """Render the plan's exposures into ``out`` (committed whole); returns it."""
+            progress: Callback = silent, before_from: Path | None = None, keep: bool = False) -> Path:
+    """Render the plan's exposures into ``out`` (committed whole); returns it.  ``keep``: the builds keep
+    the target's objects from one exposure (and render) to the next (``scene.build``)."""
     scene, sampling = plan.scene, plan.window_sampling
     record = scene_record(scene, scene_file, plan.derived, None,
                           {"prismlab": __version__, "blender": bpy.app.version_string}, {})
@@ -167,7 +185,7 @@ def _render(plan: RenderPlan, out: Path, scene_file: str, bpy_scene: bpy.types.S
                 record["exposures"][exposure] = {"file": name, "seconds": 0.0, "cpu_seconds": 0.0,
                                                  "reused_from": str(before_from)}
                 continue
-            built = build(scene, exposure, bpy_scene, plan)
+            built = build(scene, exposure, bpy_scene, plan, keep)
             record["render"] = render_settings(scene, built.hole_segments, plan.window_counts)
             bpy_scene.render.filepath = str(raw[exposure])
             # how the windows were sampled (WINDOW_SAMPLING; null for a full-frame render); adaptive_sampling

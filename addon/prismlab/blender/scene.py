@@ -20,6 +20,7 @@ from mathutils import Matrix, Vector
 from ..optics.render_plan import RenderPlan, plan_render
 from ..render_folder import EXPOSURES
 from ..scene.frames import blender_sensor_mm
+from ..scene import parts
 from ..scene.model import Scene
 from . import builders, compat
 from .settings import SETTINGS
@@ -61,11 +62,18 @@ class BuiltExposure:
 # --------------------------------------------------------------------------- bpy
 
 
-def _clear_collection(bpy_scene: bpy.types.Scene) -> bpy.types.Collection:
-    """An empty ``prismlab`` collection linked to the scene; the old one's objects and data removed."""
+KEPT = "prismlab_kept"  # the collection's custom property naming the target's objects a build kept (``build``)
+
+
+def _clear_collection(bpy_scene: bpy.types.Scene, keep: dict | None = None) -> bpy.types.Collection:
+    """An empty ``prismlab`` collection linked to the scene; the old one's objects and data removed, but for
+    the objects named in ``keep`` (``_kept_target``), which stay in it."""
     old = bpy.data.collections.get(COLLECTION)
+    kept = set((keep or {}).get("objects", {}).values())
     if old is not None:
         for obj in list(old.all_objects):
+            if obj.name in kept:
+                continue
             data = obj.data
             bpy.data.objects.remove(obj)
             if data is not None and data.users == 0:
@@ -73,13 +81,50 @@ def _clear_collection(bpy_scene: bpy.types.Scene) -> bpy.types.Collection:
                     bpy.data.meshes.remove(data)
                 elif isinstance(data, bpy.types.Camera):
                     bpy.data.cameras.remove(data)
-        bpy.data.collections.remove(old)
+        if not kept:
+            bpy.data.collections.remove(old)
     for mat in list(bpy.data.materials):
         if mat.name.startswith(COLLECTION + ".") and mat.users == 0:
             bpy.data.materials.remove(mat)
+    if kept:
+        return old
     coll = bpy.data.collections.new(COLLECTION)
     bpy_scene.collection.children.link(coll)
     return coll
+
+
+def target_key(scene: Scene) -> str:
+    """What a target's objects are built from, as a key: the scene file but its title, its optics, camera
+    tipping and the render's seed, samples and threads (``Builder.KEEPS``: such a target's objects depend on
+    nothing else, in either exposure)."""
+    import hashlib
+    import json
+
+    data = {k: v for k, v in scene.to_dict().items() if k not in ("title", "paper", parts.OPTICS_SECTION,
+                                                                   *parts.own_sections(parts.OPTIC))}
+    data["camera"] = {k: v for k, v in data["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}
+    data["render"] = {k: v for k, v in data["render"].items() if k not in ("seed", "samples", "threads")}
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=repr).encode()).hexdigest()
+
+
+def _kept_target(bpy_scene: bpy.types.Scene, key: str | None) -> dict | None:
+    """The record of the target's objects kept in the ``prismlab`` collection by an earlier ``build`` of a
+    target of ``key`` (its objects' and shared black material's names, the builder's facts), when they are all
+    still there; else None."""
+    import json
+
+    coll = bpy.data.collections.get(COLLECTION)
+    if key is None or coll is None or coll.name not in bpy_scene.collection.children:
+        return None
+    try:
+        record = json.loads(coll.get(KEPT, "{}"))
+    except ValueError:
+        return None
+    if record.get("key") != key or bpy.data.materials.get(record.get("black", "")) is None:
+        return None
+    if not all(coll.objects.get(name) is not None for name in record["objects"].values()):
+        return None
+    return record
 
 
 def _camera(coll, scene: Scene, exposure: str, clip_m: tuple[float, float]) -> bpy.types.Object:
@@ -143,19 +188,34 @@ def configure_cycles(bpy_scene: bpy.types.Scene, scene: Scene) -> None:
 
 
 def build(scene: Scene, exposure: str, bpy_scene: bpy.types.Scene | None = None,
-          plan: RenderPlan | None = None) -> BuiltExposure:
+          plan: RenderPlan | None = None, keep: bool = False) -> BuiltExposure:
     """Build ``exposure`` ('before': no optics, no tipping; 'after': as written) of a checked scene, with its
-    render plan (made here when not given)."""
+    render plan (made here when not given).  With ``keep``, a target whose builder ``KEEPS`` its objects
+    keeps those an earlier build (with ``keep``) made of the same target (``target_key``) instead of
+    building them again: the camera and the optics are built anew, the rest of the collection removed."""
     if exposure not in EXPOSURES:
         raise ValueError(f"exposure must be one of {EXPOSURES}, got {exposure!r}")
     plan = plan or plan_render(scene, "plain")  # its meshes and camera only: any sampling
     optics = plan.exposures[exposure].optics
     bpy_scene = bpy_scene or bpy.context.scene
-    coll = _clear_collection(bpy_scene)
+    target = builders.builder(scene.target.KIND)
+    key = target_key(scene) if keep and target.KEEPS else None
+    kept = _kept_target(bpy_scene, key)
+    coll = _clear_collection(bpy_scene, kept)
+    coll.pop(KEPT, None)
     camera = _camera(coll, scene, exposure, plan.clip_m)
     bpy_scene.camera = camera
-    ctx = BuildContext(coll, camera, exposure, plan, black())
-    builders.builder(scene.target.KIND).objects(scene.target, scene, ctx)
+    ctx = BuildContext(coll, camera, exposure, plan, bpy.data.materials[kept["black"]] if kept else black())
+    if kept:
+        ctx.objects.update({part: coll.objects[name] for part, name in kept["objects"].items()})
+        ctx.facts.update(kept["facts"])
+    else:
+        target.objects(scene.target, scene, ctx)
+    if key is not None:
+        import json
+
+        coll[KEPT] = json.dumps({"key": key, "objects": {part: obj.name for part, obj in ctx.objects.items()},
+                                 "facts": ctx.facts, "black": ctx.black.name})
     for index, optic in enumerate(optics):
         builders.builder(optic.KIND).objects(optic, scene, ctx, index)
     world = _world(scene)

@@ -181,7 +181,12 @@ def expose(irradiance: np.ndarray, backlight: float, sensor: Sensor, pixel_pitch
         raise InputError(f"sensor: the backlight level must be > 0, got {backlight!r}")
     blurred = blur(irradiance, psf_kernel(sensor, pixel_pitch_mm))
     electrons = np.clip(blurred, 0.0, None) * (sensor.fill * sensor.full_well_e / backlight)
-    electrons = rng.poisson(electrons).astype(float)
+    # Poisson draws only where the mean is not 0: numpy's generator returns 0 for a mean of 0 without drawing,
+    # so the draws (and the stream after them) are those of the whole frame's; a plate is black but near its holes
+    lit = electrons != 0
+    counts = np.zeros(electrons.shape)
+    counts[lit] = rng.poisson(electrons[lit])
+    electrons = counts
     if sensor.read_noise_e > 0:
         electrons += rng.normal(0.0, sensor.read_noise_e, electrons.shape)
     dn = np.rint(electrons * sensor.gain_dn_per_e + sensor.black_level_dn)

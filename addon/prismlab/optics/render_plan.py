@@ -42,6 +42,10 @@ OUTLINE_POINTS = 256
 WINDOW_SAMPLING = ("exact", "plain", "adaptive")
 
 
+_EDGE_PIXELS: dict[tuple[str, str], np.ndarray] = {}  # ``ExposurePlan.edge_pixels`` of the last few exposures
+EDGE_PIXELS_KEPT = 4
+
+
 @dataclass(frozen=True)
 class ExposurePlan:
     """One exposure's render: its frame, its targets' exact outlines and its windows; each field computed
@@ -62,7 +66,7 @@ class ExposurePlan:
     @functools.cached_property
     def outlines_px(self) -> tuple[np.ndarray, ...]:
         """Every target's exact image outline (OUTLINE_POINTS points, OpenCV px; ``trace.image_outlines_px``)."""
-        return tuple(trace.image_outlines_px(self.scene, self.scene.targets(), self.exposure, OUTLINE_POINTS))
+        return trace.exposure_outlines_px(self.scene, self.exposure, OUTLINE_POINTS)
 
     @functools.cached_property
     def windows(self) -> tuple[Window, ...] | None:
@@ -77,8 +81,16 @@ class ExposurePlan:
 
     @functools.cached_property
     def edge_pixels(self) -> np.ndarray:
-        """(H, W) bool: ``edge_pixels`` of the outlines."""
-        return edge_pixels(self.size_px, self.outlines_px)
+        """(H, W) bool, read-only: ``edge_pixels`` of the outlines, kept for the last few exposures by their
+        geometry (``trace.exposure_geometry``: a sweep's items that differ only in seed or sensor share it)."""
+        key = (trace.exposure_geometry(self.scene, self.exposure), self.exposure)
+        if key not in _EDGE_PIXELS:
+            while len(_EDGE_PIXELS) >= EDGE_PIXELS_KEPT:
+                del _EDGE_PIXELS[next(iter(_EDGE_PIXELS))]
+            mask = edge_pixels(self.size_px, self.outlines_px)
+            mask.flags.writeable = False
+            _EDGE_PIXELS[key] = mask
+        return _EDGE_PIXELS[key]
 
     def seam_pixels(self, seams_mm: Mapping[tuple[int, int], np.ndarray], windows) -> np.ndarray:
         """(H, W) bool: ``seam_pixels`` of ``windows`` for seams on the optics' surfaces."""

@@ -308,6 +308,43 @@ def image_outlines_px(scene: Scene, targets, exposure: str, outline_points: int 
     return [_overlap(polys) if polys else None for polys in solved]
 
 
+def exposure_geometry(scene: Scene, exposure: str) -> str:
+    """What an exposure's trace reads of a scene, as a key: the scene file but its title and ``[render]`` (the
+    trace never reads them) and, before, its optics and camera tipping (the before exposure photographs no
+    optics, untipped: ``optics_of``, ``camera_rotation``)."""
+    import json
+
+    from ..scene import parts
+
+    _check_exposure(exposure)
+    data = {k: v for k, v in scene.to_dict().items() if k not in ("title", "render")}
+    if exposure == "before":
+        for key in (parts.OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
+            data.pop(key, None)
+        data["camera"] = {k: v for k, v in data["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}
+    return json.dumps(data, sort_keys=True, default=repr)
+
+
+_OUTLINES: dict[tuple[str, str, int], tuple[np.ndarray | None, ...]] = {}  # ``exposure_outlines_px``'s last few
+OUTLINES_KEPT = 8
+
+
+def exposure_outlines_px(scene: Scene, exposure: str, outline_points: int = 256) -> tuple[np.ndarray | None, ...]:
+    """``image_outlines_px`` of all the scene's features (read-only arrays), kept for the last
+    ``OUTLINES_KEPT`` exposures by their geometry (``exposure_geometry``): a sweep's items that differ only in
+    their seed, sensor or (before) optics share one trace, for the render plan and the truth alike."""
+    key = (exposure_geometry(scene, exposure), exposure, outline_points)
+    if key not in _OUTLINES:
+        while len(_OUTLINES) >= OUTLINES_KEPT:
+            del _OUTLINES[next(iter(_OUTLINES))]
+        outlines = image_outlines_px(scene, scene.targets(), exposure, outline_points)
+        for poly in outlines:
+            if poly is not None:
+                poly.flags.writeable = False
+        _OUTLINES[key] = tuple(outlines)
+    return _OUTLINES[key]
+
+
 def image_centroid_px(scene: Scene, target: Target, exposure: str, outline_points: int = 256) -> tuple[float, float]:
     """Centroid truth in OpenCV pixels: area centroid of the exact image of the lit outline (the point
     truth for a feature without area)."""
@@ -361,7 +398,7 @@ def _truth(scene: Scene, outline_points: int) -> tuple[TargetTruth, ...]:
     points, centroids = {}, {}
     for exposure in EXPOSURES:
         points[exposure] = image_points_px(scene, targets, exposure)
-        outlines = image_outlines_px(scene, targets, exposure, outline_points)
+        outlines = exposure_outlines_px(scene, exposure, outline_points)
         centroids[exposure] = [point if poly is None else polygon_centroid(poly)
                                for point, poly in zip(points[exposure], outlines)]
     return tuple(

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -93,7 +94,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         run_scene = reader.loads(toml, str(scene_file))
         clock.lap("setup")
         with contextlib.redirect_stderr(io.StringIO()):
-            render_fresh(run_scene, staging, scene_file=str(scene_file))
+            render_fresh(run_scene, staging, scene_file=str(scene_file), reuse_session=True)
         clock.lap("scene_build")
         record = json.loads((staging / render_folder.SCENE_FILE).read_text(encoding="utf-8"))
         _split_render(clock, record["exposures"].values())
@@ -104,8 +105,11 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         clock.lap("truth")
         sensor = Sensor(**{k: v for k, v in task["sensor"].items() if k in Sensor.__dataclass_fields__}) \
             if task["sensor"] else None
+        rendered = _read_render(staging)  # the EXRs read once, for the sensor and the analysis
+        clock.lap("analysis_exr")
         if sensor is not None:
-            write_sensor_images(staging, scene, sensor, task["seed"], task["index"])
+            write_sensor_images(staging, scene, sensor, task["seed"], task["index"],
+                                None if isinstance(rendered, str) else rendered)
         clock.lap("sensor")
         record["scene_file"] = f"{ITEMS_DIR}/{item_id}/{ITEM_SCENE}"
         record["sensor"] = task["sensor"]
@@ -113,7 +117,8 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
                                 "digest": task["digest"]}
         write_text(staging / render_folder.SCENE_FILE, json.dumps(record, indent=2) + "\n")
         clock.lap("writing")
-        analysis = {"exr": _analysis_errors(staging, "exr")}
+        analysis = {"exr": _analysis_errors(staging, "exr", rendered if isinstance(rendered, str)
+                                            else dataclasses.replace(rendered, record=record))}
         clock.lap("analysis_exr")
         if sensor is not None and task.get("png_analysis"):
             analysis["png"] = _analysis_errors(staging, "png")
@@ -199,26 +204,43 @@ def _worker_threads(workers_per_host: dict[str, int]) -> int:
     return max(1, cores // max(1, share))
 
 
-def write_sensor_images(folder: Path, scene: model.Scene, sensor: Sensor, seed: int, index: int) -> None:
-    """``before.png``, ``after.png``: the sensor model applied to the EXRs of ``folder``."""
+def write_sensor_images(folder: Path, scene: model.Scene, sensor: Sensor, seed: int, index: int,
+                        rendered: Any = None) -> None:
+    """``before.png``, ``after.png``: the sensor model applied to the EXRs of ``folder`` (or of ``rendered``,
+    the folder as ``analysis.inputs.load_render_folder`` read it)."""
     from ..analysis.inputs import read_exposure
     from ..imaging.sensor import exposure_rng, expose, png_bytes
 
     for k, (exposure, name) in enumerate(render_folder.EXPOSURE_FILES.items()):
-        image = read_exposure(folder / name, exposure).image
+        image = (getattr(rendered, exposure) if rendered is not None else read_exposure(folder / name, exposure)).image
         dn = expose(image, scene.render.backlight_strength, sensor, scene.camera.pixel_pitch_mm,
                     exposure_rng(seed, index, k))
         write_bytes(folder / f"{exposure}.png", png_bytes(dn))
 
 
-def _analysis_errors(folder: Path, images: str) -> dict[str, Any]:
-    """The analyzer's error against the centroid truth (or why it failed)."""
+def _read_render(folder: Path) -> Any:
+    """The render folder as the analysis reads it (``analysis.inputs.load_render_folder``), or why it cannot."""
+    from ..analysis.inputs import load_render_folder
+
+    try:
+        return load_render_folder(folder, images="exr")
+    except Exception as exc:  # recorded as the EXR analysis' failure (``_analysis_errors``)
+        return f"exr analysis: {exc}"
+
+
+def _analysis_errors(folder: Path, images: str, rendered: Any = None) -> dict[str, Any]:
+    """The analyzer's error against the centroid truth (or why it failed): the positions and their errors only
+    (``measure.analyze``'s ``uncertainty=False``), of the scene checked before the sweep began; ``rendered``:
+    the folder already read (``_read_render``: the folder, or why it could not be read)."""
     from ..analysis.inputs import load_render_folder
     from ..analysis.measure import analyze
     from ..analysis.quality import RMS_LIMIT_PX, measurement_warnings
 
+    if isinstance(rendered, str):
+        return {"error": rendered}
     try:
-        analysis = analyze(load_render_folder(folder, images=images))
+        analysis = analyze(rendered if rendered is not None else load_render_folder(folder, images=images),
+                           uncertainty=False, scene_checked=True)
     except Exception as exc:  # the analyzer's verdict is recorded; the item's images and truth stand
         return {"error": f"{images} analysis: {exc}"}
     b, a = analysis.error("before"), analysis.error("after")

@@ -36,7 +36,12 @@ class BuildContext:
 
 
 class Builder:
-    """One part kind in Blender: its objects, and what it adds to the World (targets at infinity)."""
+    """One part kind in Blender: its objects, and what it adds to the World (targets at infinity).
+
+    ``KEEPS`` (a target's): its objects depend only on the part and the scene's ``target_key`` (not on the
+    exposure, the optics, the tipping or the seed), so that a build may keep them from the last one."""
+
+    KEEPS = False
 
     def objects(self, part, scene, ctx: BuildContext, index: int | None = None) -> None:
         """Add the part's objects to ``ctx`` (``index``: an optic's place in ``scene.optics``)."""

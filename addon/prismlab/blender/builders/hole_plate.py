@@ -14,6 +14,8 @@ from .base import Builder, BuildContext, material, mesh_object
 
 
 class PlateBuilder(Builder):
+    KEEPS = True  # the plate and its backlight: the same objects in both exposures and for any seed
+
     def objects(self, part, scene, ctx: BuildContext, index: int | None = None) -> None:
         ctx.facts["hole_segments"] = hole_segments(scene)
         ctx.objects["plate"] = mesh_object(ctx.collection, "plate", *plate_mesh(scene), [ctx.black])
