@@ -168,7 +168,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from .analysis.calibrate import calibrate_dir, calibration_table, coefficient_table, distance_table, import_model
+    from .analysis.calibrate import calibrate_dir, calibration_table, coefficient_table, distance_table
+    from .analysis.calibration_run import import_model
 
     if args.import_model:
         lens, te = import_model(Path(args.dir), Path(args.import_model))

@@ -11,7 +11,7 @@ import pytest
 
 from board_scenes import board_scene, small
 from prismlab import cli
-from prismlab.analysis import calibrate
+from prismlab.analysis import calibration_run
 from prismlab.analysis.synthetic_captures import write_captures_folder
 
 
@@ -26,16 +26,16 @@ def pinhole_folder(tmp_path_factory):
 
 
 def test_opencv_finds_every_corner_and_the_edges_refine_them_to_the_exact(prism_folder):
-    sb = calibrate.run_calibration(prism_folder, ("radial",), "opencv")
-    edges = calibrate.run_calibration(prism_folder, ("radial",), "edges")
-    a, b = calibrate.detection_summary(sb), calibrate.detection_summary(edges)
+    sb = calibration_run.run_calibration(prism_folder, ("radial",), "opencv")
+    edges = calibration_run.run_calibration(prism_folder, ("radial",), "edges")
+    a, b = calibration_run.detection_summary(sb), calibration_run.detection_summary(edges)
     assert a["detected"] == b["detected"] == 8 and a["corners_found"] == a["corners_expected"] == 8 * 24
     assert 0.003 < a["rms_px"] < 0.06  # findChessboardCornersSB's own error on exact images
     assert b["rms_px"] < 1e-3 and b["worst_px"] < 3e-3
 
 
 def test_a_pinhole_camera_calibrates_to_the_truth(pinhole_folder):
-    run = calibrate.run_calibration(pinhole_folder, ("pinhole", "radial_tangential"), "truth")
+    run = calibration_run.run_calibration(pinhole_folder, ("pinhole", "radial_tangential"), "truth")
     for cal, te in zip(run.calibrations, run.true_errors):
         assert cal.rms_px < 1e-4  # the truth fits a pinhole exactly
         assert te.rms_px < 1e-3 and te.worst_px < 5e-3
@@ -44,7 +44,7 @@ def test_a_pinhole_camera_calibrates_to_the_truth(pinhole_folder):
 
 
 def test_the_prism_is_reported_beside_the_reprojection_rms(prism_folder):
-    run = calibrate.run_calibration(prism_folder, ("pinhole", "thin_prism"), "truth")
+    run = calibration_run.run_calibration(prism_folder, ("pinhole", "thin_prism"), "truth")
     pinhole, thin = run.true_errors
     assert pinhole.covered_rms_px > 0.15 and pinhole.rms_px > 0.8  # the prism's distortion: a pinhole cannot fit it
     assert thin.covered_rms_px < 0.1 * pinhole.covered_rms_px
@@ -87,8 +87,8 @@ def test_circle_grids_are_found_and_their_centroids_refined(tmp_path):
     from board_scenes import board_scene, small_circles
 
     folder = write_captures_folder(tmp_path / "circles", board_scene(small_circles(count=4)))
-    opencv = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "opencv"))
-    refined = calibrate.detection_summary(calibrate.run_calibration(folder, ("radial_tangential",), "edges"))
+    opencv = calibration_run.detection_summary(calibration_run.run_calibration(folder, ("radial_tangential",), "opencv"))
+    refined = calibration_run.detection_summary(calibration_run.run_calibration(folder, ("radial_tangential",), "edges"))
     assert opencv["detected"] == refined["detected"] == 4
     assert 0.005 < opencv["rms_px"] < 0.1  # findCirclesGrid's blob centres
     assert refined["rms_px"] < 0.005  # the area centroid of each disc from the pixels

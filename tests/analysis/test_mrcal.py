@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from prismlab import cli
-from prismlab.analysis import calibrate, mrcal_io
+from prismlab.analysis import calibration_run, mrcal_io
 from prismlab.optics.chessboard import Chessboard
 from prismlab.scene.errors import InputError
 
@@ -61,13 +61,13 @@ def test_a_cameramodel_is_read_without_mrcal(tmp_path):
 
 
 def test_an_imported_model_scores_as_the_calibration_it_holds(folder, tmp_path, capsys):
-    run = calibrate.run_calibration(folder, ("radial_tangential",), "truth")
+    run = calibration_run.run_calibration(folder, ("radial_tangential",), "truth")
     cal, te = run.calibrations[0], run.true_errors[0]
     k, d = cal.camera_matrix, cal.dist
     path = tmp_path / "cal.cameramodel"
     path.write_text(MODEL.replace("533.3333333, 533.3333333, 239.5, 179.5, 0, 0, 0, 0, 0,",
                                   ", ".join(repr(float(v)) for v in [k[0, 0], k[1, 1], k[0, 2], k[1, 2], *d[:5]])))
-    lens, imported = calibrate.import_model(folder, path)
+    lens, imported = calibration_run.import_model(folder, path)
     assert lens == "LENSMODEL_OPENCV5" and imported.covered_rms_px > 0.01
     assert imported.covered_rms_px == pytest.approx(te.covered_rms_px, rel=0.05)  # the hull: truth vs detections
     assert imported.rms_px == pytest.approx(te.rms_px, rel=1e-6)
@@ -86,7 +86,7 @@ def test_mrcal_calibrates_the_exported_corners_and_is_scored(folder, tmp_path, c
     capsys.readouterr()
     done = subprocess.run(["sh", "mrcal-calibrate-cameras.sh"], cwd=work, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
-    lens, te = calibrate.import_model(work, work / "camera-0.cameramodel")
+    lens, te = calibration_run.import_model(work, work / "camera-0.cameramodel")
     assert lens == "LENSMODEL_OPENCV12"
-    opencv = calibrate.run_calibration(work, ("thin_prism",), "truth").true_errors[0]
+    opencv = calibration_run.run_calibration(work, ("thin_prism",), "truth").true_errors[0]
     assert te.covered_rms_px < 0.1 and te.covered_rms_px < 3.0 * opencv.covered_rms_px

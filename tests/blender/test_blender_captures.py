@@ -13,7 +13,7 @@ pytest.importorskip("bpy")
 
 from board_scenes import SMALL
 from prismlab import cli
-from prismlab.analysis import calibrate
+from prismlab.analysis import calibration_run
 from prismlab.render_folder import read_truth
 from prismlab.scene.presets import preset_path
 
@@ -47,7 +47,7 @@ def _regions_equal_full_frame(tmp_path, text: str, capsys):
 def test_circle_grid_captures_equal_the_full_frame_and_are_found(tmp_path, capsys):
     assert 'kind = "circles"' in CIRCLES
     regions, record = _regions_equal_full_frame(tmp_path, CIRCLES, capsys)
-    det = calibrate.detection_summary(calibrate.run_calibration(regions, ("radial_tangential",), "edges"))
+    det = calibration_run.detection_summary(calibration_run.run_calibration(regions, ("radial_tangential",), "edges"))
     assert det["corners_found"] == det["corners_expected"] == 3 * 44 and det["rms_px"] < 0.02
 
 
@@ -67,12 +67,12 @@ def test_region_rendered_captures_equal_the_full_frame_and_carry_their_truth(tmp
         assert item["windows"]["edge_pixels"] < 0.2 * 480 * 360
         ids, points, px = read_truth(regions / item["truth"])
         assert len(ids) == 24 and np.array_equal(points[:, 2], np.zeros(24))
-    run = calibrate.run_calibration(regions, ("radial_tangential",), "opencv")
-    det = calibrate.detection_summary(run)
+    run = calibration_run.run_calibration(regions, ("radial_tangential",), "opencv")
+    det = calibration_run.detection_summary(run)
     assert det["corners_found"] == det["corners_expected"] == 72
     assert det["rms_px"] < 0.08
-    run = calibrate.run_calibration(regions, ("radial_tangential",), "edges")
-    assert calibrate.detection_summary(run)["rms_px"] < 0.03
+    run = calibration_run.run_calibration(regions, ("radial_tangential",), "edges")
+    assert calibration_run.detection_summary(run)["rms_px"] < 0.03
 
 
 def test_the_chessboard_preset_at_its_defaults_is_found_whole_and_detected_within_0_02_px(tmp_path, capsys):
@@ -83,7 +83,7 @@ def test_the_chessboard_preset_at_its_defaults_is_found_whole_and_detected_withi
     scene.write_text(text.replace("count = 24", "count = 3"))
     assert cli.main(["render", str(scene), "--out", str(tmp_path / "r"), "--quiet"]) == 0
     capsys.readouterr()
-    det = calibrate.detection_summary(calibrate.run_calibration(tmp_path / "r", ("radial_tangential",), "edges"))
+    det = calibration_run.detection_summary(calibration_run.run_calibration(tmp_path / "r", ("radial_tangential",), "edges"))
     assert det["corners_found"] == det["corners_expected"] == 3 * 9 * 6
     assert det["rms_px"] <= 0.02
 
@@ -109,9 +109,9 @@ def test_charuco_captures_equal_the_full_frame_and_every_corner_is_found_with_it
     assert 'kind = "charuco"' in CHARUCO
     regions, record = _regions_equal_full_frame(tmp_path, CHARUCO, capsys)
     assert record["board"]["kind"] == "charuco" and record["truth"]["forward_check_worst_px"] < 1e-6
-    run = calibrate.run_calibration(regions, ("radial_tangential",), "opencv")
+    run = calibration_run.run_calibration(regions, ("radial_tangential",), "opencv")
     for d, t in zip(run.detections, run.truth):
         assert d is not None and np.isfinite(d).all()
         assert np.array_equal(np.linalg.norm(d[:, None] - t[None], axis=2).argmin(axis=1), np.arange(len(t)))
-    det = calibrate.detection_summary(calibrate.run_calibration(regions, ("radial_tangential",), "edges"))
+    det = calibration_run.detection_summary(calibration_run.run_calibration(regions, ("radial_tangential",), "edges"))
     assert det["corners_found"] == det["corners_expected"] == 3 * 20 and det["rms_px"] < 0.02

@@ -104,18 +104,18 @@ def test_painted_captures_are_detected_with_every_corner_and_its_id(painted):
     """CharucoDetector on exact-coverage paintings through the prism: every corner found, each nearest its
     own id's exact image (within its ~0.5 px bias, opencv#25539); refined from the pixels (``edges``) to the
     exact corners; then calibrated and scored like any board."""
-    from prismlab.analysis import calibrate
+    from prismlab.analysis import calibration_run
 
     folder = painted
-    run = calibrate.run_calibration(folder, ("thin_prism",), "opencv")
+    run = calibration_run.run_calibration(folder, ("thin_prism",), "opencv")
     for d, t in zip(run.detections, run.truth):
         assert d is not None and np.isfinite(d).all()
         nearest = np.linalg.norm(d[:, None] - t[None], axis=2).argmin(axis=1)
         assert np.array_equal(nearest, np.arange(len(t)))
-    det = calibrate.detection_summary(run)
+    det = calibration_run.detection_summary(run)
     assert det["corners_found"] == det["corners_expected"] == 4 * 20 and det["rms_px"] < 0.75
-    run = calibrate.run_calibration(folder, ("thin_prism",), "edges")
-    det = calibrate.detection_summary(run)
+    run = calibration_run.run_calibration(folder, ("thin_prism",), "edges")
+    det = calibration_run.detection_summary(run)
     assert det["corners_found"] == 80 and det["rms_px"] < 1e-3
     assert run.calibrations[0].rms_px < 0.01  # the thin-prism model against the real prism: 0.003 px
 
@@ -123,17 +123,17 @@ def test_painted_captures_are_detected_with_every_corner_and_its_id(painted):
 def test_a_partial_detection_is_calibrated_from_the_corners_it_found(painted, tmp_path):
     """A detections file naming only some corners of each capture (ChArUco's detector may): the missing ones
     stay out of the calibration and of the scores; a capture with fewer than 6 is not detected."""
-    from prismlab.analysis import calibrate
+    from prismlab.analysis import calibrate, calibration_run
 
     folder = painted
-    run = calibrate.run_calibration(folder, ("radial_tangential",), "truth")
+    run = calibration_run.run_calibration(folder, ("radial_tangential",), "truth")
     lines = ["capture,id,x_px,y_px"]
     for k, t in enumerate(run.truth):
         keep = range(0, 20, 2) if k < 3 else range(5)  # 10 corners of the first three, 5 of the last
         lines += [f"{k},{i},{t[i, 0]!r},{t[i, 1]!r}" for i in keep]
     (tmp_path / "mine.csv").write_text("\n".join(lines) + "\n")
-    run = calibrate.run_calibration(folder, ("radial_tangential",), detections_file=tmp_path / "mine.csv")
-    det = calibrate.detection_summary(run)
+    run = calibration_run.run_calibration(folder, ("radial_tangential",), detections_file=tmp_path / "mine.csv")
+    det = calibration_run.detection_summary(run)
     assert det["detected"] == 3 and det["corners_found"] == 30 and det["rms_px"] == 0.0
     assert [c["found"] for c in det["per_capture"][:3]] == [10, 10, 10] and run.calibrations[0].views == (0, 1, 2)
     assert calibrate.detections_csv(run).count("\n") == 31

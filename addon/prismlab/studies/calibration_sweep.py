@@ -11,7 +11,7 @@ import dataclasses
 import io
 from pathlib import Path
 
-from ..analysis import calibrate
+from ..analysis import opencv_calibration, true_error
 from ..optics.captures import capture_truth
 from ..optics.checks import load_scene
 from ..optics import trace
@@ -53,10 +53,10 @@ def run_sweep(scene_file, powers=POWERS, models=MODELS) -> Table:
         scene = with_power(base, power)
         truth = [px for _, px, _ in capture_truth(scene)]
         size = tuple(scene.camera.resolution_px)
-        depths = calibrate.board_depths_mm(scene)
+        depths = true_error.board_depths_mm(scene)
         hull = cv2.convexHull(np.concatenate(truth).astype(np.float32)).reshape(-1, 2)
-        cals = [calibrate.calibrate(m, scene.target.object_points(), truth, size) for m in models]
-        for cal, te in ((c, calibrate.true_error(scene, c, depths[1], hull, depths_mm=depths)) for c in cals):
+        cals = [opencv_calibration.calibrate(m, scene.target.object_points(), truth, size) for m in models]
+        for cal, te in ((c, true_error.true_error(scene, c, depths[1], hull, depths_mm=depths)) for c in cals):
             near, far = te.by_distance[0], te.by_distance[-1]
             rows.append((power, cal.model, cal.rms_px, te.covered_rms_px, te.covered_worst_px, te.rms_px,
                          near[1], far[1]))
