@@ -25,6 +25,7 @@ import contextlib
 import json
 import os
 import re
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -325,15 +326,29 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
     samples = bpy_scene.cycles.samples
     exact = sampling == "exact"
     rerendered = None
-    with _window_settings(bpy_scene, sampling) as (layer, image_format):
-        counts = _render_all(plan, windows, frame, bpy_scene, scratch / f"{plan.exposure}-window.exr", progress,
+    with _window_settings(bpy_scene, sampling) as (layer, image_format), _window_files(scratch) as files:
+        counts = _render_all(plan, windows, frame, bpy_scene, files / f"{plan.exposure}-window.exr", progress,
                              verbose, layer, samples if exact else None)
         if exact:
-            rerendered = _render_again(plan, frame, counts, bpy_scene, scratch / f"{plan.exposure}-again.exr",
+            rerendered = _render_again(plan, frame, counts, bpy_scene, files / f"{plan.exposure}-again.exr",
                                        progress, verbose, layer, samples, seams)
         compat.set_image_format(r.image_settings, image_format)
         _save_frame(frame, path, bpy_scene, verbose)
     return (*progress.finish(), rerendered)
+
+
+# Where the windows' files go: a folder in memory (tmpfs) where there is one; Blender writes and prismlab
+# reads ~190 of them per fig6 render, 1 CPU ms less each than on disk (ext4).
+MEMORY_FOLDERS = ("/dev/shm",)
+
+
+@contextlib.contextmanager
+def _window_files(scratch: Path):
+    """A fresh folder for the windows' files, removed after: in memory (MEMORY_FOLDERS) if there is one this
+    process may write, else in ``scratch``."""
+    where = next((d for d in MEMORY_FOLDERS if os.path.isdir(d) and os.access(d, os.W_OK | os.X_OK)), scratch)
+    with tempfile.TemporaryDirectory(prefix="prismlab-windows-", dir=where) as folder:
+        yield Path(folder)
 
 
 @contextlib.contextmanager
