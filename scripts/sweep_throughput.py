@@ -6,7 +6,8 @@ Renders the sweep afresh once per worker count (into OUT/workers-N/), then a sta
 its first item's scene file (its own process, Blender's start-up included); prints Markdown tables and writes
 OUT/throughput.json:
 
-* per worker count: items, wall seconds, items per hour, CPU seconds per item of the whole process tree
+* per worker count: items, wall seconds, the seconds to the first item done, items per hour (of the whole run,
+  and after each worker's first item: from the workers-th completion to the last, start-up excluded), CPU seconds per item of the whole process tree
   (client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
   Cycles CPU, their ratios (item / Cycles, item / the standalone render), the largest worker's peak memory,
   the load average before and after;
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from prismlab.outputs.progress import Step
 from prismlab.studies.sweep import STAGES, run_sweep
 from prismlab.studies.items import ITEM_JSON, ITEM_SCENE
 from prismlab.studies.sweep_folder import ITEMS_DIR, MANIFEST
@@ -43,9 +45,15 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
     """One fresh sweep on ``workers`` local workers: its rate and its costs."""
     shutil.rmtree(out, ignore_errors=True)
     load = os.getloadavg()
+    finished: list[float] = []  # when each item's completion reached the client
+
+    def progress(line) -> None:
+        if isinstance(line, Step) and line.task == "sweep":
+            finished.append(time.perf_counter())
+        print(line, file=sys.stderr, flush=True)
+
     start, own, children = time.perf_counter(), _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
-    run = run_sweep(sweep, out, workers=workers, progress=lambda line: print(line, file=sys.stderr, flush=True),
-                    png_analysis=png_analysis)
+    run = run_sweep(sweep, out, workers=workers, progress=progress, png_analysis=png_analysis)
     wall = time.perf_counter() - start
     client_cpu = _cpu(resource.RUSAGE_SELF) - own  # the client and the scheduler (LocalCluster runs it here)
     workers_cpu = _cpu(resource.RUSAGE_CHILDREN) - children  # nannies and workers, reaped when the cluster closed
@@ -58,6 +66,10 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
         "failed": len(run.failed),
         "wall_s": wall,
         "items_per_hour": 3600.0 * n / wall,
+        # start-up excluded: the items after each worker's first, from the workers-th completion to the last
+        "steady_items_per_hour": (3600.0 * (n - workers) / (finished[-1] - finished[workers - 1])
+                                  if n > workers and len(finished) >= n else None),
+        "first_item_s": finished[0] - start if finished else None,
         "tree_cpu_s": client_cpu + workers_cpu,
         "client_scheduler_cpu_s": client_cpu,
         "workers_cpu_s": workers_cpu,
@@ -87,13 +99,16 @@ def standalone(scene_toml: Path, out: Path) -> dict:
 
 
 def tables(rows: list[dict], alone: dict | None) -> str:
-    lines = ["| workers | items | wall s | items/hour | tree CPU s / item (of it client + scheduler) | "
+    lines = ["| workers | items | wall s | first item s | items/hour | items/hour after each worker's first | "
+             "tree CPU s / item (of it client + scheduler) | "
              "median item CPU s | median Cycles CPU s | item / Cycles | item / standalone render | "
              "peak worker RSS MB | load before → after |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         vs = f"{r['median_item_cpu_s'] / alone['cpu_s']:.2f}" if alone else "—"
-        lines.append(f"| {r['workers']} | {r['items']} | {r['wall_s']:.0f} | {r['items_per_hour']:.0f} | "
+        steady = f"{r['steady_items_per_hour']:.0f}" if r.get("steady_items_per_hour") else "—"
+        first = f"{r['first_item_s']:.1f}" if r.get("first_item_s") is not None else "—"
+        lines.append(f"| {r['workers']} | {r['items']} | {r['wall_s']:.0f} | {first} | {r['items_per_hour']:.0f} | {steady} | "
                      f"{r['tree_cpu_s_per_item']:.2f} ({r['client_scheduler_cpu_s'] / r['items']:.2f}) | "
                      f"{r['median_item_cpu_s']:.2f} | {r['median_cycles_cpu_s']:.2f} | "
                      f"{r['median_item_over_cycles']:.2f} | {vs} | {r['max_worker_rss_mb']:.0f} | "
@@ -107,6 +122,9 @@ def tables(rows: list[dict], alone: dict | None) -> str:
     if len(rows) == 2 and rows[0]["items_per_hour"]:
         lines += ["", f"{rows[1]['workers']} workers / {rows[0]['workers']}: "
                   f"{rows[1]['items_per_hour'] / rows[0]['items_per_hour']:.2f} × the items per hour"]
+        if rows[0].get("steady_items_per_hour") and rows[1].get("steady_items_per_hour"):
+            lines[-1] += (f"; {rows[1]['steady_items_per_hour'] / rows[0]['steady_items_per_hour']:.2f} × after each "
+                          "worker's first item")
     return "\n".join(lines)
 
 

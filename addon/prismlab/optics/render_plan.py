@@ -205,14 +205,17 @@ def edge_pixels(size_px: tuple[int, int], outlines_px) -> np.ndarray:
     mask = np.zeros((h, w), bool)
     step = 0.02
     margin = REGION_TOLERANCE_PX + step / 2.0
-    for poly in outlines_px:
-        a = poly
-        b = np.roll(poly, -1, axis=0)
-        pieces = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / step).astype(int))
-        t = np.concatenate([np.arange(k) / k for k in pieces])
-        start = np.repeat(a, pieces, axis=0)
-        points = start + (np.repeat(b, pieces, axis=0) - start) * t[:, None]
-        mark_pixels(mask, points, margin)
+    polys = [poly for poly in outlines_px]
+    if not polys:
+        return mask
+    a = np.concatenate(polys)
+    b = np.concatenate([np.roll(poly, -1, axis=0) for poly in polys])
+    pieces = np.maximum(1, np.ceil(np.hypot(*(b - a).T) / step).astype(int))
+    # t: 0, 1/k, ..., (k-1)/k along each edge of k pieces (np.arange(k) / k, all edges at once)
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    t = (np.arange(int(pieces.sum())) - first) / np.repeat(pieces, pieces)
+    start = np.repeat(a, pieces, axis=0)
+    mark_pixels(mask, start + (np.repeat(b, pieces, axis=0) - start) * t[:, None], margin)
     return mask
 
 
