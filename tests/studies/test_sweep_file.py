@@ -120,12 +120,62 @@ def test_an_item_beyond_a_traced_bound_at_a_key_s_extreme_is_traced_first(tmp_pa
     path = _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}, 40.0]\n')
     with pytest.raises(InputError, match=r"item 0029: camera\.sensor_mm: target .* falls outside the frame"):
         load_sweep(path)
-    assert len(traced) == 2 + 2  # item 0000 (the least tip), both exposures; item 0029, both
+    assert len(traced) <= 2 + 2  # item 0029 first (the frame screen), at most after item 0000 (the least tip)
     traced.clear()
     path.write_text(f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [{tips}]\n')
     assert len(load_sweep(path).items) == 29 and len(traced) == 2 * 29
     order = extremes_first([{"a": 2, "b": "x"}, {"a": 1, "b": "y"}, {"a": 3, "b": "x"}, {"a": 3, "b": "z"}, {"a": 2}])
     assert order == [1, 2, 0, 3, 4]  # a's least (1) and greatest (its first: 2); b is not a number
+
+
+def _critical_tip(tmp_path: Path, azimuth: float) -> float:
+    """The camera tip (deg, to 1e-7) beyond which the small scene tipped toward ``azimuth`` has a target outside
+    the frame (``check_scene`` alone, bisected)."""
+    from prismlab.optics.checks import check_scene
+    from prismlab.scene.errors import SpecError
+
+    _write(tmp_path)
+    base = reader.load(tmp_path / "small.toml")
+    lo, hi = 0.0, 10.0
+    while hi - lo > 1e-7:
+        mid = 0.5 * (lo + hi)
+        try:
+            check_scene(reader.with_changes(base, {"camera.tip_deg": mid, "camera.tip_azimuth_deg": azimuth}))
+            lo = mid
+        except SpecError:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
+    """The frame screen (one forward trace of the frame's edge, no Newton solve) orders the traced checks: of a
+    grid of tips x 12 azimuths, the one item tipped past the frame toward 180 degrees (no key's extreme picked
+    first: its tip's greatest value is held by 11 other items, its azimuth is neither the least nor the greatest)
+    is refused after its own trace, not after every geometry before it; the check stays exact: 1e-6 degrees
+    inside the bound the sweep is accepted with every geometry traced, 1e-6 beyond it refused naming that item,
+    with ``check_scene``'s own message."""
+    from prismlab.optics.checks import check_scene
+    from prismlab.scene.errors import SpecError
+
+    critical = _critical_tip(tmp_path, 180.0)
+    traced.clear()  # the bisection's own traces
+    azimuths = ", ".join(str(30 * k) for k in range(12))
+
+    def sweep(tip: float) -> Path:
+        return _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [0.5, 1.0, 1.5, {tip!r}, 2.0]\n'
+                      f'"camera.tip_azimuth_deg" = [{azimuths}]\n')
+
+    with pytest.raises(InputError) as refused:
+        load_sweep(sweep(critical + 1e-6))
+    assert "item 0042: camera.sensor_mm: target" in str(refused.value)  # tip index 3, azimuth 180 (index 6)
+    assert len(traced) == 2  # that item's geometry only, both exposures
+    bad = reader.with_changes(reader.load(tmp_path / "small.toml"),
+                              {"camera.tip_deg": critical + 1e-6, "camera.tip_azimuth_deg": 180.0})
+    with pytest.raises(SpecError) as alone:
+        check_scene(bad)
+    assert str(refused.value).split(": camera.sensor_mm: ")[1] == str(alone.value).split(": camera.sensor_mm: ")[1]
+    traced.clear()
+    assert len(load_sweep(sweep(critical - 1e-6)).items) == 60 and len(traced) == 2 * 60  # every geometry traced
 
 
 def test_preset_base_and_too_many_items(tmp_path):
