@@ -137,6 +137,142 @@ def check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarr
                         "or a smaller reduction)")
 
 
+SCREEN_SIDE_POINTS = 8
+"""Points along each side of the frame that ``frame_margin_screen`` traces forward."""
+
+
+def screen_order(scenes: list[Scene]) -> list[int]:
+    """The scenes' indices, the lowest ``frame_margin_screen`` first (ties in order)."""
+    margins = frame_margin_screen(scenes)
+    return sorted(range(len(scenes)), key=lambda k: (margins[k], k))
+
+
+def frame_margin_screen(scenes: list[Scene]) -> list[float]:
+    """A cheap estimate per scene (px; negative: outside) of how far inside the frame's margin the targets'
+    images lie in the worse exposure, for ordering ``check_scene``s, never instead of one: the frame's edge,
+    inset by ``FRAME_MARGIN_PX``, traced forward to the targets' surfaces (one forward trace, no Newton solve),
+    against the convex hull of the targets' outlines there; -inf where an edge ray cannot be traced.  Scenes
+    that differ only in the camera's tipping and their prisms are traced together (one batch of arrays), their
+    targets' hulls and untipped, optic-free before exposure found once."""
+    margins = [-math.inf] * len(scenes)
+    groups: dict = {}
+    for k, scene in enumerate(scenes):
+        try:
+            key = (dataclasses.replace(scene.camera, tip_deg=0.0, tip_azimuth_deg=0.0), scene.target,
+                   tuple(type(optic) for optic in scene.optics))
+            hash(key)
+        except (TypeError, ValueError):
+            key = ("alone", k)
+        groups.setdefault(key, []).append(k)
+    for ks in groups.values():
+        first = scenes[ks[0]]
+        with _tracing(first):
+            try:
+                hulls = _target_hulls(first)
+                before = _exposure_margins([first], "before", hulls)[0]
+                after = _exposure_margins([scenes[k] for k in ks], "after", hulls)
+            except (SpecError, TraceError, ValueError, IndexError, ArithmeticError):
+                continue
+        for k, margin in zip(ks, after):
+            margins[k] = min(before, float(margin))
+    return margins
+
+
+def _target_hulls(scene: Scene) -> list[tuple[object, np.ndarray]]:
+    """(object surface, convex hull of the targets' outline points on it) for every surface the targets use."""
+    points: dict = {}
+    for target in scene.targets():
+        rims = scene.target.outline(scene, target, 16) or [scene.target.object_point(scene, target)]
+        for xy, surface in rims:
+            points.setdefault(surface, []).append(np.atleast_2d(xy))
+    return [(surface, _hull(np.concatenate(xy))) for surface, xy in points.items()]
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull's vertices (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 12).tolist())))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """World-frame (origin, direction) (G, K, 3) of the rays through the inset frame's edge of scenes that share
+    their camera but for its tipping, and the edge's length in px."""
+    from ..scene.frames import px_to_sensor_mm
+    from .wedge import Prism
+
+    scene = scenes[0]
+    w, h = scene.camera.resolution_px
+    (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(w, h)
+    m, k = FRAME_MARGIN_PX, SCREEN_SIDE_POINTS
+    t = np.arange(k) / k
+    a, b, c, d = x_lo + m, x_hi - m, y_lo + m, y_hi - m
+    xs = np.concatenate([a + (b - a) * t, np.full(k, b), b - (b - a) * t, np.full(k, a)])
+    ys = np.concatenate([np.full(k, c), c + (d - c) * t, np.full(k, d), d - (d - c) * t])
+    sx, sy = px_to_sensor_mm(scene, xs, ys)
+    perimeter_px = 2.0 * ((b - a) + (d - c))
+    optics = [trace.optics_of(s, exposure) for s in scenes]
+    rotations = np.array([trace.camera_rotation(s, exposure) for s in scenes])
+    if not all(isinstance(optic, Prism) for o in optics for optic in o):
+        out = [trace._forward(s, exposure, np.column_stack([sx, sy])) for s in scenes]
+        return np.array([o for o, _ in out]), np.array([d for _, d in out]), perimeter_px
+    v = scene.image_distance_mm
+    ray = np.column_stack([sx, sy, np.full(len(sx), -v)])
+    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+    direction = np.broadcast_to(ray, (len(scenes), *ray.shape)).copy()
+    origin = np.zeros_like(direction)
+    for i in range(max(map(len, optics), default=0)):  # each prism of every scene at once (the same count each)
+        prisms = [o[i] for o in optics]
+        n = np.array([p.refractive_index for p in prisms])[:, None, None]
+        front = np.array([p.distance_mm for p in prisms])[:, None, None]
+        back = front + np.array([p.axial_thickness_mm for p in prisms])[:, None, None]
+        normal2 = np.array([p.second_face_normal() for p in prisms])[:, None, :]
+        p1 = origin + (-front - origin[..., 2:3]) / direction[..., 2:3] * direction
+        d1 = trace.refract(direction, np.array([0.0, 0.0, 1.0]), 1.0, n)
+        s2 = (normal2[..., 2:3] * -back - np.sum(p1 * normal2, axis=-1, keepdims=True)) / np.sum(
+            d1 * normal2, axis=-1, keepdims=True)
+        origin, direction = p1 + s2 * d1, trace.refract(d1, normal2, n, 1.0)
+    return (np.einsum("gkj,gij->gki", origin, rotations), np.einsum("gkj,gij->gki", direction, rotations),
+            perimeter_px)
+
+
+def _exposure_margins(scenes: list[Scene], exposure: str, hulls) -> np.ndarray:
+    """The screen's estimate in one exposure, per scene: the least signed distance (object units, scaled to px
+    by the footprint's perimeter against the frame's) of a hull point from the edge of the frame's footprint."""
+    origin, direction, perimeter_px = _edge_rays(scenes, exposure)
+    worst = np.full(len(scenes), np.inf)
+    for surface, hull in hulls:
+        if isinstance(surface, trace.PlaneZ):
+            edge = origin[..., :2] + (surface.z - origin[..., 2:3]) / direction[..., 2:3] * direction[..., :2]
+        else:
+            edge = direction[..., :2] / -direction[..., 2:3]
+        nxt = np.roll(edge, -1, axis=1)
+        seg = nxt - edge  # (G, E, 2)
+        scale = perimeter_px / np.sum(np.hypot(seg[..., 0], seg[..., 1]), axis=1)  # px per object unit
+        p = hull[None, :, None, :]  # (1, H, 1, 2) against edges (G, 1, E, 2)
+        e0, e1, sg = edge[:, None], nxt[:, None], seg[:, None]
+        rise = e1[..., 1] - e0[..., 1]
+        crosses = ((e0[..., 1] > p[..., 1]) != (e1[..., 1] > p[..., 1])) & (
+            p[..., 0] < e0[..., 0] + (p[..., 1] - e0[..., 1]) * sg[..., 0] / np.where(rise == 0, 1.0, rise))
+        inside = np.count_nonzero(crosses, axis=2) % 2 == 1  # (G, H): the even-odd rule
+        u = np.clip(np.sum((p - e0) * sg, axis=-1) / np.maximum(np.sum(sg * sg, axis=-1), 1e-300), 0.0, 1.0)
+        gap = p - (e0 + u[..., None] * sg)
+        dist = np.hypot(gap[..., 0], gap[..., 1]).min(axis=2)  # (G, H)
+        margin = np.min(np.where(inside, dist, -dist), axis=1) * scale
+        worst = np.minimum(worst, np.where(np.all(np.isfinite(edge), axis=(1, 2)), margin, -np.inf))
+    return worst
+
+
 def load_scene(path: str | Path) -> Scene:
     """Read, validate and check a scene file; raises ``SpecError`` naming the file and key."""
     scene = load(path)

@@ -225,6 +225,7 @@ def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, 
     items: list[Item] = []
     geometries: dict[str, model.Scene] = {}  # one scene per geometry (items differing only in render or sensor keys)
     fitted: dict[str, tuple[str, ...]] = {}  # the targets outside the frame, per geometry
+    parts_checked: set[str] = set()  # the geometries (but for the camera's tipping) whose parts passed
     varied_of: list[dict[str, Any]] = []  # each geometry's first item's varied values
     for point in itertools.product(*grid.values()):
         for _ in range(count):
@@ -234,13 +235,25 @@ def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, 
                 varied[key] = float(lo + (hi - lo) * draws.random())
             known = len(geometries)
             items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied,
-                                       geometries, base_frame, fitted))
+                                       geometries, base_frame, fitted, parts_checked))
             if len(geometries) > known:
                 varied_of.append(varied)
     scenes = list(geometries.values())
-    for k in extremes_first(varied_of):  # the targets' images traced only once every item passed the cheap checks
+    for k in trace_order(scenes, varied_of):  # the targets' images traced only once every item passed the cheap checks
         checks.check_scene(scenes[k])
     return tuple(items)
+
+
+def trace_order(scenes: list[model.Scene], varied_of: list[dict[str, Any]]) -> list[int]:
+    """The order in which the geometries are traced (every one is: only the order changes, so a sweep is
+    refused exactly when one of its items would be): first the one the frame screen finds nearest the frame's
+    edge or beyond (``optics.checks.screen_order``: one forward trace of the frame's edge an exposure, no
+    Newton solve), then those holding a varied key's extreme value (``extremes_first``: checks that grow with a
+    key), then the rest, nearest the edge first.  A bad item anywhere is then refused after a few traces, not
+    after every geometry before it (~0.03 CPU s each)."""
+    screened = checks.screen_order(scenes)
+    return list(dict.fromkeys([*screened[:1], *extremes_first(varied_of)[:2 * len(varied_of[0]) if varied_of else 0],
+                               *screened]))
 
 
 def extremes_first(varied_of: list[dict[str, Any]]) -> list[int]:
@@ -265,12 +278,13 @@ def render_seed(seed: int, index: int) -> int:
 
 def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
                   sensor_table: dict[str, Any] | None, varied: dict[str, Any], geometries: dict[str, model.Scene],
-                  base_frame: tuple[int, int] | None = None, fitted: dict[str, tuple[str, ...]] | None = None
-                  ) -> Item:
+                  base_frame: tuple[int, int] | None = None, fitted: dict[str, tuple[str, ...]] | None = None,
+                  parts_checked: set[str] | None = None) -> Item:
     """One item, validated by the checks that trace no target (its scene is added to ``geometries`` for
     ``check_scene``); in a frame other than the base scene's own (``base_frame``) the targets whose
     images fall outside it are not photographed (``optics.checks.fit_frame``, as ``render --resolution``)."""
     where = f"{path}: item {item_id}"
+    parts_checked = set() if parts_checked is None else parts_checked
     data = copy.deepcopy(base)
     data["render"]["seed"] = render_seed(seed, index)
     sensor_values = dict(sensor_table or {})
@@ -297,9 +311,16 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
             cache[frame] = fit_frame(scene, "resolution_px").camera.outside_frame
         scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, outside_frame=cache[frame]))
     resolved = scene.to_dict()
-    geometry = digest({k: v for k, v in resolved.items() if k not in ("render", "title")})
+    shape = {k: v for k, v in resolved.items() if k not in ("render", "title")}
+    geometry = digest(shape)
     if geometry not in geometries:
-        checks.check_parts(scene)
+        # check_parts reads the camera's tipping only for a target that moves (a board: untipped): items that
+        # differ only in it share one check
+        parts = geometry if scene.target.MOVES else digest({**shape, "camera": {
+            k: v for k, v in shape["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}})
+        if parts not in parts_checked:
+            checks.check_parts(scene)
+            parts_checked.add(parts)
         geometries[geometry] = scene
     sensor = None if sensor_table is None else parse_sensor(sensor_values, f"{where}: ").to_dict()
     for key, value in varied.items():  # what the item is labelled with is what it is rendered with
