@@ -82,6 +82,12 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("sweep: 100 items of distinct geometry, the last one's targets outside the frame (a traced check)",
          ["sweep", scene("last_outside.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_deg" = ['
                          + ", ".join(f"{i / 100:.2f}" for i in range(99)) + ", 40.0]\n"), "--out", out]),
+        *((f"sweep: {10 * n} items of distinct geometry (10 tips x {n} azimuths), one tipped past the frame toward "
+           "180 deg, no key's extreme picked first (a traced check; was ~0.03 CPU s a geometry before it)",
+           ["sweep", scene(f"tip_azimuth_{n}.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_deg" = ['
+                           + ", ".join(f"{1 + 0.2 * i:.1f}" for i in range(9)) + ', 2.9]\n"camera.tip_azimuth_deg" = ['
+                           + ", ".join(f"{360 * i / n:.4f}" for i in range(n)) + "]\n"), "--out", out])
+          for n in (100, 360, 1000)),
         ("sweep: a grid of 10^30 items",
          ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
              f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'

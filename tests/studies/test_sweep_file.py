@@ -376,3 +376,12 @@ def test_plain_floats_reads_every_cell_as_float_does():
     for bad in ("1.2.3", "-", "+", ".", "1-2", "--1", "1e", "x"):
         with pytest.raises(ValueError):
             plain_floats(np.array([b"1.0", bad.encode()]))
+
+
+def test_items_differing_only_in_tipping_share_their_parts_check_but_a_board_s_does_not(tmp_path):
+    """``check_parts`` runs once per geometry but for the camera's tipping, which no part reads but a board
+    (its camera must be untipped): a board sweep's tipped item is still refused by name."""
+    path = tmp_path / "board.toml"
+    path.write_text('base = "calib_chessboard"\n[grid]\n"camera.tip_deg" = [0.0, 1.0]\n')
+    with pytest.raises(InputError, match=r"item 0001: camera\.tip_deg: must be 0 with \[board\]"):
+        load_sweep(path)

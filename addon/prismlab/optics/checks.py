@@ -139,6 +139,8 @@ def check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarr
 
 SCREEN_SIDE_POINTS = 8
 """Points along each side of the frame that ``frame_margin_screen`` traces forward."""
+SCREEN_BATCH = 128
+"""Scenes traced in one batch of arrays (each scene's hull points x edges: memory stays small)."""
 
 
 def screen_order(scenes: list[Scene]) -> list[int]:
@@ -170,7 +172,8 @@ def frame_margin_screen(scenes: list[Scene]) -> list[float]:
             try:
                 hulls = _target_hulls(first)
                 before = _exposure_margins([first], "before", hulls)[0]
-                after = _exposure_margins([scenes[k] for k in ks], "after", hulls)
+                after = np.concatenate([_exposure_margins([scenes[k] for k in ks[i:i + SCREEN_BATCH]], "after", hulls)
+                                        for i in range(0, len(ks), SCREEN_BATCH)])
             except (SpecError, TraceError, ValueError, IndexError, ArithmeticError):
                 continue
         for k, margin in zip(ks, after):

@@ -12,6 +12,7 @@ discs about the axis of the clear aperture (``trace.clear_aperture_radius_mm``),
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -28,6 +29,7 @@ from .trace import refract
 MESH_SEGMENTS = 256  # segments of each face's disc
 
 
+@functools.lru_cache(maxsize=4096)  # a pure function of two numbers: a sweep's items solve each pair once
 def apex_from_power(power_prism_dioptres: float, n: float) -> float | None:
     """Apex angle (rad) of the prism whose axial ray is deviated by atan(P/100).
 

@@ -271,6 +271,19 @@ def extremes_first(varied_of: list[dict[str, Any]]) -> list[int]:
     return [*ahead, *(k for k in range(len(varied_of)) if k not in ahead)]
 
 
+def _copy(value: Any) -> Any:
+    """``copy.deepcopy`` of a scene's dict (tables, lists and tuples of plain values), without its memo."""
+    if isinstance(value, dict):
+        return {k: _copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copy(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(_copy(v) for v in value)
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    return copy.deepcopy(value)
+
+
 def render_seed(seed: int, index: int) -> int:
     """Each item's Cycles seed, drawn from the sweep's seed and the item's index."""
     return int(np.random.default_rng([seed, index, 0xC7C1E5]).integers(0, 2**31 - 1))
@@ -285,7 +298,7 @@ def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[st
     images fall outside it are not photographed (``optics.checks.fit_frame``, as ``render --resolution``)."""
     where = f"{path}: item {item_id}"
     parts_checked = set() if parts_checked is None else parts_checked
-    data = copy.deepcopy(base)
+    data = _copy(base)
     data["render"]["seed"] = render_seed(seed, index)
     sensor_values = dict(sensor_table or {})
     for key, value in varied.items():
