@@ -97,10 +97,12 @@ def test_bad_sensor_tables_are_refused_naming_the_key(table, key):
 
 def test_analyzer_reads_sensor_pngs_estimating_background_and_noise(tmp_path):
     """A synthetic fig6 render folder (exact coverage at the exact centroid truth), through the sensor to PNGs:
-    ``--images png`` finds, labels and matches every target, with the black level and read noise estimated."""
+    ``prismlab analyze --images png`` finds, labels and matches every target, with the black level and read noise
+    estimated (its summary.json: the analysis measured once)."""
+    import json
+
     from prismlab import cli
     from prismlab.analysis import synthetic
-    from prismlab.analysis.measure import analyze_folder
     from prismlab.optics import trace
     from prismlab.scene.presets import preset_path
 
@@ -114,11 +116,13 @@ def test_analyzer_reads_sensor_pngs_estimating_background_and_noise(tmp_path):
     from prismlab.studies.sweep import write_sensor_images
 
     write_sensor_images(folder, scene, sensor, seed=1, index=0)
-    analysis = analyze_folder(folder, "png")
-    assert len(analysis.labels.before) == len(analysis.labels.after) == len(scene.targets())
-    b = analysis.folder.before
-    assert b.background == pytest.approx(sensor.black_level_dn, abs=0.5)
-    expected_noise = math.sqrt((sensor.gain_dn_per_e * 50.0) ** 2 + 1.0 / 12.0)
-    assert b.noise == pytest.approx(expected_noise, rel=0.05)
-    assert analysis.error("after").rms_px < 0.03  # noise and blur: still a small fraction of a pixel
     assert cli.main(["analyze", str(folder), "--images", "png", "--no-figures"]) == 0
+    summary = json.loads((folder / "summary.json").read_text())
+    targets = summary["targets"]
+    assert targets["found_before"] == targets["matched_after"] == targets["in_layout"] == len(scene.targets())
+    b = summary["images"]["before"]
+    assert summary["images"]["kind"] == "png" and b["file"].endswith(".png")
+    assert b["background"] == pytest.approx(sensor.black_level_dn, abs=0.5)
+    expected_noise = math.sqrt((sensor.gain_dn_per_e * 50.0) ** 2 + 1.0 / 12.0)
+    assert b["noise"] == pytest.approx(expected_noise, rel=0.05)
+    assert summary["error_vs_centroid_truth_px"]["after"]["rms_px"] < 0.03  # noise and blur: a small fraction of a px
