@@ -260,10 +260,12 @@ def test_every_measured_number_has_its_uncertainty(report):
 # the report's tables of measured numbers: every "measured" column reads "value ± U" (U = 2u, k = 2)
 U_TABLES = ("Table 1: distances", "Table 2: the transverse", "Table 4 measured: D_r", "Fig. 2 measured: the principal",
             "Fig. 3 measured: D_P", "Fig. 4 measured: curves", "Fig. 4's bar graph measured: each",
-            "Sec. 2.3's claim checked", "Eqs. (1)–(3) measured")
+            "Sec. 2.3's claim checked", "Eqs. (1)–(3) measured", "Fig. 1 measured: ε_P",
+            "Eqs. (14) and (15) from the two")
 # the summary rows whose measured value has a propagated uncertainty
 U_ROWS = ("table4_worst", "table1_f_tan_eps0", "table1_D_r_15", "table2_D_t_18", "tipping_f_eps_T",
-          "fig2_f_eps_T_45", "fig4_curves", "fig4_bar5")
+          "fig2_f_eps_T_45", "fig4_curves", "fig4_bar5", "fig1_eps_P_45", "table3_worst", "table3_eps_t_45",
+          "fig8_eps_r_45", "eq14", "eq15")
 
 
 def test_the_reports_measured_numbers_read_with_U(report):
@@ -321,6 +323,11 @@ def test_aerial_csvs(report):
     assert sorted(t3) == [float(b) for b in range(0, 50, 5)]
     for r in t3.values():
         assert float(r["eps_r_over_eps_t_measured"]) == pytest.approx(float(r["eps_r_over_eps_t_exact"]), rel=0.01)
+    # the summary's Table 3 rows carry U = 2u of table3.csv's u, in the row's unit (% of exact)
+    rows = _summary(report)
+    for key, col in (("table3_eps_t_45", "eps_t_over_eps0"), ("fig8_eps_r_45", "eps_r_over_eps0")):
+        u = float(t3[45.0][f"{col}_measured_u"])
+        assert u > 0 and float(rows[key]["u"]) == pytest.approx(2 * u * 100 / float(t3[45.0][f"{col}_exact"]), rel=1e-2)
     assert (report.parent / "scenes" / "curve5.toml").is_file() and (report.parent / "curve5" / "summary.json").is_file()
 
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from . import paper_values
-from ..analysis import distortion
+from ..analysis import distortion, uncertainty
 from ..optics import washer as w
 from ..outputs.tables import Table
 from .analysis_report import AnalysisResult
@@ -103,38 +103,63 @@ def _halves(pairs: list[distortion.PairEstimate]) -> dict[str, dict[tuple[str, s
     return {e.number: e.half_difference_mm for e in pairs}
 
 
+def _eq_values(q6, halves6, q9, halves9, number: str) -> list[float | None]:
+    """D_t0, sqrt(D_t1^2 + D_t2^2), the Eq. (14) residual, |D_r0|, sqrt(D_r1^2 + D_r2^2), the Eq. (15) residual
+    at one target number, from fig6's and fig9's quantities and half-differences."""
+    dt0 = _mean(q6, [f"I-{number}", f"II-{number}"], "D_t")
+    dt1 = _mean(q9, [f"I-{number}", f"II-{number}"], "D_t")
+    dt2 = _mean(q9, [f"III-{number}", f"IV-{number}"], "D_t")
+    h6, h9 = halves6.get(number, {}), halves9.get(number, {})
+    dr0, dr1, dr2 = h6.get(("III", "IV")), h9.get(("I", "II")), h9.get(("III", "IV"))
+    t_rhs = None if dt1 is None or dt2 is None else math.hypot(dt1, dt2)
+    r_rhs = None if dr1 is None or dr2 is None else math.hypot(dr1, dr2)
+    return [dt0, t_rhs, None if dt0 is None or t_rhs is None else abs(dt0) - t_rhs,
+            None if dr0 is None else abs(dr0), r_rhs, None if dr0 is None or r_rhs is None else abs(dr0) - r_rhs]
+
+
+def _variant_halves(result: AnalysisResult, quantities) -> dict[str, dict[tuple[str, str], float]]:
+    """The half-differences of a variant's quantities (``uncertainty.Variant.measured``), the measured apex."""
+    a = result.analysis
+    return _halves(distortion.pair_estimates(a.scene, a.labels.targets, quantities, a.apex_azimuth_deg))
+
+
+EQ_VALUES = ("D_t0", "hypot_D_t1_D_t2", "eq14_residual", "D_r0", "hypot_D_r1_D_r2", "eq15_residual")
+
+
 def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
     """Eq. (14) D_t0^2 = D_t1^2 + D_t2^2 and Eq. (15) D_r0^2 = D_r1^2 + D_r2^2 from the two photographs.
 
     0: fig6 (principal section along III-IV): D_t0 across I-II (mean of I and II), D_r0 the half-difference along
     III-IV; 1, 2: fig9 (principal section at 45 deg): D_t across I-II and across III-IV, D_r half-differences along
-    I-II and III-IV.  Both sides measured and exact (centroid truth), and the residual lhs - rhs.
+    I-II and III-IV.  Both sides measured (each with its standard uncertainty: both photographs' pixels,
+    ``uncertainty.joint_u``) and exact (centroid truth), and the residual lhs - rhs.
     """
     rows = []
     numbers = sorted({distortion.target_number(t) for t in fig9.analysis.labels.targets if t.label != "0"}, key=int)
+    props = [fig6.analysis.propagation, fig9.analysis.propagation]
     for number in numbers:
         beta = next(t.beta_deg for t in fig9.analysis.labels.targets if distortion.target_number(t) == number)
         row: list = [int(number), beta]
-        for source in ("measured", "exact"):
-            fig6_quantities = fig6.analysis.measured if source == "measured" else fig6.analysis.exact
-            fig9_quantities = fig9.analysis.measured if source == "measured" else fig9.analysis.exact
-            dt0 = _mean(fig6_quantities, [f"I-{number}", f"II-{number}"], "D_t")
-            dt1 = _mean(fig9_quantities, [f"I-{number}", f"II-{number}"], "D_t")
-            dt2 = _mean(fig9_quantities, [f"III-{number}", f"IV-{number}"], "D_t")
-            h6 = _halves(fig6.analysis.pairs if source == "measured" else fig6.analysis.exact_pairs).get(number, {})
-            h9 = _halves(fig9.analysis.pairs if source == "measured" else fig9.analysis.exact_pairs).get(number, {})
-            dr0, dr1, dr2 = h6.get(("III", "IV")), h9.get(("I", "II")), h9.get(("III", "IV"))
-            t_rhs = None if dt1 is None or dt2 is None else math.hypot(dt1, dt2)
-            r_rhs = None if dr1 is None or dr2 is None else math.hypot(dr1, dr2)
-            row += [dt0, t_rhs, None if dt0 is None or t_rhs is None else abs(dt0) - t_rhs,
-                    None if dr0 is None else abs(dr0), r_rhs,
-                    None if dr0 is None or r_rhs is None else abs(dr0) - r_rhs]
+        a6, a9 = fig6.analysis, fig9.analysis
+        measured = _eq_values(a6.measured, _halves(a6.pairs), a9.measured, _halves(a9.pairs), number)
+        exact = _eq_values(a6.exact, _halves(a6.exact_pairs), a9.exact, _halves(a9.exact_pairs), number)
+        known = [k for k, v in enumerate(measured) if v is not None]
+
+        def fn(vs, known=known, number=number):
+            v = _eq_values(vs[0].measured, _variant_halves(fig6, vs[0].measured), vs[1].measured,
+                           _variant_halves(fig9, vs[1].measured), number)
+            return [v[k] if v[k] is not None else math.nan for k in known]
+
+        u = [None] * len(EQ_VALUES)
+        if known and all(p is not None for p in props):
+            for k, uk in zip(known, np.atleast_1d(uncertainty.joint_u(fn, props))):
+                u[k] = float(uk)
+        row += [x for pair in zip(measured, u) for x in pair] + exact
         rows.append(tuple(row))
     columns = ["target", "beta_deg"]
-    for source in ("measured", "exact"):
-        columns += [f"D_t0_{source}_mm", f"hypot_D_t1_D_t2_{source}_mm", f"eq14_residual_{source}_mm",
-                    f"D_r0_{source}_mm", f"hypot_D_r1_D_r2_{source}_mm", f"eq15_residual_{source}_mm"]
-    digits = {c: 4 for c in columns}
+    columns += [c for name in EQ_VALUES for c in (f"{name}_measured_mm", f"{name}_measured_u_mm")]
+    columns += [f"{name}_exact_mm" for name in EQ_VALUES]
+    digits = {c: 7 if c.endswith("_u_mm") else 4 for c in columns}
     digits.update({"target": 0, "beta_deg": 1})
     return Table(tuple(columns), tuple(rows),
                  title="Eqs. (14) and (15) from the fig6 and fig9 photographs: D_0^2 = D_1^2 + D_2^2",
@@ -144,5 +169,6 @@ def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
                         "across III-IV (means of the two sides), D_r half-differences along each row.",
                         "D_r0 exists only where fig6's row III-IV keeps the hole (every third); the residuals are "
                         "lhs - rhs in mm: first order, the vector resolution is exact only for a thin prism.",
-                        "*_exact: the same definitions on the exact trace's image centroids."))
+                        "*_measured_u_mm: standard uncertainty (k = 1) from both photographs' pixels; *_exact: the "
+                        "same definitions on the exact trace's image centroids."))
 

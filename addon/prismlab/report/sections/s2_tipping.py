@@ -29,30 +29,52 @@ def _deviations(result):
     return aq.measured_deviations(result.analysis), mt.table3_deviations(result.analysis.scene)
 
 
+def _fig1_u(result, betas: list[float]):
+    """The standard uncertainties (rad) of eps_P measured at every beta (Table 3's eps_r of this photograph)
+    and, last, of eps_P(45 deg) / eps_P(0), from the photograph's pixels (``uncertainty.Propagation``)."""
+    def values(v):
+        d = aerial.measured_deviations(result, v)
+        return [d[b][0] for b in betas] + [d[45.0][0] / d[0.0][0]]
+
+    return result.analysis.propagation.u(values)
+
+
 def _fig1(ctx: Context) -> tuple[Table, list[str], dict[str, bytes]]:
     curve1 = ctx.result("aerial_150mm")
     f12 = by(ctx.aerial.tables["fig12"], "beta_deg")
     m, e = _deviations(curve1)
     f = curve1.analysis.scene.image_distance_mm
+    betas = sorted(m)
+    # u of every eps_P measured and of eps_P(45)/eps_P(0) (the summary's row), from the photograph's pixels
+    u_all = _fig1_u(curve1, betas)
     rows = []
-    for beta in sorted(m):
+    for beta in betas:
         b = math.radians(beta)
         eps_w = w.eps_P(mt.ALPHA, mt.N, b)
         eps_T_w = w.eps_T_neutralizing(mt.ALPHA, mt.N, b) if beta else None
         r = f12.get(beta)
         eps_T_m = r["eps_T_measured_arcmin"] if r else None
+        eps_T_u = r["eps_T_measured_u_arcmin"] if r else None
         eps_T_e = math.atan(r["f_eps_T_exact_mm"] / f) / w.ARCMIN if r else None
         rows.append((beta, eps_w / w.ARCMIN, e[beta][0] / w.ARCMIN, m[beta][0] / w.ARCMIN,
+                     u_all[betas.index(beta)] / w.ARCMIN,
                      (m[beta][0] - e[beta][0]) / ARCSEC, None if eps_T_w is None else eps_T_w / w.ARCMIN,
-                     eps_T_e, eps_T_m, None if eps_T_m is None else (eps_T_m - eps_T_e) * 60.0))
-    table = Table(("beta_deg", "eps_P_washer_arcmin", "eps_P_exact_arcmin", "eps_P_measured_arcmin", "eps_P_error",
-                   "eps_T_washer_arcmin", "eps_T_exact_arcmin", "eps_T_measured_arcmin", "eps_T_error"),
-                  tuple(rows), digits={"beta_deg": 1, "eps_P_error": 3, "eps_T_error": 2}, places=4)
-    worst_P = worst_of([(r[0], r[4]) for r in rows])
+                     eps_T_e, eps_T_m, eps_T_u, None if eps_T_m is None else (eps_T_m - eps_T_e) * 60.0))
+    table = Table(("beta_deg", "eps_P_washer_arcmin", "eps_P_exact_arcmin", "eps_P_measured_arcmin",
+                   "eps_P_measured_u_arcmin", "eps_P_error",
+                   "eps_T_washer_arcmin", "eps_T_exact_arcmin", "eps_T_measured_arcmin", "eps_T_measured_u_arcmin",
+                   "eps_T_error",
+                   "eps_P_ratio_45_measured_u"),
+                  tuple(r + ((float(u_all[-1]) if r[0] == 45.0 else None),) for r in rows),
+                  digits={"beta_deg": 1, "eps_P_error": 3, "eps_T_error": 2, "eps_P_measured_u_arcmin": 6,
+                          "eps_T_measured_u_arcmin": 6,
+                          "eps_P_ratio_45_measured_u": 7}, places=4)
+    worst_P = worst_of([(r[0], r[5]) for r in rows])
     cols = [Col("beta_deg"), Col("eps_P_washer_arcmin", "ε_P Washer, Eq. (7) (′)"),
-            Col("eps_P_exact_arcmin", "ε_P exact (′)"), Col("eps_P_measured_arcmin", "ε_P measured (′)"),
+            Col("eps_P_exact_arcmin", "ε_P exact (′)"),
+            Col("eps_P_measured_arcmin", "ε_P measured ± U (′)", u="eps_P_measured_u_arcmin"),
             Col("eps_P_error", "ε_P error (″)"), Col("eps_T_washer_arcmin", "ε_T Washer (′)"),
-            Col("eps_T_exact_arcmin", "ε_T exact (′)"), Col("eps_T_measured_arcmin", "ε_T measured (′)"),
+            Col("eps_T_exact_arcmin", "ε_T exact (′)"), Col("eps_T_measured_arcmin", "ε_T measured ± U (′)", u="eps_T_measured_u_arcmin"),
             Col("eps_T_error", "ε_T error (″)")]
     notes = ["ε_P measured: the deviation of the images at ±β in the principal section (III–IV, their mean), "
              "from the deviated images and the undeviated central image, as Table 3 defines ε_r; exact: the same "
@@ -60,7 +82,8 @@ def _fig1(ctx: Context) -> tuple[Table, list[str], dict[str, bytes]]:
              "ε_T: the tip that neutralizes the prism at β, f ε_T = D_r / tan² β (Eq. (3) with the ½ it lacks as "
              "printed, set equal and opposite to the measured D_r); at small β it divides by small numbers "
              "(tan² 7.5° = 0.017), so a small error in D_r is a large one in ε_T there.",
-             "Error: measured − exact in seconds of arc (″)."]
+             "Error: measured − exact in seconds of arc (″). ± U: the expanded uncertainty (k = 2) from the "
+             "pixels, the central image's correlations included."]
     text = view(table, cols, title="Fig. 1 measured: ε_P and the neutralizing ε_T (aerial_150mm)", notes=notes)
     b = table.column("beta_deg")
     png = mf.fig1_png(mt.fig1(), (
@@ -273,12 +296,13 @@ def _summary_rows(ctx: Context, recovered: dict, fig1_table: Table, gap: tuple[f
                          paper=paper_values.FIG3_F_EPS_T_MM,
                          versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½",
                          key="tipping_f_eps_T"), recovered.get("measured_u_mm")),
-        claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
-              f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
-              abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1) * 100
-              <= ratio_goal, f"within ±{ratio_goal:.2f} % (0.3 µm of f ε₀)", unit="× ε₀", digits=4,
-              scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e),
-              error_unit="%", versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45"),
+        with_u(claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
+                     f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
+                     abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1)
+                     * 100 <= ratio_goal, f"within ±{ratio_goal:.2f} % (0.3 µm of f ε₀)", unit="× ε₀", digits=4,
+                     scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e), error_unit="%",
+                     versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45"),
+               f1[45.0]["eps_P_ratio_45_measured_u"], 100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e)),
         accuracy("Fig. 2: f ε₀, the principal point from the principal point of autocollimation", "2.2", fe0[0],
                  fe0[1], D_GOAL_UM, digits=5, paper=paper_values.F_EPS0_MM,
                  versus="0.06545 printed to 0.001 mm", key="fig2_f_eps0"),
