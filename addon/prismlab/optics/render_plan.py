@@ -289,16 +289,27 @@ def seam_pixels(scene: Scene, seams_mm: Mapping[tuple[int, int], np.ndarray], wi
     seams = {key: s for key, s in seams.items() if len(s)}
     if not seams:
         return mask
+    windows = list(windows)
+    if not windows:
+        return mask
     v = scene.image_distance_mm
+    rays, shapes = [], []
     for x0, y0, x1, y1 in windows:
         gx, gy = np.meshgrid(np.arange(x0, x1 + 2) - 0.5, np.arange(y0, y1 + 2) - 0.5)
         sx, sy = px_to_sensor_mm(scene, gx, gy)
-        ray = np.stack([sx, sy, np.full_like(sx, -v)], axis=-1).reshape(-1, 3)
-        hits = trace.surface_hits(scene, ray / np.linalg.norm(ray, axis=1, keepdims=True))
+        rays.append(np.stack([sx, sy, np.full_like(sx, -v)], axis=-1).reshape(-1, 3))
+        shapes.append(gx.shape)
+    ray = np.concatenate(rays)
+    # every window's corners traced at once (the trace is per ray: the same hits as window by window)
+    traced = trace.surface_hits(scene, ray / np.linalg.norm(ray, axis=1, keepdims=True))
+    start = 0
+    for (x0, y0, x1, y1), shape in zip(windows, shapes):
+        stop = start + shape[0] * shape[1]
         near = np.zeros((y1 - y0 + 1, x1 - x0 + 1), bool)
         for (i, k), segments in seams.items():
-            near |= _near_seams(scene.optics[i], k, hits[(i, k)].reshape(*gx.shape, 3), segments)
+            near |= _near_seams(scene.optics[i], k, traced[(i, k)][start:stop].reshape(*shape, 3), segments)
         mask[y0:y1 + 1, x0:x1 + 1] |= near
+        start = stop
     return mask
 
 
