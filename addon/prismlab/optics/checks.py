@@ -174,7 +174,7 @@ def frame_margin_screen(scenes: list[Scene]) -> list[float]:
                 before = _exposure_margins([first], "before", hulls)[0]
                 after = np.concatenate([_exposure_margins([scenes[k] for k in ks[i:i + SCREEN_BATCH]], "after", hulls)
                                         for i in range(0, len(ks), SCREEN_BATCH)])
-            except (SpecError, TraceError, ValueError, IndexError, ArithmeticError):
+            except Exception:  # noqa: BLE001 - an estimate only: whatever it cannot trace, the full checks decide
                 continue
         for k, margin in zip(ks, after):
             margins[k] = min(before, float(margin))
