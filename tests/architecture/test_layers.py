@@ -254,7 +254,8 @@ def test_only_cli_prints():
                         if _writes_to_the_terminal(n)})
         if lines:
             printing[path.relative_to(package).as_posix()] = lines
-    assert printing.pop("cli.py")
+    cli = {name: printing.pop(name) for name in [n for n in printing if n.startswith("cli/")]}
+    assert sorted(cli) == ["cli/__init__.py", "cli/commands.py", "cli/progress.py"]  # errors, values, progress
     assert printing == {}
 
 
