@@ -7,7 +7,7 @@ For each density (rings x segments) ``decentered_lens`` is rendered (region
 rendering, N x N px, the sensor keeps its 240 mm) and measured by the fit
 method; the after exposure (through the element) is compared with the exact
 trace, beside the before exposure (no element), the mesh model's largest
-predicted image error (``optics.lens.mesh_error_rad`` on every target's image
+predicted image error (``optics.lens_mesh.mesh_error_rad`` on every target's image
 rays) and what is left of the render's error once the model's predicted
 shift of each target is taken off.  ``--plate`` adds the 49-target plate of
 fig6 with the element in place of the prism, at the automatic density.  Prints
@@ -25,7 +25,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "addon"))
 
-from prismlab.optics import lens as L  # noqa: E402
+from prismlab.optics import lens_mesh as M  # noqa: E402
+from prismlab.optics import sphere as S  # noqa: E402
 from prismlab.optics import trace  # noqa: E402
 from prismlab.outputs.atomic import write_text  # noqa: E402
 from prismlab.report.photos import photograph  # noqa: E402
@@ -49,11 +50,11 @@ def _predicted_px(scene, density) -> tuple[np.ndarray, float]:
         sx, sy = frames.px_to_sensor_mm(scene, px[:, 0], px[:, 1])
         d = np.column_stack([sx, sy, np.full(len(sx), -scene.image_distance_mm)])
         rays.append(d / np.linalg.norm(d, axis=1, keepdims=True))
-    worst = float(np.max(L.mesh_error_rad(element, density, np.vstack(rays[1:]), trace.refract))) * scene.focal_length_px
+    worst = float(np.max(M.mesh_error_rad(element, density, np.vstack(rays[1:]), trace.refract))) * scene.focal_length_px
     d = rays[0]
     o = np.zeros_like(d)
-    exact = L.trace_element(element, o, d, trace.refract)[2]
-    meshed = L.trace_element(element, o, d, trace.refract, L.MeshModel(element, density).step)[2]
+    exact = S.trace_element(element, o, d, trace.refract)[2]
+    meshed = S.trace_element(element, o, d, trace.refract, M.MeshModel(element, density).step)[2]
     shift_mm = -scene.image_distance_mm * (meshed[:, :2] / -meshed[:, 2:3] - exact[:, :2] / -exact[:, 2:3])
     return np.column_stack([shift_mm[:, 0], -shift_mm[:, 1]]) / scene.camera.pixel_pitch_mm, worst
 
@@ -80,7 +81,7 @@ def _row(name: str, path: Path, out: Path, samples: int, resolution: int, densit
     wall = time.perf_counter() - start
     a = result.analysis
     scene = a.scene
-    density = density or L.mesh_density(scene, scene.optics.index(scene.part("lens")))[0]
+    density = density or M.mesh_density(scene, scene.optics.index(scene.part("lens")))[0]
     shift, worst = _predicted_px(scene, density)
     by_label = {t.label: k for k, t in enumerate(scene.targets())}
     err = np.array([np.subtract(m.after, m.true_after) for m in a.targets if m.after is not None])
@@ -112,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         path = args.out / "scenes" / f"decentered_lens_{rings}x{segments}.toml"
         write_text(path, dumps_toml(from_dict(data, str(path))))
         lines.append(_row("decentered_lens", path, args.out / f"mesh_{rings}x{segments}", args.samples,
-                          args.resolution, L.MeshDensity(rings, segments), "fit"))
+                          args.resolution, M.MeshDensity(rings, segments), "fit"))
         print(lines[-1], flush=True)
     if args.plate:
         data = load(preset_path("fig6")).to_dict()

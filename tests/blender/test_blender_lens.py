@@ -14,6 +14,8 @@ from prismlab.blender import builders, render  # noqa: E402
 from prismlab.blender.builders.base import MM, black, material  # noqa: E402
 from prismlab.blender.builders.lens import build_lens  # noqa: E402
 from prismlab.optics import lens as L  # noqa: E402
+from prismlab.optics import lens_mesh as M  # noqa: E402
+from prismlab.optics import sphere as S  # noqa: E402
 from prismlab.optics import trace  # noqa: E402
 
 from small_scenes import CAMERA_AND_HOLES  # noqa: E402
@@ -42,7 +44,7 @@ def test_lens_objects_normals_and_placement(fresh_blender):
     fresh_blender.collection.children.link(coll)
     camera = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
     coll.objects.link(camera)
-    density = L.MeshDensity(40, 360)
+    density = M.MeshDensity(40, 360)
     glass = material("lens_glass", "refraction", IOR=1.5)
     objects, seconds = build_lens(coll, el, camera, glass, black(), density)
     assert [o.parent for o in objects] == [camera] * 3 and seconds > 0
@@ -57,7 +59,7 @@ def test_lens_objects_normals_and_placement(fresh_blender):
         mesh.vertices.foreach_get("normal", nrm)
         co, nrm = co.reshape(-1, 3).astype(float) / MM, nrm.reshape(-1, 3).astype(float)
         zv, c = el.vertices()[surface]
-        exact = L.sphere_normal(co, c)
+        exact = S.sphere_normal(co, c)
         # glass normals point out of the element: the back cap toward +z, the front cap toward -z
         assert np.sign(nrm[0, 2]) == (1.0 if surface == 0 else -1.0)
         inner = slice(0, 1 + (density.rings - 1) * density.segments)

@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from prismlab.optics import lens as L
+from prismlab.optics import lens_mesh as M
+from prismlab.optics import sphere as S
 from prismlab.optics.trace import refract
 
 SHAPES = [  # (R1, R2, t, n): biconvex, plano-convex both ways, positive and negative meniscus, biconcave
@@ -19,7 +21,7 @@ def _element(r1, r2, t, n, **kw):
 
 def _collimated(lens, h):
     """A ray parallel to the axis at height h from the camera side, traced outward: (exit point, direction)."""
-    _, o, d = L.trace_element(lens, np.array([[h, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), refract)
+    _, o, d = S.trace_element(lens, np.array([[h, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), refract)
     return o[0], d[0]
 
 
@@ -49,7 +51,7 @@ def test_prentice_rule(shape, azimuth_deg):
     c = 0.25
     a = math.radians(azimuth_deg)
     lens = _element(*shape, decentre_x_mm=c * math.cos(a), decentre_y_mm=c * math.sin(a))
-    _, _, d = L.trace_element(lens, np.zeros((1, 3)), np.array([[0.0, 0.0, -1.0]]), refract)
+    _, _, d = S.trace_element(lens, np.zeros((1, 3)), np.array([[0.0, 0.0, -1.0]]), refract)
     d = d[0]
     deviation = math.atan2(math.hypot(d[0], d[1]), -d[2])
     assert 100.0 * math.tan(deviation) == pytest.approx(lens.prentice_prism_dioptres, rel=2e-3)
@@ -64,8 +66,8 @@ def test_tilt_is_a_rotation_about_the_centre():
     d = np.array([[0.2, 0.1, -1.0], [-0.3, 0.25, -1.0]])
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     o = np.zeros_like(d)
-    one = L.trace_element(_element(*shape, tilt_deg=0.6, tilt_azimuth_deg=30.0), o, d, refract)[2]
-    other = L.trace_element(_element(*shape, tilt_deg=-0.6, tilt_azimuth_deg=210.0), o, d, refract)[2]
+    one = S.trace_element(_element(*shape, tilt_deg=0.6, tilt_azimuth_deg=30.0), o, d, refract)[2]
+    other = S.trace_element(_element(*shape, tilt_deg=-0.6, tilt_azimuth_deg=210.0), o, d, refract)[2]
     np.testing.assert_allclose(one, other, atol=1e-14)
     turn = L.tilt_rotation(0.0, 0.0)
     np.testing.assert_allclose(turn, np.eye(3))
@@ -74,21 +76,21 @@ def test_tilt_is_a_rotation_about_the_centre():
     base = _element(*shape, decentre_x_mm=0.4, tilt_deg=0.6, tilt_azimuth_deg=10.0)
     turned = _element(*shape, decentre_x_mm=0.4 * math.cos(q), decentre_y_mm=0.4 * math.sin(q), tilt_deg=0.6,
                       tilt_azimuth_deg=80.0)
-    np.testing.assert_allclose(L.trace_element(turned, o, d @ rz.T, refract)[2],
-                               L.trace_element(base, o, d, refract)[2] @ rz.T, atol=1e-13)
+    np.testing.assert_allclose(S.trace_element(turned, o, d @ rz.T, refract)[2],
+                               S.trace_element(base, o, d, refract)[2] @ rz.T, atol=1e-13)
 
 
 def test_rays_outside_the_clear_aperture_are_lost():
     lens = _element(*SHAPES[0])
     d = np.array([[0.0, 0.0, -1.0], [math.sin(1.0), 0.0, -math.cos(1.0)]])
-    _, _, out = L.trace_element(lens, np.zeros((2, 3)), d, refract)
+    _, _, out = S.trace_element(lens, np.zeros((2, 3)), d, refract)
     assert np.isfinite(out[0]).all() and np.isnan(out[1]).all()
 
 
 def test_sag_and_edge_thickness():
     lens = _element(500.0, -500.0, 5.0, 1.5)
     a = lens.clear_aperture_mm / 2
-    assert L.sag(1 / 500.0, a) == pytest.approx(500.0 - math.sqrt(500.0 ** 2 - a ** 2), rel=1e-12)
+    assert S.sag(1 / 500.0, a) == pytest.approx(500.0 - math.sqrt(500.0 ** 2 - a ** 2), rel=1e-12)
     assert lens.edge_thickness_mm() == pytest.approx(5.0 - 2 * (500.0 - math.sqrt(500.0 ** 2 - a ** 2)), rel=1e-12)
 
 
@@ -97,11 +99,11 @@ def test_ring_placement_makes_the_angle_weighted_normals_exact(curvature):
     """Blender's corner-angle-weighted vertex normals on the placed rings are the sphere's normals (to 1e-10 rad
     inside the rim); on evenly spaced rings they tilt by about (spacing x 2 pi/N)/4."""
     lens = L.Lens(1 / curvature, -500.0, 6.0, 1.5, 60.0, 20.0)
-    density = L.MeshDensity(40, 180)
-    verts, tris = L.cap_grid(lens, 1, density)
+    density = M.MeshDensity(40, 180)
+    verts, tris = M.cap_grid(lens, 1, density)
     zv, c = lens.vertices()[1]
-    got = L.vertex_normals(verts, tris)
-    exact = L.sphere_normal(verts - np.array([0.0, 0.0, zv]), c)
+    got = M.vertex_normals(verts, tris)
+    exact = S.sphere_normal(verts - np.array([0.0, 0.0, zv]), c)
     exact *= np.sign(np.sum(exact * got, axis=1))[:, None]
     inner = slice(0, 1 + (density.rings - 1) * density.segments)
     error = np.linalg.norm(np.cross(got, exact), axis=1)  # sin of the angle
@@ -110,21 +112,21 @@ def test_ring_placement_makes_the_angle_weighted_normals_exact(curvature):
     rho = 30.0 * np.repeat(np.arange(1, 41) / 40, 180)
     phi = np.tile(2 * np.pi * np.arange(180) / 180, 40)
     even[1:, 0], even[1:, 1] = rho * np.cos(phi), rho * np.sin(phi)
-    even[1:, 2] = zv + L.sag(c, rho)
-    tilt = np.linalg.norm(np.cross(L.vertex_normals(even, tris), L.sphere_normal(even - [0, 0, zv], c)), axis=1)
+    even[1:, 2] = zv + S.sag(c, rho)
+    tilt = np.linalg.norm(np.cross(M.vertex_normals(even, tris), S.sphere_normal(even - [0, 0, zv], c)), axis=1)
     assert np.median(tilt[inner]) > 0.3 * (30.0 / 40 * abs(c)) * (2 * np.pi / 180) / 4
 
 
 def test_mesh_is_closed_and_outward():
     lens = _element(500.0, -500.0, 5.0, 1.5)
-    verts, tris, material = L.lens_mesh(lens, L.MeshDensity(8, 24))
+    verts, tris, material = M.lens_mesh(lens, M.MeshDensity(8, 24))
     edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     assert (counts == 2).all()
     p = verts[tris]
     volume = np.sum(np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2]))) / 6.0
     a = lens.clear_aperture_mm / 2
-    s = L.sag(1 / 500.0, a)
+    s = S.sag(1 / 500.0, a)
     caps = 2 * math.pi * s ** 2 * (3 * 500.0 - s) / 3  # two spherical caps on a cylinder of the edge thickness
     assert volume == pytest.approx(math.pi * a ** 2 * lens.edge_thickness_mm() + caps, rel=0.02)
     assert set(material) == {0, 1}
@@ -138,17 +140,17 @@ def test_mesh_model_error_falls_with_density():
     th, ph = rng.uniform(0, math.radians(45), 800), rng.uniform(0, 2 * np.pi, 800)
     d = np.column_stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), -np.cos(th)])
     o = np.zeros_like(d)
-    exact = L.trace_element(lens, o, d, refract)[2]
+    exact = S.trace_element(lens, o, d, refract)[2]
     px_per_rad = 150.0 / 0.05
 
     def worst(density, float32=True):
-        model = L.MeshModel(lens, density, float32)
-        got = L.trace_element(lens, o, d, refract, model.step)[2]
+        model = M.MeshModel(lens, density, float32)
+        got = S.trace_element(lens, o, d, refract, model.step)[2]
         return float(np.max(np.linalg.norm(got - exact, axis=1))) * px_per_rad
 
-    assert worst(L.DENSITY_LADDER[0]) < 0.002
-    assert worst(L.DENSITY_LADDER[1]) < 0.001
-    coarse, fine = worst(L.MeshDensity(25, 180), False), worst(L.MeshDensity(50, 360), False)
+    assert worst(M.DENSITY_LADDER[0]) < 0.002
+    assert worst(M.DENSITY_LADDER[1]) < 0.001
+    coarse, fine = worst(M.MeshDensity(25, 180), False), worst(M.MeshDensity(50, 360), False)
     assert 2.5 < coarse / fine < 6.0
 
 
@@ -167,7 +169,7 @@ def test_section_parses_and_round_trips():
     lens = _parse(decentre_x_mm=-0.3, tilt_deg=-0.6, tilt_azimuth_deg=-315.0)
     assert lens.mesh is None and lens.tilt_azimuth_deg == 45.0 and lens.decentre_x_mm == -0.3
     assert _parse(**lens.to_section()) == lens
-    assert _parse(mesh_rings=30, mesh_segments=120).mesh == L.MeshDensity(30, 120)
+    assert _parse(mesh_rings=30, mesh_segments=120).mesh == M.MeshDensity(30, 120)
 
 
 @pytest.mark.parametrize("changes, key, words", [
@@ -193,11 +195,11 @@ def test_choose_density_meets_its_tolerance():
     lens = L.Lens(1000.0, -1000.0, 5.0, 1.5, 50.0, 5.0, -0.3, -0.3)
     th = np.radians(np.linspace(0, 45, 12))
     d = np.column_stack([np.sin(th) / math.sqrt(2), np.sin(th) / math.sqrt(2), -np.cos(th)])
-    density, worst = L.choose_density(lens, d, 3000.0, refract)
-    assert density == L.DENSITY_LADDER[0] and worst <= L.MESH_TOLERANCE_PX
-    ladder = (L.MeshDensity(4, 32), L.MeshDensity(12, 96), L.MeshDensity(50, 360))
-    density, worst = L.choose_density(lens, d, 3000.0, refract, ladder)  # 4 x 32 moves images by 0.025 px
-    assert density == ladder[2] and worst <= L.MESH_TOLERANCE_PX
+    density, worst = M.choose_density(lens, d, 3000.0, refract)
+    assert density == M.DENSITY_LADDER[0] and worst <= M.MESH_TOLERANCE_PX
+    ladder = (M.MeshDensity(4, 32), M.MeshDensity(12, 96), M.MeshDensity(50, 360))
+    density, worst = M.choose_density(lens, d, 3000.0, refract, ladder)  # 4 x 32 moves images by 0.025 px
+    assert density == ladder[2] and worst <= M.MESH_TOLERANCE_PX
 
 
 # --------------------------------------------------------------------------- the element as a scene's optic
@@ -242,7 +244,7 @@ def test_a_scene_file_names_the_element_and_the_trace_refracts_through_it():
     assert math.hypot(*shift) == pytest.approx(150.0 * lens.prentice_prism_dioptres / 100.0, rel=0.01)
     assert math.degrees(math.atan2(shift[1], shift[0])) % 360.0 == pytest.approx(45.0, abs=1e-6)
     derived = trace.derived_quantities(scene)["optics"][0]
-    assert derived["kind"] == "lens" and derived["mesh_worst_px"] <= L.MESH_TOLERANCE_PX
+    assert derived["kind"] == "lens" and derived["mesh_worst_px"] <= M.MESH_TOLERANCE_PX
     assert derived["prentice_prism_dioptres"] == pytest.approx(0.04363, rel=1e-3)
 
 
@@ -269,7 +271,7 @@ def test_surfaces_in_the_camera_frame_and_their_normals():
     th = np.radians(np.linspace(0.0, 30.0, 7))
     d = np.column_stack([np.sin(th) * 0.6, np.sin(th) * 0.8, -np.cos(th)])
     steps = lens.surfaces(np.zeros_like(d), d)
-    _, _, out = L.trace_element(lens, np.zeros_like(d), d, refract)
+    _, _, out = S.trace_element(lens, np.zeros_like(d), d, refract)
     np.testing.assert_allclose(steps[-1][1], out, atol=1e-15)
     for k, (points, _) in enumerate(steps):
         zv, c = lens.vertices()[k]

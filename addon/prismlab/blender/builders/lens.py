@@ -4,10 +4,10 @@ black rim, parented to the camera, so it tips with it.
 Each cap is its own object whose origin is the cap's vertex, so that its
 float32 vertices stay small along the axis (rounded in the element's frame
 instead, z tilts the normals by up to 0.001 px at 0.05 mm pixels behind
-f = 150 mm); the mesh is ``optics.lens.cap_grid``'s polar grid, whose rings
+f = 150 mm); the mesh is ``optics.lens_mesh.cap_grid``'s polar grid, whose rings
 make Blender's angle-weighted vertex normals the sphere's own, and Cycles
-interpolates them over each flat triangle (``optics.lens.MeshModel``).  Its
-density is ``optics.lens.mesh_density`` (the scene's, or the first of the
+interpolates them over each flat triangle (``optics.lens_mesh.MeshModel``).  Its
+density is ``optics.lens_mesh.mesh_density`` (the scene's, or the first of the
 ladder that moves no image by more than ``MESH_TOLERANCE_PX``).  The smooth caps
 have no seams for the exact window sampling (``seams_mm`` is empty): every edge
 is one, and a region render's leak check (``blender.render._stopped_early``)
@@ -22,6 +22,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ...optics import lens as optics_lens
+from ...optics import lens_mesh
 from .base import MM, Builder, BuildContext, material
 
 
@@ -56,21 +57,21 @@ def _placement(lens: optics_lens.Lens, offset_z_mm: float) -> Matrix:
 
 
 def build_lens(coll, lens: optics_lens.Lens, camera: bpy.types.Object, glass: bpy.types.Material,
-               black: bpy.types.Material, density: optics_lens.MeshDensity,
+               black: bpy.types.Material, density: lens_mesh.MeshDensity,
                prefix: str = "prismlab.lens") -> tuple[list[bpy.types.Object], float]:
     """The element's objects (back cap, front cap, rim) linked to ``coll`` and parented to ``camera``, and the
     wall seconds their meshes took."""
     start = time.perf_counter()
     objects = []
     for surface, name in ((0, "back"), (1, "front")):
-        verts, tris = optics_lens.cap_grid(lens, surface, density)
+        verts, tris = lens_mesh.cap_grid(lens, surface, density)
         zv = lens.vertices()[surface][0]
         if surface == 1:
             tris = tris[:, ::-1]  # the front cap's normals point out of the glass, toward -z
         mesh = _mesh(f"{prefix}.{name}", verts - np.array([0.0, 0.0, zv]), tris, smooth=True)
         mesh.materials.append(glass)
         objects.append((f"{prefix}.{name}", mesh, zv))
-    verts, tris, kind = optics_lens.lens_mesh(lens, density)
+    verts, tris, kind = lens_mesh.lens_mesh(lens, density)
     rim = tris[kind == 1]
     used = np.unique(rim)
     index = np.full(len(verts), -1)
@@ -91,7 +92,7 @@ def build_lens(coll, lens: optics_lens.Lens, camera: bpy.types.Object, glass: bp
 
 class LensBuilder(Builder):
     def objects(self, part, scene, ctx: BuildContext, index: int | None = None) -> None:
-        density, worst = optics_lens.mesh_density(scene, index)
+        density, worst = lens_mesh.mesh_density(scene, index)
         glass = material(f"lens_glass.{index}", "refraction", IOR=part.refractive_index)
         objects, seconds = build_lens(ctx.collection, part, ctx.camera, glass, ctx.black, density,
                                       prefix=f"prismlab.lens.{index}")
