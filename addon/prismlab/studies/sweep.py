@@ -454,10 +454,24 @@ def _client(workers: int | None, scheduler: str | None):
             return Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler: cannot reach {scheduler} ({exc})") from None
-    # the dashboard on this machine only (port 8787, or a free one when that is taken); it needs bokeh
-    cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=DASHBOARD_ADDRESS, silence_logs=logging.ERROR)
+    import dask
+
+    # the dashboard on this machine only (port 8787, or a free one when that is taken); it needs bokeh.
+    # Its nannies start their workers without Dask's MALLOC_TRIM_THRESHOLD_ (LOCAL_CLUSTER_CONFIG).
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=DASHBOARD_ADDRESS, silence_logs=logging.ERROR)
     return Client(cluster)
+
+
+LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                        "distributed.admin.tick.interval": "1s"}
+"""The local cluster's settings.  The event loops' health check once a second instead of every 20 ms (a wake-up
+of the scheduler's, the nannies' and the workers' loops 50 times a second each, on the cores that render).
+Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its worker's environment; setting it turns glibc's dynamic
+mmap threshold off, so every array of more than 128 KiB (a 1000 x 1000 frame: 8 MB) is mapped and faulted in
+afresh: an item's stages outside Cycles cost ~1.4 x their CPU in such a worker (profile_item with and without it,
+docs/bench.md).  A worker's memory here is flat (bpy, one item's frames), so nothing needs trimming."""
 
 
 DASHBOARD_ADDRESS = "127.0.0.1:8787"
@@ -541,6 +555,29 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
 
 
+def geometry_homes(items: list[Item], workers: list[str]) -> dict[str, list[str]]:
+    """{item id: [the worker preferred for it]}: the items of one geometry (their scenes but the seed) kept on one
+    worker, which traces it and builds its target once (``render_item``'s kept session and plans); geometries
+    given to the least loaded worker, largest first, split into shares of at most ``ceil(items / workers)``.
+    A preference only (``allow_other_workers``): Dask still moves items to idle workers (work stealing)."""
+    if len(workers) < 2:
+        return {}
+    groups: dict[str, list[Item]] = {}
+    for item in items:
+        scene = copy.deepcopy(item.scene)
+        scene["render"].pop("seed", None)
+        groups.setdefault(json.dumps(scene, sort_keys=True, default=repr), []).append(item)
+    share = -(-len(items) // len(workers))
+    chunks = [group[k:k + share] for group in groups.values() for k in range(0, len(group), share)]
+    load = {w: 0 for w in workers}
+    home = {}
+    for chunk in sorted(chunks, key=len, reverse=True):
+        worker = min(workers, key=lambda w: load[w])  # the first of the least loaded, in address order
+        load[worker] += len(chunk)
+        home.update({item.id: [worker] for item in chunk})
+    return home
+
+
 def item_task(out: Path, sweep: Sweep, item: Item, workers_per_host: dict[str, int] | None = None,
               png_analysis: bool = False) -> dict[str, Any]:
     """``render_item``'s task for ``item`` of ``sweep`` into the sweep folder ``out`` (``png_analysis``: the
@@ -558,13 +595,15 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
     say(f"dashboard: {link}" if link else "dashboard: none (the scheduler serves none: bokeh is not installed there)")
 
     per_host: dict[str, int] = {}
-    for info in client.scheduler_info()["workers"].values():
+    workers = client.scheduler_info()["workers"]
+    for info in workers.values():
         per_host[info["host"]] = per_host.get(info["host"], 0) + 1
     futures = {}
+    home = geometry_homes(todo, sorted(workers))
     for item in todo:
         task = item_task(out, sweep, item, per_host, png_analysis)
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
-                            pure=False)
+                            pure=False, workers=home.get(item.id), allow_other_workers=item.id in home)
         futures[fut] = item.id
     by_id = {item.id: item for item in sweep.items}
     infos = {i: _item_info(out, by_id[i]) for i in done}  # each item.json read once, as its item completes
