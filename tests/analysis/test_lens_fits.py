@@ -65,3 +65,39 @@ def test_turn_distortion_of_an_ideal_lens_and_of_a_tipped_camera():
     turn = F.turn_distortion(SCENE, dict(zip(labels, map(tuple, tipped))))
     for beta, asym in zip(turn.betas_deg, turn.asymmetric_mm):
         assert asym == pytest.approx(-150.0 * eps * math.tan(math.radians(beta)) ** 2, rel=2e-3)
+
+
+def test_the_fits_uncertainty_and_the_residuals_noise_bias_against_a_monte_carlo():
+    """Footnote 1's and Sec. 5's U (report.lens): each model refitted from the measured solution on the
+    propagation's variants gives the prism's u, and rms_noise_bias how much the noise raises the residual RMS;
+    both against 120 draws of fresh noise on the after images (sigma 0.003 px), within 15 % and 5 %."""
+    from prismlab.analysis import uncertainty
+    from prismlab.report.lens import rms_noise_bias, rms_noise_square
+
+    labels, before, d = _before()
+    alpha, base = math.radians(3 / 60), math.radians(225.0)
+    after = F._radial_image_px(SCENE, F.thin_prism_inward(d, alpha, base), 151.0, 0.02, -0.01, 0.003)
+    sigma = 0.003
+    rng = np.random.default_rng(3)
+    noisy = after + rng.normal(0.0, sigma, after.shape)
+    fit = F.fit_thin_prism(SCENE, labels, before, noisy)
+    # from a nearby fit's solution the refit converges to the cold fit's
+    again = F.fit_thin_prism(SCENE, labels, before, noisy + 0.01, start=fit.solution)
+    cold = F.fit_thin_prism(SCENE, labels, before, noisy + 0.01)
+    assert again.parameters["prism_dioptres"] == pytest.approx(cold.parameters["prism_dioptres"], rel=1e-9)
+    cov = {lab: (sigma ** 2, 0.0, sigma ** 2) for lab in labels}
+    prop = uncertainty.propagation(labels, dict(zip(labels, map(tuple, before))), dict(zip(labels, map(tuple, noisy))),
+                                   {lab: None for lab in labels}, cov)
+    b, a = prop.stacked()
+    fits = [F.fit_thin_prism(SCENE, labels, b[v], a[v], start=fit.solution) for v in range(len(a))]
+    u = float(prop.u_of(np.array([f.parameters["prism_dioptres"] for f in fits])))
+    grads = prop.gradients_of(np.array([f.residuals_px for f in fits]))
+    s2 = rms_noise_square(grads)
+    draws = [F.fit_thin_prism(SCENE, labels, before, after + rng.normal(0.0, sigma, after.shape), start=fit.solution)
+             for _ in range(120)]
+    spread = np.std([f.parameters["prism_dioptres"] for f in draws])
+    assert u == pytest.approx(spread, rel=0.15)
+    # the noise-free residual is ~0: the expected squared RMS is the noise's s^2 alone
+    assert s2 == pytest.approx(np.mean([f.rms_px ** 2 for f in draws]), rel=0.05)
+    bias = rms_noise_bias(fit.rms_px, grads)
+    assert 0.0 < bias <= fit.rms_px and (fit.rms_px - bias) ** 2 == pytest.approx(max(fit.rms_px ** 2 - s2, 0.0))

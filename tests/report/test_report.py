@@ -265,7 +265,7 @@ U_TABLES = ("Table 1: distances", "Table 2: the transverse", "Table 4 measured: 
 # the summary rows whose measured value has a propagated uncertainty
 U_ROWS = ("table4_worst", "table1_f_tan_eps0", "table1_D_r_15", "table2_D_t_18", "tipping_f_eps_T",
           "fig2_f_eps_T_45", "fig4_curves", "fig4_bar5", "fig1_eps_P_45", "table3_worst", "table3_eps_t_45",
-          "fig8_eps_r_45", "eq14", "eq15")
+          "fig8_eps_r_45", "eq14", "eq15", "fn1_prism", "sec3_ratio", "sec5_residual")
 
 
 def test_the_reports_measured_numbers_read_with_U(report):

@@ -44,6 +44,7 @@ class Fit:
     parameters: dict[str, float]
     labels: tuple[str, ...]
     residuals_px: np.ndarray = field(repr=False)
+    solution: tuple[float, ...] = ()     # the fitted parameter vector, a ``start`` for a nearby fit
 
     @property
     def rms_px(self) -> float:
@@ -54,10 +55,10 @@ class Fit:
         return float(np.max(np.hypot(*self.residuals_px.T)))
 
 
-def gauss_newton(residual, x0: np.ndarray, scale: np.ndarray) -> np.ndarray:
+def gauss_newton(residual, x0: np.ndarray, scale: np.ndarray, iterations: int = _ITERATIONS) -> np.ndarray:
     """Minimise |residual(x)|^2 from x0; ``scale`` the size of a step in each parameter for the Jacobian."""
     x = np.array(x0, float)
-    for _ in range(_ITERATIONS):
+    for _ in range(iterations):
         r = residual(x)
         jac = np.column_stack([(residual(x + h * e) - residual(x - h * e)) / (2 * h)
                                for h, e in zip(scale, np.eye(len(x)))])
@@ -92,20 +93,30 @@ def thin_prism_inward(d: np.ndarray, alpha_rad: float, base_azimuth_rad: float, 
     return -inward
 
 
-def fit_radial(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray) -> Fit:
-    """The ideal lens alone: f', k1, k2, k3 about the principal point."""
+def _start(start, x0: np.ndarray) -> tuple[np.ndarray, int]:
+    """The first guess and the iterations: a nearby fit's ``solution`` converges in a few (the uncertainty's
+    variants, positions moved by one standard deviation)."""
+    return (np.array(start, float), START_ITERATIONS) if start else (x0, _ITERATIONS)
+
+
+START_ITERATIONS = 4
+
+
+def fit_radial(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray, start=None) -> Fit:
+    """The ideal lens alone: f', k1, k2, k3 about the principal point (``start``: a nearby fit's solution)."""
     d = _directions(scene, before_px)
     f0 = scene.image_distance_mm
 
     def residual(x):
         return (_radial_image_px(scene, d, *x) - after_px).ravel()
 
-    x = gauss_newton(residual, np.array([f0, 0.0, 0.0, 0.0]), np.array([1e-3 * f0, 1e-4, 1e-4, 1e-4]))
+    x0, iterations = _start(start, np.array([f0, 0.0, 0.0, 0.0]))
+    x = gauss_newton(residual, x0, np.array([1e-3 * f0, 1e-4, 1e-4, 1e-4]), iterations)
     return Fit("radial", {"f_mm": x[0], "k1": x[1], "k2": x[2], "k3": x[3]}, tuple(labels),
-               residual(x).reshape(-1, 2))
+               residual(x).reshape(-1, 2), tuple(map(float, x)))
 
 
-def fit_thin_prism(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray) -> Fit:
+def fit_thin_prism(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray, start=None) -> Fit:
     """Washer's lens: the ideal lens (f', k1, k2, k3) behind a thin prism (eps_0, base azimuth) of index 1.5."""
     d = _directions(scene, before_px)
     f0 = scene.image_distance_mm
@@ -122,8 +133,9 @@ def fit_thin_prism(scene: Scene, labels, before_px: np.ndarray, after_px: np.nda
     def residual(x):
         return (image(x) - after_px).ravel()
 
-    x = gauss_newton(residual, np.array([f0, 0.0, 0.0, 0.0, max(shift, 1e-7) / (PRISM_INDEX - 1), base0]),
-                     np.array([1e-3 * f0, 1e-4, 1e-4, 1e-4, 1e-6, 1e-4]))
+    x0 = np.array([f0, 0.0, 0.0, 0.0, max(shift, 1e-7) / (PRISM_INDEX - 1), base0])
+    x0, iterations = _start(start, x0)
+    x = gauss_newton(residual, x0, np.array([1e-3 * f0, 1e-4, 1e-4, 1e-4, 1e-6, 1e-4]), iterations)
     alpha = abs(x[4])
     base = (x[5] + (math.pi if x[4] < 0 else 0.0)) % (2 * math.pi)
     eps0 = math.asin(PRISM_INDEX * math.sin(alpha)) - alpha
@@ -131,10 +143,10 @@ def fit_thin_prism(scene: Scene, labels, before_px: np.ndarray, after_px: np.nda
               "eps0_arcmin": math.degrees(eps0) * 60.0, "f_tan_eps0_mm": x[0] * math.tan(eps0),
               "prism_dioptres": 100.0 * math.tan(eps0), "base_azimuth_deg": math.degrees(base),
               "principal_section_azimuth_deg": math.degrees(base) % 180.0}
-    return Fit("thin_prism", params, tuple(labels), residual(x).reshape(-1, 2))
+    return Fit("thin_prism", params, tuple(labels), residual(x).reshape(-1, 2), tuple(map(float, x)))
 
 
-def fit_brown_conrady(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray) -> Fit:
+def fit_brown_conrady(scene: Scene, labels, before_px: np.ndarray, after_px: np.ndarray, start=None) -> Fit:
     """OpenCV's radial-tangential model: f' (fx = fy), the principal point, k1, k2, k3, p1, p2 (OpenCV's frame)."""
     (fx, _, cx0), (_, fy, cy0), _ = scene.camera_matrix
     normalized = np.column_stack(frames.px_to_normalized(before_px[:, 0], before_px[:, 1], fx, fy, cx0, cy0))
@@ -144,11 +156,11 @@ def fit_brown_conrady(scene: Scene, labels, before_px: np.ndarray, after_px: np.
         dist = np.array([x[3], x[4], x[6], x[7], x[5]])  # OpenCV's order k1 k2 p1 p2 k3
         return (project(normalized, x[0], x[0], x[1], x[2], dist) - after_px).ravel()
 
-    x = gauss_newton(residual, np.array([fx, cx0, cy0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                     np.array([1e-3 * fx, 1e-2, 1e-2, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6]))
+    x0, iterations = _start(start, np.array([fx, cx0, cy0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    x = gauss_newton(residual, x0, np.array([1e-3 * fx, 1e-2, 1e-2, 1e-4, 1e-4, 1e-4, 1e-6, 1e-6]), iterations)
     params = {"f_mm": x[0] * pitch, "cx_px": x[1], "cy_px": x[2], "k1": x[3], "k2": x[4], "k3": x[5],
               "p1": x[6], "p2": x[7]}
-    return Fit("brown_conrady", params, tuple(labels), residual(x).reshape(-1, 2))
+    return Fit("brown_conrady", params, tuple(labels), residual(x).reshape(-1, 2), tuple(map(float, x)))
 
 
 FITS = {"radial": fit_radial, "thin_prism": fit_thin_prism, "brown_conrady": fit_brown_conrady}

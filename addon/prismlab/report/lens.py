@@ -77,6 +77,36 @@ def fits(result: AnalysisResult, source: str) -> dict[str, lens_fits.Fit]:
     return {name: fit(scene, labels, b, a) for name, fit in lens_fits.FITS.items()}
 
 
+def fits_variants(result: AnalysisResult, fn, models: tuple[str, ...] = tuple(lens_fits.FITS)) -> np.ndarray:
+    """fn({model: Fit}) on each of the photograph's propagation variants (positions moved along one noise
+    source; ``Propagation.u_of`` and ``gradients_of`` read them): each of ``models`` refitted from the
+    measured fit's solution (``lens_fits.START_ITERATIONS``)."""
+    scene = result.analysis.scene
+    labels, _, _ = _positions(result, "measured")
+    measured = fits(result, "measured")
+
+    def value(v):
+        b = np.array([v.before[lab] for lab in labels], float)
+        a = np.array([v.after[lab] for lab in labels], float)
+        return fn({name: lens_fits.FITS[name](scene, labels, b, a, start=measured[name].solution)
+                   for name in models})
+
+    return np.array([np.asarray(value(v), float) for v in result.analysis.propagation.variants])
+
+
+def rms_noise_square(residual_gradients: np.ndarray) -> float:
+    """s^2, the pixels' noise's share of a fit's squared residual RMS (px^2): the sum over sources and points
+    of |d residual / d source|^2 (``residual_gradients`` (sources, points, 2)) over the points."""
+    return float(np.sum(residual_gradients ** 2)) / residual_gradients.shape[1]
+
+
+def rms_noise_bias(rms: float, residual_gradients: np.ndarray) -> float:
+    """How much the pixels' noise raises a fit's residual RMS (px): its expected square is the noise-free one's
+    plus s^2 (``rms_noise_square``), so the noise-free RMS is about sqrt(RMS^2 - s^2).  An uncorrected known
+    bias, counted in quadrature (RSSu) beside u."""
+    return rms - math.sqrt(max(rms * rms - rms_noise_square(residual_gradients), 0.0))
+
+
 # --------------------------------------------------------------------------- footnote 1 and Sec. 5
 
 
@@ -120,6 +150,18 @@ def footnote1(result: AnalysisResult) -> tuple[Table, dict]:
                                       "exact": e["brown_conrady"].rms_px * pitch_um},
         "asymmetric_um": {"measured": m["radial"].rms_px * pitch_um, "exact": e["radial"].rms_px * pitch_um},
     }
+    # footnote 1's and Sec. 5's summary numbers with their standard uncertainties from the pixels; the residual
+    # RMS also carries the noise's own share (a known bias, in quadrature)
+    prop = result.analysis.propagation
+    values = fits_variants(result, lambda f: np.concatenate([
+        [f["thin_prism"].parameters["prism_dioptres"], f["thin_prism"].rms_px / f["radial"].rms_px],
+        f["thin_prism"].residuals_px.ravel()]), ("radial", "thin_prism"))
+    u_prism, u_left = prop.u_of(values[:, :2])
+    residuals = prop.gradients_of(values[:, 2:])
+    bias = rms_noise_bias(m["thin_prism"].rms_px, residuals.reshape(len(residuals), -1, 2)) / m["radial"].rms_px
+    summary["prism_dioptres_measured_u"] = float(u_prism)
+    summary["residual_over_asymmetric_measured_u"] = math.hypot(float(u_left), bias)
+    summary["residual_over_asymmetric_noise_bias"] = bias
     notes = (
         f"Element: R1 = {lens.front_radius_mm:g} mm, R2 = {lens.back_radius_mm:g} mm, t = {lens.thickness_mm:g} mm, "
         f"n = {lens.refractive_index:g} (F = {lens.power_dioptres:.4f} D), {lens.distance_mm:g} mm before the lens "
@@ -219,4 +261,27 @@ def sec3(negatives: dict[str, AnalysisResult]) -> tuple[Table, Table, dict]:
                          "odd part in the angle); ratio = |lens turn| / |camera turn|; the paper: 'less than 1/20'.",
                          f"Largest ratio over beta: {worst['measured']:.4f} measured (1/{1 / worst['measured']:.1f}), "
                          f"{worst['exact']:.4f} exact (1/{1 / worst['exact']:.1f}); the paper's bound {PAPER_RATIO:.2f}."))
-    return per_negative, ratio, {"worst_ratio_measured": worst["measured"], "worst_ratio_exact": worst["exact"]}
+    return per_negative, ratio, {"worst_ratio_measured": worst["measured"], "worst_ratio_exact": worst["exact"],
+                                 "worst_ratio_measured_u": _worst_ratio_u(negatives, turns)}
+
+
+def _worst_ratio_u(negatives: dict[str, AnalysisResult], turns: dict) -> float:
+    """The standard uncertainty of the largest measured |lens turn| / |camera turn| (at its beta), from the four
+    negatives' pixels (independent renders, ``uncertainty.joint_u``)."""
+    from ..analysis import uncertainty
+
+    names = [name for name, _, _ in NEGATIVES]
+
+    def ratios(t):
+        lens_turn = 0.5 * (np.array(t["lens_plus"].asymmetric_mm) - np.array(t["lens_minus"].asymmetric_mm))
+        camera_turn = 0.5 * (np.array(t["camera_plus"].asymmetric_mm) - np.array(t["camera_minus"].asymmetric_mm))
+        return np.abs(lens_turn / camera_turn)
+
+    i = int(np.argmax(ratios({name: turns[name][0] for name in names})))
+
+    def fn(variants):
+        t = {name: lens_fits.turn_distortion(negatives[name].analysis.scene, dict(v.after))
+             for name, v in zip(names, variants)}
+        return ratios(t)[i]
+
+    return uncertainty.joint_u(fn, [negatives[name].analysis.propagation for name in names])
