@@ -134,28 +134,25 @@ def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
     I-II and III-IV.  Both sides measured (each with its standard uncertainty: both photographs' pixels,
     ``uncertainty.joint_u``) and exact (centroid truth), and the residual lhs - rhs.
     """
-    rows = []
     numbers = sorted({distortion.target_number(t) for t in fig9.analysis.labels.targets if t.label != "0"}, key=int)
-    props = [fig6.analysis.propagation, fig9.analysis.propagation]
+    a6, a9 = fig6.analysis, fig9.analysis
+    measured = {k: _eq_values(a6.measured, _halves(a6.pairs), a9.measured, _halves(a9.pairs), k) for k in numbers}
+    known = [(k, j) for k in numbers for j, v in enumerate(measured[k]) if v is not None]
+
+    def fn(vs):
+        h6, h9 = _variant_halves(fig6, vs[0].measured), _variant_halves(fig9, vs[1].measured)
+        v = {k: _eq_values(vs[0].measured, h6, vs[1].measured, h9, k) for k in numbers}
+        return [math.nan if v[k][j] is None else v[k][j] for k, j in known]
+
+    u = {k: [None] * len(EQ_VALUES) for k in numbers}
+    if known and a6.propagation is not None and a9.propagation is not None:
+        for (k, j), uk in zip(known, np.atleast_1d(uncertainty.joint_u(fn, [a6.propagation, a9.propagation]))):
+            u[k][j] = float(uk)
+    rows = []
     for number in numbers:
-        beta = next(t.beta_deg for t in fig9.analysis.labels.targets if distortion.target_number(t) == number)
-        row: list = [int(number), beta]
-        a6, a9 = fig6.analysis, fig9.analysis
-        measured = _eq_values(a6.measured, _halves(a6.pairs), a9.measured, _halves(a9.pairs), number)
+        beta = next(t.beta_deg for t in a9.labels.targets if distortion.target_number(t) == number)
         exact = _eq_values(a6.exact, _halves(a6.exact_pairs), a9.exact, _halves(a9.exact_pairs), number)
-        known = [k for k, v in enumerate(measured) if v is not None]
-
-        def fn(vs, known=known, number=number):
-            v = _eq_values(vs[0].measured, _variant_halves(fig6, vs[0].measured), vs[1].measured,
-                           _variant_halves(fig9, vs[1].measured), number)
-            return [v[k] if v[k] is not None else math.nan for k in known]
-
-        u = [None] * len(EQ_VALUES)
-        if known and all(p is not None for p in props):
-            for k, uk in zip(known, np.atleast_1d(uncertainty.joint_u(fn, props))):
-                u[k] = float(uk)
-        row += [x for pair in zip(measured, u) for x in pair] + exact
-        rows.append(tuple(row))
+        rows.append((int(number), beta, *[x for pair in zip(measured[number], u[number]) for x in pair], *exact))
     columns = ["target", "beta_deg"]
     columns += [c for name in EQ_VALUES for c in (f"{name}_measured_mm", f"{name}_measured_u_mm")]
     columns += [f"{name}_exact_mm" for name in EQ_VALUES]
