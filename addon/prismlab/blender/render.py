@@ -25,6 +25,7 @@ import contextlib
 import json
 import os
 import re
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -325,15 +326,29 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
     samples = bpy_scene.cycles.samples
     exact = sampling == "exact"
     rerendered = None
-    with _window_settings(bpy_scene, sampling) as (layer, image_format):
-        counts = _render_all(plan, windows, frame, bpy_scene, scratch / f"{plan.exposure}-window.exr", progress,
+    with _window_settings(bpy_scene, sampling) as (layer, image_format), _window_files(scratch) as files:
+        counts = _render_all(plan, windows, frame, bpy_scene, files / f"{plan.exposure}-window.exr", progress,
                              verbose, layer, samples if exact else None)
         if exact:
-            rerendered = _render_again(plan, frame, counts, bpy_scene, scratch / f"{plan.exposure}-again.exr",
+            rerendered = _render_again(plan, frame, counts, bpy_scene, files / f"{plan.exposure}-again.exr",
                                        progress, verbose, layer, samples, seams)
         compat.set_image_format(r.image_settings, image_format)
         _save_frame(frame, path, bpy_scene, verbose)
     return (*progress.finish(), rerendered)
+
+
+# Where the windows' files go: a folder in memory (tmpfs) where there is one; Blender writes and prismlab
+# reads ~190 of them per fig6 render, 1 CPU ms less each than on disk (ext4).
+MEMORY_FOLDERS = ("/dev/shm",)
+
+
+@contextlib.contextmanager
+def _window_files(scratch: Path):
+    """A fresh folder for the windows' files, removed after: in memory (MEMORY_FOLDERS) if there is one this
+    process may write, else in ``scratch``."""
+    where = next((d for d in MEMORY_FOLDERS if os.path.isdir(d) and os.access(d, os.W_OK | os.X_OK)), scratch)
+    with tempfile.TemporaryDirectory(prefix="prismlab-windows-", dir=where) as folder:
+        yield Path(folder)
 
 
 @contextlib.contextmanager
@@ -396,14 +411,22 @@ def _render_again(plan: ExposurePlan, frame: np.ndarray, counts: np.ndarray, bpy
     again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
     bpy_scene.cycles.use_adaptive_sampling = False
     progress.parts = len(windows) + len(again)
-    for k, window in enumerate(again):
-        progress.part = len(windows) + k
-        pixels, n = _render_window(plan, window, bpy_scene.render, scratch, progress, verbose, layer, samples)
-        if not (n == samples).all():
-            raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
-                               f"{samples} samples")
-        x0, y0, x1, y1 = window
-        frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
+    r = bpy_scene.render
+    threads = r.threads_mode, r.threads
+    # One Cycles thread for these windows of a few pixels: the same pixels (Cycles' do not depend on its
+    # threads), ~15 % less CPU than two (fig6, 44-45 windows per exposure, at load 12).
+    r.threads_mode, r.threads = "FIXED", 1
+    try:
+        for k, window in enumerate(again):
+            progress.part = len(windows) + k
+            pixels, n = _render_window(plan, window, r, scratch, progress, verbose, layer, samples)
+            if not (n == samples).all():
+                raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
+                                   f"{samples} samples")
+            x0, y0, x1, y1 = window
+            frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
+    finally:
+        r.threads, r.threads_mode = threads[1], threads[0]
     inside = np.zeros(counts.shape, bool)
     for x0, y0, x1, y1 in windows:
         inside[y0:y1 + 1, x0:x1 + 1] = True
