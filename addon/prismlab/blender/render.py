@@ -411,22 +411,14 @@ def _render_again(plan: ExposurePlan, frame: np.ndarray, counts: np.ndarray, bpy
     again = pixel_windows(redo, WINDOW_COST_PIXEL_SAMPLES / samples)
     bpy_scene.cycles.use_adaptive_sampling = False
     progress.parts = len(windows) + len(again)
-    r = bpy_scene.render
-    threads = r.threads_mode, r.threads
-    # One Cycles thread for these windows of a few pixels: the same pixels (Cycles' do not depend on its
-    # threads), ~15 % less CPU than two (fig6, 44-45 windows per exposure, at load 12).
-    r.threads_mode, r.threads = "FIXED", 1
-    try:
-        for k, window in enumerate(again):
-            progress.part = len(windows) + k
-            pixels, n = _render_window(plan, window, r, scratch, progress, verbose, layer, samples)
-            if not (n == samples).all():
-                raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
-                                   f"{samples} samples")
-            x0, y0, x1, y1 = window
-            frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
-    finally:
-        r.threads, r.threads_mode = threads[1], threads[0]
+    for k, window in enumerate(again):
+        progress.part = len(windows) + k
+        pixels, n = _render_window(plan, window, bpy_scene.render, scratch, progress, verbose, layer, samples)
+        if not (n == samples).all():
+            raise RuntimeError(f"{plan.exposure}: a re-rendered window {window} has pixels of fewer than "
+                               f"{samples} samples")
+        x0, y0, x1, y1 = window
+        frame[y0:y1 + 1, x0:x1 + 1] = pixels[..., :3]
     inside = np.zeros(counts.shape, bool)
     for x0, y0, x1, y1 in windows:
         inside[y0:y1 + 1, x0:x1 + 1] = True
