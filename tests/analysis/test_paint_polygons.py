@@ -1,5 +1,5 @@
 """The one-pass painter (``synthetic.paint_polygons``) against the per-polygon painter (``paint_polygon``), and
-the board outlines traced in one solve (``captures.white_regions_px``) against each traced alone."""
+the board outlines traced in one solve (``capture_regions.white_regions_px``) against each traced alone."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,8 @@ import numpy as np
 from board_scenes import board_scene, small_charuco
 from prismlab.analysis.synthetic import paint_polygon, paint_polygons
 from prismlab.analysis.synthetic_captures import paint_capture
-from prismlab.optics.captures import poses, rectangle_outline_px, white_regions_px
+from prismlab.optics.capture_regions import rectangle_outline_px, white_regions_px
+from prismlab.optics.captures import poses
 
 EPS = np.finfo(float).eps
 

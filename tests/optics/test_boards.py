@@ -12,8 +12,8 @@ import pytest
 from board_scenes import board_scene, small
 from prismlab import api
 from prismlab.optics import opencv_prism, trace
-from prismlab.optics.captures import (board_points_px, capture_truth, edge_pixels, forward_miss_px,
-                                      pinhole_points_px, poses, white_pixels)
+from prismlab.optics.capture_regions import edge_pixels, white_pixels
+from prismlab.optics.captures import board_points_px, capture_truth, forward_miss_px, pinhole_points_px, poses
 from prismlab.optics.chessboard import Chessboard
 from prismlab.scene.errors import SpecError
 

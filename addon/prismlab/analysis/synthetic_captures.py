@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..optics.captures import board_points_px, capture_truth, poses, white_regions_px
+from ..optics.capture_regions import white_regions_px
+from ..optics.captures import board_points_px, capture_truth, poses
 from ..outputs.atomic import write_text
 from ..scene.model import Scene
 from ..render_folder import CAPTURES_FILE, captures_record, image_name, truth_csv, truth_name

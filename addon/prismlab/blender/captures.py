@@ -6,7 +6,7 @@ Cycles' metrology settings) with the board placed at the capture's pose by its k
 (``scene.place_target``, ``builders.board``: white faces emitting ``backlight_strength``, black ones 0).
 With region rendering (the default wherever exact, ``Scene.render_regions``) only the pixels where the
 result depends on the samples are rendered: those an edge of the board's exact image comes near
-(``optics.captures.edge_pixels``) and those whose rays cross a seam between the optics' triangles
+(``optics.capture_regions.edge_pixels``) and those whose rays cross a seam between the optics' triangles
 (``render_plan.seam_pixels``), in few windows (``render_plan.pixel_windows``); every other pixel sees one
 radiance in every sample and is filled with it: 0 off the board and on black, and on white the value
 Cycles gives a white pixel, read from a window rendered wholly inside white.  Bit-identical to the full
@@ -21,7 +21,8 @@ import bpy
 import numpy as np
 
 from .. import __version__
-from ..optics.captures import capture_truth, edge_pixels, poses, white_pixels
+from ..optics.capture_regions import edge_pixels, white_pixels
+from ..optics.captures import capture_truth, poses
 from ..optics.render_plan import pixel_windows, plan_render, seam_pixels
 from ..outputs import commit as folders
 from ..outputs.atomic import write_text

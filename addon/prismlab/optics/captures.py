@@ -23,7 +23,6 @@ from ..scene.errors import SpecError
 from ..scene.frames import frame_extent_px, px_to_sensor_mm, sensor_mm_to_px
 from ..scene.model import Scene
 from . import trace
-from .render_plan import mark_pixels
 
 MAX_CAPTURES = 200
 MAX_CAPTURE_PIXELS = 1 << 29  # count x W x H of one render: 200 captures of 2.7 Mpx
@@ -328,79 +327,6 @@ def captures_section(captures: Captures, explicit: tuple[Pose, ...] | None = Non
     return {"count": captures.count, "seed": captures.seed, "distance_mm": list(captures.distance_mm),
             "tilt_deg": list(captures.tilt_deg), "roll_deg": list(captures.roll_deg),
             "in_frame": captures.in_frame, "margin_px": captures.margin_px}
-
-
-# --------------------------------------------------------------------------- region rendering of a capture
-
-EDGE_TOLERANCE_PX = 0.01  # a pixel whose square comes this near an edge's exact image is rendered
-_EDGE_SAMPLE_PX = 4.0  # exact points along each edge's image this far apart, joined by chords
-_EDGE_STEP_PX = 0.02  # the chords walked at this step when marking pixels
-
-
-def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
-    """(H, W) bool: the pixels whose square comes within EDGE_TOLERANCE_PX of the exact image of one of the
-    board's edges (``board.edges_mm()``: straight segments, or polylines such as circles).  Every other pixel lies wholly on one square (or off the
-    board): every sample of it sees one radiance.  The images are traced exactly every 4 px and joined by
-    chords (a chord departs from the curved image by far less than 1e-4 px there), walked every 0.02 px;
-    a pixel is marked when a point lies within the tolerance plus the chord step of its square."""
-    w, h = scene.camera.resolution_px
-    mask = np.zeros((h, w), bool)
-    margin = EDGE_TOLERANCE_PX + _EDGE_STEP_PX
-    lines = board.edges_mm()
-    straight = [k for k, line in enumerate(lines) if len(line) == 2]
-    if straight:  # a straight edge: exact points every _EDGE_SAMPLE_PX along it
-        ends = pinhole_points_px(scene, np.concatenate([lines[k] for k in straight]), pose).reshape(-1, 2, 2)
-        for k, (a, b) in zip(straight, ends):
-            n = max(2, int(np.ceil(np.hypot(*(b - a)) / _EDGE_SAMPLE_PX)) + 1)
-            f = np.linspace(0.0, 1.0, n)[:, None]
-            lines[k] = lines[k][0] + f * (lines[k][1] - lines[k][0])
-    traced = board_points_px(scene, np.concatenate(lines), pose)  # every point at once, each its own solve
-    for poly in np.split(traced, np.cumsum([len(line) for line in lines])[:-1]):
-        seg = np.hypot(*(poly[1:] - poly[:-1]).T)
-        pieces = np.maximum(1, np.ceil(seg / _EDGE_STEP_PX).astype(int))
-        t = np.concatenate([np.arange(k) / k for k in pieces] + [np.ones(1)])
-        start = np.r_[np.repeat(poly[:-1], pieces, axis=0), poly[-1:]]
-        step = np.r_[np.repeat(poly[1:] - poly[:-1], pieces, axis=0), np.zeros((1, 2))]
-        t[-1] = 0.0
-        points = start + step * t[:, None]
-        mark_pixels(mask, points, margin)
-    return mask
-
-
-def _rectangle_points_mm(x0: float, y0: float, x1: float, y1: float, points_per_edge: int) -> np.ndarray:
-    """(4 points_per_edge, 2) board-frame points along the rectangle [x0, x1] x [y0, y1]'s edges, in order."""
-    f = np.arange(points_per_edge) / points_per_edge
-    return np.concatenate([np.column_stack([x0 + f * (x1 - x0), np.full_like(f, y0)]),
-                           np.column_stack([np.full_like(f, x1), y0 + f * (y1 - y0)]),
-                           np.column_stack([x1 - f * (x1 - x0), np.full_like(f, y1)]),
-                           np.column_stack([np.full_like(f, x0), y1 - f * (y1 - y0)])])
-
-
-def rectangle_outline_px(scene: Scene, pose: Pose, x0: float, y0: float, x1: float, y1: float,
-                         points_per_edge: int = 16) -> np.ndarray:
-    """The exact image (K, 2) px of the board-frame rectangle [x0, x1] x [y0, y1]: ``points_per_edge`` traced
-    points along each edge, in order."""
-    return board_points_px(scene, _rectangle_points_mm(x0, y0, x1, y1, points_per_edge), pose)
-
-
-def white_regions_px(scene: Scene, board, pose: Pose, points_per_edge: int = 16) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The exact images of the board's outline (margin included) and of each of its black rectangles, each as
-    ``rectangle_outline_px``'s: every distinct point traced in one solve (each point its own problem)."""
-    rectangles = [board.extent_mm(), *board.black_rectangles_mm()]
-    points = np.concatenate([_rectangle_points_mm(*r, points_per_edge) for r in rectangles])
-    distinct, back = np.unique(points, axis=0, return_inverse=True)
-    traced = board_points_px(scene, distinct, pose)[back.ravel()].reshape(len(rectangles), -1, 2)
-    return traced[0], list(traced[1:])
-
-
-def white_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
-    """(H, W) bool: the pixels whose centre's ray (the exact forward trace) meets a white part of the board."""
-    w, h = scene.camera.resolution_px
-    gx, gy = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-    sx, sy = px_to_sensor_mm(scene, gx.ravel(), gy.ravel())
-    with np.errstate(all="ignore"):
-        hits = _board_hits(scene, np.column_stack([sx, sy]), pose.rotation(), np.asarray(pose.tvec_mm, float))
-    return board.colour_at(hits).reshape(h, w).astype(bool)
 
 
 def feature_truth_px(scene: Scene, board, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
