@@ -16,7 +16,8 @@ Writes ``OUT/coverage.md``, ``OUT/coverage.json`` and ``OUT/z_histogram.png`` (w
 table and the histogram into that folder as ``uncertainty_coverage.md`` and ``uncertainty_z.png``). Each
 seed's z are kept in ``OUT/z/seedNNN.json`` and every image's error, u and pixelisation error (px) in
 ``OUT/images/seedNNN.json`` (a seed measured already is skipped): ``--no-summary`` measures a range of seeds
-only, ``--summary-only`` pools them.
+only, ``--summary-only`` pools them; ``--diagnose`` splits the positions' errors into their spread over the
+seeds (against the model's noise u) and their fixed part (against the render floor), ``OUT/diagnose.md``.
 """
 from __future__ import annotations
 
@@ -318,6 +319,43 @@ def _histogram(pooled: dict[tuple[str, str], list[float]], path: Path) -> None:
     plt.close(fig)
 
 
+def diagnose(out: Path, seeds: list[int], floor_px: float) -> str:
+    """Where the positions' z stand, from every seed's per-image errors (``OUT/images``): per scene, method and
+    exposure, the spread of each coordinate's error over the seeds against the model's noise u (u without the
+    render floor), and the fixed part of the error (the same in every seed: the per-coordinate mean over seeds
+    beyond its own standard error, its variance mean(m^2) - mean(s^2)/N), beside the floor."""
+    per: dict[tuple[str, str, str], list[list[tuple[float, float]]]] = {}
+    for seed in seeds:
+        path = out / "images" / f"seed{seed:03d}.json"
+        if not path.is_file():
+            continue
+        for key, images in json.loads(path.read_text()).items():
+            for label, row in images.items():
+                for start, exposure in ((0, "before"), (6, "after")):
+                    if row[start] is None:
+                        continue
+                    ex, ey, sx, sy, bx, by = row[start:start + 6]
+                    for c, (e, s_, b) in enumerate(((ex, sx, bx), (ey, sy, by))):
+                        per.setdefault((key, exposure, f"{label}/{c}"), []).append((e - b, s_ * s_ - b * b))
+    lines = ["| scene / method | exposure | coordinates | seeds | error spread / model noise u | t RMS of the "
+             "per-coordinate means | fixed part (px) | floor (px) |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    groups: dict[tuple[str, str], list] = {}
+    for (key, exposure, _), values in per.items():
+        groups.setdefault((key, exposure), []).append(np.array(values))
+    for (key, exposure), arrays in groups.items():
+        n = min(len(a) for a in arrays)
+        e = np.array([a[:n, 0] for a in arrays])
+        u2 = np.array([a[:n, 1] for a in arrays]) - floor_px ** 2
+        var = e.var(axis=1, ddof=1)
+        mean = e.mean(axis=1)
+        ratio = math.sqrt(var.mean() / u2.mean())
+        t = mean / np.sqrt(var / n)
+        fixed = float(np.mean(mean ** 2) - np.mean(var) / n)
+        lines.append(f"| {key} | {exposure} | {len(e)} | {n} | {ratio:.3f} | {np.sqrt(np.mean(t * t)):.3f} | "
+                     f"{math.copysign(math.sqrt(abs(fixed)), fixed):+.5f} | {floor_px:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
@@ -328,7 +366,16 @@ def main(argv=None) -> int:
     ap.add_argument("--summary-only", action="store_true", help="pool the seeds measured already")
     ap.add_argument("--reverse", action="store_true", help="the seeds from the last (a helper process)")
     ap.add_argument("--no-whiten", action="store_true", help="skip the decorrelated z (no analysis in the summary)")
+    ap.add_argument("--diagnose", action="store_true",
+                    help="the positions' error spread against the model's noise u and their fixed part (OUT/images)")
     args = ap.parse_args(argv)
+    if args.diagnose:
+        from prismlab.analysis.fit import RENDER_FLOOR_PX
+
+        text = diagnose(args.out, list(range(args.first_seed, args.first_seed + args.seeds)), RENDER_FLOOR_PX)
+        (args.out / "diagnose.md").write_text(text)
+        print(text)
+        return 0
     start, cpu = time.perf_counter(), time.process_time()
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if not args.summary_only:
