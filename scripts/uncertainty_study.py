@@ -436,15 +436,18 @@ def main(argv=None) -> int:
                                                                           for k, v in SCENES.items()},
               "bounds": {"std": STD_BOUNDS, "within_2": WITHIN_BOUNDS}, "rows": rows,
               "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu, "load_average": load}
-    lines = [f"| scene | method | quantity | z | RMS of z | mean z | within \\|z\\| <= 2 | honest | model's within 2 "
-             "| RMS, 5-95 % over seeds | within 2, 5-95 % over seeds | decorrelated: RMS | decorrelated: within 2 |",
-             "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+    lines = [f"| scene | method | quantity | z | RMS of z | mean z | within \\|z\\| <= 2 | outside: count (model) | honest "
+             "| model's within 2 | RMS, 5-95 % over seeds | within 2, 5-95 % over seeds | decorrelated: RMS "
+             "| decorrelated: within 2 |",
+             "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
     for key, r in rows.items():
         s, m, k = key.split("/")
         b = r["seeds_5_95"]
         model = "" if r["model_within_2"] is None else f"{100 * r['model_within_2']:.1f} %"
+        outside = round(r["count"] * (1 - r["within_2"]))
+        expected = "" if r["model_within_2"] is None else f" ({r['count'] * (1 - r['model_within_2']):.1f})"
         lines.append(f"| {s} | {m} | {k} | {r['count']} | {r['std']:.3f} | {r['mean']:+.3f} | "
-                     f"{100 * r['within_2']:.1f} % | {'yes' if r['honest'] else 'NO'} | {model} | "
+                     f"{100 * r['within_2']:.1f} % | {outside}{expected} | {'yes' if r['honest'] else 'NO'} | {model} | "
                      f"{b['rms'][0]:.2f}-{b['rms'][1]:.2f} | {100 * b['within_2'][0]:.1f}-{100 * b['within_2'][1]:.1f} % | "
                      + ("| |" if r["whitened"] is None else
                         f"{r['whitened']['rms']:.3f} | {100 * r['whitened']['within_2']:.1f} % |"))
