@@ -433,26 +433,23 @@ def _azimuths(result, source: str) -> dict[str, tuple[float, float, float, float
     return out
 
 
+def _eq_columns(d: str, eq: int) -> list:
+    """Eq. (14) (d = "t") or (15) (d = "r"): D_d0 against √(D_d1² + D_d2²), measured ± U and exact."""
+    h = f"hypot_D_{d}1_D_{d}2_measured"
+    return [Col(f"D_{d}0_measured_mm", f"D_{d}0 measured ± U (mm)", 3, u=f"D_{d}0_measured_u_mm"),
+            Col(f"D_{d}0_exact_mm", f"D_{d}0 exact (mm)", 3),
+            Col(f"{h}_mm", f"√(D_{d}1² + D_{d}2²) measured ± U (mm)", 3, u=f"{h}_u_mm"),
+            Col(f"eq{eq}_residual_measured_mm", f"Eq. ({eq}) residual measured ± U (µm)", 1, UM,
+                u=f"eq{eq}_residual_measured_u_mm"),
+            Col(f"eq{eq}_residual_exact_mm", f"Eq. ({eq}) residual exact (µm)", 1, UM)]
+
+
 def _fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     r6, r9 = ctx.result("fig6"), ctx.result("fig9")
     a9 = r9.analysis
     eq = conclusions.eqs_14_15(r6, r9)
     eqr = by(eq, "target")
-    eq_text = view(eq, [Col("target"), Col("beta_deg"),
-                        Col("D_t0_measured_mm", "D_t0 measured ± U (mm)", 3, u="D_t0_measured_u_mm"),
-                        Col("D_t0_exact_mm", "D_t0 exact (mm)", 3),
-                        Col("hypot_D_t1_D_t2_measured_mm", "√(D_t1² + D_t2²) measured ± U (mm)", 3,
-                            u="hypot_D_t1_D_t2_measured_u_mm"),
-                        Col("eq14_residual_measured_mm", "Eq. (14) residual measured ± U (µm)", 1, UM,
-                            u="eq14_residual_measured_u_mm"),
-                        Col("eq14_residual_exact_mm", "Eq. (14) residual exact (µm)", 1, UM),
-                        Col("D_r0_measured_mm", "D_r0 measured ± U (mm)", 3, u="D_r0_measured_u_mm"),
-                        Col("D_r0_exact_mm", "D_r0 exact (mm)", 3),
-                        Col("hypot_D_r1_D_r2_measured_mm", "√(D_r1² + D_r2²) measured ± U (mm)", 3,
-                            u="hypot_D_r1_D_r2_measured_u_mm"),
-                        Col("eq15_residual_measured_mm", "Eq. (15) residual measured ± U (µm)", 1, UM,
-                            u="eq15_residual_measured_u_mm"),
-                        Col("eq15_residual_exact_mm", "Eq. (15) residual exact (µm)", 1, UM)],
+    eq_text = view(eq, [Col("target"), Col("beta_deg"), *_eq_columns("t", 14), *_eq_columns("r", 15)],
                    title="Eqs. (14) and (15) from the two photographs: D_0² = D_1² + D_2²",
                    notes=["0: fig6 (principal section along III–IV); 1, 2: fig9 (at 45° to both rows): D_t across "
                           "I–II and across III–IV, D_r the half-differences along each row. Residual: left − right "
