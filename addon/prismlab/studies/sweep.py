@@ -555,6 +555,21 @@ def _prepare(out: Path, sweep: Sweep, done: set[str]) -> None:
     write_text(out / SWEEP_JSON, json.dumps(record, indent=2) + "\n")
 
 
+def _geometries(items: list[Item]) -> dict[str, list[Item]]:
+    """The items by geometry (their scenes but the seed), in the order of each geometry's first item."""
+    groups: dict[str, list[Item]] = {}
+    for item in items:
+        scene = copy.deepcopy(item.scene)
+        scene["render"].pop("seed", None)
+        groups.setdefault(json.dumps(scene, sort_keys=True, default=repr), []).append(item)
+    return groups
+
+
+def by_geometry(items: list[Item]) -> list[Item]:
+    """``items`` with those of one geometry together (the order of each geometry's first item, then item order)."""
+    return [item for group in _geometries(items).values() for item in group]
+
+
 def geometry_homes(items: list[Item], workers: list[str]) -> dict[str, list[str]]:
     """{item id: [the worker preferred for it]}: the items of one geometry (their scenes but the seed) kept on one
     worker, which traces it and builds its target once (``render_item``'s kept session and plans); geometries
@@ -562,11 +577,7 @@ def geometry_homes(items: list[Item], workers: list[str]) -> dict[str, list[str]
     A preference only (``allow_other_workers``): Dask still moves items to idle workers (work stealing)."""
     if len(workers) < 2:
         return {}
-    groups: dict[str, list[Item]] = {}
-    for item in items:
-        scene = copy.deepcopy(item.scene)
-        scene["render"].pop("seed", None)
-        groups.setdefault(json.dumps(scene, sort_keys=True, default=repr), []).append(item)
+    groups = _geometries(items)
     share = -(-len(items) // len(workers))
     chunks = [group[k:k + share] for group in groups.values() for k in range(0, len(group), share)]
     load = {w: 0 for w in workers}
@@ -600,7 +611,7 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
         per_host[info["host"]] = per_host.get(info["host"], 0) + 1
     futures = {}
     home = geometry_homes(todo, sorted(workers))
-    for item in todo:
+    for item in by_geometry(todo):  # a worker's items of one geometry one after another: its kept plans hit
         task = item_task(out, sweep, item, per_host, png_analysis)
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
                             pure=False, workers=home.get(item.id), allow_other_workers=item.id in home)
