@@ -83,14 +83,13 @@ class ExposurePlan:
     def edge_pixels(self) -> np.ndarray:
         """(H, W) bool, read-only: ``edge_pixels`` of the outlines, kept for the last few exposures by their
         geometry (``trace.exposure_geometry``: a sweep's items that differ only in seed or sensor share it)."""
+        def mask() -> np.ndarray:
+            pixels = edge_pixels(self.size_px, self.outlines_px)
+            pixels.flags.writeable = False
+            return pixels
+
         key = (trace.exposure_geometry(self.scene, self.exposure), self.exposure)
-        if key not in _EDGE_PIXELS:
-            while len(_EDGE_PIXELS) >= EDGE_PIXELS_KEPT:
-                del _EDGE_PIXELS[next(iter(_EDGE_PIXELS))]
-            mask = edge_pixels(self.size_px, self.outlines_px)
-            mask.flags.writeable = False
-            _EDGE_PIXELS[key] = mask
-        return _EDGE_PIXELS[key]
+        return trace.kept_last(_EDGE_PIXELS, EDGE_PIXELS_KEPT, key, mask)
 
     def seam_pixels(self, seams_mm: Mapping[tuple[int, int], np.ndarray], windows) -> np.ndarray:
         """(H, W) bool: ``seam_pixels`` of ``windows`` for seams on the optics' surfaces."""

@@ -308,6 +308,21 @@ def image_outlines_px(scene: Scene, targets, exposure: str, outline_points: int 
     return [_overlap(polys) if polys else None for polys in solved]
 
 
+def _geometry(scene: Scene) -> dict:
+    """The scene file but its title and ``[render]``, which the trace never reads."""
+    return {k: v for k, v in scene.to_dict().items() if k not in ("title", "render")}
+
+
+def kept_last(cache: dict, limit: int, key, compute):
+    """``cache[key]``, made by ``compute()`` when missing; the cache keeps at most ``limit`` entries, the oldest
+    dropped first."""
+    if key not in cache:
+        while len(cache) >= limit:
+            del cache[next(iter(cache))]
+        cache[key] = compute()
+    return cache[key]
+
+
 def exposure_geometry(scene: Scene, exposure: str) -> str:
     """What an exposure's trace reads of a scene, as a key: the scene file but its title and ``[render]`` (the
     trace never reads them) and, before, its optics and camera tipping (the before exposure photographs no
@@ -317,7 +332,7 @@ def exposure_geometry(scene: Scene, exposure: str) -> str:
     from ..scene import parts
 
     _check_exposure(exposure)
-    data = {k: v for k, v in scene.to_dict().items() if k not in ("title", "render")}
+    data = _geometry(scene)
     if exposure == "before":
         for key in (parts.OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
             data.pop(key, None)
@@ -333,16 +348,15 @@ def exposure_outlines_px(scene: Scene, exposure: str, outline_points: int = 256)
     """``image_outlines_px`` of all the scene's features (read-only arrays), kept for the last
     ``OUTLINES_KEPT`` exposures by their geometry (``exposure_geometry``): a sweep's items that differ only in
     their seed, sensor or (before) optics share one trace, for the render plan and the truth alike."""
-    key = (exposure_geometry(scene, exposure), exposure, outline_points)
-    if key not in _OUTLINES:
-        while len(_OUTLINES) >= OUTLINES_KEPT:
-            del _OUTLINES[next(iter(_OUTLINES))]
+    def trace_all() -> tuple[np.ndarray | None, ...]:
         outlines = image_outlines_px(scene, scene.targets(), exposure, outline_points)
         for poly in outlines:
             if poly is not None:
                 poly.flags.writeable = False
-        _OUTLINES[key] = tuple(outlines)
-    return _OUTLINES[key]
+        return tuple(outlines)
+
+    return kept_last(_OUTLINES, OUTLINES_KEPT, (exposure_geometry(scene, exposure), exposure, outline_points),
+                     trace_all)
 
 
 def image_centroid_px(scene: Scene, target: Target, exposure: str, outline_points: int = 256) -> tuple[float, float]:
@@ -383,13 +397,8 @@ def truth(scene: Scene, outline_points: int = 256) -> tuple[TargetTruth, ...]:
     """
     import json
 
-    geometry = {k: v for k, v in scene.to_dict().items() if k not in ("title", "render")}
-    key = (json.dumps(geometry, sort_keys=True, default=repr), outline_points)
-    if key not in _TRUTHS:
-        while len(_TRUTHS) >= TRUTHS_KEPT:
-            del _TRUTHS[next(iter(_TRUTHS))]
-        _TRUTHS[key] = _truth(scene, outline_points)
-    return _TRUTHS[key]
+    key = (json.dumps(_geometry(scene), sort_keys=True, default=repr), outline_points)
+    return kept_last(_TRUTHS, TRUTHS_KEPT, key, lambda: _truth(scene, outline_points))
 
 
 def _truth(scene: Scene, outline_points: int) -> tuple[TargetTruth, ...]:

@@ -559,8 +559,7 @@ def _geometries(items: list[Item]) -> dict[str, list[Item]]:
     """The items by geometry (their scenes but the seed), in the order of each geometry's first item."""
     groups: dict[str, list[Item]] = {}
     for item in items:
-        scene = copy.deepcopy(item.scene)
-        scene["render"].pop("seed", None)
+        scene = {**item.scene, "render": {k: v for k, v in item.scene["render"].items() if k != "seed"}}
         groups.setdefault(json.dumps(scene, sort_keys=True, default=repr), []).append(item)
     return groups
 
