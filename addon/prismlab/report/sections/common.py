@@ -2,6 +2,7 @@
 dicts, the --quick mark of the figures."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -30,6 +31,13 @@ class Context:
 
     def result(self, name: str):
         return self.run.results[name]
+
+    @functools.cached_property
+    def footnote1(self) -> tuple[Table, dict]:
+        """``lens.footnote1`` of the ``decentered_lens`` photographs, made once for Secs. 1 and 5."""
+        from .. import lens
+
+        return lens.footnote1(self.result("decentered_lens"))
 
     def describe(self, name: str) -> str:
         return self.run.describe(name)

@@ -43,9 +43,7 @@ to 0.003 px at 4800² px and 512 samples and on the 49-target plate (docs/model.
 
 
 def _footnote1_blocks(ctx: Context) -> tuple[str, ...]:
-    from .. import lens
-
-    table, _ = lens.footnote1(ctx.result("decentered_lens"))
+    table, _ = ctx.footnote1
     return ("### Footnote 1: a decentred lens is a lens plus a prism\n\n"
             "“The fact that a decentered lens can be treated as a combination of a lens plus a prism is discussed in "
             "texts dealing with spectacle lenses” — Prentice's rule, P = c F. `decentered_lens` "
@@ -57,11 +55,10 @@ def _footnote1_blocks(ctx: Context) -> tuple[str, ...]:
 
 
 def _footnote1_rows(ctx: Context):
-    from .. import lens
     from ..document import claim
 
     result = ctx.result("decentered_lens")
-    _, s = lens.footnote1(result)
+    _, s = ctx.footnote1
     p, m, e = s["prentice_prism_dioptres"], s["prism_dioptres_measured"], s["prism_dioptres_exact"]
     after, before = result.analysis.error("after").rms_px, result.analysis.error("before").rms_px
     return (with_u(claim("Footnote 1: the decentred element's equivalent prism (thin-prism fit) against Prentice's "

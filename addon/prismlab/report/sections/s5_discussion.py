@@ -11,7 +11,7 @@ RESIDUAL_GOAL = 0.01
 
 def section(ctx: Context) -> Section:
     result = ctx.result("decentered_lens")
-    _, s = lens.footnote1(result)
+    _, s = ctx.footnote1
     asym_m, asym_e = s["asymmetric_um"]["measured"], s["asymmetric_um"]["exact"]
     left_m, left_e = s["residual_thin_prism_um"]["measured"], s["residual_thin_prism_um"]["exact"]
     bc_m, bc_e = s["residual_brown_conrady_um"]["measured"], s["residual_brown_conrady_um"]["exact"]
