@@ -14,7 +14,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from prismlab.studies.sweep import STAGES, item_task, load_sweep, render_item
+from prismlab.studies.sweep import item_task, load_sweep
+from prismlab.studies.sweep_worker import STAGES, render_item
 from prismlab.studies.sweep_folder import ITEMS_DIR, STAGING_DIR
 
 

@@ -31,7 +31,8 @@ from pathlib import Path
 import pandas as pd
 
 from prismlab.outputs.progress import Step
-from prismlab.studies.sweep import STAGES, run_sweep
+from prismlab.studies.sweep import run_sweep
+from prismlab.studies.sweep_worker import STAGES
 from prismlab.studies.items import ITEM_JSON, ITEM_SCENE
 from prismlab.studies.sweep_folder import ITEMS_DIR, MANIFEST
 

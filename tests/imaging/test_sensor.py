@@ -113,7 +113,7 @@ def test_analyzer_reads_sensor_pngs_estimating_background_and_noise(tmp_path):
     folder = synthetic.write_render_folder(tmp_path / "item", scene, [t.centroid_before for t in truth],
                                            [t.centroid_after for t in truth])
     sensor = Sensor(psf="gaussian", psf_sigma_px=1.0, full_well_e=20000.0, read_noise_e=50.0, bit_depth=12)
-    from prismlab.studies.sweep import write_sensor_images
+    from prismlab.studies.sweep_worker import write_sensor_images
 
     write_sensor_images(folder, scene, sensor, seed=1, index=0)
     assert cli.main(["analyze", str(folder), "--images", "png", "--no-figures"]) == 0

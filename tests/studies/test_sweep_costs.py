@@ -13,7 +13,8 @@ bpy = pytest.importorskip("bpy")  # collected without Blender too: -m "not blend
 
 import pandas as pd
 
-from prismlab.studies.sweep import COST_COLUMNS, STAGES, item_task, load_sweep, manifest_csv, render_item
+from prismlab.studies.sweep import COST_COLUMNS, item_task, load_sweep, manifest_csv
+from prismlab.studies.sweep_worker import STAGES, render_item
 from prismlab.studies.sweep_folder import ITEMS_DIR, STAGING_DIR
 
 from small_scenes import PLATE
