@@ -1,6 +1,7 @@
 """The sweep benchmark: ``prismlab sweep`` with 1 and 2 local workers in one run, its cost by stage (docs/bench.md).
 
     python scripts/sweep_throughput.py sweeps/throughput.toml --out renders/sweeps/throughput [--workers 1 2]
+        [--threads N] [--compiled]
 
 Renders the sweep afresh once per worker count (into OUT/workers-N/), then a standalone ``prismlab render`` of
 its first item's scene file (its own process, Blender's start-up included); prints Markdown tables and writes
@@ -12,6 +13,11 @@ OUT/throughput.json:
   Cycles CPU, their ratios (item / Cycles, item / the standalone render), the largest worker's peak memory,
   the load average before and after;
 * per worker count: the median CPU seconds of each stage (the manifest's ``cpu_s_<stage>``, docs/sweeps.md).
+
+``--threads N``: Cycles threads in every worker (``prismlab sweep --threads``; default: the cores over the
+workers, so 2 for 1 worker and 1 each for 2 on 2 cores).  ``--compiled``: prismlab's modules compiled first, as
+``pip install`` does (in an environment with ``PYTHONDONTWRITEBYTECODE=1`` and an editable install every process
+compiles them afresh: ≈ 1.2 CPU s each for the client, every worker and the standalone render).
 
 CPU seconds barely move with the machine's load; wall seconds and items per hour do: read them with the load.
 """
@@ -42,7 +48,7 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
+def measure(sweep: Path, out: Path, workers: int, png_analysis: bool, threads: int | None = None) -> dict:
     """One fresh sweep on ``workers`` local workers: its rate and its costs."""
     shutil.rmtree(out, ignore_errors=True)
     load = os.getloadavg()
@@ -54,7 +60,7 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
         print(line, file=sys.stderr, flush=True)
 
     start, own, children = time.perf_counter(), _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
-    run = run_sweep(sweep, out, workers=workers, progress=progress, png_analysis=png_analysis)
+    run = run_sweep(sweep, out, workers=workers, progress=progress, png_analysis=png_analysis, threads=threads)
     wall = time.perf_counter() - start
     client_cpu = _cpu(resource.RUSAGE_SELF) - own  # the client and the scheduler (LocalCluster runs it here)
     workers_cpu = _cpu(resource.RUSAGE_CHILDREN) - children  # nannies and workers, reaped when the cluster closed
@@ -136,14 +142,24 @@ def main() -> int:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--png-analysis", action="store_true", help="as prismlab sweep --png-analysis")
     parser.add_argument("--no-standalone", action="store_true", help="skip the standalone render")
+    parser.add_argument("--threads", type=int, help="Cycles threads in every worker (default: cores / workers)")
+    parser.add_argument("--compiled", action="store_true", help="compile prismlab's modules first (as pip install)")
     args = parser.parse_args()
     out = Path(args.out)
-    rows = [measure(Path(args.sweep), out / f"workers-{n}", n, args.png_analysis) for n in args.workers]
+    if args.compiled:
+        import compileall
+
+        import prismlab
+
+        compileall.compile_dir(Path(prismlab.__file__).parent, quiet=1)
+    rows = [measure(Path(args.sweep), out / f"workers-{n}", n, args.png_analysis, args.threads) for n in args.workers]
     alone = None if args.no_standalone else standalone(
         out / f"workers-{args.workers[0]}" / ITEMS_DIR / "0000" / ITEM_SCENE, out / "standalone")
     text = tables(rows, alone)
-    print(f"{args.sweep} on {os.cpu_count()} cores\n\n{text}")
-    (out / "throughput.json").write_text(json.dumps({"rows": rows, "standalone": alone}, indent=2) + "\n")
+    print(f"{args.sweep} on {os.cpu_count()} cores, Cycles threads {args.threads or 'cores / workers'}"
+          f"{', modules compiled' if args.compiled else ''}\n\n{text}")
+    (out / "throughput.json").write_text(json.dumps({"rows": rows, "standalone": alone, "threads": args.threads,
+                                                     "compiled": args.compiled}, indent=2) + "\n")
     return 0
 
 

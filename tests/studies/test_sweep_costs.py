@@ -79,7 +79,10 @@ def test_stages_add_up_to_the_item(tmp_path):
 
 
 def test_a_kept_session_renders_what_a_fresh_one_does(tmp_path):
-    """Item 1 rendered after item 0 in the worker's kept session, and alone in a fresh one: the same pixels."""
+    """Item 1 rendered after item 0 in the worker's kept session, and alone in a fresh one with another number of
+    Cycles threads: the same pixels."""
+    import os
+
     import numpy as np
 
     from prismlab.analysis.inputs import read_exposure
@@ -92,8 +95,10 @@ def test_a_kept_session_renders_what_a_fresh_one_does(tmp_path):
         bpy.ops.wm.read_factory_settings(use_empty=True)
         out = tmp_path / name
         (out / STAGING_DIR).mkdir(parents=True)
+        threads = len(os.sched_getaffinity(0)) + 1 if name == "fresh" else None  # None: the host's cores
         for item in items:
-            render_item(item_task(out, sweep, item))
+            result = render_item(item_task(out, sweep, item, cycles_threads=threads))
+            assert threads is None or result["cycles_threads"] == threads
         folders.append(out / ITEMS_DIR / sweep.items[1].id)
     for name in ("before", "after"):
         a, b = (read_exposure(f / f"{name}.exr", name).image for f in folders)

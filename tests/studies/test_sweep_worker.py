@@ -8,7 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import prismlab
+from prismlab.scene.errors import InputError
 from prismlab.studies import sweep, sweep_worker
 
 WORKER = Path(prismlab.__file__).parent / "studies" / "sweep_worker.py"
@@ -43,3 +46,11 @@ def test_importing_the_worker_loads_neither_the_client_nor_bpy():
              "print(sorted(m for m in ('prismlab.studies.sweep', 'bpy', 'distributed', 'dask') if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, check=True)
     assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("threads", [0, 257])
+def test_cycles_threads_out_of_range_are_refused_before_anything_is_written(tmp_path, threads):
+    sweep_file = Path(__file__).resolve().parents[2] / "sweeps" / "throughput.toml"
+    with pytest.raises(InputError, match=r"^--threads: must be in \[1, 256\]"):
+        sweep.run_sweep(sweep_file, tmp_path / "out", workers=1, threads=threads)
+    assert not (tmp_path / "out").exists()

@@ -184,7 +184,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from ..studies.sweep import run_sweep
 
     run = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                    progress=args.progress, png_analysis=args.png_analysis)
+                    progress=args.progress, png_analysis=args.png_analysis, threads=args.threads)
     print(f"{run.out}: {run.total - len(run.failed)}/{run.total} items done "
           f"({run.already_done} already, {len(run.rendered)} rendered in {run.seconds:.1f} s, {run.warned} warn, "
           f"{len(run.failed)} failed); manifest: {run.out / 'manifest.csv'}")

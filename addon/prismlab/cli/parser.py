@@ -89,6 +89,8 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="submit to an existing Dask scheduler (tcp://host:8786: "
                    "dask scheduler, or a dask-jobqueue / dask-kubernetes cluster's) whose workers have prismlab "
                    "installed and see --out")
+    p.add_argument("--threads", type=_positive_int, metavar="N", help="Cycles threads in each worker (default: "
+                   "each machine's cores over the sweep's workers on it); the images do not depend on it")
     _flag(p, "--force", "replace the items of another sweep in --out")
     _flag(p, "--png-analysis", "analyze each item's sensor PNGs too, as its EXRs (the manifest's png_* columns); "
           "by default only the EXRs, the PNGs being measured when asked (prismlab score, analyze --images png)")

@@ -179,18 +179,24 @@ def expose(irradiance: np.ndarray, backlight: float, sensor: Sensor, pixel_pitch
     """The sensor image in DN (uint16) of an irradiance image whose fully lit level is ``backlight``."""
     if not backlight > 0:
         raise InputError(f"sensor: the backlight level must be > 0, got {backlight!r}")
-    blurred = blur(irradiance, psf_kernel(sensor, pixel_pitch_mm))
-    electrons = np.clip(blurred, 0.0, None) * (sensor.fill * sensor.full_well_e / backlight)
+    electrons = np.ascontiguousarray(blur(irradiance, psf_kernel(sensor, pixel_pitch_mm)))  # new: worked in place
+    np.maximum(electrons, 0.0, out=electrons)
+    electrons *= sensor.fill * sensor.full_well_e / backlight
     # Poisson draws only where the mean is not 0: numpy's generator returns 0 for a mean of 0 without drawing,
     # so the draws (and the stream after them) are those of the whole frame's; a plate is black but near its holes
-    lit = electrons != 0
-    counts = np.zeros(electrons.shape)
-    counts[lit] = rng.poisson(electrons[lit])
-    electrons = counts
+    flat = electrons.reshape(-1)
+    lit = np.flatnonzero(flat)
+    flat[lit] = rng.poisson(flat[lit])
     if sensor.read_noise_e > 0:
-        electrons += rng.normal(0.0, sensor.read_noise_e, electrons.shape)
-    dn = np.rint(electrons * sensor.gain_dn_per_e + sensor.black_level_dn)
-    return np.clip(dn, 0, sensor.max_dn).astype(np.uint16)
+        # Generator.normal(0, s) draws s * standard_normal() per pixel, from the same stream
+        noise = rng.standard_normal(electrons.shape)
+        noise *= sensor.read_noise_e
+        electrons += noise
+    electrons *= sensor.gain_dn_per_e
+    electrons += sensor.black_level_dn
+    np.rint(electrons, out=electrons)
+    np.clip(electrons, 0, sensor.max_dn, out=electrons)
+    return electrons.astype(np.uint16)
 
 
 def png_bytes(dn: np.ndarray) -> bytes:

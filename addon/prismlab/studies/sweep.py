@@ -249,7 +249,7 @@ def _client(workers: int | None, scheduler: str | None):
     import dask
 
     # the dashboard on this machine only (port 8787, or a free one when that is taken); it needs bokeh.
-    # Its nannies start their workers without Dask's MALLOC_TRIM_THRESHOLD_ (LOCAL_CLUSTER_CONFIG).
+    # Its nannies start their workers without Dask's MALLOC_TRIM_THRESHOLD_ and profiler (LOCAL_CLUSTER_CONFIG).
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         cluster = LocalCluster(n_workers=workers or 1, threads_per_worker=1, processes=True,
                                dashboard_address=DASHBOARD_ADDRESS, silence_logs=logging.ERROR)
@@ -257,9 +257,13 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 LOCAL_CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-                        "distributed.admin.tick.interval": "1s"}
+                        "distributed.admin.tick.interval": "1s",
+                        "distributed.worker.profile.enabled": False}
 """The local cluster's settings.  The event loops' health check once a second instead of every 20 ms (a wake-up
 of the scheduler's, the nannies' and the workers' loops 50 times a second each, on the cores that render).
+No statistical profiler in the workers: Dask's samples the task thread's stack every 10 ms on the worker's event
+loop, up to ~0.2 CPU s per CPU s of an item's sensor and analysis work (docs/bench.md, scripts/dask_profiler_cost.py;
+the dashboard's Profile page is then empty: scripts/profile_item.py profiles an item).
 Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its worker's environment; setting it turns glibc's dynamic
 mmap threshold off, so every array of more than 128 KiB (a 1000 x 1000 frame: 8 MB) is mapped and faulted in
 afresh: an item's stages outside Cycles cost ~1.4 x their CPU in such a worker (profile_item with and without it,
@@ -284,17 +288,20 @@ def dashboard_link(client: Any) -> str | None:
 
 def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
-              progress: Callback = silent, png_analysis: bool = False) -> SweepRun:
+              progress: Callback = silent, png_analysis: bool = False, threads: int | None = None) -> SweepRun:
     """``prismlab sweep``: validate every item, then render what is missing on the Dask cluster.  Every check
     (arguments, the sweep file and every item, the output folder, the scheduler's address) comes before
     anything is written.  ``progress`` is called back with lines (the items to render, the dashboard's
     address) and a ``Step`` of ``sweep`` per item finished.  ``png_analysis``: each item's sensor images are
     analyzed too (the manifest's ``png_*`` columns; otherwise empty: ``prismlab analyze --images png`` or
-    ``prismlab score`` measure them when asked)."""
+    ``prismlab score`` measure them when asked).  ``threads``: Cycles' threads in each worker (None: each host's
+    cores over the sweep's workers on it); the images do not depend on it."""
     if workers is not None and scheduler:
         raise InputError("--workers and --scheduler: give one of them")
     if workers is not None and not 1 <= workers <= 256:
         raise InputError(f"--workers: must be in [1, 256], got {workers}")
+    if threads is not None and not 1 <= threads <= 256:
+        raise InputError(f"--threads: must be in [1, 256], got {threads}")
     sweep = load_sweep(sweep_path)
     out = Path(out_dir)
     check_out(out, sweep, force)
@@ -316,7 +323,7 @@ def run_sweep(sweep_path: str | Path, out_dir: str | Path, workers: int | None =
             say = progress
             say(f"sweep: {len(done)}/{len(sweep.items)} done, {len(todo)} to render")
             if todo:
-                _render_all(out, sweep, todo, client, done, rendered, failed, start, say, png_analysis)
+                _render_all(out, sweep, todo, client, done, rendered, failed, start, say, png_analysis, threads)
         finally:
             if client is not None:
                 cluster = getattr(client, "cluster", None)
@@ -381,16 +388,19 @@ def geometry_homes(items: list[Item], workers: list[str]) -> dict[str, list[str]
 
 
 def item_task(out: Path, sweep: Sweep, item: Item, workers_per_host: dict[str, int] | None = None,
-              png_analysis: bool = False) -> dict[str, Any]:
+              png_analysis: bool = False, cycles_threads: int | None = None) -> dict[str, Any]:
     """``render_item``'s task for ``item`` of ``sweep`` into the sweep folder ``out`` (``png_analysis``: the
-    analyzer on the sensor's PNGs too, as on the EXRs)."""
+    analyzer on the sensor's PNGs too, as on the EXRs; ``cycles_threads``: Cycles' threads in the worker, None:
+    its host's cores over the sweep's workers there)."""
     return {"out": str(out.resolve()), "id": item.id, "index": item.index, "digest": item.digest,
             "varied": item.varied, "scene": item.scene, "sensor": item.sensor, "seed": sweep.seed,
-            "workers_per_host": workers_per_host or {}, "png_analysis": png_analysis}
+            "workers_per_host": workers_per_host or {}, "png_analysis": png_analysis,
+            "cycles_threads": cycles_threads}
 
 
 def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: set[str], rendered: list[str],
-                failed: dict[str, str], start: float, say: Callback, png_analysis: bool = False) -> None:
+                failed: dict[str, str], start: float, say: Callback, png_analysis: bool = False,
+                threads: int | None = None) -> None:
     from distributed import as_completed
 
     link = dashboard_link(client)
@@ -403,7 +413,7 @@ def _render_all(out: Path, sweep: Sweep, todo: list[Item], client: Any, done: se
     futures = {}
     home = geometry_homes(todo, sorted(workers))
     for item in by_geometry(todo):  # a worker's items of one geometry one after another: its kept plans hit
-        task = item_task(out, sweep, item, per_host, png_analysis)
+        task = item_task(out, sweep, item, per_host, png_analysis, threads)
         fut = client.submit(render_item, task, key=f"prismlab-item-{item.id}-{item.digest[:12]}",
                             pure=False, workers=home.get(item.id), allow_other_workers=item.id in home)
         futures[fut] = item.id

@@ -61,7 +61,7 @@ def render_item(task: dict[str, Any]) -> dict[str, Any]:
         sys.path[:] = [p for p in sys.path if not _blender_scripts_dir(p)]
     from ..blender.render import render_fresh  # lazy: only workers import bpy
 
-    threads = _worker_threads(task.get("workers_per_host") or {})
+    threads = task.get("cycles_threads") or _worker_threads(task.get("workers_per_host") or {})
     tag = f"{item_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     staging = out / STAGING_DIR / tag  # the renderer makes it; nothing else is in it before
     scene_file = out / STAGING_DIR / f"{tag}.toml"
