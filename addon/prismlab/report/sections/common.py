@@ -7,8 +7,11 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ...outputs.tables import Table
+from ..people import Col
 from ..plan import Run
 
+UM = 1000.0
+"""µm per mm."""
 QUICK_MARK = "QUICK RUN (--quick): small renders, accuracy goals not expected"
 
 
@@ -51,6 +54,11 @@ def records(table: Table) -> list[dict[str, Any]]:
 def by(table: Table, key: str) -> dict[Any, dict[str, Any]]:
     """The rows of ``table`` keyed by one column."""
     return {r[key]: r for r in records(table)}
+
+
+def columns(spec) -> tuple[tuple[str, ...], list[Col]]:
+    """A table's machine columns and its people's columns from (name, heading or None) pairs."""
+    return tuple(name for name, _ in spec), [Col(name, head) for name, head in spec]
 
 
 def worst_of(items: list[tuple[Any, float]]) -> tuple[Any, float]:

@@ -12,9 +12,8 @@ from .. import model_tables as mt
 from ...analysis import aerial_quantities as aq
 from ..document import Section, accuracy, claim, figure, number
 from ..people import Col, view
-from .common import Context, by, records, with_u, worst_of
+from .common import UM, Context, by, records, with_u, worst_of
 
-UM = 1000.0
 ARCSEC = w.ARCMIN / 60.0
 RATIO_GOAL_PERCENT = 0.05
 """Ratios of deviations (Table 3, Fig. 1's eps_P/eps_0) held to 0.05 % of exact."""
