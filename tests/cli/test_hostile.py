@@ -246,7 +246,7 @@ def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path
     """A detections file with a bad last row is read only as far as 10 rows a true image of the sweep (and the
     slack) allow: a file of more rows is refused by its line count before a number of the rows beyond is read
     (at 100 a true image, a 32 MiB file with a bad last row against 204 items of Fig. 6 took 3-3.5 CPU s)."""
-    from prismlab.scene import bounded
+    from prismlab.scene import bounded_csv as bounded
     from prismlab.studies import score
 
     monkeypatch.setattr(score, "DETECTIONS_SLACK_ROWS", 50)

@@ -294,7 +294,7 @@ def test_plain_detections_read_as_the_csv_module_reads_them(tmp_path, monkeypatc
     """A plain file (its columns checked whole) and the same rows quoted (read by ``csv``, row by row) give the
     same detections, keys and order; across chunks (of 64 KiB here) a bad row is named by its line, the first
     one first."""
-    from prismlab.scene import bounded
+    from prismlab.scene import bounded_csv as bounded
     from prismlab.studies.score import read_detections
 
     monkeypatch.setattr(bounded, "CSV_CHUNK_BYTES", 64 << 10)
@@ -356,10 +356,10 @@ def test_an_output_folder_of_another_sweep_is_refused_without_force(fake_sweep, 
 
 
 def test_plain_floats_reads_every_cell_as_float_does():
-    """``bounded.plain_floats`` (Clinger's fast path for <= 15 digits, ``astype(float)`` for the rest) gives
+    """``bounded_csv.plain_floats`` (Clinger's fast path for <= 15 digits, ``astype(float)`` for the rest) gives
     ``float``'s value bit for bit, signed zeros, 15 and 16 digits, exponents and junk included, and refuses
     what ``float`` refuses."""
-    from prismlab.scene.bounded import plain_floats
+    from prismlab.scene.bounded_csv import plain_floats
 
     rng = np.random.default_rng(11)
     cells = [f"{v:.{int(rng.integers(0, 13))}f}" for v in rng.uniform(-5000, 5000, 20000)]

@@ -1,5 +1,5 @@
 """The one bounded reader of every input file: scene and sweep files (TOML), a render folder's ``scene.json``
-and EXR header strings and a sweep's records (JSON), detections and truth tables (CSV).
+and EXR header strings and a sweep's records (JSON), detections and truth tables (CSV: ``bounded_csv``).
 
 Before anything is parsed: a regular file (opened without blocking: a FIFO or a device is refused, never waited
 on), at most ``max_bytes``, UTF-8 without NUL, at most ``max_lines`` lines of at most ``max_line_chars``
@@ -10,7 +10,6 @@ string.  Every refusal is one ``SpecError`` naming the file (and the key), one t
 """
 from __future__ import annotations
 
-import csv
 import json
 import os
 import re
@@ -18,7 +17,7 @@ import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from .errors import SpecError, shorten
 
@@ -48,7 +47,8 @@ DETECTIONS = Bounds("detections file", 32 << 20, 2_000_000, 1_000)
 TRUTH_TABLE = Bounds("truth table", 4 << 20, 20_000, 1_000)
 
 
-def _error(source: Any, message: str, key: str = "") -> SpecError:
+def refusal(source: Any, message: str, key: str = "") -> SpecError:
+    """The one-line refusal of an input file (``source``), naming its ``key`` if any."""
     return SpecError(str(source), key, message)
 
 
@@ -57,36 +57,36 @@ def _error(source: Any, message: str, key: str = "") -> SpecError:
 
 def read_bytes(path: str | Path, bounds: Bounds) -> bytes:
     """The bytes of a regular file of at most ``bounds.max_bytes``."""
-    fd = _open_regular(path, bounds)
+    fd = open_regular(path, bounds)
     try:
         with os.fdopen(os.dup(fd), "rb") as fh:
             data = fh.read(bounds.max_bytes + 1)
     except OSError as exc:
-        raise _error(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
+        raise refusal(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
     finally:
         os.close(fd)
     if len(data) > bounds.max_bytes:
-        raise _error(path, f"the {bounds.what} has more than {bounds.max_bytes} bytes")
+        raise refusal(path, f"the {bounds.what} has more than {bounds.max_bytes} bytes")
     return data
 
 
-def _open_regular(path: str | Path, bounds: Bounds) -> int:
+def open_regular(path: str | Path, bounds: Bounds) -> int:
     """A descriptor of ``path`` if it is a regular file within the size bound."""
     try:
         fd = os.open(str(path), os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
-        raise _error(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
+        raise refusal(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
     try:
         info = os.fstat(fd)
     except OSError as exc:
         os.close(fd)
-        raise _error(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
+        raise refusal(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
     if not stat.S_ISREG(info.st_mode):
         os.close(fd)
-        raise _error(path, f"cannot read the {bounds.what}: not a regular file")
+        raise refusal(path, f"cannot read the {bounds.what}: not a regular file")
     if info.st_size > bounds.max_bytes:
         os.close(fd)
-        raise _error(path, f"the {bounds.what} has {info.st_size} bytes; at most {bounds.max_bytes} are read")
+        raise refusal(path, f"the {bounds.what} has {info.st_size} bytes; at most {bounds.max_bytes} are read")
     return fd
 
 
@@ -95,7 +95,7 @@ def decode(data: bytes, source: Any, bounds: Bounds) -> str:
     try:
         text = data.decode("utf-8-sig")  # a leading byte-order mark (some editors write one) is not text
     except UnicodeDecodeError as exc:
-        raise _error(source, f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+        raise refusal(source, f"not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
     check_text(text, source, bounds)
     return text
 
@@ -103,17 +103,17 @@ def decode(data: bytes, source: Any, bounds: Bounds) -> str:
 def check_text(text: str, source: Any, bounds: Bounds) -> None:
     """No NUL, at most ``max_lines`` lines of at most ``max_line_chars`` characters."""
     if len(text) > bounds.max_bytes:
-        raise _error(source, f"the {bounds.what} has more than {bounds.max_bytes} characters")
+        raise refusal(source, f"the {bounds.what} has more than {bounds.max_bytes} characters")
     if "\x00" in text:
         line = text.count("\n", 0, text.index("\x00")) + 1
-        raise _error(source, f"a NUL character on line {line}; the {bounds.what} must be text")
+        raise refusal(source, f"a NUL character on line {line}; the {bounds.what} must be text")
     lines = text.count("\n") + 1
     if lines > bounds.max_lines:
-        raise _error(source, f"the {bounds.what} has {lines} lines; at most {bounds.max_lines}")
+        raise refusal(source, f"the {bounds.what} has {lines} lines; at most {bounds.max_lines}")
     if len(text) > bounds.max_line_chars:
         longest = max(map(len, text.split("\n")))
         if longest > bounds.max_line_chars:
-            raise _error(source, f"the {bounds.what} has a line of {longest} characters; "
+            raise refusal(source, f"the {bounds.what} has a line of {longest} characters; "
                          f"at most {bounds.max_line_chars}")
 
 
@@ -137,7 +137,7 @@ def check_structure(text: str, source: Any, bounds: Bounds, syntax: str) -> None
         long_key = re.search(f"{_PART}(?:{_DOT}{_PART}){{{bounds.max_key_parts}}}", bare)
         if long_key:
             run = re.compile(f"{_PART}(?:{_DOT}{_PART})*+").match(bare, long_key.start()).group()
-            raise _error(source, f"a dotted key of {run.count('.') + 1} parts on line "
+            raise refusal(source, f"a dotted key of {run.count('.') + 1} parts on line "
                          f"{bare.count(chr(10), 0, long_key.start()) + 1}; at most {bounds.max_key_parts}")
     else:
         bare = _JSON_STRINGS.sub("s", text)
@@ -147,7 +147,7 @@ def check_structure(text: str, source: Any, bounds: Bounds, syntax: str) -> None
         brackets = brackets.replace("()", "")
         depth += 1
     if depth + brackets.count("(") > bounds.max_depth:  # unclosed openers nest as deep as they go
-        raise _error(source, f"not a usable {bounds.what} (nested too deeply: more than {bounds.max_depth} levels)")
+        raise refusal(source, f"not a usable {bounds.what} (nested too deeply: more than {bounds.max_depth} levels)")
 
 
 def _check_strings(value: Any, source: Any, where: str = "") -> None:
@@ -157,12 +157,12 @@ def _check_strings(value: Any, source: Any, where: str = "") -> None:
         where, value = stack.pop()
         if isinstance(value, str):
             if "\x00" in value:
-                raise _error(source, "a NUL character in a string; not allowed", where)
+                raise refusal(source, "a NUL character in a string; not allowed", where)
         elif isinstance(value, dict):
             for k, v in value.items():
                 name = f"{where}.{k}" if where else str(k)
                 if "\x00" in str(k):
-                    raise _error(source, "a NUL character in a key name; not allowed", name)
+                    raise refusal(source, "a NUL character in a key name; not allowed", name)
                 stack.append((name, v))
         elif isinstance(value, list):
             stack.extend((where, v) for v in value)
@@ -180,11 +180,11 @@ def _parse(text: str, source: Any, bounds: Bounds, syntax: str) -> Any:
     try:
         data = tomllib.loads(text) if toml else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise _error(source, f"not valid {'TOML' if toml else 'JSON'} ({exc})") from None
+        raise refusal(source, f"not valid {'TOML' if toml else 'JSON'} ({exc})") from None
     except RecursionError:
-        raise _error(source, f"not a usable {what} (nested too deeply)") from None
+        raise refusal(source, f"not a usable {what} (nested too deeply)") from None
     except (ValueError, MemoryError) as exc:  # e.g. an integer literal beyond Python's digit limit
-        raise _error(source, f"not a usable {what} ({shorten(str(exc))})") from None
+        raise refusal(source, f"not a usable {what} ({shorten(str(exc))})") from None
     _check_strings(data, source)
     return data
 
@@ -207,283 +207,3 @@ def parse_json(text: str, source: Any, bounds: Bounds) -> Any:
 def load_json(path: str | Path, bounds: Bounds) -> Any:
     """Read and parse a JSON file within ``bounds``."""
     return parse_json(decode(read_bytes(path, bounds), path, bounds), path, bounds)
-
-
-# --------------------------------------------------------------------------- CSV
-
-
-CSV_CHUNK_BYTES = 1 << 20
-
-
-def csv_chunks(path: str | Path, bounds: Bounds) -> Iterator[CsvChunk]:
-    """A CSV file about 1 MiB of whole lines at a time (``CsvChunk``): each chunk is bounded (lines, their
-    length, UTF-8, NUL) before it is parsed, in C-speed passes, so memory stays small and time linear
-    whatever the file."""
-    fd = _open_regular(path, bounds)
-    with os.fdopen(fd, "rb") as fh:
-        number, rest, first = 0, b"", True
-        while True:
-            try:
-                block = fh.read(CSV_CHUNK_BYTES)
-            except OSError as exc:
-                raise _error(path, f"cannot read the {bounds.what} ({exc.strerror})") from None
-            data = rest + block
-            cut = data.rfind(b"\n") + 1 if block else len(data)
-            if block and cut == 0 and len(data) > 4 * bounds.max_line_chars:
-                raise _error(path, f"line {number + 1} is longer than {bounds.max_line_chars} characters")
-            piece, rest = data[:cut], data[cut:]
-            if not piece:
-                if not block:
-                    return
-                continue
-            if first:
-                piece, first = piece.removeprefix(b"\xef\xbb\xbf"), False  # a byte-order mark is not text
-            chunk = _ascii_chunk(piece, number, path, bounds)
-            if chunk is None:
-                chunk = CsvChunk(_csv_lines(piece, number, path, bounds), number, path)
-            yield chunk
-            number += chunk.count
-
-
-def _ascii_chunk(piece: bytes, number: int, path: Any, bounds: Bounds) -> CsvChunk | None:
-    """The chunk of an ASCII ``piece`` without NUL or CR, bounded as ``_csv_lines`` bounds it, from its bytes
-    (newlines found in one numpy pass; the text split into lines only if a reader asks for them); None for any
-    other piece (``_csv_lines`` then reads it, and names what is wrong)."""
-    import numpy as np
-
-    if not piece.isascii() or b"\x00" in piece or b"\r" in piece:
-        return None
-    data = np.frombuffer(piece, np.uint8)
-    ends = np.flatnonzero(data == 10)
-    if not piece.endswith(b"\n"):
-        ends = np.append(ends, len(piece))
-    count = len(ends)
-    if number + count > bounds.max_lines:
-        raise _error(path, f"the {bounds.what} has more than {bounds.max_lines} lines")
-    widths = np.diff(ends, prepend=-1) - 1
-    if count and int(widths.max()) > bounds.max_line_chars:
-        k = int(np.argmax(widths > bounds.max_line_chars))
-        raise _error(path, f"line {number + k + 1} is longer than {bounds.max_line_chars} characters")
-    return CsvChunk(None, number, path, piece, count)
-
-
-class CsvChunk:
-    """Whole lines of a CSV file that start after line ``number``: its ``rows`` (blank lines and ``#`` comments
-    left out) with their line ``numbers``; and, when the chunk is *plain* (no quote, comment, blank line or CR:
-    the rows are the lines split at commas, as ``csv`` would split them), its ``cells`` without a list per
-    row, for a reader that checks each column whole."""
-
-    def __init__(self, lines: list[str] | None, number: int, path: Any, data: bytes | None = None,
-                 count: int | None = None):
-        """From its ``lines``, or from the ``data`` of ``count`` ASCII lines (``_ascii_chunk``; the lines then
-        split from it only when asked for)."""
-        self.number, self.path, self._lines = number, path, lines
-        if data is None:
-            joined = "\n".join(lines or [])
-            self.count, self._ascii = len(lines or []), None
-            self.plain = ('"' not in joined and "#" not in joined and "\n\n" not in joined and "\r" not in joined
-                          and bool(not lines or lines[0] and lines[-1]) and not joined.isspace())
-        else:
-            body = data.removesuffix(b"\n")
-            self.count, self._ascii = int(count or 0), body
-            self.plain = (b'"' not in body and b"#" not in body and b"\n\n" not in body and b"\r" not in body
-                          and not body.startswith(b"\n") and not body.isspace() and bool(body))
-        self._parsed: tuple[list[int], list[list[str]]] | None = None
-
-    @property
-    def lines(self) -> list[str]:
-        if self._lines is None:
-            self._lines = self._ascii.decode("ascii").split("\n") if self.count else []
-        return self._lines
-
-    def _parse(self) -> tuple[list[int], list[list[str]]]:
-        if self._parsed is None:
-            if self.plain:
-                self._parsed = (list(range(self.number + 1, self.number + len(self.lines) + 1)),
-                                [line.split(",") for line in self.lines])
-            else:
-                self._parsed = _csv_parse(self.lines, self.number, self.path)
-        return self._parsed
-
-    @property
-    def numbers(self) -> list[int]:
-        return self._parse()[0]
-
-    @property
-    def rows(self) -> list[list[str]]:
-        return self._parse()[1]
-
-    def first_row(self) -> tuple[int, list[str]] | None:
-        """(line number, cells) of the chunk's first row, if it has one."""
-        if self.plain:
-            if self._ascii is not None:
-                return (self.number + 1, self._ascii.split(b"\n", 1)[0].decode("ascii").split(","))
-            return (self.number + 1, self.lines[0].split(",")) if self.lines else None
-        return (self.numbers[0], self.rows[0]) if self.rows else None
-
-    def cells(self, skip: int = 0) -> PlainCells | None:
-        """The cells of the rows after the first ``skip`` (``PlainCells``), if the chunk is plain ASCII and each
-        of those rows has as many cells as the first; else None (read ``rows``)."""
-        if not self.plain or self.count <= skip:
-            return None
-        if self._ascii is not None:
-            body = self._ascii
-            for _ in range(skip):
-                body = body[body.index(b"\n") + 1:]
-            return PlainCells.of(body)
-        return PlainCells.of("\n".join(self.lines[skip:]))
-
-
-class PlainCells:
-    """The cells of plain ASCII rows of as many cells each, as byte ranges of their text (``start``, ``end``:
-    rows x cells), found in whole-array passes: for a reader that checks each column whole."""
-
-    MAX_CELL = 64  # wider cells are left to the rows
-
-    def __init__(self, data: Any, start: Any, end: Any):
-        self.data, self.start, self.end = data, start, end
-
-    @classmethod
-    def of(cls, text: str | bytes) -> PlainCells | None:
-        import numpy as np
-
-        if not text.isascii():
-            return None
-        raw = (text.encode("ascii") if isinstance(text, str) else text) + b"\n"
-        data = np.frombuffer(raw, np.uint8)
-        sep = np.flatnonzero((data == ord(",")) | (data == ord("\n")))
-        rows = raw.count(b"\n")
-        if len(sep) % rows:
-            return None
-        kinds = data[sep].reshape(rows, -1)
-        if not ((kinds[:, :-1] == ord(",")).all() and (kinds[:, -1] == ord("\n")).all()):
-            return None
-        start = np.concatenate(([0], sep[:-1] + 1))
-        return cls(data, start.reshape(kinds.shape), sep.reshape(kinds.shape))
-
-    @property
-    def fields(self) -> int:
-        return self.start.shape[1]
-
-    def _column(self, c: int) -> tuple[Any, Any, Any, int] | None:
-        """Column ``c``'s (text padded past its end, starts, widths, the widest), None if wider than MAX_CELL."""
-        import numpy as np
-
-        start, end = self.start[:, c], self.end[:, c]
-        widths = end - start
-        width = max(int(widths.max(initial=0)), 1)
-        if width > self.MAX_CELL:
-            return None
-        return np.concatenate((self.data, np.zeros(width, np.uint8))), start, widths, width
-
-    def texts(self, c: int, rows: Any = None) -> Any:
-        """Column ``c`` (its ``rows``: all by default) as fixed-width bytes (numpy ``S``: ``astype(float)``
-        reads each as ``float`` reads the cell), None if a cell is wider than ``MAX_CELL``: gathered a byte
-        column at a time (whole-array passes), the bytes past each cell's end zeroed."""
-        import numpy as np
-
-        column = self._column(c)
-        if column is None:
-            return None
-        padded, start, widths, width = column
-        if rows is not None:
-            start, widths = start[rows], widths[rows]
-        cells = np.zeros((width, len(start)), np.uint8)
-        for j in range(width):
-            np.copyto(cells[j], padded[start + j], where=widths > j)
-        return np.ascontiguousarray(cells.T).view(f"S{width}").ravel()
-
-    def floats(self, c: int) -> Any:
-        """``plain_floats`` of column ``c`` (``float``'s value of every cell bit for bit; ``ValueError`` where
-        ``float`` refuses one), None if a cell is wider than ``MAX_CELL``."""
-        texts = self.texts(c)
-        return None if texts is None else plain_floats(texts)
-
-
-def plain_floats(texts: Any) -> Any:
-    """``texts.astype(float)`` (fixed-width ASCII cells; ``ValueError`` where ``float`` refuses one), read
-    faster where it is exact: a cell of an optional sign, at most 15 digits and at most one point is the
-    integer of its digits (exact: < 2**53) divided by a power of ten <= 10**15 (exact), one correctly rounded
-    division, which is the correctly rounded value ``float`` gives (Clinger's fast path); every other cell
-    (exponents, spaces, ``inf``, more digits, junk) goes to ``astype(float)``."""
-    import numpy as np
-
-    columns = np.ascontiguousarray(np.frombuffer(texts.tobytes(), np.uint8).reshape(len(texts), texts.dtype.itemsize).T)
-    return _clinger(columns, len(texts), lambda rows: texts[rows])
-
-
-def _clinger(columns: Any, n: int, cells_of: Any) -> Any:
-    """``plain_floats`` of ``n`` cells given as their byte ``columns`` (the j-th bytes of every cell, 0 past its
-    end), ``cells_of(rows)`` their fixed-width bytes for the cells not on the fast path."""
-    import numpy as np
-
-    fast, ended, seen_point = np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool)
-    digits, after_point = np.zeros(n, np.int16), np.zeros(n, np.int16)
-    mantissa, negative = np.zeros(n), np.zeros(n, bool)
-    for j, byte in enumerate(columns):  # one byte column at a time: whole-array passes of n bytes
-        value = byte - np.uint8(ord("0"))
-        is_digit = value < 10
-        is_point = byte == ord(".")
-        is_end = byte == 0
-        allowed = is_digit | is_point | is_end
-        if j == 0:
-            negative = byte == ord("-")
-            allowed |= negative | (byte == ord("+"))
-        fast &= allowed & ~(ended & ~is_end) & ~(is_point & seen_point)
-        ended |= is_end
-        seen_point |= is_point
-        digits += is_digit
-        after_point += is_digit & seen_point
-        mantissa = np.where(is_digit, mantissa * 10.0 + value, mantissa)
-        if j >= 15:  # a cell of more than 15 digits is read by astype: stop once no cell is still fast
-            fast &= digits <= 15
-            if not fast.any():
-                break
-    fast &= (digits >= 1) & (digits <= 15)
-    values = mantissa / (10.0 ** np.arange(16))[np.minimum(after_point, 15)]
-    values = np.where(negative, -values, values)
-    slow = np.flatnonzero(~fast)
-    if len(slow):
-        values[slow] = cells_of(slow).astype(float)
-    return values
-
-
-def _csv_parse(lines: list[str], number: int, path: Any) -> tuple[list[int], list[list[str]]]:
-    """(line numbers, rows) of a chunk's lines that is not plain (``CsvChunk``): blank lines and comments left
-    out, quoted fields read by ``csv``."""
-    keep = [k for k, line in enumerate(lines) if line and not line.startswith("#") and not line.isspace()]
-    try:
-        rows = list(csv.reader([lines[k] for k in keep], strict=True))
-    except csv.Error as exc:
-        raise _error(path, f"not a CSV table ({exc})") from None
-    if len(rows) != len(keep):  # a quoted field across lines
-        raise _error(path, f"a quoted field spans lines after line {number + 1}; not a table of rows")
-    return [number + k + 1 for k in keep], rows
-
-
-def _csv_lines(piece: bytes, number: int, path: Any, bounds: Bounds) -> list[str]:
-    """The lines of a chunk of whole lines that starts after line ``number``, each within the bounds."""
-    newline, nul = b"\n", b"\x00"
-    if nul in piece:
-        line = number + piece.count(newline, 0, piece.index(nul)) + 1
-        raise _error(path, f"line {line}: a NUL character; the {bounds.what} must be text")
-    try:
-        text = piece.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = number + piece.count(newline, 0, exc.start) + 1
-        raise _error(path, f"line {line}: not UTF-8 text ({exc.reason})") from None
-    lines = text.replace("\r\n", "\n").split("\n")
-    if lines[-1] == "":
-        lines.pop()
-    if number + len(lines) > bounds.max_lines:
-        raise _error(path, f"the {bounds.what} has more than {bounds.max_lines} lines")
-    if max(map(len, lines), default=0) > bounds.max_line_chars:
-        k = next(k for k, line in enumerate(lines) if len(line) > bounds.max_line_chars)
-        raise _error(path, f"line {number + k + 1} is longer than {bounds.max_line_chars} characters")
-    return lines
-
-
-def csv_rows(path: str | Path, bounds: Bounds) -> Iterator[tuple[int, list[str]]]:
-    """(line number, cells) of every row of a CSV file that is not blank or a ``#`` comment (``csv_chunks``)."""
-    for chunk in csv_chunks(path, bounds):
-        yield from zip(chunk.numbers, chunk.rows)

@@ -14,8 +14,8 @@ from typing import Any, Callable, Mapping
 from .errors import SpecError, shorten
 from . import parts
 from .bounded import (DETECTIONS, EXR_HEADER, ITEM_RECORD, SCENE_FILE, SCENE_RECORD, SWEEP_FILE, SWEEP_RECORD,  # noqa: F401
-                      TRUTH_TABLE, Bounds, CsvChunk, PlainCells, csv_chunks, csv_rows, load_json, load_toml, parse_json, parse_toml,
-                      plain_floats, read_bytes)
+                      TRUTH_TABLE, Bounds, load_json, load_toml, parse_json, parse_toml, read_bytes)
+from .bounded_csv import CsvChunk, PlainCells, csv_chunks, csv_rows, plain_floats  # noqa: F401
 from .model import (BACKLIGHT_RANGE, MAX_AZIMUTH_DEG, MAX_HOLE_SEGMENTS, MAX_LENGTH_MM, MAX_OPTICS, MAX_PIXELS,
                     MAX_REDUCTION, MAX_RESOLUTION_PX, MAX_SAMPLES, MAX_SEED, MAX_THREADS, PAPER_FIGURES, Camera, Render,
                     Scene)
