@@ -255,8 +255,8 @@ def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path
     images = good.count("\n") - 1
     row = good.splitlines()[1] + "\n"
     cells = []
-    monkeypatch.setattr(bounded, "plain_floats", lambda texts, real=bounded.plain_floats:
-                        cells.append(len(texts)) or real(texts))
+    monkeypatch.setattr(bounded, "_clinger", lambda columns, n, cells_of, real=bounded._clinger:
+                        cells.append(n) or real(columns, n, cells_of))
     path = tmp_path / "beyond.csv"
     path.write_text(good + row * (9 * images + 51) + "0000,during,1,2\n")  # 10 a true image + 52 rows
     rc, _, err = _run(capfd, ["score", out, "--detections", path])

@@ -176,10 +176,10 @@ class PlainCells:
             return None
         return np.concatenate((self.data, np.zeros(width, np.uint8))), start, widths, width
 
-    def texts(self, c: int, rows: Any = None) -> Any:
-        """Column ``c`` (its ``rows``: all by default) as fixed-width bytes (numpy ``S``: ``astype(float)``
-        reads each as ``float`` reads the cell), None if a cell is wider than ``MAX_CELL``: gathered a byte
-        column at a time (whole-array passes), the bytes past each cell's end zeroed."""
+    def _byte_columns(self, c: int, rows: Any = None) -> Any:
+        """Column ``c``'s cells (its ``rows``: all by default) as byte columns (width x cells: the j-th byte of
+        every cell, 0 past its end), None if a cell is wider than ``MAX_CELL``: gathered a byte column at a time
+        (whole-array passes)."""
         import numpy as np
 
         column = self._column(c)
@@ -191,13 +191,30 @@ class PlainCells:
         cells = np.zeros((width, len(start)), np.uint8)
         for j in range(width):
             np.copyto(cells[j], padded[start + j], where=widths > j)
-        return np.ascontiguousarray(cells.T).view(f"S{width}").ravel()
+        return cells
+
+    def texts(self, c: int, rows: Any = None) -> Any:
+        """Column ``c`` (its ``rows``: all by default) as fixed-width bytes (numpy ``S``: ``astype(float)``
+        reads each as ``float`` reads the cell), None if a cell is wider than ``MAX_CELL``, the bytes past each
+        cell's end zeroed."""
+        columns = self._byte_columns(c, rows)
+        return None if columns is None else _fixed_width(columns)
 
     def floats(self, c: int) -> Any:
         """``plain_floats`` of column ``c`` (``float``'s value of every cell bit for bit; ``ValueError`` where
-        ``float`` refuses one), None if a cell is wider than ``MAX_CELL``."""
-        texts = self.texts(c)
-        return None if texts is None else plain_floats(texts)
+        ``float`` refuses one), None if a cell is wider than ``MAX_CELL``: read from its byte columns as they are
+        gathered (no transpose to fixed-width cells and back)."""
+        columns = self._byte_columns(c)
+        if columns is None:
+            return None
+        return _clinger(columns, columns.shape[1], lambda rows: _fixed_width(columns[:, rows]))
+
+
+def _fixed_width(columns: Any) -> Any:
+    """Byte ``columns`` (width x cells) as fixed-width bytes (numpy ``S``), one per cell."""
+    import numpy as np
+
+    return np.ascontiguousarray(columns.T).view(f"S{len(columns)}").ravel()
 
 
 def plain_floats(texts: Any) -> Any:
