@@ -23,26 +23,41 @@ def edge_pixels(scene: Scene, board, pose: Pose) -> np.ndarray:
     a pixel is marked when a point lies within the tolerance plus the chord step of its square."""
     w, h = scene.camera.resolution_px
     mask = np.zeros((h, w), bool)
-    margin = EDGE_TOLERANCE_PX + _EDGE_STEP_PX
     lines = board.edges_mm()
     straight = [k for k, line in enumerate(lines) if len(line) == 2]
     if straight:  # a straight edge: exact points every _EDGE_SAMPLE_PX along it
         ends = pinhole_points_px(scene, np.concatenate([lines[k] for k in straight]), pose).reshape(-1, 2, 2)
-        for k, (a, b) in zip(straight, ends):
-            n = max(2, int(np.ceil(np.hypot(*(b - a)) / _EDGE_SAMPLE_PX)) + 1)
-            f = np.linspace(0.0, 1.0, n)[:, None]
-            lines[k] = lines[k][0] + f * (lines[k][1] - lines[k][0])
+        dense = _along(np.stack([lines[k] for k in straight]), ends)
+        for k, points in zip(straight, dense):
+            lines[k] = points
     traced = board_points_px(scene, np.concatenate(lines), pose)  # every point at once, each its own solve
-    for poly in np.split(traced, np.cumsum([len(line) for line in lines])[:-1]):
-        seg = np.hypot(*(poly[1:] - poly[:-1]).T)
-        pieces = np.maximum(1, np.ceil(seg / _EDGE_STEP_PX).astype(int))
-        t = np.concatenate([np.arange(k) / k for k in pieces] + [np.ones(1)])
-        start = np.r_[np.repeat(poly[:-1], pieces, axis=0), poly[-1:]]
-        step = np.r_[np.repeat(poly[1:] - poly[:-1], pieces, axis=0), np.zeros((1, 2))]
-        t[-1] = 0.0
-        points = start + step * t[:, None]
-        mark_pixels(mask, points, margin)
+    mark_pixels(mask, _chords(traced, np.array([len(line) for line in lines])), EDGE_TOLERANCE_PX + _EDGE_STEP_PX)
     return mask
+
+
+def _along(segments_mm: np.ndarray, ends_px: np.ndarray) -> list[np.ndarray]:
+    """Each straight edge (S, 2, 2) mm as points every _EDGE_SAMPLE_PX or less of its image (ends ``ends_px``),
+    ends included (``np.linspace``'s values: i / (n - 1), the last 1)."""
+    n = np.maximum(2, np.ceil(np.hypot(*(ends_px[:, 1] - ends_px[:, 0]).T) / _EDGE_SAMPLE_PX).astype(int) + 1)
+    first = np.repeat(np.cumsum(n) - n, n)
+    i = np.arange(n.sum()) - first
+    f = i * np.repeat(1.0 / (n - 1), n)
+    f[np.cumsum(n) - 1] = 1.0
+    a, b = np.repeat(segments_mm[:, 0], n, axis=0), np.repeat(segments_mm[:, 1], n, axis=0)
+    return np.split(a + f[:, None] * (b - a), np.cumsum(n)[:-1])
+
+
+def _chords(points_px: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The points (N, 2) of polylines of ``lengths`` points each, joined by chords walked every _EDGE_STEP_PX
+    or less: each chord's start and the points between, and each polyline's last point."""
+    last = np.cumsum(lengths) - 1
+    joined = np.ones(len(points_px) - 1, bool)  # a point and the next: of one polyline
+    joined[last[:-1]] = False
+    start, step = points_px[:-1][joined], (points_px[1:] - points_px[:-1])[joined]
+    pieces = np.maximum(1, np.ceil(np.hypot(*step.T) / _EDGE_STEP_PX).astype(int))
+    t = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / np.repeat(pieces, pieces)
+    walked = np.repeat(start, pieces, axis=0) + np.repeat(step, pieces, axis=0) * t[:, None]
+    return np.concatenate([walked, points_px[last]])
 
 
 def _rectangle_points_mm(x0: float, y0: float, x1: float, y1: float, points_per_edge: int) -> np.ndarray:
