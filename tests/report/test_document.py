@@ -63,6 +63,22 @@ def test_rows_for_people_and_machines():
     assert len(md.splitlines()) == 5
 
 
+def test_a_rows_uncertainty_takes_the_rows_own_scale():
+    """u is given in the measured value's unit and scaled like the error, for accuracy and claim alike: a claim
+    whose error is in its own unit (scale 1) must not come out 1000 x (the old with_u's default scale)."""
+    mm = doc.accuracy("D_r", "4", 0.16255, 0.16253, 0.05, digits=5, u=0.00001)
+    assert mm.u == pytest.approx(0.02) and mm.cells()[5] == "+0.020 ± 0.020 µm"
+    ratio = doc.claim("ratio", "3", "< 1/20", 0.0481, 0.0480, True, "< 0.05", u=0.00005)
+    assert ratio.u == pytest.approx(0.0001) and ratio.error == pytest.approx(0.0001)
+    assert ratio.cells()[5] == "+0.0001 ± 0.0001"
+    percent = doc.claim("ε_P/ε₀", "2.1", "≈ 2", 1.7418, 1.7417, True, "0.05 %", scale=100 / 1.7417, error_unit="%",
+                        u=0.0002)
+    assert percent.u == pytest.approx(2 * 0.0002 * 100 / 1.7417)
+    assert percent.u / percent.error == pytest.approx(2 * 0.0002 / (1.7418 - 1.7417))
+    assert doc.claim("no u", "1", "", 1.0, 1.0, True, "").u is None
+    assert doc.accuracy("nan u", "1", 1.0, 1.0, 0.3, u=float("nan")).u is None
+
+
 def test_a_section_opens_with_what_washer_did(tmp_path):
     s = doc.Section("3", "Lens tipping", "He tipped a lens.", "", ("body\n",),
                     (doc.not_recreated("§3", "3", "negligible", "needs a lens"),))

@@ -76,23 +76,32 @@ class Row:
                 "ok": "" if self.ok is None else ("yes" if self.ok else "no"), "versus": self.versus}
 
 
+def expanded_u(u: float | None, scale: float) -> float | None:
+    """A row's U (k = 2) in its error unit from ``u``, the measured value's standard uncertainty in the
+    measured value's own unit: times the same ``scale`` as the row's error (None without a finite u)."""
+    return None if u is None or not math.isfinite(u) else 2.0 * u * scale
+
+
 def accuracy(item: str, section: str, measured: float | None, exact: float | None, limit: float, *,
              unit: str = "mm", digits: int = 4, scale: float = 1000.0, error_unit: str = "µm",
-             error_digits: int = 3, paper: float | str | None = None, versus: str = "", key: str = "") -> Row:
-    """A row held to |measured − exact| ≤ limit (``error_unit``); error = (measured − exact) × scale."""
+             error_digits: int = 3, paper: float | str | None = None, versus: str = "", key: str = "",
+             u: float | None = None) -> Row:
+    """A row held to |measured − exact| ≤ limit (``error_unit``); error = (measured − exact) × scale and
+    ``u``, the measured value's standard uncertainty in ``unit``, shown as ± 2 u × scale beside it."""
     error = None if measured is None or exact is None else (measured - exact) * scale
     ok = None if error is None else abs(error) <= limit
     return Row(item, section, unit, paper, measured, exact, digits, error, error_unit, error_digits,
-               f"within ±{limit:.3g} {error_unit}", ok, versus, key=key)
+               f"within ±{limit:.3g} {error_unit}", ok, versus, expanded_u(u, scale), key=key)
 
 
 def claim(item: str, section: str, paper: str, measured: float | None, exact: float | None, holds: bool | None,
           goal: str, *, unit: str = "", digits: int = 4, scale: float = 1.0, error_unit: str = "",
-          error_digits: int = 4, versus: str = "", key: str = "") -> Row:
-    """A claim of the paper checked: ``holds`` says whether the measured value bears it out (``goal`` in words)."""
+          error_digits: int = 4, versus: str = "", key: str = "", u: float | None = None) -> Row:
+    """A claim of the paper checked: ``holds`` says whether the measured value bears it out (``goal`` in words);
+    ``u`` as for ``accuracy``: in the measured value's unit, scaled like the error."""
     error = None if measured is None or exact is None else (measured - exact) * scale
     return Row(item, section, unit, paper, measured, exact, digits, error, error_unit or unit, error_digits,
-               goal, holds, versus, key=key)
+               goal, holds, versus, expanded_u(u, scale), key=key)
 
 
 def not_recreated(item: str, section: str, paper: str, why: str, key: str = "") -> Row:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from ..document import Section
 from ..people import plain, view
-from .common import Context, with_u
+from .common import Context
 
 
 def section(ctx: Context) -> Section:
@@ -61,10 +61,10 @@ def _footnote1_rows(ctx: Context):
     _, s = ctx.footnote1
     p, m, e = s["prentice_prism_dioptres"], s["prism_dioptres_measured"], s["prism_dioptres_exact"]
     after, before = result.analysis.error("after").rms_px, result.analysis.error("before").rms_px
-    return (with_u(claim("Footnote 1: the decentred element's equivalent prism (thin-prism fit) against Prentice's "
-                         "P = c F", "1", p, m, e, abs(m / p - 1.0) < PRENTICE_GOAL, "within 1 % of c F", unit="Δ",
-                         digits=5, error_digits=5, versus=f"exact {100 * (e / p - 1):+.3f} % from c F: the rule holds",
-                         key="fn1_prism"), s["prism_dioptres_measured_u"], 1.0),
+    return (claim("Footnote 1: the decentred element's equivalent prism (thin-prism fit) against Prentice's "
+                  "P = c F", "1", p, m, e, abs(m / p - 1.0) < PRENTICE_GOAL, "within 1 % of c F", unit="Δ",
+                  digits=5, error_digits=5, versus=f"exact {100 * (e / p - 1):+.3f} % from c F: the rule holds",
+                  key="fn1_prism", u=s["prism_dioptres_measured_u"]),
             claim("Footnote 1: `decentered_lens` rendered through the element, RMS against the exact trace", "1",
                   "— (a rendering goal)", after, 0.0, after - before <= ELEMENT_SHARE_GOAL_PX,
                   f"≤ the before's RMS + {ELEMENT_SHARE_GOAL_PX:g} px", unit="px", digits=4,

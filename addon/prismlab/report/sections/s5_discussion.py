@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from .. import lens
 from ..document import Section, claim, figure
-from .common import Context, with_u
+from .common import Context
 
 RESIDUAL_GOAL = 0.01
 """'Negligibly small in comparison to the initial values': the thin prism leaves < 1 % of the asymmetric distortion."""
@@ -15,11 +15,11 @@ def section(ctx: Context) -> Section:
     asym_m, asym_e = s["asymmetric_um"]["measured"], s["asymmetric_um"]["exact"]
     left_m, left_e = s["residual_thin_prism_um"]["measured"], s["residual_thin_prism_um"]["exact"]
     bc_m, bc_e = s["residual_brown_conrady_um"]["measured"], s["residual_brown_conrady_um"]["exact"]
-    rows = (with_u(claim("§5: residual after the thin-prism fit / the asymmetric distortion (RMS)", "5",
-                         "“negligibly small”", left_m / asym_m, left_e / asym_e, left_m / asym_m < RESIDUAL_GOAL,
-                         "< 1 %", digits=5, error_digits=5,
-                         versus=f"{left_e:.3f} µm of {asym_e:.1f} µm exact; Brown–Conrady's p1, p2 leave "
-                                f"{bc_e:.2f} µm", key="sec5_residual"), s["residual_over_asymmetric_measured_u"], 1.0),)
+    rows = (claim("§5: residual after the thin-prism fit / the asymmetric distortion (RMS)", "5",
+                  "“negligibly small”", left_m / asym_m, left_e / asym_e, left_m / asym_m < RESIDUAL_GOAL,
+                  "< 1 %", digits=5, error_digits=5,
+                  versus=f"{left_e:.3f} µm of {asym_e:.1f} µm exact; Brown–Conrady's p1, p2 leave "
+                         f"{bc_e:.2f} µm", key="sec5_residual", u=s["residual_over_asymmetric_measured_u"]),)
     text = (f"The asymmetric distortion the ideal lens cannot explain (the radial fit's residual): {asym_m:.3f} µm "
             f"RMS measured, {asym_e:.3f} µm exact. Washer's thin prism leaves {left_m:.4f} µm measured, "
             f"{left_e:.4f} µm exact ({100 * left_e / asym_e:.2f} % of it); Brown–Conrady's decentering (p1, p2 with "
