@@ -239,15 +239,20 @@ def _variants_aerial(a) -> dict[str, np.ndarray]:
                     for beta in betas for signed in (beta, -beta)]}.items()}
 
 
-def _correlations(a, stem: str) -> dict[str, np.ndarray]:
-    """The model's correlation matrix of each kind's z within one analysis: from the propagation's gradients
-    over every source (the shared known bias included, as in u), R = D^-1 G G^T D^-1."""
+def _correlations(a, stem: str) -> dict[str, dict[str, np.ndarray]]:
+    """The model of each kind's z within one analysis, from the propagation's gradients G over every source:
+    ``R`` its correlation matrix (the shared known bias included, as in u), R = D^-1 G G^T D^-1; ``f`` each z's
+    known-bias fraction and ``noise`` the correlation of its noise part (the shared source left out), so that
+    z = f + e, e ~ N(0, noise), in every analysis."""
     out = {}
+    prop = a.propagation
+    k = prop.sources - prop.shared
     for kind, values in (_variants_plate(a) if stem == "fig6" else _variants_aerial(a)).items():
-        g = np.array([a.propagation.gradients_of(v) for v in values])
+        g = np.array([prop.gradients_of(v) for v in values])
         cov = g @ g.T
         d = np.sqrt(np.diag(cov))
-        out[kind] = cov / np.outer(d, d)
+        noise = g[:, :k] / d[:, None]
+        out[kind] = {"R": cov / np.outer(d, d), "f": g[:, k:].sum(axis=1) / d, "noise": noise @ noise.T}
     return out
 
 
@@ -285,12 +290,36 @@ def _bootstrap(per_seed: list[np.ndarray], draws: int = 2000) -> dict[str, list[
             "within_2": [float(np.percentile(within, 5)), float(np.percentile(within, 95))]}
 
 
-def _stats_row(per_seed: list[list[float]], f: list[float] | None, r: np.ndarray | None = None) -> dict:
+def _measured_correlation(per_seed: list[list[float]], n: int) -> float | None:
+    """The mean correlation between two z of one analysis, measured over the seeds (the off-diagonal mean of
+    the seeds' correlation matrix, each z's mean over the seeds taken out)."""
+    z = np.array([v for v in per_seed if len(v) == n], float)
+    if n < 2 or len(z) < 3:
+        return None
+    c = np.corrcoef(z.T)
+    return float(c[np.triu_indices(n, 1)].mean())
+
+
+def _stats_row(per_seed: list[list[float]], f: list[float] | None, model: dict | None = None) -> dict:
     z = [v for values in per_seed for v in values]
     s = uncertainty.coverage_stats(z)
     s["honest"] = bool(STD_BOUNDS[0] <= s["std"] <= STD_BOUNDS[1] and WITHIN_BOUNDS[0] <= s["within_2"] <= WITHIN_BOUNDS[1])
     s["model_within_2"] = _model_within_2(f) if f is not None and len(f) == len(z) else None
     s["seeds_5_95"] = _bootstrap([np.asarray(v, float) for v in per_seed if len(v)])
+    r = None if model is None else model["R"]
+    s["model_at_seeds"] = None
+    s["correlation"] = None
+    if model is not None:
+        n = len(model["f"])
+        count = sum(1 for v in per_seed if len(v) == n)
+        null = uncertainty.coverage_null(model["f"], model["noise"], count)
+        s["model_at_seeds"] = {"seeds": count, "rms_5_50_95": null["rms"], "within_2_5_50_95": null["within_2"],
+                               "p_within_2_at_least": float(np.mean(null["within_2_draws"] >= s["within_2"] - 1e-12))}
+        if n > 1:
+            d = np.sqrt(np.diag(model["noise"]))
+            c = model["noise"] / np.outer(d, d)
+            s["correlation"] = {"model": float(c[np.triu_indices(n, 1)].mean()),
+                                "measured": _measured_correlation(per_seed, n)}
     w = _whitened(per_seed, r)
     s["whitened"] = None if w is None else {"count": int(w.size), "rms": float(np.sqrt(np.mean(w * w))),
                                             "within_2": float(np.mean(np.abs(w) <= 2.0))}
@@ -437,18 +466,23 @@ def main(argv=None) -> int:
               "bounds": {"std": STD_BOUNDS, "within_2": WITHIN_BOUNDS}, "rows": rows,
               "wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu, "load_average": load}
     lines = [f"| scene | method | quantity | z | RMS of z | mean z | within \\|z\\| <= 2 | outside: count (model) | honest "
-             "| model's within 2 | RMS, 5-95 % over seeds | within 2, 5-95 % over seeds | decorrelated: RMS "
-             "| decorrelated: within 2 |",
-             "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+             "| model's within 2 | model at these seeds: within 2, 5-50-95 % | model: P(share >= measured) "
+             "| correlation within a seed: model / measured | decorrelated: RMS | decorrelated: within 2 |",
+             "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
     for key, r in rows.items():
         s, m, k = key.split("/")
-        b = r["seeds_5_95"]
         model = "" if r["model_within_2"] is None else f"{100 * r['model_within_2']:.1f} %"
         outside = round(r["count"] * (1 - r["within_2"]))
         expected = "" if r["model_within_2"] is None else f" ({r['count'] * (1 - r['model_within_2']):.1f})"
+        null = r["model_at_seeds"]
+        null_cells = ("| |" if null is None else
+                      "{:.1f}-{:.1f}-{:.1f} % | {:.2f} |".format(*(100 * v for v in null["within_2_5_50_95"]),
+                                                              null["p_within_2_at_least"]))
+        c = r["correlation"]
+        corr_cell = "" if c is None or c["measured"] is None else f"{c['model']:.2f} / {c['measured']:.2f}"
         lines.append(f"| {s} | {m} | {k} | {r['count']} | {r['std']:.3f} | {r['mean']:+.3f} | "
                      f"{100 * r['within_2']:.1f} % | {outside}{expected} | {'yes' if r['honest'] else 'NO'} | {model} | "
-                     f"{b['rms'][0]:.2f}-{b['rms'][1]:.2f} | {100 * b['within_2'][0]:.1f}-{100 * b['within_2'][1]:.1f} % | "
+                     f"{null_cells} {corr_cell} | "
                      + ("| |" if r["whitened"] is None else
                         f"{r['whitened']['rms']:.3f} | {100 * r['whitened']['within_2']:.1f} % |"))
     lines.append("")

@@ -15,7 +15,7 @@ import pytest
 
 import small_scenes
 from prismlab.scene import reader
-from prismlab.analysis import distortion, synthetic
+from prismlab.analysis import distortion, synthetic, uncertainty
 from prismlab.analysis.blobs import find_blobs
 from prismlab.analysis.fit import measure_targets
 from prismlab.analysis.labels import label_exposures
@@ -269,3 +269,27 @@ def test_mirror_images_about_the_frame_centre_have_mirror_pixelisation_errors():
     assert max(sizes) > 1e-3
     # what is left is the noise model's floor on noise-free pixels: under 1 % of the largest image error
     assert max(us) < 0.01 * max(sizes) * a.scene.camera.pixel_pitch_mm, us
+
+
+def test_the_models_own_spread_of_the_coverage_share_counts_the_correlations_within_an_analysis():
+    """coverage_null: independent z give the binomial spread of the share within 2; z that share their
+    central images (correlation 0.7, Table 4's) spread far more at the same count; a known bias fraction f
+    gives the share 95.4 % turns into, the same as its closed form."""
+    seeds, n = 90, 6
+    alone = uncertainty.coverage_null(np.zeros(n), np.eye(n), seeds, draws=3000)
+    p = 0.9545
+    binomial = math.sqrt(p * (1 - p) / (seeds * n))
+    lo, mid, hi = alone["within_2"]
+    assert mid == pytest.approx(p, abs=0.004)
+    assert (hi - lo) / 2 == pytest.approx(1.645 * binomial, rel=0.15)
+    assert alone["rms"][1] == pytest.approx(1.0, abs=0.01)
+    r = np.full((n, n), 0.7) + 0.3 * np.eye(n)
+    shared = uncertainty.coverage_null(np.zeros(n), r, seeds, draws=3000)
+    assert shared["within_2"][2] - shared["within_2"][0] > 1.3 * (hi - lo)
+    assert shared["within_2"][0] < 0.935 and shared["within_2"][2] > 0.97
+    f = np.full(n, 0.6)
+    biased = uncertainty.coverage_null(f, (1 - f[0] ** 2) * np.eye(n), seeds, draws=2000)
+    phi = lambda x: 0.5 * (1 + math.erf(x / math.sqrt(2)))  # noqa: E731
+    s = math.sqrt(1 - 0.36)
+    assert biased["within_2"][1] == pytest.approx(phi((2 - 0.6) / s) - phi((-2 - 0.6) / s), abs=0.004)
+    assert biased["rms"][1] == pytest.approx(1.0, abs=0.02)

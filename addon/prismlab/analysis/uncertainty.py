@@ -206,3 +206,28 @@ def coverage_stats(z: Sequence[float]) -> dict[str, float]:
         return {"count": 0, "std": math.nan, "mean": math.nan, "within_2": math.nan}
     return {"count": int(z.size), "std": float(np.sqrt(np.mean(z * z))), "mean": float(np.mean(z)),
             "within_2": float(np.mean(np.abs(z) <= 2.0))}
+
+
+def coverage_null(f: Sequence[float], noise_cov: np.ndarray, seeds: int, draws: int = 2000,
+                  seed: int = 0) -> dict[str, Any]:
+    """What the uncertainty model itself predicts for the pooled z of one kind over ``seeds`` independent
+    analyses: each analysis' z = f + e, f its known-bias fractions (the same in every analysis; 0 for the fit)
+    and e ~ N(0, ``noise_cov``), the noise part of z's correlation matrix within one analysis (the central
+    images make it far from diagonal, so the z of one analysis are fewer independent draws than z).
+    Returns the 5 %, 50 % and 95 % points over ``draws`` simulated studies of the RMS of z and of the share
+    within |z| <= 2, and the draws' shares (for a tail probability of an observed share)."""
+    f = np.asarray(f, float)
+    cov = np.asarray(noise_cov, float)
+    vals, vecs = np.linalg.eigh(cov)
+    factor = vecs * np.sqrt(np.maximum(vals, 0.0))
+    rng = np.random.default_rng(seed)
+    rms, within = [], []
+    chunk = max(1, 2_000_000 // max(1, len(f) * seeds))
+    for start in range(0, draws, chunk):
+        z = f[:, None] + factor @ rng.standard_normal((min(chunk, draws - start), len(f), seeds))
+        rms.append(np.sqrt(np.mean(z * z, axis=(1, 2))))
+        within.append(np.mean(np.abs(z) <= 2.0, axis=(1, 2)))
+    rms, within = np.concatenate(rms), np.concatenate(within)
+    points = (5, 50, 95)
+    return {"rms": [float(v) for v in np.percentile(rms, points)],
+            "within_2": [float(v) for v in np.percentile(within, points)], "within_2_draws": within}
