@@ -385,6 +385,67 @@ def diagnose(out: Path, seeds: list[int], floor_px: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _errors(out: Path, seeds: list[int]) -> dict[str, list[dict[str, list]]]:
+    """Every seed's per-image rows (``_images``) by scene/method, in seed order."""
+    per: dict[str, list[dict[str, list]]] = {}
+    for seed in seeds:
+        path = out / "images" / f"seed{seed:03d}.json"
+        if path.is_file():
+            for key, images in json.loads(path.read_text()).items():
+                per.setdefault(key, []).append(images)
+    return per
+
+
+def diagnose_exposures(out: Path, seeds: list[int], floor_px: float) -> str:
+    """Why a kind's z land where they do, from the images' errors alone (``OUT/images``), per scene and method:
+    (1) the correlation over the seeds between each target's before and after errors (the two exposures
+    are rendered with the same seed, so where an after image falls on its before image's pixels — the aerial
+    bank's images move by about a pixel — they share their pixels' sampling patterns; the model takes the
+    exposures as independent), from the spread of after - before against after + before, each image's noise
+    (error - b) over its noise u; (2) the central images' draw along the principal section,
+    e.(C_a - C_b) over its noise u, e = (1, -1)/sqrt(2) in pixels (IV, toward the apex): about 70 % of the
+    variance of every Table 4 D_r and D_t of a seed (both are along e), one draw per seed; (3) the render
+    floor's share of Table 4's u^2 (it adds floor^2 per coordinate, 3 floor^2 to a D_r or D_t)."""
+    e = np.array([1.0, -1.0]) / math.sqrt(2.0)
+    n = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    lines = ["| scene / method | seeds | before-after correlation along e | along n | central draw e.(C_a - C_b): "
+             "RMS | kurtosis | beyond 2 (expected) | floor's share of Table 4's u^2 |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for key, rows in _errors(out, seeds).items():
+        diffs = {"e": [], "n": []}
+        sums = {"e": [], "n": []}
+        central, share = [], []
+        for images in rows:
+            for label, r in images.items():
+                if r[0] is None or r[6] is None:
+                    continue
+                r = np.array(r, float)
+                eb, ea = r[0:2] - r[4:6], r[6:8] - r[10:12]
+                vb, va = r[2:4] ** 2 - r[4:6] ** 2, r[8:10] ** 2 - r[10:12] ** 2
+                for name, d in (("e", e), ("n", n)):
+                    s_ = math.sqrt((d * d) @ (va + vb))
+                    diffs[name].append(d @ (ea - eb) / s_)
+                    sums[name].append(d @ (ea + eb) / s_)
+                if label == "0":
+                    central.append(e @ (ea - eb) / math.sqrt((e * e) @ (va + vb)))
+            if key.startswith("aerial") and "IV-45" in images:
+                u2 = sum((e * e) @ np.array(images["0"][s:s + 2]) ** 2 for s in (2, 8))
+                u2 += sum(0.25 * (e * e) @ np.array(images[f"{side}-45"][s:s + 2]) ** 2
+                          for side in ("IV", "III") for s in (2, 8))
+                share.append(3 * floor_px ** 2 / u2)
+
+        def rho(name: str) -> float:
+            q = np.mean(np.square(diffs[name])) / np.mean(np.square(sums[name]))
+            return (1 - q) / (1 + q)
+
+        c = np.array(central)
+        kurt = float(np.mean(c ** 4) / np.mean(c ** 2) ** 2) if c.size else math.nan
+        lines.append(f"| {key} | {len(rows)} | {rho('e'):+.3f} | {rho('n'):+.3f} | {math.sqrt(np.mean(c * c)):.3f} | "
+                     f"{kurt:.2f} | {int(np.sum(np.abs(c) > 2))} ({0.0455 * c.size:.1f}) | "
+                     + (f"{100 * np.mean(share):.1f} % |" if share else "|"))
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
@@ -401,7 +462,9 @@ def main(argv=None) -> int:
     if args.diagnose:
         from prismlab.analysis.fit import RENDER_FLOOR_PX
 
-        text = diagnose(args.out, list(range(args.first_seed, args.first_seed + args.seeds)), RENDER_FLOOR_PX)
+        seed_list = list(range(args.first_seed, args.first_seed + args.seeds))
+        text = (diagnose(args.out, seed_list, RENDER_FLOOR_PX) + "\n"
+                + diagnose_exposures(args.out, seed_list, RENDER_FLOOR_PX))
         (args.out / "diagnose.md").write_text(text)
         print(text)
         return 0
