@@ -79,6 +79,17 @@ def test_a_rows_uncertainty_takes_the_rows_own_scale():
     assert doc.accuracy("nan u", "1", 1.0, 1.0, 0.3, u=float("nan")).u is None
 
 
+def test_no_report_row_takes_its_uncertainty_through_a_default_scale():
+    """Every report row's U comes from accuracy/claim's u= keyword (the row's own scale): no section imports a
+    helper that scales u on its own."""
+    import pathlib
+
+    import prismlab.report.sections as sections
+
+    for path in sorted(pathlib.Path(sections.__file__).parent.glob("*.py")):
+        assert "with_u" not in path.read_text(encoding="utf-8"), path.name
+
+
 def test_a_section_opens_with_what_washer_did(tmp_path):
     s = doc.Section("3", "Lens tipping", "He tipped a lens.", "", ("body\n",),
                     (doc.not_recreated("§3", "3", "negligible", "needs a lens"),))

@@ -3,7 +3,7 @@ dicts, the --quick mark of the figures."""
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from ...outputs.tables import Table
@@ -64,10 +64,3 @@ def columns(spec) -> tuple[tuple[str, ...], list[Col]]:
 def worst_of(items: list[tuple[Any, float]]) -> tuple[Any, float]:
     """The (key, value) of the largest |value|."""
     return max(items, key=lambda kv: abs(kv[1]))
-
-
-def with_u(row, u_mm: float | None, scale: float = 1000.0):
-    """A summary row with the expanded uncertainty (k = 2) of its measured value, ``u_mm`` its standard
-    uncertainty in mm, in the row's error unit (µm; ``scale``: the row's own factor to its error unit, as
-    its error's, for a row not in mm)."""
-    return row if u_mm is None else replace(row, u=2.0 * u_mm * scale)

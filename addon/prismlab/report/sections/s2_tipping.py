@@ -12,7 +12,7 @@ from .. import model_tables as mt
 from ...analysis import aerial_quantities as aq
 from ..document import Section, accuracy, claim, figure, number
 from ..people import Col, view
-from .common import UM, Context, by, records, with_u, worst_of
+from .common import UM, Context, by, records, worst_of
 
 ARCSEC = w.ARCMIN / 60.0
 RATIO_GOAL_PERCENT = 0.05
@@ -290,33 +290,33 @@ def _summary_rows(ctx: Context, recovered: dict, fig1_table: Table, gap: tuple[f
     ratio_goal = D_GOAL_UM / (fe0[1] * UM) * 100.0
     worst_cell = next(r for r in records(t["compensation"]) if (r["curve"], r["beta_deg"]) == wc[0])
     return (
-        with_u(accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2",
-                         recovered["measured_mm"], recovered["scene_mm"], TIP_GOAL_UM, digits=5,
-                         paper=paper_values.FIG3_F_EPS_T_MM,
-                         versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½",
-                         key="tipping_f_eps_T"), recovered.get("measured_u_mm")),
-        with_u(claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
-                     f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
-                     abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1)
-                     * 100 <= ratio_goal, f"within ±{ratio_goal:.2f} % (0.3 µm of f ε₀)", unit="× ε₀", digits=4,
-                     scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e), error_unit="%",
-                     versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45"),
-               f1[45.0]["eps_P_ratio_45_measured_u"], 100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e)),
+        accuracy("Eqs. (1)–(3): f ε_T recovered from the tipped camera's photograph", "2",
+                  recovered["measured_mm"], recovered["scene_mm"], TIP_GOAL_UM, digits=5,
+                  paper=paper_values.FIG3_F_EPS_T_MM,
+                  versus="the scene's tip is the printed 0.162 mm; needs Eq. (3)'s missing ½",
+                  key="tipping_f_eps_T", u=recovered.get("measured_u_mm")),
+        claim("Fig. 1: ε_P at 45° against ε₀ (“almost double”)", "2.1", "≈ 2 ε₀",
+              f1[45.0]["eps_P_measured_arcmin"] / eps0_m, f1[45.0]["eps_P_exact_arcmin"] / eps0_e,
+              abs(f1[45.0]["eps_P_measured_arcmin"] / eps0_m / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e) - 1)
+              * 100 <= ratio_goal, f"within ±{ratio_goal:.2f} % (0.3 µm of f ε₀)", unit="× ε₀", digits=4,
+              scale=100.0 / (f1[45.0]["eps_P_exact_arcmin"] / eps0_e), error_unit="%",
+              versus="1.74: “almost double” is generous (Eq. (7): 1.7417)", key="fig1_eps_P_45",
+              u=f1[45.0]["eps_P_ratio_45_measured_u"]),
         accuracy("Fig. 2: f ε₀, the principal point from the principal point of autocollimation", "2.2", fe0[0],
                  fe0[1], D_GOAL_UM, digits=5, paper=paper_values.F_EPS0_MM,
                  versus="0.06545 printed to 0.001 mm", key="fig2_f_eps0"),
-        with_u(accuracy("Fig. 2: f ε_T at 45°, the point of symmetry", "2.2", f12[45.0]["f_eps_T_measured_mm"],
-                         f12[45.0]["f_eps_T_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
-                         versus="0.16253 printed 0.162", key="fig2_f_eps_T_45"), f12[45.0]["f_eps_T_measured_u_mm"]),
+        accuracy("Fig. 2: f ε_T at 45°, the point of symmetry", "2.2", f12[45.0]["f_eps_T_measured_mm"],
+                  f12[45.0]["f_eps_T_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG3_F_EPS_T_MM,
+                  versus="0.16253 printed 0.162", key="fig2_f_eps_T_45", u=f12[45.0]["f_eps_T_measured_u_mm"]),
         accuracy(f"Fig. 3: D_T − D_P, largest (at {gap_beta:g}°)", "2.3", gap_m, gap_e, D_GOAL_UM, digits=5,
                  paper="“not great”", versus="Washer's curve within 0.6 µm of exact", key="fig3_gap"),
-        with_u(accuracy(f"Fig. 4: curves 1–5, worst of {len(comp_errs)} points (curve {wc[0][0]}, {wc[0][1]:g}°)",
-                         "2.3", worst_cell["D_measured_mm"], worst_cell["D_exact_mm"], D_GOAL_UM, digits=5,
-                         paper="curves", versus="Washer's curves within 0.9 µm of exact", key="fig4_curves"),
-                worst_cell["D_measured_u_mm"]),
-        with_u(accuracy("Fig. 4 bar graph: curve 5's central image (f ε_T)", "2.3", central[5]["bar_measured_mm"],
-                         central[5]["bar_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG4_F_EPS_T_MM[5],
-                         versus="0.16253 printed 0.162", key="fig4_bar5"), central[5]["bar_measured_u_mm"]),
+        accuracy(f"Fig. 4: curves 1–5, worst of {len(comp_errs)} points (curve {wc[0][0]}, {wc[0][1]:g}°)",
+                  "2.3", worst_cell["D_measured_mm"], worst_cell["D_exact_mm"], D_GOAL_UM, digits=5,
+                  paper="curves", versus="Washer's curves within 0.9 µm of exact", key="fig4_curves",
+                  u=worst_cell["D_measured_u_mm"]),
+        accuracy("Fig. 4 bar graph: curve 5's central image (f ε_T)", "2.3", central[5]["bar_measured_mm"],
+                  central[5]["bar_exact_mm"], D_GOAL_UM, digits=5, paper=paper_values.FIG4_F_EPS_T_MM[5],
+                  versus="0.16253 printed 0.162", key="fig4_bar5", u=central[5]["bar_measured_u_mm"]),
         claim("§2.3: curve 5 neutralizes the asymmetric distortion at 45° ((D_1 − D_2)/2)", "2.3", "0 (complete)",
               curve5[3] * UM, curve5[2] * UM, abs(curve5[3]) * UM <= 1.0, "within ±1 µm of 0 (curve 1: 162 µm)",
               unit="µm", digits=3, error_unit="µm", error_digits=3,

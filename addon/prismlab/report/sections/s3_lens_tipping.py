@@ -4,17 +4,17 @@ from __future__ import annotations
 from .. import lens
 from ..document import Section, claim
 from ..people import plain, view
-from .common import Context, with_u
+from .common import Context
 
 def section(ctx: Context) -> Section:
     negatives = {name: ctx.result(name) for name, _, _ in lens.NEGATIVES}
     per_negative, ratio, summary = lens.sec3(negatives)
     worst_m, worst_e = summary["worst_ratio_measured"], summary["worst_ratio_exact"]
-    rows = [with_u(claim("§3: asymmetric distortion of a 0.6° lens turn / a 0.6° camera turn (largest over β)", "3",
-                         "< 1/20", worst_m, worst_e, worst_m < lens.PAPER_RATIO, "< 0.05", digits=4, error_digits=4,
-                         versus=f"exact {worst_e:.4f} = 1/{1 / worst_e:.1f}: the claim holds, narrowly at β = 45°, "
-                                "for this single element (its own distortion turns with it)", key="sec3_ratio"),
-                   summary["worst_ratio_measured_u"], 1.0)]
+    rows = [claim("§3: asymmetric distortion of a 0.6° lens turn / a 0.6° camera turn (largest over β)", "3",
+                  "< 1/20", worst_m, worst_e, worst_m < lens.PAPER_RATIO, "< 0.05", digits=4, error_digits=4,
+                  versus=f"exact {worst_e:.4f} = 1/{1 / worst_e:.1f}: the claim holds, narrowly at β = 45°, "
+                         "for this single element (its own distortion turns with it)", key="sec3_ratio",
+                  u=summary["worst_ratio_measured_u"])]
     errors = plain(("negative", "RMS px", "worst px"),
                    [(f"`{name}`", f"{negatives[name].analysis.error('after').rms_px:.4f}",
                      f"{negatives[name].analysis.error('after').worst_px:.4f}") for name, _, _ in lens.NEGATIVES],

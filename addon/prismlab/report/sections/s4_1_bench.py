@@ -6,7 +6,7 @@ from .. import paper_values
 from ...outputs.tables import Table
 from ..document import accuracy, claim, figure, number
 from ..people import Col, view
-from .common import Context, by, records, with_u, worst_of
+from .common import Context, by, records, worst_of
 from .s2_tipping import RATIO_GOAL_PERCENT
 
 def _table3_extended(rows: list[dict]) -> list[tuple]:
@@ -83,25 +83,23 @@ def _bench_rows(t3: Table, worst_ratio: tuple, dep: dict) -> list:
     s_worst, s_t45, s_r45 = (100.0 / w3["eps_r_over_eps_t_exact"], 100.0 / by3[45.0]["eps_t_over_eps0_exact"],
                              100.0 / by3[45.0]["eps_r_over_eps0_exact"])
     return [
-        with_u(accuracy("Table 3: ε_t/ε₀, ε_r/ε₀, ε_r/ε_t measured, worst over β", "4.1",
-                        w3["eps_r_over_eps_t_measured"], w3["eps_r_over_eps_t_exact"],
-                        RATIO_GOAL_PERCENT, unit="", digits=4, scale=s_worst,
-                        error_unit="%", error_digits=4, paper="10 rows",
-                        versus="ε_t/ε₀ within 0.0031 of exact (his bench)", key="table3_worst"),
-               w3["eps_r_over_eps_t_measured_u"], s_worst),
-        with_u(accuracy("Table 3: ε_t/ε₀ at 45°", "4.1", by3[45.0]["eps_t_over_eps0_measured"],
-                        by3[45.0]["eps_t_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
-                        scale=s_t45, error_unit="%", error_digits=4,
-                        paper=paper_values.TABLE3[45][1],
-                        versus=f"{number(paper_values.TABLE3[45][1] - by3[45.0]['eps_t_over_eps0_exact'], 4, True)}: "
-                        "measured on his bench", key="table3_eps_t_45"),
-               by3[45.0]["eps_t_over_eps0_measured_u"], s_t45),
-        with_u(accuracy("Fig. 8: ε_r/ε₀ at 45°", "4.1", by3[45.0]["eps_r_over_eps0_measured"],
-                        by3[45.0]["eps_r_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
-                        scale=s_r45, error_unit="%", error_digits=4,
-                        paper=paper_values.TABLE3[45][2], versus="Eq. (7) 1.7417; thin-prism model",
-                        key="fig8_eps_r_45"),
-               by3[45.0]["eps_r_over_eps0_measured_u"], s_r45),
+        accuracy("Table 3: ε_t/ε₀, ε_r/ε₀, ε_r/ε_t measured, worst over β", "4.1",
+                 w3["eps_r_over_eps_t_measured"], w3["eps_r_over_eps_t_exact"],
+                 RATIO_GOAL_PERCENT, unit="", digits=4, scale=s_worst,
+                 error_unit="%", error_digits=4, paper="10 rows",
+                 versus="ε_t/ε₀ within 0.0031 of exact (his bench)", key="table3_worst",
+                 u=w3["eps_r_over_eps_t_measured_u"]),
+        accuracy("Table 3: ε_t/ε₀ at 45°", "4.1", by3[45.0]["eps_t_over_eps0_measured"],
+                 by3[45.0]["eps_t_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
+                 scale=s_t45, error_unit="%", error_digits=4,
+                 paper=paper_values.TABLE3[45][1],
+                 versus=f"{number(paper_values.TABLE3[45][1] - by3[45.0]['eps_t_over_eps0_exact'], 4, True)}: "
+                 "measured on his bench", key="table3_eps_t_45", u=by3[45.0]["eps_t_over_eps0_measured_u"]),
+        accuracy("Fig. 8: ε_r/ε₀ at 45°", "4.1", by3[45.0]["eps_r_over_eps0_measured"],
+                 by3[45.0]["eps_r_over_eps0_exact"], RATIO_GOAL_PERCENT, unit="", digits=4,
+                 scale=s_r45, error_unit="%", error_digits=4,
+                 paper=paper_values.TABLE3[45][2], versus="Eq. (7) 1.7417; thin-prism model",
+                 key="fig8_eps_r_45", u=by3[45.0]["eps_r_over_eps0_measured_u"]),
         claim("Eq. (8) claim: ε_r/ε_t departs from sec β by ≤ 0.2 %", "4.1",
               f"≤ 0.2 % (its Table 3: {number(dep['paper'][1], 2, True)} %)", dep["measured"][1], dep["exact"][1],
               abs(dep["measured"][1]) <= 0.2, "|Δ| / sec β ≤ 0.2 % at every β", unit="%", digits=3,

@@ -12,7 +12,7 @@ from ...outputs.tables import Table
 from .. import conclusions, photographs, figures
 from ..document import claim, figure, number
 from ..people import Col, view
-from .common import UM, Context, by, columns, with_u
+from .common import UM, Context, by, columns
 
 # Machine name and heading of each column of Sec. 4.2's azimuths.
 AZIMUTH_COLUMNS = (("target", None), ("beta_deg", None), ("D_r1_measured_mm", "D_r1 (I–II) measured (mm)"),
@@ -93,16 +93,16 @@ def fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
               eq_text, az_text]
     k = max(eqr)
     out_rows = [
-        with_u(claim(f"Eq. (14): D_t0² = D_t1² + D_t2² at hole {k}", "4.2", "“it is found”",
-                     eqr[k]["eq14_residual_measured_mm"] * UM, eqr[k]["eq14_residual_exact_mm"] * UM,
-                     abs(eqr[k]["eq14_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_t0_measured_mm"]),
-                     "residual ≤ 5 % of D_t0", unit="µm", digits=0, error_unit="µm", error_digits=0,
-                     versus="first order: exact residual not 0", key="eq14"), eqr[k]["eq14_residual_measured_u_mm"]),
-        with_u(claim(f"Eq. (15): D_r0² = D_r1² + D_r2² at hole {k}", "4.2", "“it is found” (misprinted D_rc)",
-                     eqr[k]["eq15_residual_measured_mm"] * UM, eqr[k]["eq15_residual_exact_mm"] * UM,
-                     abs(eqr[k]["eq15_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_r0_measured_mm"]),
-                     "residual ≤ 5 % of D_r0", unit="µm", digits=0, error_unit="µm", error_digits=0,
-                     versus="first order: exact residual not 0", key="eq15"), eqr[k]["eq15_residual_measured_u_mm"]),
+        claim(f"Eq. (14): D_t0² = D_t1² + D_t2² at hole {k}", "4.2", "“it is found”",
+              eqr[k]["eq14_residual_measured_mm"] * UM, eqr[k]["eq14_residual_exact_mm"] * UM,
+              abs(eqr[k]["eq14_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_t0_measured_mm"]),
+              "residual ≤ 5 % of D_t0", unit="µm", digits=0, error_unit="µm", error_digits=0,
+              versus="first order: exact residual not 0", key="eq14", u=eqr[k]["eq14_residual_measured_u_mm"] * UM),
+        claim(f"Eq. (15): D_r0² = D_r1² + D_r2² at hole {k}", "4.2", "“it is found” (misprinted D_rc)",
+              eqr[k]["eq15_residual_measured_mm"] * UM, eqr[k]["eq15_residual_exact_mm"] * UM,
+              abs(eqr[k]["eq15_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_r0_measured_mm"]),
+              "residual ≤ 5 % of D_r0", unit="µm", digits=0, error_unit="µm", error_digits=0,
+              versus="first order: exact residual not 0", key="eq15", u=eqr[k]["eq15_residual_measured_u_mm"] * UM),
         claim("§4.2 claim: azimuth of maximum D_r from D_r1, D_r2 (fig9)", "4.2",
               f"the principal section, {apex:.0f}°", wrap(overall_m), wrap(overall_e),
               abs(wrap(overall_m) - apex) <= 1.0, "within 1° of the principal section", unit="°", digits=2,

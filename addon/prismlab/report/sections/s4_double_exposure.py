@@ -15,7 +15,7 @@ from .. import photographs, figures
 from ..analysis_report import _row_order
 from ..document import accuracy, claim, figure, number
 from ..people import Col, plain, view
-from .common import UM, Context, with_u, worst_of
+from .common import UM, Context, worst_of
 
 POSITION_GOAL_PX = 0.02
 """The analyzer's threshold: every image within 0.02 px RMS of its centroid truth (prismlab analyze)."""
@@ -245,19 +245,19 @@ def experiment(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
         accuracy("Fig. 6: deviated from undeviated central image", "4", sep_m, sep_e, goal_um, digits=3,
                  paper=paper_values.CENTRAL_SEPARATION_MM, error_digits=2,
                  versus="tuned: the prism's distance sets it to 6.40", key="fig6_separation"),
-        with_u(accuracy("Table 1: f tan ε₀ by Eq. (6) at hole 15", "4", t1["III-15"][11], t1["III-15"][12],
-                         goal_um / _eq6_gain(a.scene, t1["III-15"][2]), digits=3, paper="6.6 (6.8 computed)",
-                         error_digits=1,
-                         versus=f"{number((6.6 / t1['III-15'][12] - 1) * 100, 0, True)} %; his five pairs spread 6.1–6.7",
-                         key="table1_f_tan_eps0"), t1["III-15"][15]),
-        with_u(accuracy("Table 1: D_r at hole 15 (35.1°)", "4", t1["IV-15"][7], t1["IV-15"][8], goal_um, digits=3,
-                         paper=7.1, error_digits=2,
-                         versus=f"{number((7.1 / t1['IV-15'][8] - 1) * 100, 0, True)} %: the set-up "
-                         "(pitch, prism distance chosen)", key="table1_D_r_15"), t1["IV-15"][14]),
-        with_u(accuracy("Table 2: D_t at hole 18 on I (40.1°)", "4", t2_18[10], t2_18[9], goal_um, digits=3,
-                         paper="3.34 (II: 3.40)", error_digits=2,
-                         versus=f"{number((3.34 / t2_18[9] - 1) * 100, 0, True)} %; Washer's Eq. (13) {t2_18[7]:.2f}: "
-                         "his set-up", key="table2_D_t_18"), t2_18[13]),
+        accuracy("Table 1: f tan ε₀ by Eq. (6) at hole 15", "4", t1["III-15"][11], t1["III-15"][12],
+                  goal_um / _eq6_gain(a.scene, t1["III-15"][2]), digits=3, paper="6.6 (6.8 computed)",
+                  error_digits=1,
+                  versus=f"{number((6.6 / t1['III-15'][12] - 1) * 100, 0, True)} %; his five pairs spread 6.1–6.7",
+                  key="table1_f_tan_eps0", u=t1["III-15"][15]),
+        accuracy("Table 1: D_r at hole 15 (35.1°)", "4", t1["IV-15"][7], t1["IV-15"][8], goal_um, digits=3,
+                  paper=7.1, error_digits=2,
+                  versus=f"{number((7.1 / t1['IV-15'][8] - 1) * 100, 0, True)} %: the set-up "
+                  "(pitch, prism distance chosen)", key="table1_D_r_15", u=t1["IV-15"][14]),
+        accuracy("Table 2: D_t at hole 18 on I (40.1°)", "4", t2_18[10], t2_18[9], goal_um, digits=3,
+                  paper="3.34 (II: 3.40)", error_digits=2,
+                  versus=f"{number((3.34 / t2_18[9] - 1) * 100, 0, True)} %; Washer's Eq. (13) {t2_18[7]:.2f}: "
+                  "his set-up", key="table2_D_t_18", u=t2_18[13]),
         claim("Fig. 7: D_r larger than D_t (hole 15: D_r on IV over D_t on I)", "4", "“appreciably larger”",
               t1["IV-15"][7] / t2["I-15"][10], t1["IV-15"][8] / t2["I-15"][9],
               t1["IV-15"][7] / t2["I-15"][10] > 1.0, "ratio > 1", unit="×", digits=2, error_digits=3,
