@@ -32,7 +32,9 @@ from ..scene.model import Scene
 from .settings import render_settings
 from . import compat, exr
 from ..outputs.progress import Callback, silent
-from .render import WINDOW_COST_PIXEL_SAMPLES, _Progress, _quiet_stdout, _render_still, _render_window, _save_frame
+from .cycles import _Progress, _quiet_stdout, _render_still
+from .frame_writer import _save_frame
+from .windows import WINDOW_COST_PIXEL_SAMPLES, _render_window
 from .scene import build, place_target, seams_mm as _seams_mm
 
 CAPTURE_FILES = (CAPTURES_FILE, "captures")

@@ -277,7 +277,7 @@ def seam_pixels(scene: Scene, seams_mm: Mapping[tuple[int, int], np.ndarray], wi
 
     Near the camera a pixel's rays meet a face on a tiny patch, and float32
     ray-triangle tests let about 1e-3 of them through a seam unrefracted
-    (``blender.render``).  Each pixel's four corners are traced to every
+    (``blender.windows``).  Each pixel's four corners are traced to every
     surface (``trace.surface_hits``); a pixel is marked when its corners come
     within REGION_TOLERANCE_PX of its footprint (or lie on both sides) of a
     seam on that surface.  All False without seams.

@@ -10,7 +10,7 @@ interpolates them over each flat triangle (``optics.lens_mesh.MeshModel``).  Its
 density is ``optics.lens_mesh.mesh_density`` (the scene's, or the first of the
 ladder that moves no image by more than ``MESH_TOLERANCE_PX``).  The smooth caps
 have no seams for the exact window sampling (``seams_mm`` is empty): every edge
-is one, and a region render's leak check (``blender.render._stopped_early``)
+is one, and a region render's leak check (``blender.windows._stopped_early``)
 re-renders any window whose lit pixels disagree.
 """
 from __future__ import annotations
