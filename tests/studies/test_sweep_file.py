@@ -221,8 +221,9 @@ def test_truth_csv_is_the_exact_trace(fake_sweep):
         assert (r["x_point_before"], r["y_point_before"]) == t.point_before
 
 
-def test_score_recovers_a_known_offset_exactly(fake_sweep, tmp_path):
+def test_score_recovers_a_known_offset_exactly(fake_sweep, tmp_path, monkeypatch):
     out, sweep = _fake_sweep_dir(fake_sweep, tmp_path)
+    saved = _figures_saved(monkeypatch)
     dx, dy = 0.25, -0.125
     lines = ["item,exposure,x,y"]
     extra = 0
@@ -254,16 +255,32 @@ def test_score_recovers_a_known_offset_exactly(fake_sweep, tmp_path):
     item0 = data["pipelines"]["mine"]["items"][sweep.items[0].id]
     assert item0["matched"] == item0["targets"] - 1
     assert "| mine |" in (out / "score.md").read_text()
-    assert (out / "score.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    _check_score_figure(json.loads((out / "score.json").read_text()))
+    png = (out / "score.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    (fig, written), = saved  # the one figure score drew, as laid out and drawn into score.png
+    assert written == png
+    _check_score_figure(fig)
 
 
-def _check_score_figure(data):
-    """score.png's figure: titled with the sweep, its one legend outside every panel (so over no point)."""
-    from prismlab.studies.score import score_figure
+def _figures_saved(monkeypatch) -> list:
+    """(figure, its PNG bytes) of every figure saved through ``report.plots.png_bytes`` from now on: the figure
+    is checked as it was drawn into the file, not drawn a second time."""
+    from prismlab.report import plots
 
-    fig = score_figure(data)
-    fig.canvas.draw()
+    saved, png_bytes = [], plots.png_bytes
+
+    def keep(fig, *args, **kwargs):
+        data = png_bytes(fig, *args, **kwargs)
+        saved.append((fig, data))
+        return data
+
+    monkeypatch.setattr(plots, "png_bytes", keep)
+    return saved
+
+
+def _check_score_figure(fig):
+    """score.png's figure, after its draw: titled with the sweep, its one legend outside every panel (so over no
+    point), every point inside its panel."""
     assert "detections against the exact truth" in fig._suptitle.get_text()
     (legend,) = fig.legends
     box = legend.get_window_extent()
@@ -273,9 +290,6 @@ def _check_score_figure(data):
         for coll in ax.collections:
             for x, y in ax.transData.transform(coll.get_offsets()):
                 assert inside.x0 <= x <= inside.x1 and inside.y0 <= y <= inside.y1
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
 
 
 def test_bad_detections_are_refused(fake_sweep, tmp_path, capsys):
