@@ -21,7 +21,7 @@ from ..optics.render_plan import RenderPlan, plan_render
 from ..render_folder import EXPOSURES
 from ..scene.frames import blender_sensor_mm
 from ..scene import parts
-from ..scene.model import Scene
+from ..scene.model import Scene, untipped
 from . import builders, compat
 from .settings import SETTINGS
 from .builders.base import COLLECTION, MM, BuildContext, black
@@ -102,7 +102,7 @@ def target_key(scene: Scene) -> str:
 
     data = {k: v for k, v in scene.to_dict().items() if k not in ("title", "paper", parts.OPTICS_SECTION,
                                                                    *parts.own_sections(parts.OPTIC))}
-    data["camera"] = {k: v for k, v in data["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}
+    data["camera"] = untipped(data["camera"])
     data["render"] = {k: v for k, v in data["render"].items() if k not in ("seed", "samples", "threads")}
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=repr).encode()).hexdigest()
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..scene.errors import InputError, SpecError
 from ..scene.frames import frame_extent_px
-from ..scene.model import Scene, Target
+from ..scene.model import TIPPING_KEYS, Scene, Target
 from ..scene.reader import load, with_changes
 from . import trace
 from .polygons import polygon_area
@@ -52,6 +52,12 @@ def check_parts(scene: Scene) -> None:
     clear aperture, the target itself.  Cheap: a sweep makes them on every item before it traces any."""
     with _tracing(scene):
         _check_parts(scene)
+
+
+def parts_ignore(scene: Scene) -> tuple[str, ...]:
+    """The ``[camera]`` keys ``check_parts`` never reads of ``scene``: the camera's tipping
+    (``model.TIPPING_KEYS``), but for a target that moves (a board's check reads it)."""
+    return () if scene.target.MOVES else TIPPING_KEYS
 
 
 @contextlib.contextmanager
@@ -140,7 +146,13 @@ def check_image_size(scene: Scene, target: Target, exposure: str, poly: np.ndarr
 SCREEN_SIDE_POINTS = 8
 """Points along each side of the frame that ``frame_margin_screen`` traces forward."""
 SCREEN_BATCH = 128
-"""Scenes traced in one batch of arrays (each scene's hull points x edges: memory stays small)."""
+"""Scenes measured in one batch of arrays against the footprint's polygon (each scene's hull points x edges:
+memory stays small)."""
+SCREEN_LINES_BATCH = 2048
+"""Scenes measured in one batch against the footprint's edge lines (hull points x edges, one product)."""
+SCREEN_REFINED = 128
+"""The scenes of a group whose estimate against the footprint's edge lines is lowest, measured again against
+its polygon."""
 
 
 def screen_order(scenes: list[Scene]) -> list[int]:
@@ -154,13 +166,15 @@ def frame_margin_screen(scenes: list[Scene]) -> list[float]:
     images lie in the worse exposure, for ordering ``check_scene``s, never instead of one: the frame's edge,
     inset by ``FRAME_MARGIN_PX``, traced forward to the targets' surfaces (one forward trace, no Newton solve),
     against the convex hull of the targets' outlines there; -inf where an edge ray cannot be traced.  Scenes
-    that differ only in the camera's tipping and their prisms are traced together (one batch of arrays), their
-    targets' hulls and untipped, optic-free before exposure found once."""
+    that differ only in the camera's tipping and their prisms are traced together (batches of arrays), their
+    targets' hulls and untipped, optic-free before exposure found once; each is first measured against the
+    lines of the footprint's edges (exact for a convex footprint; one product of arrays), the
+    ``SCREEN_REFINED`` lowest of a group then against the footprint's polygon itself."""
     margins = [-math.inf] * len(scenes)
     groups: dict = {}
     for k, scene in enumerate(scenes):
         try:
-            key = (dataclasses.replace(scene.camera, tip_deg=0.0, tip_azimuth_deg=0.0), scene.target,
+            key = (dataclasses.replace(scene.camera, **dict.fromkeys(TIPPING_KEYS, 0.0)), scene.target,
                    tuple(type(optic) for optic in scene.optics))
             hash(key)
         except (TypeError, ValueError):
@@ -172,8 +186,13 @@ def frame_margin_screen(scenes: list[Scene]) -> list[float]:
             try:
                 hulls = _target_hulls(first)
                 before = _exposure_margins([first], "before", hulls)[0]
-                after = np.concatenate([_exposure_margins([scenes[k] for k in ks[i:i + SCREEN_BATCH]], "after", hulls)
-                                        for i in range(0, len(ks), SCREEN_BATCH)])
+                after = np.concatenate([_exposure_margins([scenes[k] for k in ks[i:i + SCREEN_LINES_BATCH]], "after",
+                                                          hulls, lines=True)
+                                        for i in range(0, len(ks), SCREEN_LINES_BATCH)])
+                lowest = np.argsort(after, kind="stable")[:SCREEN_REFINED]
+                for i in range(0, len(lowest), SCREEN_BATCH):
+                    some = lowest[i:i + SCREEN_BATCH]
+                    after[some] = _exposure_margins([scenes[ks[j]] for j in some], "after", hulls)
             except Exception:  # noqa: BLE001 - an estimate only: whatever it cannot trace, the full checks decide
                 continue
         for k, margin in zip(ks, after):
@@ -225,17 +244,20 @@ def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarr
     sx, sy = px_to_sensor_mm(scene, xs, ys)
     perimeter_px = 2.0 * ((b - a) + (d - c))
     optics = [trace.optics_of(s, exposure) for s in scenes]
-    rotations = np.array([trace.camera_rotation(s, exposure) for s in scenes])
+    rotations = trace.camera_rotations(np.array([s.camera.tip_deg for s in scenes]),
+                                       np.array([s.camera.tip_azimuth_deg for s in scenes]), exposure)
     if not all(isinstance(optic, Prism) for o in optics for optic in o):
         out = [trace._forward(s, exposure, np.column_stack([sx, sy])) for s in scenes]
         return np.array([o for o, _ in out]), np.array([d for _, d in out]), perimeter_px
+    chains = {chain: i for i, chain in enumerate(dict.fromkeys(optics))}  # each distinct set of prisms traced once
+    which = np.array([chains[o] for o in optics])
     v = scene.image_distance_mm
     ray = np.column_stack([sx, sy, np.full(len(sx), -v)])
     ray /= np.linalg.norm(ray, axis=1, keepdims=True)
-    direction = np.broadcast_to(ray, (len(scenes), *ray.shape)).copy()
+    direction = np.broadcast_to(ray, (len(chains), *ray.shape)).copy()
     origin = np.zeros_like(direction)
-    for i in range(max(map(len, optics), default=0)):  # each prism of every scene at once (the same count each)
-        prisms = [o[i] for o in optics]
+    for i in range(max(map(len, chains), default=0)):  # each prism of every chain at once (the same count each)
+        prisms = [o[i] for o in chains]
         n = np.array([p.refractive_index for p in prisms])[:, None, None]
         front = np.array([p.distance_mm for p in prisms])[:, None, None]
         back = front + np.array([p.axial_thickness_mm for p in prisms])[:, None, None]
@@ -245,13 +267,15 @@ def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarr
         s2 = (normal2[..., 2:3] * -back - np.sum(p1 * normal2, axis=-1, keepdims=True)) / np.sum(
             d1 * normal2, axis=-1, keepdims=True)
         origin, direction = p1 + s2 * d1, trace.refract(d1, normal2, n, 1.0)
-    return (np.einsum("gkj,gij->gki", origin, rotations), np.einsum("gkj,gij->gki", direction, rotations),
+    return (np.einsum("gkj,gij->gki", origin[which], rotations), np.einsum("gkj,gij->gki", direction[which], rotations),
             perimeter_px)
 
 
-def _exposure_margins(scenes: list[Scene], exposure: str, hulls) -> np.ndarray:
+def _exposure_margins(scenes: list[Scene], exposure: str, hulls, lines: bool = False) -> np.ndarray:
     """The screen's estimate in one exposure, per scene: the least signed distance (object units, scaled to px
-    by the footprint's perimeter against the frame's) of a hull point from the edge of the frame's footprint."""
+    by the footprint's perimeter against the frame's) of a hull point from the edge of the frame's footprint;
+    ``lines``: from the lines of its edges (the least over edges of the hull's support along each inward
+    normal: the distance itself for a convex footprint)."""
     origin, direction, perimeter_px = _edge_rays(scenes, exposure)
     worst = np.full(len(scenes), np.inf)
     for surface, hull in hulls:
@@ -261,18 +285,25 @@ def _exposure_margins(scenes: list[Scene], exposure: str, hulls) -> np.ndarray:
             edge = direction[..., :2] / -direction[..., 2:3]
         nxt = np.roll(edge, -1, axis=1)
         seg = nxt - edge  # (G, E, 2)
-        scale = perimeter_px / np.sum(np.hypot(seg[..., 0], seg[..., 1]), axis=1)  # px per object unit
-        p = hull[None, :, None, :]  # (1, H, 1, 2) against edges (G, 1, E, 2)
-        e0, e1, sg = edge[:, None], nxt[:, None], seg[:, None]
-        rise = e1[..., 1] - e0[..., 1]
-        crosses = ((e0[..., 1] > p[..., 1]) != (e1[..., 1] > p[..., 1])) & (
-            p[..., 0] < e0[..., 0] + (p[..., 1] - e0[..., 1]) * sg[..., 0] / np.where(rise == 0, 1.0, rise))
-        inside = np.count_nonzero(crosses, axis=2) % 2 == 1  # (G, H): the even-odd rule
-        u = np.clip(np.sum((p - e0) * sg, axis=-1) / np.maximum(np.sum(sg * sg, axis=-1), 1e-300), 0.0, 1.0)
-        gap = p - (e0 + u[..., None] * sg)
-        dist = np.hypot(gap[..., 0], gap[..., 1]).min(axis=2)  # (G, H)
-        margin = np.min(np.where(inside, dist, -dist), axis=1) * scale
-        worst = np.minimum(worst, np.where(np.all(np.isfinite(edge), axis=(1, 2)), margin, -np.inf))
+        length = np.hypot(seg[..., 0], seg[..., 1])
+        scale = perimeter_px / np.sum(length, axis=1)  # px per object unit
+        if lines:
+            turn = np.sign(np.sum(edge[..., 0] * nxt[..., 1] - nxt[..., 0] * edge[..., 1], axis=1))  # +1: CCW
+            inward = np.stack([-seg[..., 1], seg[..., 0]], axis=-1) * (turn[:, None] / np.maximum(length, 1e-300))[..., None]
+            support = np.einsum("gej,hj->geh", inward, hull).min(axis=2)  # (G, E)
+            margin = np.min(support - np.sum(inward * edge, axis=-1), axis=1) * scale
+        else:
+            p = hull[None, :, None, :]  # (1, H, 1, 2) against edges (G, 1, E, 2)
+            e0, e1, sg = edge[:, None], nxt[:, None], seg[:, None]
+            rise = e1[..., 1] - e0[..., 1]
+            crosses = ((e0[..., 1] > p[..., 1]) != (e1[..., 1] > p[..., 1])) & (
+                p[..., 0] < e0[..., 0] + (p[..., 1] - e0[..., 1]) * sg[..., 0] / np.where(rise == 0, 1.0, rise))
+            inside = np.count_nonzero(crosses, axis=2) % 2 == 1  # (G, H): the even-odd rule
+            u = np.clip(np.sum((p - e0) * sg, axis=-1) / np.maximum(np.sum(sg * sg, axis=-1), 1e-300), 0.0, 1.0)
+            gap = p - (e0 + u[..., None] * sg)
+            dist = np.hypot(gap[..., 0], gap[..., 1]).min(axis=2)  # (G, H)
+            margin = np.min(np.where(inside, dist, -dist), axis=1) * scale
+        worst = np.minimum(worst, np.where(np.all(np.isfinite(edge), axis=(1, 2)) & np.isfinite(margin), margin, -np.inf))
     return worst
 
 

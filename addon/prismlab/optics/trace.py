@@ -29,7 +29,7 @@ import numpy as np
 
 from ..render_folder import EXPOSURES
 from ..scene.frames import frame_extent_px, principal_point_px, px_to_sensor_mm, sensor_mm_to_px
-from ..scene.model import Scene, Target
+from ..scene.model import Scene, Target, untipped
 from .polygons import clip_convex, counter_clockwise, polygon_area, polygon_centroid
 
 NEWTON_TOLERANCE_PX = 1e-9
@@ -100,6 +100,19 @@ def camera_rotation(scene: Scene, exposure: str = "after") -> np.ndarray:
     k = np.array([math.sin(psi), -math.cos(psi), 0.0])
     kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return np.eye(3) + math.sin(eps) * kx + (1.0 - math.cos(eps)) * (kx @ kx)
+
+
+def camera_rotations(tip_deg: np.ndarray, tip_azimuth_deg: np.ndarray, exposure: str = "after") -> np.ndarray:
+    """``camera_rotation`` of many cameras at once (G, 3, 3), from their tips and tip azimuths (numpy's sine and
+    cosine: equal to ``camera_rotation``'s to an ulp or so; for estimates over many scenes, not the truth)."""
+    _check_exposure(exposure)
+    eps = np.radians(tip_deg) if exposure == "after" else np.zeros(len(tip_deg))
+    psi = np.radians(tip_azimuth_deg)
+    zero = np.zeros_like(psi)
+    k = np.stack([np.sin(psi), -np.cos(psi), zero], axis=1)
+    kx = np.stack([np.stack([zero, -k[:, 2], k[:, 1]], axis=1), np.stack([k[:, 2], zero, -k[:, 0]], axis=1),
+                   np.stack([-k[:, 1], k[:, 0], zero], axis=1)], axis=1)
+    return np.eye(3) + np.sin(eps)[:, None, None] * kx + (1.0 - np.cos(eps))[:, None, None] * (kx @ kx)
 
 
 def refract(d: np.ndarray, normal: np.ndarray, n1: float, n2: float) -> np.ndarray:
@@ -336,7 +349,7 @@ def exposure_geometry(scene: Scene, exposure: str) -> str:
     if exposure == "before":
         for key in (parts.OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
             data.pop(key, None)
-        data["camera"] = {k: v for k, v in data["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}
+        data["camera"] = untipped(data["camera"])
     return json.dumps(data, sort_keys=True, default=repr)
 
 

@@ -52,6 +52,14 @@ MAX_REFRACTIVE_INDEX = 5.0
 MAX_DIAMETER_ARCMIN = 600.0
 MAX_AZIMUTH_DEG = 360.0  # an azimuth beyond one turn either way has no meaning (1e300 rendered)
 BACKLIGHT_RANGE = (1e-3, 1e6)
+TIPPING_KEYS = ("tip_deg", "tip_azimuth_deg")
+"""``[camera]``'s keys of its tipping, which the before exposure (an untipped camera) never reads."""
+
+
+def untipped(camera: dict[str, Any]) -> dict[str, Any]:
+    """A ``[camera]`` section's dict without its tipping (``TIPPING_KEYS``): what a key of what an untipped
+    camera sees is built from (the before exposure's trace, a target's Blender objects, its parts' check)."""
+    return {k: v for k, v in camera.items() if k not in TIPPING_KEYS}
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,18 @@ class Camera:
     # labels of targets not photographed because their images fall outside this frame (set by
     # optics.checks.fit_frame for a frame the user typed; their holes are not cut, nothing expects them)
     outside_frame: tuple[str, ...] = ()
+
+    def to_section(self) -> dict[str, Any]:
+        """The resolved ``[camera]`` section (``Scene.to_dict``)."""
+        cam = dict(vars(self))  # asdict's values: plain numbers and tuples of them, listed below
+        cam["resolution_px"] = list(self.resolution_px)
+        if self.reduction is None:
+            del cam["reduction"]
+        if self.outside_frame:
+            cam["outside_frame"] = list(self.outside_frame)
+        else:
+            del cam["outside_frame"]
+        return cam
 
     @property
     def width_px(self) -> int:
@@ -94,6 +114,13 @@ class Render:
     # render only a window about each target (prismlab.optics.render_plan.target_windows); None: wherever
     # exact, i.e. unless a part casts light outside them, such as a prism's Fresnel ghosts (Scene.render_regions)
     regions: bool | None = None
+
+    def to_section(self) -> dict[str, Any]:
+        """The resolved ``[render]`` section (``Scene.to_dict``)."""
+        out = asdict(self)
+        if self.regions is None:
+            del out["regions"]
+        return out
 
 
 @dataclass(frozen=True)
@@ -210,22 +237,16 @@ class Scene:
         out: dict[str, Any] = {}
         if self.title:
             out["title"] = self.title
-        cam = asdict(self.camera)
-        cam["resolution_px"] = list(self.camera.resolution_px)
-        if self.camera.reduction is None:
-            del cam["reduction"]
-        if self.camera.outside_frame:
-            cam["outside_frame"] = list(self.camera.outside_frame)
-        else:
-            del cam["outside_frame"]
-        out["camera"] = cam
-        out.update(_part_sections(self.target, self.optics))
-        out["render"] = asdict(self.render)
-        if self.render.regions is None:
-            del out["render"]["regions"]
+        out["camera"] = self.camera.to_section()
+        out.update(self.part_sections())
+        out["render"] = self.render.to_section()
         if self.paper_figure:
             out["paper"] = {"figure": self.paper_figure}
         return out
+
+    def part_sections(self) -> dict[str, Any]:
+        """The target's and the optics' resolved file sections (as in ``to_dict``)."""
+        return _part_sections(self.target, self.optics)
 
     @property
     def render_regions(self) -> bool:

@@ -246,19 +246,33 @@ def _optics(top: SectionReader, source: str) -> tuple[OpticPart, ...]:
     return tuple(optics)
 
 
-def from_dict(data: Mapping[str, Any], source: str = "") -> Scene:
+KNOWN_PARTS = ("camera", "target", "optics", "render")
+"""What ``from_dict`` may be given already read (``known``): a ``Scene``'s attributes of those names."""
+
+
+def from_dict(data: Mapping[str, Any], source: str = "", known: Mapping[str, Any] | None = None) -> Scene:
     """Validate a parsed scene file (or ``Scene.to_dict()``) into a ``Scene``: its camera, its target and
-    optics (each kind's ``from_section``, ``prismlab.scene.parts``), its render settings."""
+    optics (each kind's ``from_section``, ``prismlab.scene.parts``), its render settings.  ``known``: any of
+    ``KNOWN_PARTS`` read before from the very same sections (a sweep's items sharing them), taken as they are."""
+    known = known or {}
     top = SectionReader(source, "", dict(data))
     title = top.string("title", "")
     target_t, target_kind = _target_section(top, source)
     at_infinity = target_t.name if target_kind.AT_INFINITY else ""
-    camera = _parse_camera(SectionReader(source, "camera", top.raw("camera", required=True)),
-                           not target_kind.AT_INFINITY, at_infinity)
-    target = target_kind.from_section(target_t, **{name: SectionReader(source, name, top.raw(name, required=True))
-                                                   for name in target_kind.COMPANIONS})
-    optics = _optics(top, source)
-    render = _parse_render(SectionReader(source, "render", top.raw("render", {})))
+    camera_t = top.raw("camera", required=True)
+    camera = known["camera"] if "camera" in known else _parse_camera(
+        SectionReader(source, "camera", camera_t), not target_kind.AT_INFINITY, at_infinity)
+    companions = {name: top.raw(name, required=True) for name in target_kind.COMPANIONS}
+    target = known["target"] if "target" in known else target_kind.from_section(
+        target_t, **{name: SectionReader(source, name, section) for name, section in companions.items()})
+    if "optics" in known:
+        for name in (OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
+            top.raw(name)
+        optics = known["optics"]
+    else:
+        optics = _optics(top, source)
+    render_t = top.raw("render", {})
+    render = known["render"] if "render" in known else _parse_render(SectionReader(source, "render", render_t))
     paper = (_parse_paper(SectionReader(source, "paper", top.raw("paper")), target.KIND == "plate", target_t.name)
              if top.has("paper") else "")
     top.finish()

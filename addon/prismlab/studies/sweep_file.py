@@ -24,6 +24,7 @@ from ..imaging.sensor import parse_sensor
 from ..optics import checks
 from ..optics.checks import fit_frame
 from ..scene import model, reader
+from ..scene.parts import OPTIC, own_sections
 from ..scene.errors import InputError, shorten
 from ..scene.presets import preset_path
 
@@ -219,29 +220,156 @@ def load_sweep(path: str | Path) -> Sweep:
 def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, Any] | None,
            grid: dict[str, list[Any]], count: int, rand: dict[str, list[float]],
            base_frame: tuple[int, int] | None = None) -> tuple[Item, ...]:
+    """Every item, checked in two passes before any is built: the checks that trace no target, once per
+    distinct combination of each part's varied values (``_Items.check``), then every distinct geometry's
+    traced checks (``_Items.trace``); only then the items themselves (their scene, sensor and digest)."""
     total = math.prod(len(v) for v in grid.values()) * count
     width = max(4, len(str(total - 1)))
     draws = np.random.default_rng([seed, 0x5EED])
-    items: list[Item] = []
-    geometries: dict[str, model.Scene] = {}  # one scene per geometry (items differing only in render or sensor keys)
-    fitted: dict[str, tuple[str, ...]] = {}  # the targets outside the frame, per geometry
-    parts_checked: set[str] = set()  # the geometries (but for the camera's tipping) whose parts passed
-    varied_of: list[dict[str, Any]] = []  # each geometry's first item's varied values
+    points: list[dict[str, Any]] = []
     for point in itertools.product(*grid.values()):
         for _ in range(count):
-            index = len(items)
             varied = dict(zip(grid, point))
             for key, (lo, hi) in rand.items():
                 varied[key] = float(lo + (hi - lo) * draws.random())
-            known = len(geometries)
-            items.append(_resolve_item(path, index, f"{index:0{width}d}", seed, base, sensor_table, varied,
-                                       geometries, base_frame, fitted, parts_checked))
-            if len(geometries) > known:
-                varied_of.append(varied)
-    scenes = list(geometries.values())
-    for k in trace_order(scenes, varied_of):  # the targets' images traced only once every item passed the cheap checks
-        checks.check_scene(scenes[k])
-    return tuple(items)
+            points.append(varied)
+    ids = [f"{index:0{width}d}" for index in range(len(points))]
+    resolver = _Items(path, base, sensor_table, base_frame)
+    for item_id, varied in zip(ids, points):
+        resolver.check(item_id, varied)
+    resolver.trace()  # the targets' images traced only once every item passed the cheap checks
+    return tuple(resolver.item(index, item_id, seed, varied) for index, (item_id, varied) in enumerate(zip(ids, points)))
+
+
+def _part(table: str) -> str:
+    """The part of a scene (``reader.KNOWN_PARTS``) a varied key's table is read into."""
+    if table not in _PARTS:
+        _PARTS[table] = table if table in ("camera", "render") else "optics" if table in own_sections(OPTIC) else "target"
+    return _PARTS[table]
+
+
+_PARTS: dict[str, str] = {}
+
+
+class _Items:
+    """A sweep's items resolved from the base scene's dict ``base``.  ``check`` (each item in turn): the checks
+    that trace no target, each part of a scene read once per distinct combination of its varied values and
+    each geometry's parts checked once, so a grid costs per distinct value, not per item; ``trace``: every
+    distinct geometry's traced checks; ``item``: an item as it is rendered."""
+
+    def __init__(self, path: Path, base: dict[str, Any], sensor_table: dict[str, Any] | None,
+                 base_frame: tuple[int, int] | None):
+        self.path, self.base, self.sensor_table, self.base_frame = path, base, sensor_table, base_frame
+        self.parts: dict[tuple[str, tuple], Any] = {}  # (part, its varied values) -> the part as read
+        self.sensors: dict[tuple, dict[str, Any]] = {}  # the sensor's varied values -> the sensor's dict
+        self.geometries: dict[tuple, model.Scene] = {}  # the geometry's varied values -> its first item's scene
+        self.varied_of: list[dict[str, Any]] = []  # each geometry's first item's varied values
+        self.parts_checked: set[tuple] = set()
+        self.of_item: list[tuple[tuple, tuple, tuple]] = []  # each item's geometry, render and sensor keys
+        self.cameras: dict[tuple, model.Camera] = {}  # each geometry's camera, its frame fitted (``trace``)
+        self.keys: dict[str, tuple[str, str, str]] = {}
+
+    def check(self, item_id: str, varied: dict[str, Any]) -> None:
+        """One item's checks that trace no target (its file's keys, its parts, its sensor, its labels); each
+        part read and checked only where its varied values are new, so a refusal names the first item with
+        the value refused, as one item after another would."""
+        where = f"{self.path}: item {item_id}"
+        by_part: dict[str, tuple] = dict.fromkeys(reader.KNOWN_PARTS, ())
+        sensor_key: tuple = ()
+        for key, value in varied.items():
+            table, name, part = self._key(key)
+            if part == "sensor":
+                sensor_key += ((name, repr(value)),)
+                continue
+            if table not in self.base:
+                raise InputError(f"{where}: {key}: the base scene has no [{table}] table")
+            by_part[part] += ((key, repr(value)),)
+        known = {part: self.parts[(part, key)] for part, key in by_part.items() if (part, key) in self.parts}
+        new = [part for part in reader.KNOWN_PARTS if part not in known]
+        scene = reader.from_dict(self._data(varied, bool(known)) if new else self.base, where, known)
+        for part in new:
+            self.parts[(part, by_part[part])] = getattr(scene, part)
+        geometry = (by_part["camera"], by_part["target"], by_part["optics"])  # all but [render] (and the sensor)
+        if geometry not in self.geometries:
+            w, h = scene.camera.resolution_px
+            if w * h > MAX_PIXELS:
+                raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
+            ignored = checks.parts_ignore(scene)  # items that differ only in what the parts' check never reads
+            parts = (tuple(kv for kv in by_part["camera"] if self._key(kv[0])[1] not in ignored), *geometry[1:])
+            if parts not in self.parts_checked:
+                checks.check_parts(scene)
+                self.parts_checked.add(parts)
+            self.geometries[geometry] = scene
+            self.varied_of.append(varied)
+        new_sensor = self.sensor_table is not None and sensor_key not in self.sensors
+        if new_sensor:
+            values = {**self.sensor_table, **{self._key(k)[1]: v for k, v in varied.items() if self._key(k)[2] == "sensor"}}
+            self.sensors[sensor_key] = parse_sensor(values, f"{where}: ").to_dict()
+        if new or new_sensor:
+            sections = {**(scene.part_sections() if "target" in new or "optics" in new else {}),
+                        "camera": scene.camera.to_section() if "camera" in new else {},
+                        "render": scene.render.to_section() if "render" in new else {}}
+            part_new = {*new, "sensor"} if new_sensor else set(new)
+            _check_kept(where, {k: v for k, v in varied.items() if self._key(k)[2] in part_new}, sections,
+                        self.sensors.get(sensor_key))
+        self.of_item.append((geometry, by_part["render"], sensor_key))
+
+    def _key(self, key: str) -> tuple[str, str, str]:
+        """A varied key's table, name and part (``reader.KNOWN_PARTS``, or "sensor")."""
+        if key not in self.keys:
+            table, name = key.split(".")
+            self.keys[key] = (table, name, "sensor" if table == "sensor" else _part(table))
+        return self.keys[key]
+
+    def _data(self, varied: dict[str, Any], shared: bool) -> dict[str, Any]:
+        """The item's scene file: the base with its varied values (the base's tables copied where they change;
+        the whole base unless parts of it were read before, ``shared``: the readers never change a table)."""
+        data = dict(self.base) if shared else _copy(self.base)
+        for key, value in varied.items():
+            table, name, part = self._key(key)
+            if part == "sensor":
+                continue
+            if data[table] is self.base[table]:
+                data[table] = dict(self.base[table])
+            data[table][name] = _copy(value)
+            for pair in EXCLUSIVE:  # the base scene's other key of the pair yields to the varied one
+                if key in pair:
+                    data[table].pop(pair[1 - pair.index(key)].split(".")[1], None)
+        return data
+
+    def trace(self) -> None:
+        """Every geometry's traced checks (``check_scene``; in a frame other than the base scene's own,
+        ``base_frame``, first ``fit_frame``: the targets whose images fall outside it are not photographed, as
+        ``render --resolution``), in ``trace_order``: a bad geometry is traced first."""
+        keys, scenes = list(self.geometries), list(self.geometries.values())
+        for k in trace_order(scenes, self.varied_of):
+            scene = scenes[k]
+            if self.base_frame is not None and tuple(scene.camera.resolution_px) != tuple(self.base_frame):
+                scene = fit_frame(scene, "resolution_px")
+            checks.check_scene(scene)
+            self.cameras[keys[k]] = scene.camera
+
+    def item(self, index: int, item_id: str, seed: int, varied: dict[str, Any]) -> Item:
+        """An item as it is rendered: its geometry's scene (its frame fitted) with its own render settings and
+        Cycles seed, its sensor."""
+        geometry, render_key, sensor_key = self.of_item[index]
+        render = dataclasses.replace(self.parts[("render", render_key)], seed=render_seed(seed, index))
+        scene = dataclasses.replace(self.geometries[geometry], camera=self.cameras[geometry], render=render)
+        resolved = scene.to_dict()
+        sensor = None if self.sensor_table is None else _copy(self.sensors[sensor_key])
+        _check_kept(f"{self.path}: item {item_id}", varied, resolved, sensor)
+        return Item(index, item_id, varied, resolved, sensor, digest({"scene": resolved, "sensor": sensor}))
+
+
+def _check_kept(where: str, varied: dict[str, Any], sections: dict[str, Any], sensor: dict[str, Any] | None) -> None:
+    """What an item is labelled with is what it is rendered with: every varied value as its scene's resolved
+    ``sections`` (or its ``sensor``) keep it."""
+    for key, value in varied.items():
+        table, name = key.split(".")
+        kept = (sensor or {}) if table == "sensor" else sections.get(table, {})
+        if kept.get(name) != value:
+            raise InputError(f"{where}: {key}: the item's scene keeps {shorten(repr(kept.get(name)), 40)}, not the "
+                             f"varied {shorten(repr(value), 40)}; its label would be wrong (docs/sweeps.md)")
 
 
 def trace_order(scenes: list[model.Scene], varied_of: list[dict[str, Any]]) -> list[int]:
@@ -287,59 +415,3 @@ def _copy(value: Any) -> Any:
 def render_seed(seed: int, index: int) -> int:
     """Each item's Cycles seed, drawn from the sweep's seed and the item's index."""
     return int(np.random.default_rng([seed, index, 0xC7C1E5]).integers(0, 2**31 - 1))
-
-
-def _resolve_item(path: Path, index: int, item_id: str, seed: int, base: dict[str, Any],
-                  sensor_table: dict[str, Any] | None, varied: dict[str, Any], geometries: dict[str, model.Scene],
-                  base_frame: tuple[int, int] | None = None, fitted: dict[str, tuple[str, ...]] | None = None,
-                  parts_checked: set[str] | None = None) -> Item:
-    """One item, validated by the checks that trace no target (its scene is added to ``geometries`` for
-    ``check_scene``); in a frame other than the base scene's own (``base_frame``) the targets whose
-    images fall outside it are not photographed (``optics.checks.fit_frame``, as ``render --resolution``)."""
-    where = f"{path}: item {item_id}"
-    parts_checked = set() if parts_checked is None else parts_checked
-    data = _copy(base)
-    data["render"]["seed"] = render_seed(seed, index)
-    sensor_values = dict(sensor_table or {})
-    for key, value in varied.items():
-        table, name = key.split(".")
-        if table == "sensor":
-            sensor_values[name] = value
-            continue
-        if table not in data:
-            raise InputError(f"{where}: {key}: the base scene has no [{table}] table")
-        data[table][name] = copy.deepcopy(value)
-        for pair in EXCLUSIVE:  # the base scene's other key of the pair yields to the varied one
-            if key in pair:
-                other = pair[1 - pair.index(key)].split(".")[1]
-                data[table].pop(other, None)
-    scene = reader.from_dict(data, where)
-    w, h = scene.camera.resolution_px
-    if w * h > MAX_PIXELS:
-        raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
-    if base_frame is not None and tuple(scene.camera.resolution_px) != tuple(base_frame):
-        frame = digest({k: v for k, v in scene.to_dict().items() if k not in ("render", "title")})
-        cache = fitted if fitted is not None else {}
-        if frame not in cache:
-            cache[frame] = fit_frame(scene, "resolution_px").camera.outside_frame
-        scene = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, outside_frame=cache[frame]))
-    resolved = scene.to_dict()
-    shape = {k: v for k, v in resolved.items() if k not in ("render", "title")}
-    geometry = digest(shape)
-    if geometry not in geometries:
-        # check_parts reads the camera's tipping only for a target that moves (a board: untipped): items that
-        # differ only in it share one check
-        parts = geometry if scene.target.MOVES else digest({**shape, "camera": {
-            k: v for k, v in shape["camera"].items() if k not in ("tip_deg", "tip_azimuth_deg")}})
-        if parts not in parts_checked:
-            checks.check_parts(scene)
-            parts_checked.add(parts)
-        geometries[geometry] = scene
-    sensor = None if sensor_table is None else parse_sensor(sensor_values, f"{where}: ").to_dict()
-    for key, value in varied.items():  # what the item is labelled with is what it is rendered with
-        table, name = key.split(".")
-        kept = (sensor or {}) if table == "sensor" else resolved.get(table, {})
-        if kept.get(name) != value:
-            raise InputError(f"{where}: {key}: the item's scene keeps {shorten(repr(kept.get(name)), 40)}, not the "
-                             f"varied {shorten(repr(value), 40)}; its label would be wrong (docs/sweeps.md)")
-    return Item(index, item_id, varied, resolved, sensor, digest({"scene": resolved, "sensor": sensor}))
