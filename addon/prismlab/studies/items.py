@@ -15,6 +15,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..analysis.truth import TRUTH_COLUMNS, truth_table
 from ..scene import model, reader
 from ..scene.errors import InputError
@@ -38,6 +40,15 @@ def truth_csv(scene: model.Scene) -> str:
 def read_truth_csv(path: Path) -> list[dict[str, Any]]:
     """Rows of a ``truth.csv``, numbers as floats; ``InputError`` naming the file if it is damaged (missing,
     empty, other columns, a cell that is not a finite number, a label twice)."""
+    labels, texts, numbers = read_truth_table(path)
+    names = [c for c in TRUTH_COLUMNS if c not in TEXT_COLUMNS]
+    return [{c: (text[TEXT_COLUMNS.index(c)] if c in TEXT_COLUMNS else float(row[names.index(c)])) for c in TRUTH_COLUMNS}
+            for text, row in zip(texts, numbers.tolist())]
+
+
+def read_truth_table(path: Path) -> tuple[list[str], list[tuple[str, ...]], np.ndarray]:
+    """A ``truth.csv`` checked as ``read_truth_csv`` checks it, as columns: the labels, each row's text cells
+    (``TEXT_COLUMNS``) and its numbers (N, the other columns in order) as ``float`` reads them."""
     if not os.path.lexists(path):
         raise InputError(f"{path}: missing; the item is damaged (prismlab sweep renders it again)")
     rows = reader.csv_rows(path, reader.TRUTH_TABLE)
@@ -46,23 +57,50 @@ def read_truth_csv(path: Path) -> list[dict[str, Any]]:
     if header != expected:
         raise InputError(f"{path}: not a truth table (expected the columns {','.join(expected[:4])},...); "
                          "the item is damaged")
-    out, labels = [], set()
-    for number, cells in rows:
-        if len(cells) != len(expected):
-            raise InputError(f"{path}: line {number}: {len(cells)} cells, expected {len(expected)}; the item is damaged")
-        try:
-            row = {k: (v if k in TEXT_COLUMNS else float(v)) for k, v in zip(expected, cells)}
-        except ValueError:
-            raise InputError(f"{path}: line {number}: a cell is not a number; the item is damaged") from None
-        if not all(math.isfinite(v) for k, v in row.items() if k not in TEXT_COLUMNS):
-            raise InputError(f"{path}: line {number}: a number is not finite; the item is damaged")
-        if row["label"] in labels:
-            raise InputError(f"{path}: line {number}: target {row['label']} appears twice; the item is damaged")
-        labels.add(row["label"])
-        out.append(row)
-    if not out:
+    lines, cells = [], []
+    for number, row in rows:
+        lines.append(number)
+        cells.append(row)
+    if not cells:
         raise InputError(f"{path}: no targets; the item is damaged")
-    return out
+    text_at = [expected.index(c) for c in TEXT_COLUMNS]
+    number_at = [k for k, c in enumerate(expected) if c not in TEXT_COLUMNS]
+    try:  # every row at once; any row refused, the first bad row found one at a time
+        if any(len(row) != len(expected) for row in cells):
+            raise ValueError
+        numbers = np.array([[row[k] for k in number_at] for row in cells], dtype=float)
+        labels = [row[0] for row in cells]
+        if not np.isfinite(numbers).all() or len(set(labels)) != len(labels):
+            raise ValueError
+    except ValueError:
+        seen: set[str] = set()
+        for number, row in zip(lines, cells):
+            _check_truth_row(path, number, row, seen)
+        numbers = np.array([[float(row[k]) for k in number_at] for row in cells], dtype=float).reshape(len(cells), -1)
+    return labels, [tuple(row[k] for k in text_at) for row in cells], numbers
+
+
+def _check_truth_row(path: Path, number: int, cells: list[str], labels: set[str]) -> None:
+    """One row of a truth table, as ``read_truth_csv`` refuses it (its first fault), its label added to ``labels``."""
+    expected = list(TRUTH_COLUMNS)
+    if len(cells) != len(expected):
+        raise InputError(f"{path}: line {number}: {len(cells)} cells, expected {len(expected)}; the item is damaged")
+    try:
+        row = {k: (v if k in TEXT_COLUMNS else float(v)) for k, v in zip(expected, cells)}
+    except ValueError:
+        raise InputError(f"{path}: line {number}: a cell is not a number; the item is damaged") from None
+    if not all(math.isfinite(v) for k, v in row.items() if k not in TEXT_COLUMNS):
+        raise InputError(f"{path}: line {number}: a number is not finite; the item is damaged")
+    if row["label"] in labels:
+        raise InputError(f"{path}: line {number}: target {row['label']} appears twice; the item is damaged")
+    labels.add(row["label"])
+
+
+def truth_rows(path: Path) -> int:
+    """The rows of a ``truth.csv`` as its lines count them (not parsed: an upper bound that its strict reading,
+    ``read_truth_table``, makes exact)."""
+    data = reader.read_bytes(path, reader.TRUTH_TABLE)
+    return max(0, data.count(b"\n") + (not data.endswith(b"\n")) - 1)
 
 
 def sha256(path: Path) -> str:

@@ -22,7 +22,8 @@ from ..render_folder import EXPOSURE_FILES, EXPOSURES
 from ..scene import reader
 from ..scene.errors import InputError, shorten
 from ..scene.frames import PIXEL_CONVENTION
-from .items import TRUTH_CSV, read_truth_csv
+from ..analysis.truth import TRUTH_COLUMNS
+from .items import TEXT_COLUMNS, TRUTH_CSV, read_truth_table, truth_rows
 from .sweep_folder import complete_items
 
 SCORE_FORMAT = "prismlab-score/1"
@@ -294,8 +295,9 @@ class ScoreResult:
 
 
 def _truth_points(item_dir: Path) -> dict[str, np.ndarray]:
-    rows = read_truth_csv(item_dir / TRUTH_CSV)
-    return {e: np.array([(r[f"x_centroid_{e}"], r[f"y_centroid_{e}"]) for r in rows]) for e in EXPOSURES}
+    _, _, numbers = read_truth_table(item_dir / TRUTH_CSV)
+    columns = [c for c in TRUTH_COLUMNS if c not in TEXT_COLUMNS]
+    return {e: numbers[:, [columns.index(f"x_centroid_{e}"), columns.index(f"y_centroid_{e}")]] for e in EXPOSURES}
 
 
 def score_dir(folder: Path, detections: Path | None = None, baseline: str | None = None,
@@ -308,9 +310,11 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     folder = Path(folder)
     record, items = complete_items(folder, reads_images=detections is None or baseline is not None)
     keys = list(record["sweep"].get("varied_keys", []))
+    given = None
+    if detections is not None:  # bounded by the true images the truth tables' lines count, before any is parsed
+        true_images = len(EXPOSURES) * sum(truth_rows(item["dir"] / TRUTH_CSV) for item in items)
+        given = read_detections(detections, {item["id"] for item in items}, true_images)
     truths = {item["id"]: _truth_points(item["dir"]) for item in items}
-    true_images = sum(len(points) for truth in truths.values() for points in truth.values())
-    given = read_detections(detections, set(truths), true_images) if detections is not None else None
     pipelines = [detections.stem if detections is not None else "prismlab"]
     if baseline:
         pipelines.append("opencv")
