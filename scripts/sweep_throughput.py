@@ -132,6 +132,10 @@ def tables(rows: list[dict], alone: dict | None) -> str:
         if rows[0].get("steady_items_per_hour") and rows[1].get("steady_items_per_hour"):
             lines[-1] += (f"; {rows[1]['steady_items_per_hour'] / rows[0]['steady_items_per_hour']:.2f} × after each "
                           "worker's first item")
+        busy = rows[0]["median_item_cpu_s"] / rows[0]["median_item_wall_s"]
+        lines += ["", f"one worker keeps {busy:.2f} cores busy in its items (median item CPU / wall: its Cycles "
+                  f"threads {rows[0]['cycles_threads']}); {rows[1]['workers']} workers at the same CPU per item can give "
+                  f"at most {rows[1]['workers'] / busy:.2f} × its items per hour"]
     return "\n".join(lines)
 
 
