@@ -3,13 +3,14 @@
     python scripts/sweep_throughput.py sweeps/throughput.toml --out renders/sweeps/throughput [--workers 1 2]
         [--threads N] [--compiled]
 
-Renders the sweep afresh once per worker count (into OUT/workers-N/), then a standalone ``prismlab render`` of
+Renders the sweep afresh once per worker count (into OUT/workers-N/), each in a fresh Python process of its own
+(as a ``prismlab sweep`` run: its start-up and imports in the wall and CPU seconds), then a standalone ``prismlab render`` of
 its first item's scene file (its own process, Blender's start-up included); prints Markdown tables and writes
 OUT/throughput.json:
 
 * per worker count: items, wall seconds, the seconds to the first item done, items per hour (of the whole run,
   and after each worker's first item: from the workers-th completion to the last, start-up excluded), CPU seconds per item of the whole process tree
-  (client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
+  (the process's imports, client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
   Cycles CPU, their ratios (item / Cycles, item / the standalone render), the largest worker's peak memory,
   the load average before and after;
 * per worker count: the median CPU seconds of each stage (the manifest's ``cpu_s_<stage>``, docs/sweeps.md).
@@ -91,7 +92,27 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool, threads: i
         "cycles_threads": sorted({i["cycles_threads"] for i in items}),
         "load_before": load,
         "load_after": os.getloadavg(),
+        "finished": finished,
+        "process_cpu_s": _cpu(resource.RUSAGE_SELF),  # this process's whole CPU, its imports included
     }
+
+
+def fresh(sweep: str, out: Path, workers: int, png_analysis: bool, threads: int | None) -> dict:
+    """``measure`` in a Python process of its own; the wall seconds, the first item's and the CPU seconds of the
+    whole process tree from that process's start (its imports, the client, the scheduler, nannies and workers)."""
+    load = os.getloadavg()
+    cmd = [sys.executable, __file__, sweep, "--out", str(out), "--one", str(workers)]
+    cmd += (["--threads", str(threads)] if threads else []) + (["--png-analysis"] if png_analysis else [])
+    start, children = time.perf_counter(), _cpu(resource.RUSAGE_CHILDREN)
+    done = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True)
+    wall, tree = time.perf_counter() - start, _cpu(resource.RUSAGE_CHILDREN) - children
+    row = json.loads(done.stdout.strip().splitlines()[-1])
+    n = row["items"]
+    row.update({"in_sweep_wall_s": row["wall_s"], "wall_s": wall, "items_per_hour": 3600.0 * n / wall,
+                "first_item_s": row["finished"][0] - start if row["finished"] else None,  # perf_counter: monotonic
+                "tree_cpu_s": tree, "client_scheduler_cpu_s": row["process_cpu_s"],
+                "workers_cpu_s": tree - row["process_cpu_s"], "tree_cpu_s_per_item": tree / n, "load_before": load})
+    return row
 
 
 def standalone(scene_toml: Path, out: Path) -> dict:
@@ -148,15 +169,19 @@ def main() -> int:
     parser.add_argument("--no-standalone", action="store_true", help="skip the standalone render")
     parser.add_argument("--threads", type=int, help="Cycles threads in every worker (default: cores / workers)")
     parser.add_argument("--compiled", action="store_true", help="compile prismlab's modules first (as pip install)")
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # one worker count, in this process: a JSON row
     args = parser.parse_args()
     out = Path(args.out)
+    if args.one:
+        print(json.dumps(measure(Path(args.sweep), out, args.one, args.png_analysis, args.threads)))
+        return 0
     if args.compiled:
         import compileall
 
         import prismlab
 
         compileall.compile_dir(Path(prismlab.__file__).parent, quiet=1)
-    rows = [measure(Path(args.sweep), out / f"workers-{n}", n, args.png_analysis, args.threads) for n in args.workers]
+    rows = [fresh(args.sweep, out / f"workers-{n}", n, args.png_analysis, args.threads) for n in args.workers]
     alone = None if args.no_standalone else standalone(
         out / f"workers-{args.workers[0]}" / ITEMS_DIR / "0000" / ITEM_SCENE, out / "standalone")
     text = tables(rows, alone)
