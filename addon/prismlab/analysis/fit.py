@@ -186,7 +186,10 @@ def fit_ellipses(image: np.ndarray, blobs: BlobSet, weighted: bool = True,
 
 
 def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
+    """Levenberg-Marquardt on every window at once; each iteration computes only the windows not yet done
+    (a window's step depends on its own pixels alone, so this is the same arithmetic as iterating all)."""
     n = p.shape[0]
+    p = np.array(p, dtype=float)
     lam = np.full(n, 1e-3)
     centre = centres_inside(xs, ys, p) if first_sample else None
     model, jac = pixel_model(xs, ys, p, first_sample=first_sample, centre_inside=centre)
@@ -196,34 +199,34 @@ def _levenberg_marquardt(xs, ys, vals, weight, p, first_sample=0.0):
     done = np.zeros(n, dtype=bool)
     converged = np.zeros(n, dtype=bool)
     for _ in range(MAX_ITERATIONS):
-        jw = jac * weight[..., None]
-        jtj = np.einsum("npi,npj->nij", jw, jac)
-        jtr = np.einsum("npi,np->ni", jw, res)
+        a = np.flatnonzero(~done)
+        ja, wa, pa, la = jac[a], weight[a], p[a], lam[a]
+        jw = ja * wa[..., None]
+        jtj = np.einsum("npi,npj->nij", jw, ja)
+        jtr = np.einsum("npi,np->ni", jw, res[a])
         diag = np.einsum("nii->ni", jtj)
-        damped = jtj + (lam[:, None] * np.maximum(diag, 1e-12))[:, :, None] * np.eye(N_PARAMS)
+        damped = jtj + (la[:, None] * np.maximum(diag, 1e-12))[:, :, None] * np.eye(N_PARAMS)
         try:
             step = np.linalg.solve(damped, jtr[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            step = np.zeros_like(p)
-            for i in range(n):
+            step = np.zeros_like(pa)
+            for i in range(len(a)):
                 step[i] = np.linalg.lstsq(damped[i], jtr[i], rcond=None)[0]
-        step[done] = 0.0
-        small = (np.max(np.abs(step[:, 2:]), axis=1) < STEP_TOLERANCE_PX) & (lam < 1.0) & ~done
-        trial = p + step
+        small = (np.max(np.abs(step[:, 2:]), axis=1) < STEP_TOLERANCE_PX) & (la < 1.0)
+        trial = pa + step
         bad = (trial[:, 4] <= 0.05) | (trial[:, 6] <= 0.05) | ~np.all(np.isfinite(trial), axis=1)
-        trial[bad] = p[bad]
-        m_t, j_t = pixel_model(xs, ys, trial, first_sample=first_sample, centre_inside=centre)
-        r_t = vals - m_t
-        c_t = (weight * r_t**2).sum(axis=1)
-        better = (c_t <= cost) & ~bad & ~done
-        p = np.where(better[:, None], trial, p)
-        jac = np.where(better[:, None, None], j_t, jac)
-        res = np.where(better[:, None], r_t, res)
-        cost = np.where(better, c_t, cost)
-        lam = np.where(better, np.maximum(lam / 3.0, 1e-9), lam * 4.0)
-        iters += ~done
-        converged |= small
-        done |= small | (lam > 1e8)
+        trial[bad] = pa[bad]
+        m_t, j_t = pixel_model(xs[a], ys[a], trial, first_sample=first_sample,
+                               centre_inside=None if centre is None else centre[a])
+        r_t = vals[a] - m_t
+        c_t = (wa * r_t**2).sum(axis=1)
+        better = (c_t <= cost[a]) & ~bad
+        b = a[better]
+        p[b], jac[b], res[b], cost[b] = trial[better], j_t[better], r_t[better], c_t[better]
+        lam[a] = np.where(better, np.maximum(la / 3.0, 1e-9), la * 4.0)
+        iters[a] += 1
+        converged[a] |= small
+        done[a] |= small | (lam[a] > 1e8)
         if np.all(done):
             break
     return p, iters, converged
