@@ -118,9 +118,15 @@ def board_points_px(scene: Scene, points_mm: np.ndarray, pose: Pose) -> np.ndarr
         if len(rows) == 0:
             break
         sr = s[rows]
-        f = _board_hits(scene, sr, rot, t) - xy[rows]
-        jx = (_board_hits(scene, sr + dx, rot, t) - _board_hits(scene, sr - dx, rot, t)) / (2 * h)
-        jy = (_board_hits(scene, sr + dy, rot, t) - _board_hits(scene, sr - dy, rot, t)) / (2 * h)
+        # the points and their central-difference neighbours traced in one call, each ray its own: the same
+        # numbers as five calls, except for a single point (numpy multiplies one row by another kernel)
+        probes = (sr, sr + dx, sr - dx, sr + dy, sr - dy)
+        hits = (np.concatenate([_board_hits(scene, q, rot, t) for q in probes]) if len(rows) == 1
+                else _board_hits(scene, np.concatenate(probes), rot, t))
+        b0, bxp, bxm, byp, bym = hits.reshape(5, len(rows), 2)
+        f = b0 - xy[rows]
+        jx = (bxp - bxm) / (2 * h)
+        jy = (byp - bym) / (2 * h)
         det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
         step = np.column_stack([(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det,
                                 (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det])
