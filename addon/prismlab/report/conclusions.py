@@ -139,13 +139,17 @@ def eqs_14_15(fig6: AnalysisResult, fig9: AnalysisResult) -> Table:
     measured = {k: _eq_values(a6.measured, _halves(a6.pairs), a9.measured, _halves(a9.pairs), k) for k in numbers}
     known = [(k, j) for k in numbers for j, v in enumerate(measured[k]) if v is not None]
 
-    def fn(vs):
-        h6, h9 = _variant_halves(fig6, vs[0].measured), _variant_halves(fig9, vs[1].measured)
-        v = {k: _eq_values(vs[0].measured, h6, vs[1].measured, h9, k) for k in numbers}
-        return [math.nan if v[k][j] is None else v[k][j] for k, j in known]
-
     u = {k: [None] * len(EQ_VALUES) for k in numbers}
     if known and a6.propagation is not None and a9.propagation is not None:
+        base = [p.variants[0] for p in (a6.propagation, a9.propagation)]
+        base_halves = [_variant_halves(r, v.measured) for r, v in zip((fig6, fig9), base)]  # once: a variant moves one
+
+        def fn(vs):
+            h6, h9 = (h if v is b else _variant_halves(r, v.measured)
+                      for r, v, b, h in zip((fig6, fig9), vs, base, base_halves))
+            v = {k: _eq_values(vs[0].measured, h6, vs[1].measured, h9, k) for k in numbers}
+            return [math.nan if v[k][j] is None else v[k][j] for k, j in known]
+
         for (k, j), uk in zip(known, np.atleast_1d(uncertainty.joint_u(fn, [a6.propagation, a9.propagation]))):
             u[k][j] = float(uk)
     rows = []

@@ -279,9 +279,15 @@ def _worst_ratio_u(negatives: dict[str, AnalysisResult], turns: dict) -> float:
 
     i = int(np.argmax(ratios({name: turns[name][0] for name in names})))
 
+    props = [negatives[name].analysis.propagation for name in names]
+
+    def turn(name, v):
+        return lens_fits.turn_distortion(negatives[name].analysis.scene, dict(v.after))
+
+    base = {name: turn(name, p.variants[0]) for name, p in zip(names, props)}  # once: each variant moves one negative
+
     def fn(variants):
-        t = {name: lens_fits.turn_distortion(negatives[name].analysis.scene, dict(v.after))
-             for name, v in zip(names, variants)}
+        t = {name: base[name] if v is p.variants[0] else turn(name, v) for name, v, p in zip(names, variants, props)}
         return ratios(t)[i]
 
-    return uncertainty.joint_u(fn, [negatives[name].analysis.propagation for name in names])
+    return uncertainty.joint_u(fn, props)
