@@ -34,7 +34,7 @@ from . import compat, exr
 from ..outputs.progress import Callback, silent
 from .cycles import _Progress, _quiet_stdout, _render_still
 from .frame_writer import _save_frame
-from .windows import WINDOW_COST_PIXEL_SAMPLES, _render_window
+from .windows import WINDOW_COST_PIXEL_SAMPLES, _render_window, _window_files
 from .scene import build, place_target, seams_mm as _seams_mm
 
 CAPTURE_FILES = (CAPTURES_FILE, "captures")
@@ -118,20 +118,22 @@ def _render_regions(name: str, scene: Scene, plan, pose, bpy_scene, scratch: Pat
     layer = next(v for v in bpy_scene.view_layers if v.use)
     compat.multilayer_exr(r.image_settings)
     try:
-        for k, window in enumerate([probe, *windows] if probe else windows):
-            progress.part = k
-            pixels, _ = _render_window(frame_plan, window, r, scratch / "window.exr", progress, verbose, layer.name, None)
-            x0, y0, x1, y1 = window
-            if k == 0 and probe:
-                level = pixels[..., :3]
-                if not (level == level[0, 0]).all():
-                    raise RuntimeError(f"{name}: the pixels wholly inside a white square differ: {np.unique(level)}")
-                frame[white] = pixels[0, 0]
-            else:
-                frame[y0:y1 + 1, x0:x1 + 1] = np.where(edges[y0:y1 + 1, x0:x1 + 1, None], pixels,
-                                                       frame[y0:y1 + 1, x0:x1 + 1])
-        compat.set_image_format(r.image_settings, image_format)
-        _save_frame(frame, path, bpy_scene, verbose)
+        with _window_files(scratch) as files:  # in memory where there is a tmpfs, as the main render's windows
+            for k, window in enumerate([probe, *windows] if probe else windows):
+                progress.part = k
+                pixels, _ = _render_window(frame_plan, window, r, files / "window.exr", progress, verbose, layer.name,
+                                           None)
+                x0, y0, x1, y1 = window
+                if k == 0 and probe:
+                    level = pixels[..., :3]
+                    if not (level == level[0, 0]).all():
+                        raise RuntimeError(f"{name}: the pixels wholly inside a white square differ: {np.unique(level)}")
+                    frame[white] = pixels[0, 0]
+                else:
+                    frame[y0:y1 + 1, x0:x1 + 1] = np.where(edges[y0:y1 + 1, x0:x1 + 1, None], pixels,
+                                                           frame[y0:y1 + 1, x0:x1 + 1])
+            compat.set_image_format(r.image_settings, image_format)
+            _save_frame(frame, path, bpy_scene, verbose)
     finally:
         r.use_border = r.use_crop_to_border = r.use_persistent_data = False
         compat.set_image_format(r.image_settings, image_format)
