@@ -35,7 +35,7 @@ SAME_IN_BOTH = ("prismlab:scene_file", "prismlab:seed", "prismlab:samples", "pri
 def scene_record(scene: Scene, scene_file: str, derived: dict[str, Any], render: dict[str, Any] | None,
                  versions: dict[str, str], exposures: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The ``scene.json`` of a render of ``scene`` (``derived``: the exact trace's
-    ``trace.derived_quantities(scene)``; ``render``: its settings; ``exposures``: exposure -> file and times)."""
+    ``optics.derived.derived_quantities(scene)``; ``render``: its settings; ``exposures``: exposure -> file and times)."""
     return {
         "format": SCENE_FORMAT,
         "pixel_convention": PIXEL_CONVENTION,

@@ -22,7 +22,7 @@ import small_scenes
 from prismlab import __version__, cli
 from prismlab.optics import checks, polygons, render_plan
 from prismlab.blender import render
-from prismlab.optics import trace
+from prismlab.optics import derived, trace
 from prismlab.scene import errors, reader
 
 pytestmark = pytest.mark.blender
@@ -159,7 +159,7 @@ def test_render_folder_files_and_record(plate_render):
     assert d["camera_matrix"] == [list(r) for r in scene.camera_matrix]
     assert d["camera_matrix"][0][2] == (240 - 1) / 2 and d["camera_matrix"][1][2] == (200 - 1) / 2
     assert d["image_size"] == [240, 200]
-    assert d["prism_aperture_radius_mm"] == trace.prism_aperture_radius_mm(scene)
+    assert d["prism_aperture_radius_mm"] == derived.prism_aperture_radius_mm(scene)
     r = data["render"]
     assert (r["engine"], r["device"], r["samples"], r["seed"]) == ("CYCLES", "CPU", 64, 3)
     assert (r["pixel_filter"], r["filter_width_px"], r["adaptive_sampling"], r["denoising"]) == ("BOX", 1.0, False, False)

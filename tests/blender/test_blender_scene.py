@@ -17,7 +17,7 @@ from prismlab.scene import frames
 from prismlab.optics import checks, hole_plate
 from prismlab.blender import compat
 from prismlab.blender import scene as builder
-from prismlab.optics import trace
+from prismlab.optics import derived, trace
 from prismlab.scene import errors, model, reader
 
 pytestmark = pytest.mark.blender
@@ -155,7 +155,7 @@ def test_prism_apex_azimuth_and_faces_from_the_mesh(fresh_blender, plate_scene):
     xy = np.array([tuple(mesh.vertices[i].co)[:2] for i in back.vertices]) / MM
     z_back = np.array([mesh.vertices[i].co.z for i in back.vertices]) / MM
     assert z_back == pytest.approx(prism.second_face_z(xy[:, 0], xy[:, 1]), abs=1e-5)
-    assert np.hypot(*xy.T) == pytest.approx(trace.prism_aperture_radius_mm(plate_scene), rel=1e-6)
+    assert np.hypot(*xy.T) == pytest.approx(derived.prism_aperture_radius_mm(plate_scene), rel=1e-6)
     middle = (np.array(front.center) + np.array(back.center)) / 2
     for p in mesh.polygons:  # every normal outward: away from the prism's middle
         assert (np.array(p.center) - middle) @ np.array(p.normal) > 0

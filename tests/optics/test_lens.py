@@ -231,6 +231,7 @@ def test_a_scene_file_names_the_element_and_the_trace_refracts_through_it():
     Prentice's prism P = c F times the camera's f (0.0654 mm), away from the equivalent prism's base (toward
     the optical centre at 225 deg): toward 45 deg, IV, as behind Table 4's prism."""
     from prismlab.optics import checks, trace
+    from prismlab.optics.derived import derived_quantities
     from prismlab.scene.reader import dumps_toml, loads
 
     scene = loads(BANK, "bank.toml")
@@ -243,7 +244,7 @@ def test_a_scene_file_names_the_element_and_the_trace_refracts_through_it():
     # the deviation is Prentice's to 0.2 % (test_prentice_rule); the shift is f tan(eps) to 1 %
     assert math.hypot(*shift) == pytest.approx(150.0 * lens.prentice_prism_dioptres / 100.0, rel=0.01)
     assert math.degrees(math.atan2(shift[1], shift[0])) % 360.0 == pytest.approx(45.0, abs=1e-6)
-    derived = trace.derived_quantities(scene)["optics"][0]
+    derived = derived_quantities(scene)["optics"][0]
     assert derived["kind"] == "lens" and derived["mesh_worst_px"] <= M.MESH_TOLERANCE_PX
     assert derived["prentice_prism_dioptres"] == pytest.approx(0.04363, rel=1e-3)
 

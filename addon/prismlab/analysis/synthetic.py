@@ -18,7 +18,7 @@ import OpenEXR
 
 from .. import render_folder
 from ..outputs.atomic import atomic_path, write_text
-from ..optics import trace
+from ..optics import derived, trace
 from ..optics.polygons import polygon_area
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
 from ..scene.model import Scene
@@ -102,7 +102,7 @@ def hole_image_radius_px(scene: Scene) -> float:
 def scene_record(scene: Scene, scene_file: str = "") -> dict:
     """A ``scene.json`` in the renderer's contract for ``scene``."""
     return render_folder.scene_record(
-        scene, scene_file, trace.derived_quantities(scene), {"engine": "prismlab.analysis.synthetic (exact area coverage)"}, {},
+        scene, scene_file, derived.derived_quantities(scene), {"engine": "prismlab.analysis.synthetic (exact area coverage)"}, {},
         {name: {"file": EXPOSURE_FILES[name], "seconds": 0.0} for name in EXPOSURE_FILES})
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ..scene.errors import SpecError
 from ..scene.frames import frame_extent_px, px_to_sensor_mm, sensor_mm_to_px
 from ..scene.model import Scene
-from . import trace
+from . import derived, trace
 
 MAX_CAPTURES = 200
 MAX_CAPTURE_PIXELS = 1 << 29  # count x W x H of one render: 200 captures of 2.7 Mpx
@@ -181,7 +181,7 @@ def prism_far_mm(scene: Scene) -> float:
     prism = scene.prism
     if prism is None:
         return 0.0
-    aperture = trace.prism_aperture_radius_mm(scene)
+    aperture = derived.prism_aperture_radius_mm(scene)
     return prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
 
 

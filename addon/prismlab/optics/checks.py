@@ -15,7 +15,7 @@ from ..scene.errors import InputError, SpecError
 from ..scene.frames import frame_extent_px
 from ..scene.model import TIPPING_KEYS, Scene, Target
 from ..scene.reader import load, with_changes
-from . import trace
+from . import derived, trace
 from .polygons import polygon_area
 from .trace import EXPOSURES, TraceError, VignettedError
 
@@ -78,7 +78,7 @@ def _check_parts(scene: Scene) -> None:
         raise SpecError(scene.source, "camera.sensor_mm",
                         f"the frame spans {field:.4g} degrees across its diagonal; at most {MAX_FIELD_DEG:g} are imaged")
     for i, optic in enumerate(scene.optics):
-        optic.check(scene, i, trace.clear_aperture_radius_mm(scene, i))
+        optic.check(scene, i, derived.clear_aperture_radius_mm(scene, i))
     scene.target.check(scene)
 
 

@@ -24,7 +24,8 @@ from ..scene.parts import TargetPart, register
 from ..scene.reader import at_most, positive
 from ..scene.schema import section_schema
 from .checks import check_image_size
-from .trace import PlaneZ, field_half_angle_rad, image_outline_px
+from .derived import field_half_angle_rad
+from .trace import PlaneZ, image_outline_px
 
 # Largest departure of a hole's polygon from its circle in the image, px.
 HOLE_OUTLINE_TOLERANCE_PX = 0.001

@@ -30,7 +30,7 @@ from ..scene.errors import SpecError
 from ..scene.model import MAX_LENGTH_MM, MAX_REFRACTIVE_INDEX
 from ..scene.parts import OpticPart, register
 from ..scene.reader import at_most, azimuth, positive
-from . import trace
+from . import derived, trace
 from .lens_mesh import MeshDensity, mesh_density
 from .sphere import reach_mm, sag, sphere_normal, trace_element
 from .trace import refract
@@ -217,7 +217,7 @@ class Lens(OpticPart):
         """The frame's rays pass within the clear aperture (so no target is seen around the element), and the
         element lies before the plate."""
         key = scene.optic_key(index)
-        origin, d, _ = trace.through_optics(scene.optics[:index], trace.frame_rays(scene))
+        origin, d, _ = trace.through_optics(scene.optics[:index], derived.frame_rays(scene))
         reach = reach_mm(self, d, origin)
         if not reach <= self.clear_aperture_mm / 2.0:
             raise SpecError(scene.source, f"{key}.clear_aperture_mm",

@@ -22,7 +22,7 @@ import numpy as np
 from ..scene.errors import InputError
 from ..scene.frames import blender_border, pixel_index, px_to_sensor_mm
 from ..scene.model import Scene
-from . import trace
+from . import derived, trace
 
 Window = tuple[int, int, int, int]  # inclusive pixel window (x0, y0, x1, y1), OpenCV
 # A window holds every pixel that a target's exact image outline, grown by this much, touches: the hole
@@ -107,13 +107,13 @@ class RenderPlan:
 
     @functools.cached_property
     def apertures_mm(self) -> tuple[float, ...]:
-        """Each optic's clear aperture radius (``trace.clear_aperture_radius_mm``), mm."""
-        return tuple(trace.clear_aperture_radius_mm(self.scene, i) for i in range(len(self.scene.optics)))
+        """Each optic's clear aperture radius (``derived.clear_aperture_radius_mm``), mm."""
+        return tuple(derived.clear_aperture_radius_mm(self.scene, i) for i in range(len(self.scene.optics)))
 
     @functools.cached_property
     def derived(self) -> dict:
-        """``scene.json``'s ``derived`` (``trace.derived_quantities``)."""
-        return trace.derived_quantities(self.scene)
+        """``scene.json``'s ``derived`` (``derived.derived_quantities``)."""
+        return derived.derived_quantities(self.scene)
 
     @property
     def clip_m(self) -> tuple[float, float]:

@@ -8,7 +8,7 @@ Surfaces (mm, camera frame: lens centre at the origin, -Z toward the target):
   axial thickness t.  From a power P, a solves asin(n sin a) - a = atan(P/100).
 
 A ray is refracted at each face by Snell's law in vector form (``trace.refract``).  Its faces are
-discs about the axis of the clear aperture (``trace.clear_aperture_radius_mm``), joined by a black side.
+discs about the axis of the clear aperture (``derived.clear_aperture_radius_mm``), joined by a black side.
 """
 from __future__ import annotations
 

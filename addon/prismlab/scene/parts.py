@@ -75,7 +75,7 @@ class OpticPart(Part):
     gives, for each of its surfaces in turn, where the rays meet it and their direction after it:
     ``surfaces(origin, d) -> [(hits (N, 3), directions (N, 3)), ...]``; NaN where a ray reflects totally.
     ``surface_normal(k, points)`` is the unit normal of surface k at points on it (either sense).  Its
-    clear aperture follows from the frame's rays (``prismlab.optics.trace.clear_aperture_radius_mm``).
+    clear aperture follows from the frame's rays (``prismlab.optics.derived.clear_aperture_radius_mm``).
     """
 
     ROLE: ClassVar[str] = OPTIC

@@ -14,7 +14,7 @@ from pathlib import Path
 from ..analysis import opencv_calibration, true_error
 from ..optics.captures import capture_truth
 from ..optics.checks import load_scene
-from ..optics import trace
+from ..optics import derived
 from ..scene.model import Scene
 from ..outputs.tables import Table
 from ..optics.wedge import apex_from_power
@@ -36,7 +36,7 @@ def with_power(base: Scene, power: float) -> Scene:
         prism = dataclasses.replace(prism, apex_deg=apex, power_prism_dioptres=power)
         scene = dataclasses.replace(base, optics=(prism,))
         # the glass as thin as the preset's, or just thick enough to cover the field at its apex edge
-        edge = trace.prism_aperture_radius_mm(scene) * math.tan(math.radians(apex))
+        edge = derived.prism_aperture_radius_mm(scene) * math.tan(math.radians(apex))
         scene = dataclasses.replace(scene, optics=(dataclasses.replace(
             prism, axial_thickness_mm=max(prism.axial_thickness_mm, edge + 0.5)),))
     return scene
