@@ -231,7 +231,7 @@ def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarr
     """World-frame (origin, direction) (G, K, 3) of the rays through the inset frame's edge of scenes that share
     their camera but for its tipping, and the edge's length in px."""
     from ..scene.frames import px_to_sensor_mm
-    from .wedge import Prism
+    from .wedge import Prism, faces
 
     scene = scenes[0]
     w, h = scene.camera.resolution_px
@@ -258,15 +258,10 @@ def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarr
     origin = np.zeros_like(direction)
     for i in range(max(map(len, chains), default=0)):  # each prism of every chain at once (the same count each)
         prisms = [o[i] for o in chains]
-        n = np.array([p.refractive_index for p in prisms])[:, None, None]
-        front = np.array([p.distance_mm for p in prisms])[:, None, None]
-        back = front + np.array([p.axial_thickness_mm for p in prisms])[:, None, None]
+        n, front, thickness = (np.array([getattr(p, key) for p in prisms])[:, None, None]
+                               for key in ("refractive_index", "distance_mm", "axial_thickness_mm"))
         normal2 = np.array([p.second_face_normal() for p in prisms])[:, None, :]
-        p1 = origin + (-front - origin[..., 2:3]) / direction[..., 2:3] * direction
-        d1 = trace.refract(direction, np.array([0.0, 0.0, 1.0]), 1.0, n)
-        s2 = (normal2[..., 2:3] * -back - np.sum(p1 * normal2, axis=-1, keepdims=True)) / np.sum(
-            d1 * normal2, axis=-1, keepdims=True)
-        origin, direction = p1 + s2 * d1, trace.refract(d1, normal2, n, 1.0)
+        origin, direction = faces(n, front, thickness, normal2, origin, direction)[-1]
     return (np.einsum("gkj,gij->gki", origin[which], rotations), np.einsum("gkj,gij->gki", direction[which], rotations),
             perimeter_px)
 

@@ -51,6 +51,28 @@ def apex_from_power(power_prism_dioptres: float, n: float) -> float | None:
     return 0.5 * (lo + hi)
 
 
+def faces(n, distance_mm, thickness_mm, normal2: np.ndarray, origin: np.ndarray,
+          d: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Rays (``origin``, unit ``d``: (..., 3), camera frame, from the lens side) through a prism's two faces, Snell
+    at each: [(hits, directions)] at the first face, then the second (NaN where a ray reflects totally).  One
+    prism (``n``, ``distance_mm``, ``thickness_mm`` numbers, ``normal2`` its second face's normal (3,)) or a batch
+    (G, 1, 1) each and (G, 1, 3), the rays (G, K, 3): ``Prism.surfaces`` and the frame screen's batches alike."""
+    s1 = (-distance_mm - origin[..., 2:3]) / d[..., 2:3]
+    p1 = origin + s1 * d
+    d1 = refract(d, np.array([0.0, 0.0, 1.0]), 1.0, n)
+    # Second face: normal2 . p = normal2 . (0, 0, -(dist + thickness)).
+    c = normal2[..., 2:3] * -(distance_mm + thickness_mm)
+    s2 = (c - _dot(p1, normal2)) / _dot(d1, normal2)
+    p2 = p1 + s2 * d1
+    d2 = refract(d1, normal2, n, 1.0)
+    return [(p1, d1), (p2, d2)]
+
+
+def _dot(v: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """v . normal (..., 1) of vectors v (..., 3) and one normal (3,) or one per batch (G, 1, 3)."""
+    return (v @ normal)[..., None] if normal.ndim == 1 else v @ np.swapaxes(normal, -1, -2)
+
+
 @register
 @dataclass(frozen=True)
 class Prism(OpticPart):
@@ -161,18 +183,9 @@ class Prism(OpticPart):
         return n / np.linalg.norm(n)
 
     def surfaces(self, origin: np.ndarray, d: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """[(hits, directions)] at the first face, then the second."""
-        n = self.refractive_index
-        s1 = (-self.distance_mm - origin[:, 2:3]) / d[:, 2:3]
-        p1 = origin + s1 * d
-        d1 = refract(d, np.array([0.0, 0.0, 1.0]), 1.0, n)
-        normal2 = self.second_face_normal()
-        # Second face: normal2 . p = normal2 . (0, 0, -(dist + thickness)).
-        c = normal2[2] * -(self.distance_mm + self.axial_thickness_mm)
-        s2 = (c - p1 @ normal2)[:, None] / (d1 @ normal2)[:, None]
-        p2 = p1 + s2 * d1
-        d2 = refract(d1, normal2, n, 1.0)
-        return [(p1, d1), (p2, d2)]
+        """[(hits, directions)] at the first face, then the second (``faces``)."""
+        return faces(self.refractive_index, self.distance_mm, self.axial_thickness_mm, self.second_face_normal(),
+                     origin, d)
 
     def surface_normal(self, k: int, points: np.ndarray) -> np.ndarray:
         normal = np.array([0.0, 0.0, 1.0]) if k == 0 else self.second_face_normal()
