@@ -41,6 +41,8 @@ from prismlab.scene.presets import PRESETS_DIR  # noqa: E402
 
 SCENES = {"fig6": (None, None), "aerial_150mm": (256, (2400, 2400))}
 METHODS = ("fit", "centroid")
+CROSS = "aerial_150mm (before k, after k+1)"
+"""The aerial bank's rows with each seed's before exposure against the next seed's after (``cross_seed``)."""
 STD_BOUNDS = (0.85, 1.2)
 WITHIN_BOUNDS = (0.93, 0.97)
 
@@ -393,6 +395,10 @@ def _errors(out: Path, seeds: list[int]) -> dict[str, list[dict[str, list]]]:
         if path.is_file():
             for key, images in json.loads(path.read_text()).items():
                 per.setdefault(key, []).append(images)
+        cross = out / "cross" / f"pair{seed:03d}.json"
+        if cross.is_file():
+            for method, entry in json.loads(cross.read_text()).items():
+                per.setdefault(f"{CROSS}/{method}", []).append(entry["images"])
     return per
 
 
@@ -428,7 +434,7 @@ def diagnose_exposures(out: Path, seeds: list[int], floor_px: float) -> str:
                     sums[name].append(d @ (ea + eb) / s_)
                 if label == "0":
                     central.append(e @ (ea - eb) / math.sqrt((e * e) @ (va + vb)))
-            if key.startswith("aerial") and "IV-45" in images:
+            if key.startswith("aerial") and "IV-45" in images and images["IV-45"][2] is not None:
                 u2 = sum((e * e) @ np.array(images["0"][s:s + 2]) ** 2 for s in (2, 8))
                 u2 += sum(0.25 * (e * e) @ np.array(images[f"{side}-45"][s:s + 2]) ** 2
                           for side in ("IV", "III") for s in (2, 8))
@@ -446,6 +452,34 @@ def diagnose_exposures(out: Path, seeds: list[int], floor_px: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def cross_seed(out: Path, seeds: list[int]) -> dict[str, dict]:
+    """The aerial bank re-analysed with each seed's before exposure against the next seed's after exposure
+    (no new renders): the two exposures then sample their pixels independently, as the model takes them,
+    where the study's own pairs share one seed (and, the images moving by about a pixel, their pixels'
+    sampling patterns). Per method, each pair's z (``_z_aerial``) and images (``_images``), kept in
+    ``OUT/cross/pairNNN.json`` (a pair done is skipped); returns them by pair."""
+    from dataclasses import replace
+
+    from prismlab.analysis.inputs import load_render_folder
+    from prismlab.analysis.measure import analyze
+
+    done = {}
+    for first, second in zip(seeds, seeds[1:]):
+        path = out / "cross" / f"pair{first:03d}.json"
+        if not path.is_file():
+            folders = [load_render_folder(out / "aerial_150mm" / f"seed{seed:03d}") for seed in (first, second)]
+            folder = replace(folders[0], after=folders[1].after)
+            record = {}
+            for method in METHODS:
+                a = analyze(folder, method)
+                record[method] = {"z": _z_aerial(a), "images": _images(a)}
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(record) + "\n")
+            print(f"pair {first}/{second} done", flush=True)
+        done[first] = json.loads(path.read_text())
+    return done
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=30)
@@ -458,7 +492,12 @@ def main(argv=None) -> int:
     ap.add_argument("--no-whiten", action="store_true", help="skip the decorrelated z (no analysis in the summary)")
     ap.add_argument("--diagnose", action="store_true",
                     help="the positions' error spread against the model's noise u and their fixed part (OUT/images)")
+    ap.add_argument("--cross-seed", action="store_true",
+                    help="the aerial bank with each seed's before exposure against the next seed's after (OUT/cross)")
     args = ap.parse_args(argv)
+    if args.cross_seed:
+        cross_seed(args.out, list(range(args.first_seed, args.first_seed + args.seeds)))
+        return 0
     if args.diagnose:
         from prismlab.analysis.fit import RENDER_FLOOR_PX
 
@@ -522,6 +561,18 @@ def main(argv=None) -> int:
             for method in METHODS:
                 a = analyze_folder(args.out / stem / f"seed{measured[0]:03d}", method=method)
                 corr.update({(stem, method, k): r for k, r in _correlations(a, stem).items()})
+    # the aerial bank with each seed's before exposure against the next seed's after (--cross-seed), if measured
+    pairs = [seed for seed in measured if (args.out / "cross" / f"pair{seed:03d}.json").is_file()]
+    for seed in pairs:
+        record = json.loads((args.out / "cross" / f"pair{seed:03d}.json").read_text())
+        for method, entry in record.items():
+            for kind, values in entry["z"].items():
+                z.setdefault((CROSS, method, kind), []).append(values)
+                pooled.setdefault((CROSS, method), []).extend(values)
+    for (stem, method, kind), model in list(corr.items()):
+        if stem == "aerial_150mm" and (CROSS, method, kind) in z:
+            corr[(CROSS, method, kind)] = model
+            f[(CROSS, method, kind)] = list(model["f"]) * len(z[(CROSS, method, kind)])
     rows = {f"{s}/{m}/{k}": _stats_row(v, f.get((s, m, k)), corr.get((s, m, k))) for (s, m, k), v in z.items()}
     load = os.getloadavg()
     record = {"seeds": len(measured), "seed_list": measured, "first_seed": args.first_seed, "scenes": {k: {"samples": v[0], "resolution": v[1]}

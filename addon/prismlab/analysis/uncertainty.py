@@ -3,7 +3,8 @@
 Every image position has a 2 x 2 covariance estimated from its own pixels (``fit.measure_targets``:
 the fit's sandwich through its Jacobian, the centroid's linear propagation, both with the exposure's
 fitted pixel-noise model). The pixels' noise is independent from image to image (disjoint pixels; the two
-exposures, and separate renders, have independent sampling noise), so it is a set of independent
+exposures, and separate renders, are taken to sample independently: not quite so for one seed's two
+exposures of an image that moves by about a pixel, docs/analysis.md), so it is a set of independent
 standard-normal sources, two per image: position = measured + L z, L L^T its noise covariance.  A
 centroid's pixelisation error is no noise: fixed by each image's shape and place within the pixels
 (``pixel_noise.centroid_pixelisation``), it is one more source shared by every image of the analysis, each moved
