@@ -1,17 +1,24 @@
 """The sweep benchmark: ``prismlab sweep`` with 1 and 2 local workers in one run, its cost by stage (docs/bench.md).
 
     python scripts/sweep_throughput.py sweeps/throughput.toml --out renders/sweeps/throughput [--workers 1 2]
+        [--threads N] [--compiled]
 
-Renders the sweep afresh once per worker count (into OUT/workers-N/), then a standalone ``prismlab render`` of
+Renders the sweep afresh once per worker count (into OUT/workers-N/), each in a fresh Python process of its own
+(as a ``prismlab sweep`` run: its start-up and imports in the wall and CPU seconds), then a standalone ``prismlab render`` of
 its first item's scene file (its own process, Blender's start-up included); prints Markdown tables and writes
 OUT/throughput.json:
 
 * per worker count: items, wall seconds, the seconds to the first item done, items per hour (of the whole run,
   and after each worker's first item: from the workers-th completion to the last, start-up excluded), CPU seconds per item of the whole process tree
-  (client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
+  (the process's imports, client, scheduler, nannies, workers: cluster start included), the median item's CPU in its task, the median
   Cycles CPU, their ratios (item / Cycles, item / the standalone render), the largest worker's peak memory,
   the load average before and after;
 * per worker count: the median CPU seconds of each stage (the manifest's ``cpu_s_<stage>``, docs/sweeps.md).
+
+``--threads N``: Cycles threads in every worker (``prismlab sweep --threads``; default: the cores over the
+workers, so 2 for 1 worker and 1 each for 2 on 2 cores).  ``--compiled``: prismlab's modules compiled first, as
+``pip install`` does (in an environment with ``PYTHONDONTWRITEBYTECODE=1`` and an editable install every process
+compiles them afresh: ≈ 1.2 CPU s each for the client, every worker and the standalone render).
 
 CPU seconds barely move with the machine's load; wall seconds and items per hour do: read them with the load.
 """
@@ -42,7 +49,7 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
+def measure(sweep: Path, out: Path, workers: int, png_analysis: bool, threads: int | None = None) -> dict:
     """One fresh sweep on ``workers`` local workers: its rate and its costs."""
     shutil.rmtree(out, ignore_errors=True)
     load = os.getloadavg()
@@ -54,7 +61,7 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
         print(line, file=sys.stderr, flush=True)
 
     start, own, children = time.perf_counter(), _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
-    run = run_sweep(sweep, out, workers=workers, progress=progress, png_analysis=png_analysis)
+    run = run_sweep(sweep, out, workers=workers, progress=progress, png_analysis=png_analysis, threads=threads)
     wall = time.perf_counter() - start
     client_cpu = _cpu(resource.RUSAGE_SELF) - own  # the client and the scheduler (LocalCluster runs it here)
     workers_cpu = _cpu(resource.RUSAGE_CHILDREN) - children  # nannies and workers, reaped when the cluster closed
@@ -85,7 +92,27 @@ def measure(sweep: Path, out: Path, workers: int, png_analysis: bool) -> dict:
         "cycles_threads": sorted({i["cycles_threads"] for i in items}),
         "load_before": load,
         "load_after": os.getloadavg(),
+        "finished": finished,
+        "process_cpu_s": _cpu(resource.RUSAGE_SELF),  # this process's whole CPU, its imports included
     }
+
+
+def fresh(sweep: str, out: Path, workers: int, png_analysis: bool, threads: int | None) -> dict:
+    """``measure`` in a Python process of its own; the wall seconds, the first item's and the CPU seconds of the
+    whole process tree from that process's start (its imports, the client, the scheduler, nannies and workers)."""
+    load = os.getloadavg()
+    cmd = [sys.executable, __file__, sweep, "--out", str(out), "--one", str(workers)]
+    cmd += (["--threads", str(threads)] if threads else []) + (["--png-analysis"] if png_analysis else [])
+    start, children = time.perf_counter(), _cpu(resource.RUSAGE_CHILDREN)
+    done = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True)
+    wall, tree = time.perf_counter() - start, _cpu(resource.RUSAGE_CHILDREN) - children
+    row = json.loads(done.stdout.strip().splitlines()[-1])
+    n = row["items"]
+    row.update({"in_sweep_wall_s": row["wall_s"], "wall_s": wall, "items_per_hour": 3600.0 * n / wall,
+                "first_item_s": row["finished"][0] - start if row["finished"] else None,  # perf_counter: monotonic
+                "tree_cpu_s": tree, "client_scheduler_cpu_s": row["process_cpu_s"],
+                "workers_cpu_s": tree - row["process_cpu_s"], "tree_cpu_s_per_item": tree / n, "load_before": load})
+    return row
 
 
 def standalone(scene_toml: Path, out: Path) -> dict:
@@ -126,6 +153,10 @@ def tables(rows: list[dict], alone: dict | None) -> str:
         if rows[0].get("steady_items_per_hour") and rows[1].get("steady_items_per_hour"):
             lines[-1] += (f"; {rows[1]['steady_items_per_hour'] / rows[0]['steady_items_per_hour']:.2f} × after each "
                           "worker's first item")
+        busy = rows[0]["median_item_cpu_s"] / rows[0]["median_item_wall_s"]
+        lines += ["", f"one worker keeps {busy:.2f} cores busy in its items (median item CPU / wall: its Cycles "
+                  f"threads {rows[0]['cycles_threads']}); {rows[1]['workers']} workers at the same CPU per item can give "
+                  f"at most {rows[1]['workers'] / busy:.2f} × its items per hour"]
     return "\n".join(lines)
 
 
@@ -136,14 +167,28 @@ def main() -> int:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--png-analysis", action="store_true", help="as prismlab sweep --png-analysis")
     parser.add_argument("--no-standalone", action="store_true", help="skip the standalone render")
+    parser.add_argument("--threads", type=int, help="Cycles threads in every worker (default: cores / workers)")
+    parser.add_argument("--compiled", action="store_true", help="compile prismlab's modules first (as pip install)")
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # one worker count, in this process: a JSON row
     args = parser.parse_args()
     out = Path(args.out)
-    rows = [measure(Path(args.sweep), out / f"workers-{n}", n, args.png_analysis) for n in args.workers]
+    if args.one:
+        print(json.dumps(measure(Path(args.sweep), out, args.one, args.png_analysis, args.threads)))
+        return 0
+    if args.compiled:
+        import compileall
+
+        import prismlab
+
+        compileall.compile_dir(Path(prismlab.__file__).parent, quiet=1)
+    rows = [fresh(args.sweep, out / f"workers-{n}", n, args.png_analysis, args.threads) for n in args.workers]
     alone = None if args.no_standalone else standalone(
         out / f"workers-{args.workers[0]}" / ITEMS_DIR / "0000" / ITEM_SCENE, out / "standalone")
     text = tables(rows, alone)
-    print(f"{args.sweep} on {os.cpu_count()} cores\n\n{text}")
-    (out / "throughput.json").write_text(json.dumps({"rows": rows, "standalone": alone}, indent=2) + "\n")
+    print(f"{args.sweep} on {os.cpu_count()} cores, Cycles threads {args.threads or 'cores / workers'}"
+          f"{', modules compiled' if args.compiled else ''}\n\n{text}")
+    (out / "throughput.json").write_text(json.dumps({"rows": rows, "standalone": alone, "threads": args.threads,
+                                                     "compiled": args.compiled}, indent=2) + "\n")
     return 0
 
 
