@@ -33,6 +33,47 @@ DOCS = ROOT / "docs"
 def pytest_configure(config: pytest.Config) -> None:
     if _pure_only(config):
         sys.modules["bpy"] = None  # type: ignore[assignment]
+    if _loadfile(config):
+        # xdist would hand out the files with the most tests first; ours go in file_costs.txt's order
+        config.option.loadscopereorder = False
+
+
+def _loadfile(config: pytest.Config) -> bool:
+    return getattr(config.option, "dist", "no") == "loadfile"
+
+
+FILE_COSTS = Path(__file__).with_name("file_costs.txt")
+
+
+def file_costs(path: Path = FILE_COSTS) -> dict[str, float]:
+    """Seconds per test file (``tests/...py``, as in node ids) from ``file_costs.txt``
+    (``scripts/file_costs.py``); {} without the file."""
+    costs = {}
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            if line.strip() and not line.startswith("#"):
+                seconds, name = line.split(None, 1)
+                costs[name.strip()] = float(seconds)
+    return costs
+
+
+def costliest_files_first(items: list, costs: dict[str, float]) -> list:
+    """``items`` with whole files reordered by their cost, the costliest first (longest-processing-time
+    first: the workers end together, no large file is the tail); a file's tests keep their order, files
+    without a cost go last in their collected order."""
+    def file_of(item) -> str:
+        return item.nodeid.split("::")[0]
+
+    collected: dict[str, int] = {}
+    for item in items:
+        collected.setdefault(file_of(item), len(collected))
+    return sorted(items, key=lambda item: (file_of(item) not in costs, -costs.get(file_of(item), 0.0),
+                                           collected[file_of(item)]))
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
+    if _loadfile(config):  # the same order in every worker (xdist checks that their collections agree)
+        items[:] = costliest_files_first(items, file_costs())
 
 
 def _pure_only(config: pytest.Config) -> bool:
