@@ -25,11 +25,15 @@ demo: $(STAMP)
 	$(BIN)/prismlab render fig6 --out renders/fig6 --force
 	$(BIN)/prismlab analyze renders/fig6
 
-# The pure tests on both cores (pytest-xdist, whole files per worker: module fixtures are made once), then the
-# Blender tests in one process. prismlab's own modules are compiled first (the editable install is not).
+# The pure tests on both cores (pytest-xdist, whole files per worker: module fixtures are made once; the costliest
+# files first, tests/file_costs.txt), then the Blender tests in one process. prismlab's own modules are compiled
+# first (the editable install is not). The pure run's asserts are plain: pytest's assertion rewriting re-parses
+# every test module in each worker, uncached on a fresh clone (or under PYTHONDONTWRITEBYTECODE), about 3.5 CPU s
+# a worker; a failure is run again at once with rewriting (--last-failed) to show its values, and make fails.
 test: $(STAMP)
 	$(BIN)/python -m compileall -q addon/prismlab >/dev/null
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not blender"
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not blender" --assert=plain || \
+	  { $(BIN)/python -m pytest -q --last-failed --last-failed-no-failures none -m "not blender"; exit 1; }
 	$(BIN)/python -m pytest -q -m blender
 
 # The wheel as a user installs it (scripts/compat_wheel.py): built from the checkout once, then in fresh
