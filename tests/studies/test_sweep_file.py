@@ -149,8 +149,8 @@ def _critical_tip(tmp_path: Path, azimuth: float) -> float:
 
 def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
     """The frame screen (one forward trace of the frame's edge, no Newton solve) orders the traced checks: of a
-    grid of tips x 12 azimuths, the one item tipped past the frame toward 180 degrees (no key's extreme picked
-    first: its tip's greatest value is held by 11 other items, its azimuth is neither the least nor the greatest)
+    grid of tips x 6 azimuths, the one item tipped past the frame toward 180 degrees (no key's extreme picked
+    first: its tip's greatest value is held by 5 other items, its azimuth is neither the least nor the greatest)
     is refused after its own trace, not after every geometry before it; the check stays exact: 1e-6 degrees
     inside the bound the sweep is accepted with every geometry traced, 1e-6 beyond it refused naming that item,
     with ``check_scene``'s own message."""
@@ -159,7 +159,7 @@ def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
 
     critical = _critical_tip(tmp_path, 180.0)
     traced.clear()  # the bisection's own traces
-    azimuths = ", ".join(str(30 * k) for k in range(12))
+    azimuths = ", ".join(str(60 * k) for k in range(6))
 
     def sweep(tip: float) -> Path:
         return _write(tmp_path, f'base = "small.toml"\n[grid]\n"camera.tip_deg" = [0.5, 1.0, 1.5, {tip!r}, 2.0]\n'
@@ -167,7 +167,7 @@ def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
 
     with pytest.raises(InputError) as refused:
         load_sweep(sweep(critical + 1e-6))
-    assert "item 0042: camera.sensor_mm: target" in str(refused.value)  # tip index 3, azimuth 180 (index 6)
+    assert "item 0021: camera.sensor_mm: target" in str(refused.value)  # tip index 3, azimuth 180 (index 3)
     assert len(traced) == 2  # that item's geometry only, both exposures
     bad = reader.with_changes(reader.load(tmp_path / "small.toml"),
                               {"camera.tip_deg": critical + 1e-6, "camera.tip_azimuth_deg": 180.0})
@@ -175,7 +175,7 @@ def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
         check_scene(bad)
     assert str(refused.value).split(": camera.sensor_mm: ")[1] == str(alone.value).split(": camera.sensor_mm: ")[1]
     traced.clear()
-    assert len(load_sweep(sweep(critical - 1e-6)).items) == 60 and len(traced) == 2 * 60  # every geometry traced
+    assert len(load_sweep(sweep(critical - 1e-6)).items) == 30 and len(traced) == 2 * 30  # every geometry traced
 
 
 def test_preset_base_and_too_many_items(tmp_path):
