@@ -72,7 +72,9 @@ def costliest_files_first(items: list, costs: dict[str, float]) -> list:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list) -> None:
-    if _loadfile(config):  # the same order in every worker (xdist checks that their collections agree)
+    # In each xdist worker (its own option.dist reads "no"), the same order in all (xdist checks that their
+    # collections agree): the order the controller hands the files out in.
+    if hasattr(config, "workerinput"):
         items[:] = costliest_files_first(items, file_costs())
 
 
