@@ -88,6 +88,27 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
                            + ", ".join(f"{1 + 0.2 * i:.1f}" for i in range(9)) + ', 2.9]\n"camera.tip_azimuth_deg" = ['
                            + ", ".join(f"{360 * i / n:.4f}" for i in range(n)) + "]\n"), "--out", out])
           for n in (100, 360, 1000)),
+        ("sweep: 10000 items of distinct geometry (1000 prism distances x 10 thicknesses), the last distance's "
+         "prism beyond the plate (a parts check)",
+         ["sweep", scene("parts_10k.toml", f'base = "{sweep_base}"\n[grid]\n"prism.distance_mm" = ['
+                         + ", ".join(f"{10 + i / 100:.2f}" for i in range(999)) + ', 900.0]\n"prism.axial_thickness_mm" = ['
+                         + ", ".join(f"{2 + i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+        ("sweep: 10000 items (1000 tip azimuths x 10 tips), the last azimuth beyond 360 deg: first at item 9990 "
+         "(a scene-file check)",
+         ["sweep", scene("azimuth_10k.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_azimuth_deg" = ['
+                         + ", ".join(f"{i * 0.36:.2f}" for i in range(999)) + ', 400.0]\n"camera.tip_deg" = ['
+                         + ", ".join(f"{i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+        ("sweep: 10000 items (1000 read noises x 10 tips), the last read noise beyond its range: first at item 9990 "
+         "(a sensor check)",
+         ["sweep", scene("noise_10k.toml", f'base = "{sweep_base}"\n[grid]\n"sensor.read_noise_e" = ['
+                         + ", ".join(f"{1 + i / 100:.2f}" for i in range(999)) + ', 1e9]\n"camera.tip_deg" = ['
+                         + ", ".join(f"{i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+        ("sweep: 10000 items (1000 frames of the base's aspect x 10 tips), the last frame 1240 x 40 px: nothing "
+         "measurable in it (a traced check, fit_frame)",
+         ["sweep", scene("frames_10k.toml", f'base = "{sweep_base}"\n[grid]\n"camera.resolution_px" = ['
+                         + ", ".join(f"[{240 + i}, {round((240 + i) * 200 / 240)}]" for i in range(999))
+                         + ', [1240, 40]]\n"camera.tip_deg" = [' + ", ".join(f"{i / 10:.1f}" for i in range(10))
+                         + "]\n"), "--out", out]),
         ("sweep: a grid of 10^30 items",
          ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
              f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'
@@ -131,6 +152,7 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         fh.write(line * (min(rows, reader.DETECTIONS.max_bytes // len(line)) - 2))
         fh.write(f"{first},during,1,2\n")
     from prismlab.studies import score
+    from prismlab.studies.sweep_file import MAX_ITEMS
 
     bigger = tmp / "bigger.csv"
     with bigger.open("w") as fh:  # at the fixed bounds (32 MiB, 2 000 000 lines), every row but the last good
@@ -141,7 +163,9 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         fh.write("0000,during,1,2\n")
     # the issue's sweep (>= 19 900 true images: 204 items of Fig. 6), and the smallest whose row bound allows it all
     sweeps = [_big_sweep_folder(tmp, count) for count in
-              (210, -(-(rows + 2 - score.DETECTIONS_SLACK_ROWS) // (score.DETECTIONS_PER_IMAGE * 98)))]
+              (210, -(-(rows + 2 - score.DETECTIONS_SLACK_ROWS) // (score.DETECTIONS_PER_IMAGE * 98)), MAX_ITEMS)]
+    bad_first = tmp / "bad_first.csv"
+    bad_first.write_text("item,exposure,x,y\n0000,during,1,2\n")
     field = tmp / "field.csv"
     field.write_text(f"item,exposure,x,y\n{first},before,1.0,{'9' * 200_000}\n")
     return [
@@ -151,7 +175,9 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
            f"({score.DETECTIONS_PER_IMAGE * 98 * len(ids) + score.DETECTIONS_SLACK_ROWS} rows allowed)",
            ["score", str(big_folder), "--detections", str(bigger)]) for big_folder, ids in sweeps),
         *((f"score: (reference, not a refusal) a good detections file of 2 rows against the {len(ids)} items",
-           ["score", str(big_folder), "--detections", str(_good(tmp, ids))]) for big_folder, ids in sweeps),
+           ["score", str(big_folder), "--detections", str(_good(tmp, ids))]) for big_folder, ids in sweeps[:2]),
+        (f"score: detections whose first row is bad, against {MAX_ITEMS} items of Fig. 6 (the largest sweep)",
+         ["score", str(sweeps[-1][0]), "--detections", str(bad_first)]),
         ("score: a 200 000-character field (was a _csv.Error traceback)",
          ["score", str(folder), "--detections", str(field)]),
         ("score: 1 GiB sparse detections file", ["score", str(folder), "--detections", _sparse(tmp / "sparse.csv", 1 << 30)]),

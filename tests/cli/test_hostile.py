@@ -222,9 +222,9 @@ def test_3_detections_beyond_their_rows_per_true_image_are_refused_by_their_line
     """A detections file of more rows than ``DETECTIONS_PER_IMAGE`` per true image of the sweep and
     ``DETECTIONS_SLACK_ROWS`` more is refused naming the count before its numbers are read (a 31 MiB file
     against a 2-item sweep took 3 CPU s to read to its bad last row); one at the bound is scored."""
-    from prismlab.studies import score
+    from prismlab.studies import detections, score
 
-    monkeypatch.setattr(score, "DETECTIONS_SLACK_ROWS", 50)  # the same rule, a smaller file
+    monkeypatch.setattr(detections, "DETECTIONS_SLACK_ROWS", 50)  # the same rule, a smaller file
     out, sweep = _sweep_dir(tmp_path)
     good = _detections(out, sweep)
     images = good.count("\n") - 1
@@ -247,9 +247,9 @@ def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path
     slack) allow: a file of more rows is refused by its line count before a number of the rows beyond is read
     (at 100 a true image, a 32 MiB file with a bad last row against 204 items of Fig. 6 took 3-3.5 CPU s)."""
     from prismlab.scene import bounded_csv as bounded
-    from prismlab.studies import score
+    from prismlab.studies import detections, score
 
-    monkeypatch.setattr(score, "DETECTIONS_SLACK_ROWS", 50)
+    monkeypatch.setattr(detections, "DETECTIONS_SLACK_ROWS", 50)
     out, sweep = _sweep_dir(tmp_path)
     good = _detections(out, sweep)
     images = good.count("\n") - 1

@@ -311,11 +311,11 @@ def test_plain_detections_read_as_the_csv_module_reads_them(tmp_path, monkeypatc
     rows[3999] = (*rows[3999][:2], "0" * (70 - len(x)) + x, rows[3999][3])
     plain.write_text("".join(text))  # a chunk not ASCII and one with a 70-character number: read by their rows
     quoted.write_text('x,item,y,exposure,note\n' + "".join(f'"{x}",{i},{y},{e},"-"\n' for i, e, x, y in rows))
-    from prismlab.studies import score
+    from prismlab.studies import detections
 
     checked_whole = []
-    whole = score._plain_detections
-    monkeypatch.setattr(score, "_plain_detections", lambda *args: checked_whole.append(whole(*args)) or checked_whole[-1])
+    whole = detections._plain_detections
+    monkeypatch.setattr(detections, "_plain_detections", lambda *args: checked_whole.append(whole(*args)) or checked_whole[-1])
     a = read_detections(plain, set(ids))
     assert [found is None for found in checked_whole].count(True) == 1 and len(checked_whole) >= 3
     b = read_detections(quoted, set(ids))

@@ -166,37 +166,50 @@ def frame_margin_screen(scenes: list[Scene]) -> list[float]:
     images lie in the worse exposure, for ordering ``check_scene``s, never instead of one: the frame's edge,
     inset by ``FRAME_MARGIN_PX``, traced forward to the targets' surfaces (one forward trace, no Newton solve),
     against the convex hull of the targets' outlines there; -inf where an edge ray cannot be traced.  Scenes
-    that differ only in the camera's tipping and their prisms are traced together (batches of arrays), their
-    targets' hulls and untipped, optic-free before exposure found once; each is first measured against the
-    lines of the footprint's edges (exact for a convex footprint; one product of arrays), the
-    ``SCREEN_REFINED`` lowest of a group then against the footprint's polygon itself."""
+    that share their target and its distance (their frames, tipping and prisms may differ) are traced together (batches of
+    arrays), their targets' hulls found once and each frame's untipped, optic-free before exposure once; each
+    is first measured against the lines of the footprint's edges (exact for a convex footprint; one product of
+    arrays), the ``SCREEN_REFINED`` lowest of a group then against the footprint's polygon itself."""
     margins = [-math.inf] * len(scenes)
     groups: dict = {}
     for k, scene in enumerate(scenes):
         try:
-            key = (dataclasses.replace(scene.camera, **dict.fromkeys(TIPPING_KEYS, 0.0)), scene.target,
+            camera = scene.camera  # what the targets' hulls depend on: the plate's distance, the targets
+            key = (scene.target, camera.focal_length_mm, camera.reduction, camera.outside_frame,
                    tuple(type(optic) for optic in scene.optics))
             hash(key)
         except (TypeError, ValueError):
             key = ("alone", k)
         groups.setdefault(key, []).append(k)
     for ks in groups.values():
-        first = scenes[ks[0]]
-        with _tracing(first):
+        group = [scenes[k] for k in ks]
+        with _tracing(group[0]):
             try:
-                hulls = _target_hulls(first)
-                before = _exposure_margins([first], "before", hulls)[0]
-                after = np.concatenate([_exposure_margins([scenes[k] for k in ks[i:i + SCREEN_LINES_BATCH]], "after",
-                                                          hulls, lines=True)
-                                        for i in range(0, len(ks), SCREEN_LINES_BATCH)])
-                lowest = np.argsort(after, kind="stable")[:SCREEN_REFINED]
-                for i in range(0, len(lowest), SCREEN_BATCH):
-                    some = lowest[i:i + SCREEN_BATCH]
-                    after[some] = _exposure_margins([scenes[ks[j]] for j in some], "after", hulls)
+                hulls = _target_hulls(group[0])
+                firsts = list({_frame_key(scene): scene for scene in reversed(group)}.values())[::-1]  # each frame's first
+                before = dict(zip([_frame_key(scene) for scene in firsts], _screen(firsts, "before", hulls)))
+                after = _screen(group, "after", hulls)
             except Exception:  # noqa: BLE001 - an estimate only: whatever it cannot trace, the full checks decide
                 continue
-        for k, margin in zip(ks, after):
-            margins[k] = min(before, float(margin))
+        for k, scene, margin in zip(ks, group, after):
+            margins[k] = min(before[_frame_key(scene)], float(margin))
+    return margins
+
+
+def _frame_key(scene: Scene) -> tuple:
+    """What the rays through a scene's frame (untipped, before any optic) depend on."""
+    return (scene.camera.resolution_px, scene.camera.sensor_mm, scene.image_distance_mm)
+
+
+def _screen(scenes: list[Scene], exposure: str, hulls) -> np.ndarray:
+    """``_exposure_margins`` of every scene: against the footprint's edge lines in batches, its
+    ``SCREEN_REFINED`` lowest against its polygon."""
+    margins = np.concatenate([_exposure_margins(scenes[i:i + SCREEN_LINES_BATCH], exposure, hulls, lines=True)
+                              for i in range(0, len(scenes), SCREEN_LINES_BATCH)])
+    lowest = np.argsort(margins, kind="stable")[:SCREEN_REFINED]
+    for i in range(0, len(lowest), SCREEN_BATCH):
+        some = lowest[i:i + SCREEN_BATCH]
+        margins[some] = _exposure_margins([scenes[j] for j in some], exposure, hulls)
     return margins
 
 
@@ -227,37 +240,46 @@ def _hull(points: np.ndarray) -> np.ndarray:
     return np.array(half(pts) + half(pts[::-1]))
 
 
-def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarray, float]:
-    """World-frame (origin, direction) (G, K, 3) of the rays through the inset frame's edge of scenes that share
-    their camera but for its tipping, and the edge's length in px."""
+def _edge_rays(scenes: list[Scene], exposure: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World-frame (origin, direction) (G, K, 3) of the rays through the inset frame's edge of scenes, and each
+    edge's length in px (G,); each distinct frame's rays found once, each distinct frame and set of prisms
+    traced once."""
     from ..scene.frames import px_to_sensor_mm
     from .wedge import Prism
 
-    scene = scenes[0]
-    w, h = scene.camera.resolution_px
-    (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(w, h)
-    m, k = FRAME_MARGIN_PX, SCREEN_SIDE_POINTS
-    t = np.arange(k) / k
-    a, b, c, d = x_lo + m, x_hi - m, y_lo + m, y_hi - m
-    xs = np.concatenate([a + (b - a) * t, np.full(k, b), b - (b - a) * t, np.full(k, a)])
-    ys = np.concatenate([np.full(k, c), c + (d - c) * t, np.full(k, d), d - (d - c) * t])
-    sx, sy = px_to_sensor_mm(scene, xs, ys)
-    perimeter_px = 2.0 * ((b - a) + (d - c))
+    frames: dict[tuple, int] = {}
+    sensor, perimeter, rays = [], [], []
+    for scene in scenes:
+        key = _frame_key(scene)
+        if key in frames:
+            continue
+        frames[key] = len(frames)
+        w, h = scene.camera.resolution_px
+        (x_lo, x_hi), (y_lo, y_hi) = frame_extent_px(w, h)
+        m, k = FRAME_MARGIN_PX, SCREEN_SIDE_POINTS
+        t = np.arange(k) / k
+        a, b, c, d = x_lo + m, x_hi - m, y_lo + m, y_hi - m
+        xs = np.concatenate([a + (b - a) * t, np.full(k, b), b - (b - a) * t, np.full(k, a)])
+        ys = np.concatenate([np.full(k, c), c + (d - c) * t, np.full(k, d), d - (d - c) * t])
+        sx, sy = px_to_sensor_mm(scene, xs, ys)
+        sensor.append(np.column_stack([sx, sy]))
+        perimeter.append(2.0 * ((b - a) + (d - c)))
+        ray = np.column_stack([sx, sy, np.full(len(sx), -scene.image_distance_mm)])
+        rays.append(ray / np.linalg.norm(ray, axis=1, keepdims=True))
+    frame_of = np.array([frames[_frame_key(scene)] for scene in scenes])
+    perimeter_px = np.array(perimeter)[frame_of]
     optics = [trace.optics_of(s, exposure) for s in scenes]
     rotations = trace.camera_rotations(np.array([s.camera.tip_deg for s in scenes]),
                                        np.array([s.camera.tip_azimuth_deg for s in scenes]), exposure)
     if not all(isinstance(optic, Prism) for o in optics for optic in o):
-        out = [trace._forward(s, exposure, np.column_stack([sx, sy])) for s in scenes]
+        out = [trace._forward(s, exposure, sensor[f]) for s, f in zip(scenes, frame_of)]
         return np.array([o for o, _ in out]), np.array([d for _, d in out]), perimeter_px
-    chains = {chain: i for i, chain in enumerate(dict.fromkeys(optics))}  # each distinct set of prisms traced once
-    which = np.array([chains[o] for o in optics])
-    v = scene.image_distance_mm
-    ray = np.column_stack([sx, sy, np.full(len(sx), -v)])
-    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
-    direction = np.broadcast_to(ray, (len(chains), *ray.shape)).copy()
+    chains = {chain: i for i, chain in enumerate(dict.fromkeys(zip(frame_of.tolist(), optics)))}  # each traced once
+    which = np.array([chains[chain] for chain in zip(frame_of.tolist(), optics)])
+    direction = np.array(rays)[[f for f, _ in chains]]
     origin = np.zeros_like(direction)
-    for i in range(max(map(len, chains), default=0)):  # each prism of every chain at once (the same count each)
-        prisms = [o[i] for o in chains]
+    for i in range(max((len(o) for _, o in chains), default=0)):  # each prism of every chain at once (the same count each)
+        prisms = [o[i] for _, o in chains]
         n = np.array([p.refractive_index for p in prisms])[:, None, None]
         front = np.array([p.distance_mm for p in prisms])[:, None, None]
         back = front + np.array([p.axial_thickness_mm for p in prisms])[:, None, None]

@@ -237,6 +237,7 @@ def _items(path: Path, seed: int, base: dict[str, Any], sensor_table: dict[str, 
     resolver = _Items(path, base, sensor_table, base_frame)
     for item_id, varied in zip(ids, points):
         resolver.check(item_id, varied)
+    resolver.check_parts()
     resolver.trace()  # the targets' images traced only once every item passed the cheap checks
     return tuple(resolver.item(index, item_id, seed, varied) for index, (item_id, varied) in enumerate(zip(ids, points)))
 
@@ -264,7 +265,7 @@ class _Items:
         self.sensors: dict[tuple, dict[str, Any]] = {}  # the sensor's varied values -> the sensor's dict
         self.geometries: dict[tuple, model.Scene] = {}  # the geometry's varied values -> its first item's scene
         self.varied_of: list[dict[str, Any]] = []  # each geometry's first item's varied values
-        self.parts_checked: set[tuple] = set()
+        self.parts_of: list[tuple] = []  # each geometry's key but for what ``check_parts`` never reads
         self.of_item: list[tuple[tuple, tuple, tuple]] = []  # each item's geometry, render and sensor keys
         self.cameras: dict[tuple, model.Camera] = {}  # each geometry's camera, its frame fitted (``trace``)
         self.keys: dict[str, tuple[str, str, str]] = {}
@@ -295,10 +296,8 @@ class _Items:
             if w * h > MAX_PIXELS:
                 raise InputError(f"{where}: camera.resolution_px: {w}x{h} px; at most {MAX_PIXELS} pixels per exposure")
             ignored = checks.parts_ignore(scene)  # items that differ only in what the parts' check never reads
-            parts = (tuple(kv for kv in by_part["camera"] if self._key(kv[0])[1] not in ignored), *geometry[1:])
-            if parts not in self.parts_checked:
-                checks.check_parts(scene)
-                self.parts_checked.add(parts)
+            self.parts_of.append((tuple(kv for kv in by_part["camera"] if self._key(kv[0])[1] not in ignored),
+                                  *geometry[1:]))
             self.geometries[geometry] = scene
             self.varied_of.append(varied)
         new_sensor = self.sensor_table is not None and sensor_key not in self.sensors
@@ -336,6 +335,19 @@ class _Items:
                 if key in pair:
                     data[table].pop(pair[1 - pair.index(key)].split(".")[1], None)
         return data
+
+    def check_parts(self) -> None:
+        """Each geometry's parts checked (``checks.check_parts``: they trace the frame's rays through the optics, no
+        target), once for geometries that differ only in what it never reads, those nearest a corner of the
+        varied values first (``corners_first``): a part's check that grows with several keys refuses there."""
+        scenes, checked = list(self.geometries.values()), set()
+        first = {}  # each parts key's first geometry: a refusal names its first item
+        for k, parts in enumerate(self.parts_of):
+            first.setdefault(parts, k)
+        for k in corners_first(self.varied_of):
+            if self.parts_of[k] not in checked:
+                checks.check_parts(scenes[first[self.parts_of[k]]])
+                checked.add(self.parts_of[k])
 
     def trace(self) -> None:
         """Every geometry's traced checks (``check_scene``; in a frame other than the base scene's own,
@@ -382,6 +394,30 @@ def trace_order(scenes: list[model.Scene], varied_of: list[dict[str, Any]]) -> l
     screened = checks.screen_order(scenes)
     return list(dict.fromkeys([*screened[:1], *extremes_first(varied_of)[:2 * len(varied_of[0]) if varied_of else 0],
                                *screened]))
+
+
+CORNER_KEYS = 6
+"""``corners_first`` takes the corners of at most this many numeric varied keys (2**6 geometries)."""
+
+
+def corners_first(varied_of: list[dict[str, Any]]) -> list[int]:
+    """The order in which the geometries (their varied values ``varied_of``) are checked: first the one nearest
+    each corner of the box of the numeric varied keys' values (every key at its least or its greatest value:
+    where a check that grows with several keys at once is worst; of the first ``CORNER_KEYS`` keys that vary),
+    then ``extremes_first``'s order.  Every geometry is checked: only the order changes."""
+    keys = [k for k in dict.fromkeys(k for varied in varied_of for k in varied)
+            if all(isinstance(v.get(k), (int, float)) and not isinstance(v.get(k), bool) for v in varied_of)]
+    first: list[int] = []
+    if keys and varied_of:
+        with np.errstate(all="ignore"):
+            x = np.array([[float(v[k]) for k in keys] for v in varied_of])
+            lo, hi = x.min(axis=0), x.max(axis=0)
+            varies = np.isfinite(hi - lo) & (hi > lo)
+            x = ((x - lo) / np.where(varies, hi - lo, 1.0))[:, varies][:, :CORNER_KEYS]
+        for corner in itertools.product((0.0, 1.0), repeat=x.shape[1]):
+            first.append(int(np.argmin(np.abs(x - np.array(corner)).max(axis=1))) if x.shape[1] else 0)
+    ahead = dict.fromkeys(first)
+    return [*ahead, *(k for k in extremes_first(varied_of) if k not in ahead)]
 
 
 def extremes_first(varied_of: list[dict[str, Any]]) -> list[int]:
