@@ -147,11 +147,16 @@ def forward_miss_px(scene: Scene, px: np.ndarray, points_mm: np.ndarray, pose: P
     xy = np.asarray(points_mm, float)[:, :2]
     sx, sy = px_to_sensor_mm(scene, px[:, 0], px[:, 1])
     s = np.column_stack([sx, sy])
-    miss = _board_hits(scene, s, rot, t) - xy
     p = scene.camera.pixel_pitch_mm
-    # board mm per pixel: d(board)/d(px) by central differences of one pixel
-    jx = (_board_hits(scene, s + [p / 2, 0], rot, t) - _board_hits(scene, s - [p / 2, 0], rot, t))
-    jy = (_board_hits(scene, s - [0, p / 2], rot, t) - _board_hits(scene, s + [0, p / 2], rot, t))
+    # board mm per pixel: d(board)/d(px) by central differences of one pixel (all five traced in one call,
+    # as in board_points_px)
+    probes = (s, s + [p / 2, 0], s - [p / 2, 0], s - [0, p / 2], s + [0, p / 2])
+    hits = (np.concatenate([_board_hits(scene, q, rot, t) for q in probes]) if len(s) == 1
+            else _board_hits(scene, np.concatenate(probes), rot, t))
+    b0, bxp, bxm, byp, bym = hits.reshape(5, len(s), 2)
+    miss = b0 - xy
+    jx = bxp - bxm
+    jy = byp - bym
     det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
     ex = (jy[:, 1] * miss[:, 0] - jy[:, 0] * miss[:, 1]) / det
     ey = (-jx[:, 1] * miss[:, 0] + jx[:, 0] * miss[:, 1]) / det
@@ -191,12 +196,13 @@ def prism_far_mm(scene: Scene) -> float:
     return prism.distance_mm + prism.axial_thickness_mm + aperture * math.tan(prism.apex_rad)
 
 
-def check_pose(scene: Scene, board, captures: Captures, pose: Pose) -> str:
-    """'' if the pose is usable, else why not: the board behind the prism, facing away, or out of frame."""
+def check_pose(scene: Scene, board, captures: Captures, pose: Pose, far_mm: float | None = None) -> str:
+    """'' if the pose is usable, else why not: the board behind the prism, facing away, or out of frame
+    (``far_mm``: ``prism_far_mm(scene)`` if already known)."""
     rot, t = pose.rotation(), np.asarray(pose.tvec_mm, float)
     outline = _outline_samples(board.outline_mm())
     cam = np.column_stack([outline, np.zeros(len(outline))]) @ rot.T + t
-    if cam[:, 2].min() <= prism_far_mm(scene) + 1.0:
+    if cam[:, 2].min() <= (prism_far_mm(scene) if far_mm is None else far_mm) + 1.0:
         return f"the board comes within {cam[:, 2].min():.1f} mm of the lens, not beyond the prism"
     normal = rot[:, 2]
     if not normal @ (rot @ board.centre_mm() + t) > 0:
@@ -224,6 +230,10 @@ def sample_poses(scene: Scene, board, captures: Captures, source: str = "") -> t
             if why:
                 raise SpecError(source, f"captures.poses[{k}]", why)
         return captures.poses
+    try:
+        far = prism_far_mm(scene)  # the scene's, once (a trace of the frame's rays), not once per draw
+    except trace.TraceError:
+        far = None  # then each draw's check raises it, as it would
     rng = np.random.default_rng(captures.seed)
     w, h = scene.camera.resolution_px
     (fx, _, cx), (_, fy, cy), _ = scene.camera_matrix
@@ -243,7 +253,7 @@ def sample_poses(scene: Scene, board, captures: Captures, source: str = "") -> t
             rvec = cv2.Rodrigues(rot)[0].ravel()
             pose = Pose(tuple(map(float, rvec)), tuple(map(float, t)))
             try:
-                if not check_pose(scene, board, captures, pose):
+                if not check_pose(scene, board, captures, pose, far):
                     poses.append(pose)
                     break
             except trace.TraceError:
