@@ -25,6 +25,13 @@ from prismlab.studies.sweep_folder import ITEMS_DIR, STAGING_DIR
 from prismlab.studies.sweep_worker import STAGES, render_item
 
 
+def _remove_sweep(out: Path) -> None:
+    """Remove ``out`` before a fresh run, only if it is missing, empty or a sweep's folder (it holds items/)."""
+    if out.exists() and any(out.iterdir()) and not (out / ITEMS_DIR).is_dir():
+        raise SystemExit(f"{out}: not a sweep's folder; not removing it (give an empty or new --out)")
+    shutil.rmtree(out, ignore_errors=True)
+
+
 def measured_item(task: dict) -> dict:
     """``render_item`` and the CPU seconds of the task's own thread beside the whole process's (``others``: the
     worker's event loop, its profiler, Cycles' threads)."""
@@ -37,7 +44,7 @@ def measured_item(task: dict) -> dict:
 
 def run(sweep, out: Path, items: int, profiler: bool) -> list[dict]:
     """The first ``items`` items of ``sweep`` rendered afresh into ``out`` on one local worker."""
-    shutil.rmtree(out, ignore_errors=True)
+    _remove_sweep(out)
     (out / STAGING_DIR).mkdir(parents=True)
     (out / ITEMS_DIR).mkdir()
     with dask.config.set({**LOCAL_CLUSTER_CONFIG, "distributed.worker.profile.enabled": profiler}):

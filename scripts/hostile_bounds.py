@@ -151,7 +151,7 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         line = f"{first},before,100.25,80.5\n"
         fh.write(line * (min(rows, reader.DETECTIONS.max_bytes // len(line)) - 2))
         fh.write(f"{first},during,1,2\n")
-    from prismlab.studies import score
+    from prismlab.studies import detections
     from prismlab.studies.sweep_file import MAX_ITEMS
 
     bigger = tmp / "bigger.csv"
@@ -163,7 +163,7 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         fh.write("0000,during,1,2\n")
     # the sweep (>= 19 900 true images: 204 items of Fig. 6), and the smallest whose row bound allows it all
     sweeps = [_big_sweep_folder(tmp, count) for count in
-              (210, -(-(rows + 2 - score.DETECTIONS_SLACK_ROWS) // (score.DETECTIONS_PER_IMAGE * 98)), MAX_ITEMS)]
+              (210, -(-(rows + 2 - detections.DETECTIONS_SLACK_ROWS) // (detections.DETECTIONS_PER_IMAGE * 98)), MAX_ITEMS)]
     bad_first = tmp / "bad_first.csv"
     bad_first.write_text("item,exposure,x,y\n0000,during,1,2\n")
     field = tmp / "field.csv"
@@ -172,7 +172,7 @@ def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
         (f"score: detections of {big.stat().st_size >> 20} MiB, bad last row", ["score", str(folder), "--detections", str(big)]),
         *((f"score: detections of {bigger.stat().st_size / (1 << 20):.1f} MiB ({rows + 2} lines, the fixed bounds), "
            f"bad last row, against {len(ids)} items of Fig. 6 "
-           f"({score.DETECTIONS_PER_IMAGE * 98 * len(ids) + score.DETECTIONS_SLACK_ROWS} rows allowed)",
+           f"({detections.DETECTIONS_PER_IMAGE * 98 * len(ids) + detections.DETECTIONS_SLACK_ROWS} rows allowed)",
            ["score", str(big_folder), "--detections", str(bigger)]) for big_folder, ids in sweeps),
         *((f"score: (reference, not a refusal) a good detections file of 2 rows against the {len(ids)} items",
            ["score", str(big_folder), "--detections", str(_good(tmp, ids))]) for big_folder, ids in sweeps[:2]),

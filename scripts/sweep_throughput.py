@@ -44,6 +44,13 @@ from prismlab.studies.items import ITEM_JSON, ITEM_SCENE
 from prismlab.studies.sweep_folder import ITEMS_DIR, MANIFEST
 
 
+def _remove_sweep(out: Path) -> None:
+    """Remove ``out`` before a fresh run, only if it is missing, empty or a sweep's folder (it holds items/)."""
+    if out.exists() and any(out.iterdir()) and not (out / ITEMS_DIR).is_dir():
+        raise SystemExit(f"{out}: not a sweep's folder; not removing it (give an empty or new --out)")
+    shutil.rmtree(out, ignore_errors=True)
+
+
 def _cpu(who: int) -> float:
     usage = resource.getrusage(who)
     return usage.ru_utime + usage.ru_stime
@@ -51,7 +58,7 @@ def _cpu(who: int) -> float:
 
 def measure(sweep: Path, out: Path, workers: int, png_analysis: bool, threads: int | None = None) -> dict:
     """One fresh sweep on ``workers`` local workers: its rate and its costs."""
-    shutil.rmtree(out, ignore_errors=True)
+    _remove_sweep(out)
     load = os.getloadavg()
     finished: list[float] = []  # when each item's completion reached the client
 

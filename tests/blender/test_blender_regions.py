@@ -8,6 +8,7 @@ measurements.  16 samples: only the equality matters here, not the noise.
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from pathlib import Path
 
@@ -301,3 +302,22 @@ def test_a_tipped_scene_takes_the_before_exposure_of_its_untipped_twin(tmp_path)
     other = _write(tmp_path, "other", COLLIMATORS, samples=4)
     with pytest.raises(ValueError, match="not this scene's"):
         render.render_exposures(other, out_dir=tmp_path / "other_r", before_from=flat)
+
+
+def test_window_folders_of_killed_processes_are_removed_before_a_render_s_own(tmp_path, monkeypatch):
+    from prismlab.blender import windows
+    import subprocess
+    import sys
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    orphan = tmp_path / f"{windows.WINDOW_FOLDER}{int(gone.stdout)}-abc"
+    alive = tmp_path / f"{windows.WINDOW_FOLDER}{os.getpid()}-def"
+    unnamed = tmp_path / f"{windows.WINDOW_FOLDER}xyz"  # an old-style name: not ours to judge
+    for folder in (orphan, alive, unnamed):
+        folder.mkdir()
+        (folder / "after-window.exr").write_bytes(b"x")
+    monkeypatch.setattr(windows, "MEMORY_FOLDERS", (str(tmp_path),))
+    with windows._window_files(tmp_path / "scratch") as files:
+        assert files.parent == tmp_path and files.name.startswith(f"{windows.WINDOW_FOLDER}{os.getpid()}-")
+        assert not orphan.exists() and alive.exists() and unnamed.exists()
+    assert not files.exists()

@@ -222,13 +222,13 @@ def test_3_detections_beyond_their_rows_per_true_image_are_refused_by_their_line
     """A detections file of more rows than ``DETECTIONS_PER_IMAGE`` per true image of the sweep and
     ``DETECTIONS_SLACK_ROWS`` more is refused naming the count before its numbers are read (a 31 MiB file
     against a 2-item sweep took 3 CPU s to read to its bad last row); one at the bound is scored."""
-    from prismlab.studies import detections, score
+    from prismlab.studies import detections
 
     monkeypatch.setattr(detections, "DETECTIONS_SLACK_ROWS", 50)  # the same rule, a smaller file
     out, sweep = _sweep_dir(tmp_path)
     good = _detections(out, sweep)
     images = good.count("\n") - 1
-    limit = score.DETECTIONS_PER_IMAGE * images + 50
+    limit = detections.DETECTIONS_PER_IMAGE * images + 50
     row = good.splitlines()[1] + "\n"
     path = tmp_path / "many.csv"
     path.write_text(good + row * (limit - images))
@@ -247,7 +247,7 @@ def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path
     slack) allow: a file of more rows is refused by its line count before a number of the rows beyond is read
     (at 100 a true image, a 32 MiB file with a bad last row against 204 items of Fig. 6 took 3-3.5 CPU s)."""
     from prismlab.scene import bounded_csv as bounded
-    from prismlab.studies import detections, score
+    from prismlab.studies import detections
 
     monkeypatch.setattr(detections, "DETECTIONS_SLACK_ROWS", 50)
     out, sweep = _sweep_dir(tmp_path)
@@ -263,6 +263,8 @@ def test_3_a_bad_last_row_is_found_after_at_most_10_rows_per_true_image(tmp_path
     _one_line(rc, err, str(path), f"for {images} true images has more than {10 * images + 50 + 1} lines")
     assert sum(cells) == 0  # refused by the line count of the first chunk, before its numbers
     assert not (out / "score.json").exists()
+    (tmp_path / "good.csv").write_text(good)  # the same patch counts the numbers of a file that is scored
+    assert _run(capfd, ["score", out, "--detections", tmp_path / "good.csv"])[0] == 0 and sum(cells) > 0
 
 
 def test_3_detections_read_from_their_bytes_are_floats_bit_for_bit(tmp_path):
@@ -480,8 +482,8 @@ def test_8_a_successful_score_prints_no_warning(tmp_path, capfd):
         rc, _, err = _run(capfd, ["score", out, "--detections", good])
     assert rc == 0 and err == ""
     assert [str(w.message) for w in caught] == []
-    from prismlab.studies import score  # the plot itself warns of nothing (exact detections: 0 px on a log axis)
+    from prismlab.studies import scorecard  # the plot itself warns of nothing (exact detections: 0 px on a log axis)
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert score.score_png(json.loads((out / "score.json").read_text().replace("null", "NaN")))[:4] == b"\x89PNG"
+        assert scorecard.score_png(json.loads((out / "score.json").read_text().replace("null", "NaN")))[:4] == b"\x89PNG"

@@ -13,6 +13,7 @@ import pytest
 from prismlab import cli
 from prismlab.optics import trace
 from prismlab.studies.sweep import load_sweep
+from prismlab.studies.sweep_file import render_seed
 from prismlab.studies.items import ITEM_JSON, TRUTH_CSV, read_truth_csv, truth_csv
 from prismlab.studies.sweep_folder import ITEMS_DIR, SWEEP_JSON
 from prismlab.scene.errors import InputError
@@ -176,6 +177,13 @@ def test_a_bad_item_holding_no_key_s_extreme_is_traced_first(tmp_path, traced):
     assert str(refused.value).split(": camera.sensor_mm: ")[1] == str(alone.value).split(": camera.sensor_mm: ")[1]
     traced.clear()
     assert len(load_sweep(sweep(critical - 1e-6)).items) == 30 and len(traced) == 2 * 30  # every geometry traced
+
+
+def test_a_varied_render_seed_is_the_items_seed_and_the_others_are_drawn(tmp_path):
+    sweep = load_sweep(_write(tmp_path, 'base = "small.toml"\nseed = 5\n[grid]\n"render.seed" = [11, 12]\n'))
+    assert [item.scene["render"]["seed"] for item in sweep.items] == [11, 12]
+    drawn = load_sweep(_write(tmp_path))
+    assert [item.scene["render"]["seed"] for item in drawn.items][:2] == [render_seed(5, 0), render_seed(5, 1)]
 
 
 def test_preset_base_and_too_many_items(tmp_path):

@@ -42,7 +42,7 @@ from ..render_folder import header_strings, scene_record
 from ..render_folder import EXPOSURE_FILES, SCENE_FILE
 from ..scene import parts
 from ..scene.errors import InputError
-from ..scene.model import Scene
+from ..scene.model import TIPPING_KEYS, Scene
 from . import exr
 from .cycles import _quiet_stdout, _render_still, cycles_seconds
 from .scene import build, seams_mm
@@ -123,7 +123,7 @@ def _before_defining(scene_dict: dict) -> dict:
     data = json.loads(json.dumps(scene_dict))
     for key in ("title", "paper", parts.OPTICS_SECTION, *parts.own_sections(parts.OPTIC)):
         data.pop(key, None)
-    for key in ("tip_deg", "tip_azimuth_deg"):
+    for key in TIPPING_KEYS:
         data.get("camera", {}).pop(key, None)
     return data
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -79,13 +80,36 @@ def _render_windows(plan: ExposurePlan, sampling: str, bpy_scene: bpy.types.Scen
 MEMORY_FOLDERS = ("/dev/shm",)
 
 
+WINDOW_FOLDER = "prismlab-windows-"
+"""A window folder's name: this prefix, the writing process's id, "-" and a random part."""
+
+
 @contextlib.contextmanager
 def _window_files(scratch: Path):
     """A fresh folder for the windows' files, removed after: in memory (MEMORY_FOLDERS) if there is one this
-    process may write, else in ``scratch``."""
+    process may write, else in ``scratch``.  Folders left there by killed processes are removed first."""
     where = next((d for d in MEMORY_FOLDERS if os.path.isdir(d) and os.access(d, os.W_OK | os.X_OK)), scratch)
-    with tempfile.TemporaryDirectory(prefix="prismlab-windows-", dir=where) as folder:
+    remove_orphans(Path(where))
+    with tempfile.TemporaryDirectory(prefix=f"{WINDOW_FOLDER}{os.getpid()}-", dir=where) as folder:
         yield Path(folder)
+
+
+def remove_orphans(where: Path) -> list[Path]:
+    """Remove this user's window folders in ``where`` whose process is gone (killed during a render: its
+    ``TemporaryDirectory`` was never cleaned up); returns them."""
+    removed = []
+    for folder in where.glob(f"{WINDOW_FOLDER}*-*"):
+        pid = folder.name[len(WINDOW_FOLDER):].split("-", 1)[0]
+        try:
+            if not pid.isdigit() or folder.stat().st_uid != os.getuid():
+                continue
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+        except OSError:  # a live process of another user (PermissionError), or the folder already gone
+            continue
+    return removed
 
 
 @contextlib.contextmanager

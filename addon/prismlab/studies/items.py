@@ -76,6 +76,7 @@ def read_truth_table(path: Path) -> tuple[list[str], list[tuple[str, ...]], np.n
         seen: set[str] = set()
         for number, row in zip(lines, cells):
             _check_truth_row(path, number, row, seen)
+        labels = [row[0] for row in cells]
         numbers = np.array([[float(row[k]) for k in number_at] for row in cells], dtype=float).reshape(len(cells), -1)
     return labels, [tuple(row[k] for k in text_at) for row in cells], numbers
 

@@ -21,9 +21,8 @@ from ..scene.errors import InputError
 from ..scene.frames import PIXEL_CONVENTION
 from ..analysis.truth import TRUTH_COLUMNS
 from .items import TEXT_COLUMNS, TRUTH_CSV, read_truth_table, truth_rows
-from .detections import (DETECTIONS_PER_IMAGE, DETECTIONS_SLACK_ROWS, analyzer_detections,  # noqa: F401
-                         detections_bounds, opencv_detections, read_detections)
-from .scorecard import _json, score_figure, score_markdown, score_png  # noqa: F401
+from .detections import analyzer_detections, opencv_detections, read_detections
+from .scorecard import _json, score_markdown, score_png
 from .sweep_folder import complete_items
 
 SCORE_FORMAT = "prismlab-score/1"

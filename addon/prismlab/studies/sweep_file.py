@@ -365,7 +365,8 @@ class _Items:
         """An item as it is rendered: its geometry's scene (its frame fitted) with its own render settings and
         Cycles seed, its sensor."""
         geometry, render_key, sensor_key = self.of_item[index]
-        render = dataclasses.replace(self.parts[("render", render_key)], seed=render_seed(seed, index))
+        render = self.parts[("render", render_key)]  # a varied render.seed is kept; otherwise drawn
+        render = render if "render.seed" in varied else dataclasses.replace(render, seed=render_seed(seed, index))
         scene = dataclasses.replace(self.geometries[geometry], camera=self.cameras[geometry], render=render)
         resolved = scene.to_dict()
         sensor = None if self.sensor_table is None else _copy(self.sensors[sensor_key])

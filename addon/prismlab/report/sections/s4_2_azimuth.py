@@ -97,12 +97,12 @@ def fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
               eqr[k]["eq14_residual_measured_mm"] * UM, eqr[k]["eq14_residual_exact_mm"] * UM,
               abs(eqr[k]["eq14_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_t0_measured_mm"]),
               "residual ≤ 5 % of D_t0", unit="µm", digits=0, error_unit="µm", error_digits=0,
-              versus="first order: exact residual not 0", key="eq14", u=eqr[k]["eq14_residual_measured_u_mm"] * UM),
+              versus="first order: exact residual not 0", key="eq14", u=_um(eqr[k]["eq14_residual_measured_u_mm"])),
         claim(f"Eq. (15): D_r0² = D_r1² + D_r2² at hole {k}", "4.2", "“it is found” (misprinted D_rc)",
               eqr[k]["eq15_residual_measured_mm"] * UM, eqr[k]["eq15_residual_exact_mm"] * UM,
               abs(eqr[k]["eq15_residual_measured_mm"]) <= 0.05 * abs(eqr[k]["D_r0_measured_mm"]),
               "residual ≤ 5 % of D_r0", unit="µm", digits=0, error_unit="µm", error_digits=0,
-              versus="first order: exact residual not 0", key="eq15", u=eqr[k]["eq15_residual_measured_u_mm"] * UM),
+              versus="first order: exact residual not 0", key="eq15", u=_um(eqr[k]["eq15_residual_measured_u_mm"])),
         claim("§4.2 claim: azimuth of maximum D_r from D_r1, D_r2 (fig9)", "4.2",
               f"the principal section, {apex:.0f}°", wrap(overall_m), wrap(overall_e),
               abs(wrap(overall_m) - apex) <= 1.0, "within 1° of the principal section", unit="°", digits=2,
@@ -110,3 +110,7 @@ def fig9(ctx: Context) -> tuple[list[str], dict[str, bytes], list]:
     ]
     return blocks, pngs, out_rows
 
+
+def _um(u_mm: float | None) -> float | None:
+    """A standard uncertainty in mm as µm (None when the analysis propagated none)."""
+    return None if u_mm is None else u_mm * UM
