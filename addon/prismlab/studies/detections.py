@@ -34,9 +34,17 @@ def read_detections(path: Path, items: set[str], true_images: int | None = None)
     """A detections file: header ``item, exposure, x, y`` (OpenCV px), one row per detection; read through the
     one bounded reader (``scene.reader.DETECTIONS``; at most ``DETECTIONS_PER_IMAGE`` rows per true image and
     ``DETECTIONS_SLACK_ROWS`` more) a chunk of rows at a time, each column checked whole."""
+    return read_detections_within(path, items, detections_bounds(true_images))[0]
+
+
+def read_detections_within(path: Path, items: set[str], bounds: reader.Bounds
+                           ) -> tuple[dict[tuple[str, str], np.ndarray], int]:
+    """``read_detections`` within ``bounds``; and the file's lines as the reader counts them."""
     header: list[str] | None = None
+    lines = 0
     parts: dict[tuple[str, str], list[np.ndarray]] = {}
-    for chunk in reader.csv_chunks(path, detections_bounds(true_images)):
+    for chunk in reader.csv_chunks(path, bounds):
+        lines = chunk.number + chunk.count
         skip = 0
         if header is None:
             first = chunk.first_row()
@@ -48,7 +56,7 @@ def read_detections(path: Path, items: set[str], true_images: int | None = None)
             parts.setdefault(key, []).append(xy)
     if header is None:
         _columns_of(path, [])
-    return {k: np.concatenate(v) for k, v in parts.items()}
+    return {k: np.concatenate(v) for k, v in parts.items()}, lines
 
 
 def _columns_of(path: Path, header: list[str]) -> list[int]:

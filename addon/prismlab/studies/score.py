@@ -8,6 +8,7 @@ bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``sco
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,13 +18,15 @@ import numpy as np
 from ..outputs import commit
 from ..outputs.atomic import write_bytes
 from ..render_folder import EXPOSURES
+from ..scene import reader
 from ..scene.errors import InputError
 from ..scene.frames import PIXEL_CONVENTION
 from ..analysis.truth import TRUTH_COLUMNS
 from .items import TEXT_COLUMNS, TRUTH_CSV, read_truth_table, truth_rows
-from .detections import analyzer_detections, opencv_detections, read_detections
+from .detections import (analyzer_detections, detections_bounds, opencv_detections, read_detections,
+                         read_detections_within)
 from .scorecard import _json, score_markdown, score_png
-from .sweep_folder import complete_items
+from .sweep_folder import ITEMS_DIR, complete_items, sweep_entries
 
 SCORE_FORMAT = "prismlab-score/1"
 MIN_MATCH_RADIUS_PX = 1.0
@@ -106,6 +109,46 @@ def _truth_points(item_dir: Path) -> dict[str, np.ndarray]:
     return {e: numbers[:, [columns.index(f"x_centroid_{e}"), columns.index(f"y_centroid_{e}")]] for e in EXPOSURES}
 
 
+# The first reading of a detections file, before any item's own file is opened, is bounded by the fewest rows
+# the sweep's truth tables can hold as their sizes count them (ASCII lines of at most TRUTH_TABLE.max_line_chars
+# characters and a newline): never above the exact bound of a sweep whose items are complete, so it refuses what
+# the exact reading would; a file beyond it, or any refusal of the reader (they name the exact bound: ``what``
+# marks them), is left to the exact reading after the truth tables' lines are counted.
+_PENDING = "detections file (its bound pending: 5c1e)"
+
+
+def _complete_items_and_detections(folder: Path, detections: Path, reads_images: bool
+                                   ) -> tuple[dict[str, Any], list[dict[str, Any]], dict[tuple[str, str], np.ndarray]]:
+    """``complete_items`` and the detections file read within the bound of its true images (``read_detections``),
+    the detections first: within the fewest rows that ``sweep.json``'s items' truth tables can hold by their sizes
+    (no item's file opened), a bad row refused at once; a longer file and the reader's refusals (they name the
+    exact bound) left to the exact reading, after the complete items' truth tables' lines are counted (none
+    parsed).  A file read whole the first time is not read again if the exact bound holds it."""
+    _, entries = sweep_entries(folder)
+    fewest, line_bytes = 0, reader.TRUTH_TABLE.max_line_chars + 1
+    for entry in entries:
+        try:
+            size = (folder / ITEMS_DIR / entry["id"] / TRUTH_CSV).stat().st_size
+        except OSError:
+            continue
+        fewest += max(0, -(-size // line_bytes) - 1)  # its lines, less the header
+    bounds = dataclasses.replace(detections_bounds(len(EXPOSURES) * fewest), what=_PENDING)
+    ids = {entry["id"] for entry in entries}
+    try:
+        first = read_detections_within(detections, ids, bounds)
+    except InputError as exc:
+        if _PENDING in str(exc):
+            first = None  # refused by the reader within the estimate: the exact reading names the exact bound
+        else:
+            raise
+    record, items = complete_items(folder, reads_images)
+    true_images = len(EXPOSURES) * sum(truth_rows(item["dir"] / TRUTH_CSV) for item in items)
+    complete = {item["id"] for item in items}
+    if first is not None and complete == ids and first[1] <= detections_bounds(true_images).max_lines:
+        return record, items, first[0]  # what the exact reading would give
+    return record, items, read_detections(detections, complete, true_images)
+
+
 def score_dir(folder: Path, detections: Path | None = None, baseline: str | None = None,
               images: str = "auto") -> ScoreResult:
     """Score the pipelines on every complete item of a sweep folder; write score.md, score.json, score.png."""
@@ -114,12 +157,13 @@ def score_dir(folder: Path, detections: Path | None = None, baseline: str | None
     if baseline not in (None, "opencv"):
         raise InputError(f"--baseline: must be opencv, got {baseline!r}")
     folder = Path(folder)
-    record, items = complete_items(folder, reads_images=detections is None or baseline is not None)
+    reads_images = detections is None or baseline is not None
+    if detections is None:
+        record, items = complete_items(folder, reads_images)
+        given = None
+    else:
+        record, items, given = _complete_items_and_detections(folder, detections, reads_images)
     keys = list(record["sweep"].get("varied_keys", []))
-    given = None
-    if detections is not None:  # bounded by the true images the truth tables' lines count, before any is parsed
-        true_images = len(EXPOSURES) * sum(truth_rows(item["dir"] / TRUTH_CSV) for item in items)
-        given = read_detections(detections, {item["id"] for item in items}, true_images)
     truths = {item["id"]: _truth_points(item["dir"]) for item in items}
     pipelines = [detections.stem if detections is not None else "prismlab"]
     if baseline:

@@ -19,9 +19,8 @@ STAGING_DIR = ".staging"
 LOCK_FILE = ".lock"  # the lock of sweeps before the writer's lock beside the folder (outputs.commit.locked)
 
 
-def complete_items(folder: Path, reads_images: bool) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """``sweep.json`` and its complete items; a complete item whose files differ from its ``item.json``'s record
-    (the truth table, and the images and scene.json when ``reads_images``) is refused, naming the file."""
+def sweep_entries(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``sweep.json`` and its list of items (each with its id), no item's own files opened."""
     path = folder / SWEEP_JSON
     if not path.is_file():
         raise InputError(f"{path}: missing; not a sweep folder (prismlab sweep --out)")
@@ -31,6 +30,13 @@ def complete_items(folder: Path, reads_images: bool) -> tuple[dict[str, Any], li
     if not isinstance(entries, list) or not all(isinstance(e, dict) and isinstance(e.get("id"), str)
                                                 and e["id"].isdigit() for e in entries):
         raise InputError(f"{path}: not a sweep record (no list of items with their ids)")
+    return record, entries
+
+
+def complete_items(folder: Path, reads_images: bool) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``sweep.json`` and its complete items; a complete item whose files differ from its ``item.json``'s record
+    (the truth table, and the images and scene.json when ``reads_images``) is refused, naming the file."""
+    record, entries = sweep_entries(folder)
     items = []
     for entry in entries:
         item_dir = folder / ITEMS_DIR / entry["id"]
