@@ -9,6 +9,7 @@ bias (mean dx, dy).  Pixels: OpenCV.  Writes ``score.md``, ``score.json``, ``sco
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -125,10 +126,10 @@ def _complete_items_and_detections(folder: Path, detections: Path, reads_images:
     exact bound) left to the exact reading, after the complete items' truth tables' lines are counted (none
     parsed).  A file read whole the first time is not read again if the exact bound holds it."""
     _, entries = sweep_entries(folder)
-    fewest, line_bytes = 0, reader.TRUTH_TABLE.max_line_chars + 1
+    fewest, line_bytes, base = 0, reader.TRUTH_TABLE.max_line_chars + 1, os.fspath(folder / ITEMS_DIR)
     for entry in entries:
         try:
-            size = (folder / ITEMS_DIR / entry["id"] / TRUTH_CSV).stat().st_size
+            size = os.stat(f"{base}/{entry['id']}/{TRUTH_CSV}").st_size  # no Path per item: 10 000 in ~0.05 s
         except OSError:
             continue
         fewest += max(0, -(-size // line_bytes) - 1)  # its lines, less the header
