@@ -166,3 +166,47 @@ def test_truth_cli_writes_one_row_per_target(capsys):
     iv15 = next(r for r in rows if r["label"] == "IV-15")
     assert float(iv15["beta_deg"]) == pytest.approx(35.2, abs=0.1)  # Table 1: 35.1
     assert float(iv15["x_point_after"]) > float(iv15["x_point_before"])
+
+
+def _per_probe_forward(forward):
+    """``trace._forward`` as the Newton step called it before its probes were batched: a call of 5N rows
+    (N >= 2: the point and its four central-difference probes) traced as five calls of N rows."""
+    def split(scene, exposure, sensor_mm):
+        n = len(sensor_mm)
+        if n < 10 or n % 5:
+            return forward(scene, exposure, sensor_mm)
+        parts = [forward(scene, exposure, q) for q in np.split(sensor_mm, 5)]
+        return np.concatenate([o for o, _ in parts]), np.concatenate([d for _, d in parts])
+    return split
+
+
+@pytest.mark.parametrize("preset, changes", [
+    ("fig6", {}), ("fig6", {"camera.tip_deg": 0.5, "camera.tip_azimuth_deg": 137.0}),
+    ("aerial_150mm", {}), ("lens_tipping", {}), ("fig9", {"prism.base_azimuth_deg": 45.0})])
+def test_newton_probes_traced_together_give_the_per_probe_solves_bit_for_bit(preset, changes, monkeypatch):
+    # one forward trace of 5N rows per Newton step instead of five of N: each ray is its own, so the points,
+    # outlines and truth must not move in the last bit (a BLAS whose kernel depends on the row count would)
+    from prismlab.scene import presets
+
+    scene = reader.with_changes(reader.load(presets.preset_path(preset)), changes)
+    targets = scene.targets()
+    batched_calls = []
+    forward = trace._forward
+    monkeypatch.setattr(trace, "_forward", lambda s, e, m: batched_calls.append(len(m)) or forward(s, e, m))
+
+    def solve():
+        out = []
+        for exposure in trace.EXPOSURES:
+            out.append(np.array(trace.image_points_px(scene, targets, exposure)))
+            out.append(np.array(trace.image_point_px(scene, targets[0], exposure)))
+            out.extend(o for o in trace.image_outlines_px(scene, targets, exposure, 32) if o is not None)
+        out.append(np.array([[t.point_after, t.centroid_after] for t in trace._truth(scene, 32)]))
+        return out
+
+    batched = solve()
+    assert max(batched_calls) >= 5 * len(targets)  # the batched path ran (the probes of all features at once)
+    monkeypatch.setattr(trace, "_forward", _per_probe_forward(forward))
+    per_probe = solve()
+    assert len(batched) == len(per_probe)
+    for a, b in zip(batched, per_probe):
+        assert a.dtype == b.dtype == np.float64 and np.array_equal(a.view(np.uint64), b.view(np.uint64))

@@ -194,9 +194,14 @@ def _solve_groups(scene: Scene, exposure: str, object_xy: np.ndarray, surface, g
         if len(rows) == 0:
             return s
         sr, object_rows = s[rows], object_xy[rows]
-        f = g(sr) - object_rows
-        jx = (g(sr + dx) - g(sr - dx)) / (2 * h)
-        jy = (g(sr + dy) - g(sr - dy)) / (2 * h)
+        # the points and their central-difference neighbours traced in one call, each ray its own: the same
+        # numbers as five calls, except for a single point (numpy multiplies one row by another kernel)
+        probes = (sr, sr + dx, sr - dx, sr + dy, sr - dy)
+        landed = (np.concatenate([g(q) for q in probes]) if len(rows) == 1 else g(np.concatenate(probes)))
+        g0, gxp, gxm, gyp, gym = landed.reshape(5, len(rows), 2)
+        f = g0 - object_rows
+        jx = (gxp - gxm) / (2 * h)
+        jy = (gyp - gym) / (2 * h)
         det = jx[:, 0] * jy[:, 1] - jy[:, 0] * jx[:, 1]
         step = np.column_stack(
             [(jy[:, 1] * f[:, 0] - jy[:, 0] * f[:, 1]) / det, (-jx[:, 1] * f[:, 0] + jx[:, 0] * f[:, 1]) / det]
