@@ -31,6 +31,15 @@ def _fig6() -> str:
     return preset_path("fig6").read_text()
 
 
+TIPS_10 = [f"{i / 10:.1f}" for i in range(10)]
+"""Ten camera tips, 0.0-0.9 degrees: the second key of the 10 000-item grids."""
+
+
+def _grid(base: Path, *keys: tuple[str, list[str]]) -> str:
+    """A sweep file over ``base`` whose [grid] varies each key over its values (as written)."""
+    return f'base = "{base}"\n[grid]\n' + "".join(f'"{key}" = [{", ".join(values)}]\n' for key, values in keys)
+
+
 def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     """(name, argv after ``prismlab``, the load of the case); files are written into ``tmp``."""
     fig6 = _fig6()
@@ -84,31 +93,31 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
                          + ", ".join(f"{i / 100:.2f}" for i in range(99)) + ", 40.0]\n"), "--out", out]),
         *((f"sweep: {10 * n} items of distinct geometry (10 tips x {n} azimuths), one tipped past the frame toward "
            "180 deg, no key's extreme picked first (a traced check; was ~0.03 CPU s a geometry before it)",
-           ["sweep", scene(f"tip_azimuth_{n}.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_deg" = ['
-                           + ", ".join(f"{1 + 0.2 * i:.1f}" for i in range(9)) + ', 2.9]\n"camera.tip_azimuth_deg" = ['
-                           + ", ".join(f"{360 * i / n:.4f}" for i in range(n)) + "]\n"), "--out", out])
+           ["sweep", scene(f"tip_azimuth_{n}.toml", _grid(sweep_base, (
+               "camera.tip_deg", [*(f"{1 + 0.2 * i:.1f}" for i in range(9)), "2.9"]),
+               ("camera.tip_azimuth_deg", [f"{360 * i / n:.4f}" for i in range(n)]))), "--out", out])
           for n in (100, 360, 1000)),
         ("sweep: 10000 items of distinct geometry (1000 prism distances x 10 thicknesses), the last distance's "
          "prism beyond the plate (a parts check)",
-         ["sweep", scene("parts_10k.toml", f'base = "{sweep_base}"\n[grid]\n"prism.distance_mm" = ['
-                         + ", ".join(f"{10 + i / 100:.2f}" for i in range(999)) + ', 900.0]\n"prism.axial_thickness_mm" = ['
-                         + ", ".join(f"{2 + i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+         ["sweep", scene("parts_10k.toml", _grid(sweep_base, (
+             "prism.distance_mm", [*(f"{10 + i / 100:.2f}" for i in range(999)), "900.0"]),
+             ("prism.axial_thickness_mm", [f"{2 + i / 10:.1f}" for i in range(10)]))), "--out", out]),
         ("sweep: 10000 items (1000 tip azimuths x 10 tips), the last azimuth beyond 360 deg: first at item 9990 "
          "(a scene-file check)",
-         ["sweep", scene("azimuth_10k.toml", f'base = "{sweep_base}"\n[grid]\n"camera.tip_azimuth_deg" = ['
-                         + ", ".join(f"{i * 0.36:.2f}" for i in range(999)) + ', 400.0]\n"camera.tip_deg" = ['
-                         + ", ".join(f"{i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+         ["sweep", scene("azimuth_10k.toml", _grid(sweep_base, (
+             "camera.tip_azimuth_deg", [*(f"{i * 0.36:.2f}" for i in range(999)), "400.0"]),
+             ("camera.tip_deg", TIPS_10))), "--out", out]),
         ("sweep: 10000 items (1000 read noises x 10 tips), the last read noise beyond its range: first at item 9990 "
          "(a sensor check)",
-         ["sweep", scene("noise_10k.toml", f'base = "{sweep_base}"\n[grid]\n"sensor.read_noise_e" = ['
-                         + ", ".join(f"{1 + i / 100:.2f}" for i in range(999)) + ', 1e9]\n"camera.tip_deg" = ['
-                         + ", ".join(f"{i / 10:.1f}" for i in range(10)) + "]\n"), "--out", out]),
+         ["sweep", scene("noise_10k.toml", _grid(sweep_base, (
+             "sensor.read_noise_e", [*(f"{1 + i / 100:.2f}" for i in range(999)), "1e9"]),
+             ("camera.tip_deg", TIPS_10))), "--out", out]),
         ("sweep: 10000 items (1000 frames of the base's aspect x 10 tips), the last frame 1240 x 40 px: nothing "
          "measurable in it (a traced check, fit_frame)",
-         ["sweep", scene("frames_10k.toml", f'base = "{sweep_base}"\n[grid]\n"camera.resolution_px" = ['
-                         + ", ".join(f"[{240 + i}, {round((240 + i) * 200 / 240)}]" for i in range(999))
-                         + ', [1240, 40]]\n"camera.tip_deg" = [' + ", ".join(f"{i / 10:.1f}" for i in range(10))
-                         + "]\n"), "--out", out]),
+         ["sweep", scene("frames_10k.toml", _grid(sweep_base, (
+             "camera.resolution_px", [*(f"[{240 + i}, {round((240 + i) * 200 / 240)}]" for i in range(999)),
+                                      "[1240, 40]"]),
+             ("camera.tip_deg", TIPS_10))), "--out", out]),
         ("sweep: a grid of 10^30 items",
          ["sweep", scene("huge_grid.toml", 'base = "fig6"\n[grid]\n' + "".join(
              f'"prism.{k}" = [{", ".join(str(1 + i / 1000) for i in range(1000))}]\n'
