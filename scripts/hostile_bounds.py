@@ -53,9 +53,15 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         path.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8", "surrogatepass"))
         return str(path)
 
-    out = str(tmp / "out")
-    closed = ["--scheduler", "tcp://127.0.0.1:9"]  # nothing listens on the discard port
-    cases = [
+    cases = _scene_cases(tmp, scene, fig6) + _sweep_cases(tmp, scene, sweep_base)
+    cases += _score_cases(tmp)
+    cases += _render_folder_cases(tmp)
+    return cases
+
+
+def _scene_cases(tmp: Path, scene, fig6: str) -> list[tuple[str, list[str]]]:
+    """The scene files' cases (``scene`` writes a file into ``tmp``)."""
+    return [
         ("scene: dotted key of 50 000 parts (100 kB; was 64 s, 14.7 GB)",
          ["truth", scene("dotted50k.toml", fig6 + "[render]\n" + "a." * 50_000 + "b = 1\n")]),
         ("scene: dotted key of 200 000 parts (400 kB; was > 120 s)",
@@ -79,6 +85,14 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("scene: a FIFO", ["truth", _fifo(tmp / "fifo.toml")]),
         ("scene: NUL and ESC in a title",
          ["truth", scene("nul.toml", 'title = "a\\u0000\\u001b[2J"\n' + fig6.split("\n", 1)[1])]),
+    ]
+
+
+def _sweep_cases(tmp: Path, scene, sweep_base: Path) -> list[tuple[str, list[str]]]:
+    """The sweep files' and the sweep command's cases."""
+    out = str(tmp / "out")
+    closed = ["--scheduler", "tcp://127.0.0.1:9"]  # nothing listens on the discard port
+    return [
         ("sweep: 50 MB file (was accepted)", ["sweep", _sparse(tmp / "big_sweep.toml", 50_000_000), "--out", out]),
         ("sweep: nested 500 deep (was a RecursionError)",
          ["sweep", scene("deep_sweep.toml", 'base = "fig6"\nseed = ' + "[" * 500 + "]" * 500), "--out", out]),
@@ -132,9 +146,6 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("sweep: --scheduler file:///etc/passwd (was a traceback)",
          ["sweep", str(tmp / "ok_sweep.toml"), "--out", out, "--scheduler", "file:///etc/passwd"]),
     ]
-    cases += _score_cases(tmp)
-    cases += _render_folder_cases(tmp)
-    return cases
 
 
 def _score_cases(tmp: Path) -> list[tuple[str, list[str]]]:
